@@ -1,0 +1,31 @@
+# Two commands on a fresh machine (Python >= 3.11, PyPI reachable):
+#   make demo   -- install into .venv, run the main job on built-in sample data, pictures in ./out/
+#   make test   -- install into .venv (with test extras) and run the whole test suite
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+
+.PHONY: demo test install install-test bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+install: $(BIN)/python
+	$(BIN)/python -m pip install -q -e ".[video]"
+
+install-test: $(BIN)/python
+	$(BIN)/python -m pip install -q -e ".[test]"
+
+demo: install
+	$(BIN)/hdmesh demo -o out
+
+test: install-test
+	$(BIN)/python -m pytest -q
+
+bench: $(BIN)/python
+	$(BIN)/python -m pip install -q -e ".[bench]"
+	$(BIN)/python bench/run_all.py
+
+clean:
+	rm -rf out .pytest_cache build src/*.egg-info

@@ -1,0 +1,1 @@
+"""Subcommands of the ``hdmesh`` CLI, one module each (see :mod:`hdmesh.cli`)."""

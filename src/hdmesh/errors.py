@@ -1,0 +1,96 @@
+"""One exception tree for hdmesh (shapely style).
+
+Every error that hdmesh raises on bad input derives from :class:`HdmeshError`,
+and from :class:`ValueError` where the problem is a bad value, so callers can
+catch either.  Messages name the argument and say what is wrong, on one line;
+the CLI prints them as ``hdmesh: error: <message>`` and exits with status 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "HdmeshError",
+    "InputError",
+    "InvalidShapeError",
+    "NonFiniteError",
+    "NonIntegerError",
+    "DuplicatePointsError",
+    "DegenerateInputError",
+    "CoordinateRangeError",
+    "SegmentError",
+    "ReadError",
+    "StreamError",
+    "StreamTruncatedError",
+    "StreamCorruptError",
+    "OptionError",
+]
+
+
+class HdmeshError(Exception):
+    """Root of every error hdmesh raises on purpose."""
+
+
+class InputError(HdmeshError, ValueError):
+    """An argument has a bad value."""
+
+
+class InvalidShapeError(InputError):
+    """An array has the wrong shape or dtype."""
+
+
+class NonFiniteError(InputError):
+    """Coordinates contain NaN or infinity."""
+
+
+class NonIntegerError(InputError):
+    """Integer coordinates were required but a value is not an integer."""
+
+
+class DuplicatePointsError(InputError):
+    """Two or more input rows are the same point.
+
+    ``pairs`` holds ``(first_row, duplicate_row)`` for the duplicates found.
+    """
+
+    def __init__(self, message: str, pairs=None):
+        super().__init__(message)
+        self.pairs = pairs
+
+
+class DegenerateInputError(InputError):
+    """Too few points, or all points collinear (2D) / coplanar (3D)."""
+
+
+class CoordinateRangeError(InputError):
+    """Coordinates span more than the range in which the predicates are exact."""
+
+
+class SegmentError(InputError):
+    """Constraint segments cross, repeat, or do not close into loops."""
+
+
+class OptionError(InputError):
+    """Options contradict each other or are out of range."""
+
+
+class ReadError(HdmeshError, OSError):
+    """A file is missing, unreadable, or of an unknown format."""
+
+
+class StreamError(HdmeshError, ValueError):
+    """An .hdm stream is malformed."""
+
+
+class StreamTruncatedError(StreamError):
+    """The stream ends before a layer is complete.
+
+    ``levels`` holds what could be decoded from the complete layers (or None).
+    """
+
+    def __init__(self, message: str, partial=None):
+        super().__init__(message)
+        self.partial = partial
+
+
+class StreamCorruptError(StreamError):
+    """A checksum does not match: the stream was damaged."""

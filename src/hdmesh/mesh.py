@@ -1,0 +1,291 @@
+"""The data model: :class:`Level` and :class:`Hierarchy`.
+
+Index contract
+--------------
+A hierarchy holds the nodes of its finest level once, and every level refers
+to them by *global node id* (a row of ``points``); a node keeps its id in every
+level it belongs to.
+
+``hierarchy.points`` : ndarray of shape (N, d), int64
+    Every node of level 0 in the integer frame the kernel works in (2D: pixel
+    column ``x`` and row ``y``; 3D: the quantized frame of
+    :func:`hdmesh.quantize`).  ``d`` is 2 or 3.
+``hierarchy.frame`` : :class:`Frame`
+    ``world = frame.origin + frame.scale * points`` (the identity for pixels).
+``hierarchy.levels[k]`` : :class:`Level`, ``k = 0`` (finest) .. ``L - 1`` (base)
+    as in the paper: level 0 is the original mesh M_0, level L-1 the base.
+``level.node_ids`` : ndarray of shape (n_k,), int64
+    Sorted ascending; ``levels[k + 1].node_ids`` is a subset of
+    ``levels[k].node_ids``.
+``level.simplices`` : ndarray of shape (m_k, d + 1), int64
+    Global node ids (index ``hierarchy.points`` with them directly).
+    Triangles are counter-clockwise (``det[b - a, c - a] > 0``), tetrahedra
+    positively oriented (``det[b - a, c - a, d - a] > 0``).  Rows are sorted
+    (lexicographically, after rotating each row so that its smallest id comes
+    first in 2D, or sorting ids in 3D with orientation restored), so equal
+    meshes are equal arrays.
+``level.is_boundary`` : ndarray of shape (n_k,), bool
+    Aligned with ``node_ids``.
+``level.loops`` : tuple of ndarray of int64 (2D only, else empty)
+    The constraint loops (object contours) of the level, each the global ids
+    of its boundary nodes in contour order; consecutive ids (and last-first)
+    are constraint segments.
+``level.info`` : dict
+    JSON-able per-level facts: ``dmax``, ``removed_boundary``,
+    ``removed_interior`` (k >= 1), ``alpha`` (3D), quality measures ...
+    Whatever a decoder needs to rebuild the simplices (3D: ``alpha``) lives
+    here and is carried by the stream.
+
+Derived arrays (``level.points``, ``level.segments``) are computed on demand.
+Arrays stored on these frozen objects are made read-only.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hdmesh.errors import InvalidShapeError, ReadError
+
+__all__ = ["Frame", "Level", "Hierarchy", "load", "canonical_simplices"]
+
+NPZ_FORMAT = "hdmesh-hierarchy"
+NPZ_VERSION = 1
+
+
+def _readonly(a, dtype=None):
+    a = np.array(a, dtype=dtype, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def canonical_simplices(simplices: np.ndarray) -> np.ndarray:
+    """Return ``simplices`` in canonical row form and row order.
+
+    2D (triangles): each row is rotated so its smallest id comes first
+    (orientation kept), rows sorted lexicographically.  3D (tetrahedra): each
+    row is sorted ascending and, where that reverses the orientation, its
+    last two entries are swapped; rows are then sorted lexicographically.
+    Two meshes are the same mesh exactly when their canonical arrays are equal.
+
+    >>> canonical_simplices(np.array([[2, 0, 1], [3, 1, 2]]))
+    array([[0, 1, 2],
+           [1, 2, 3]])
+    """
+    s = np.asarray(simplices, dtype=np.int64)
+    if s.ndim != 2 or s.shape[1] not in (3, 4):
+        raise InvalidShapeError(f"simplices must have shape (m, 3) or (m, 4), got {s.shape}")
+    if len(s) == 0:
+        return s.reshape(0, s.shape[1]).copy()
+    if s.shape[1] == 3:
+        shift = np.argmin(s, axis=1)
+        idx = (shift[:, None] + np.arange(3)[None, :]) % 3
+        out = np.take_along_axis(s, idx, axis=1)
+    else:
+        order = np.argsort(s, axis=1, kind="stable")
+        out = np.take_along_axis(s, order, axis=1)
+        # parity of the sorting permutation: odd -> orientation flipped
+        parity = np.zeros(len(s), dtype=np.int64)
+        o = order.copy()
+        for i in range(4):
+            for j in range(i + 1, 4):
+                parity += o[:, i] > o[:, j]
+        odd = (parity % 2) == 1
+        out[odd, 2], out[odd, 3] = out[odd, 3].copy(), out[odd, 2].copy()
+    keys = np.lexsort(out.T[::-1])
+    return np.ascontiguousarray(out[keys])
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Map between the integer frame and world coordinates.
+
+    ``world = origin + scale * integer``.  For 2D pixel meshes it is the
+    identity (origin 0, scale 1).
+    """
+
+    origin: np.ndarray
+    scale: float = 1.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "origin", _readonly(self.origin, np.float64))
+        object.__setattr__(self, "scale", float(self.scale))
+
+    @classmethod
+    def identity(cls, dim: int) -> "Frame":
+        return cls(np.zeros(dim), 1.0)
+
+    def to_world(self, points: np.ndarray) -> np.ndarray:
+        return self.origin + self.scale * np.asarray(points, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Level:
+    """One level of a hierarchy (see the module docstring for the contract)."""
+
+    level: int
+    node_ids: np.ndarray
+    simplices: np.ndarray
+    is_boundary: np.ndarray
+    loops: tuple = ()
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "node_ids", _readonly(self.node_ids, np.int64))
+        simplices = np.asarray(self.simplices, dtype=np.int64)
+        if simplices.ndim != 2 or simplices.shape[1] not in (3, 4):
+            raise InvalidShapeError(f"level {self.level}: simplices must be (m, 3) or (m, 4), got {simplices.shape}")
+        object.__setattr__(self, "simplices", _readonly(simplices))
+        object.__setattr__(self, "is_boundary", _readonly(self.is_boundary, bool))
+        object.__setattr__(self, "loops", tuple(_readonly(lp, np.int64) for lp in self.loops))
+        if self.is_boundary.shape != self.node_ids.shape:
+            raise InvalidShapeError(f"level {self.level}: is_boundary must align with node_ids")
+
+    @property
+    def n_nodes(self) -> int:
+        return int(len(self.node_ids))
+
+    @property
+    def n_boundary(self) -> int:
+        return int(np.count_nonzero(self.is_boundary))
+
+    @property
+    def segments(self) -> np.ndarray:
+        """The constraint segments of ``loops`` as a (k, 2) array of global ids."""
+        if not self.loops:
+            return np.zeros((0, 2), dtype=np.int64)
+        return np.concatenate([np.stack([lp, np.roll(lp, -1)], axis=1) for lp in self.loops])
+
+    def local_simplices(self) -> np.ndarray:
+        """``simplices`` as indices into ``node_ids`` (for meshio / plotting)."""
+        return np.searchsorted(self.node_ids, self.simplices)
+
+
+@dataclass(frozen=True)
+class Hierarchy:
+    """A fine-to-coarse hierarchy of Delaunay meshes over one node set.
+
+    Use :meth:`save` / :func:`load` for the ``hierarchy.npz`` layout, and
+    :func:`hdmesh.encode` for the compact progressive stream.
+    """
+
+    kind: str  # "2d" or "3d"
+    points: np.ndarray
+    levels: tuple
+    frame: Frame
+    params: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.kind not in ("2d", "3d"):
+            raise InvalidShapeError(f"kind must be '2d' or '3d', got {self.kind!r}")
+        pts = np.asarray(self.points, dtype=np.int64)
+        dim = 2 if self.kind == "2d" else 3
+        if pts.ndim != 2 or pts.shape[1] != dim:
+            raise InvalidShapeError(f"points must have shape (N, {dim}) for kind {self.kind!r}, got {pts.shape}")
+        object.__setattr__(self, "points", _readonly(pts))
+        object.__setattr__(self, "levels", tuple(self.levels))
+
+    @property
+    def dim(self) -> int:
+        return self.points.shape[1]
+
+    @property
+    def n_levels(self) -> int:
+        return len(self.levels)
+
+    def world_points(self, level: int | None = None) -> np.ndarray:
+        """World coordinates of all nodes, or of the nodes of one level."""
+        pts = self.points if level is None else self.points[self.levels[level].node_ids]
+        return self.frame.to_world(pts)
+
+    def coarsest(self, k: int) -> "Hierarchy":
+        """The hierarchy made of the coarsest ``k`` levels only."""
+        k = max(1, min(int(k), self.n_levels))
+        return Hierarchy(self.kind, self.points, self.levels[self.n_levels - k:], self.frame, self.params, self.meta)
+
+    def level_table(self) -> list[dict]:
+        """One JSON-able row per level, as in the paper's tables."""
+        rows = []
+        for lv in self.levels:
+            row = {
+                "level": lv.level,
+                "nodes": lv.n_nodes,
+                "boundary_nodes": lv.n_boundary,
+                ("triangles" if self.kind == "2d" else "tetrahedra"): int(len(lv.simplices)),
+            }
+            row.update(lv.info)
+            rows.append(row)
+        return rows
+
+    # ------------------------------------------------------------------ npz
+    def save(self, path) -> None:
+        """Write the ``hierarchy.npz`` layout (see docs/formats.md), atomically."""
+        arrays = {
+            "format": np.array(NPZ_FORMAT),
+            "version": np.array(NPZ_VERSION),
+            "kind": np.array(self.kind),
+            "points": self.points,
+            "frame_origin": self.frame.origin,
+            "frame_scale": np.array(self.frame.scale),
+            "json": np.array(json.dumps({
+                "params": self.params,
+                "meta": self.meta,
+                "levels": [{"level": lv.level, "info": lv.info} for lv in self.levels],
+            }, sort_keys=True)),
+        }
+        for k, lv in enumerate(self.levels):
+            arrays[f"level_{k}_node_ids"] = lv.node_ids
+            arrays[f"level_{k}_simplices"] = lv.simplices
+            arrays[f"level_{k}_is_boundary"] = lv.is_boundary
+            lens = np.array([len(lp) for lp in lv.loops], dtype=np.int64)
+            arrays[f"level_{k}_loop_lengths"] = lens
+            arrays[f"level_{k}_loop_ids"] = (np.concatenate(lv.loops) if lv.loops
+                                             else np.zeros(0, dtype=np.int64))
+        path = os.fspath(path)
+        tmp = path + ".tmp"
+        _write_npz_stable(tmp, arrays)
+        os.replace(tmp, path)
+
+
+def _write_npz_stable(path, arrays: dict) -> None:
+    """``np.savez_compressed`` with fixed zip timestamps, so equal data give equal bytes."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in arrays:
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asanyarray(arrays[name]), allow_pickle=False)
+
+
+def load(path) -> Hierarchy:
+    """Load a hierarchy written by :meth:`Hierarchy.save` (``hierarchy.npz``)."""
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        path = os.path.join(path, "hierarchy.npz")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["format"]) != NPZ_FORMAT:
+                raise ReadError(f"{path}: not an hdmesh hierarchy file")
+            if int(z["version"]) > NPZ_VERSION:
+                raise ReadError(f"{path}: hierarchy file version {int(z['version'])} is newer than this hdmesh")
+            doc = json.loads(str(z["json"]))
+            levels = []
+            for k, lvdoc in enumerate(doc["levels"]):
+                lens = z[f"level_{k}_loop_lengths"]
+                ids = z[f"level_{k}_loop_ids"]
+                loops = tuple(np.split(ids, np.cumsum(lens)[:-1])) if len(lens) else ()
+                levels.append(Level(lvdoc["level"], z[f"level_{k}_node_ids"], z[f"level_{k}_simplices"],
+                                    z[f"level_{k}_is_boundary"], loops, lvdoc["info"]))
+            return Hierarchy(str(z["kind"]), z["points"], levels,
+                             Frame(z["frame_origin"], float(z["frame_scale"])), doc["params"], doc["meta"])
+    except FileNotFoundError:
+        raise ReadError(f"{path}: no such file") from None
+    except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
+        if isinstance(exc, ReadError):
+            raise
+        raise ReadError(f"{path}: not a readable hierarchy file ({exc})") from None

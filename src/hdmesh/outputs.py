@@ -1,0 +1,91 @@
+"""Writing a hierarchy's output folder atomically.
+
+Every command that writes a folder (``mesh2d``, ``mesh3d``, ``decode``,
+``track``) builds it under a temporary sibling and renames it into place at
+the end, so a failure never leaves a half-written ``DIR``.  The common files:
+
+* ``level_<k>.vtu``: the level's simplices (meshio), point data ``node_id``
+  (global id) and ``is_boundary`` (0/1), coordinates in world units;
+* ``summary.json``: whatever the command puts in it, ``levels`` included;
+* ``hierarchy.npz``: :meth:`hdmesh.Hierarchy.save`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+
+import numpy as np
+
+__all__ = ["atomic_output_dir", "write_level_vtu", "write_json", "write_hierarchy_files"]
+
+
+@contextlib.contextmanager
+def atomic_output_dir(path):
+    """Yield a temporary folder that replaces ``path`` only if the block succeeds.
+
+    An existing ``path`` is replaced whole (its old files do not linger).
+    """
+    path = os.path.abspath(os.fspath(path))
+    parent = os.path.dirname(path) or "."
+    os.makedirs(parent, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix="." + os.path.basename(path) + ".tmp-", dir=parent)
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if os.path.exists(path):
+        old = tempfile.mkdtemp(prefix="." + os.path.basename(path) + ".old-", dir=parent)
+        os.rmdir(old)
+        os.replace(path, old)
+    os.replace(tmp, path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def write_json(path, doc) -> None:
+    """Write ``doc`` as stable, sorted, indented JSON (byte-identical for equal input)."""
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=2, sort_keys=True, default=_json_default)
+        fh.write("\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_level_vtu(path, hierarchy, k: int) -> None:
+    """Write level ``k`` of ``hierarchy`` as a VTU file readable by meshio and ParaView."""
+    import meshio
+
+    lv = hierarchy.levels[k]
+    pts = hierarchy.world_points()[lv.node_ids]
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    cell_type = "triangle" if lv.simplices.shape[1] == 3 else "tetra"
+    mesh = meshio.Mesh(
+        pts,
+        [(cell_type, lv.local_simplices().astype(np.int64))],
+        point_data={"node_id": lv.node_ids.astype(np.int64), "is_boundary": lv.is_boundary.astype(np.uint8)},
+    )
+    # meshio picks the writer from the extension; binary zlib-free output stays byte-stable
+    meshio.write(path, mesh, file_format="vtu", binary=False)
+
+
+def write_hierarchy_files(folder, hierarchy, summary: dict) -> None:
+    """Write ``level_<k>.vtu`` for every level, ``hierarchy.npz`` and ``summary.json`` into ``folder``."""
+    for k in range(hierarchy.n_levels):
+        write_level_vtu(os.path.join(folder, f"level_{hierarchy.levels[k].level}.vtu"), hierarchy, k)
+    hierarchy.save(os.path.join(folder, "hierarchy.npz"))
+    write_json(os.path.join(folder, "summary.json"), summary)
