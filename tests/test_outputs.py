@@ -1,0 +1,53 @@
+"""The atomic output folder and the common writers."""
+
+import json
+import os
+
+import meshio
+import numpy as np
+import pytest
+
+from hdmesh.mesh import Frame, Hierarchy, Level
+from hdmesh.outputs import atomic_output_dir, write_hierarchy_files, write_json
+
+
+def _tiny3d():
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]])
+    lv = Level(0, np.arange(5), [[0, 1, 2, 3], [1, 2, 3, 4]][:1], [1, 1, 1, 1, 0], info={"alpha": 1.0})
+    return Hierarchy("3d", pts, [lv], Frame(np.array([1.0, 2.0, 3.0]), 0.5))
+
+
+def test_failure_leaves_nothing_and_keeps_old(tmp_path):
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "old.txt").write_text("keep me")
+    with pytest.raises(RuntimeError):
+        with atomic_output_dir(target) as tmp:
+            (open(os.path.join(tmp, "half.txt"), "w")).close()
+            raise RuntimeError("boom")
+    assert sorted(os.listdir(tmp_path)) == ["out"]
+    assert os.listdir(target) == ["old.txt"]
+
+
+def test_success_replaces_whole_folder(tmp_path):
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "stale.txt").write_text("x")
+    with atomic_output_dir(target) as tmp:
+        write_json(os.path.join(tmp, "summary.json"), {"b": np.int64(2), "a": np.float32(0.5)})
+    assert os.listdir(target) == ["summary.json"]
+    assert json.loads((target / "summary.json").read_text()) == {"a": 0.5, "b": 2}
+    assert sorted(os.listdir(tmp_path)) == ["out"]
+
+
+def test_vtu_has_world_coordinates_and_point_data(tmp_path):
+    h = _tiny3d()
+    write_hierarchy_files(tmp_path, h, {"levels": h.level_table()})
+    m = meshio.read(tmp_path / "level_0.vtu")
+    assert np.allclose(m.points, h.frame.to_world(h.points))
+    assert m.point_data["node_id"].tolist() == [0, 1, 2, 3, 4]
+    assert m.point_data["is_boundary"].tolist() == [1, 1, 1, 1, 0]
+    assert m.cells_dict["tetra"].tolist() == [[0, 1, 2, 3]]
+    first = (tmp_path / "level_0.vtu").read_bytes()
+    write_hierarchy_files(tmp_path, h, {"levels": h.level_table()})
+    assert (tmp_path / "level_0.vtu").read_bytes() == first
