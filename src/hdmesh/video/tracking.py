@@ -1,0 +1,281 @@
+"""Tracking the nodes of a 2D hierarchy through a sequence, coarse to fine.
+
+Positions are kept in exact integers: ``q = 4 * (x, y)``, i.e. quarter-pixel
+precision as in the MPEG-4 2D mesh object.  Tracking uses the quantized
+positions only, so what the motion codec reconstructs is exactly what the
+tracker used (encoder = decoder).
+
+One frame step, frame t-1 -> t (:func:`track_step`), for the levels from the
+base ``L-1`` down to the finest ``0``; at each level only the nodes that the
+level adds to the coarser one (its *new* nodes; every node of the base) move:
+
+1. **Prediction.**  A new node's displacement is predicted from the coarser
+   mesh's motion: the piecewise-affine interpolation, in the coarser triangle
+   that contains the node (at frame t-1), of the displacements of that
+   triangle's nodes (:func:`predict_from_coarser`, exact integer barycentric
+   weights, so encoder and decoder agree bit for bit).  A node outside every
+   coarser triangle takes the displacement of its nearest coarser node.  Base
+   nodes are predicted by their own displacement in the previous frame.
+2. **Refinement** by the motion estimator (pyramidal Lucas-Kanade started at
+   the prediction).  Where the estimator cannot be trusted (flat window) the
+   prediction stands (base level: the least-squares affine motion of the base
+   nodes that were tracked).  Positions are rounded to quarter pixels and
+   clipped to the frame.
+3. **No fold-over** (:func:`correct_fold_overs`): every triangle of this and
+   the coarser levels must keep a strictly positive orientation (exact
+   integer determinant).  While some triangle is not, the displacement of its
+   offending nodes (its new nodes if they moved, else whichever of its nodes
+   moved) is halved towards zero.  Frame t-1 is valid, and every halving
+   strictly shrinks an integer displacement, so this ends, with every
+   triangle of every level counter-clockwise.  The triangles that needed it
+   are counted (``fold_overs``).
+
+The topology (every level's simplices) never changes over time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hdmesh.video import motion as _motion
+
+__all__ = ["QUARTER", "new_nodes_per_level", "predict_from_coarser", "orientations", "correct_fold_overs",
+           "track_step"]
+
+#: positions are integers in units of 1 / QUARTER pixel
+QUARTER = 4
+
+
+def new_nodes_per_level(hierarchy) -> list[np.ndarray]:
+    """For each level k, the global ids of its nodes that level k+1 lacks (the base: all its nodes)."""
+    out = []
+    n_levels = hierarchy.n_levels
+    for k in range(n_levels):
+        ids = hierarchy.levels[k].node_ids
+        if k == n_levels - 1:
+            out.append(np.array(ids, dtype=np.int64))
+        else:
+            coarser = hierarchy.levels[k + 1].node_ids
+            out.append(np.array(ids[~np.isin(ids, coarser)], dtype=np.int64))
+    return out
+
+
+@njit(cache=True)
+def _predict(qprev, disp, tris, coarse_ids, targets, out):
+    for j in range(targets.shape[0]):
+        n = targets[j]
+        px = qprev[n, 0]
+        py = qprev[n, 1]
+        found = False
+        for t in range(tris.shape[0]):
+            a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+            ax, ay = qprev[a, 0], qprev[a, 1]
+            bx, by = qprev[b, 0], qprev[b, 1]
+            cx, cy = qprev[c, 0], qprev[c, 1]
+            wa = (bx - px) * (cy - py) - (by - py) * (cx - px)
+            if wa < 0:
+                continue
+            wb = (cx - px) * (ay - py) - (cy - py) * (ax - px)
+            if wb < 0:
+                continue
+            wc = (ax - px) * (by - py) - (ay - py) * (bx - px)
+            if wc < 0:
+                continue
+            den = wa + wb + wc
+            if den <= 0:
+                continue
+            for d in range(2):
+                num = wa * disp[a, d] + wb * disp[b, d] + wc * disp[c, d]
+                out[j, d] = (2 * num + den) // (2 * den)  # round half up, exact
+            found = True
+            break
+        if not found:
+            best = -1
+            bestd = 0
+            for i in range(coarse_ids.shape[0]):
+                m = coarse_ids[i]
+                dx = qprev[m, 0] - px
+                dy = qprev[m, 1] - py
+                dd = dx * dx + dy * dy
+                if best < 0 or dd < bestd:
+                    best = m
+                    bestd = dd
+            out[j, 0] = disp[best, 0]
+            out[j, 1] = disp[best, 1]
+
+
+def predict_from_coarser(qprev, disp, coarse_level, targets):
+    """Exact piecewise-affine prediction of ``targets``' displacements from a coarser level.
+
+    Parameters
+    ----------
+    qprev : ndarray of shape (N, 2), int64
+        All node positions at frame t-1 (quarter pixels).
+    disp : ndarray of shape (N, 2), int64
+        Displacements t-1 -> t; only the coarser level's nodes are read.
+    coarse_level : :class:`hdmesh.Level`
+        The coarser level (its CCW simplices, global ids).
+    targets : ndarray of shape (n,), int64
+        Global ids of the nodes to predict.
+
+    Returns
+    -------
+    ndarray of shape (n, 2), int64
+        ``round(sum_i w_i d_i / sum_i w_i)`` with the exact integer barycentric
+        weights ``w_i`` of the first (lowest row) coarser triangle that holds
+        the node, or the displacement of the nearest coarser node (lowest id on
+        ties) when none holds it.
+
+    Examples
+    --------
+    >>> from hdmesh.mesh import Level
+    >>> lv = Level(1, [0, 1, 2], [[0, 1, 2]], [True, True, True])
+    >>> q = np.array([[0, 0], [8, 0], [0, 8], [2, 2]])
+    >>> d = np.array([[4, 0], [8, 0], [4, 4], [0, 0]])
+    >>> predict_from_coarser(q, d, lv, np.array([3])).tolist()
+    [[5, 1]]
+    """
+    targets = np.ascontiguousarray(targets, dtype=np.int64)
+    out = np.zeros((len(targets), 2), dtype=np.int64)
+    if len(targets):
+        _predict(np.ascontiguousarray(qprev, dtype=np.int64), np.ascontiguousarray(disp, dtype=np.int64),
+                 np.ascontiguousarray(coarse_level.simplices, dtype=np.int64),
+                 np.ascontiguousarray(coarse_level.node_ids, dtype=np.int64), targets, out)
+    return out
+
+
+def orientations(q, simplices) -> np.ndarray:
+    """Exact ``det[b - a, c - a]`` (int64) of each triangle at integer positions ``q`` (> 0: CCW)."""
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 3)
+    q = np.asarray(q, dtype=np.int64)
+    a, b, c = q[s[:, 0]], q[s[:, 1]], q[s[:, 2]]
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+@njit(cache=True)
+def _correct(qprev, disp, tris, is_new, max_rounds):
+    folded = np.zeros(tris.shape[0], dtype=np.bool_)
+    touched = np.zeros(qprev.shape[0], dtype=np.bool_)
+    mark = np.zeros(qprev.shape[0], dtype=np.bool_)
+    for _ in range(max_rounds):
+        any_bad = False
+        for t in range(tris.shape[0]):
+            a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+            ax = qprev[a, 0] + disp[a, 0]
+            ay = qprev[a, 1] + disp[a, 1]
+            bx = qprev[b, 0] + disp[b, 0]
+            by = qprev[b, 1] + disp[b, 1]
+            cx = qprev[c, 0] + disp[c, 0]
+            cy = qprev[c, 1] + disp[c, 1]
+            if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) > 0:
+                continue
+            any_bad = True
+            folded[t] = True
+            chosen = False
+            for v in (a, b, c):
+                if is_new[v] and (disp[v, 0] != 0 or disp[v, 1] != 0):
+                    mark[v] = True
+                    chosen = True
+            if not chosen:
+                for v in (a, b, c):
+                    if disp[v, 0] != 0 or disp[v, 1] != 0:
+                        mark[v] = True
+        if not any_bad:
+            return folded, touched, True
+        for v in range(qprev.shape[0]):
+            if mark[v]:
+                # halve towards zero (integer), strictly shrinking a nonzero displacement
+                disp[v, 0] = int(disp[v, 0] / 2)
+                disp[v, 1] = int(disp[v, 1] / 2)
+                mark[v] = False
+                touched[v] = True
+    return folded, touched, False
+
+
+def correct_fold_overs(qprev, disp, simplices, is_new):
+    """Damp displacements in place until every triangle of ``simplices`` is CCW at ``qprev + disp``.
+
+    ``qprev`` must be valid (every triangle CCW).  Returns ``(folded, touched)``:
+    the triangles that were not CCW at some point (bool per row) and the nodes
+    whose displacement was damped (bool per node).
+    """
+    tris = np.ascontiguousarray(simplices, dtype=np.int64).reshape(-1, 3)
+    folded, touched, done = _correct(np.ascontiguousarray(qprev, dtype=np.int64), disp, tris,
+                                     np.ascontiguousarray(is_new, dtype=np.bool_), 10_000)
+    if not done:  # cannot happen for a valid qprev (each round shrinks an integer displacement)
+        raise RuntimeError("fold-over correction did not converge: the previous frame's mesh is folded")
+    return folded, touched
+
+
+def _affine_fallback(points, flow, ok):
+    """Least-squares affine motion of the tracked points, evaluated at all points."""
+    if np.count_nonzero(ok) >= 3:
+        design = np.column_stack([points[ok], np.ones(np.count_nonzero(ok))])
+        if np.linalg.matrix_rank(design) == 3:
+            sol, *_ = np.linalg.lstsq(design, flow[ok], rcond=None)
+            return np.column_stack([points, np.ones(len(points))]) @ sol
+    if np.any(ok):
+        return np.repeat(np.median(flow[ok], axis=0)[None, :], len(points), axis=0)
+    return np.zeros_like(flow)
+
+
+def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, shape, *, estimator="lk"):
+    """Move every node from frame t-1 to frame t (see the module docstring).
+
+    Parameters
+    ----------
+    new_ids : list of ndarray
+        :func:`new_nodes_per_level` of ``hierarchy``.
+    level_tris : list of ndarray
+        For each level k, the simplices of levels k .. L-1 stacked (checked for fold-over).
+    qprev : ndarray of shape (N, 2), int64
+        Positions at t-1 (quarter pixels), every level valid.
+    dprev : ndarray of shape (N, 2), int64
+        Displacements t-2 -> t-1 (zeros for t = 1).
+    shape : (H, W)
+
+    Returns
+    -------
+    disp : ndarray of shape (N, 2), int64
+        Displacements t-1 -> t (``qprev + disp`` is every level valid).
+    fold_overs : int
+        Triangles that the raw estimate folded and that were corrected, counted
+        once per level they were checked at (a coarser triangle folded by the
+        damping of its nodes counts again).
+    corrected : int
+        Nodes whose displacement was damped.
+    """
+    n_levels = hierarchy.n_levels
+    n = len(qprev)
+    h, w = shape
+    disp = np.zeros((n, 2), dtype=np.int64)
+    fold_overs = 0
+    corrected = np.zeros(n, dtype=bool)
+    for k in range(n_levels - 1, -1, -1):
+        ids = new_ids[k]
+        if len(ids) == 0:
+            continue
+        if k == n_levels - 1:
+            pred = dprev[ids]
+        else:
+            pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids)
+        pts = qprev[ids] / QUARTER
+        init = pred / QUARTER
+        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator)
+        bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
+        if np.any(bad):
+            if k == n_levels - 1:
+                flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
+            else:
+                flow[bad] = init[bad]
+        target = np.rint((pts + flow) * QUARTER).astype(np.int64)
+        target[:, 0] = np.clip(target[:, 0], 0, QUARTER * (w - 1))
+        target[:, 1] = np.clip(target[:, 1], 0, QUARTER * (h - 1))
+        disp[ids] = target - qprev[ids]
+        is_new = np.zeros(n, dtype=bool)
+        is_new[ids] = True
+        folded, touched = correct_fold_overs(qprev, disp, level_tris[k], is_new)
+        fold_overs += int(np.count_nonzero(folded))
+        corrected |= touched
+    return disp, fold_overs, int(np.count_nonzero(corrected))
