@@ -1,0 +1,310 @@
+"""``.hdm`` bytes -> Hierarchy (see ``docs/stream.md``).
+
+Layers are decoded coarsest first; each adds its new nodes (ids following the
+coarser level's, in lexicographic order of position), its loops (2D) and its
+``is_boundary`` flags, and the level's simplices are rebuilt by the rebuild
+method the header names (the builders' own ``level_simplices``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hdmesh.codec import predict
+from hdmesh.codec.encoder import CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_OLD, N_BIT_CTX, _misc_model
+from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, parse_stream
+from hdmesh.codec.rangecoder import BitModel, RangeDecoder
+from hdmesh.codec.registry import get_rebuilder
+from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
+from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
+
+__all__ = ["decode", "decode_stream", "read_info", "DecodedStream"]
+
+
+@dataclass(frozen=True)
+class DecodedStream:
+    """What :func:`decode_stream` read.
+
+    ``hierarchy`` holds the decoded levels (the coarsest ``levels_decoded``) or
+    None when not even the base layer is complete; ``complete`` is False for a
+    truncated stream (``problem`` says where it ends).
+    """
+
+    hierarchy: Hierarchy | None
+    sections: dict
+    complete: bool
+    levels_decoded: int
+    n_levels: int
+    header: StreamHeader
+    header_bytes: int
+    layer_bytes: tuple  # bytes per complete layer, coarsest (base) first
+    section_bytes: dict = field(default_factory=dict)
+    problem: str = ""
+
+
+def _lexorder(q):
+    return np.lexsort(tuple(q[:, a] for a in range(q.shape[1] - 1, -1, -1)))
+
+
+class _State:
+    """The decoder's running state: positions (offsets) of the nodes so far, loops, flags."""
+
+    def __init__(self, header: StreamHeader):
+        self.h = header
+        self.d = header.dim
+        self.span = np.asarray(header.bbox_max, dtype=np.int64) - np.asarray(header.bbox_min, dtype=np.int64)
+        self.bits = predict.box_bits(self.span)
+        self.q = np.zeros((0, self.d), dtype=np.int64)
+        self.loops: list = []
+        self.flags = np.zeros(0, dtype=bool)
+        self.keys = np.zeros(0, dtype=np.int64)  # sorted Morton keys of all nodes so far
+
+    def _add_nodes(self, new_q, n_new):
+        """Unique new positions -> ids; returns the id of every row of new_q."""
+        keys = predict.morton_keys(new_q, self.bits)
+        ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+        if len(ukeys) != n_new:
+            raise StreamCorruptError(f"layer decodes {len(ukeys)} distinct new nodes, the header says {n_new}")
+        if len(self.keys):
+            at = np.minimum(np.searchsorted(self.keys, ukeys), len(self.keys) - 1)
+            if np.any(self.keys[at] == ukeys):
+                raise StreamCorruptError("layer decodes a node that a coarser level already has")
+        uq = new_q[first]
+        order = _lexorder(uq)
+        rank = np.empty(len(uq), dtype=np.int64)
+        rank[order] = np.arange(len(uq))
+        base = len(self.q)
+        self.q = np.concatenate([self.q, uq[order]])
+        self.keys = np.sort(np.concatenate([self.keys, ukeys]))
+        return base + rank[inv.reshape(-1)]
+
+    def base(self, dec, n_new):
+        ctx_bits = None
+        parts, loop_rows = [], []
+        if self.d == 2:
+            misc = _misc_model()
+            (n_loops,) = dec.decode_uints(misc, [0])
+            if n_loops > n_new // 3:
+                raise StreamCorruptError(f"base layer claims {n_loops} loops for {n_new} nodes")
+            lens = dec.decode_uints(misc, np.ones(int(n_loops), dtype=np.int64))
+            if len(lens) and (lens.min() < 3 or lens.sum() > n_new):
+                raise StreamCorruptError("base layer loop lengths do not fit its node count")
+            start = 0
+            for ln in lens:
+                parts.append(predict.decode_chain(dec, int(ln), 2, self.span))
+                loop_rows.append(np.arange(start, start + ln))
+                start += int(ln)
+        loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
+        n_loop_nodes = len(np.unique(predict.morton_keys(loop_q, self.bits))) if len(loop_q) else 0
+        interior = predict.decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
+        ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
+        self.loops = [ids[r] for r in loop_rows]
+        ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
+        return ctx_bits
+
+    def enhancement(self, dec, n_new):
+        nc = len(self.q)
+        nf = nc + n_new
+        old_flags = self.flags.astype(np.int64)
+        ctx_bits = np.empty(nf, dtype=np.int64)
+        ctx_bits[:nc] = CTX_OLD + old_flags
+        parts, kinds = [], []
+        loop_info = None
+        if self.d == 2:
+            counts, ins_q = predict.decode_loop_refinement(dec, [self.q[lp] for lp in self.loops], n_new, self.span)
+            misc = _misc_model()
+            (n_nl,) = dec.decode_uints(misc, [0])
+            if n_nl > n_new // 3:
+                raise StreamCorruptError(f"layer claims {n_nl} new loops for {n_new} new nodes")
+            lens = dec.decode_uints(misc, np.ones(int(n_nl), dtype=np.int64))
+            if len(lens) and (lens.min() < 3 or lens.sum() + len(ins_q) > n_new):
+                raise StreamCorruptError("layer's new loops do not fit its node count")
+            nl_q = [predict.decode_chain(dec, int(ln), 2, self.span) for ln in lens]
+            parts = [ins_q] + nl_q
+            loop_info = (counts, [len(x) for x in nl_q])
+        loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
+        n_loop_new = len(np.unique(predict.morton_keys(loop_q, self.bits))) if len(loop_q) else 0
+        child_q, parent = predict.decode_children(dec, self.q, n_new - n_loop_new, self.span)
+        ids = self._add_nodes(np.concatenate([loop_q, child_q]), n_new)
+        loop_ids, child_ids = ids[:len(loop_q)], ids[len(loop_q):]
+        ctx_bits[loop_ids] = CTX_LOOP
+        ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
+        if loop_info is not None:
+            counts, nl_lens = loop_info
+            ins_ids = loop_ids[:int(counts.sum())]
+            new_loops, s, t = [], 0, 0
+            for lp in self.loops:
+                c = counts[s:s + len(lp)]
+                s += len(lp)
+                out = np.empty(len(lp) + int(c.sum()), dtype=np.int64)
+                at = np.arange(len(lp)) + np.cumsum(c) - c
+                mask = np.ones(len(out), dtype=bool)
+                mask[at] = False
+                out[at] = lp
+                out[mask] = ins_ids[t:t + int(c.sum())]
+                t += int(c.sum())
+                new_loops.append(out)
+            off = int(counts.sum())
+            for ln in nl_lens:
+                new_loops.append(loop_ids[off:off + ln])
+                off += ln
+            for lp in new_loops:
+                if len(np.unique(lp)) != len(lp):
+                    raise StreamCorruptError("a decoded loop repeats a node")
+            new_loops.sort(key=lambda a: int(a[0]))
+            self.loops = new_loops
+        return ctx_bits
+
+    def boundary(self, dec, ctx_bits, stored):
+        n = len(self.q)
+        if stored:
+            self.flags = dec.decode_bits(BitModel(N_BIT_CTX), ctx_bits).astype(bool)
+        else:
+            self.flags = np.zeros(n, dtype=bool)
+            if self.loops:
+                self.flags[np.concatenate(self.loops)] = True
+
+
+def decode_stream(data, *, levels: int | None = None, partial: bool = False, rebuild: bool = True) -> DecodedStream:
+    """Decode an ``.hdm`` stream.
+
+    Parameters
+    ----------
+    data : bytes
+    levels : int, optional
+        Decode only the coarsest ``levels`` levels (at least 1; more than the
+        stream has means all).
+    partial : bool
+        Accept a truncated stream: decode the complete layers it holds and
+        return ``complete=False`` instead of raising :class:`StreamTruncatedError`.
+    rebuild : bool
+        Rebuild the simplices (True); False leaves every level's ``simplices``
+        empty (nodes, loops and flags only: fast, and needs no rebuilder).
+
+    Raises
+    ------
+    StreamTruncatedError
+        The stream is cut short and ``partial`` is False; ``exc.partial`` holds
+        the :class:`DecodedStream` of its complete layers.
+    StreamCorruptError
+        A checksum or a decoded value is inconsistent.
+    StreamError
+        Not a stream, an unsupported version, impossible sizes, trailing bytes.
+    """
+    if levels is not None:
+        if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
+            raise OptionError(f"levels must be a positive integer, got {levels!r}")
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise StreamError(f"data must be bytes, got {type(data).__name__}")
+    ps = parse_stream(data)
+    h = ps.header
+    want = h.n_levels if levels is None else min(int(levels), h.n_levels)
+    todo = min(want, len(ps.layers))
+    meta = ps.header.meta
+    infos = meta.get("levels_info", [{}] * h.n_levels)
+    numbers = meta.get("level_numbers", [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)])
+    if not isinstance(infos, list) or len(infos) != h.n_levels or len(numbers) != h.n_levels:
+        raise StreamCorruptError("header metadata does not describe every level")
+    func = get_rebuilder(h.rebuild) if rebuild and todo else None
+    st = _State(h)
+    stored = bool(h.flags & FLAG_BOUNDARY_STORED)
+    lv_out = []
+    new_counts = h.new_counts
+    for i in range(todo):
+        dec = RangeDecoder(ps.layers[i])
+        try:
+            ctx_bits = st.base(dec, new_counts[i]) if i == 0 else st.enhancement(dec, new_counts[i])
+            st.boundary(dec, ctx_bits, stored)
+        except StreamError as exc:
+            raise StreamCorruptError(f"layer {i}: {exc}") from None
+        except (ValueError, IndexError, OverflowError, MemoryError) as exc:
+            raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
+        lv_out.append((np.arange(len(st.q)), [lp.copy() for lp in st.loops], st.flags.copy()))
+    hier = None
+    if todo:
+        points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+        built = []
+        for i in range(todo - 1, -1, -1):  # finest first
+            ids, loops, flags = lv_out[i]
+            info = infos[i]
+            if func is not None:
+                try:
+                    simp = canonical_simplices(np.asarray(func(points, ids, tuple(loops), info), dtype=np.int64))
+                except HdmeshError as exc:
+                    raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt ({exc})") from None
+            else:
+                simp = np.zeros((0, h.dim + 1), dtype=np.int64)
+            built.append(Level(int(numbers[i]), ids, simp, flags, tuple(loops), info))
+        hier = Hierarchy("2d" if h.dim == 2 else "3d", points, built, Frame(np.asarray(h.origin), h.scale),
+                         meta.get("params", {}), meta.get("meta", {}))
+    out = DecodedStream(hier, dict(ps.sections), ps.complete, todo, h.n_levels, h, ps.header_bytes,
+                        tuple(ps.layer_bytes), dict(ps.section_bytes), ps.problem)
+    if not ps.complete and not partial:
+        raise StreamTruncatedError(f"{ps.problem}; {len(ps.layers)} of {h.n_levels} layers complete "
+                                   "(decode with partial=True / --partial to keep them)", partial=out)
+    return out
+
+
+def decode(data, *, levels: int | None = None) -> Hierarchy:
+    """Decode an ``.hdm`` stream to a :class:`~hdmesh.Hierarchy` (see :func:`decode_stream`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.codec import encode, decode
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> g = decode(encode(h), levels=1)   # the base level only
+    >>> g.levels[0].node_ids.tolist(), g.points.tolist()
+    ([0, 1, 2, 3], [[0, 0], [0, 4], [4, 0], [4, 4]])
+    """
+    return decode_stream(data, levels=levels).hierarchy
+
+
+def read_info(data) -> dict:
+    """Header, layers and sections of a stream, without decoding positions.
+
+    Returns a JSON-able dict: ``version``, ``kind``, ``levels`` (one row per
+    level, finest first: ``level``, ``nodes``, ``new_nodes``, ``layer_bytes``,
+    ``bits_per_new_node``, ``cumulative_bits_per_node``), ``header_bytes``,
+    ``sections`` (tag -> bytes), ``total_bytes``, ``complete``.
+    """
+    data = bytes(data)
+    ps = parse_stream(data)
+    h = ps.header
+    numbers = h.meta.get("level_numbers", [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)])
+    rows, cum = [], ps.header_bytes
+    for i in range(h.n_levels):
+        have = i < len(ps.layer_bytes)
+        lb = ps.layer_bytes[i] if have else None
+        new = h.new_counts[i]
+        if have:
+            cum += lb
+        rows.append({
+            "layer": i, "level": int(numbers[i]), "nodes": int(h.counts[i]), "new_nodes": int(new),
+            "layer_bytes": lb, "complete": have,
+            "bits_per_new_node": round(8 * lb / new, 4) if have and new else None,
+            "cumulative_bits_per_node": round(8 * cum / h.counts[i], 4) if have else None,
+        })
+    from hdmesh.codec.format import VERSION
+
+    return {
+        "format": "hdm", "version": f"{VERSION[0]}.{VERSION[1]}",
+        "kind": "2d" if h.dim == 2 else "3d", "rebuild": h.rebuild,
+        "n_levels": h.n_levels, "nodes": int(h.counts[-1]),
+        "boundary_flags": "stored" if h.flags & FLAG_BOUNDARY_STORED else "derived from loops",
+        "frame": {"origin": list(h.origin), "scale": h.scale},
+        "bbox": {"min": list(h.bbox_min), "max": list(h.bbox_max)},
+        "header_bytes": ps.header_bytes,
+        "layers": rows[::-1],  # finest first, as hierarchies list levels
+        "sections": {tag.decode("ascii"): n for tag, n in ps.section_bytes.items()},
+        "total_bytes": len(data), "stated_bytes": h.stream_length,
+        "bits_per_node": round(8 * len(data) / h.counts[-1], 4),
+        "complete": ps.complete, "problem": ps.problem,
+    }

@@ -1,0 +1,241 @@
+"""Hierarchy -> ``.hdm`` bytes (see ``docs/stream.md``).
+
+The encoder first puts the hierarchy in *canonical form* (:func:`canonical_hierarchy`):
+global node ids ordered by the coarsest level a node belongs to (base nodes
+first), then lexicographically by position (x, then y, then z); loops rotated to
+start at their smallest id and sorted by it.  The decoder rebuilds exactly this
+form, so ``decode(encode(h)) == canonical_hierarchy(h)`` and, because a decoded
+hierarchy is canonical, ``encode(decode(s)) == s``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hdmesh.codec import predict
+from hdmesh.codec.format import (FLAG_BOUNDARY_STORED, MAX_KEY_BITS, NODES_PER_BYTE, StreamHeader,
+                                 write_stream, MAX_COORD_SPAN, MAX_NODES)
+from hdmesh.codec.rangecoder import BitModel, RangeEncoder, UIntModel
+from hdmesh.codec.registry import default_rebuild_name, get_rebuilder
+from hdmesh.errors import InputError
+from hdmesh.mesh import Hierarchy, Level, canonical_simplices
+
+__all__ = ["encode", "canonical_hierarchy"]
+
+# is_boundary bit contexts
+CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP = 0, 1, 3, 5
+N_BIT_CTX = 6
+
+
+def _lexorder(points: np.ndarray) -> np.ndarray:
+    return np.lexsort(tuple(points[:, a] for a in range(points.shape[1] - 1, -1, -1)))
+
+
+def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
+    """``h`` with canonical node ids and loops (what :func:`hdmesh.decode` returns).
+
+    Node ids: nodes of the base level first, then those first present in each
+    finer level, each group in lexicographic order of position.  Simplices and
+    ``is_boundary`` are relabelled, loops rotated to start at their smallest id
+    and sorted by it.  Levels, info, params and meta are unchanged.
+    """
+    if not isinstance(h, Hierarchy):
+        raise InputError(f"encode needs an hdmesh.Hierarchy, got {type(h).__name__}")
+    n = len(h.points)
+    if h.n_levels < 1:
+        raise InputError("hierarchy has no levels")
+    if not np.array_equal(h.levels[0].node_ids, np.arange(n)):
+        raise InputError("hierarchy: level 0 must hold every node (node_ids 0..N-1)")
+    depth = np.zeros(n, dtype=np.int64)
+    for k, lv in enumerate(h.levels):
+        ids = lv.node_ids
+        if len(ids) == 0:
+            raise InputError(f"hierarchy: level {lv.level} has no nodes")
+        if np.any(np.diff(ids) <= 0) or ids[0] < 0 or ids[-1] >= n:
+            raise InputError(f"hierarchy: level {lv.level} node_ids must be sorted, distinct, in 0..N-1")
+        if k and not np.all(depth[ids] == k - 1):
+            raise InputError(f"hierarchy: level {lv.level} nodes are not a subset of level "
+                             f"{h.levels[k - 1].level}'s")
+        depth[ids] = k
+    order = np.lexsort(tuple(h.points[:, a] for a in range(h.dim - 1, -1, -1)) + (-depth,))
+    newid = np.empty(n, dtype=np.int64)
+    newid[order] = np.arange(n)
+    levels = []
+    for lv in h.levels:
+        ids = newid[lv.node_ids]
+        srt = np.argsort(ids)
+        loops = []
+        for lp in lv.loops:
+            lp = newid[np.asarray(lp, dtype=np.int64)]
+            if len(lp):
+                lp = np.roll(lp, -int(np.argmin(lp)))
+            loops.append(lp)
+        loops.sort(key=lambda a: int(a[0]) if len(a) else -1)
+        simp = canonical_simplices(newid[lv.simplices]) if len(lv.simplices) else lv.simplices
+        levels.append(Level(lv.level, ids[srt], simp, lv.is_boundary[srt], tuple(loops), lv.info))
+    return Hierarchy(h.kind, h.points[order], levels, h.frame, h.params, h.meta)
+
+
+def _loops_boundary(lv: Level) -> np.ndarray:
+    if not lv.loops:
+        return np.zeros(lv.n_nodes, dtype=bool)
+    return np.isin(lv.node_ids, np.concatenate(lv.loops))
+
+
+def _check_loops(lv: Level, n_nodes: int):
+    for lp in lv.loops:
+        if len(lp) < 3:
+            raise InputError(f"hierarchy: level {lv.level} has a loop of {len(lp)} nodes (3 or more needed)")
+        if len(np.unique(lp)) != len(lp) or lp.min() < 0 or lp.max() >= n_nodes:
+            raise InputError(f"hierarchy: level {lv.level} has a loop that repeats a node or leaves the level")
+
+
+def encode(h: Hierarchy, *, extra_sections=(), rebuild: str | None = None, verify: bool = False) -> bytes:
+    """Encode a hierarchy as a progressive node-only stream.
+
+    Parameters
+    ----------
+    h : Hierarchy
+        A 2D or 3D hierarchy (level 0 holding every node, each coarser level a
+        subset of the finer one).
+    extra_sections : sequence of (bytes, bytes)
+        Extension sections ``(tag, payload)``, 4-byte ASCII tags (``b"MOTN"``:
+        the video engineer's node motion); decoders skip tags they do not know.
+    rebuild : str, optional
+        Name of the mesh rebuild method (default ``"cdt2d"`` / ``"alpha3d"``,
+        the builders' own ``level_simplices``); see :mod:`hdmesh.codec.registry`.
+    verify : bool
+        Rebuild every level with that method and check it gives the level's
+        simplices before writing (costs a full decode).
+
+    Returns
+    -------
+    bytes
+        The stream; ``decode(encode(h))`` is :func:`canonical_hierarchy` ``(h)``.
+    """
+    c = canonical_hierarchy(h)
+    dim = c.dim
+    n = len(c.points)
+    if n > MAX_NODES:
+        raise InputError(f"hierarchy has {n} nodes, more than the format's {MAX_NODES}")
+    rebuild = rebuild or default_rebuild_name(c.kind)
+    bmin = c.points.min(axis=0)
+    span = c.points.max(axis=0) - bmin
+    bits = predict.box_bits(span)
+    if np.any(span >= MAX_COORD_SPAN) or bits * dim > MAX_KEY_BITS:
+        raise InputError(f"hierarchy: coordinates span {span.tolist()}, wider than the stream's "
+                         f"{min(26, MAX_KEY_BITS // dim)} bits per axis")
+    if c.kind == "3d" and any(lv.loops for lv in c.levels):
+        raise InputError("hierarchy: a 3D hierarchy has no loops")
+    for lv in c.levels:
+        _check_loops(lv, n)
+    stored = c.kind == "3d" or any(not np.array_equal(lv.is_boundary, _loops_boundary(lv)) for lv in c.levels)
+    q = c.points - bmin
+    cf = c.levels[::-1]  # coarsest first
+    layers = []
+    for i, lv in enumerate(cf):
+        enc = RangeEncoder()
+        if i == 0:
+            ctx_bits = _encode_base(enc, q, lv, bits)
+        else:
+            ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, stored)
+        if stored:
+            enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
+        payload = enc.finish()
+        n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
+        need = -(-n_new // NODES_PER_BYTE)
+        layers.append(payload + b"\x00" * max(0, need - len(payload)))
+    header = StreamHeader(
+        dim=dim, flags=FLAG_BOUNDARY_STORED if stored else 0, level_offset=int(c.levels[0].level),
+        counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
+        scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
+        bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
+        meta={"params": c.params, "meta": c.meta,
+              "levels_info": [lv.info for lv in cf], "level_numbers": [int(lv.level) for lv in cf]})
+    for k, lv in enumerate(c.levels):
+        if lv.level != c.levels[0].level + k:
+            raise InputError("hierarchy: level numbers must be consecutive, finest first")
+    try:
+        data = write_stream(header, layers, list(extra_sections))
+    except ValueError as exc:
+        raise InputError(f"extra_sections: {exc}") from None
+    if verify:
+        _verify(c, rebuild)
+    return data
+
+
+def _verify(c: Hierarchy, rebuild: str) -> None:
+    func = get_rebuilder(rebuild)
+    for lv in c.levels:
+        got = canonical_simplices(np.asarray(func(c.points, lv.node_ids, lv.loops, lv.info)))
+        if not np.array_equal(got, canonical_simplices(lv.simplices)):
+            raise InputError(f"verify: rebuilding level {lv.level} with {rebuild!r} does not give its simplices "
+                             "(the stream would not decode to this hierarchy)")
+
+
+def _misc_model():
+    return UIntModel(4)  # 0: number of loops, 1: loop lengths
+
+
+def _encode_base(enc, q, lv: Level, bits: int) -> np.ndarray:
+    ids = lv.node_ids
+    misc = _misc_model()
+    if q.shape[1] == 2:
+        enc.encode_uints(misc, [0], [len(lv.loops)])
+        enc.encode_uints(misc, np.ones(len(lv.loops), dtype=np.int64), [len(lp) for lp in lv.loops])
+        for lp in lv.loops:
+            predict.encode_chain(enc, q[lp])
+    interior = ids[~np.isin(ids, np.concatenate(lv.loops))] if lv.loops else ids
+    predict.encode_point_set(enc, q[interior], bits)
+    return np.full(len(ids), CTX_BASE, dtype=np.int64)
+
+
+def _encode_enhancement(enc, q, coarse: Level, fine: Level, stored: bool) -> np.ndarray:
+    nc = coarse.n_nodes  # canonical: coarse ids are 0..nc-1, new ids nc..nf-1
+    nf = fine.n_nodes
+    ctx_bits = np.empty(nf, dtype=np.int64)
+    cflag = coarse.is_boundary.astype(np.int64)
+    ctx_bits[:nc] = CTX_OLD + cflag
+    in_loop = np.zeros(nf, dtype=bool)
+    if q.shape[1] == 2:
+        fine_by_min = {int(lp[0]): lp for lp in fine.loops}
+        counts, inserted = [], []
+        for cl in coarse.loops:
+            fl = fine_by_min.pop(int(cl[0]), None)
+            if fl is None:
+                raise InputError(f"hierarchy: a loop of level {coarse.level} has no counterpart in level "
+                                 f"{fine.level} (the stream needs loops that persist towards finer levels)")
+            where = np.full(nf, -1, dtype=np.int64)
+            where[fl] = np.arange(len(fl))
+            pos = where[cl]
+            if np.any(pos < 0) or np.any(np.diff(pos) <= 0):
+                raise InputError(f"hierarchy: a loop of level {coarse.level} is not a sub-sequence of its "
+                                 f"loop in level {fine.level}")
+            extra = np.setdiff1d(fl, cl)
+            if len(extra) and extra.min() < nc:
+                raise InputError(f"hierarchy: level {fine.level} adds to a loop a node that level "
+                                 f"{coarse.level} has off the loop")
+            counts.append(np.diff(np.append(pos, len(fl))) - 1)
+            inserted.append(np.delete(fl, pos))
+        counts = np.concatenate(counts) if counts else np.zeros(0, dtype=np.int64)
+        inserted = np.concatenate(inserted) if inserted else np.zeros(0, dtype=np.int64)
+        predict.encode_loop_refinement(enc, [q[cl] for cl in coarse.loops], counts, q[inserted])
+        new_loops = sorted(fine_by_min.values(), key=lambda a: int(a[0]))
+        for lp in new_loops:
+            if lp.min() < nc:
+                raise InputError(f"hierarchy: level {fine.level} has a new loop through nodes of level {coarse.level}")
+        misc = _misc_model()
+        enc.encode_uints(misc, [0], [len(new_loops)])
+        enc.encode_uints(misc, np.ones(len(new_loops), dtype=np.int64), [len(lp) for lp in new_loops])
+        for lp in new_loops:
+            predict.encode_chain(enc, q[lp])
+        if fine.loops:
+            in_loop[np.concatenate(fine.loops)] = True
+        ctx_bits[inserted] = CTX_LOOP
+        for lp in new_loops:
+            ctx_bits[lp] = CTX_LOOP
+    new = np.arange(nc, nf)
+    interior = new[~in_loop[nc:]]
+    order, parent = predict.encode_children(enc, q[:nc], q[interior])
+    ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
+    return ctx_bits

@@ -1,0 +1,339 @@
+"""The ``.hdm`` container: magic, version, header, layers, sections, trailer.
+
+The layout is specified in ``docs/stream.md``; this module reads and writes it
+and nothing else (what a layer's coded bytes mean is :mod:`hdmesh.codec.encoder`
+and :mod:`hdmesh.codec.decoder`).  All integers are little-endian.
+
+``MAGIC`` (8) | major u8 | minor u8 | header_len u32 | header | header_crc u32 |
+layer * n_levels (``len u32 | payload | crc u32``, coarsest first) |
+section * (``tag 4 | len u32 | payload | crc u32``) | ``b"HEND"`` | stream_crc u32
+
+Every byte is covered by a CRC-32 (zlib's), and the header states the total
+stream length, so truncation (fewer bytes than stated), trailing garbage (more)
+and damage (a CRC mismatch at the stated length) are told apart.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import zlib
+from dataclasses import dataclass, field
+
+from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
+
+__all__ = ["MAGIC", "VERSION", "StreamHeader", "ParsedStream", "write_stream", "parse_stream",
+           "FLAG_BOUNDARY_STORED", "NODES_PER_BYTE", "MAX_NODES", "END_TAG", "dumps_json"]
+
+MAGIC = b"\x89HDM\r\n\x1a\n"
+VERSION = (1, 0)
+END_TAG = b"HEND"
+#: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
+FLAG_BOUNDARY_STORED = 1
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED
+#: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
+NODES_PER_BYTE = 64
+MAX_NODES = 2**32 - 1
+MAX_LEVELS = 4096
+MAX_COORD_SPAN = 2**26  # the 2D kernel's range; 3D is bounded by MAX_KEY_BITS (20 bits an axis)
+MAX_KEY_BITS = 62  # dim * bits per axis of the Morton keys
+MAX_META_BYTES = 64 * 2**20
+
+_PRE = struct.Struct("<BBI")  # major, minor, header_len
+_FIXED = struct.Struct("<BBHIQ")  # dim, flags, n_levels, level_offset, stream_length
+_U32 = struct.Struct("<I")
+
+
+def dumps_json(doc) -> bytes:
+    """Canonical JSON bytes (sorted keys, no spaces) of a JSON-able document."""
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), default=_json_default).encode("utf-8")
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.bool_):
+        return bool(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+@dataclass(frozen=True)
+class StreamHeader:
+    """Everything the header says (see docs/stream.md, "Header")."""
+
+    dim: int
+    flags: int
+    level_offset: int  # ``level`` number of the finest level (levels are numbered finest = offset)
+    counts: tuple  # nodes per level, coarsest first; counts[-1] = all nodes
+    origin: tuple
+    scale: float
+    bbox_min: tuple
+    bbox_max: tuple
+    rebuild: str
+    meta: dict = field(default_factory=dict)  # {"params", "meta", "levels_info" (coarsest first)}
+    stream_length: int = 0
+
+    @property
+    def n_levels(self) -> int:
+        return len(self.counts)
+
+    @property
+    def new_counts(self) -> list:
+        """Nodes first appearing in each layer, coarsest (base) first."""
+        return [self.counts[0]] + [self.counts[i] - self.counts[i - 1] for i in range(1, len(self.counts))]
+
+    def pack(self) -> bytes:
+        d = self.dim
+        meta = zlib.compress(dumps_json(self.meta), 9)
+        name = self.rebuild.encode("ascii")
+        return b"".join([
+            _FIXED.pack(d, self.flags, len(self.counts), self.level_offset, self.stream_length),
+            struct.pack(f"<{d}dd", *self.origin, self.scale),
+            struct.pack(f"<{d}q{d}q", *self.bbox_min, *self.bbox_max),
+            struct.pack(f"<{len(self.counts)}Q", *self.counts),
+            struct.pack("<B", len(name)), name,
+            _U32.pack(len(meta)), meta,
+        ])
+
+    @classmethod
+    def unpack(cls, buf: bytes) -> "StreamHeader":
+        r = _Reader(buf, "header")
+        dim, flags, n_levels, level_offset, stream_length = r.struct(_FIXED)
+        if dim not in (2, 3):
+            raise StreamCorruptError(f"header: dimension must be 2 or 3, got {dim}")
+        if flags & ~KNOWN_FLAGS:
+            raise StreamError(f"header: unknown flag bits 0x{flags & ~KNOWN_FLAGS:02x} (stream made by a newer hdmesh?)")
+        if not 1 <= n_levels <= MAX_LEVELS:
+            raise StreamCorruptError(f"header: number of levels must be in 1..{MAX_LEVELS}, got {n_levels}")
+        vals = r.struct(struct.Struct(f"<{dim}dd"))
+        origin, scale = tuple(vals[:dim]), vals[dim]
+        if not all(math.isfinite(v) for v in vals) or not scale > 0:
+            raise StreamCorruptError("header: frame origin/scale must be finite with scale > 0")
+        box = r.struct(struct.Struct(f"<{dim}q{dim}q"))
+        bmin, bmax = tuple(box[:dim]), tuple(box[dim:])
+        for a, b in zip(bmin, bmax):
+            if not (0 <= b - a < MAX_COORD_SPAN) or abs(a) >= 2**62:
+                raise StreamCorruptError(f"header: coordinate box [{a}, {b}] is empty or wider than 2**26")
+        if max(1, max(b - a for a, b in zip(bmin, bmax)).bit_length()) * dim > MAX_KEY_BITS:
+            raise StreamCorruptError(f"header: coordinate box too wide for {dim}D Morton keys "
+                                     f"(at most {MAX_KEY_BITS // dim} bits per axis)")
+        counts = r.struct(struct.Struct(f"<{n_levels}Q"))
+        if counts[0] < 1 or any(counts[i] < counts[i - 1] for i in range(1, n_levels)):
+            raise StreamCorruptError(f"header: level node counts must be >= 1 and grow towards the finest, got {list(counts)}")
+        if counts[-1] > MAX_NODES:
+            raise StreamError(f"header: claims {counts[-1]} nodes (more than {MAX_NODES})")
+        (nlen,) = r.struct(struct.Struct("<B"))
+        try:
+            rebuild = r.take(nlen).decode("ascii")
+        except UnicodeDecodeError:
+            raise StreamCorruptError("header: rebuild method name is not ASCII") from None
+        (mlen,) = r.struct(_U32)
+        raw = r.take(mlen)
+        r.end()
+        try:
+            d = zlib.decompressobj()
+            text = d.decompress(raw, MAX_META_BYTES)
+            if d.unconsumed_tail or not d.eof:
+                raise StreamCorruptError("header: metadata is not a complete zlib stream (or larger than 64 MiB)")
+            meta = json.loads(text.decode("utf-8"))
+        except (zlib.error, UnicodeDecodeError, ValueError) as exc:
+            if isinstance(exc, StreamError):
+                raise
+            raise StreamCorruptError(f"header: metadata unreadable ({exc})") from None
+        if not isinstance(meta, dict):
+            raise StreamCorruptError("header: metadata must be a JSON object")
+        return cls(dim, flags, level_offset, tuple(counts), origin, scale, bmin, bmax, rebuild, meta, stream_length)
+
+
+class _Reader:
+    def __init__(self, buf, what):
+        self.buf, self.pos, self.what = buf, 0, what
+
+    def take(self, n):
+        if self.pos + n > len(self.buf):
+            raise StreamCorruptError(f"{self.what}: field runs past its end")
+        out = bytes(self.buf[self.pos:self.pos + n])
+        self.pos += n
+        return out
+
+    def struct(self, s):
+        return s.unpack(self.take(s.size))
+
+    def end(self):
+        if self.pos != len(self.buf):
+            raise StreamCorruptError(f"{self.what}: {len(self.buf) - self.pos} unexplained bytes at its end")
+
+
+@dataclass
+class ParsedStream:
+    """The container read from bytes: header, complete layer payloads, sections."""
+
+    header: StreamHeader
+    layers: list  # payload bytes of the complete, CRC-checked layers, coarsest first
+    layer_bytes: list  # bytes each complete layer takes in the stream (length + payload + CRC)
+    sections: dict
+    section_bytes: dict
+    header_bytes: int
+    complete: bool
+    problem: str = ""  # why the stream is incomplete
+
+
+def _crc(*parts) -> int:
+    c = 0
+    for p in parts:
+        c = zlib.crc32(p, c)
+    return c & 0xFFFFFFFF
+
+
+def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
+    """Assemble a stream; ``header.stream_length`` is filled in here."""
+    if len(layers) != header.n_levels:
+        raise ValueError("one layer per level is needed")
+    body = []
+    for payload in layers:
+        ln = _U32.pack(len(payload))
+        body.append(ln + payload + _U32.pack(_crc(ln, payload)))
+    seen = set()
+    for tag, payload in sections:
+        _check_tag(tag)
+        if tag in seen:
+            raise ValueError(f"section {tag!r} given twice")
+        seen.add(tag)
+        ln = _U32.pack(len(payload))
+        body.append(tag + ln + payload + _U32.pack(_crc(tag, ln, payload)))
+    body = b"".join(body)
+    # the header's length field is fixed-size, so its own size does not depend on the value
+    probe = header.pack()
+    total = len(MAGIC) + _PRE.size + len(probe) + 4 + len(body) + 8
+    hp = StreamHeader(**{**header.__dict__, "stream_length": total}).pack()
+    pre = _PRE.pack(VERSION[0], VERSION[1], len(hp))
+    head = MAGIC + pre + hp + _U32.pack(_crc(pre, hp))
+    out = head + body
+    out += END_TAG + _U32.pack(_crc(out, END_TAG))
+    assert len(out) == total
+    return out
+
+
+def _check_tag(tag):
+    if not isinstance(tag, bytes) or len(tag) != 4 or not all(0x20 < b < 0x7F for b in tag):
+        raise ValueError(f"section tag must be 4 printable ASCII bytes, got {tag!r}")
+    if tag == END_TAG:
+        raise ValueError(f"section tag {END_TAG!r} is reserved")
+
+
+def parse_stream(data) -> ParsedStream:
+    """Read the container; raise :class:`StreamError` on anything but a clean truncation.
+
+    A stream cut short returns ``complete=False`` with the complete layers it
+    holds (``problem`` says where it ends); the caller decides whether that is
+    an error.
+    """
+    data = bytes(data)
+    n = len(data)
+    if n < len(MAGIC):
+        if MAGIC.startswith(data):
+            raise StreamTruncatedError(f"stream truncated: {n} bytes, shorter than the magic", partial=None)
+        raise StreamError("not an hdmesh stream (bad magic bytes)")
+    if data[:len(MAGIC)] != MAGIC:
+        raise StreamError("not an hdmesh stream (bad magic bytes)")
+    pos = len(MAGIC)
+    if n < pos + _PRE.size:
+        raise StreamTruncatedError(f"stream truncated in its header ({n} bytes)", partial=None)
+    major, minor, hlen = _PRE.unpack_from(data, pos)
+    if major != VERSION[0]:
+        raise StreamError(f"unsupported stream format version {major}.{minor} (this hdmesh reads {VERSION[0]}.x)")
+    if n < pos + _PRE.size + hlen + 4:
+        raise StreamTruncatedError(f"stream truncated in its header ({n} bytes, header needs "
+                                   f"{pos + _PRE.size + hlen + 4})", partial=None)
+    pre = data[pos:pos + _PRE.size]
+    hp = data[pos + _PRE.size:pos + _PRE.size + hlen]
+    pos += _PRE.size + hlen
+    (hcrc,) = _U32.unpack_from(data, pos)
+    pos += 4
+    if hcrc != _crc(pre, hp):
+        raise StreamCorruptError("header CRC-32 mismatch: the stream is damaged")
+    header = StreamHeader.unpack(hp)
+    header_bytes = pos
+    total = header.stream_length
+    if total < pos + 8 * header.n_levels + 8:
+        raise StreamCorruptError(f"header: stream length {total} is too short for {header.n_levels} layers")
+    # every new node needs 1/NODES_PER_BYTE byte of layer payload: refuse impossible counts before allocating
+    need = sum(-(-c // NODES_PER_BYTE) for c in header.new_counts)
+    if need > total - pos:
+        raise StreamError(f"header claims {header.counts[-1]} nodes, more than a {total}-byte stream can hold")
+    if n > total:
+        raise StreamError(f"trailing garbage: {n - total} bytes after the end of the stream")
+    truncated = n < total
+    layers, layer_bytes = [], []
+    problem = ""
+    for k, cnt in enumerate(header.new_counts):
+        if pos + 4 > n:
+            problem = f"stream truncated in layer {k} (of {header.n_levels})"
+            break
+        (ln,) = _U32.unpack_from(data, pos)
+        if pos + 8 + ln > total:
+            raise StreamCorruptError(f"layer {k}: length {ln} runs past the stated end of the stream")
+        if pos + 8 + ln > n:
+            problem = f"stream truncated in layer {k} (of {header.n_levels})"
+            break
+        payload = data[pos + 4:pos + 4 + ln]
+        (crc,) = _U32.unpack_from(data, pos + 4 + ln)
+        if crc != _crc(data[pos:pos + 4], payload):
+            raise StreamCorruptError(f"layer {k}: CRC-32 mismatch: the stream is damaged")
+        if ln < -(-cnt // NODES_PER_BYTE):
+            raise StreamCorruptError(f"layer {k}: {ln} bytes cannot hold {cnt} nodes")
+        layers.append(payload)
+        layer_bytes.append(ln + 8)
+        pos += 8 + ln
+    sections, section_bytes = {}, {}
+    if len(layers) == header.n_levels:
+        while True:
+            if pos + 4 > n:
+                problem = "stream truncated after its layers (in the sections or trailer)"
+                break
+            tag = data[pos:pos + 4]
+            if tag == END_TAG:
+                if pos + 8 > n:
+                    problem = "stream truncated in its trailer"
+                    break
+                if pos + 8 != total:
+                    raise StreamCorruptError("trailer found before the stated end of the stream")
+                (crc,) = _U32.unpack_from(data, pos + 4)
+                if crc != _crc(data[:pos + 4]):
+                    raise StreamCorruptError("whole-stream CRC-32 mismatch: the stream is damaged")
+                pos += 8
+                break
+            if pos + 8 > n:
+                problem = "stream truncated in a section"
+                break
+            (ln,) = _U32.unpack_from(data, pos + 4)
+            if pos + 12 + ln > total:
+                raise StreamCorruptError(f"section {tag!r}: length {ln} runs past the stated end of the stream")
+            if pos + 12 + ln > n:
+                problem = f"stream truncated in section {tag!r}"
+                break
+            payload = data[pos + 8:pos + 8 + ln]
+            (crc,) = _U32.unpack_from(data, pos + 8 + ln)
+            if crc != _crc(data[pos:pos + 8], payload):
+                raise StreamCorruptError(f"section {tag!r}: CRC-32 mismatch: the stream is damaged")
+            try:
+                _check_tag(tag)
+            except ValueError:
+                raise StreamCorruptError(f"section tag {tag!r} is not 4 printable ASCII bytes") from None
+            if tag in sections:
+                raise StreamCorruptError(f"section {tag!r} appears twice")
+            sections[tag] = payload
+            section_bytes[tag] = ln + 12
+            pos += 12 + ln
+    if truncated and not problem:
+        problem = "stream truncated"
+    if not truncated and problem:
+        raise StreamCorruptError(f"stream structure inconsistent with its stated length ({problem})")
+    return ParsedStream(header, layers, layer_bytes, sections, section_bytes, header_bytes, not truncated, problem)

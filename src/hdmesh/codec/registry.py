@@ -1,0 +1,57 @@
+"""Mesh rebuilders by name: how a decoder turns a level's nodes back into simplices.
+
+The stream stores no simplices; the header names the rebuild method, and the
+decoder calls the SAME function the hierarchy builder used:
+
+* ``"cdt2d"``: :func:`hdmesh.hierarchy2d.level_simplices` ``(points, node_ids, loops)``,
+  the constrained Delaunay triangulation of the level's nodes with its loops;
+* ``"alpha3d"``: :func:`hdmesh.tetra3d.level_simplices` ``(points, node_ids, info)``,
+  canonical Delaunay plus the alpha filter that ``level.info`` describes.
+
+Both are imported on first use.  :func:`register_rebuilder` adds others (the
+codec tests use it for kernel-only reference rebuilders).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from hdmesh.errors import StreamError
+
+__all__ = ["register_rebuilder", "get_rebuilder", "default_rebuild_name"]
+
+# name -> (module, function, which level data the function takes besides points, node_ids)
+_BUILTIN = {
+    "cdt2d": ("hdmesh.hierarchy2d", "level_simplices", "loops"),
+    "alpha3d": ("hdmesh.tetra3d", "level_simplices", "info"),
+}
+_DEFAULT = {"2d": "cdt2d", "3d": "alpha3d"}
+_REGISTERED: dict = {}
+
+
+def default_rebuild_name(kind: str) -> str:
+    return _DEFAULT[kind]
+
+
+def register_rebuilder(name: str, func) -> None:
+    """Register ``func(points, node_ids, loops, info) -> simplices`` under ``name``."""
+    if not name.isascii() or not 0 < len(name) < 64:
+        raise ValueError("a rebuilder name is 1..63 ASCII characters")
+    _REGISTERED[name] = func
+
+
+def get_rebuilder(name: str):
+    """The callable ``(points, node_ids, loops, info) -> simplices`` for ``name``."""
+    if name in _REGISTERED:
+        return _REGISTERED[name]
+    if name not in _BUILTIN:
+        raise StreamError(f"unknown mesh rebuild method {name!r} in the stream header")
+    modname, funcname, takes = _BUILTIN[name]
+    try:
+        func = getattr(importlib.import_module(modname), funcname)
+    except (ImportError, AttributeError):
+        raise StreamError(f"rebuilding {name!r} meshes needs {modname}.{funcname}, which this "
+                          "installation lacks") from None
+    if takes == "loops":
+        return lambda points, node_ids, loops, info: func(points, node_ids, loops)
+    return lambda points, node_ids, loops, info: func(points, node_ids, info)

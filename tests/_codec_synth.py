@@ -1,0 +1,139 @@
+"""Small synthetic hierarchies for the codec tests, built with the kernel only.
+
+They follow the index contract (hdmesh.mesh) and the builders' rules (levels
+made by removing independent sets of nodes, every level's simplices the
+canonical (constrained) Delaunay of its nodes), but use simple removal choices,
+so the codec is tested independently of the real builders' heuristics.
+The reference rebuilders are registered as "test-cdt2d" and "test-alpha3d".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hdmesh import constrained_delaunay2d, delaunay3d
+from hdmesh.codec import register_rebuilder
+from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
+
+
+def cdt_rebuild(points, node_ids, loops, info):
+    ids = np.asarray(node_ids, dtype=np.int64)
+    seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops])
+    local = np.searchsorted(ids, seg)
+    tri = constrained_delaunay2d(np.asarray(points)[ids], local)
+    return canonical_simplices(ids[np.asarray(tri)])
+
+
+def _circumradius2(p):
+    a = p[:, 0].astype(float)
+    m = np.stack([p[:, 1] - a, p[:, 2] - a, p[:, 3] - a], axis=1).astype(float)
+    rhs = 0.5 * np.sum(m * m, axis=2)
+    out = np.full(len(p), np.inf)
+    ok = np.abs(np.linalg.det(m)) > 0.5  # integer points: |det| >= 1 unless flat
+    c = np.linalg.solve(m[ok], rhs[ok][..., None])[..., 0]
+    out[ok] = np.sum(c * c, axis=1)
+    return out
+
+
+def alpha_rebuild(points, node_ids, loops, info):
+    ids = np.asarray(node_ids, dtype=np.int64)
+    pts = np.asarray(points)[ids]
+    tets = np.asarray(delaunay3d(pts))
+    keep = _circumradius2(pts[tets]) <= float(info["alpha"]) ** 2
+    return canonical_simplices(ids[tets[keep]])
+
+
+register_rebuilder("test-cdt2d", cdt_rebuild)
+register_rebuilder("test-alpha3d", alpha_rebuild)
+
+
+def _edges(simplices):
+    s = np.asarray(simplices)
+    k = s.shape[1]
+    e = np.concatenate([s[:, [i, j]] for i in range(k) for j in range(i + 1, k)])
+    return np.unique(np.sort(e, axis=1), axis=0)
+
+
+def _independent(rng, candidates, edges, fraction):
+    nb = {}
+    for a, b in edges:
+        nb.setdefault(int(a), []).append(int(b))
+        nb.setdefault(int(b), []).append(int(a))
+    blocked, chosen = set(), []
+    for v in rng.permutation(candidates):
+        v = int(v)
+        if v in blocked or rng.random() > fraction:
+            continue
+        chosen.append(v)
+        blocked.add(v)
+        blocked.update(nb.get(v, ()))
+    return np.array(sorted(chosen), dtype=np.int64)
+
+
+def synthetic_2d(seed=0, size=64, n_interior=120, n_levels=4, holes=False, shuffle=True) -> Hierarchy:
+    """A square object (one loop; a second square hole loop with ``holes``) and random interior nodes."""
+    rng = np.random.default_rng(seed)
+    s = size
+    border = [(x, 0) for x in range(0, s, 4)] + [(s, y) for y in range(0, s, 4)] + \
+             [(x, s) for x in range(s, 0, -4)] + [(0, y) for y in range(s, 0, -4)]
+    loops_xy = [border]
+    if holes:
+        a, b = s // 3, 2 * s // 3
+        loops_xy.append([(a, a), (a, b), (b, b), (b, a)])  # clockwise: a hole
+    pts = [p for lp in loops_xy for p in lp]
+    taken = set(pts)
+    while len(pts) < sum(map(len, loops_xy)) + n_interior:
+        p = (int(rng.integers(1, s)), int(rng.integers(1, s)))
+        if holes and s // 3 <= p[0] <= 2 * s // 3 and s // 3 <= p[1] <= 2 * s // 3:
+            continue
+        if p not in taken:
+            taken.add(p)
+            pts.append(p)
+    pts = np.array(pts, dtype=np.int64)
+    perm = rng.permutation(len(pts)) if shuffle else np.arange(len(pts))
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(len(perm))
+    pts = pts[perm]
+    loops, start = [], 0
+    for lp in loops_xy:
+        loops.append(inv[np.arange(start, start + len(lp))])
+        start += len(lp)
+    corners = set(int(inv[i]) for i in range(len(border)) if border[i][0] in (0, s) and border[i][1] in (0, s))
+    protected = corners | (set(int(v) for v in loops[1]) if holes else set())
+    ids = np.arange(len(pts))
+    levels = []
+    for k in range(n_levels):
+        simp = cdt_rebuild(pts, ids, loops, {})
+        on_loop = np.isin(ids, np.concatenate(loops))
+        info = {"removed": int(len(pts) - len(ids)), "note": f"synthetic level {k}"}
+        levels.append(Level(k, ids, simp, on_loop, tuple(loops), info))
+        if k == n_levels - 1:
+            break
+        cand = np.array([v for v in ids if int(v) not in protected], dtype=np.int64)
+        gone = _independent(rng, cand, _edges(simp), 0.6)
+        ids = np.setdiff1d(ids, gone)
+        loops = [lp[~np.isin(lp, gone)] for lp in loops]
+    return Hierarchy("2d", pts, levels, Frame.identity(2), {"seed": seed, "size": size}, {"input": "synthetic"})
+
+
+def synthetic_3d(seed=0, n=150, size=40, n_levels=3) -> Hierarchy:
+    """Random points in a cube, independent-set levels, a fixed alpha per level."""
+    rng = np.random.default_rng(seed)
+    pts = np.unique(rng.integers(0, size, size=(n, 3)), axis=0)
+    pts = pts[rng.permutation(len(pts))]
+    ids = np.arange(len(pts))
+    levels = []
+    for k in range(n_levels):
+        alpha = size * (0.35 + 0.15 * k)
+        simp = alpha_rebuild(pts, ids, (), {"alpha": alpha})
+        faces = np.sort(np.concatenate([simp[:, [1, 2, 3]], simp[:, [0, 2, 3]], simp[:, [0, 1, 3]],
+                                        simp[:, [0, 1, 2]]]), axis=1)
+        uf, cnt = np.unique(faces, axis=0, return_counts=True)
+        bnd = np.isin(ids, uf[cnt == 1])
+        levels.append(Level(k, ids, simp, bnd, (), {"alpha": alpha, "components": 1}))
+        if k == n_levels - 1:
+            break
+        full = np.asarray(delaunay3d(pts[ids]))
+        gone = ids[_independent(rng, np.arange(len(ids)), _edges(full), 0.7)]
+        ids = np.setdiff1d(ids, gone)
+    return Hierarchy("3d", pts, levels, Frame(np.array([0.5, -1.0, 2.0]), 0.125), {"seed": seed}, {})
