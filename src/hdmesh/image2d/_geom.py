@@ -1,0 +1,286 @@
+"""Compiled geometric loops shared by node selection and the hierarchy (numba).
+
+Exact decisions (is a node inside a closed triangle, a loop's area sign) use
+int64 arithmetic on pixel coordinates: |coordinate| < 2^20 keeps every
+product below 2^42, so nothing overflows.  Only the chord distances of
+section 2.2 are floats: they choose *candidates*, never validity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["chord_removable", "chord_distances", "PointGrid", "triangle_is_empty", "select_spaced",
+           "raster_inside", "greedy_independent"]
+
+
+@njit(cache=True)
+def _seg_dist(px, py, ax, ay, bx, by):
+    dx = bx - ax
+    dy = by - ay
+    l2 = dx * dx + dy * dy
+    if l2 == 0.0:
+        return np.sqrt((px - ax) ** 2 + (py - ay) ** 2)
+    t = ((px - ax) * dx + (py - ay) * dy) / l2
+    if t < 0.0:
+        t = 0.0
+    elif t > 1.0:
+        t = 1.0
+    qx = ax + t * dx - px
+    qy = ay + t * dy - py
+    return np.sqrt(qx * qx + qy * qy)
+
+
+@njit(cache=True)
+def chord_removable(xy, dmax, max_len):
+    """Section 2.2 on one closed loop ``xy`` (n, 2): which nodes become removable.
+
+    Node 0 is the initial node.  A chord runs from the initial node ``i`` to
+    the chord node ``j`` (first ``i + 2``); if every node strictly between is
+    at distance ``< dmax`` from the chord (segment distance), ``j`` advances;
+    otherwise the in-between node of largest distance (the first one on a
+    tie) is retained, the nodes between it and ``i`` become removable, and it
+    is the next initial node.  The loop closes at node ``n`` = node 0.
+    ``max_len`` (> 0) additionally retains ``j - 1`` when the chord would be
+    longer than it (used for the initial node selection only; ``inf`` off).
+    """
+    n = xy.shape[0]
+    rem = np.zeros(n, dtype=np.bool_)
+    if n < 4:
+        return rem
+    ml2 = max_len * max_len
+    i = 0
+    j = 2
+    while j <= n:
+        ax = float(xy[i, 0]); ay = float(xy[i, 1])
+        jj = j % n
+        bx = float(xy[jj, 0]); by = float(xy[jj, 1])
+        if (bx - ax) ** 2 + (by - ay) ** 2 > ml2:
+            for k in range(i + 1, j - 1):
+                rem[k] = True
+            i = j - 1
+            j = i + 2
+            continue
+        best = -1.0
+        m = -1
+        for k in range(i + 1, j):
+            d = _seg_dist(float(xy[k, 0]), float(xy[k, 1]), ax, ay, bx, by)
+            if d > best:
+                best = d
+                m = k
+        if best >= dmax:
+            for k in range(i + 1, m):
+                rem[k] = True
+            i = m
+            j = m + 2
+        else:
+            j += 1
+    for k in range(i + 1, n):
+        rem[k] = True
+    return rem
+
+
+@njit(cache=True)
+def chord_distances(xy):
+    """Distance of every loop node to the chord between its two loop neighbours (float64 (n,))."""
+    n = xy.shape[0]
+    out = np.zeros(n, dtype=np.float64)
+    for k in range(n):
+        a = (k - 1) % n
+        b = (k + 1) % n
+        out[k] = _seg_dist(float(xy[k, 0]), float(xy[k, 1]), float(xy[a, 0]), float(xy[a, 1]),
+                           float(xy[b, 0]), float(xy[b, 1]))
+    return out
+
+
+class PointGrid:
+    """A uniform bucket grid over integer points for small-window queries."""
+
+    def __init__(self, points, cell: int):
+        pts = np.ascontiguousarray(points, dtype=np.int64)
+        self.points = pts
+        self.cell = max(1, int(cell))
+        if len(pts):
+            self.x0, self.y0 = int(pts[:, 0].min()), int(pts[:, 1].min())
+            self.nx = int((pts[:, 0].max() - self.x0) // self.cell) + 1
+            self.ny = int((pts[:, 1].max() - self.y0) // self.cell) + 1
+        else:
+            self.x0 = self.y0 = 0
+            self.nx = self.ny = 1
+        cx = (pts[:, 0] - self.x0) // self.cell
+        cy = (pts[:, 1] - self.y0) // self.cell
+        cid = cy * self.nx + cx
+        self.order = np.argsort(cid, kind="stable").astype(np.int64)
+        self.start = np.searchsorted(cid[self.order], np.arange(self.nx * self.ny + 1)).astype(np.int64)
+
+    def args(self):
+        return (self.points, self.order, self.start, self.x0, self.y0, self.nx, self.ny, self.cell)
+
+
+@njit(cache=True)
+def _orient(ax, ay, bx, by, cx, cy):
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@njit(cache=True)
+def triangle_is_empty(u, v, w, alive, points, order, start, x0, y0, nx, ny, cell):
+    """True when no alive point other than u, v, w lies in the *closed* triangle u-v-w.
+
+    A degenerate (collinear) triangle is the segment hull of its corners.
+    """
+    ux, uy = points[u, 0], points[u, 1]
+    vx, vy = points[v, 0], points[v, 1]
+    wx, wy = points[w, 0], points[w, 1]
+    s = _orient(ux, uy, vx, vy, wx, wy)
+    lox = min(ux, vx, wx); hix = max(ux, vx, wx)
+    loy = min(uy, vy, wy); hiy = max(uy, vy, wy)
+    c0x = max((lox - x0) // cell, 0); c1x = min((hix - x0) // cell, nx - 1)
+    c0y = max((loy - y0) // cell, 0); c1y = min((hiy - y0) // cell, ny - 1)
+    for cy in range(c0y, c1y + 1):
+        for cx in range(c0x, c1x + 1):
+            c = cy * nx + cx
+            for t in range(start[c], start[c + 1]):
+                p = order[t]
+                if p == u or p == v or p == w or not alive[p]:
+                    continue
+                px = points[p, 0]; py = points[p, 1]
+                if px < lox or px > hix or py < loy or py > hiy:
+                    continue
+                if s == 0:
+                    if _orient(ux, uy, wx, wy, px, py) == 0 and _orient(ux, uy, vx, vy, px, py) == 0:
+                        return False
+                    continue
+                o1 = _orient(ux, uy, vx, vy, px, py)
+                o2 = _orient(vx, vy, wx, wy, px, py)
+                o3 = _orient(wx, wy, ux, uy, px, py)
+                if s > 0:
+                    if o1 >= 0 and o2 >= 0 and o3 >= 0:
+                        return False
+                else:
+                    if o1 <= 0 and o2 <= 0 and o3 <= 0:
+                        return False
+    return True
+
+
+@njit(cache=True)
+def select_spaced(cand, fixed, spacing, max_count, width, height):
+    """Greedy spaced selection: walk ``cand`` (m, 2) in order, keep a point when no kept or
+    ``fixed`` point is closer than ``spacing``; stop after ``max_count``.  Returns kept rows."""
+    cell = max(spacing, 1.0)
+    nx = int(width / cell) + 2
+    ny = int(height / cell) + 2
+    head = -np.ones(nx * ny, dtype=np.int64)
+    nfix = fixed.shape[0]
+    total = nfix + cand.shape[0]
+    nxt = -np.ones(total, dtype=np.int64)
+    px = np.empty(total, dtype=np.float64)
+    py = np.empty(total, dtype=np.float64)
+    s2 = spacing * spacing
+    cnt = 0
+    for i in range(nfix):
+        x = float(fixed[i, 0]); y = float(fixed[i, 1])
+        c = int(y / cell) * nx + int(x / cell)
+        px[cnt] = x; py[cnt] = y
+        nxt[cnt] = head[c]; head[c] = cnt
+        cnt += 1
+    kept = np.empty(cand.shape[0], dtype=np.int64)
+    nk = 0
+    for i in range(cand.shape[0]):
+        if nk >= max_count:
+            break
+        x = float(cand[i, 0]); y = float(cand[i, 1])
+        gx = int(x / cell); gy = int(y / cell)
+        ok = True
+        for yy in range(max(gy - 1, 0), min(gy + 2, ny)):
+            if not ok:
+                break
+            for xx in range(max(gx - 1, 0), min(gx + 2, nx)):
+                q = head[yy * nx + xx]
+                while q >= 0:
+                    if (px[q] - x) ** 2 + (py[q] - y) ** 2 < s2:
+                        ok = False
+                        break
+                    q = nxt[q]
+                if not ok:
+                    break
+        if ok:
+            c = gy * nx + gx
+            px[cnt] = x; py[cnt] = y
+            nxt[cnt] = head[c]; head[c] = cnt
+            cnt += 1
+            kept[nk] = i
+            nk += 1
+    return kept[:nk]
+
+
+@njit(cache=True)
+def raster_inside(seg, height, width):
+    """Pixels strictly inside the polygon set ``seg`` (k, 4) ``x1 y1 x2 y2`` (even-odd rule)
+    and pixels exactly on it: returns ``(inside, on)`` bool (height, width).
+
+    Exact for integer vertices: a crossing abscissa ``x1 + (y - y1) dx / dy``
+    is a rational with denominator <= 2^20, so it is an integer exactly when
+    its float value is within 1e-7 of one, and otherwise at least 1e-6 away.
+    """
+    inside = np.zeros((height, width), dtype=np.bool_)
+    on = np.zeros((height, width), dtype=np.bool_)
+    counts = np.zeros(height + 1, dtype=np.int64)
+    for k in range(seg.shape[0]):
+        x1, y1, x2, y2 = seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3]
+        if 0 <= y1 < height and 0 <= x1 < width:
+            on[y1, x1] = True
+        if y1 == y2:
+            if 0 <= y1 < height:
+                for x in range(max(min(x1, x2), 0), min(max(x1, x2), width - 1) + 1):
+                    on[y1, x] = True
+            continue
+        lo = min(y1, y2); hi = max(y1, y2)
+        for y in range(max(lo, 0), min(hi, height - 1) + 1):
+            cx = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+            r = np.floor(cx + 0.5)
+            if abs(cx - r) < 1e-7 and 0 <= r < width:
+                on[y, int(r)] = True
+            if y < hi:  # half-open rule for the crossing count
+                counts[y + 1] += 1
+    for y in range(height):
+        counts[y + 1] += counts[y]
+    xs = np.empty(counts[height], dtype=np.float64)
+    fill = counts[:height].copy()
+    for k in range(seg.shape[0]):
+        x1, y1, x2, y2 = seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3]
+        if y1 == y2:
+            continue
+        lo = min(y1, y2); hi = max(y1, y2)
+        for y in range(max(lo, 0), min(hi, height)):
+            xs[fill[y]] = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+            fill[y] += 1
+    for y in range(height):
+        row = np.sort(xs[counts[y]:counts[y + 1]])
+        for p in range(0, row.shape[0] - 1, 2):
+            a = int(np.ceil(row[p] - 1e-7)); b = int(np.floor(row[p + 1] + 1e-7))
+            for x in range(max(a, 0), min(b, width - 1) + 1):
+                inside[y, x] = True
+    for y in range(height):
+        for x in range(width):
+            if on[y, x]:
+                inside[y, x] = False
+    return inside, on
+
+
+@njit(cache=True)
+def greedy_independent(order, indptr, indices, marked):
+    """Section 2.3's greedy pass: walk ``order``; take a node that is not marked, mark its
+    neighbours (CSR ``indptr``/``indices``).  ``marked`` is updated in place; returns taken ids."""
+    out = np.empty(order.shape[0], dtype=np.int64)
+    k = 0
+    for t in range(order.shape[0]):
+        v = order[t]
+        if marked[v]:
+            continue
+        out[k] = v
+        k += 1
+        marked[v] = True
+        for q in range(indptr[v], indptr[v + 1]):
+            marked[indices[q]] = True
+    return out[:k]

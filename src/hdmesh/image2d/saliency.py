@@ -1,0 +1,145 @@
+"""Image saliency: gradient, the SUSAN corner response, the node cost of eq. (1).
+
+SUSAN (Smith and Brady, "SUSAN - a new approach to low level image
+processing", IJCV 23(1), 1997).  For every pixel (the *nucleus* m0) and every
+pixel m of the 37-pixel circular mask around it (rows of 3, 5, 7, 7, 7, 5, 3
+pixels, nucleus included)::
+
+    c(m) = exp(-((I(m) - I(m0)) / t) ** 6)      t: brightness threshold
+    n(m0) = sum of c over the mask               (the USAN area, 1 <= n <= 37)
+    R(m0) = g - n(m0)  where n(m0) < g, else 0   g: geometric threshold
+
+Smith and Brady use ``g = 3/4 n_max`` for edges and ``g = n_max / 2`` for
+corners, with ``n_max = 37`` the mask size.  The paper's Gamma is "the response
+of a corner detector", so the default is the corner threshold,
+``geometric=0.5`` (g = 18.5).  Their extra corner tests (USAN centroid far from
+the nucleus, contiguity) are not applied: Gamma is used as a saliency value,
+and :func:`susan_corners` suppresses non-maxima.  Pixels outside the image
+are the nearest border pixel (edge replication), so the frame border is not
+a corner.  Intensities are on the 0..255 scale of :func:`hdmesh.image2d.to_luma`
+and ``t`` defaults to 20, the value of Smith's reference implementation.
+
+A constant image gives ``n = 37`` everywhere, so ``R = 0`` (never NaN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hdmesh.errors import OptionError
+
+__all__ = ["SUSAN_OFFSETS", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
+
+
+def _susan_offsets() -> np.ndarray:
+    rows = []
+    for dy, half in ((-3, 1), (-2, 2), (-1, 3), (0, 3), (1, 3), (2, 2), (3, 1)):
+        for dx in range(-half, half + 1):
+            rows.append((dy, dx))
+    return np.array(rows, dtype=np.int64)
+
+
+#: (37, 2) offsets (dy, dx) of the SUSAN circular mask, nucleus included.
+SUSAN_OFFSETS = _susan_offsets()
+N_MAX = len(SUSAN_OFFSETS)  # 37
+
+
+def gradient(image) -> tuple[np.ndarray, np.ndarray]:
+    """``(Ix, Iy)``: derivatives of ``image / 255`` along x (columns) and y (rows).
+
+    Central differences inside, one-sided at the border (:func:`numpy.gradient`);
+    intensities are scaled to [0, 1] so ``Ix**2 + Iy**2`` is at most 2.
+
+    >>> ix, iy = gradient(np.array([[0., 255., 255.], [0., 255., 255.]]))
+    >>> ix
+    array([[1. , 0.5, 0. ],
+           [1. , 0.5, 0. ]])
+    """
+    a = np.asarray(image, dtype=np.float64) / 255.0
+    gy, gx = np.gradient(a)
+    return gx, gy
+
+
+def susan_usan(image, *, t: float = 20.0) -> np.ndarray:
+    """USAN area ``n(m0)`` of every pixel, float64 (H, W), values in [1, 37]."""
+    if not t > 0:
+        raise OptionError(f"SUSAN brightness threshold t must be > 0, got {t}")
+    a = np.asarray(image, dtype=np.float64)
+    h, w = a.shape
+    pad = np.pad(a, 3, mode="edge")
+    n = np.zeros((h, w), dtype=np.float64)
+    integral = bool(np.all(a == np.round(a))) and a.min() >= 0 and a.max() <= 65535
+    if integral:
+        # exact same values as the formula, looked up: differences are integers
+        span = int(a.max() - a.min()) if a.size else 0
+        lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
+        ai = a.astype(np.int64)
+        padi = pad.astype(np.int64)
+        for dy, dx in SUSAN_OFFSETS:
+            d = padi[3 + dy:3 + dy + h, 3 + dx:3 + dx + w] - ai
+            n += lut[d + span]
+    else:
+        for dy, dx in SUSAN_OFFSETS:
+            d = (pad[3 + dy:3 + dy + h, 3 + dx:3 + dx + w] - a) / t
+            n += np.exp(-(d ** 6))
+    return n
+
+
+def susan_response(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
+    """SUSAN response ``R = max(g - n, 0)`` with ``g = geometric * 37``, float64 (H, W).
+
+    >>> img = np.zeros((9, 9)); img[4:, 4:] = 200.0   # a bright quadrant, corner at (4, 4)
+    >>> r = susan_response(img)
+    >>> float(r[4, 4])    # USAN of the corner pixel: the 13 mask pixels in the quadrant
+    5.5
+    >>> float(r.max()) == float(r[4, 4]), float(r[0, 0])
+    (True, 0.0)
+    """
+    if not 0 < geometric <= 1:
+        raise OptionError(f"SUSAN geometric threshold fraction must be in (0, 1], got {geometric}")
+    g = geometric * N_MAX
+    n = susan_usan(image, t=t)
+    return np.where(n < g, g - n, 0.0)
+
+
+def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:
+    """Non-maximum suppression of a SUSAN response: (k, 2) int64 ``(x, y)`` corners.
+
+    A pixel is a corner when ``R > 0`` and ``R`` is the maximum of its
+    ``(2 d + 1)^2`` window (``d = min_distance``); on a plateau of equal maxima
+    the first pixel in raster order wins.  Rows are ordered by decreasing
+    response, ties by raster index ``y * W + x``.
+    """
+    from scipy import ndimage
+
+    r = np.asarray(response, dtype=np.float64)
+    size = 2 * int(min_distance) + 1
+    mx = ndimage.maximum_filter(r, size=size, mode="constant", cval=0.0)
+    cand = (r > 0) & (r == mx)
+    ys, xs = np.nonzero(cand)
+    if len(ys) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    # plateau: keep the first in raster order inside each window
+    w = r.shape[1]
+    raster = ys.astype(np.int64) * w + xs
+    big = r.size + 1
+    first = np.full(r.shape, big, dtype=np.int64)
+    first[ys, xs] = raster
+    mn = ndimage.minimum_filter(first, size=size, mode="constant", cval=big)
+    keep = mn[ys, xs] == raster
+    ys, xs, raster = ys[keep], xs[keep], raster[keep]
+    order = np.lexsort((raster, -r[ys, xs]))
+    return np.column_stack([xs[order], ys[order]]).astype(np.int64)
+
+
+def node_cost(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
+    """The saliency ``C = Ix^2 + Iy^2 + Gamma`` of eq. (1) at every pixel, float64 (H, W).
+
+    ``Ix, Iy`` from :func:`gradient` (intensities in [0, 1]) and
+    ``Gamma = R / g`` the SUSAN corner response normalised to [0, 1]: the
+    paper adds the two terms without saying their scales, so both are put on
+    a unit scale here.
+    """
+    gx, gy = gradient(image)
+    g = geometric * N_MAX
+    return gx * gx + gy * gy + susan_response(image, t=t, geometric=geometric) / g
