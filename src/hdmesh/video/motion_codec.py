@@ -230,7 +230,10 @@ class MotionStream:
 
     @property
     def positions(self):
-        return self.qpositions.astype(np.float64) / QUARTER
+        """Positions in pixels (T, N, 2) float64; NaN for nodes of levels not decoded."""
+        p = self.qpositions.astype(np.float64) / QUARTER
+        p[self.qpositions < 0] = np.nan
+        return p
 
 
 def encode_motion(track_or_positions, hierarchy=None, *, first_frame: int = 0):

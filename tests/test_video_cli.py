@@ -1,0 +1,162 @@
+"""``hdmesh track``: outputs, determinism, and every bad input of the issue (error, exit 2, nothing written)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from hdmesh.cli import main
+from hdmesh.errors import InputError, InvalidShapeError, OptionError, ReadError
+from hdmesh.video import read_frames, read_masks, track
+from tests._video_util import affine_frames, rotation_affines, textured
+
+
+def _write_seq(folder, frames, masks=None):
+    os.makedirs(folder, exist_ok=True)
+    for t, f in enumerate(frames):
+        Image.fromarray(np.clip(np.rint(f), 0, 255).astype(np.uint8)).save(os.path.join(folder, f"{t:05d}.png"))
+    if masks is not None:
+        os.makedirs(os.path.join(folder, "masks"), exist_ok=True)
+        for t, m in enumerate(masks):
+            Image.fromarray((m * 255).astype(np.uint8)).save(os.path.join(folder, "masks", f"{t:05d}.png"))
+
+
+@pytest.fixture(scope="module")
+def seq_dir(tmp_path_factory):
+    w, h = 128, 96
+    frames = affine_frames(textured(w, h, seed=4), rotation_affines(4, w, h))
+    yy, xx = np.mgrid[0:h, 0:w]
+    masks = np.stack([((xx - 64 - 1.2 * t) ** 2 / 40.0**2 + (yy - 48 + 0.7 * t) ** 2 / 30.0**2) < 1 for t in range(4)])
+    d = tmp_path_factory.mktemp("seq")
+    _write_seq(str(d), frames, masks)
+    return str(d)
+
+
+def _listing(folder):
+    out = {}
+    for root, _, files in os.walk(folder):
+        for f in files:
+            p = os.path.join(root, f)
+            with open(p, "rb") as fh:
+                out[os.path.relpath(p, folder)] = fh.read()
+    return out
+
+
+def test_track_cli_outputs_and_determinism(seq_dir, tmp_path, capsys):
+    pytest.importorskip("hdmesh.hierarchy2d")
+    outs = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        rc = main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(out), "--nodes", "80",
+                   "--levels", "3"])
+        assert rc == 0
+        outs.append(_listing(str(out)))
+    assert outs[0] == outs[1]  # byte-identical
+    files = outs[0]
+    for f in ("summary.json", "hierarchy.npz", "level_0.vtu", "track.gif", "psnr_frames.png", "psnr_bits.png",
+              "meshes/frame_0003_level_2.vtu"):
+        assert f in files, f
+    assert "track.hdm" in files or "motion.motn" in files
+    doc = json.loads(files["summary.json"])
+    assert [r["frame"] for r in doc["frames"]] == [1, 2, 3]
+    row = doc["frames"][0]
+    for key in ("psnr", "psnr_zero_motion", "psnr_global_affine", "bits", "fold_overs"):
+        assert key in row
+    assert set(row["psnr"]) == set(row["bits"]) == {"0", "1", "2"}
+    assert all(r["psnr"]["0"] > r["psnr_zero_motion"] for r in doc["frames"])
+    capsys.readouterr()
+    assert main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(tmp_path / "j"),
+                 "--nodes", "80", "--levels", "2", "--json", "--no-gif"]) == 0
+    assert json.loads(capsys.readouterr().out)["totals"]["fold_overs"] >= 0
+
+
+def _bad(tmp_path, capsys, argv, pattern):
+    out = tmp_path / "out"
+    rc = main(["track", *argv, "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
+    assert pattern in err, err
+    assert not out.exists()
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".out")]  # no temporary left behind
+
+
+def test_bad_frames_of_different_sizes(tmp_path, capsys):
+    d = tmp_path / "seq"
+    d.mkdir()
+    Image.fromarray(np.zeros((40, 50), np.uint8)).save(d / "0.png")
+    Image.fromarray(np.zeros((40, 52), np.uint8)).save(d / "1.png")
+    _bad(tmp_path, capsys, [str(d)], "different sizes")
+    with pytest.raises(InvalidShapeError):
+        read_frames([np.zeros((20, 20)), np.zeros((20, 22))])
+
+
+def test_bad_single_frame(tmp_path, capsys):
+    d = tmp_path / "seq"
+    d.mkdir()
+    Image.fromarray(np.zeros((40, 50), np.uint8)).save(d / "0.png")
+    _bad(tmp_path, capsys, [str(d)], "at least 2 frames")
+    _bad(tmp_path, capsys, [str(d / "0.png")], "not a sequence")
+    yuv = tmp_path / "one.yuv"
+    yuv.write_bytes(bytes(16 * 8 * 3 // 2))
+    _bad(tmp_path, capsys, [str(yuv), "--size", "16x8"], "at least 2 frames")
+
+
+def test_bad_mask_of_wrong_size(tmp_path, capsys, seq_dir):
+    m = tmp_path / "m.png"
+    Image.fromarray(np.full((10, 10), 255, np.uint8)).save(m)
+    _bad(tmp_path, capsys, [seq_dir, "--mask", str(m)], "mask is 10x10, the frames are 128x96")
+    md = tmp_path / "masks"
+    md.mkdir()
+    Image.fromarray(np.full((10, 10), 255, np.uint8)).save(md / "0.png")
+    _bad(tmp_path, capsys, [seq_dir, "--masks", str(md)], "1 masks")
+    with pytest.raises(InvalidShapeError):
+        read_masks(mask=np.ones((5, 5)), shape=(6, 6), n_frames=2)
+    with pytest.raises(InputError, match="empty"):
+        read_masks(mask=np.zeros((6, 6)), shape=(6, 6), n_frames=2)
+
+
+def test_bad_unreadable_or_empty_video(tmp_path, capsys):
+    junk = tmp_path / "junk.mp4"
+    junk.write_bytes(b"this is not a video at all" * 20)
+    _bad(tmp_path, capsys, [str(junk)], "not a readable video")
+    empty = tmp_path / "empty.264"
+    empty.write_bytes(b"")
+    _bad(tmp_path, capsys, [str(empty)], "empty file")
+    _bad(tmp_path, capsys, [str(tmp_path / "missing.mp4")], "no such file")
+    folder = tmp_path / "nothing"
+    folder.mkdir()
+    _bad(tmp_path, capsys, [str(folder)], "holds no images")
+
+
+def test_bad_yuv_size(tmp_path, capsys):
+    yuv = tmp_path / "v.yuv"
+    yuv.write_bytes(bytes(3 * 16 * 8 * 3 // 2 + 7))
+    _bad(tmp_path, capsys, [str(yuv), "--size", "16x8"], "not a whole number of 16x8 I420 frames")
+    _bad(tmp_path, capsys, [str(yuv)], "needs its frame size")
+    _bad(tmp_path, capsys, [str(yuv), "--size", "16by8"], "size must be WxH")
+
+
+def test_bad_options():
+    frames = np.zeros((3, 16, 16))
+    with pytest.raises(OptionError):
+        track(frames, estimator="magic")
+    with pytest.raises(OptionError):
+        read_frames(frames, start=-1)
+    with pytest.raises(InputError, match="start 5"):
+        read_frames(frames, start=5)
+    with pytest.raises(ReadError):
+        read_frames("/nonexistent/video.mp4")
+
+
+@pytest.mark.shared_data
+def test_read_yuv_and_h264_agree(shared_data):
+    d = shared_data / "2d" / "akiyo_cif"
+    a, info = read_frames(str(d / "akiyo_cif.264"), frames=2, start=1)
+    b, _ = read_frames(str(d / "akiyo_cif_f000-009_352x288_i420.yuv"), size="352x288", frames=2, start=1)
+    assert a.shape == (2, 288, 352) and info["first_frame"] == 1
+    assert np.array_equal(a, b)  # the .yuv was decoded from the .264: the same luma
