@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import hdmesh
+from hdmesh import predicates
 from hdmesh.delaunay import constrained_delaunay2d, delaunay2d, delaunay3d, unique_points
 from hdmesh.errors import (
     CoordinateRangeError,
@@ -69,7 +69,7 @@ def test_duplicate_pairs_reported_and_unique_points():
 
 
 def test_range_limit_both_sides():
-    lim = 2**hdmesh.predicates.MAX_EXTENT_BITS
+    lim = 2**predicates.MAX_EXTENT_BITS
     ok = np.array([[0, 0], [lim - 1, 0], [0, lim - 1], [lim - 1, lim - 1], [lim // 3, lim // 7]])
     assert len(delaunay2d(ok + 2**50)) == 4
     bad = ok.copy()
