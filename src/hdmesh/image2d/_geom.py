@@ -43,7 +43,8 @@ def chord_removable(xy, dmax, max_len):
     tie) is retained, the nodes between it and ``i`` become removable, and it
     is the next initial node.  The loop closes at node ``n`` = node 0.
     ``max_len`` (> 0) additionally retains ``j - 1`` when the chord would be
-    longer than it (used for the initial node selection only; ``inf`` off).
+    longer than it (used for the initial node selection only; ``inf`` off);
+    the loop edges left are then at most ``max_length + 2 dmax`` long.
     """
     n = xy.shape[0]
     rem = np.zeros(n, dtype=np.bool_)

@@ -83,9 +83,13 @@ def to_luma(image, *, what: str = "image") -> np.ndarray:
         luma = _scale_values(a, what)
     else:
         raise InputError(f"{what}: expected shape (H, W) or (H, W, 2|3|4), got {a.shape}")
+    return np.ascontiguousarray(luma, dtype=np.float64)
+
+
+def _at_least_2x2(luma, what):
     if luma.shape[0] < 2 or luma.shape[1] < 2:
         raise InputError(f"{what}: must be at least 2x2 pixels, got {luma.shape[1]}x{luma.shape[0]}")
-    return np.ascontiguousarray(luma, dtype=np.float64)
+    return luma
 
 
 def _open_pil(path, what):
@@ -164,7 +168,7 @@ def read_image(src, *, size=None, frame: int | None = None) -> np.ndarray:
     if not isinstance(src, (str, os.PathLike)):
         if size is not None or frame is not None:
             raise InputError("size/frame apply to raw .yuv files only, not to arrays")
-        return to_luma(src)
+        return _at_least_2x2(to_luma(src), "image")
     path = os.fspath(src)
     is_yuv = path.lower().endswith(".yuv") or size is not None
     if is_yuv:
@@ -174,7 +178,7 @@ def read_image(src, *, size=None, frame: int | None = None) -> np.ndarray:
         return to_luma(read_yuv_frame(path, w, h, 0 if frame is None else int(frame)), what=path)
     if frame not in (None, 0):
         raise InputError(f"--frame applies to raw .yuv input only (image {path})")
-    return to_luma(_pil_to_array(_open_pil(path, "image")), what=f"image {path}")
+    return _at_least_2x2(to_luma(_pil_to_array(_open_pil(path, "image")), what=f"image {path}"), f"image {path}")
 
 
 def read_mask(src, shape=None) -> np.ndarray:
