@@ -91,3 +91,22 @@ def test_each_node_is_coded_once_per_frame():
     h = kernel_hierarchy(96, 80, step=12, levels=4)
     counts = [len(ids) for ids in new_nodes_per_level(h)]
     assert sum(counts) == len(h.points)
+
+
+def test_motion_section_through_the_hdm_stream():
+    """The .hdm decoder may number nodes otherwise: MOTN is ordered by frame-0 position, so it decodes."""
+    codec = pytest.importorskip("hdmesh.codec")
+    if not hasattr(codec, "decode_stream"):
+        pytest.skip("hdmesh.codec.decode_stream not available")
+    from hdmesh.video.motion_codec import TAG
+
+    h = kernel_hierarchy(120, 96, step=12, levels=3, seed=5)
+    q = _random_motion(h, 4, 6)
+    payload, _ = encode_motion(q, h)
+    data = codec.encode(h, extra_sections=[(TAG, payload)])
+    ds = codec.decode_stream(data)
+    h2 = ds.hierarchy
+    ms = decode_motion(ds.sections[TAG], h2)
+    where = {tuple(p): i for i, p in enumerate(h.points.tolist())}
+    perm = np.array([where[tuple(p)] for p in h2.points.tolist()])
+    assert np.array_equal(ms.qpositions, q[:, perm])

@@ -134,7 +134,7 @@ class Track:
         return out
 
 
-def _design(image, mask, *, nodes, levels, mesh_options, extra_cost=None):
+def _design(image, mask, *, nodes, levels, mesh_options):
     try:
         from hdmesh.hierarchy2d import mesh2d
     except ImportError as exc:
@@ -145,8 +145,6 @@ def _design(image, mask, *, nodes, levels, mesh_options, extra_cost=None):
         kw["nodes"] = int(nodes)
     if levels is not None:
         kw["levels"] = int(levels)
-    if extra_cost is not None:
-        kw["extra_cost"] = extra_cost
     img = np.clip(np.rint(image), 0, 255).astype(np.uint8)
     return mesh2d(img, mask=mask, **kw)
 
@@ -226,6 +224,7 @@ def motion_activity(hierarchy, seq, *, estimator="lk") -> np.ndarray:
 
 def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0, size=None, levels=None,
           nodes=None, hierarchy=None, temporal_saliency: bool = False, saliency_frames: int = 5,
+          saliency_weight: float = 1.0,
           estimator: str = "lk", reference: str = "previous", code: bool = True, mesh_options=None,
           progress=None) -> Track:
     """Design a 2D hierarchy on the first frame and track it through the sequence.
@@ -250,7 +249,8 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
         Use this hierarchy (designed on the first frame) instead of designing one.
     temporal_saliency : bool
         Add the nodes' motion activity over the first ``saliency_frames`` frames
-        to the saliency C_n when designing (see docs/video.md).
+        to the saliency C_n when designing (:mod:`hdmesh.video.saliency`), with
+        ``saliency_weight`` (1: activity and spatial saliency weigh alike).
     estimator : {"lk", "ilk", "tvl1", "block"}
         Motion estimator (:mod:`hdmesh.video.motion`); "lk" is the measured choice.
     reference : {"previous", "first"}
@@ -285,9 +285,11 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     if hierarchy is None:
         h = _design(seq[0], mask0, nodes=nodes, levels=levels, mesh_options=mesh_options)
         if temporal_saliency:
+            from hdmesh.video.saliency import rebuild_with_cost
+
             activity = motion_activity(h, seq[: int(saliency_frames)], estimator=estimator)
-            h = _design(seq[0], mask0, nodes=nodes, levels=levels, mesh_options=mesh_options,
-                        extra_cost=_activity_cost(h, activity, seq[0]))
+            h, _ = rebuild_with_cost(h, np.clip(np.rint(seq[0]), 0, 255).astype(np.uint8), activity,
+                                     weight=saliency_weight)
     else:
         h = hierarchy
         _check_hierarchy(h, seq.shape[1:])
@@ -313,14 +315,10 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     params = {"estimator": estimator, "reference": reference, "precision": "1/4 pixel",
               "temporal_saliency": bool(temporal_saliency), "nodes": nodes, "levels": levels,
               "saliency_frames": int(saliency_frames) if temporal_saliency else None,
+              "saliency_weight": float(saliency_weight) if temporal_saliency else None,
               "psnr_region": "masks" if per is not None else "mesh"}
     return Track(h, q, np.arange(len(seq), dtype=np.int64) + int(start), psnr, zero, glob, folds, corrected,
                  bits, payload, activity, params, info, timing)
-
-
-def _activity_cost(h, activity, image):
-    """Per-pixel cost image adding the motion activity at each node's pixel (see docs/video.md)."""
-    raise NotImplementedError
 
 
 def _measure(h, seq, q, per, mask0, *, reference):

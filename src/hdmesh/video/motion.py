@@ -143,6 +143,8 @@ def _lk_level(I, Ix, Iy, J, px, py, gx, gy, radius, iterations, min_eig):
 
 @njit(cache=True)
 def _lk_points(imgs_i, gxs, gys, imgs_j, pts, init, radius, iterations, min_eig, out, ok):
+    # single-threaded on purpose: the tracker calls this once per level with few nodes, where thread
+    # start-up costs more than it saves (measured: 200 nodes went from ~140 to ~25 frames/s with prange)
     nlev = len(imgs_i)
     for p in range(pts.shape[0]):
         scale = 2.0 ** (nlev - 1)
@@ -170,7 +172,7 @@ def _lk_points(imgs_i, gxs, gys, imgs_j, pts, init, radius, iterations, min_eig,
 
 
 def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: int = 10,
-                 min_eig: float = 0.05):
+                 min_eig: float = 0.05, levels: int | None = None):
     """Pyramidal Lucas-Kanade displacement of ``points`` from ``prev`` to ``cur``.
 
     Parameters
@@ -186,6 +188,9 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     min_eig : float
         Smallest eigenvalue of the window's structure tensor per pixel (luma
         units squared) below which the finest level's estimate is untrusted.
+    levels : int, optional
+        Use only the finest ``levels`` pyramid levels (all by default): with
+        a good initial guess the coarse levels are not needed.
 
     Returns
     -------
@@ -204,6 +209,8 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     pi = prev if isinstance(prev, Pyramid) else Pyramid(prev)
     pj = cur if isinstance(cur, Pyramid) else Pyramid(cur, levels=pi.levels)
     nlev = min(pi.levels, pj.levels)
+    if levels is not None:
+        nlev = max(1, min(nlev, int(levels)))
     pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
     guess = np.zeros_like(pts) if init is None else np.ascontiguousarray(init, dtype=np.float64).reshape(-1, 2)
     out = np.zeros_like(pts)
@@ -310,14 +317,18 @@ def block_match(prev, cur, points, init=None, *, block: int = 15, search: int = 
     return out, np.ones(len(pts), dtype=bool)
 
 
-def estimate(prev, cur, points, init=None, *, method: str = "lk"):
-    """Dispatch to one of :data:`ESTIMATORS` (``"lk"``, ``"ilk"``, ``"tvl1"``, ``"block"``)."""
+def estimate(prev, cur, points, init=None, *, method: str = "lk", refine: bool = False):
+    """Dispatch to one of :data:`ESTIMATORS` (``"lk"``, ``"ilk"``, ``"tvl1"``, ``"block"``).
+
+    ``refine``: ``init`` is a good prediction (from a coarser mesh), so LK
+    uses only the two finest pyramid levels and block matching a +/- 3 pixel search.
+    """
     if method == "lk":
-        return lucas_kanade(prev, cur, points, init)
+        return lucas_kanade(prev, cur, points, init, levels=2 if refine else None)
     if method in ("ilk", "tvl1"):
         return dense_flow_at(prev, cur, points, init, method=method)
     if method == "block":
-        return block_match(prev, cur, points, init)
+        return block_match(prev, cur, points, init, search=3 if refine else 8)
     from hdmesh.errors import OptionError
 
     raise OptionError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {method!r}")

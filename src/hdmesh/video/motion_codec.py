@@ -2,7 +2,9 @@
 
 Every node's displacement from frame t-1 to frame t is coded once per frame,
 at the coarsest level the node belongs to (the base codes its nodes, each
-finer level the nodes it adds), in quarter pixels -- the exact integers the
+finer level the nodes it adds), nodes in the lexicographic (x, y) order of
+their frame-0 positions (not by node id: a stream decoder may number nodes
+otherwise), in quarter pixels -- the exact integers the
 tracker used (:mod:`hdmesh.video.tracking`), so decoded meshes equal the
 encoder's.  Per frame and level a 2-bit *mode* picks the predictor:
 
@@ -33,7 +35,7 @@ import struct
 import numpy as np
 
 from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
-from hdmesh.video.tracking import QUARTER, new_nodes_per_level, predict_from_coarser
+from hdmesh.video.tracking import QUARTER, new_nodes_per_level, point_rank, predict_from_coarser
 
 __all__ = ["FORMAT_VERSION", "TAG", "encode_motion", "decode_motion", "write_decoded_frames", "write_frame_vtu",
            "MotionStream"]
@@ -209,13 +211,13 @@ def _get_mode(dec, models):
     return 2 if dec.bit(models.mode, 1) else 1
 
 
-def _predictions(hierarchy, k, ids, qprev, disp, dprev):
+def _predictions(hierarchy, k, ids, qprev, disp, dprev, rank):
     """The candidate predictions (list indexed by mode) of the displacements of ``ids`` at level k."""
     if k == hierarchy.n_levels - 1:
         return [np.zeros((len(ids), 2), dtype=np.int64), dprev[ids]]
     coarse = hierarchy.levels[k + 1]
-    spatial = predict_from_coarser(qprev, disp, coarse, ids)
-    change = predict_from_coarser(qprev, disp - dprev, coarse, ids)
+    spatial = predict_from_coarser(qprev, disp, coarse, ids, rank)
+    change = predict_from_coarser(qprev, disp - dprev, coarse, ids, rank)
     return [spatial, dprev[ids], dprev[ids] + change]
 
 
@@ -263,6 +265,7 @@ def encode_motion(track_or_positions, hierarchy=None, *, first_frame: int = 0):
         raise StreamError("motion: frame 0 positions must be the hierarchy's points (in quarter pixels)")
     n_levels = hierarchy.n_levels
     new_ids = new_nodes_per_level(hierarchy)
+    rank = point_rank(hierarchy.points)
     bits = np.zeros((max(n_frames - 1, 0), n_levels))
     chunks = []
     for k in range(n_levels - 1, -1, -1):
@@ -272,7 +275,7 @@ def encode_motion(track_or_positions, hierarchy=None, *, first_frame: int = 0):
         for t in range(1, n_frames):
             disp = q[t] - q[t - 1]
             before = enc.bits
-            cands = _predictions(hierarchy, k, ids, q[t - 1], disp, dprev)
+            cands = _predictions(hierarchy, k, ids, q[t - 1], disp, dprev, rank)
             costs = [int(np.abs(disp[ids] - c).sum()) for c in cands]
             mode = int(np.argmin(costs))
             _put_mode(enc, models, mode)
@@ -320,6 +323,7 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None) -> Mo
                           f"{len(hierarchy.points)} nodes in {hierarchy.n_levels} levels")
     want = n_levels if levels is None else max(1, min(int(levels), n_levels))
     new_ids = new_nodes_per_level(hierarchy)
+    rank = point_rank(hierarchy.points)
     q = np.full((n_frames, n_nodes, 2), -1, dtype=np.int64)
     q[0] = QUARTER * hierarchy.points
     bits = np.zeros((max(n_frames - 1, 0), n_levels))
@@ -343,7 +347,7 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None) -> Mo
             disp = np.where(q[t] >= 0, q[t] - q[t - 1], 0)
             before = dec.bits
             mode = _get_mode(dec, models)
-            cands = _predictions(hierarchy, k, ids, q[t - 1], disp, dprev)
+            cands = _predictions(hierarchy, k, ids, q[t - 1], disp, dprev, rank)
             if mode >= len(cands):
                 raise StreamCorruptError(f"motion section: level {k} frame {t} has an invalid mode {mode}")
             res = np.array([[_get_int(dec, models, 0), _get_int(dec, models, 1)] for _ in range(len(ids))],

@@ -40,7 +40,7 @@ from numba import njit
 
 from hdmesh.video import motion as _motion
 
-__all__ = ["QUARTER", "new_nodes_per_level", "predict_from_coarser", "orientations", "correct_fold_overs",
+__all__ = ["QUARTER", "new_nodes_per_level", "point_rank", "predict_from_coarser", "orientations", "correct_fold_overs",
            "track_step"]
 
 #: positions are integers in units of 1 / QUARTER pixel
@@ -48,21 +48,22 @@ QUARTER = 4
 
 
 def new_nodes_per_level(hierarchy) -> list[np.ndarray]:
-    """For each level k, the global ids of its nodes that level k+1 lacks (the base: all its nodes)."""
+    """For each level k, the global ids of its nodes that level k+1 lacks (the base: all its nodes),
+    in :func:`point_rank` order (the order the motion codec codes them in)."""
+    rank = point_rank(hierarchy.points)
     out = []
     n_levels = hierarchy.n_levels
     for k in range(n_levels):
         ids = hierarchy.levels[k].node_ids
-        if k == n_levels - 1:
-            out.append(np.array(ids, dtype=np.int64))
-        else:
-            coarser = hierarchy.levels[k + 1].node_ids
-            out.append(np.array(ids[~np.isin(ids, coarser)], dtype=np.int64))
+        if k < n_levels - 1:
+            ids = ids[~np.isin(ids, hierarchy.levels[k + 1].node_ids)]
+        ids = np.asarray(ids, dtype=np.int64)
+        out.append(ids[np.argsort(rank[ids], kind="stable")])
     return out
 
 
 @njit(cache=True)
-def _predict(qprev, disp, tris, coarse_ids, targets, out):
+def _predict(qprev, disp, tris, coarse_ids, rank, targets, out):
     for j in range(targets.shape[0]):
         n = targets[j]
         px = qprev[n, 0]
@@ -98,14 +99,28 @@ def _predict(qprev, disp, tris, coarse_ids, targets, out):
                 dx = qprev[m, 0] - px
                 dy = qprev[m, 1] - py
                 dd = dx * dx + dy * dy
-                if best < 0 or dd < bestd:
+                if best < 0 or dd < bestd or (dd == bestd and rank[m] < rank[best]):
                     best = m
                     bestd = dd
             out[j, 0] = disp[best, 0]
             out[j, 1] = disp[best, 1]
 
 
-def predict_from_coarser(qprev, disp, coarse_level, targets):
+def point_rank(points) -> np.ndarray:
+    """Rank (N,) int64 of each node in the lexicographic (x, y) order of ``points``.
+
+    Node ids are a numbering, not data (a stream decoder may number nodes
+    otherwise); everything the motion codec orders or breaks ties by uses this
+    rank of the frame-0 positions, which any decoder can rebuild.
+    """
+    pts = np.asarray(points, dtype=np.int64)
+    order = np.lexsort((pts[:, 1], pts[:, 0]))
+    rank = np.empty(len(pts), dtype=np.int64)
+    rank[order] = np.arange(len(pts), dtype=np.int64)
+    return rank
+
+
+def predict_from_coarser(qprev, disp, coarse_level, targets, rank=None):
     """Exact piecewise-affine prediction of ``targets``' displacements from a coarser level.
 
     Parameters
@@ -118,14 +133,18 @@ def predict_from_coarser(qprev, disp, coarse_level, targets):
         The coarser level (its CCW simplices, global ids).
     targets : ndarray of shape (n,), int64
         Global ids of the nodes to predict.
+    rank : ndarray of shape (N,), int64, optional
+        Tie-break order for the nearest-node fallback (:func:`point_rank`;
+        default: node id).
 
     Returns
     -------
     ndarray of shape (n, 2), int64
         ``round(sum_i w_i d_i / sum_i w_i)`` with the exact integer barycentric
         weights ``w_i`` of the first (lowest row) coarser triangle that holds
-        the node, or the displacement of the nearest coarser node (lowest id on
-        ties) when none holds it.
+        the node, or the displacement of the nearest coarser node (lowest rank
+        on ties) when none holds it.  Which holding triangle is used does not
+        matter: on a shared edge both give the same exact rational value.
 
     Examples
     --------
@@ -138,10 +157,13 @@ def predict_from_coarser(qprev, disp, coarse_level, targets):
     """
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     out = np.zeros((len(targets), 2), dtype=np.int64)
+    if rank is None:
+        rank = np.arange(len(qprev), dtype=np.int64)
     if len(targets):
         _predict(np.ascontiguousarray(qprev, dtype=np.int64), np.ascontiguousarray(disp, dtype=np.int64),
                  np.ascontiguousarray(coarse_level.simplices, dtype=np.int64),
-                 np.ascontiguousarray(coarse_level.node_ids, dtype=np.int64), targets, out)
+                 np.ascontiguousarray(coarse_level.node_ids, dtype=np.int64),
+                 np.ascontiguousarray(rank, dtype=np.int64), targets, out)
     return out
 
 
@@ -249,6 +271,7 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     n_levels = hierarchy.n_levels
     n = len(qprev)
     h, w = shape
+    rank = point_rank(hierarchy.points)
     disp = np.zeros((n, 2), dtype=np.int64)
     fold_overs = 0
     corrected = np.zeros(n, dtype=bool)
@@ -259,10 +282,10 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
         if k == n_levels - 1:
             pred = dprev[ids]
         else:
-            pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids)
+            pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids, rank)
         pts = qprev[ids] / QUARTER
         init = pred / QUARTER
-        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator)
+        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=k < n_levels - 1)
         bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
         if np.any(bad):
             if k == n_levels - 1:
