@@ -98,9 +98,14 @@ def test_motion_section_through_the_hdm_stream():
     codec = pytest.importorskip("hdmesh.codec")
     if not hasattr(codec, "decode_stream"):
         pytest.skip("hdmesh.codec.decode_stream not available")
+    pytest.importorskip("hdmesh.hierarchy2d")
+    from hdmesh import mesh2d
     from hdmesh.video.motion_codec import TAG
+    from tests._video_util import textured
 
-    h = kernel_hierarchy(120, 96, step=12, levels=3, seed=5)
+    yy, xx = np.mgrid[0:96, 0:120]
+    h = mesh2d(np.rint(textured(120, 96, seed=5)).astype(np.uint8), mask=(xx - 60) ** 2 + (yy - 48) ** 2 < 40**2,
+               nodes=80, levels=3)  # the stream's 2D levels are rebuilt from boundary loops
     q = _random_motion(h, 4, 6)
     payload, _ = encode_motion(q, h)
     data = codec.encode(h, extra_sections=[(TAG, payload)])
