@@ -38,11 +38,11 @@ def _det(m):
 
 def incircle_det(a, b, c, d) -> int:
     """The 4x4 lifted determinant, rows (x, y, x^2 + y^2, 1): > 0 when d is inside circle(a, b, c) (CCW)."""
-    rows = []
-    for p in (a, b, c, d):
-        x, y = int(p[0]), int(p[1])
-        rows.append([x, y, x * x + y * y, 1])
-    return int(_det(rows))
+    # subtract row d and expand along the column of ones (cofactor +1)
+    dx, dy = int(d[0]), int(d[1])
+    (ax, ay), (bx, by), (cx, cy) = ((int(p[0]) - dx, int(p[1]) - dy) for p in (a, b, c))
+    al, bl, cl = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    return al * (bx * cy - by * cx) - bl * (ax * cy - ay * cx) + cl * (ax * by - ay * bx)
 
 
 def perturbed_incircle_fraction(a, b, c, d, eps_exp: int = 1) -> int:
@@ -125,9 +125,16 @@ def hull_boundary_points(points) -> set:
 
 
 def triangle_set(points, simplices) -> frozenset:
-    """The triangles as a set of point triples (coordinates), independent of ids and row order."""
-    P = np.asarray(points).tolist()
-    return frozenset(tuple(sorted(tuple(P[i]) for i in t)) for t in np.asarray(simplices).tolist())
+    """The triangles as a set of point triples, independent of ids and row order.
+
+    Each point is named by its rank in the lexicographic order of the point
+    set, so two calls on the same point set (any row order) are comparable.
+    """
+    P = np.asarray(points)
+    _, rank = np.unique(P, axis=0, return_inverse=True)
+    rank = rank.ravel()
+    t = np.sort(rank[np.asarray(simplices, dtype=np.int64)], axis=1)
+    return frozenset(map(tuple, t.tolist()))
 
 
 def edge_structure(simplices, n):

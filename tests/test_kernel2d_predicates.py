@@ -149,3 +149,13 @@ def test_valid_range_constant(bits):
     cross = 2 * D * D
     assert lift < 2**53 and cross < 2**53
     assert 2 * (3 * lift * cross) * 2.0**-50 < 2**63
+
+
+def test_oracle_incircle_is_the_lifted_4x4_determinant():
+    rng = random.Random(11)
+    for _ in range(300):
+        q = [(rng.randint(-50, 50), rng.randint(-50, 50)) for _ in range(4)]
+        rows = [[x, y, x * x + y * y, 1] for x, y in q]
+        assert orc.incircle_det(*q) == orc._det(rows)
+    # sign convention: d inside the circle of a CCW triangle is positive
+    assert orc.incircle_det((0, 0), (4, 0), (0, 4), (1, 1)) > 0

@@ -40,6 +40,8 @@ def build(request):
         (np.ones((4, 2), bool), InvalidShapeError, r"dtype bool"),
         (np.ones((4, 2), complex), InvalidShapeError, r"dtype complex"),
         ([[0, 0], [1, 0], [0, 0], [0, 1]], DuplicatePointsError, r"rows 0=2.*unique_points"),
+        ([[5, 5], [5, 5], [5, 5]], DuplicatePointsError, r"rows 0=1, 0=2"),
+        ([[0, 0], [1, 0], [2, 0], [1, 0], [1, 1]], DuplicatePointsError, r"rows 1=3"),
         ([[0, 0], [1, 1]], DegenerateInputError, r"at least 3 points, got 2"),
         ([[0, 0], [1, 1], [2, 2], [5, 5]], DegenerateInputError, r"collinear"),
         ([[0, 0], [2**26, 0], [0, 1], [1, 1]], CoordinateRangeError, r"coordinate 0 spans 67108864.*hdmesh.quantize"),

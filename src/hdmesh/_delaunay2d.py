@@ -62,23 +62,23 @@ def _hilbert_keys(xs, ys, nbits):
     n = xs.shape[0]
     ext = np.int64(1)
     for i in range(n):
-        if xs[i] + 1 > ext:
-            ext = xs[i] + 1
-        if ys[i] + 1 > ext:
-            ext = ys[i] + 1
+        ext = max(ext, xs[i], ys[i])
+    shift = 0
+    while (ext >> shift) >= (np.int64(1) << nbits):
+        shift += 1
     side = np.int64(1) << nbits
     keys = np.empty(n, np.int64)
     for i in range(n):
-        x = (xs[i] * side) // ext
-        y = (ys[i] * side) // ext
+        x = xs[i] >> shift
+        y = ys[i] >> shift
         d = np.int64(0)
         s = side >> 1
         while s > 0:
-            rx = 1 if (x & s) > 0 else 0
-            ry = 1 if (y & s) > 0 else 0
+            rx = (x & s) > 0
+            ry = (y & s) > 0
             d += s * s * ((3 * rx) ^ ry)
-            if ry == 0:
-                if rx == 1:
+            if not ry:
+                if rx:
                     x = side - 1 - x
                     y = side - 1 - y
                 x, y = y, x
@@ -90,14 +90,14 @@ def _hilbert_keys(xs, ys, nbits):
 def insertion_order(xs, ys, *, seed=0):
     """BRIO order: random geometric rounds (fixed seed), Hilbert-sorted within each."""
     n = xs.shape[0]
-    keys = _hilbert_keys(xs, ys, 16)
+    keys = _hilbert_keys(xs, ys, 12)
     rng = np.random.default_rng(seed)
     u = rng.random(n)
     # round r holds the points with 2**-(r+1) <= u < 2**-r: the last round
     # (r = 0) is half of the points, the one before a quarter, ...
     level = np.minimum(np.floor(-np.log2(np.maximum(u, 1e-300))), 30).astype(np.int64)
     keys = ((30 - level) << 33) | keys
-    return np.argsort(keys, kind="stable")
+    return np.argsort(keys)
 
 
 @njit(cache=True)
@@ -299,9 +299,31 @@ def real_triangles(tv, ntri):
     return out
 
 
+@njit(cache=True)
+def _renumber(tv, ntri, order):
+    for t in range(ntri):
+        for i in range(3):
+            v = tv[t, i]
+            if v >= 0:
+                tv[t, i] = order[v]
+
+
 def delaunay_local(local):
-    """Triangulate validated local points; returns (status, tv, tn, ntri, info0, info1)."""
+    """Triangulate validated local points; returns (status, tv, tn, ntri, info0, info1).
+
+    The kernel runs on the points renumbered in insertion order (consecutive
+    insertions then touch neighbouring memory); vertex ids and the ``info``
+    ids are mapped back to rows of ``local`` before returning.
+    """
     xs = np.ascontiguousarray(local[:, 0], dtype=np.int64)
     ys = np.ascontiguousarray(local[:, 1], dtype=np.int64)
     order = insertion_order(xs, ys).astype(np.int64)
-    return triangulate(xs, ys, order)
+    status, tv, tn, ntri, i0, i1 = triangulate(xs[order], ys[order], np.arange(len(order), dtype=np.int64))
+    _renumber(tv, ntri, order)
+    if i0 >= 0:
+        i0 = int(order[i0])
+    if i1 >= 0:
+        i1 = int(order[i1])
+    if status == ERR_DUPLICATE and i0 > i1:
+        i0, i1 = i1, i0
+    return status, tv, tn, ntri, i0, i1

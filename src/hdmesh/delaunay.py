@@ -154,7 +154,7 @@ def _check_duplicates(local: np.ndarray, bits: int, name: str = "points") -> Non
     )
 
 
-def _prepare(points, dim: int, bits: int, name: str = "points") -> np.ndarray:
+def _prepare(points, dim: int, bits: int, name: str = "points", *, duplicates: bool = True) -> np.ndarray:
     a = _as_integer_points(points, dim, name)
     n = len(a)
     if n < dim + 1:
@@ -163,13 +163,17 @@ def _prepare(points, dim: int, bits: int, name: str = "points") -> np.ndarray:
         raise InvalidShapeError(f"{name}: at most 2**30 - 1 points are supported, got {n}")
     local, _ = _local_frame(a, bits, name)
     local = np.ascontiguousarray(local)
-    _check_duplicates(local, bits, name)
+    if duplicates:
+        _check_duplicates(local, bits, name)
     return local
 
 
 def _check_not_collinear(local: np.ndarray, name: str = "points") -> None:
     d = local - local[0]
-    k = int(np.flatnonzero((d != 0).any(axis=1))[0])
+    nz = np.flatnonzero((d != 0).any(axis=1))
+    if len(nz) == 0:
+        _check_duplicates(local, predicates.MAX_EXTENT_BITS, name)  # all rows are one point: raises
+    k = int(nz[0])
     cross = d[:, 0] * d[k, 1] - d[:, 1] * d[k, 0]  # exact: |d| < 2**26
     if not cross.any():
         raise DegenerateInputError(
@@ -237,10 +241,12 @@ def unique_points(points):
     return a[np.sort(first)], rank[inv].astype(np.int64)
 
 
-def _raise_kernel(status: int, i0: int, i1: int) -> None:
+def _raise_kernel(status: int, i0: int, i1: int, local: np.ndarray) -> None:
     from hdmesh import _delaunay2d as k2
 
     if status == k2.ERR_DUPLICATE:
+        # the kernel stops at the first duplicate it meets; report them all
+        _check_duplicates(local, predicates.MAX_EXTENT_BITS)
         raise DuplicatePointsError(f"points rows {i0} and {i1} are the same point", pairs=[(i0, i1)])
     if status == k2.ERR_COLLINEAR:
         raise DegenerateInputError("points: all points are collinear")
@@ -290,11 +296,12 @@ def delaunay2d(points) -> np.ndarray:
     """
     from hdmesh import _delaunay2d as k2
 
-    local = _prepare(points, 2, predicates.MAX_EXTENT_BITS)
+    # duplicates are found by the kernel at no cost (a point landing on a vertex)
+    local = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False)
     _check_not_collinear(local)
     status, tv, tn, ntri, i0, i1 = k2.delaunay_local(local)
     if status != k2.OK:
-        _raise_kernel(status, i0, i1)
+        _raise_kernel(status, i0, i1, local)
     return k2.real_triangles(tv, ntri)
 
 
@@ -389,12 +396,13 @@ def constrained_delaunay2d(points, segments) -> np.ndarray:
     from hdmesh import _cdt
     from hdmesh import _delaunay2d as k2
 
-    local = _prepare(points, 2, predicates.MAX_EXTENT_BITS)
+    # duplicates are found by the kernel at no cost (a point landing on a vertex)
+    local = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False)
     _check_not_collinear(local)
     segs = _as_segments(segments, len(local))
     status, tv, tn, ntri, i0, i1 = k2.delaunay_local(local)
     if status != k2.OK:
-        _raise_kernel(status, i0, i1)
+        _raise_kernel(status, i0, i1, local)
     xs = np.ascontiguousarray(local[:, 0])
     ys = np.ascontiguousarray(local[:, 1])
     status, tc, si, a, b = _cdt.insert_segments(xs, ys, tv, tn, ntri, segs)
