@@ -37,8 +37,8 @@ def test_known_affine_motion_is_followed(affine_case):
     for t in range(1, len(frames)):
         truth = p0 @ aff[t][:, :2].T + aff[t][:, 2]
         err = np.linalg.norm(tr.positions[t] - truth, axis=1)
-        assert np.median(err) < 0.35, (t, np.median(err))
-        assert np.percentile(err, 95) < 1.0, (t, np.percentile(err, 95))
+        assert np.median(err) < 0.25, (t, np.median(err))
+        assert np.percentile(err, 95) < 0.6, (t, np.percentile(err, 95))
 
 
 def test_prediction_beats_zero_motion_clearly(affine_case):

@@ -169,7 +169,7 @@ def _level_tris(h):
     return out
 
 
-def _track_positions(h, seq, *, estimator, progress=None, phase="track"):
+def _track_positions(h, seq, *, estimator, progress=None, phase="track", object_support=True):
     """Quarter-pixel positions (T, N, 2) and per-frame fold-over counts, motion only."""
     n_frames = len(seq)
     n = len(h.points)
@@ -180,11 +180,15 @@ def _track_positions(h, seq, *, estimator, progress=None, phase="track"):
     folds = np.zeros(n_frames - 1, dtype=np.int64)
     corrected = np.zeros(n_frames - 1, dtype=np.int64)
     dprev = np.zeros((n, 2), dtype=np.int64)
+    fprev = h.points.astype(np.float64)
     pyr_prev = _motion.Pyramid(seq[0])
     for t in range(1, n_frames):
         pyr_cur = _motion.Pyramid(seq[t], levels=pyr_prev.levels)
-        disp, folds[t - 1], corrected[t - 1] = _tracking.track_step(h, new_ids, tris, q[t - 1], dprev, pyr_prev,
-                                                                    pyr_cur, seq.shape[1:], estimator=estimator)
+        support = (_warp.coverage(q[t - 1] / _tracking.QUARTER, h.levels[0].simplices, seq.shape[1:])
+                   if object_support else None)
+        disp, fprev, folds[t - 1], corrected[t - 1] = _tracking.track_step(
+            h, new_ids, tris, q[t - 1], dprev, pyr_prev, pyr_cur, seq.shape[1:], estimator=estimator,
+            support=support, fprev=fprev)
         q[t] = q[t - 1] + disp
         dprev = disp
         pyr_prev = pyr_cur

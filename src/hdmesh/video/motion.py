@@ -90,12 +90,18 @@ def _bilinear(img, x, y):
 
 
 @njit(cache=True)
-def _lk_level(I, Ix, Iy, J, px, py, gx, gy, radius, iterations, min_eig):
-    """One pyramid level of Bouguet's iterative LK for one point; returns (vx, vy, ok)."""
+def _lk_level(I, Ix, Iy, J, S, px, py, gx, gy, radius, iterations, min_eig):
+    """One pyramid level of Bouguet's iterative LK for one point; returns (vx, vy, ok).
+
+    Only window pixels where the support ``S`` is nonzero count (nearest pixel).
+    """
     n = 2 * radius + 1
+    h, w = S.shape
     tmpl = np.empty(n * n)
     wx = np.empty(n * n)
     wy = np.empty(n * n)
+    xs = np.empty(n * n)
+    ys = np.empty(n * n)
     gxx = 0.0
     gxy = 0.0
     gyy = 0.0
@@ -104,6 +110,12 @@ def _lk_level(I, Ix, Iy, J, px, py, gx, gy, radius, iterations, min_eig):
         for i in range(-radius, radius + 1):
             x = px + i
             y = py + j
+            sx = min(max(int(np.rint(x)), 0), w - 1)
+            sy = min(max(int(np.rint(y)), 0), h - 1)
+            if S[sy, sx] == 0:
+                continue
+            xs[k] = i
+            ys[k] = j
             tmpl[k] = _bilinear(I, x, y)
             a = _bilinear(Ix, x, y)
             b = _bilinear(Iy, x, y)
@@ -113,7 +125,9 @@ def _lk_level(I, Ix, Iy, J, px, py, gx, gy, radius, iterations, min_eig):
             gxy += a * b
             gyy += b * b
             k += 1
-    npix = n * n
+    npix = k
+    if npix < n:  # less than one window row of support: nothing to track
+        return 0.0, 0.0, False
     tr = gxx + gyy
     det = gxx * gyy - gxy * gxy
     disc = np.sqrt(max(tr * tr / 4.0 - det, 0.0))
@@ -125,13 +139,10 @@ def _lk_level(I, Ix, Iy, J, px, py, gx, gy, radius, iterations, min_eig):
     for _ in range(iterations):
         bx = 0.0
         by = 0.0
-        k = 0
-        for j in range(-radius, radius + 1):
-            for i in range(-radius, radius + 1):
-                diff = tmpl[k] - _bilinear(J, px + i + gx + vx, py + j + gy + vy)
-                bx += diff * wx[k]
-                by += diff * wy[k]
-                k += 1
+        for k in range(npix):
+            diff = tmpl[k] - _bilinear(J, px + xs[k] + gx + vx, py + ys[k] + gy + vy)
+            bx += diff * wx[k]
+            by += diff * wy[k]
         ex = (gyy * bx - gxy * by) / det
         ey = (gxx * by - gxy * bx) / det
         vx += ex
@@ -142,7 +153,7 @@ def _lk_level(I, Ix, Iy, J, px, py, gx, gy, radius, iterations, min_eig):
 
 
 @njit(cache=True)
-def _lk_points(imgs_i, gxs, gys, imgs_j, pts, init, radius, iterations, min_eig, out, ok):
+def _lk_points(imgs_i, gxs, gys, imgs_j, sups, pts, init, radius, iterations, min_eig, out, ok):
     # single-threaded on purpose: the tracker calls this once per level with few nodes, where thread
     # start-up costs more than it saves (measured: 200 nodes went from ~140 to ~25 frames/s with prange)
     nlev = len(imgs_i)
@@ -153,8 +164,8 @@ def _lk_points(imgs_i, gxs, gys, imgs_j, pts, init, radius, iterations, min_eig,
         good = True
         for lev in range(nlev - 1, -1, -1):
             s = 2.0 ** lev
-            vx, vy, fine = _lk_level(imgs_i[lev], gxs[lev], gys[lev], imgs_j[lev], pts[p, 0] / s, pts[p, 1] / s,
-                                     gx, gy, radius, iterations, min_eig)
+            vx, vy, fine = _lk_level(imgs_i[lev], gxs[lev], gys[lev], imgs_j[lev], sups[lev], pts[p, 0] / s,
+                                     pts[p, 1] / s, gx, gy, radius, iterations, min_eig)
             if not fine:
                 vx = 0.0
                 vy = 0.0
@@ -172,7 +183,7 @@ def _lk_points(imgs_i, gxs, gys, imgs_j, pts, init, radius, iterations, min_eig,
 
 
 def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: int = 10,
-                 min_eig: float = 0.05, levels: int | None = None):
+                 min_eig: float = 0.05, levels: int | None = None, support=None):
     """Pyramidal Lucas-Kanade displacement of ``points`` from ``prev`` to ``cur``.
 
     Parameters
@@ -191,6 +202,10 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     levels : int, optional
         Use only the finest ``levels`` pyramid levels (all by default): with
         a good initial guess the coarse levels are not needed.
+    support : ndarray of shape (H, W), bool, optional
+        Only window pixels inside the support (in ``prev``) count: the object
+        as tracked so far, so that a node on the contour is not dragged by
+        the background half of its window.  Default: every pixel.
 
     Returns
     -------
@@ -218,13 +233,20 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     if len(pts):
         from numba.typed import List
 
-        li, lx, ly, lj = List(), List(), List(), List()
+        li, lx, ly, lj, ls = List(), List(), List(), List(), List()
         for lev in range(nlev):
             li.append(pi.images[lev])
             lx.append(pi.gx[lev])
             ly.append(pi.gy[lev])
             lj.append(pj.images[lev])
-        _lk_points(li, lx, ly, lj, pts, guess, int(radius), int(iterations), float(min_eig), out, ok)
+            shape = pi.images[lev].shape
+            if support is None:
+                ls.append(np.ones(shape, dtype=np.uint8))
+            else:
+                step = 2 ** lev
+                sub = np.ascontiguousarray(np.asarray(support, dtype=np.uint8)[::step, ::step][: shape[0], : shape[1]])
+                ls.append(sub)
+        _lk_points(li, lx, ly, lj, ls, pts, guess, int(radius), int(iterations), float(min_eig), out, ok)
     return out, ok
 
 
@@ -317,14 +339,15 @@ def block_match(prev, cur, points, init=None, *, block: int = 15, search: int = 
     return out, np.ones(len(pts), dtype=bool)
 
 
-def estimate(prev, cur, points, init=None, *, method: str = "lk", refine: bool = False):
+def estimate(prev, cur, points, init=None, *, method: str = "lk", refine: bool = False, support=None):
     """Dispatch to one of :data:`ESTIMATORS` (``"lk"``, ``"ilk"``, ``"tvl1"``, ``"block"``).
 
     ``refine``: ``init`` is a good prediction (from a coarser mesh), so LK
     uses only the two finest pyramid levels and block matching a +/- 3 pixel search.
+    ``support`` (LK only): see :func:`lucas_kanade`.
     """
     if method == "lk":
-        return lucas_kanade(prev, cur, points, init, levels=2 if refine else None)
+        return lucas_kanade(prev, cur, points, init, levels=2 if refine else None, support=support)
     if method in ("ilk", "tvl1"):
         return dense_flow_at(prev, cur, points, init, method=method)
     if method == "block":

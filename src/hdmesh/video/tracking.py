@@ -1,9 +1,12 @@
 """Tracking the nodes of a 2D hierarchy through a sequence, coarse to fine.
 
-Positions are kept in exact integers: ``q = 4 * (x, y)``, i.e. quarter-pixel
-precision as in the MPEG-4 2D mesh object.  Tracking uses the quantized
-positions only, so what the motion codec reconstructs is exactly what the
-tracker used (encoder = decoder).
+Positions are exact integers: ``q = 4 * (x, y)``, i.e. quarter-pixel
+precision as in the MPEG-4 2D mesh object.  Every mesh that is checked for
+fold-over, warped, measured and coded is the quantized one, so what the
+motion codec's decoder reconstructs is exactly what the encoder measured
+(encoder = decoder).  The estimator alone starts each frame from the
+tracker's unrounded positions (within 1/8 pixel of the coded ones), so that
+rounding does not accumulate into drift.
 
 One frame step, frame t-1 -> t (:func:`track_step`), for the levels from the
 base ``L-1`` down to the finest ``0``; at each level only the nodes that the
@@ -17,7 +20,9 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
    coarser triangle takes the displacement of its nearest coarser node.  Base
    nodes are predicted by their own displacement in the previous frame.
 2. **Refinement** by the motion estimator (pyramidal Lucas-Kanade started at
-   the prediction).  Where the estimator cannot be trusted (flat window) the
+   the prediction, its window restricted to the object as tracked to frame
+   t-1, i.e. the finest mesh's area, so contour nodes follow the object and
+   not the background).  Where the estimator cannot be trusted (flat window) the
    prediction stands (base level: the least-squares affine motion of the base
    nodes that were tracked).  Positions are rounded to quarter pixels and
    clipped to the frame.
@@ -242,7 +247,8 @@ def _affine_fallback(points, flow, ok):
     return np.zeros_like(flow)
 
 
-def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, shape, *, estimator="lk"):
+def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, shape, *, estimator="lk",
+               support=None, fprev=None):
     """Move every node from frame t-1 to frame t (see the module docstring).
 
     Parameters
@@ -256,11 +262,21 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     dprev : ndarray of shape (N, 2), int64
         Displacements t-2 -> t-1 (zeros for t = 1).
     shape : (H, W)
+    support : ndarray of shape (H, W), bool, optional
+        The object at t-1 (the finest mesh's area): LK windows count only its pixels.
+    fprev : ndarray of shape (N, 2), float64, optional
+        The tracker's own sub-quarter-pixel positions at t-1 (default ``qprev / 4``).
+        The estimator starts from them so that rounding to quarter pixels does
+        not accumulate from frame to frame (a uniform motion of 1.2 px/frame
+        would otherwise drift by 0.05 px every frame); what is measured, coded
+        and decoded is ``qprev + disp`` alone.
 
     Returns
     -------
     disp : ndarray of shape (N, 2), int64
         Displacements t-1 -> t (``qprev + disp`` is every level valid).
+    fnew : ndarray of shape (N, 2), float64
+        The tracker's positions at t (within 1/8 pixel of ``(qprev + disp) / 4``).
     fold_overs : int
         Triangles that the raw estimate folded and that were corrected, counted
         once per level they were checked at (a coarser triangle folded by the
@@ -272,7 +288,10 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     n = len(qprev)
     h, w = shape
     rank = point_rank(hierarchy.points)
+    if fprev is None:
+        fprev = qprev / QUARTER
     disp = np.zeros((n, 2), dtype=np.int64)
+    fnew = np.array(fprev, dtype=np.float64, copy=True)
     fold_overs = 0
     corrected = np.zeros(n, dtype=bool)
     for k in range(n_levels - 1, -1, -1):
@@ -283,22 +302,26 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
             pred = dprev[ids]
         else:
             pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids, rank)
-        pts = qprev[ids] / QUARTER
+        pts = fprev[ids]
         init = pred / QUARTER
-        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=k < n_levels - 1)
+        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=k < n_levels - 1,
+                                    support=support)
         bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
         if np.any(bad):
             if k == n_levels - 1:
                 flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
             else:
                 flow[bad] = init[bad]
-        target = np.rint((pts + flow) * QUARTER).astype(np.int64)
-        target[:, 0] = np.clip(target[:, 0], 0, QUARTER * (w - 1))
-        target[:, 1] = np.clip(target[:, 1], 0, QUARTER * (h - 1))
-        disp[ids] = target - qprev[ids]
+        target = pts + flow
+        target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
+        target[:, 1] = np.clip(target[:, 1], 0.0, h - 1.0)
+        fnew[ids] = target
+        disp[ids] = np.rint(target * QUARTER).astype(np.int64) - qprev[ids]
         is_new = np.zeros(n, dtype=bool)
         is_new[ids] = True
         folded, touched = correct_fold_overs(qprev, disp, level_tris[k], is_new)
         fold_overs += int(np.count_nonzero(folded))
         corrected |= touched
-    return disp, fold_overs, int(np.count_nonzero(corrected))
+    # a damped node restarts from its coded position
+    fnew[corrected] = (qprev[corrected] + disp[corrected]) / QUARTER
+    return disp, fnew, fold_overs, int(np.count_nonzero(corrected))
