@@ -277,3 +277,22 @@ def test_property_star_polygons(poly, seed):
     inv = np.empty_like(perm)
     inv[perm] = np.arange(len(perm))
     assert orc.triangle_set(P[perm], constrained_delaunay2d(P[perm], inv[segs])) == orc.triangle_set(P, tri)
+
+
+def test_segment_passing_around_a_whole_star():
+    # found by stress testing: the segment 2-0 crosses every triangle around grid
+    # point (9, 9) without touching it, so the walk meets a chain vertex twice
+    # (a "slit" pseudo-polygon); the flip-based insertion handles it
+    ring = [[13, 14], [9, 14], [1, 7]]
+    inner = [[x, y] for x in range(0, 19, 3) for y in range(0, 19, 3) if [x, y] not in ring]
+    pts = np.array(ring + inner)
+    segs = np.array(loop_segments([0, 1, 2]))
+    tri = constrained_delaunay2d(pts, segs)
+    check_cdt(pts, segs, tri, [segs.tolist()])
+    ref = orc.triangle_set(pts, tri)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        perm = rng.permutation(len(pts))
+        inv = np.empty_like(perm)
+        inv[perm] = np.arange(len(perm))
+        assert orc.triangle_set(pts[perm], constrained_delaunay2d(pts[perm], inv[segs])) == ref

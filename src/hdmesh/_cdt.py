@@ -15,20 +15,24 @@ triangles included) and insert each segment ``(u, v)`` in input order:
    an edge: mark it constrained.  A neighbour collinear with and in the
    direction of ``v`` lies in the segment's interior: error.
 2. Walk from ``u`` to ``v`` across the triangles the segment crosses (exact
-   ``orient2d``), collecting the vertices left and right of it.  Crossing a
-   constrained edge means two segments cross; meeting a vertex exactly on the
-   segment means a point lies in its interior: errors, reported with the ids.
-3. Delete the crossed triangles and re-triangulate the two pseudo-polygons on
-   either side by the recursive constrained Delaunay algorithm (Anglada 1997):
-   for the base edge ``(a, b)`` pick the chain vertex ``c`` whose circle
-   ``(a, b, c)`` contains no other chain vertex, using the same symbolically
-   perturbed :func:`hdmesh.predicates.incircle`, and recurse on ``(c, b)`` and
-   ``(a, c)``.  The slots of the deleted triangles are reused (there are
-   exactly as many new triangles).
+   ``orient2d``), collecting the crossed edges.  Crossing a constrained edge
+   means two segments cross; meeting a vertex exactly on the segment means a
+   point lies in its interior: errors, reported with the ids.
+3. Flip the crossed edges away (Sloan 1993): an edge whose quadrilateral is
+   strictly convex is flipped, and the new diagonal is queued again if it
+   still crosses ``u-v``; this terminates with ``u-v`` an edge.  (The
+   pseudo-polygon re-triangulation of Anglada 1997 was tried first: it breaks
+   when the walk passes on both sides of a vertex's whole star, which makes a
+   chain vertex repeat; flips have no such case.)
+4. Restore the constrained Delaunay property by Lawson flips, starting from
+   every edge of every changed triangle and propagating to the outer edges of
+   each flip; constrained edges are never flipped.  The test is the same
+   symbolically perturbed :func:`hdmesh.predicates.incircle`.
 
-With the perturbation the points are in general position, so the constrained
-Delaunay triangulation of (point set, segment set) is unique and the result
-does not depend on the input order of points or segments.
+A triangulation in which every unconstrained edge is locally Delaunay (in the
+perturbed sense) is *the* constrained Delaunay triangulation, which is unique
+because the perturbed points are in general position; so the result does not
+depend on the input order of points or segments.
 
 Finally every triangle gets a parity: ghost triangles (outside the hull) are
 0, and crossing an edge flips the parity exactly when the edge is a
@@ -75,6 +79,80 @@ def _mark_edge(tv, tn, tc, t, slot):
 
 
 @njit(cache=True)
+def _find_edge(tv, tn, vert_tri, x, y):
+    """A triangle holding the edge x-y (either direction) and the index of its opposite vertex, or (-1, -1)."""
+    t0 = vert_tri[x]
+    t = t0
+    guard = 0
+    while True:
+        ix = _index_of(tv, t, x)
+        if tv[t, (ix + 1) % 3] == y:
+            return t, (ix + 2) % 3
+        if tv[t, (ix + 2) % 3] == y:
+            return t, (ix + 1) % 3
+        t = tn[t, (ix + 1) % 3]
+        guard += 1
+        if t == t0 or guard > tv.shape[0]:
+            return -1, -1
+
+
+@njit(cache=True)
+def _flip(tv, tn, tc, vert_tri, xs, ys, t1, i1, check_convex):
+    """Flip the edge opposite vertex ``i1`` of ``t1``; return (ok, t1, t2).
+
+    With ``t1 = (a, b, c)`` (edge a-b opposite c) and ``t2 = (b, a, d)`` the new
+    triangles are ``t1 = (a, d, c)`` and ``t2 = (d, b, c)``.  Refused (ok False)
+    when the quadrilateral is not strictly convex.
+    """
+    c = tv[t1, i1]
+    a = tv[t1, (i1 + 1) % 3]
+    b = tv[t1, (i1 + 2) % 3]
+    t2 = tn[t1, i1]
+    i2 = _slot_of(tn, t2, t1)
+    d = tv[t2, i2]
+    if check_convex:
+        if orient2d(xs[a], ys[a], xs[d], ys[d], xs[c], ys[c]) <= 0:
+            return False, t1, t2
+        if orient2d(xs[d], ys[d], xs[b], ys[b], xs[c], ys[c]) <= 0:
+            return False, t1, t2
+    # outer neighbours (and their constraint flags) before the flip
+    n1a = tn[t1, (i1 + 1) % 3]  # opposite a in t1: edge b-c
+    c1a = tc[t1, (i1 + 1) % 3]
+    n1b = tn[t1, (i1 + 2) % 3]  # opposite b in t1: edge c-a
+    c1b = tc[t1, (i1 + 2) % 3]
+    ja = _index_of(tv, t2, a)
+    jb = _index_of(tv, t2, b)
+    n2a = tn[t2, ja]  # opposite a in t2: edge d-b
+    c2a = tc[t2, ja]
+    n2b = tn[t2, jb]  # opposite b in t2: edge a-d
+    c2b = tc[t2, jb]
+    j1b = _slot_of(tn, n2b, t2)
+    j1a = _slot_of(tn, n1a, t1)
+    tv[t1, 0], tv[t1, 1], tv[t1, 2] = a, d, c
+    tn[t1, 0], tn[t1, 1], tn[t1, 2] = t2, n1b, n2b
+    tc[t1, 0], tc[t1, 1], tc[t1, 2] = 0, c1b, c2b
+    tv[t2, 0], tv[t2, 1], tv[t2, 2] = d, b, c
+    tn[t2, 0], tn[t2, 1], tn[t2, 2] = n1a, t1, n2a
+    tc[t2, 0], tc[t2, 1], tc[t2, 2] = c1a, 0, c2a
+    tn[n2b, j1b] = t1
+    tn[n1a, j1a] = t2
+    vert_tri[a] = t1
+    vert_tri[b] = t2
+    vert_tri[c] = t1
+    vert_tri[d] = t1
+    return True, t1, t2
+
+
+@njit(cache=True)
+def _crosses(xs, ys, u, v, c, d):
+    if c == u or c == v or d == u or d == v:
+        return False
+    oc = orient2d(xs[u], ys[u], xs[v], ys[v], xs[c], ys[c])
+    od = orient2d(xs[u], ys[u], xs[v], ys[v], xs[d], ys[d])
+    return (oc > 0 and od < 0) or (oc < 0 and od > 0)
+
+
+@njit(cache=True)
 def insert_segments(xs, ys, tv, tn, ntri, segs):
     """Insert ``segs`` into the triangulation in place; return (status, tc, i0, i1, i2).
 
@@ -86,23 +164,16 @@ def insert_segments(xs, ys, tv, tn, ntri, segs):
     tc = np.zeros((cap, 3), np.int8)
     vert_tri = np.full(n, -1, np.int32)
     for t in range(ntri):
-        if tv[t, 2] >= 0:
-            for i in range(3):
+        for i in range(3):
+            if tv[t, i] >= 0:
                 vert_tri[tv[t, i]] = t
-    crossed = np.empty(cap, np.int32)
-    lch = np.empty(n + 2, np.int64)  # left chain: u, L1 .. Lp, v
-    rch = np.empty(n + 2, np.int64)
-    lext_t = np.empty(n + 2, np.int32)  # external triangle of the chain edge i -> i+1
-    lext_j = np.empty(n + 2, np.int32)
-    rext_t = np.empty(n + 2, np.int32)
-    rext_j = np.empty(n + 2, np.int32)
-    poly = np.empty(n + 3, np.int64)
-    pext_t = np.empty(n + 3, np.int32)
-    pext_j = np.empty(n + 3, np.int32)
-    st_ia = np.empty(n + 3, np.int64)
-    st_ib = np.empty(n + 3, np.int64)
-    st_par = np.empty(n + 3, np.int32)
-    st_slot = np.empty(n + 3, np.int32)
+    qcap = 4 * n + 16
+    qa = np.empty(qcap, np.int64)  # circular queue of crossed edges (vertex pairs)
+    qb = np.empty(qcap, np.int64)
+    sa = np.empty(qcap, np.int64)  # stack of edges to make locally Delaunay
+    sb = np.empty(qcap, np.int64)
+    touched = np.empty(qcap, np.int32)
+    stamp = np.full(cap, -1, np.int64)
 
     for si in range(segs.shape[0]):
         u = segs[si, 0]
@@ -146,158 +217,124 @@ def insert_segments(xs, ys, tv, tn, ntri, segs):
             continue
         if not found:
             return ERR_INTERNAL, tc, si, -1, -1
-        # 2. walk u -> v; t = (u, r, l) with r = a (right of u->v), l = b (left)
+        # 2. walk u -> v collecting the crossed edges; t = (u, r, l)
         r = tv[t, (iu + 1) % 3]
         l = tv[t, (iu + 2) % 3]
-        ncr = 0
-        crossed[ncr] = t
-        ncr += 1
-        lch[0] = u
-        rch[0] = u
-        np_ = 1
-        nq = 1
-        lch[np_] = l
-        rch[nq] = r
-        # chain edges (u, l) and (u, r) of the first triangle
-        o = tn[t, (iu + 1) % 3]  # opposite r: edge (l, u)
-        lext_t[0] = o
-        lext_j[0] = _slot_of(tn, o, t)
-        o = tn[t, (iu + 2) % 3]  # opposite l: edge (u, r)
-        rext_t[0] = o
-        rext_j[0] = _slot_of(tn, o, t)
-        np_ += 1
-        nq += 1
-        # crossed edge (l, r) is opposite u in t
+        qh = 0
+        qn = 0
         cur = t
         cslot = iu
         while True:
             if tc[cur, cslot] != 0:
                 return ERR_CROSS, tc, si, l, r
+            if qn >= qcap:
+                return ERR_INTERNAL, tc, si, -2, -1
+            qa[qn] = l
+            qb[qn] = r
+            qn += 1
             nxt = tn[cur, cslot]
             jl = _index_of(tv, nxt, l)
             jr = _index_of(tv, nxt, r)
-            jw = 3 - jl - jr
-            w = tv[nxt, jw]
-            crossed[ncr] = nxt
-            ncr += 1
+            w = tv[nxt, 3 - jl - jr]
             if w == v:
-                # last triangle (l, r, v): chain edges (l, v) and (r, v)
-                o = tn[nxt, jr]
-                lext_t[np_ - 1] = o
-                lext_j[np_ - 1] = _slot_of(tn, o, nxt)
-                lch[np_] = v
-                np_ += 1
-                o = tn[nxt, jl]
-                rext_t[nq - 1] = o
-                rext_j[nq - 1] = _slot_of(tn, o, nxt)
-                rch[nq] = v
-                nq += 1
                 break
             ow = orient2d(ux, uy, vx, vy, xs[w], ys[w])
             if ow == 0:
                 return ERR_ON_SEGMENT, tc, si, w, -1
             if ow > 0:
-                # w left: chain edge (l, w) is opposite r; next crossed edge (w, r)
-                o = tn[nxt, jr]
-                lext_t[np_ - 1] = o
-                lext_j[np_ - 1] = _slot_of(tn, o, nxt)
-                lch[np_] = w
-                np_ += 1
                 l = w
                 cslot = jl
             else:
-                o = tn[nxt, jl]
-                rext_t[nq - 1] = o
-                rext_j[nq - 1] = _slot_of(tn, o, nxt)
-                rch[nq] = w
-                nq += 1
                 r = w
                 cslot = jr
             cur = nxt
-        # 3. re-triangulate both sides, reusing the crossed slots
-        used = 0
-        top_left = -1
-        for side in range(2):
-            # polygon P[0..m-1] CCW with base edge P[0] -> P[1]; edge j is P[j] -> P[j+1]
-            if side == 0:
-                m = np_  # u, v, L_p .. L_1
-                poly[0] = u
-                poly[1] = v
-                for j in range(2, m):
-                    poly[j] = lch[m - j]
-                for j in range(1, m):
-                    # edge between L_{p+1-j} and L_{p+2-j}, p = m - 2
-                    pext_t[j] = lext_t[m - 1 - j]
-                    pext_j[j] = lext_j[m - 1 - j]
-            else:
-                m = nq  # v, u, R_1 .. R_q
-                poly[0] = v
-                poly[1] = u
-                for j in range(2, m):
-                    poly[j] = rch[j - 1]
-                for j in range(1, m):
-                    pext_t[j] = rext_t[j - 1]
-                    pext_j[j] = rext_j[j - 1]
-            poly[m] = poly[0]
-            sp = 0
-            st_ia[sp] = m
-            st_ib[sp] = 1
-            st_par[sp] = top_left if side == 1 else -1
-            st_slot[sp] = 2
-            sp += 1
-            while sp > 0:
-                sp -= 1
-                ia = st_ia[sp]
-                ib = st_ib[sp]
-                par = st_par[sp]
-                pslot = st_slot[sp]
-                if ia == ib + 1:
-                    # polygon edge ib: link the parent with the outside
-                    et = pext_t[ib]
-                    ej = pext_j[ib]
-                    tn[par, pslot] = et
-                    tn[et, ej] = par
-                    tc[par, pslot] = tc[et, ej]
-                    continue
-                pa = poly[ia]
-                pb = poly[ib]
-                c = ib + 1
-                for x in range(ib + 2, ia):
-                    pc = poly[c]
-                    px_ = poly[x]
-                    if incircle(xs[pa], ys[pa], xs[pb], ys[pb], xs[pc], ys[pc], xs[px_], ys[px_]) > 0:
-                        c = x
-                s = crossed[used]
-                used += 1
-                pc = poly[c]
-                tv[s, 0] = pa
-                tv[s, 1] = pb
-                tv[s, 2] = pc
-                vert_tri[pa] = s
-                vert_tri[pb] = s
-                vert_tri[pc] = s
-                tn[s, 2] = par
-                if par >= 0:
-                    tn[par, pslot] = s
-                    tc[s, 2] = tc[par, pslot]
-                else:
-                    tc[s, 2] = 1  # the segment itself
-                    top_left = s
-                tc[s, 0] = 0
-                tc[s, 1] = 0
-                # opposite pa: edge pb -> pc, sub-polygon (c, ib); opposite pb: (ia, c)
-                st_ia[sp] = c
-                st_ib[sp] = ib
-                st_par[sp] = s
-                st_slot[sp] = 0
-                sp += 1
-                st_ia[sp] = ia
-                st_ib[sp] = c
-                st_par[sp] = s
-                st_slot[sp] = 1
-                sp += 1
-        if used != ncr:
-            return ERR_INTERNAL, tc, si, used, ncr
+        # 3. flip crossed edges away (Sloan 1993): a crossed edge whose
+        # quadrilateral is strictly convex is flipped; if the new diagonal
+        # still crosses u-v it goes back in the queue.  Terminates (Sloan).
+        nt = 0
+        size = qn
+        qt = qn % qcap
+        guard = 0
+        while size > 0:
+            x = qa[qh]
+            y = qb[qh]
+            qh = (qh + 1) % qcap
+            size -= 1
+            t1, i1 = _find_edge(tv, tn, vert_tri, x, y)
+            if t1 < 0:
+                return ERR_INTERNAL, tc, si, -3, -1
+            ok, t1, t2 = _flip(tv, tn, tc, vert_tri, xs, ys, t1, i1, True)
+            guard += 1
+            if guard > 64 * (qn + 4) * (qn + 4):
+                return ERR_INTERNAL, tc, si, -4, -1
+            if not ok:
+                qa[qt] = x
+                qb[qt] = y
+                qt = (qt + 1) % qcap
+                size += 1
+                continue
+            for k2 in range(2):
+                tt = t1 if k2 == 0 else t2
+                if stamp[tt] != si:
+                    stamp[tt] = si
+                    touched[nt] = tt
+                    nt += 1
+            # new diagonal: t1 = (a, d, c), edge c-a ... the new edge is d-c (opposite a in t1)
+            c = tv[t1, 2]
+            d = tv[t1, 1]
+            if _crosses(xs, ys, u, v, c, d):
+                qa[qt] = c
+                qb[qt] = d
+                qt = (qt + 1) % qcap
+                size += 1
+        t1, i1 = _find_edge(tv, tn, vert_tri, u, v)
+        if t1 < 0:
+            return ERR_INTERNAL, tc, si, -5, -1
+        _mark_edge(tv, tn, tc, t1, i1)
+        # 4. restore the constrained Delaunay property (Lawson flips) around
+        # every triangle that changed; flips propagate to the outer edges
+        sp = 0
+        for k in range(nt):
+            tt = touched[k]
+            for i in range(3):
+                if sp + 1 < qcap:
+                    sa[sp] = tv[tt, (i + 1) % 3]
+                    sb[sp] = tv[tt, (i + 2) % 3]
+                    sp += 1
+        guard = 0
+        while sp > 0:
+            sp -= 1
+            x = sa[sp]
+            y = sb[sp]
+            if x < 0 or y < 0:
+                continue
+            t1, i1 = _find_edge(tv, tn, vert_tri, x, y)
+            if t1 < 0 or tc[t1, i1] != 0 or tv[t1, 2] < 0:
+                continue
+            t2 = tn[t1, i1]
+            if tv[t2, 2] < 0:
+                continue
+            i2 = _slot_of(tn, t2, t1)
+            a = tv[t1, 0]
+            b = tv[t1, 1]
+            c = tv[t1, 2]
+            d = tv[t2, i2]
+            if incircle(xs[a], ys[a], xs[b], ys[b], xs[c], ys[c], xs[d], ys[d]) <= 0:
+                continue
+            ok, t1, t2 = _flip(tv, tn, tc, vert_tri, xs, ys, t1, i1, True)
+            if not ok:
+                return ERR_INTERNAL, tc, si, -6, -1
+            guard += 1
+            if guard > 16 * cap:
+                return ERR_INTERNAL, tc, si, -7, -1
+            # t1 = (a, d, c), t2 = (d, b, c): the four outer edges
+            if sp + 4 >= qcap:
+                return ERR_INTERNAL, tc, si, -8, -1
+            sa[sp], sb[sp] = tv[t1, 0], tv[t1, 1]
+            sa[sp + 1], sb[sp + 1] = tv[t1, 2], tv[t1, 0]
+            sa[sp + 2], sb[sp + 2] = tv[t2, 0], tv[t2, 1]
+            sa[sp + 3], sb[sp + 3] = tv[t2, 1], tv[t2, 2]
+            sp += 4
     return OK, tc, -1, -1, -1
 
 
