@@ -90,6 +90,42 @@ def _bilinear(img, x, y):
 
 
 @njit(cache=True)
+def _window(img, px, py, radius, out):
+    """Bilinear samples of ``img`` on the (2r+1)^2 grid centred at (px, py), row-major into ``out``.
+
+    Every sample shares the fractional offset, so the four weights are computed
+    once; windows reaching past the border fall back to clamped sampling.
+    """
+    h, w = img.shape
+    n = 2 * radius + 1
+    fx0 = np.floor(px)
+    fy0 = np.floor(py)
+    fx = px - fx0
+    fy = py - fy0
+    xb = int(fx0) - radius
+    yb = int(fy0) - radius
+    if xb >= 0 and yb >= 0 and xb + n < w and yb + n < h:
+        w00 = (1.0 - fx) * (1.0 - fy)
+        w01 = fx * (1.0 - fy)
+        w10 = (1.0 - fx) * fy
+        w11 = fx * fy
+        k = 0
+        for j in range(n):
+            r0 = yb + j
+            for i in range(n):
+                c0 = xb + i
+                out[k] = (w00 * img[r0, c0] + w01 * img[r0, c0 + 1]
+                          + w10 * img[r0 + 1, c0] + w11 * img[r0 + 1, c0 + 1])
+                k += 1
+    else:
+        k = 0
+        for j in range(-radius, radius + 1):
+            for i in range(-radius, radius + 1):
+                out[k] = _bilinear(img, px + i, py + j)
+                k += 1
+
+
+@njit(cache=True)
 def _lk_level(I, Ix, Iy, J, S, px, py, gx, gy, radius, iterations, min_eig):
     """One pyramid level of Bouguet's iterative LK for one point; returns (vx, vy, ok).
 
@@ -100,32 +136,31 @@ def _lk_level(I, Ix, Iy, J, S, px, py, gx, gy, radius, iterations, min_eig):
     tmpl = np.empty(n * n)
     wx = np.empty(n * n)
     wy = np.empty(n * n)
-    xs = np.empty(n * n)
-    ys = np.empty(n * n)
+    cur = np.empty(n * n)
+    m = np.empty(n * n)
+    _window(I, px, py, radius, tmpl)
+    _window(Ix, px, py, radius, wx)
+    _window(Iy, px, py, radius, wy)
     gxx = 0.0
     gxy = 0.0
     gyy = 0.0
+    npix = 0
     k = 0
     for j in range(-radius, radius + 1):
+        sy = min(max(int(np.rint(py + j)), 0), h - 1)
         for i in range(-radius, radius + 1):
-            x = px + i
-            y = py + j
-            sx = min(max(int(np.rint(x)), 0), w - 1)
-            sy = min(max(int(np.rint(y)), 0), h - 1)
-            if S[sy, sx] == 0:
-                continue
-            xs[k] = i
-            ys[k] = j
-            tmpl[k] = _bilinear(I, x, y)
-            a = _bilinear(Ix, x, y)
-            b = _bilinear(Iy, x, y)
-            wx[k] = a
-            wy[k] = b
-            gxx += a * a
-            gxy += a * b
-            gyy += b * b
+            sx = min(max(int(np.rint(px + i)), 0), w - 1)
+            if S[sy, sx] != 0:
+                m[k] = 1.0
+                a = wx[k]
+                b = wy[k]
+                gxx += a * a
+                gxy += a * b
+                gyy += b * b
+                npix += 1
+            else:
+                m[k] = 0.0
             k += 1
-    npix = k
     if npix < n:  # less than one window row of support: nothing to track
         return 0.0, 0.0, False
     tr = gxx + gyy
@@ -137,10 +172,11 @@ def _lk_level(I, Ix, Iy, J, S, px, py, gx, gy, radius, iterations, min_eig):
     vx = 0.0
     vy = 0.0
     for _ in range(iterations):
+        _window(J, px + gx + vx, py + gy + vy, radius, cur)
         bx = 0.0
         by = 0.0
-        for k in range(npix):
-            diff = tmpl[k] - _bilinear(J, px + xs[k] + gx + vx, py + ys[k] + gy + vy)
+        for k in range(n * n):
+            diff = m[k] * (tmpl[k] - cur[k])
             bx += diff * wx[k]
             by += diff * wy[k]
         ex = (gyy * bx - gxy * by) / det

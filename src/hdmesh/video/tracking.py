@@ -68,34 +68,79 @@ def new_nodes_per_level(hierarchy) -> list[np.ndarray]:
 
 
 @njit(cache=True)
-def _predict(qprev, disp, tris, coarse_ids, rank, targets, out):
+def _tri_grid(q, tris, cell):
+    """Bucket the triangles by the grid cells their bounding boxes overlap (rows in increasing order)."""
+    m = tris.shape[0]
+    x0 = q[tris[0, 0], 0]
+    y0 = q[tris[0, 0], 1]
+    x1 = x0
+    y1 = y0
+    for t in range(m):
+        for v in range(3):
+            x0 = min(x0, q[tris[t, v], 0])
+            y0 = min(y0, q[tris[t, v], 1])
+            x1 = max(x1, q[tris[t, v], 0])
+            y1 = max(y1, q[tris[t, v], 1])
+    nx = (x1 - x0) // cell + 1
+    ny = (y1 - y0) // cell + 1
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(1, nx * ny + 1):
+                count[c] += count[c - 1]
+            items = np.empty(count[nx * ny], dtype=np.int64)
+            fill = count[:-1].copy()
+        for t in range(m):
+            a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+            cx0 = (min(q[a, 0], q[b, 0], q[c, 0]) - x0) // cell
+            cx1 = (max(q[a, 0], q[b, 0], q[c, 0]) - x0) // cell
+            cy0 = (min(q[a, 1], q[b, 1], q[c, 1]) - y0) // cell
+            cy1 = (max(q[a, 1], q[b, 1], q[c, 1]) - y0) // cell
+            for gy in range(cy0, cy1 + 1):
+                for gx in range(cx0, cx1 + 1):
+                    if pass_ == 0:
+                        count[gy * nx + gx + 1] += 1
+                    else:
+                        items[fill[gy * nx + gx]] = t
+                        fill[gy * nx + gx] += 1
+    return x0, y0, nx, ny, count, items
+
+
+@njit(cache=True)
+def _predict(qprev, disp, tris, coarse_ids, rank, targets, cell, out):
+    x0, y0, nx, ny, start, items = _tri_grid(qprev, tris, cell)
     for j in range(targets.shape[0]):
         n = targets[j]
         px = qprev[n, 0]
         py = qprev[n, 1]
         found = False
-        for t in range(tris.shape[0]):
-            a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
-            ax, ay = qprev[a, 0], qprev[a, 1]
-            bx, by = qprev[b, 0], qprev[b, 1]
-            cx, cy = qprev[c, 0], qprev[c, 1]
-            wa = (bx - px) * (cy - py) - (by - py) * (cx - px)
-            if wa < 0:
-                continue
-            wb = (cx - px) * (ay - py) - (cy - py) * (ax - px)
-            if wb < 0:
-                continue
-            wc = (ax - px) * (by - py) - (ay - py) * (bx - px)
-            if wc < 0:
-                continue
-            den = wa + wb + wc
-            if den <= 0:
-                continue
-            for d in range(2):
-                num = wa * disp[a, d] + wb * disp[b, d] + wc * disp[c, d]
-                out[j, d] = (2 * num + den) // (2 * den)  # round half up, exact
-            found = True
-            break
+        gx = (px - x0) // cell
+        gy = (py - y0) // cell
+        if 0 <= gx < nx and 0 <= gy < ny:
+            g = gy * nx + gx
+            for it in range(start[g], start[g + 1]):
+                t = items[it]
+                a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+                ax, ay = qprev[a, 0], qprev[a, 1]
+                bx, by = qprev[b, 0], qprev[b, 1]
+                cx, cy = qprev[c, 0], qprev[c, 1]
+                wa = (bx - px) * (cy - py) - (by - py) * (cx - px)
+                if wa < 0:
+                    continue
+                wb = (cx - px) * (ay - py) - (cy - py) * (ax - px)
+                if wb < 0:
+                    continue
+                wc = (ax - px) * (by - py) - (ay - py) * (bx - px)
+                if wc < 0:
+                    continue
+                den = wa + wb + wc
+                if den <= 0:
+                    continue
+                for d in range(2):
+                    num = wa * disp[a, d] + wb * disp[b, d] + wc * disp[c, d]
+                    out[j, d] = (2 * num + den) // (2 * den)  # round half up, exact
+                found = True
+                break
         if not found:
             best = -1
             bestd = 0
@@ -164,11 +209,16 @@ def predict_from_coarser(qprev, disp, coarse_level, targets, rank=None):
     out = np.zeros((len(targets), 2), dtype=np.int64)
     if rank is None:
         rank = np.arange(len(qprev), dtype=np.int64)
-    if len(targets):
-        _predict(np.ascontiguousarray(qprev, dtype=np.int64), np.ascontiguousarray(disp, dtype=np.int64),
-                 np.ascontiguousarray(coarse_level.simplices, dtype=np.int64),
+    tris = np.ascontiguousarray(coarse_level.simplices, dtype=np.int64)
+    if len(targets) and len(tris):
+        qprev = np.ascontiguousarray(qprev, dtype=np.int64)
+        span = qprev[coarse_level.node_ids].max(axis=0) - qprev[coarse_level.node_ids].min(axis=0) + 1
+        cell = max(1, int(2 * np.sqrt(float(span[0]) * float(span[1]) / len(tris))))  # ~ 2 triangle sizes
+        _predict(qprev, np.ascontiguousarray(disp, dtype=np.int64), tris,
                  np.ascontiguousarray(coarse_level.node_ids, dtype=np.int64),
-                 np.ascontiguousarray(rank, dtype=np.int64), targets, out)
+                 np.ascontiguousarray(rank, dtype=np.int64), targets, cell, out)
+    elif len(targets):
+        raise ValueError("predict_from_coarser: the coarser level has no triangle")
     return out
 
 
