@@ -43,8 +43,8 @@ def alpha_rebuild(points, node_ids, loops, info):
     return canonical_simplices(ids[tets[keep]])
 
 
-register_rebuilder("test-cdt2d", cdt_rebuild)
-register_rebuilder("test-alpha3d", alpha_rebuild)
+register_rebuilder("test-cdt2d", cdt_rebuild, info_keys=())
+register_rebuilder("test-alpha3d", alpha_rebuild, info_keys=("alpha",))
 
 
 def _edges(simplices):

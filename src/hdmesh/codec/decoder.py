@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hdmesh.codec import predict
-from hdmesh.codec.encoder import CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_OLD, N_BIT_CTX, _misc_model
-from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, parse_stream
+from hdmesh.codec.encoder import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, MODE_CHILDREN, MODE_KD, MODE_MORTON,
+                                  MODE_TRIANGLES, N_BIT_CTX, _misc_model, loop_triangles, tets_boundary)
+from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, parse_stream
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder
 from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
@@ -80,7 +81,7 @@ class _State:
         self.keys = np.sort(np.concatenate([self.keys, ukeys]))
         return base + rank[inv.reshape(-1)]
 
-    def base(self, dec, n_new):
+    def base(self, dec, n_new, mode, func, info):
         ctx_bits = None
         parts, loop_rows = [], []
         if self.d == 2:
@@ -98,13 +99,26 @@ class _State:
                 start += int(ln)
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
         n_loop_nodes = len(np.unique(predict.morton_keys(loop_q, self.bits))) if len(loop_q) else 0
-        interior = predict.decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
+        if mode == MODE_TRIANGLES:
+            if not parts:
+                raise StreamCorruptError("triangle mode in a base layer without loops")
+            lq, lloops = base_loop_mesh_input_q(loop_q, loop_rows, self.bits)
+            try:
+                tri = loop_triangles(func, lq, lloops, info, np.asarray(self.h.bbox_min, dtype=np.int64))
+            except HdmeshError as exc:
+                raise StreamCorruptError(f"the base loops cannot be triangulated ({exc})") from None
+            interior, _ = predict.decode_in_triangles(dec, lq, tri, n_new - n_loop_nodes, self.bits, self.span)
+        elif mode == MODE_KD:
+            ref = np.unique(loop_q, axis=0) if len(loop_q) else np.zeros((0, self.d), dtype=np.int64)
+            interior = predict.decode_kd_set(dec, n_new - n_loop_nodes, ref, self.d, self.bits, self.span)
+        else:
+            interior = predict.decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
         self.loops = [ids[r] for r in loop_rows]
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
 
-    def enhancement(self, dec, n_new):
+    def enhancement(self, dec, n_new, mode, tri):
         nc = len(self.q)
         nf = nc + n_new
         old_flags = self.flags.astype(np.int64)
@@ -126,11 +140,28 @@ class _State:
             loop_info = (counts, [len(x) for x in nl_q])
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
         n_loop_new = len(np.unique(predict.morton_keys(loop_q, self.bits))) if len(loop_q) else 0
-        child_q, parent = predict.decode_children(dec, self.q, n_new - n_loop_new, self.span)
+        n_int = n_new - n_loop_new
+        if mode == MODE_CHILDREN:
+            child_q, parent = predict.decode_children(dec, self.q, n_int, self.span)
+        elif mode == MODE_TRIANGLES:
+            if tri is None:
+                raise StreamCorruptError("triangle mode in a stream without coarse triangles")
+            child_q, t_of = predict.decode_in_triangles(dec, self.q, tri, n_int, self.bits, self.span)
+        elif mode == MODE_MORTON:
+            child_q = predict.decode_point_set(dec, n_int, self.d, self.bits, self.span)
+        elif mode == MODE_KD:
+            child_q = predict.decode_kd_set(dec, n_int, self.q, self.d, self.bits, self.span)
+        else:
+            raise StreamCorruptError(f"unknown layer coding mode {mode}")
         ids = self._add_nodes(np.concatenate([loop_q, child_q]), n_new)
         loop_ids, child_ids = ids[:len(loop_q)], ids[len(loop_q):]
         ctx_bits[loop_ids] = CTX_LOOP
-        ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
+        if mode == MODE_CHILDREN:
+            ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
+        elif mode == MODE_TRIANGLES:
+            ctx_bits[child_ids] = np.where(t_of >= 0, CTX_CHILD + old_flags[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
+        else:
+            ctx_bits[child_ids] = CTX_NEW
         if loop_info is not None:
             counts, nl_lens = loop_info
             ins_ids = loop_ids[:int(counts.sum())]
@@ -161,13 +192,20 @@ class _State:
         n = len(self.q)
         if stored:
             self.flags = dec.decode_bits(BitModel(N_BIT_CTX), ctx_bits).astype(bool)
-        else:
+        else:  # 2D: the loops' nodes; 3D: replaced once the level's tetrahedra are rebuilt
             self.flags = np.zeros(n, dtype=bool)
             if self.loops:
                 self.flags[np.concatenate(self.loops)] = True
 
 
-def decode_stream(data, *, levels: int | None = None, partial: bool = False, rebuild: bool = True) -> DecodedStream:
+def base_loop_mesh_input_q(loop_q, loop_rows, bits):
+    keys = predict.morton_keys(loop_q, bits)
+    _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    return loop_q[first], [inv[r] for r in loop_rows]
+
+
+def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> DecodedStream:
     """Decode an ``.hdm`` stream.
 
     Parameters
@@ -179,9 +217,6 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, reb
     partial : bool
         Accept a truncated stream: decode the complete layers it holds and
         return ``complete=False`` instead of raising :class:`StreamTruncatedError`.
-    rebuild : bool
-        Rebuild the simplices (True); False leaves every level's ``simplices``
-        empty (nodes, loops and flags only: fast, and needs no rebuilder).
 
     Raises
     ------
@@ -204,40 +239,53 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, reb
     todo = min(want, len(ps.layers))
     meta = ps.header.meta
     infos = meta.get("levels_info", [{}] * h.n_levels)
-    numbers = meta.get("level_numbers", [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)])
-    if not isinstance(infos, list) or len(infos) != h.n_levels or len(numbers) != h.n_levels:
+    numbers = [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)]
+    if (not isinstance(infos, list) or len(infos) != h.n_levels or not all(isinstance(x, dict) for x in infos)
+            or not isinstance(meta.get("params", {}), dict) or not isinstance(meta.get("meta", {}), dict)):
         raise StreamCorruptError("header metadata does not describe every level")
-    func = get_rebuilder(h.rebuild) if rebuild and todo else None
+    func = get_rebuilder(h.rebuild) if todo else None
     st = _State(h)
     stored = bool(h.flags & FLAG_BOUNDARY_STORED)
     lv_out = []
     new_counts = h.new_counts
+    tri = None
     for i in range(todo):
-        dec = RangeDecoder(ps.layers[i])
+        payload = ps.layers[i]
+        if not payload:
+            raise StreamCorruptError(f"layer {i}: empty")
+        mode = payload[0]
+        if (i == 0 and mode == MODE_CHILDREN) or mode not in (MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD):
+            raise StreamCorruptError(f"layer {i}: unknown coding mode {mode}")
+        r = _Reader(payload, f"layer {i}")
+        r.take(1)
+        if r.varint() != new_counts[i]:
+            raise StreamCorruptError(f"layer {i}: its node count disagrees with the header's")
+        dec = RangeDecoder(payload[r.pos:])
         try:
-            ctx_bits = st.base(dec, new_counts[i]) if i == 0 else st.enhancement(dec, new_counts[i])
+            if i == 0:
+                ctx_bits = st.base(dec, new_counts[i], mode, func, infos[0])
+            else:
+                ctx_bits = st.enhancement(dec, new_counts[i], mode, tri)
             st.boundary(dec, ctx_bits, stored)
         except StreamError as exc:
             raise StreamCorruptError(f"layer {i}: {exc}") from None
         except (ValueError, IndexError, OverflowError, MemoryError) as exc:
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
-        lv_out.append((np.arange(len(st.q)), [lp.copy() for lp in st.loops], st.flags.copy()))
+        ids = np.arange(len(st.q))
+        loops = tuple(lp.copy() for lp in st.loops)
+        points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+        try:
+            simp = canonical_simplices(np.asarray(func(points, ids, loops, infos[i]), dtype=np.int64))
+        except HdmeshError as exc:
+            raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt ({exc})") from None
+        tri = simp if h.dim == 2 else None
+        if not stored and h.dim == 3:
+            st.flags = tets_boundary(ids, simp)
+        lv_out.append(Level(int(numbers[i]), ids, simp, st.flags.copy(), loops, infos[i]))
     hier = None
     if todo:
         points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
-        built = []
-        for i in range(todo - 1, -1, -1):  # finest first
-            ids, loops, flags = lv_out[i]
-            info = infos[i]
-            if func is not None:
-                try:
-                    simp = canonical_simplices(np.asarray(func(points, ids, tuple(loops), info), dtype=np.int64))
-                except HdmeshError as exc:
-                    raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt ({exc})") from None
-            else:
-                simp = np.zeros((0, h.dim + 1), dtype=np.int64)
-            built.append(Level(int(numbers[i]), ids, simp, flags, tuple(loops), info))
-        hier = Hierarchy("2d" if h.dim == 2 else "3d", points, built, Frame(np.asarray(h.origin), h.scale),
+        hier = Hierarchy("2d" if h.dim == 2 else "3d", points, lv_out[::-1], Frame(np.asarray(h.origin), h.scale),
                          meta.get("params", {}), meta.get("meta", {}))
     out = DecodedStream(hier, dict(ps.sections), ps.complete, todo, h.n_levels, h, ps.header_bytes,
                         tuple(ps.layer_bytes), dict(ps.section_bytes), ps.problem)
@@ -278,7 +326,7 @@ def read_info(data) -> dict:
     data = bytes(data)
     ps = parse_stream(data)
     h = ps.header
-    numbers = h.meta.get("level_numbers", [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)])
+    numbers = [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)]
     rows, cum = [], ps.header_bytes
     for i in range(h.n_levels):
         have = i < len(ps.layer_bytes)
@@ -298,7 +346,7 @@ def read_info(data) -> dict:
         "format": "hdm", "version": f"{VERSION[0]}.{VERSION[1]}",
         "kind": "2d" if h.dim == 2 else "3d", "rebuild": h.rebuild,
         "n_levels": h.n_levels, "nodes": int(h.counts[-1]),
-        "boundary_flags": "stored" if h.flags & FLAG_BOUNDARY_STORED else "derived from loops",
+        "boundary_flags": "stored" if h.flags & FLAG_BOUNDARY_STORED else ("derived from the loops" if h.dim == 2 else "derived from the tetrahedra"),
         "frame": {"origin": list(h.origin), "scale": h.scale},
         "bbox": {"min": list(h.bbox_min), "max": list(h.bbox_max)},
         "header_bytes": ps.header_bytes,

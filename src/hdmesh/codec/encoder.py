@@ -13,18 +13,21 @@ from __future__ import annotations
 import numpy as np
 
 from hdmesh.codec import predict
+from hdmesh.codec.format import _varint
 from hdmesh.codec.format import (FLAG_BOUNDARY_STORED, MAX_KEY_BITS, NODES_PER_BYTE, StreamHeader,
                                  write_stream, MAX_COORD_SPAN, MAX_NODES)
 from hdmesh.codec.rangecoder import BitModel, RangeEncoder, UIntModel
-from hdmesh.codec.registry import default_rebuild_name, get_rebuilder
-from hdmesh.errors import InputError
+from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
+from hdmesh.errors import HdmeshError, InputError
 from hdmesh.mesh import Hierarchy, Level, canonical_simplices
 
 __all__ = ["encode", "canonical_hierarchy"]
 
 # is_boundary bit contexts
-CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP = 0, 1, 3, 5
-N_BIT_CTX = 6
+CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP, CTX_NEW = 0, 1, 3, 5, 6
+N_BIT_CTX = 7
+# how a layer codes its new interior nodes (the layer's first byte)
+MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD = 0, 1, 2, 3
 
 
 def _lexorder(points: np.ndarray) -> np.ndarray:
@@ -82,6 +85,28 @@ def _loops_boundary(lv: Level) -> np.ndarray:
     return np.isin(lv.node_ids, np.concatenate(lv.loops))
 
 
+def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
+    """3D boundary flags derived from the tetrahedra: a node on a face that only one tetrahedron
+    holds, or in no tetrahedron (tetra3d's solid-angle rule, decided the same way)."""
+    ids = np.asarray(node_ids, dtype=np.int64)
+    flags = np.ones(len(ids), dtype=bool)
+    s = np.asarray(simplices, dtype=np.int64)
+    if len(s) == 0:
+        return flags
+    used = np.zeros(len(ids), dtype=bool)
+    used[np.searchsorted(ids, s.reshape(-1))] = True
+    faces = np.sort(np.concatenate([s[:, [1, 2, 3]], s[:, [0, 2, 3]], s[:, [0, 1, 3]], s[:, [0, 1, 2]]]), axis=1)
+    uf, cnt = np.unique(faces, axis=0, return_counts=True)
+    on = np.zeros(len(ids), dtype=bool)
+    on[np.searchsorted(ids, uf[cnt == 1].reshape(-1))] = True
+    flags[used] = on[used]
+    return flags
+
+
+def derived_boundary(kind: str, lv: Level) -> np.ndarray:
+    return _loops_boundary(lv) if kind == "2d" else tets_boundary(lv.node_ids, lv.simplices)
+
+
 def _check_loops(lv: Level, n_nodes: int):
     for lp in lv.loops:
         if len(lp) < 3:
@@ -90,7 +115,8 @@ def _check_loops(lv: Level, n_nodes: int):
             raise InputError(f"hierarchy: level {lv.level} has a loop that repeats a node or leaves the level")
 
 
-def encode(h: Hierarchy, *, extra_sections=(), rebuild: str | None = None, verify: bool = False) -> bytes:
+def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: str | None = None,
+           verify: bool = False) -> bytes:
     """Encode a hierarchy as a progressive node-only stream.
 
     Parameters
@@ -101,6 +127,11 @@ def encode(h: Hierarchy, *, extra_sections=(), rebuild: str | None = None, verif
     extra_sections : sequence of (bytes, bytes)
         Extension sections ``(tag, payload)``, 4-byte ASCII tags (``b"MOTN"``:
         the video engineer's node motion); decoders skip tags they do not know.
+    metadata : bool
+        Carry ``params``, ``meta`` and every level's ``info`` (True, the default:
+        the decoded hierarchy equals the canonical input).  False keeps only the
+        info keys the rebuild method reads (3D: ``alpha``): the smallest stream
+        that still rebuilds every mesh exactly.
     rebuild : str, optional
         Name of the mesh rebuild method (default ``"cdt2d"`` / ``"alpha3d"``,
         the builders' own ``level_simplices``); see :mod:`hdmesh.codec.registry`.
@@ -129,32 +160,51 @@ def encode(h: Hierarchy, *, extra_sections=(), rebuild: str | None = None, verif
         raise InputError("hierarchy: a 3D hierarchy has no loops")
     for lv in c.levels:
         _check_loops(lv, n)
-    stored = c.kind == "3d" or any(not np.array_equal(lv.is_boundary, _loops_boundary(lv)) for lv in c.levels)
+    stored = any(not np.array_equal(lv.is_boundary, derived_boundary(c.kind, lv)) for lv in c.levels)
+    for k, lv in enumerate(c.levels):
+        if lv.level != c.levels[0].level + k:
+            raise InputError("hierarchy: level numbers must be consecutive, finest first")
     q = c.points - bmin
     cf = c.levels[::-1]  # coarsest first
+    func = get_rebuilder(rebuild) if dim == 2 else None
     layers = []
+    tri = None
     for i, lv in enumerate(cf):
-        enc = RangeEncoder()
-        if i == 0:
-            ctx_bits = _encode_base(enc, q, lv, bits)
-        else:
-            ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, stored)
-        if stored:
-            enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
-        payload = enc.finish()
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
+        if i == 0:
+            candidates = [MODE_MORTON, MODE_KD] + ([MODE_TRIANGLES] if func is not None and lv.loops else [])
+        else:
+            candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
+            if tri is not None and predict.triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
+                ext = np.prod(q[:cf[i - 1].n_nodes].max(axis=0) - q[:cf[i - 1].n_nodes].min(axis=0) + 1)
+                if ext <= predict.TRI_RASTER_MAX:
+                    candidates.insert(0, MODE_TRIANGLES)
+        best = None
+        for mode in candidates:
+            enc = RangeEncoder()
+            if i == 0:
+                try:
+                    ctx_bits = _encode_base(enc, q, lv, bits, mode, func, bmin)
+                except HdmeshError:
+                    continue  # the loops alone cannot be triangulated: not this mode
+            else:
+                ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, mode, tri, bits)
+            if stored:
+                enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
+            payload = bytes([mode]) + _varint(n_new) + enc.finish()
+            if best is None or len(payload) < len(best):
+                best = payload
         need = -(-n_new // NODES_PER_BYTE)
-        layers.append(payload + b"\x00" * max(0, need - len(payload)))
+        layers.append(best + b"\x00" * max(0, need - len(best)))
+        if func is not None and i < len(cf) - 1:
+            # the decoder predicts from the REBUILT coarse mesh, so the encoder must use the same
+            tri = canonical_simplices(np.asarray(func(c.points, lv.node_ids, lv.loops, lv.info), dtype=np.int64))
     header = StreamHeader(
         dim=dim, flags=FLAG_BOUNDARY_STORED if stored else 0, level_offset=int(c.levels[0].level),
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
         scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
         bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
-        meta={"params": c.params, "meta": c.meta,
-              "levels_info": [lv.info for lv in cf], "level_numbers": [int(lv.level) for lv in cf]})
-    for k, lv in enumerate(c.levels):
-        if lv.level != c.levels[0].level + k:
-            raise InputError("hierarchy: level numbers must be consecutive, finest first")
+        meta=_metadata(c, cf, metadata, rebuild))
     try:
         data = write_stream(header, layers, list(extra_sections))
     except ValueError as exc:
@@ -162,6 +212,16 @@ def encode(h: Hierarchy, *, extra_sections=(), rebuild: str | None = None, verif
     if verify:
         _verify(c, rebuild)
     return data
+
+
+def _metadata(c, cf, full: bool, rebuild: str) -> dict:
+    if full:
+        infos = [lv.info for lv in cf]
+        doc = {"params": c.params, "meta": c.meta, "levels_info": infos}
+        return {k: v for k, v in doc.items() if v and (k != "levels_info" or any(infos))}
+    keys = rebuild_info_keys(rebuild)
+    infos = [dict(lv.info) if keys is None else {k: lv.info[k] for k in keys if k in lv.info} for lv in cf]
+    return {"levels_info": infos} if any(infos) else {}
 
 
 def _verify(c: Hierarchy, rebuild: str) -> None:
@@ -177,7 +237,7 @@ def _misc_model():
     return UIntModel(4)  # 0: number of loops, 1: loop lengths
 
 
-def _encode_base(enc, q, lv: Level, bits: int) -> np.ndarray:
+def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndarray:
     ids = lv.node_ids
     misc = _misc_model()
     if q.shape[1] == 2:
@@ -186,11 +246,38 @@ def _encode_base(enc, q, lv: Level, bits: int) -> np.ndarray:
         for lp in lv.loops:
             predict.encode_chain(enc, q[lp])
     interior = ids[~np.isin(ids, np.concatenate(lv.loops))] if lv.loops else ids
-    predict.encode_point_set(enc, q[interior], bits)
+    if mode == MODE_TRIANGLES:
+        lq, lloops = base_loop_mesh_input(q, lv.loops, bits)
+        tri = loop_triangles(func, lq, lloops, lv.info, bmin)
+        predict.encode_in_triangles(enc, lq, tri, q[interior], bits)
+    elif mode == MODE_KD:
+        ref = np.unique(np.concatenate(lv.loops)) if lv.loops else np.zeros(0, dtype=np.int64)
+        predict.encode_kd_set(enc, q[interior], q[ref], bits)
+    else:
+        predict.encode_point_set(enc, q[interior], bits)
     return np.full(len(ids), CTX_BASE, dtype=np.int64)
 
 
-def _encode_enhancement(enc, q, coarse: Level, fine: Level, stored: bool) -> np.ndarray:
+def base_loop_mesh_input(q, loops, bits):
+    """The base level's loop nodes alone, ordered by Morton key, and the loops as indices into them."""
+    lq_all = np.concatenate([q[lp] for lp in loops])
+    keys = predict.morton_keys(lq_all, bits)
+    _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    out, start = [], 0
+    for lp in loops:
+        out.append(inv[start:start + len(lp)])
+        start += len(lp)
+    return lq_all[first], out
+
+
+def loop_triangles(func, lq, lloops, info, bmin) -> np.ndarray:
+    """CDT of the base loops' nodes alone (the base layer's coarser 'level'), by the rebuild method."""
+    tri = func(lq + bmin, np.arange(len(lq)), tuple(lloops), info)
+    return canonical_simplices(np.asarray(tri, dtype=np.int64))
+
+
+def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits: int) -> np.ndarray:
     nc = coarse.n_nodes  # canonical: coarse ids are 0..nc-1, new ids nc..nf-1
     nf = fine.n_nodes
     ctx_bits = np.empty(nf, dtype=np.int64)
@@ -236,6 +323,16 @@ def _encode_enhancement(enc, q, coarse: Level, fine: Level, stored: bool) -> np.
             ctx_bits[lp] = CTX_LOOP
     new = np.arange(nc, nf)
     interior = new[~in_loop[nc:]]
-    order, parent = predict.encode_children(enc, q[:nc], q[interior])
-    ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
+    if mode == MODE_CHILDREN:
+        order, parent = predict.encode_children(enc, q[:nc], q[interior])
+        ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
+    elif mode == MODE_TRIANGLES:
+        t_of = predict.encode_in_triangles(enc, q[:nc], tri, q[interior], bits)
+        ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
+    elif mode == MODE_KD:
+        predict.encode_kd_set(enc, q[interior], q[:nc], bits)
+        ctx_bits[interior] = CTX_NEW
+    else:
+        predict.encode_point_set(enc, q[interior], bits)
+        ctx_bits[interior] = CTX_NEW
     return ctx_bits

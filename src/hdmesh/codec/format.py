@@ -31,7 +31,9 @@ VERSION = (1, 0)
 END_TAG = b"HEND"
 #: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
 FLAG_BOUNDARY_STORED = 1
-KNOWN_FLAGS = FLAG_BOUNDARY_STORED
+#: flag bit 1: the frame is the identity (origin 0, scale 1) and is not written
+FLAG_FRAME_IDENTITY = 2
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY
 #: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
 NODES_PER_BYTE = 64
 MAX_NODES = 2**32 - 1
@@ -41,7 +43,6 @@ MAX_KEY_BITS = 62  # dim * bits per axis of the Morton keys
 MAX_META_BYTES = 64 * 2**20
 
 _PRE = struct.Struct("<BBI")  # major, minor, header_len
-_FIXED = struct.Struct("<BBHIQ")  # dim, flags, n_levels, level_offset, stream_length
 _U32 = struct.Struct("<I")
 
 
@@ -91,65 +92,103 @@ class StreamHeader:
 
     def pack(self) -> bytes:
         d = self.dim
-        meta = zlib.compress(dumps_json(self.meta), 9)
+        doc = dumps_json(self.meta) if self.meta else b""
+        meta = zlib.compress(doc, 9) if doc else b""
         name = self.rebuild.encode("ascii")
-        return b"".join([
-            _FIXED.pack(d, self.flags, len(self.counts), self.level_offset, self.stream_length),
-            struct.pack(f"<{d}dd", *self.origin, self.scale),
-            struct.pack(f"<{d}q{d}q", *self.bbox_min, *self.bbox_max),
-            struct.pack(f"<{len(self.counts)}Q", *self.counts),
-            struct.pack("<B", len(name)), name,
-            _U32.pack(len(meta)), meta,
-        ])
+        identity = all(v == 0.0 for v in self.origin) and self.scale == 1.0
+        flags = self.flags | (FLAG_FRAME_IDENTITY if identity else 0)
+        parts = [struct.pack("<BB", d, flags), _varint(len(self.counts)), _varint(self.level_offset),
+                 _varint(self.stream_length)]
+        if not identity:
+            parts.append(struct.pack(f"<{d}dd", *self.origin, self.scale))
+        parts += [_varint(_zz(v)) for v in self.bbox_min]
+        parts += [_varint(b - a) for a, b in zip(self.bbox_min, self.bbox_max)]
+        parts += [_varint(c) for c in self.counts]
+        parts += [_varint(len(name)), name, _varint(len(meta)), meta]
+        return b"".join(parts)
 
     @classmethod
     def unpack(cls, buf: bytes) -> "StreamHeader":
         r = _Reader(buf, "header")
-        dim, flags, n_levels, level_offset, stream_length = r.struct(_FIXED)
+        dim, flags = r.struct(struct.Struct("<BB"))
         if dim not in (2, 3):
             raise StreamCorruptError(f"header: dimension must be 2 or 3, got {dim}")
         if flags & ~KNOWN_FLAGS:
             raise StreamError(f"header: unknown flag bits 0x{flags & ~KNOWN_FLAGS:02x} (stream made by a newer hdmesh?)")
+        n_levels = r.varint()
         if not 1 <= n_levels <= MAX_LEVELS:
             raise StreamCorruptError(f"header: number of levels must be in 1..{MAX_LEVELS}, got {n_levels}")
-        vals = r.struct(struct.Struct(f"<{dim}dd"))
-        origin, scale = tuple(vals[:dim]), vals[dim]
-        if not all(math.isfinite(v) for v in vals) or not scale > 0:
-            raise StreamCorruptError("header: frame origin/scale must be finite with scale > 0")
-        box = r.struct(struct.Struct(f"<{dim}q{dim}q"))
-        bmin, bmax = tuple(box[:dim]), tuple(box[dim:])
-        for a, b in zip(bmin, bmax):
-            if not (0 <= b - a < MAX_COORD_SPAN) or abs(a) >= 2**62:
-                raise StreamCorruptError(f"header: coordinate box [{a}, {b}] is empty or wider than 2**26")
-        if max(1, max(b - a for a, b in zip(bmin, bmax)).bit_length()) * dim > MAX_KEY_BITS:
+        level_offset = r.varint()
+        if level_offset > MAX_LEVELS:
+            raise StreamCorruptError(f"header: first level number {level_offset} out of range")
+        stream_length = r.varint()
+        if flags & FLAG_FRAME_IDENTITY:
+            origin, scale = (0.0,) * dim, 1.0
+        else:
+            vals = r.struct(struct.Struct(f"<{dim}dd"))
+            origin, scale = tuple(vals[:dim]), vals[dim]
+            if not all(math.isfinite(v) for v in vals) or not scale > 0:
+                raise StreamCorruptError("header: frame origin/scale must be finite with scale > 0")
+        bmin = tuple(_unzz(r.varint()) for _ in range(dim))
+        span = tuple(r.varint() for _ in range(dim))
+        for a, w in zip(bmin, span):
+            if not w < MAX_COORD_SPAN or abs(a) >= 2**62:
+                raise StreamCorruptError(f"header: coordinate box [{a}, {a + w}] is wider than 2**26")
+        bmax = tuple(a + w for a, w in zip(bmin, span))
+        if max(1, max(span).bit_length()) * dim > MAX_KEY_BITS:
             raise StreamCorruptError(f"header: coordinate box too wide for {dim}D Morton keys "
                                      f"(at most {MAX_KEY_BITS // dim} bits per axis)")
-        counts = r.struct(struct.Struct(f"<{n_levels}Q"))
-        if counts[0] < 1 or any(counts[i] < counts[i - 1] for i in range(1, n_levels)):
-            raise StreamCorruptError(f"header: level node counts must be >= 1 and grow towards the finest, got {list(counts)}")
+        counts = tuple(r.varint() for _ in range(n_levels))
         if counts[-1] > MAX_NODES:
             raise StreamError(f"header: claims {counts[-1]} nodes (more than {MAX_NODES})")
-        (nlen,) = r.struct(struct.Struct("<B"))
+        if counts[0] < 1 or any(counts[i] < counts[i - 1] for i in range(1, n_levels)):
+            raise StreamCorruptError(f"header: level node counts must be >= 1 and grow towards the finest "
+                                     f"(no negative new-node counts), got {list(counts)}")
         try:
-            rebuild = r.take(nlen).decode("ascii")
+            rebuild = r.take(r.varint()).decode("ascii")
         except UnicodeDecodeError:
             raise StreamCorruptError("header: rebuild method name is not ASCII") from None
-        (mlen,) = r.struct(_U32)
-        raw = r.take(mlen)
+        raw = r.take(r.varint())
         r.end()
-        try:
-            d = zlib.decompressobj()
-            text = d.decompress(raw, MAX_META_BYTES)
-            if d.unconsumed_tail or not d.eof:
-                raise StreamCorruptError("header: metadata is not a complete zlib stream (or larger than 64 MiB)")
-            meta = json.loads(text.decode("utf-8"))
-        except (zlib.error, UnicodeDecodeError, ValueError) as exc:
-            if isinstance(exc, StreamError):
-                raise
-            raise StreamCorruptError(f"header: metadata unreadable ({exc})") from None
-        if not isinstance(meta, dict):
-            raise StreamCorruptError("header: metadata must be a JSON object")
-        return cls(dim, flags, level_offset, tuple(counts), origin, scale, bmin, bmax, rebuild, meta, stream_length)
+        meta = {}
+        if raw:
+            try:
+                d = zlib.decompressobj()
+                text = d.decompress(raw, MAX_META_BYTES)
+                if d.unconsumed_tail or not d.eof or d.unused_data:
+                    raise StreamCorruptError("header: metadata is not one complete zlib stream (or over 64 MiB)")
+                meta = json.loads(text.decode("utf-8"))
+            except (zlib.error, UnicodeDecodeError, ValueError) as exc:
+                if isinstance(exc, StreamError):
+                    raise
+                raise StreamCorruptError(f"header: metadata unreadable ({exc})") from None
+            if not isinstance(meta, dict):
+                raise StreamCorruptError("header: metadata must be a JSON object")
+        return cls(dim, flags & ~FLAG_FRAME_IDENTITY, level_offset, counts, origin, scale, bmin, bmax, rebuild,
+                   meta, stream_length)
+
+
+def _varint(v: int) -> bytes:
+    """LEB128: 7 bits a byte, least significant first, high bit = more bytes follow."""
+    if v < 0:
+        raise ValueError("varint of a negative number")
+    out = bytearray()
+    while True:
+        b = v & 0x7F
+        v >>= 7
+        if v:
+            out.append(b | 0x80)
+        else:
+            out.append(b)
+            return bytes(out)
+
+
+def _zz(v: int) -> int:
+    return 2 * v if v >= 0 else -2 * v - 1
+
+
+def _unzz(u: int) -> int:
+    return u >> 1 if not u & 1 else -(u >> 1) - 1
 
 
 class _Reader:
@@ -165,6 +204,17 @@ class _Reader:
 
     def struct(self, s):
         return s.unpack(self.take(s.size))
+
+    def varint(self):
+        v, shift = 0, 0
+        while True:
+            (b,) = self.take(1)
+            v |= (b & 0x7F) << shift
+            if not b & 0x80:
+                return v
+            shift += 7
+            if shift > 63:
+                raise StreamCorruptError(f"{self.what}: a varint longer than 64 bits")
 
     def end(self):
         if self.pos != len(self.buf):
@@ -209,10 +259,14 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
         ln = _U32.pack(len(payload))
         body.append(tag + ln + payload + _U32.pack(_crc(tag, ln, payload)))
     body = b"".join(body)
-    # the header's length field is fixed-size, so its own size does not depend on the value
-    probe = header.pack()
-    total = len(MAGIC) + _PRE.size + len(probe) + 4 + len(body) + 8
-    hp = StreamHeader(**{**header.__dict__, "stream_length": total}).pack()
+    # the stated length is a varint inside the header: iterate until the header's size is stable
+    total = 0
+    while True:
+        hp = StreamHeader(**{**header.__dict__, "stream_length": total}).pack()
+        new_total = len(MAGIC) + _PRE.size + len(hp) + 4 + len(body) + 8
+        if new_total == total:
+            break
+        total = new_total
     pre = _PRE.pack(VERSION[0], VERSION[1], len(hp))
     head = MAGIC + pre + hp + _U32.pack(_crc(pre, hp))
     out = head + body

@@ -243,3 +243,518 @@ def decode_children(dec, coarse_q, n_new: int, span, cls=None):
     q = coarse_q[p] + res
     _check_box(q, span)
     return q, p
+
+
+# ---------------------------------------------------------------- 2D: nodes inside coarse triangles
+from numba import njit  # noqa: E402
+
+from hdmesh.codec.rangecoder import _dec_bit, _dec_uint, _enc_bit, _enc_uint  # noqa: E402
+
+_BIG = 1 << 62
+
+
+@njit(cache=True)
+def _col_range(P, t0, t1, t2, x, ymin, ymax):
+    """Rows y of column x inside the closed CCW triangle (t0, t1, t2): [lo, hi], exact."""
+    lo = ymin
+    hi = ymax
+    for e in range(3):
+        if e == 0:
+            u, v = t0, t1
+        elif e == 1:
+            u, v = t1, t2
+        else:
+            u, v = t2, t0
+        ux, uy, vx, vy = P[u, 0], P[u, 1], P[v, 0], P[v, 1]
+        a = vx - ux
+        b = a * uy + (vy - uy) * (x - ux)
+        # orient(u, v, p) >= 0  <=>  a * py >= b
+        if a > 0:
+            c = -((-b) // a)
+            if c > lo:
+                lo = c
+        elif a < 0:
+            c = b // a
+            if c < hi:
+                hi = c
+        elif b > 0:
+            return 1, 0
+    return lo, hi
+
+
+@njit(cache=True)
+def _allowed(P, t0, t1, t2, x, y, r2min):
+    for v in (t0, t1, t2):
+        dx = x - P[v, 0]
+        dy = y - P[v, 1]
+        if dx * dx + dy * dy < r2min:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _tri_box(P, t0, t1, t2):
+    xmin = min(P[t0, 0], min(P[t1, 0], P[t2, 0]))
+    xmax = max(P[t0, 0], max(P[t1, 0], P[t2, 0]))
+    ymin = min(P[t0, 1], min(P[t1, 1], P[t2, 1]))
+    ymax = max(P[t0, 1], max(P[t1, 1], P[t2, 1]))
+    return xmin, xmax, ymin, ymax
+
+
+@njit(cache=True)
+def _tri_counts(P, tri, r2min, out):
+    """Number of allowed lattice points (inside, at squared distance >= r2min from the 3 vertices)."""
+    for t in range(tri.shape[0]):
+        t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
+        xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+        n = 0
+        for x in range(xmin, xmax + 1):
+            lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+            for y in range(lo, hi + 1):
+                if _allowed(P, t0, t1, t2, x, y, r2min):
+                    n += 1
+        out[t] = n
+
+
+@njit(cache=True)
+def _rasterize(P, tri, x0, y0, owner):
+    """owner[x - x0, y - y0] = the first triangle (lowest index) holding lattice point (x, y)."""
+    for t in range(tri.shape[0]):
+        t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
+        xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+        for x in range(xmin, xmax + 1):
+            lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+            for y in range(lo, hi + 1):
+                if owner[x - x0, y - y0] < 0:
+                    owner[x - x0, y - y0] = t
+
+
+@njit(cache=True)
+def _rank_in_tri(P, t0, t1, t2, r2min, px, py):
+    xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+        for y in range(lo, hi + 1):
+            if _allowed(P, t0, t1, t2, x, y, r2min):
+                if x == px and y == py:
+                    return n
+                n += 1
+    return -1
+
+
+@njit(cache=True)
+def _point_in_tri(P, t0, t1, t2, r2min, rank, out):
+    xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+        for y in range(lo, hi + 1):
+            if _allowed(P, t0, t1, t2, x, y, r2min):
+                if n == rank:
+                    out[0] = x
+                    out[1] = y
+                    return True
+                n += 1
+    return False
+
+
+@njit(cache=True)
+def _uniform_prob(lo, mid, hi):
+    p = ((mid - lo) * 2048 + (hi - lo) // 2) // (hi - lo)
+    if p < 1:
+        p = 1
+    if p > 2047:
+        p = 2047
+    return p
+
+
+@njit(cache=True)
+def _enc_uniform(st, out, scratch, v, n):
+    """v in [0, n): bisection, each half chosen with its exact share (11-bit, never adapted)."""
+    lo = 0
+    hi = n
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        scratch[0] = _uniform_prob(lo, mid, hi)
+        if v >= mid:
+            _enc_bit(st, out, scratch, 0, 1)
+            lo = mid
+        else:
+            _enc_bit(st, out, scratch, 0, 0)
+            hi = mid
+
+
+@njit(cache=True)
+def _dec_uniform(st, data, scratch, n):
+    lo = 0
+    hi = n
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        scratch[0] = _uniform_prob(lo, mid, hi)
+        if _dec_bit(st, data, scratch, 0) == 1:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt, r2min, start):
+    """For each (triangle, point) in order: rank among the triangle's allowed points still
+    free after the earlier points of the same triangle (ranks ascending within a triangle).
+    Returns the index reached (the output buffer filled up), or -1 - k if point k is not
+    an allowed point of its triangle."""
+    scratch = np.zeros(1, dtype=np.int32)
+    prev_t = -1
+    prev_r = -1
+    if start > 0:
+        prev_t = seq_tri[start - 1]
+        prev_r = _rank_in_tri(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
+                              seq_pt[start - 1, 0], seq_pt[start - 1, 1])
+    for k in range(start, seq_tri.shape[0]):
+        t = seq_tri[k]
+        r = _rank_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+        if r < 0:
+            return -1 - k
+        base = prev_r + 1 if t == prev_t else 0
+        if st[4] + st[3] + 256 > out.shape[0]:
+            return k
+        if counts[t] == 1:
+            _enc_uniform(st, out, scratch, r - base, slots[t] - base)
+        else:
+            _enc_uint(st, out, gap_probs, _gap_ctx(slots[t], counts[t]), r - base)
+        prev_t = t
+        prev_r = r
+    return seq_tri.shape[0]
+
+
+@njit(cache=True)
+def _gap_ctx(n, c):
+    v = n // c
+    b = 0
+    while v > 0:
+        v >>= 1
+        b += 1
+    return min(b, 32)
+
+
+@njit(cache=True)
+def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_pts, r2min, limit):
+    scratch = np.zeros(1, dtype=np.int32)
+    prev_t = -1
+    prev_r = -1
+    pt = np.zeros(2, dtype=np.int64)
+    for k in range(seq_tri.shape[0]):
+        t = seq_tri[k]
+        base = prev_r + 1 if t == prev_t else 0
+        if slots[t] - base < 1:
+            return False
+        if counts[t] == 1:
+            r = base + _dec_uniform(st, data, scratch, slots[t] - base)
+        else:
+            r = base + _dec_uint(st, data, gap_probs, _gap_ctx(slots[t], counts[t]))
+        if st[3] > limit or r >= slots[t]:
+            return False
+        if not _point_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
+            return False
+        out_pts[k, 0] = pt[0]
+        out_pts[k, 1] = pt[1]
+        prev_t = t
+        prev_r = r
+    return True
+
+
+#: triangle mode is allowed only while the coarse triangles' bounding boxes hold at most this many
+#: lattice points, plus TRI_WORK_PER_NODE per coarse node (the decoder checks it before any work)
+TRI_WORK_BASE = 1 << 24
+TRI_WORK_PER_NODE = 1024
+#: the encoder's owner map (one int32 per lattice point of the coarse box) stays below this
+TRI_RASTER_MAX = 1 << 25
+
+
+def triangle_work(coarse_q, tri) -> int:
+    if len(tri) == 0:
+        return 0
+    p = coarse_q[tri]
+    ext = p.max(axis=1) - p.min(axis=1) + 1
+    return int(np.sum(ext[:, 0] * ext[:, 1]))
+
+
+def triangle_mode_allowed(coarse_q, tri) -> bool:
+    return triangle_work(coarse_q, tri) <= TRI_WORK_BASE + TRI_WORK_PER_NODE * len(coarse_q)
+
+
+def _nearest_d2(coarse_q, new_q):
+    from scipy.spatial import cKDTree
+
+    _, j = cKDTree(coarse_q.astype(np.float64)).query(new_q.astype(np.float64), k=1)
+    return np.sum((coarse_q[np.asarray(j, dtype=np.int64)] - new_q) ** 2, axis=1)
+
+
+def encode_in_triangles(enc, coarse_q, tri, new_q, bits) -> np.ndarray:
+    """Code ``new_q`` by the coarse triangle holding each (2D); the rest as a Morton set.
+
+    Returns, for each new node (in ``new_q`` order), its triangle (-1: outside).
+    """
+    coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
+    new_q = np.ascontiguousarray(new_q, dtype=np.int64)
+    tri = np.ascontiguousarray(tri, dtype=np.int64)
+    r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
+    enc.encode_uints(UIntModel(1), [0], [r2min])
+    slots = np.zeros(len(tri), dtype=np.int64)
+    _tri_counts(coarse_q, tri, r2min, slots)
+    lo = coarse_q.min(axis=0)
+    ext = coarse_q.max(axis=0) - lo + 1
+    owner = np.full((int(ext[0]), int(ext[1])), -1, dtype=np.int64)
+    _rasterize(coarse_q, tri, int(lo[0]), int(lo[1]), owner)
+    rel = new_q - lo
+    inbox = np.all((rel >= 0) & (rel < ext), axis=1)
+    t_of = np.full(len(new_q), -1, dtype=np.int64)
+    t_of[inbox] = owner[rel[inbox, 0], rel[inbox, 1]]
+    inside = t_of >= 0
+    counts = np.bincount(t_of[inside], minlength=len(tri))
+    live = slots > 0
+    assert not np.any(counts[~live])
+    enc.encode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1), counts[live])
+    idx = np.flatnonzero(inside)
+    idx = idx[np.lexsort((new_q[idx, 1], new_q[idx, 0], t_of[idx]))]
+    seq_tri = np.ascontiguousarray(t_of[idx])
+    seq_pt = np.ascontiguousarray(new_q[idx])
+    gap = UIntModel(N_CLASSES)
+    k = 0
+    while True:
+        k = _encode_tri_ranks(enc._st, enc._out, coarse_q, tri, slots, counts, gap.probs, seq_tri, seq_pt, r2min, k)
+        if k < 0:
+            raise AssertionError("a new node is not an allowed point of its triangle")
+        if k == len(seq_tri):
+            break
+        enc._grow()
+    encode_point_set(enc, new_q[~inside], bits)
+    return t_of
+
+
+def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
+    """Return ``(new_q, triangle)`` (triangle -1: coded as outside)."""
+    coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
+    tri = np.ascontiguousarray(tri, dtype=np.int64)
+    if not triangle_mode_allowed(coarse_q, tri):
+        raise StreamCorruptError("triangle mode used where the coarse mesh is too large for it")
+    (r2min,) = dec.decode_uints(UIntModel(1), [0])
+    if r2min < 1 or r2min > (1 << 54):
+        raise StreamCorruptError(f"exclusion radius {r2min} out of range")
+    slots = np.zeros(len(tri), dtype=np.int64)
+    _tri_counts(coarse_q, tri, int(r2min), slots)
+    live = np.flatnonzero(slots > 0)
+    counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
+    if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
+        raise StreamCorruptError("triangle counts exceed the layer's new nodes")
+    seq_tri = np.ascontiguousarray(np.repeat(live, counts))
+    pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
+    full = np.zeros(len(tri), dtype=np.int64)
+    full[live] = counts
+    if not _decode_tri_ranks(dec._st, dec._data, coarse_q, tri, slots, full, UIntModel(N_CLASSES).probs, seq_tri,
+                             pts, int(r2min), dec.OVERRUN_LIMIT):
+        raise StreamCorruptError("node ranks inside triangles are inconsistent")
+    out = decode_point_set(dec, n_new - len(seq_tri), 2, bits, span)
+    return np.concatenate([pts, out]), np.concatenate([seq_tri, np.full(len(out), -1, dtype=np.int64)])
+
+
+# ---------------------------------------------------------------- kd-tree (Morton trie) set coder
+# A set of points = a set of D-bit Morton keys (D = d * bits).  The coder walks the binary trie of
+# key prefixes depth first, left half first; for a cell holding n new points it codes how many lie
+# in its left half.  The contexts come from the REFERENCE points (the coarser level's nodes, which
+# the decoder has) in the two halves: new nodes lie where the coarser ones are (on the object, on
+# the surface), so the coarser level predicts the split.
+KD_SIZE_CLASSES = 16
+KD_BIT_CTX = 6 * KD_SIZE_CLASSES
+KD_SPLIT_CTX = 2 * 16
+
+
+@njit(cache=True)
+def _lower(keys, lo, hi, x):
+    """First index in keys[lo:hi] whose key is >= x."""
+    while lo < hi:
+        m = (lo + hi) // 2
+        if keys[m] < x:
+            lo = m + 1
+        else:
+            hi = m
+    return lo
+
+
+@njit(cache=True)
+def _ref_class(cl, cr):
+    if cl == 0 and cr == 0:
+        return 0
+    if cr == 0:
+        return 1
+    if cl == 0:
+        return 2
+    if cl > cr:
+        return 3
+    if cl < cr:
+        return 4
+    return 5
+
+
+@njit(cache=True)
+def _kd_pred(n, cl, cr):
+    return (n * (cl + 1) + (cl + cr + 2) // 2) // (cl + cr + 2)
+
+
+@njit(cache=True)
+def _kd_size_class(rem, d):
+    c = rem // d
+    return c if c < KD_SIZE_CLASSES else KD_SIZE_CLASSES - 1
+
+
+@njit(cache=True)
+def _kd_encode(st, out, keys, ref, D, d, bitp, splitp, stk, spa):
+    """Encode the sorted distinct keys.  The cell stack ``stk`` (rows: lo_key, depth, a, b, ra, rb)
+    and its size ``spa[0]`` persist, so a call that returns False (output buffer full) resumes."""
+    cap = out.shape[0]
+    sp = spa[0]
+    while sp > 0:
+        if st[4] + st[3] + 256 > cap:
+            spa[0] = sp
+            return False
+        sp -= 1
+        lo_key, k, a, b, ra, rb = stk[sp, 0], stk[sp, 1], stk[sp, 2], stk[sp, 3], stk[sp, 4], stk[sp, 5]
+        n = b - a
+        if k == D:
+            continue
+        mid = lo_key + (np.int64(1) << (D - k - 1))
+        m = _lower(keys, a, b, mid)
+        rm = _lower(ref, ra, rb, mid)
+        cl = rm - ra
+        cr = rb - rm
+        nl = m - a
+        if n == 1:
+            ctx = _ref_class(cl, cr) * KD_SIZE_CLASSES + _kd_size_class(D - k, d)
+            _enc_bit(st, out, bitp, ctx, 1 if nl == 0 else 0)
+        else:
+            pred = _kd_pred(n, cl, cr)
+            r = nl - pred
+            z = 2 * r if r >= 0 else -2 * r - 1
+            bl = 0
+            v = n
+            while v > 0:
+                v >>= 1
+                bl += 1
+            ctx = (1 if cl + cr > 0 else 0) * 16 + (bl if bl < 16 else 15)
+            _enc_uint(st, out, splitp, ctx, z)
+        # right first on the stack, so the left half is processed first
+        if b - m > 0:
+            stk[sp, 0] = mid
+            stk[sp, 1] = k + 1
+            stk[sp, 2] = m
+            stk[sp, 3] = b
+            stk[sp, 4] = rm
+            stk[sp, 5] = rb
+            sp += 1
+        if m - a > 0:
+            stk[sp, 0] = lo_key
+            stk[sp, 1] = k + 1
+            stk[sp, 2] = a
+            stk[sp, 3] = m
+            stk[sp, 4] = ra
+            stk[sp, 5] = rm
+            sp += 1
+    spa[0] = 0
+    return True
+
+
+@njit(cache=True)
+def _kd_decode(st, data, n_all, ref, D, d, bitp, splitp, out_keys, limit):
+    if n_all == 0:
+        return True
+    stk = np.zeros((2 * D + 8, 6), dtype=np.int64)
+    stk[0, 0] = 0
+    stk[0, 1] = 0
+    stk[0, 2] = n_all
+    stk[0, 3] = 0
+    stk[0, 4] = ref.shape[0]
+    sp = 1
+    w = 0
+    while sp > 0:
+        sp -= 1
+        lo_key, k, n, ra, rb = stk[sp, 0], stk[sp, 1], stk[sp, 2], stk[sp, 3], stk[sp, 4]
+        if k == D:
+            if n != 1 or w >= out_keys.shape[0]:
+                return False
+            out_keys[w] = lo_key
+            w += 1
+            continue
+        mid = lo_key + (np.int64(1) << (D - k - 1))
+        rm = _lower(ref, ra, rb, mid)
+        cl = rm - ra
+        cr = rb - rm
+        if n == 1:
+            ctx = _ref_class(cl, cr) * KD_SIZE_CLASSES + _kd_size_class(D - k, d)
+            nl = 1 - _dec_bit(st, data, bitp, ctx)
+        else:
+            pred = _kd_pred(n, cl, cr)
+            bl = 0
+            v = n
+            while v > 0:
+                v >>= 1
+                bl += 1
+            ctx = (1 if cl + cr > 0 else 0) * 16 + (bl if bl < 16 else 15)
+            z = _dec_uint(st, data, splitp, ctx)
+            r = -(z >> 1) - 1 if z & 1 else z >> 1
+            nl = pred + r
+            if nl < 0 or nl > n:
+                return False
+        # a half of 2**(D-k-1) lattice points cannot hold more points than that
+        half = np.int64(1) << (D - k - 1) if D - k - 1 < 62 else np.int64(1) << 62
+        if nl > half or n - nl > half:
+            return False
+        if st[3] > limit:
+            return False
+        if n - nl > 0:
+            stk[sp, 0] = mid
+            stk[sp, 1] = k + 1
+            stk[sp, 2] = n - nl
+            stk[sp, 3] = rm
+            stk[sp, 4] = rb
+            sp += 1
+        if nl > 0:
+            stk[sp, 0] = lo_key
+            stk[sp, 1] = k + 1
+            stk[sp, 2] = nl
+            stk[sp, 3] = ra
+            stk[sp, 4] = rm
+            sp += 1
+    return w == n_all
+
+
+def encode_kd_set(enc, q, ref_q, bits) -> None:
+    """Code the point set ``q`` with the kd-tree coder, contexts from the reference points ``ref_q``."""
+    from hdmesh.codec.rangecoder import BitModel
+
+    d = q.shape[1]
+    keys = np.ascontiguousarray(np.sort(morton_keys(q, bits)))
+    ref = np.ascontiguousarray(np.sort(morton_keys(ref_q, bits))) if len(ref_q) else np.zeros(0, dtype=np.int64)
+    bitp, splitp = BitModel(KD_BIT_CTX).probs, UIntModel(KD_SPLIT_CTX).probs
+    D = d * bits
+    stk = np.zeros((2 * D + 8, 6), dtype=np.int64)
+    spa = np.zeros(1, dtype=np.int64)
+    if len(keys):
+        stk[0] = (0, 0, 0, len(keys), 0, len(ref))
+        spa[0] = 1
+    while not _kd_encode(enc._st, enc._out, keys, ref, D, d, bitp, splitp, stk, spa):
+        enc._grow()
+
+
+def decode_kd_set(dec, n, ref_q, d, bits, span) -> np.ndarray:
+    from hdmesh.codec.rangecoder import BitModel
+
+    ref = np.ascontiguousarray(np.sort(morton_keys(ref_q, bits))) if len(ref_q) else np.zeros(0, dtype=np.int64)
+    keys = np.zeros(n, dtype=np.int64)
+    if not _kd_decode(dec._st, dec._data, n, ref, d * bits, d, BitModel(KD_BIT_CTX).probs,
+                      UIntModel(KD_SPLIT_CTX).probs, keys, dec.OVERRUN_LIMIT):
+        raise StreamCorruptError("kd-tree coded node set is inconsistent")
+    q = morton_points(keys, d, bits)
+    _check_box(q, span)
+    return q

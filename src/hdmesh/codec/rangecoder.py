@@ -5,7 +5,7 @@ coder"); this module is the reference implementation.  In short:
 
 * probabilities are 11-bit integers ``p`` (the probability of a 0 bit is
   ``p / 2048``), initialised to 1024 and adapted after each bit by
-  ``p += (2048 - p) >> 5`` (bit 0) or ``p -= p >> 5`` (bit 1);
+  ``p += (2048 - p) >> 4`` (bit 0) or ``p -= p >> 4`` (bit 1);
 * a 32-bit ``range`` and a 33-bit ``low`` with carry propagation through a
   cached byte and a count of pending ``0xFF`` bytes (as in LZMA); the very first
   output byte of LZMA is always 0 and is not written; trailing zero bytes of the
@@ -44,7 +44,7 @@ __all__ = ["RangeEncoder", "RangeDecoder", "UIntModel", "BitModel", "zigzag", "u
 
 PROB_BITS = 11
 PROB_INIT = 1 << (PROB_BITS - 1)
-MOVE_BITS = 5
+MOVE_BITS = 4
 TOP = 1 << 24
 NB_MAX = 63  # values < 2**63 (every non-negative int64)
 MODEL_WIDTH = (NB_MAX + 1) * (NB_MAX + 1)  # unary part, then (nb, bit) for nb = 0..NB_MAX

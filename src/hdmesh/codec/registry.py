@@ -18,12 +18,13 @@ import importlib
 
 from hdmesh.errors import StreamError
 
-__all__ = ["register_rebuilder", "get_rebuilder", "default_rebuild_name"]
+__all__ = ["register_rebuilder", "get_rebuilder", "default_rebuild_name", "rebuild_info_keys"]
 
-# name -> (module, function, which level data the function takes besides points, node_ids)
+# name -> (module, function, which level data the function takes besides points, node_ids,
+#          the level.info keys it reads)
 _BUILTIN = {
-    "cdt2d": ("hdmesh.hierarchy2d", "level_simplices", "loops"),
-    "alpha3d": ("hdmesh.tetra3d", "level_simplices", "info"),
+    "cdt2d": ("hdmesh.hierarchy2d", "level_simplices", "loops", ()),
+    "alpha3d": ("hdmesh.tetra3d", "level_simplices", "info", ("alpha",)),
 }
 _DEFAULT = {"2d": "cdt2d", "3d": "alpha3d"}
 _REGISTERED: dict = {}
@@ -33,20 +34,33 @@ def default_rebuild_name(kind: str) -> str:
     return _DEFAULT[kind]
 
 
-def register_rebuilder(name: str, func) -> None:
-    """Register ``func(points, node_ids, loops, info) -> simplices`` under ``name``."""
+def register_rebuilder(name: str, func, *, info_keys=None) -> None:
+    """Register ``func(points, node_ids, loops, info) -> simplices`` under ``name``.
+
+    ``info_keys``: the ``level.info`` keys ``func`` reads (None: possibly all), kept in
+    streams written with ``metadata=False``.
+    """
     if not name.isascii() or not 0 < len(name) < 64:
         raise ValueError("a rebuilder name is 1..63 ASCII characters")
-    _REGISTERED[name] = func
+    _REGISTERED[name] = (func, None if info_keys is None else tuple(info_keys))
+
+
+def rebuild_info_keys(name: str):
+    """The ``level.info`` keys the rebuild method ``name`` reads (None: all)."""
+    if name in _REGISTERED:
+        return _REGISTERED[name][1]
+    if name in _BUILTIN:
+        return _BUILTIN[name][3]
+    return None
 
 
 def get_rebuilder(name: str):
     """The callable ``(points, node_ids, loops, info) -> simplices`` for ``name``."""
     if name in _REGISTERED:
-        return _REGISTERED[name]
+        return _REGISTERED[name][0]
     if name not in _BUILTIN:
         raise StreamError(f"unknown mesh rebuild method {name!r} in the stream header")
-    modname, funcname, takes = _BUILTIN[name]
+    modname, funcname, takes, _ = _BUILTIN[name]
     try:
         func = getattr(importlib.import_module(modname), funcname)
     except (ImportError, AttributeError):
