@@ -184,8 +184,8 @@ def _track_positions(h, seq, *, estimator, progress=None, phase="track", object_
     pyr_prev = _motion.Pyramid(seq[0])
     for t in range(1, n_frames):
         pyr_cur = _motion.Pyramid(seq[t], levels=pyr_prev.levels)
-        support = (_warp.coverage(q[t - 1] / _tracking.QUARTER, h.levels[0].simplices, seq.shape[1:])
-                   if object_support else None)
+        support = (_motion.Support(_warp.coverage(q[t - 1] / _tracking.QUARTER, h.levels[0].simplices,
+                                                  seq.shape[1:]), pyr_prev) if object_support else None)
         disp, fprev, folds[t - 1], corrected[t - 1] = _tracking.track_step(
             h, new_ids, tris, q[t - 1], dprev, pyr_prev, pyr_cur, seq.shape[1:], estimator=estimator,
             support=support, fprev=fprev)

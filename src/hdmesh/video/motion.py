@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["Pyramid", "lucas_kanade", "dense_flow_at", "block_match", "ESTIMATORS"]
+__all__ = ["Pyramid", "Support", "lucas_kanade", "dense_flow_at", "block_match", "ESTIMATORS"]
 
 ESTIMATORS = ("lk", "ilk", "tvl1", "block")
 
@@ -65,6 +65,27 @@ class Pyramid:
     @property
     def levels(self) -> int:
         return len(self.images)
+
+    def typed(self):
+        """numba typed lists ``(images, gx, gy)``, built once."""
+        if getattr(self, "_typed", None) is None:
+            from numba.typed import List
+
+            self._typed = tuple(List(a) for a in (self.images, self.gx, self.gy))
+        return self._typed
+
+
+class Support:
+    """A support mask (the object) subsampled for each pyramid level, built once per frame."""
+
+    def __init__(self, mask, pyramid: Pyramid):
+        from numba.typed import List
+
+        m = np.asarray(mask, dtype=np.uint8)
+        self.levels = List()
+        for lev, im in enumerate(pyramid.images):
+            step = 2 ** lev
+            self.levels.append(np.ascontiguousarray(m[::step, ::step][: im.shape[0], : im.shape[1]]))
 
 
 @njit(cache=True, inline="always")
@@ -238,7 +259,7 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     levels : int, optional
         Use only the finest ``levels`` pyramid levels (all by default): with
         a good initial guess the coarse levels are not needed.
-    support : ndarray of shape (H, W), bool, optional
+    support : ndarray of shape (H, W), bool, or :class:`Support`, optional
         Only window pixels inside the support (in ``prev``) count: the object
         as tracked so far, so that a node on the contour is not dragged by
         the background half of its window.  Default: every pixel.
@@ -269,20 +290,16 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     if len(pts):
         from numba.typed import List
 
-        li, lx, ly, lj, ls = List(), List(), List(), List(), List()
-        for lev in range(nlev):
-            li.append(pi.images[lev])
-            lx.append(pi.gx[lev])
-            ly.append(pi.gy[lev])
-            lj.append(pj.images[lev])
-            shape = pi.images[lev].shape
-            if support is None:
-                ls.append(np.ones(shape, dtype=np.uint8))
-            else:
-                step = 2 ** lev
-                sub = np.ascontiguousarray(np.asarray(support, dtype=np.uint8)[::step, ::step][: shape[0], : shape[1]])
-                ls.append(sub)
-        _lk_points(li, lx, ly, lj, ls, pts, guess, int(radius), int(iterations), float(min_eig), out, ok)
+        ti, tx, ty = pi.typed()
+        tj = pj.typed()[0]
+        if support is None:
+            support = Support(np.ones(pi.images[0].shape, dtype=np.uint8), pi)
+        elif not isinstance(support, Support):
+            support = Support(support, pi)
+        if nlev != len(ti) or nlev != len(tj):
+            ti, tx, ty, tj = (List(list(a)[:nlev]) for a in (ti, tx, ty, tj))
+        _lk_points(ti, tx, ty, tj, support.levels, pts, guess, int(radius), int(iterations), float(min_eig),
+                   out, ok)
     return out, ok
 
 

@@ -153,10 +153,44 @@ def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
     return out, covered
 
 
+@njit(cache=True)
+def _raster(pts, tris, covered):
+    h, w = covered.shape
+    for t in range(tris.shape[0]):
+        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+        ax, ay = pts[a, 0], pts[a, 1]
+        bx, by = pts[b, 0], pts[b, 1]
+        cx, cy = pts[c, 0], pts[c, 1]
+        det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        if det == 0.0:
+            continue
+        x_lo = max(int(np.ceil(min(ax, bx, cx))), 0)
+        x_hi = min(int(np.floor(max(ax, bx, cx))), w - 1)
+        y_lo = max(int(np.ceil(min(ay, by, cy))), 0)
+        y_hi = min(int(np.floor(max(ay, by, cy))), h - 1)
+        tol = -1e-9 * abs(det)
+        for y in range(y_lo, y_hi + 1):
+            for x in range(x_lo, x_hi + 1):
+                wa = (bx - x) * (cy - y) - (by - y) * (cx - x)
+                wb = (cx - x) * (ay - y) - (cy - y) * (ax - x)
+                wc = (ax - x) * (by - y) - (ay - y) * (bx - x)
+                if det < 0.0:
+                    wa, wb, wc = -wa, -wb, -wc
+                if wa >= tol and wb >= tol and wc >= tol:
+                    covered[y, x] = True
+
+
 def coverage(points, simplices, shape):
-    """Boolean image of the pixel centres covered by a triangle mesh at ``points``."""
-    zero = np.zeros(shape, dtype=np.float64)
-    return warp_mesh(zero, points, points, simplices)[1]
+    """Boolean image (H, W) of the pixel centres covered by a triangle mesh at ``points``.
+
+    >>> coverage(np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 3.0]]), np.array([[0, 2, 1]]), (4, 4)).sum()
+    10
+    """
+    covered = np.zeros(shape, dtype=np.bool_)
+    tris = np.ascontiguousarray(simplices, dtype=np.int64).reshape(-1, 3)
+    if len(tris):
+        _raster(np.ascontiguousarray(points, dtype=np.float64), tris, covered)
+    return covered
 
 
 def fit_affine(src, dst):
