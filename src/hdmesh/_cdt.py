@@ -144,6 +144,13 @@ def _flip(tv, tn, tc, vert_tri, xs, ys, t1, i1, check_convex):
 
 
 @njit(cache=True)
+def _grow(a, used):
+    b = np.empty(2 * a.shape[0] + 16, a.dtype)
+    b[:used] = a[:used]
+    return b
+
+
+@njit(cache=True)
 def _crosses(xs, ys, u, v, c, d):
     if c == u or c == v or d == u or d == v:
         return False
@@ -172,7 +179,7 @@ def insert_segments(xs, ys, tv, tn, ntri, segs):
     qb = np.empty(qcap, np.int64)
     sa = np.empty(qcap, np.int64)  # stack of edges to make locally Delaunay
     sb = np.empty(qcap, np.int64)
-    touched = np.empty(qcap, np.int32)
+    touched = np.empty(cap, np.int32)
     stamp = np.full(cap, -1, np.int64)
 
     for si in range(segs.shape[0]):
@@ -296,11 +303,13 @@ def insert_segments(xs, ys, tv, tn, ntri, segs):
         sp = 0
         for k in range(nt):
             tt = touched[k]
+            if sp + 3 >= sa.shape[0]:
+                sa = _grow(sa, sp)
+                sb = _grow(sb, sp)
             for i in range(3):
-                if sp + 1 < qcap:
-                    sa[sp] = tv[tt, (i + 1) % 3]
-                    sb[sp] = tv[tt, (i + 2) % 3]
-                    sp += 1
+                sa[sp] = tv[tt, (i + 1) % 3]
+                sb[sp] = tv[tt, (i + 2) % 3]
+                sp += 1
         guard = 0
         while sp > 0:
             sp -= 1
@@ -328,8 +337,9 @@ def insert_segments(xs, ys, tv, tn, ntri, segs):
             if guard > 16 * cap:
                 return ERR_INTERNAL, tc, si, -7, -1
             # t1 = (a, d, c), t2 = (d, b, c): the four outer edges
-            if sp + 4 >= qcap:
-                return ERR_INTERNAL, tc, si, -8, -1
+            if sp + 4 >= sa.shape[0]:
+                sa = _grow(sa, sp)
+                sb = _grow(sb, sp)
             sa[sp], sb[sp] = tv[t1, 0], tv[t1, 1]
             sa[sp + 1], sb[sp + 1] = tv[t1, 2], tv[t1, 0]
             sa[sp + 2], sb[sp + 2] = tv[t2, 0], tv[t2, 1]
