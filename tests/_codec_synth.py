@@ -24,22 +24,23 @@ def cdt_rebuild(points, node_ids, loops, info):
     return canonical_simplices(ids[np.asarray(tri)])
 
 
-def _circumradius2(p):
-    a = p[:, 0].astype(float)
-    m = np.stack([p[:, 1] - a, p[:, 2] - a, p[:, 3] - a], axis=1).astype(float)
-    rhs = 0.5 * np.sum(m * m, axis=2)
-    out = np.full(len(p), np.inf)
-    ok = np.abs(np.linalg.det(m)) > 0.5  # integer points: |det| >= 1 unless flat
-    c = np.linalg.solve(m[ok], rhs[ok][..., None])[..., 0]
-    out[ok] = np.sum(c * c, axis=1)
-    return out
+def _inside_alpha(p, alpha):
+    """Exact integer test circumradius <= alpha for tetrahedra p (m, 4, 3) with small coordinates."""
+    p = np.asarray(p, dtype=np.int64)
+    assert np.abs(p).max() < 64 and float(alpha).is_integer()
+    u, v, w = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], p[:, 3] - p[:, 0]
+    det = np.einsum("ij,ij->i", u, np.cross(v, w))
+    num = (np.einsum("ij,ij->i", u, u)[:, None] * np.cross(v, w) + np.einsum("ij,ij->i", v, v)[:, None] * np.cross(w, u)
+           + np.einsum("ij,ij->i", w, w)[:, None] * np.cross(u, v))
+    a = int(alpha)
+    return (det != 0) & (np.einsum("ij,ij->i", num, num) <= 4 * det * det * a * a)
 
 
 def alpha_rebuild(points, node_ids, loops, info):
     ids = np.asarray(node_ids, dtype=np.int64)
     pts = np.asarray(points)[ids]
     tets = np.asarray(delaunay3d(pts))
-    keep = _circumradius2(pts[tets]) <= float(info["alpha"]) ** 2
+    keep = _inside_alpha(pts[tets], info["alpha"])
     return canonical_simplices(ids[tets[keep]])
 
 
@@ -116,7 +117,7 @@ def synthetic_2d(seed=0, size=64, n_interior=120, n_levels=4, holes=False, shuff
     return Hierarchy("2d", pts, levels, Frame.identity(2), {"seed": seed, "size": size}, {"input": "synthetic"})
 
 
-def synthetic_3d(seed=0, n=150, size=40, n_levels=3) -> Hierarchy:
+def synthetic_3d(seed=0, n=150, size=40, n_levels=3, stored_flags=False) -> Hierarchy:
     """Random points in a cube, independent-set levels, a fixed alpha per level."""
     rng = np.random.default_rng(seed)
     pts = np.unique(rng.integers(0, size, size=(n, 3)), axis=0)
@@ -124,12 +125,14 @@ def synthetic_3d(seed=0, n=150, size=40, n_levels=3) -> Hierarchy:
     ids = np.arange(len(pts))
     levels = []
     for k in range(n_levels):
-        alpha = size * (0.35 + 0.15 * k)
+        alpha = int(size * (0.35 + 0.15 * k))
         simp = alpha_rebuild(pts, ids, (), {"alpha": alpha})
         faces = np.sort(np.concatenate([simp[:, [1, 2, 3]], simp[:, [0, 2, 3]], simp[:, [0, 1, 3]],
                                         simp[:, [0, 1, 2]]]), axis=1)
         uf, cnt = np.unique(faces, axis=0, return_counts=True)
-        bnd = np.isin(ids, uf[cnt == 1])
+        bnd = np.isin(ids, uf[cnt == 1]) | ~np.isin(ids, simp)
+        if stored_flags:  # flags the tetrahedra do not imply: the stream must store them
+            bnd = bnd ^ (ids % 7 == 0)
         levels.append(Level(k, ids, simp, bnd, (), {"alpha": alpha, "components": 1}))
         if k == n_levels - 1:
             break

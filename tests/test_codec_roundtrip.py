@@ -29,6 +29,7 @@ CASES = {
     "2d-hole": lambda: (synthetic_2d(2, holes=True, n_levels=5), "test-cdt2d"),
     "2d-one-level": lambda: (synthetic_2d(3, n_levels=1), "test-cdt2d"),
     "3d": lambda: (synthetic_3d(4), "test-alpha3d"),
+    "3d-stored-flags": lambda: (synthetic_3d(5, stored_flags=True), "test-alpha3d"),
 }
 
 
@@ -159,3 +160,25 @@ def test_bad_hierarchies_are_refused():
     far = Hierarchy("2d", h.points * (2**21), h.levels, h.frame)
     with pytest.raises(InputError, match="span"):
         encode(far, rebuild="test-cdt2d")
+
+
+def test_boundary_flags_derived_or_stored():
+    for h, rebuild, want in [(synthetic_2d(8, n_levels=2), "test-cdt2d", "derived from the loops"),
+                             (synthetic_3d(8), "test-alpha3d", "derived from the tetrahedra"),
+                             (synthetic_3d(8, stored_flags=True), "test-alpha3d", "stored")]:
+        assert read_info(encode(h, rebuild=rebuild))["boundary_flags"] == want
+
+
+def test_no_metadata_keeps_what_rebuilding_needs():
+    h = synthetic_3d(9)
+    small = encode(h, rebuild="test-alpha3d", metadata=False)
+    assert len(small) < len(encode(h, rebuild="test-alpha3d"))
+    g = decode(small)
+    c = canonical_hierarchy(h)
+    assert g.params == {} and g.meta == {}
+    for a, b in zip(g.levels, c.levels):
+        assert a.info == {"alpha": b.info["alpha"]}
+        assert np.array_equal(a.simplices, canonical_simplices(b.simplices))
+    h2 = synthetic_2d(9, n_levels=3)
+    g2 = decode(encode(h2, rebuild="test-cdt2d", metadata=False))
+    assert all(lv.info == {} for lv in g2.levels) and read_info(encode(h2, rebuild="test-cdt2d", metadata=False))["metadata_bytes"] == 0

@@ -13,6 +13,7 @@ examples:
   hdmesh encode out/frame -o frame.hdm             the folder hdmesh mesh2d / mesh3d wrote
   hdmesh encode out/model/hierarchy.npz -o m.hdm   a hierarchy.npz directly
   hdmesh encode out/frame -o frame.hdm --verify    rebuild every level first to check exactness
+  hdmesh encode out/frame -o f.hdm --no-metadata   smallest stream: geometry + what rebuilding needs
 
 The stream holds node positions only (lossless, integer frame) plus what a
 decoder cannot derive; 'hdmesh decode' rebuilds every level's triangles or
@@ -29,6 +30,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE.hdm", help="stream to write (atomically)")
     p.add_argument("--verify", action="store_true",
                    help="rebuild every level before writing and check it gives the same simplices")
+    p.add_argument("--no-metadata", action="store_true",
+                   help="leave out params, meta and level info (only what rebuilding needs, e.g. 3D alpha)")
     p.add_argument("--json", action="store_true", help="print the stream info as JSON")
     p.set_defaults(func=run)
 
@@ -54,7 +57,7 @@ def run(args) -> int:
     from hdmesh.mesh import load
 
     h = load(args.input)
-    data = encode(h, verify=args.verify)
+    data = encode(h, verify=args.verify, metadata=not args.no_metadata)
     write_atomic(args.output, data)
     info = read_info(data)
     if args.json:

@@ -42,7 +42,7 @@ def table(info) -> str:
              f"nodes={info['nodes']}  boundary flags: {info['boundary_flags']}",
              f"frame origin={info['frame']['origin']} scale={info['frame']['scale']}  "
              f"box {info['bbox']['min']}..{info['bbox']['max']}",
-             f"header: {info['header_bytes']} bytes",
+             f"header: {info['header_bytes']} bytes (metadata {info['metadata_bytes']})",
              f"{'level':>5} {'nodes':>9} {'new':>9} {'bytes':>9} {'bits/new node':>14} {'cum. bits/node':>15}"]
     for r in info["layers"]:
         if r["complete"]:

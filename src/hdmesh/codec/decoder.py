@@ -15,7 +15,9 @@ import numpy as np
 from hdmesh.codec import predict
 from hdmesh.codec.encoder import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, MODE_CHILDREN, MODE_KD, MODE_MORTON,
                                   MODE_TRIANGLES, N_BIT_CTX, _misc_model, loop_triangles, tets_boundary)
-from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, parse_stream
+import zlib
+
+from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, dumps_json, parse_stream
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder
 from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
@@ -350,6 +352,7 @@ def read_info(data) -> dict:
         "frame": {"origin": list(h.origin), "scale": h.scale},
         "bbox": {"min": list(h.bbox_min), "max": list(h.bbox_max)},
         "header_bytes": ps.header_bytes,
+        "metadata_bytes": len(zlib.compress(dumps_json(h.meta), 9)) if h.meta else 0,
         "layers": rows[::-1],  # finest first, as hierarchies list levels
         "sections": {tag.decode("ascii"): n for tag, n in ps.section_bytes.items()},
         "total_bytes": len(data), "stated_bytes": h.stream_length,

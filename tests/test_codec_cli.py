@@ -1,0 +1,143 @@
+"""hdmesh encode / decode / info: outputs, atomic writes, truncated and damaged streams."""
+
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from hdmesh.cli import main
+from hdmesh.codec import canonical_hierarchy, decode, encode
+from hdmesh.mesh import load
+
+from ._codec_synth import synthetic_2d
+
+
+@pytest.fixture(scope="module")
+def npz(tmp_path_factory):
+    d = tmp_path_factory.mktemp("h")
+    synthetic_2d(31, size=40, n_interior=50, n_levels=3).save(d / "hierarchy.npz")
+    return d
+
+
+def _run(capsys, *argv):
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_encode_decode_info(npz, tmp_path, capsys):
+    hdm = tmp_path / "a.hdm"
+    rc, out, _ = _run(capsys, "encode", npz, "-o", hdm)
+    assert rc == 0 and "3 levels" in out and hdm.is_file()
+    assert [p.name for p in tmp_path.iterdir()] == ["a.hdm"]  # no temporary left behind
+    rc2, _, _ = _run(capsys, "encode", npz / "hierarchy.npz", "-o", tmp_path / "b.hdm")
+    assert rc2 == 0 and (tmp_path / "b.hdm").read_bytes() == hdm.read_bytes()
+
+    rc, out, _ = _run(capsys, "info", hdm)
+    assert rc == 0 and "bits/new node" in out and "total:" in out
+    rc, out, _ = _run(capsys, "info", hdm, "--json")
+    info = json.loads(out)
+    assert rc == 0 and info["n_levels"] == 3 and info["total_bytes"] == hdm.stat().st_size
+
+    rc, out, _ = _run(capsys, "decode", hdm, "-o", tmp_path / "d")
+    assert rc == 0
+    names = sorted(os.listdir(tmp_path / "d"))
+    assert names == ["hierarchy.npz", "level_0.vtu", "level_1.vtu", "level_2.vtu", "summary.json"]
+    summary = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert summary["stream"]["complete"] and summary["stream"]["levels_decoded"] == 3
+    assert [r["nodes"] for r in summary["levels"]] == [lv.n_nodes for lv in load(npz).levels]
+    g = load(tmp_path / "d")
+    c = canonical_hierarchy(load(npz))
+    assert np.array_equal(g.points, c.points)
+    assert all(np.array_equal(a.simplices, b.simplices) for a, b in zip(g.levels, c.levels))
+
+    rc, _, _ = _run(capsys, "decode", hdm, "-o", tmp_path / "k", "--levels", "2")
+    assert rc == 0 and sorted(os.listdir(tmp_path / "k")) == ["hierarchy.npz", "level_1.vtu", "level_2.vtu",
+                                                              "summary.json"]
+    import meshio
+
+    m = meshio.read(tmp_path / "k" / "level_2.vtu")
+    assert len(m.points) == c.levels[2].n_nodes
+
+
+def test_truncated_stream_needs_partial(npz, tmp_path, capsys):
+    data = encode(load(npz))
+    cut = tmp_path / "cut.hdm"
+    cut.write_bytes(data[:len(data) - 30])
+    rc, _, err = _run(capsys, "decode", cut, "-o", tmp_path / "x")
+    assert rc == 2 and "truncated" in err and "level(s) could be rebuilt" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+    rc, out, err = _run(capsys, "decode", cut, "-o", tmp_path / "x", "--partial", "--json")
+    assert rc == 0 and "rebuilt 2 of 3 levels" in err
+    assert json.loads(out)["stream"]["levels_decoded"] == 2
+    assert sorted(os.listdir(tmp_path / "x")) == ["hierarchy.npz", "level_1.vtu", "level_2.vtu", "summary.json"]
+    rc, out, _ = _run(capsys, "info", cut)
+    assert rc == 1 and "INCOMPLETE" in out
+    # so short that not even the base layer is whole: an error even with --partial
+    cut.write_bytes(data[:40])
+    rc, _, err = _run(capsys, "decode", cut, "-o", tmp_path / "y", "--partial")
+    assert rc == 2 and not (tmp_path / "y").exists()
+
+
+@pytest.mark.parametrize("damage", ["missing", "magic", "flip", "garbage", "empty", "levels"])
+def test_bad_inputs(npz, tmp_path, capsys, damage):
+    data = bytearray(encode(load(npz)))
+    f = tmp_path / "bad.hdm"
+    extra = []
+    if damage == "magic":
+        data[0:4] = b"GIF8"
+    elif damage == "flip":
+        data[len(data) // 2] ^= 0x10
+    elif damage == "garbage":
+        data += b"\x00junk"
+    elif damage == "empty":
+        data = b""
+    elif damage == "levels":
+        extra = ["--levels", "0"]
+    if damage != "missing":
+        f.write_bytes(bytes(data))
+    rc, out, err = _run(capsys, "decode", f, "-o", tmp_path / "out", *extra)
+    assert rc == 2 and err.startswith("hdmesh: error: ") and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+    want = {"missing": "no such file", "magic": "bad magic", "flip": "damaged", "garbage": "trailing garbage",
+            "empty": "truncated", "levels": "--levels"}[damage]
+    assert want in err
+    if damage != "levels":
+        rc, _, err = _run(capsys, "info", f)
+        assert rc == 2 and want in err
+
+
+def test_encode_bad_input_leaves_nothing(tmp_path, capsys):
+    rc, _, err = _run(capsys, "encode", tmp_path / "nothing", "-o", tmp_path / "a.hdm")
+    assert rc == 2 and "hdmesh: error:" in err and not (tmp_path / "a.hdm").exists()
+    assert os.listdir(tmp_path) == []
+
+
+def test_motion_section_absent_module_and_unknown_sections(npz, tmp_path, capsys, monkeypatch):
+    h = load(npz)
+    f = tmp_path / "m.hdm"
+    f.write_bytes(encode(h, extra_sections=[(b"MOTN", b"xx"), (b"ABCD", b"?")]))
+    monkeypatch.setitem(sys.modules, "hdmesh.video.motion_codec", None)  # import fails
+    rc, _, err = _run(capsys, "decode", f, "-o", tmp_path / "d")
+    assert rc == 0 and "MOTN section skipped" in err and "ABCD" in err
+    summary = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert "frames" not in summary and summary["stream"]["sections"] == {"MOTN": 14, "ABCD": 13}
+    rc, out, _ = _run(capsys, "info", f)
+    assert "section MOTN: 14 bytes" in out
+
+
+def test_no_metadata_option(npz, tmp_path, capsys):
+    rc, _, _ = _run(capsys, "encode", npz, "-o", tmp_path / "a.hdm", "--no-metadata")
+    full = encode(load(npz))
+    assert rc == 0 and (tmp_path / "a.hdm").stat().st_size < len(full)
+    g = decode((tmp_path / "a.hdm").read_bytes())
+    assert g.meta == {} and g.params == {}
+
+
+def test_help_has_examples(capsys):
+    for cmd in ("encode", "decode", "info"):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        assert "examples:" in capsys.readouterr().out

@@ -1,0 +1,74 @@
+"""Golden streams: the format must not change silently.
+
+Each golden file in tests/golden/ is the stream of a small synthetic hierarchy
+regenerated here deterministically (tests/_codec_synth.py, kernel only).  If
+the bytes change, the format (or the coder, or the kernel's canonical result)
+changed: bump the format version (docs/stream.md) and regenerate with
+``HDMESH_REGEN_GOLDEN=1 pytest tests/test_codec_golden.py``.
+"""
+
+import hashlib
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+from hdmesh.codec import canonical_hierarchy, decode, encode, read_info
+
+from ._codec_synth import synthetic_2d, synthetic_3d
+from .test_codec_roundtrip import assert_same_hierarchy
+
+GOLDEN = pathlib.Path(__file__).parent / "golden"
+
+CASES = {
+    "square2d": (lambda: synthetic_2d(21, size=32, n_interior=40, n_levels=3), "test-cdt2d", {}),
+    "hole2d": (lambda: synthetic_2d(22, size=48, n_interior=60, n_levels=4, holes=True), "test-cdt2d",
+               {"extra_sections": [(b"MOTN", b"\x00\x01motion"), (b"XTRA", b"unknown to decoders")]}),
+    "cube3d": (lambda: synthetic_3d(23, n=70, size=24, n_levels=3), "test-alpha3d", {}),
+    "cube3d-flags-lean": (lambda: synthetic_3d(24, n=50, size=20, n_levels=2, stored_flags=True), "test-alpha3d",
+                          {"metadata": False}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_golden_stream_bytes(name):
+    make, rebuild, opts = CASES[name]
+    data = encode(make(), rebuild=rebuild, **opts)
+    path = GOLDEN / f"{name}.hdm"
+    if os.environ.get("HDMESH_REGEN_GOLDEN"):
+        path.write_bytes(data)
+    want = path.read_bytes()
+    assert data == want, (f"{name}: stream changed ({len(want)} -> {len(data)} bytes, sha256 "
+                          f"{hashlib.sha256(data).hexdigest()[:16]}); see this module's docstring")
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_golden_stream_decodes(name):
+    make, rebuild, opts = CASES[name]
+    h = make()
+    g = decode((GOLDEN / f"{name}.hdm").read_bytes())
+    c = canonical_hierarchy(h)
+    if opts.get("metadata") is False:
+        assert g.params == {} and g.meta == {}
+        c = type(c)(c.kind, c.points, [type(lv)(lv.level, lv.node_ids, lv.simplices, lv.is_boundary, lv.loops,
+                                                {"alpha": lv.info["alpha"]}) for lv in c.levels], c.frame)
+    assert_same_hierarchy(g, c)
+
+
+def test_golden_files_are_small_and_listed():
+    files = sorted(p.name for p in GOLDEN.glob("*.hdm"))
+    assert files == sorted(f"{n}.hdm" for n in CASES)
+    for p in GOLDEN.glob("*.hdm"):
+        assert p.stat().st_size < 4096
+        info = read_info(p.read_bytes())
+        assert info["complete"] and info["version"] == "1.0"
+    assert read_info((GOLDEN / "hole2d.hdm").read_bytes())["sections"] == {"MOTN": 20, "XTRA": 31}
+
+
+def test_golden_level_counts():
+    """Readable numbers guarding the synthetic inputs themselves (a change here is not the codec's)."""
+    got = {n: [lv.n_nodes for lv in CASES[n][0]().levels] for n in sorted(CASES)}
+    assert all(np.all(np.diff(v) < 0) for v in got.values())
+    assert got == {n: [r["nodes"] for r in read_info((GOLDEN / f"{n}.hdm").read_bytes())["layers"]]
+                   for n in sorted(CASES)}
