@@ -197,14 +197,21 @@ def _track_positions(h, seq, *, estimator, progress=None, phase="track", object_
     return q, folds, corrected
 
 
-def motion_activity(hierarchy, seq, *, estimator="lk") -> np.ndarray:
-    """Per-node motion activity over ``seq``: mean over frames of |d_n - mean of its neighbours' d| (pixels).
+def motion_activity(hierarchy, seq, *, estimator="lk", model: str = "affine") -> np.ndarray:
+    """Per-node motion activity (N,) float64 over ``seq``, in pixels per frame.
 
-    Measured on the finest level (level 0) tracked alone, so every node moves by
-    its own estimate, not by a coarser mesh's prediction.
+    The mean over frames of ``|d_n - d_hat_n|``, where ``d_n`` is the node's
+    displacement and ``d_hat_n`` what its mesh neighbours predict for it:
+    ``model="affine"`` the least-squares affine motion of the neighbours
+    evaluated at the node (zero for any affine motion of the whole object),
+    ``model="mean"`` their mean displacement.  Measured on the finest level
+    (level 0) tracked alone, so every node moves by its own estimate, not by a
+    coarser mesh's prediction.
     """
     from hdmesh.mesh import Hierarchy
 
+    if model not in ("affine", "mean"):
+        raise OptionError(f"model must be 'affine' or 'mean', got {model!r}")
     lv0 = hierarchy.levels[0]
     single = Hierarchy("2d", hierarchy.points, (lv0,), hierarchy.frame, hierarchy.params, hierarchy.meta)
     q, _, _ = _track_positions(single, seq, estimator=estimator)
@@ -212,23 +219,33 @@ def motion_activity(hierarchy, seq, *, estimator="lk") -> np.ndarray:
     s = lv0.simplices
     edges = np.concatenate([s[:, [0, 1]], s[:, [1, 2]], s[:, [2, 0]]])
     edges = np.unique(np.sort(edges, axis=1), axis=0)
-    deg = np.bincount(edges.ravel(), minlength=n).astype(np.float64)
+    nbrs = [[] for _ in range(n)]
+    for a, b in edges.tolist():
+        nbrs[a].append(b)
+        nbrs[b].append(a)
     act = np.zeros(n)
+    p0 = hierarchy.points.astype(np.float64)
     for t in range(1, len(seq)):
         d = (q[t] - q[t - 1]) / _tracking.QUARTER
-        nsum = np.zeros((n, 2))
-        np.add.at(nsum, edges[:, 0], d[edges[:, 1]])
-        np.add.at(nsum, edges[:, 1], d[edges[:, 0]])
-        mean = nsum / np.maximum(deg, 1)[:, None]
-        act += np.linalg.norm(d - mean, axis=1)
-    act /= max(len(seq) - 1, 1)
-    act[deg == 0] = 0.0
-    return act
+        pos = q[t - 1] / _tracking.QUARTER
+        for i in range(n):
+            nb = nbrs[i]
+            if not nb:
+                continue
+            if model == "affine" and len(nb) >= 3:
+                design = np.column_stack([pos[nb] - pos[i], np.ones(len(nb))])
+                if np.linalg.matrix_rank(design) == 3:
+                    sol, *_ = np.linalg.lstsq(design, d[nb], rcond=None)
+                    act[i] += float(np.linalg.norm(d[i] - sol[2]))
+                    continue
+            act[i] += float(np.linalg.norm(d[i] - d[nb].mean(axis=0)))
+    del p0
+    return act / max(len(seq) - 1, 1)
 
 
 def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0, size=None, levels=None,
           nodes=None, hierarchy=None, temporal_saliency: bool = False, saliency_frames: int = 5,
-          saliency_weight: float = 1.0,
+          saliency_weight: float = 1.0, saliency_model: str = "affine",
           estimator: str = "lk", reference: str = "previous", code: bool = True, mesh_options=None,
           progress=None) -> Track:
     """Design a 2D hierarchy on the first frame and track it through the sequence.
@@ -291,7 +308,8 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
         if temporal_saliency:
             from hdmesh.video.saliency import rebuild_with_cost
 
-            activity = motion_activity(h, seq[: int(saliency_frames)], estimator=estimator)
+            activity = motion_activity(h, seq[: int(saliency_frames)], estimator=estimator,
+                                       model=saliency_model)
             h, _ = rebuild_with_cost(h, np.clip(np.rint(seq[0]), 0, 255).astype(np.uint8), activity,
                                      weight=saliency_weight)
     else:

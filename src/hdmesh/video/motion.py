@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["Pyramid", "Support", "lucas_kanade", "dense_flow_at", "block_match", "ESTIMATORS"]
+__all__ = ["Pyramid", "Support", "lucas_kanade", "window_ssd", "dense_flow_at", "block_match", "ESTIMATORS"]
 
 ESTIMATORS = ("lk", "ilk", "tvl1", "block")
 
@@ -237,6 +237,53 @@ def _lk_points(imgs_i, gxs, gys, imgs_j, sups, pts, init, radius, iterations, mi
         out[p, 0] = gx
         out[p, 1] = gy
         ok[p] = good
+
+
+@njit(cache=True)
+def _window_ssd(I, J, S, pts, flows, radius, out):
+    n = 2 * radius + 1
+    h, w = S.shape
+    tmpl = np.empty(n * n)
+    cur = np.empty(n * n)
+    m = np.empty(n * n)
+    for p in range(pts.shape[0]):
+        px = pts[p, 0]
+        py = pts[p, 1]
+        _window(I, px, py, radius, tmpl)
+        k = 0
+        for j in range(-radius, radius + 1):
+            sy = min(max(int(np.rint(py + j)), 0), h - 1)
+            for i in range(-radius, radius + 1):
+                sx = min(max(int(np.rint(px + i)), 0), w - 1)
+                m[k] = 1.0 if S[sy, sx] != 0 else 0.0
+                k += 1
+        for c in range(flows.shape[1]):
+            _window(J, px + flows[p, c, 0], py + flows[p, c, 1], radius, cur)
+            acc = 0.0
+            for k in range(n * n):
+                d = tmpl[k] - cur[k]
+                acc += m[k] * d * d
+            out[p, c] = acc
+
+
+def window_ssd(prev, cur, points, flows, *, radius: int = 7, support=None):
+    """Sum of squared differences (n, c) between the window of each node in ``prev`` and, for each of
+    the ``c`` candidate displacements ``flows`` (n, c, 2), the displaced window in ``cur`` (support-masked).
+    """
+    pi = prev if isinstance(prev, Pyramid) else Pyramid(prev, levels=1)
+    pj = cur if isinstance(cur, Pyramid) else Pyramid(cur, levels=1)
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    fl = np.ascontiguousarray(flows, dtype=np.float64).reshape(len(pts), -1, 2)
+    if support is None:
+        sup = np.ones(pi.images[0].shape, dtype=np.uint8)
+    elif isinstance(support, Support):
+        sup = support.levels[0]
+    else:
+        sup = np.ascontiguousarray(support, dtype=np.uint8)
+    out = np.zeros((len(pts), fl.shape[1]))
+    if len(pts):
+        _window_ssd(pi.images[0], pj.images[0], sup, pts, fl, int(radius), out)
+    return out
 
 
 def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: int = 10,

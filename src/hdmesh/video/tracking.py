@@ -24,7 +24,11 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
    t-1, i.e. the finest mesh's area, so contour nodes follow the object and
    not the background).  Where the estimator cannot be trusted (flat window) the
    prediction stands (base level: the least-squares affine motion of the base
-   nodes that were tracked).  Positions are rounded to quarter pixels and
+   nodes that were tracked).  Then the node takes whichever of no motion, the
+   prediction and the estimate matches its window best (smallest SSD; ties go
+   to no motion, then to the prediction): on a static background the
+   estimator's small noise would otherwise make the mesh predict worse than
+   no motion at all.  Positions are rounded to quarter pixels and
    clipped to the frame.
 3. **No fold-over** (:func:`correct_fold_overs`): every triangle of this and
    the coarser levels must keep a strictly positive orientation (exact
@@ -362,6 +366,10 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
                 flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
             else:
                 flow[bad] = init[bad]
+        # keep the estimate only where it matches better than the prediction and than no motion
+        cands = np.stack([np.zeros_like(flow), init, flow], axis=1)
+        ssd = _motion.window_ssd(pyr_prev, pyr_cur, pts, cands, support=support)
+        flow = cands[np.arange(len(ids)), np.argmin(ssd, axis=1)]
         target = pts + flow
         target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
         target[:, 1] = np.clip(target[:, 1], 0.0, h - 1.0)
