@@ -107,3 +107,17 @@ def test_real_akiyo_png_and_foreman_yuv(shared_data):
     y = shared_data / "2d" / "foreman_qcif" / "foreman_qcif_3f_176x144_i420.yuv"
     h = mesh2d(y, size=(176, 144), frame=2, nodes=150)
     check_hierarchy(h)
+
+
+@pytest.mark.parametrize("spacing", [1.0, 1.5])
+def test_dense_lattice_local_removal_equals_rebuild(spacing):
+    # every object pixel a candidate: a lattice full of cocircular quadruples, where only the kernel's
+    # symbolic perturbation decides, and a ragged mask with many reflex boundary nodes
+    m = _masks()["random_blobs_2"][:40, :48]
+    img = _texture(*m.shape, seed=11)
+    local = mesh2d(img, mask=m, nodes=5000, spacing=spacing, levels=6)
+    check_hierarchy(local)
+    again = mesh2d(img, mask=m, nodes=5000, spacing=spacing, levels=6, rebuild=True)
+    assert local.n_levels == again.n_levels
+    for a, b in zip(local.levels, again.levels):
+        assert np.array_equal(a.node_ids, b.node_ids) and np.array_equal(a.simplices, b.simplices)

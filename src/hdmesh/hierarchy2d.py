@@ -91,7 +91,64 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
     if np.any(local >= len(ids)) or np.any(ids[np.minimum(local, len(ids) - 1)] != seg):
         raise InputError("loops refer to nodes that are not in node_ids")
     tri = np.asarray(constrained_delaunay2d(pts[ids], local), dtype=np.int64)
-    return canonical_simplices(ids[tri])
+    return _canonical_triangles(ids[tri], len(pts))
+
+
+def _canonical_triangles(s: np.ndarray, n: int) -> np.ndarray:
+    """:func:`hdmesh.mesh.canonical_simplices` for triangles, with one int64 sort key when ids < 2^21
+    (the same array, several times faster than a 3-key lexsort)."""
+    if n >= 1 << 21 or len(s) == 0:
+        return canonical_simplices(s)
+    from hdmesh.image2d._geom import rotate_min_first
+
+    out, key = rotate_min_first(np.ascontiguousarray(s, dtype=np.int64), n)
+    return out[np.argsort(key)]  # keys are distinct: any sort gives the same order
+
+
+def local_level_simplices(points, simplices, removed_ids, loops) -> np.ndarray:
+    """The next level's triangles by local re-triangulation of the holes of an independent set.
+
+    ``loops`` are the next level's (simplified) loops.  Each hole is filled
+    with constrained Delaunay ears (:func:`hdmesh.image2d._geom.remove_independent`;
+    a hole where no ear qualifies is triangulated by the kernel as a polygon
+    of its own), then Lawson flips from the new triangles restore the
+    constrained Delaunay property where a removed *reflex* boundary node let
+    nodes see each other across the new chord.  The result equals
+    :func:`level_simplices` of the remaining nodes and loops (the CDT is
+    unique under the kernel's perturbation); the tests compare the two on
+    every level.
+    """
+    from hdmesh import constrained_delaunay2d
+    from hdmesh.image2d import _geom
+
+    n = len(points)
+    removed = np.zeros(n, dtype=np.bool_)
+    removed[removed_ids] = True
+    xs = np.ascontiguousarray(points[:, 0])
+    ys = np.ascontiguousarray(points[:, 1])
+    keep, new, failed = _geom.remove_independent(simplices, removed, xs, ys)
+    parts = [new]
+    for v in failed.tolist():
+        nxt = {}
+        for t in simplices[(simplices == v).any(axis=1)].tolist():
+            i = t.index(v)
+            nxt[t[(i + 1) % 3]] = t[(i + 2) % 3]
+        tails = set(nxt.values())
+        start = next((h for h in nxt if h not in tails), next(iter(nxt)))
+        poly = [start]
+        while poly[-1] in nxt and nxt[poly[-1]] != start and len(poly) <= len(nxt):
+            poly.append(nxt[poly[-1]])
+        poly = np.array(poly, dtype=np.int64)
+        loc = np.arange(len(poly))
+        parts.append(poly[constrained_delaunay2d(points[poly], np.column_stack([loc, np.roll(loc, -1)]))])
+    kept = simplices[keep]
+    tri = np.ascontiguousarray(np.concatenate([kept] + parts), dtype=np.int64)
+    nxt_loop = -np.ones(n, dtype=np.int64)
+    for lp in loops:
+        nxt_loop[lp] = np.roll(lp, -1)
+    if _geom.lawson_flip(tri, len(kept), nxt_loop, xs, ys, n) < 0:  # pragma: no cover
+        raise AssertionError("local re-triangulation lost its orientation")
+    return _canonical_triangles(tri, n)
 
 
 def edge_csr(simplices: np.ndarray, n: int):
@@ -130,12 +187,13 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
                          "objects cannot be meshed)")
     if boundary_tolerance is None:
         # auto: the smallest tolerance 1.0 * 1.25^i (<= 8 px) leaving at most BOUNDARY_SHARE of the nodes
+        # (each round continues from the previous round's valid loops)
         tol = 1.0
-        while True:
-            loops_xy = simplify_loops(raw, tolerance=tol, max_length=boundary_spacing)
-            if sum(len(lp) for lp in loops_xy) <= BOUNDARY_SHARE * nodes or tol * 1.25 > 8.0:
-                break
+        loops_xy = simplify_loops(raw, tolerance=tol, max_length=boundary_spacing)
+        while sum(len(lp) for lp in loops_xy) > BOUNDARY_SHARE * nodes and tol * 1.25 <= 8.0:
             tol = float(np.float32(tol * 1.25))
+            # the chord length cap grows with the tolerance (many small components need it)
+            loops_xy = simplify_loops(loops_xy, tolerance=tol, max_length=boundary_spacing * tol)
     else:
         tol = float(boundary_tolerance)
         loops_xy = simplify_loops(raw, tolerance=tol, max_length=boundary_spacing)
@@ -171,7 +229,9 @@ def simplify_step(points, level: Level, *, dmax: float, cost, max_degree: int, g
     from hdmesh.image2d.nodes import valid_removals
 
     n = len(points)
-    _edges, indptr, indices = edge_csr(level.simplices, n)
+    seg = level.segments
+    indptr, indices = _geom.triangle_adjacency(level.simplices, n, np.ascontiguousarray(seg[:, 0]),
+                                               np.ascontiguousarray(seg[:, 1]))
     blocked = np.zeros(n, dtype=np.bool_)
     removed_b = []
     new_loops = []
@@ -225,7 +285,7 @@ def _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance,
 def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dmax=None, max_degree: int = 6,
            spacing: float | None = None, boundary_tolerance: float | None = None, boundary_spacing: float | None = None,
            susan_t: float = 20.0, susan_geometric: float = 0.5, base_fraction: float = 0.25,
-           size=None, frame: int | None = None, progress=None) -> Hierarchy:
+           size=None, frame: int | None = None, progress=None, rebuild: bool = False) -> Hierarchy:
     """Build the content-based 2D mesh of a video object plane and its Delaunay hierarchy.
 
     Parameters
@@ -249,13 +309,17 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         Chord tolerance and chord length cap of the level-0 contour
         simplification.  Default tolerance: the smallest of 1, 1.25, 1.5625,
         ... (at most 8) pixels that leaves at most 40% of ``nodes`` on the
-        boundary; default cap ``2 * spacing``.
+        boundary, the cap growing by the same factor; default cap
+        ``2 * spacing``.
     susan_t, susan_geometric : float
         SUSAN brightness threshold and geometric threshold fraction.
     base_fraction : float
         Default stop: a level with at most this fraction of the level-0 nodes.
     progress : callable, optional
         Called as ``progress(k, level)`` after each level is built.
+    rebuild : bool
+        Build every level from scratch with :func:`level_simplices` instead of
+        re-triangulating the holes locally (same result, slower).
 
     Returns
     -------
@@ -336,7 +400,11 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         alive[rb] = False
         alive[ri] = False
         ids = lv.node_ids[alive[lv.node_ids]]
-        lv = Level(k, ids, level_simplices(points, ids, new_loops), is_boundary_global[ids], tuple(new_loops),
+        if rebuild:
+            simp = level_simplices(points, ids, new_loops)
+        else:
+            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops)
+        lv = Level(k, ids, simp, is_boundary_global[ids], tuple(new_loops),
                    {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
         out.append(lv)
         if progress is not None:

@@ -3,9 +3,13 @@
 ``levels_png`` draws every level of a hierarchy over the image, one panel per
 level; on each level (except the base) the nodes that the *next* step
 removes are marked as in the paper: boundary nodes as empty squares,
-interior nodes as filled squares.  matplotlib (Agg, no pyplot state) is
-imported only here; the PNG carries no timestamp or version, so equal
-hierarchies give byte-identical files.
+interior nodes as filled squares.  Triangle edges are yellow, the constraint
+loops red.
+
+Drawn with Pillow (already needed to read images), not matplotlib: importing
+matplotlib and rendering six panels cost about 1 s here, more than the whole
+paper-sized ``mesh2d`` run, which must feel instant.  The PNG carries no
+timestamp, so equal hierarchies give byte-identical files.
 """
 
 from __future__ import annotations
@@ -14,57 +18,72 @@ import math
 
 import numpy as np
 
-__all__ = ["levels_png"]
+__all__ = ["levels_png", "render_levels"]
+
+_EDGE = (255, 212, 0)
+_LOOP = (255, 48, 48)
+_MARK = (0, 229, 255)
+_MARK_EDGE = (0, 48, 64)
 
 
-def levels_png(hierarchy, image, path, *, columns: int | None = None, crop: bool = True, dpi: int = 100) -> None:
-    """Write the levels of a 2D ``hierarchy`` over ``image`` (luma (H, W)) to ``path`` (PNG)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.tri import Triangulation
+def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: int = 480, crop: bool = True):
+    """The levels picture as a ``PIL.Image`` (RGB); see the module docstring."""
+    from PIL import Image, ImageDraw
 
     img = np.asarray(image, dtype=np.float64)
     h, w = img.shape[:2]
-    pts = hierarchy.points.astype(np.float64)
+    pts = hierarchy.points
     if crop:
-        pad = 8
-        x0, y0 = max(pts[:, 0].min() - pad, -0.5), max(pts[:, 1].min() - pad, -0.5)
-        x1, y1 = min(pts[:, 0].max() + pad, w - 0.5), min(pts[:, 1].max() + pad, h - 0.5)
+        pad = 6
+        x0, y0 = max(int(pts[:, 0].min()) - pad, 0), max(int(pts[:, 1].min()) - pad, 0)
+        x1, y1 = min(int(pts[:, 0].max()) + pad, w - 1), min(int(pts[:, 1].max()) + pad, h - 1)
     else:
-        x0, y0, x1, y1 = -0.5, -0.5, w - 0.5, h - 0.5
+        x0, y0, x1, y1 = 0, 0, w - 1, h - 1
+    cw, ch = x1 - x0 + 1, y1 - y0 + 1
+    scale = panel_width / cw
+    pw, ph = panel_width, max(1, int(round(ch * scale)))
+    base = Image.fromarray(np.clip(img[y0:y1 + 1, x0:x1 + 1], 0, 255).astype(np.uint8), mode="L")
+    base = base.resize((pw, ph), Image.NEAREST).convert("RGB")
     nl = hierarchy.n_levels
     cols = columns or min(nl, 3)
     rows = math.ceil(nl / cols)
-    aspect = (y1 - y0) / max(x1 - x0, 1.0)
-    pw = 4.0
-    fig = Figure(figsize=(pw * cols, pw * aspect * rows + 0.4 * rows), dpi=dpi)
-    FigureCanvasAgg(fig)
-    ms = max(2.5, min(6.0, 700.0 / max(math.sqrt(len(pts)) * cols, 1)))
+    title_h, gap = 30, 6
+    sheet = Image.new("RGB", (cols * pw + (cols + 1) * gap, rows * (ph + title_h) + (rows + 1) * gap), "white")
+    # pixel centre (x, y) -> panel coordinates
+    sx = (pts[:, 0] - x0 + 0.5) * scale
+    sy = (pts[:, 1] - y0 + 0.5) * scale
+    half = max(2, min(5, int(round(0.35 * panel_width / max(math.sqrt(len(pts)), 1)))))
     for k, lv in enumerate(hierarchy.levels):
-        ax = fig.add_subplot(rows, cols, k + 1)
-        ax.imshow(img, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
-        p = pts[lv.node_ids]
-        if len(lv.simplices):
-            tri = Triangulation(p[:, 0], p[:, 1], lv.local_simplices())
-            ax.triplot(tri, color="#ffd400", lw=0.5)
+        r, c = divmod(k, cols)
+        ox, oy = gap + c * (pw + gap), gap + r * (ph + title_h + gap)
+        panel = base.copy()
+        d = ImageDraw.Draw(panel)
+        s = lv.simplices
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            for u, v in zip(s[:, a].tolist(), s[:, b].tolist()):
+                d.line((sx[u], sy[u], sx[v], sy[v]), fill=_EDGE, width=1)
         for lp in lv.loops:
-            q = pts[np.append(lp, lp[0])]
-            ax.plot(q[:, 0], q[:, 1], color="#ff3030", lw=0.8)
-        title = f"level {lv.level}: {lv.n_nodes} nodes, {len(lv.simplices)} triangles"
+            q = [(sx[i], sy[i]) for i in lp.tolist()]
+            d.line(q + q[:1], fill=_LOOP, width=2)
+        title = f"level {lv.level}: {lv.n_nodes} nodes ({lv.n_boundary} boundary), {len(s)} triangles"
         if k + 1 < nl:
             nxt = hierarchy.levels[k + 1]
             gone = np.setdiff1d(lv.node_ids, nxt.node_ids, assume_unique=True)
             isb = np.isin(gone, lv.node_ids[lv.is_boundary])
-            gb, gi = pts[gone[isb]], pts[gone[~isb]]
-            ax.plot(gb[:, 0], gb[:, 1], ls="none", marker="s", ms=ms, mfc="none", mec="#00e5ff", mew=1.2)
-            ax.plot(gi[:, 0], gi[:, 1], ls="none", marker="s", ms=ms, mfc="#00e5ff", mec="#003040", mew=0.6)
-            title += f"\nnext step removes {len(gb)} boundary (empty), {len(gi)} interior (filled)"
+            for i in gone[isb].tolist():
+                d.rectangle((sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half), outline=_MARK, width=2)
+            for i in gone[~isb].tolist():
+                d.rectangle((sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half), fill=_MARK, outline=_MARK_EDGE)
+            sub = f"next step removes {int(isb.sum())} boundary (empty squares), {int((~isb).sum())} interior (filled)"
         else:
-            title += "\nbase level"
-        ax.set_title(title, fontsize=8)
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(y1, y0)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    fig.tight_layout()
-    fig.savefig(path, format="png", metadata={"Software": None})
+            sub = "base level"
+        sheet.paste(panel, (ox, oy + title_h))
+        td = ImageDraw.Draw(sheet)
+        td.text((ox, oy + 2), title, fill=(0, 0, 0))
+        td.text((ox, oy + 15), sub, fill=(60, 60, 60))
+    return sheet
+
+
+def levels_png(hierarchy, image, path, **kwargs) -> None:
+    """Write :func:`render_levels` of ``hierarchy`` over ``image`` (luma (H, W)) to ``path`` (PNG)."""
+    render_levels(hierarchy, image, **kwargs).save(path, format="PNG", optimize=False)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hdmesh.predicates import incircle, orient2d
+
 __all__ = ["chord_removable", "chord_distances", "PointGrid", "triangle_is_empty", "select_spaced",
            "raster_inside", "greedy_independent"]
 
@@ -285,3 +287,279 @@ def greedy_independent(order, indptr, indices, marked):
         for q in range(indptr[v], indptr[v + 1]):
             marked[indices[q]] = True
     return out[:k]
+
+
+@njit(cache=True)
+def triangle_adjacency(simplices, n, seg_from, seg_to):
+    """CSR vertex adjacency of a triangulated domain, without sorting.
+
+    Every directed edge ``a -> b`` of a CCW triangle gives ``b`` as a neighbour
+    of ``a``; an interior edge appears in both directions.  A boundary edge
+    appears once, as the loop segment ``u -> v`` (object on the left), so ``u``
+    is added to ``v``'s list from the segments ``seg_from -> seg_to``.
+    Returns ``(indptr (n+1,), indices)``; each list holds distinct ids.
+    """
+    cnt = np.zeros(n + 1, dtype=np.int64)
+    m = simplices.shape[0]
+    for t in range(m):
+        for i in range(3):
+            cnt[simplices[t, i] + 1] += 1
+    for s in range(seg_to.shape[0]):
+        cnt[seg_to[s] + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:n].copy()
+    out = np.empty(cnt[n], dtype=np.int64)
+    for t in range(m):
+        for i in range(3):
+            a = simplices[t, i]
+            out[fill[a]] = simplices[t, (i + 1) % 3]
+            fill[a] += 1
+    for s in range(seg_to.shape[0]):
+        v = seg_to[s]
+        out[fill[v]] = seg_from[s]
+        fill[v] += 1
+    return cnt, out
+
+
+@njit(cache=True)
+def rotate_min_first(s, n):
+    """Rotate each triangle so its smallest id comes first; also return its sort key (ids < 2^21)."""
+    m = s.shape[0]
+    out = np.empty((m, 3), dtype=np.int64)
+    key = np.empty(m, dtype=np.int64)
+    for t in range(m):
+        a, b, c = s[t, 0], s[t, 1], s[t, 2]
+        if b < a and b < c:
+            a, b, c = b, c, a
+        elif c < a and c < b:
+            a, b, c = c, a, b
+        out[t, 0] = a; out[t, 1] = b; out[t, 2] = c
+        key[t] = (a * n + b) * n + c
+    return out, key
+
+
+@njit(cache=True)
+def _ear_clip(poly, k, xs, ys, out, no):
+    """Constrained-Delaunay ears of the CCW polygon ``poly[:k]`` into ``out`` from row ``no``.
+
+    An ear ``(a, b, c)`` goes when it is strictly convex and no other polygon
+    vertex is inside its circle (the kernel's perturbed incircle).  Such a
+    triangle is constrained Delaunay for the polygon, so it belongs to the
+    unique CDT whatever the order.  Returns the new row count, or -1 when no
+    ear qualifies (the caller then uses the kernel on this hole).
+    """
+    p = poly[:k].copy()
+    while k > 3:
+        found = False
+        for i in range(k):
+            a = p[(i - 1) % k]; b = p[i]; c = p[(i + 1) % k]
+            if orient2d(xs[a], ys[a], xs[b], ys[b], xs[c], ys[c]) <= 0:
+                continue
+            ok = True
+            for j in range(k):
+                x = p[j]
+                if x == a or x == b or x == c:
+                    continue
+                if incircle(xs[a], ys[a], xs[b], ys[b], xs[c], ys[c], xs[x], ys[x]) >= 0:
+                    ok = False
+                    break
+            if ok:
+                out[no, 0] = a; out[no, 1] = b; out[no, 2] = c
+                no += 1
+                for j in range(i, k - 1):
+                    p[j] = p[j + 1]
+                k -= 1
+                found = True
+                break
+        if not found:
+            return -1
+    if k == 3:
+        if orient2d(xs[p[0]], ys[p[0]], xs[p[1]], ys[p[1]], xs[p[2]], ys[p[2]]) <= 0:
+            return -1
+        out[no, 0] = p[0]; out[no, 1] = p[1]; out[no, 2] = p[2]
+        no += 1
+    return no
+
+
+@njit(cache=True)
+def remove_independent(simplices, removed, xs, ys):
+    """Delete an independent set of nodes from a CDT and re-triangulate each hole locally.
+
+    ``removed`` (n,) bool marks the nodes (no two share an edge, so each
+    triangle has at most one of them).  The hole of a node is bounded by its
+    link, closed (interior node) or open from its next to its previous loop
+    neighbour and closed by the new chord (boundary node).  Returns
+    ``(keep (m,) bool, new (q, 3) triangles, failed node ids)``; the holes of
+    ``failed`` nodes (no qualifying ear) are not filled here.
+    """
+    m = simplices.shape[0]
+    n = removed.shape[0]
+    owner = -np.ones(m, dtype=np.int64)
+    cnt = np.zeros(n + 1, dtype=np.int64)
+    keep = np.ones(m, dtype=np.bool_)
+    for t in range(m):
+        for i in range(3):
+            v = simplices[t, i]
+            if removed[v]:
+                owner[t] = i
+                cnt[v + 1] += 1
+                keep[t] = False
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:n].copy()
+    tri_of = np.empty(cnt[n], dtype=np.int64)
+    for t in range(m):
+        if owner[t] >= 0:
+            v = simplices[t, owner[t]]
+            tri_of[fill[v]] = t
+            fill[v] += 1
+    out = np.empty((cnt[n], 3), dtype=np.int64)  # a hole of d triangles gets at most d - 2 + ... < d
+    no = 0
+    failed = np.empty(n, dtype=np.int64)
+    nf = 0
+    maxd = 0
+    for v in range(n):
+        maxd = max(maxd, cnt[v + 1] - cnt[v])
+    heads = np.empty(maxd, dtype=np.int64)
+    tails = np.empty(maxd, dtype=np.int64)
+    poly = np.empty(maxd + 1, dtype=np.int64)
+    for v in range(n):
+        d = cnt[v + 1] - cnt[v]
+        if d == 0:
+            continue
+        for q in range(d):
+            t = tri_of[cnt[v] + q]
+            i = owner[t]
+            heads[q] = simplices[t, (i + 1) % 3]
+            tails[q] = simplices[t, (i + 2) % 3]
+        # start: a head that is nobody's tail (open chain), else the first edge (closed link)
+        s = 0
+        for q in range(d):
+            isTail = False
+            for r in range(d):
+                if tails[r] == heads[q]:
+                    isTail = True
+                    break
+            if not isTail:
+                s = q
+                break
+        k = 0
+        poly[k] = heads[s]; k += 1
+        cur = tails[s]
+        steps = 0
+        while cur != poly[0] and steps <= d:
+            poly[k] = cur; k += 1
+            nxt = -1
+            for r in range(d):
+                if heads[r] == cur:
+                    nxt = tails[r]
+                    break
+            if nxt < 0:
+                break
+            cur = nxt
+            steps += 1
+        if k < 3:
+            continue  # a boundary node with one triangle: its ear is simply cut off
+        r = _ear_clip(poly, k, xs, ys, out, no)
+        if r < 0:
+            failed[nf] = v
+            nf += 1
+        else:
+            no = r
+    return keep, out[:no].copy(), failed[:nf].copy()
+
+
+@njit(cache=True)
+def lawson_flip(tri, seed_from, nxt_loop, xs, ys, n):
+    """Make a triangulation constrained Delaunay by Lawson flips, in place; returns the flip count.
+
+    ``tri`` (m, 3) CCW triangles; only edges of triangles ``>= seed_from`` (the
+    re-filled holes) can be non-locally-Delaunay, so they seed the flip stack
+    (an edge between two untouched triangles keeps its status: the test looks
+    at those two triangles only).  An edge ``a-b`` with ``nxt_loop[a] == b``
+    or ``nxt_loop[b] == a`` is a constraint and is never flipped.  A
+    triangulation whose unconstrained edges are all locally Delaunay is the
+    constrained Delaunay triangulation, unique under the kernel's perturbed
+    ``incircle``.
+    """
+    m = tri.shape[0]
+    cnt = np.zeros(n + 1, dtype=np.int64)
+    for t in range(m):
+        for i in range(3):
+            cnt[tri[t, i] + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:n].copy()
+    vt = np.empty(cnt[n], dtype=np.int64)
+    for t in range(m):
+        for i in range(3):
+            v = tri[t, i]
+            vt[fill[v]] = t
+            fill[v] += 1
+    nbr = -np.ones((m, 3), dtype=np.int64)
+    for t in range(m):
+        for i in range(3):
+            a = tri[t, (i + 1) % 3]
+            b = tri[t, (i + 2) % 3]
+            for q in range(cnt[b], cnt[b + 1]):
+                s = vt[q]
+                if s == t:
+                    continue
+                for j in range(3):
+                    if tri[s, j] == b and tri[s, (j + 1) % 3] == a:
+                        nbr[t, i] = s
+                        break
+                if nbr[t, i] >= 0:
+                    break
+    stack_t = np.empty(3 * (m - seed_from) + 16, dtype=np.int64)
+    stack_i = np.empty(3 * (m - seed_from) + 16, dtype=np.int64)
+    sp = 0
+    for t in range(seed_from, m):
+        for i in range(3):
+            stack_t[sp] = t; stack_i[sp] = i; sp += 1
+    flips = 0
+    while sp > 0:
+        sp -= 1
+        t = stack_t[sp]; i = stack_i[sp]
+        t2 = nbr[t, i]
+        if t2 < 0:
+            continue
+        c = tri[t, i]; u = tri[t, (i + 1) % 3]; w = tri[t, (i + 2) % 3]
+        if nxt_loop[u] == w or nxt_loop[w] == u:
+            continue
+        j = 0
+        for jj in range(3):
+            if tri[t2, jj] != u and tri[t2, jj] != w:
+                j = jj
+        d = tri[t2, j]
+        if incircle(xs[c], ys[c], xs[u], ys[u], xs[w], ys[w], xs[d], ys[d]) <= 0:
+            continue
+        A = nbr[t, (i + 2) % 3]; B = nbr[t, (i + 1) % 3]
+        C = nbr[t2, (j + 2) % 3]; D = nbr[t2, (j + 1) % 3]
+        # tri[t2] = (d, w, u) up to rotation: C is across d-w, D across u-d
+        if tri[t2, (j + 1) % 3] != w:  # pragma: no cover - orientation guard
+            return -1
+        tri[t, 0] = c; tri[t, 1] = u; tri[t, 2] = d
+        nbr[t, 0] = D; nbr[t, 1] = t2; nbr[t, 2] = A
+        tri[t2, 0] = d; tri[t2, 1] = w; tri[t2, 2] = c
+        nbr[t2, 0] = B; nbr[t2, 1] = t; nbr[t2, 2] = C
+        if D >= 0:
+            for k in range(3):
+                if nbr[D, k] == t2:
+                    nbr[D, k] = t
+        if B >= 0:
+            for k in range(3):
+                if nbr[B, k] == t:
+                    nbr[B, k] = t2
+        flips += 1
+        if sp + 4 > stack_t.shape[0]:
+            grow_t = np.empty(2 * stack_t.shape[0], dtype=np.int64)
+            grow_i = np.empty(2 * stack_t.shape[0], dtype=np.int64)
+            grow_t[:sp] = stack_t[:sp]; grow_i[:sp] = stack_i[:sp]
+            stack_t = grow_t; stack_i = grow_i
+        stack_t[sp] = t; stack_i[sp] = 0; sp += 1
+        stack_t[sp] = t; stack_i[sp] = 2; sp += 1
+        stack_t[sp] = t2; stack_i[sp] = 0; sp += 1
+        stack_t[sp] = t2; stack_i[sp] = 2; sp += 1
+    return flips
