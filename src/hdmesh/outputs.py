@@ -79,8 +79,8 @@ def write_level_vtu(path, hierarchy, k: int) -> None:
         [(cell_type, lv.local_simplices().astype(np.int64))],
         point_data={"node_id": lv.node_ids.astype(np.int64), "is_boundary": lv.is_boundary.astype(np.uint8)},
     )
-    # meshio picks the writer from the extension; binary zlib-free output stays byte-stable
-    meshio.write(path, mesh, file_format="vtu", binary=False)
+    # binary + zlib: compact, and deterministic (no timestamps), so reruns are byte-identical
+    meshio.vtu.write(path, mesh, binary=True, compression="zlib")
 
 
 def write_hierarchy_files(folder, hierarchy, summary: dict) -> None:
