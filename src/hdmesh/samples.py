@@ -6,7 +6,8 @@ from the Library of Congress via scikit-image), the 3D sample and the video
 sequence are generated.
 
 * :func:`coins_vop`: a video object plane, the coins image and an object mask
-  (Otsu threshold, holes filled, small specks removed): several components.
+  (Otsu threshold, holes filled, components touching the border and small
+  specks removed): several components.
 * :func:`torus_points`: the vertices of a marching-cubes surface of a torus
   with a bump (a closed surface, a few hundred vertices: paper-sized).
 * :func:`affine_sequence`: a short synthetic sequence, the coins image moved by
@@ -30,11 +31,13 @@ def coins_vop():
     from scipy import ndimage
     from skimage import data
     from skimage.filters import threshold_otsu
+    from skimage.segmentation import clear_border
 
     image = data.coins()
     mask = image > threshold_otsu(image)
     mask = ndimage.binary_opening(mask, structure=np.ones((3, 3)), iterations=2)
     mask = ndimage.binary_fill_holes(mask)
+    mask = clear_border(mask)  # the bright background corner is no coin
     labels, n = ndimage.label(mask)
     sizes = ndimage.sum(mask, labels, index=np.arange(1, n + 1))
     keep = np.flatnonzero(sizes >= 400) + 1
