@@ -83,10 +83,15 @@ def rebuild_with_cost(h0, image, activity, *, weight: float = 1.0):
     is_b[lv.node_ids[lv.is_boundary]] = True
     alive = np.zeros(len(points), dtype=np.bool_)
     alive[lv.node_ids] = True
+    import inspect
+
+    by_order = "cost_order" in inspect.signature(simplify_step).parameters
+    order = np.lexsort((np.arange(len(points)), cost)).astype(np.int64)  # smallest cost first, ties by id
     for k in range(1, h0.n_levels):
         d = float(h0.levels[k].info["dmax"])
-        rb, ri, loops = simplify_step(points, lv, dmax=d, cost=cost, max_degree=int(p["max_degree"]),
-                                      grid_args=gargs, alive=alive)
+        kw = {"cost_order": order} if by_order else {"cost": cost}
+        rb, ri, loops = simplify_step(points, lv, dmax=d, max_degree=int(p["max_degree"]), grid_args=gargs,
+                                      alive=alive, **kw)
         if len(rb) + len(ri) == 0:
             break
         alive[rb] = False

@@ -33,10 +33,12 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
 3. **No fold-over** (:func:`correct_fold_overs`): every triangle of this and
    the coarser levels must keep a strictly positive orientation (exact
    integer determinant).  While some triangle is not, the displacement of its
-   offending nodes (its new nodes if they moved, else whichever of its nodes
-   moved) is halved towards zero.  Frame t-1 is valid, and every halving
-   strictly shrinks an integer displacement, so this ends, with every
-   triangle of every level counter-clockwise.  The triangles that needed it
+   offending node (of its nodes that moved, new ones first, the one that
+   deviates most from the other two) is bisected towards the frame's common
+   motion (the median displacement: a translation keeps every orientation),
+   and, if that does not suffice, towards zero motion (frame t-1 is valid).
+   Every halving strictly shrinks an integer distance, so this ends, with
+   every triangle of every level counter-clockwise.  The triangles that needed it
    are counted (``fold_overs``).
 
 The topology (every level's simplices) never changes over time.
@@ -235,9 +237,7 @@ def orientations(q, simplices) -> np.ndarray:
 
 
 @njit(cache=True)
-def _correct(qprev, disp, tris, is_new, max_rounds):
-    folded = np.zeros(tris.shape[0], dtype=np.bool_)
-    touched = np.zeros(qprev.shape[0], dtype=np.bool_)
+def _correct(qprev, disp, tris, is_new, rank, target, folded, touched, max_rounds):
     mark = np.zeros(qprev.shape[0], dtype=np.bool_)
     for _ in range(max_rounds):
         any_bad = False
@@ -253,38 +253,88 @@ def _correct(qprev, disp, tris, is_new, max_rounds):
                 continue
             any_bad = True
             folded[t] = True
-            chosen = False
-            for v in (a, b, c):
-                if is_new[v] and (disp[v, 0] != 0 or disp[v, 1] != 0):
-                    mark[v] = True
-                    chosen = True
-            if not chosen:
-                for v in (a, b, c):
-                    if disp[v, 0] != 0 or disp[v, 1] != 0:
-                        mark[v] = True
+            # the offender: among the vertices that may move (new ones first), the one whose displacement
+            # deviates most from the mean of the other two (exact: |2 d_i - d_j - d_k|_1; ties by rank)
+            best = -1
+            best_dev = -1
+            for pref in range(2):
+                for v_i in range(3):
+                    v = tris[t, v_i]
+                    if disp[v, 0] == target[v, 0] and disp[v, 1] == target[v, 1]:
+                        continue
+                    if pref == 0 and not is_new[v]:
+                        continue
+                    o1 = tris[t, (v_i + 1) % 3]
+                    o2 = tris[t, (v_i + 2) % 3]
+                    dev = (abs(2 * disp[v, 0] - disp[o1, 0] - disp[o2, 0])
+                           + abs(2 * disp[v, 1] - disp[o1, 1] - disp[o2, 1]))
+                    if dev > best_dev or (dev == best_dev and rank[v] < rank[best]):
+                        best = v
+                        best_dev = dev
+                if best >= 0:
+                    break
+            if best >= 0:
+                mark[best] = True
         if not any_bad:
-            return folded, touched, True
+            return True
+        progress = False
         for v in range(qprev.shape[0]):
             if mark[v]:
-                # halve towards zero (integer), strictly shrinking a nonzero displacement
-                disp[v, 0] = int(disp[v, 0] / 2)
-                disp[v, 1] = int(disp[v, 1] / 2)
+                # halve the distance to the target (integer, towards it): strictly shrinks a nonzero distance
+                disp[v, 0] = target[v, 0] + int((disp[v, 0] - target[v, 0]) / 2)
+                disp[v, 1] = target[v, 1] + int((disp[v, 1] - target[v, 1]) / 2)
                 mark[v] = False
                 touched[v] = True
-    return folded, touched, False
+                progress = True
+        if not progress:  # every vertex of every folded triangle sits on its target
+            return False
+    return False
 
 
-def correct_fold_overs(qprev, disp, simplices, is_new):
+def correct_fold_overs(qprev, disp, simplices, is_new, rank=None, translation=None, shape=None):
     """Damp displacements in place until every triangle of ``simplices`` is CCW at ``qprev + disp``.
 
-    ``qprev`` must be valid (every triangle CCW).  Returns ``(folded, touched)``:
-    the triangles that were not CCW at some point (bool per row) and the nodes
-    whose displacement was damped (bool per node).
+    In each round, every triangle that is not CCW damps one vertex, its
+    *offender*: of its vertices that can still move, preferring those
+    ``is_new``, the one whose displacement deviates most from the mean of the
+    other two (exact ``|2 d_i - d_j - d_k|_1``; ties: lowest ``rank``, default
+    node id).  Damping halves the distance of its displacement to a target:
+
+    1. first to ``translation`` (an integer (2,) vector, the common motion of
+       the frame, e.g. the median displacement): a triangle whose three nodes
+       all move by one translation keeps its orientation, so a folded sliver
+       ends up moving with the object instead of stopping dead (nodes that
+       this would carry out of the ``shape`` (H, W) frame aim at zero instead);
+    2. then, for whatever is still folded, to zero motion: frame t-1 is valid,
+       so this always ends with every triangle CCW.
+
+    Every round strictly shrinks an integer distance, so both stages end.
+    ``qprev`` must be valid.  Returns ``(folded, touched)``: the triangles that
+    were not CCW at some point (bool per row) and the nodes whose displacement
+    was damped (bool per node).
     """
     tris = np.ascontiguousarray(simplices, dtype=np.int64).reshape(-1, 3)
-    folded, touched, done = _correct(np.ascontiguousarray(qprev, dtype=np.int64), disp, tris,
-                                     np.ascontiguousarray(is_new, dtype=np.bool_), 10_000)
-    if not done:  # cannot happen for a valid qprev (each round shrinks an integer displacement)
+    q = np.ascontiguousarray(qprev, dtype=np.int64)
+    n = len(q)
+    if rank is None:
+        rank = np.arange(n, dtype=np.int64)
+    rank = np.ascontiguousarray(rank, dtype=np.int64)
+    is_new = np.ascontiguousarray(is_new, dtype=np.bool_)
+    folded = np.zeros(len(tris), dtype=np.bool_)
+    touched = np.zeros(n, dtype=np.bool_)
+    zero = np.zeros((n, 2), dtype=np.int64)
+    if translation is not None and np.any(translation):
+        target = np.repeat(np.asarray(translation, dtype=np.int64).reshape(1, 2), n, axis=0)
+        if shape is not None:
+            h, w = shape
+            moved = q + target
+            out = ((moved[:, 0] < 0) | (moved[:, 0] > QUARTER * (w - 1))
+                   | (moved[:, 1] < 0) | (moved[:, 1] > QUARTER * (h - 1)))
+            target[out] = 0
+        if _correct(q, disp, tris, is_new, rank, target, folded, touched, 1_000_000):
+            return folded, touched
+    if not _correct(q, disp, tris, is_new, rank, zero, folded, touched, 1_000_000):
+        # cannot happen for a valid qprev (each round shrinks an integer displacement, zero is valid)
         raise RuntimeError("fold-over correction did not converge: the previous frame's mesh is folded")
     return folded, touched
 
@@ -377,7 +427,9 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
         disp[ids] = np.rint(target * QUARTER).astype(np.int64) - qprev[ids]
         is_new = np.zeros(n, dtype=bool)
         is_new[ids] = True
-        folded, touched = correct_fold_overs(qprev, disp, level_tris[k], is_new)
+        known = np.concatenate([new_ids[j] for j in range(k, n_levels)])
+        common = np.rint(np.median(disp[known], axis=0)).astype(np.int64)
+        folded, touched = correct_fold_overs(qprev, disp, level_tris[k], is_new, rank, common, shape)
         fold_overs += int(np.count_nonzero(folded))
         corrected |= touched
     # a damped node restarts from its coded position
