@@ -6,6 +6,9 @@ allocations, unlike tracemalloc) is its own.  Reported per case:
 
 * ``time_s``: best of ``--repeat`` calls on the same points, after a warm-up
   call on 1000 points (so numba compilation / cache loading is excluded);
+* ``remove`` (10^5 and up): ``hdmesh.delaunay.remove_vertices`` of an independent
+  set (one Luby round, about n/7 vertices) against ``delaunay2d`` of the remaining
+  points, timed in the same process, with a check that both give the same mesh;
 * ``peak_rss_mb``: the process's peak RSS, and ``delta_rss_mb`` = peak minus
   the RSS just before the timed calls (points already built, libraries loaded);
 * once, ``compile_s``: the first call in a fresh process with an empty numba
@@ -59,6 +62,8 @@ def _child(method: str, n: int, repeat: int) -> dict:
 
         def run(p):
             return constrained_delaunay2d(p, _hull_loop(p))
+    elif method == "remove":
+        return _remove_case(n, repeat)
     elif method == "scipy":
         from scipy.spatial import Delaunay
 
@@ -86,6 +91,48 @@ def _child(method: str, n: int, repeat: int) -> dict:
         del out
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return dict(method=method, n=n, time_s=best, triangles=m, peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=first)
+
+
+def _independent_set(tri, n, seed=0):
+    """One Luby round: a vertex whose random priority beats all its neighbours' (about n/7 vertices)."""
+    import numpy as np
+
+    pri = np.random.default_rng(seed).permutation(n)
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    best = pri.copy()
+    np.minimum.at(best, e[:, 0], pri[e[:, 1]])
+    np.minimum.at(best, e[:, 1], pri[e[:, 0]])
+    return np.flatnonzero(best == pri)
+
+
+def _remove_case(n: int, repeat: int) -> dict:
+    """Local removal of an independent set against rebuilding the remaining points, same process."""
+    import numpy as np
+
+    from hdmesh.delaunay import delaunay2d, remove_vertices
+
+    small = _points(1000)
+    t_small = delaunay2d(small)
+    remove_vertices(small, t_small, _independent_set(t_small, 1000))
+    pts = _points(n)
+    tri = delaunay2d(pts)
+    rem = _independent_set(tri, n)
+    keep = np.setdiff1d(np.arange(n), rem)
+    base = _rss_mb()
+    t_local = t_rebuild = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = remove_vertices(pts, tri, rem)
+        t_local = min(t_local, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ref = keep[delaunay2d(pts[keep])]
+        t_rebuild = min(t_rebuild, time.perf_counter() - t0)
+    from hdmesh.mesh import canonical_simplices
+
+    same = bool(np.array_equal(canonical_simplices(out), canonical_simplices(ref)))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return dict(method="remove", n=n, removed=int(len(rem)), time_s=t_local, rebuild_s=t_rebuild, same=same,
+                triangles=len(out), peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=0.0)
 
 
 def _hull_loop(p):
@@ -136,6 +183,9 @@ def main(argv=None) -> int:
             if r is not None:
                 row[method] = r
                 results.append(r)
+        if n >= 10**5:
+            r = _run_child("remove", n, repeat)
+            results.append(r)
         if "scipy" in row:
             row["hdmesh"]["speedup_vs_scipy"] = row["scipy"]["time_s"] / row["hdmesh"]["time_s"]
         if "triangle" in row:
@@ -150,6 +200,9 @@ def main(argv=None) -> int:
         extra = ""
         if "speedup_vs_scipy" in r:
             extra = f"{r['speedup_vs_scipy']:.1f}x faster than scipy"
+        if r["method"] == "remove":
+            extra = (f"local removal of {r['removed']} vertices; rebuild of the rest {r['rebuild_s']:.3f} s "
+                     f"({r['rebuild_s'] / r['time_s']:.1f}x slower); identical: {r['same']}")
         if "ratio_to_triangle" in r:
             extra += f", {r['ratio_to_triangle']:.2f}x Triangle's time"
         print(f"{r['method']:<11} {r['n']:>8} {r['time_s']:>8.3f} {r['peak_rss_mb']:>12.0f} {r['delta_rss_mb']:>9.0f} {r['triangles']:>10}  {extra}")

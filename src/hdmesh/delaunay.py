@@ -6,6 +6,7 @@ Public functions
 :func:`constrained_delaunay2d` (points, segments) -> simplices (m, 3)
 :func:`delaunay3d` (points) -> simplices (m, 4)
 :func:`unique_points` (points) -> (unique, inverse)
+:func:`remove_vertices` (points, simplices, removed) -> simplices (local removal)
 
 Data contract
 -------------
@@ -46,13 +47,14 @@ from hdmesh.errors import (
     DegenerateInputError,
     DuplicatePointsError,
     HdmeshError,
+    InputError,
     InvalidShapeError,
     NonFiniteError,
     NonIntegerError,
     SegmentError,
 )
 
-__all__ = ["delaunay2d", "constrained_delaunay2d", "delaunay3d", "unique_points"]
+__all__ = ["delaunay2d", "constrained_delaunay2d", "delaunay3d", "unique_points", "remove_vertices"]
 
 _INT64_MAX = 2**63 - 1
 
@@ -459,3 +461,88 @@ def delaunay3d(points) -> np.ndarray:
     local = _prepare(points, 3, predicates3d.MAX_EXTENT_BITS)
     _check_not_coplanar(local)
     return np.asarray(tetrahedralize(local), dtype=np.int64)
+
+
+def remove_vertices(points, simplices, removed) -> np.ndarray:
+    """Remove an independent set of vertices from a 2D Delaunay triangulation, locally.
+
+    Each removed vertex's star is re-triangulated by the canonical Delaunay
+    triangulation of its link vertices (same predicates, same tie-break), so
+    the result equals ``delaunay2d`` of the remaining points, with ids into
+    the same ``points`` (tested), at a fraction of a rebuild's cost.
+
+    Parameters
+    ----------
+    points : array_like of shape (n, 2)
+        As for :func:`delaunay2d`.
+    simplices : array_like of shape (m, 3), int
+        ``delaunay2d(points)`` or a previous result of this function (CCW
+        triangles; the index range and the orientation of the removed
+        vertices' triangles are checked, the rest is trusted).
+    removed : array_like of int, or of bool with shape (n,)
+        The vertices to remove (indices, or a mask).  No two of them may share
+        an edge of ``simplices``.
+
+    Returns
+    -------
+    simplices : ndarray of shape (m2, 3), int64
+        The Delaunay triangulation of the remaining points (CCW, ids into
+        ``points``; rows in an unspecified deterministic order).
+
+    Raises
+    ------
+    InputError
+        Two removed vertices are adjacent, an index is out of range, or a
+        triangle is not counter-clockwise.
+    DegenerateInputError
+        Fewer than 3 points remain, or they are collinear.
+
+    Examples
+    --------
+    >>> from hdmesh.mesh import canonical_simplices
+    >>> pts = np.array([[0, 0], [4, 0], [4, 4], [0, 4], [1, 2]])
+    >>> tri = delaunay2d(pts)
+    >>> canonical_simplices(remove_vertices(pts, tri, [4]))
+    array([[0, 1, 3],
+           [1, 2, 3]])
+    """
+    from hdmesh import _remove2d
+
+    local = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False)
+    n = len(local)
+    s = np.asarray(simplices)
+    if s.ndim != 2 or s.shape[1] != 3 or (len(s) and s.dtype.kind not in "iu"):
+        raise InvalidShapeError(f"simplices must be an integer array of shape (m, 3), got {s.dtype} {s.shape}")
+    s = s.astype(np.int64)
+    if len(s) == 0:
+        raise InputError("simplices is empty: pass delaunay2d(points)")
+    if s.min() < 0 or s.max() >= n:
+        raise InputError(f"simplices refer to rows outside 0..{n - 1} of points")
+    r = np.asarray(removed)
+    if r.dtype == bool:
+        if r.shape != (n,):
+            raise InvalidShapeError(f"removed as a mask must have shape ({n},), got {r.shape}")
+        mask = r.copy()
+    else:
+        if r.size and r.dtype.kind not in "iu":
+            raise InvalidShapeError(f"removed must hold integer point indices or be a bool mask, got dtype {r.dtype}")
+        r = r.astype(np.int64).ravel()
+        if r.size and (r.min() < 0 or r.max() >= n):
+            raise InputError(f"removed holds an index outside 0..{n - 1}")
+        mask = np.zeros(n, dtype=bool)
+        mask[r] = True
+    nkeep = n - int(np.count_nonzero(mask))
+    if nkeep < 3:
+        raise DegenerateInputError(f"removing {n - nkeep} of {n} points leaves fewer than 3")
+    status, out, i0, i1 = _remove2d.remove_independent(
+        np.ascontiguousarray(local[:, 0]), np.ascontiguousarray(local[:, 1]), s, mask
+    )
+    if status == _remove2d.ERR_ADJACENT:
+        raise InputError(f"removed vertices {min(i0, i1)} and {max(i0, i1)} share an edge: the removed set must be independent")
+    if status == _remove2d.ERR_NOT_CCW:
+        raise InputError(f"simplices row {i0} = {s[i0].tolist()} is not counter-clockwise: pass delaunay2d(points)")
+    if status != _remove2d.OK:
+        raise InputError(f"simplices are not a triangulation around vertex {i0} (status {status})")
+    if len(out) == 0:
+        _check_not_collinear(local[~mask])  # the remaining points are collinear: raises
+    return out
