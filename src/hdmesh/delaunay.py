@@ -198,8 +198,12 @@ def _check_not_coplanar(local: np.ndarray, name: str = "points") -> None:
     nz = np.flatnonzero((c != 0).any(axis=1))
     if len(nz) == 0:
         raise DegenerateInputError(f"{name}: all {len(local)} points are collinear; a 3D triangulation needs four points not in one plane")
-    normal = c[nz[0]].astype(object)
-    vol = d.astype(object) @ normal  # exact Python integers
+    normal = c[nz[0]]
+    if int(np.abs(d).max()) < 2**20:
+        # |normal| < 2**41, each product < 2**61, the sum of three < 2**63: exact int64
+        vol = d @ normal
+    else:
+        vol = d.astype(object) @ normal.astype(object)  # exact Python integers
     if not np.any(vol != 0):
         raise DegenerateInputError(
             f"{name}: all {len(local)} points are coplanar; a 3D triangulation needs four points "
@@ -450,10 +454,15 @@ def delaunay3d(points) -> np.ndarray:
 
     Examples
     --------
-    >>> cube = [[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    The unit cube's eight corners are cospherical; the tetrahedra still
+    fill it exactly (six times the volume is the sum of the determinants):
+
+    >>> cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)])
     >>> tets = delaunay3d(cube)
-    >>> len(tets) >= 5
-    True
+    >>> e = [cube[tets[:, k]] - cube[tets[:, 0]] for k in (1, 2, 3)]
+    >>> det = np.einsum("ij,ij->i", np.cross(e[0], e[1]), e[2])
+    >>> bool((det > 0).all()), int(det.sum())
+    (True, 6)
     """
     from hdmesh import predicates3d
     from hdmesh._delaunay3d import tetrahedralize
