@@ -120,18 +120,21 @@ def paper():
                os.path.join(d, "mask.png"), "-o", os.path.join(d, "out"), "--nodes", "250"]
         subprocess.run(cmd, check=True, capture_output=True)  # warm the caches
         for extra in ([], ["--no-png"]):
-            best = min(_timed(cmd + extra) for _ in range(3))
+            wall, cpu = min(_timed(cmd + extra) for _ in range(3))
             print(f"paper-sized case (coins VOP, 250 nodes){' --no-png' if extra else ''}: "
-                  f"whole command {best:.2f} s (best of 3)")
+                  f"whole command {wall:.2f} s wall, {cpu:.2f} s CPU (best of 3; wall > CPU means a busy machine)")
         t = time.perf_counter()
         subprocess.run([sys.executable, "-c", "import hdmesh"], check=True)
         print(f"  of which python + import hdmesh: {time.perf_counter() - t:.2f} s")
 
 
 def _timed(cmd):
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def main(argv=None):

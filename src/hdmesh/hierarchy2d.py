@@ -102,13 +102,17 @@ def _canonical_triangles(s: np.ndarray, n: int) -> np.ndarray:
     from hdmesh.image2d._geom import rotate_min_first
 
     out, key = rotate_min_first(np.ascontiguousarray(s, dtype=np.int64), n)
-    return out[np.argsort(key)]  # keys are distinct: any sort gives the same order
+    # keys are distinct, so any sort gives the same order; the stable one (timsort) is fast on the
+    # already sorted run of kept triangles
+    return out[np.argsort(key, kind="stable")]
 
 
-def local_level_simplices(points, simplices, removed_ids, loops) -> np.ndarray:
+def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None) -> np.ndarray:
     """The next level's triangles by local re-triangulation of the holes of an independent set.
 
-    ``loops`` are the next level's (simplified) loops.  Each hole is filled
+    ``loops`` are the next level's (simplified) loops; ``boundary_removed``
+    (N,) bool marks the removed boundary nodes (default: every removed node,
+    the safe choice).  Each hole is filled
     with constrained Delaunay ears (:func:`hdmesh.image2d._geom.remove_independent`;
     a hole where no ear qualifies is triangulated by the kernel as a polygon
     of its own), then Lawson flips from the new triangles restore the
@@ -124,9 +128,11 @@ def local_level_simplices(points, simplices, removed_ids, loops) -> np.ndarray:
     n = len(points)
     removed = np.zeros(n, dtype=np.bool_)
     removed[removed_ids] = True
+    if boundary_removed is None:
+        boundary_removed = removed
     xs = np.ascontiguousarray(points[:, 0])
     ys = np.ascontiguousarray(points[:, 1])
-    keep, new, failed = _geom.remove_independent(simplices, removed, xs, ys)
+    keep, new, src, failed = _geom.remove_independent(simplices, removed, xs, ys)
     parts = [new]
     for v in failed.tolist():
         nxt = {}
@@ -146,7 +152,13 @@ def local_level_simplices(points, simplices, removed_ids, loops) -> np.ndarray:
     nxt_loop = -np.ones(n, dtype=np.int64)
     for lp in loops:
         nxt_loop[lp] = np.roll(lp, -1)
-    if _geom.lawson_flip(tri, len(kept), nxt_loop, xs, ys, n) < 0:  # pragma: no cover
+    # seeds: the holes of removed boundary nodes (a reflex one lets nodes see each other across the
+    # new chord) and the kernel-filled holes; interior holes are final (their ears are constrained
+    # Delaunay and their link edges stay locally Delaunay), the tests check every level against a rebuild
+    seed = np.zeros(len(tri), dtype=np.bool_)
+    seed[len(kept):len(kept) + len(new)] = boundary_removed[src]
+    seed[len(kept) + len(new):] = True
+    if _geom.lawson_flip(tri, seed, nxt_loop, xs, ys, n) < 0:  # pragma: no cover
         raise AssertionError("local re-triangulation lost its orientation")
     return _canonical_triangles(tri, n)
 
@@ -218,11 +230,11 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     return points, is_boundary, loops, tol
 
 
-def simplify_step(points, level: Level, *, dmax: float, cost, max_degree: int, grid_args, alive):
+def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: int, grid_args, alive):
     """Choose the nodes removed going from ``level`` to the next one (sections 2.2-2.3).
 
     ``alive`` (N,) bool must be True exactly on ``level.node_ids`` (it is not
-    changed).  Returns ``(removed_boundary ids, removed_interior ids, new loops)``.
+    changed); ``cost_order`` is every node id sorted by (cost, id).  Returns ``(removed_boundary ids, removed_interior ids, new loops)``.
     """
     from hdmesh.image2d import _geom
     from hdmesh.image2d.contours import loop_signed_area2
@@ -249,10 +261,10 @@ def simplify_step(points, level: Level, *, dmax: float, cost, max_degree: int, g
     ids = level.node_ids
     marked[ids[level.is_boundary]] = True
     deg = np.diff(indptr)
+    eligible = np.zeros(n, dtype=np.bool_)
     interior = ids[~level.is_boundary]
-    cand = interior[(deg[interior] <= max_degree) & ~marked[interior]]
-    order = cand[np.lexsort((cand, cost[cand]))]
-    removed_i = _geom.greedy_independent(order, indptr, indices, marked)
+    eligible[interior[deg[interior] <= max_degree]] = True
+    removed_i = _geom.greedy_independent(cost_order, eligible, indptr, indices, marked)
     return np.array(sorted(removed_b), dtype=np.int64), np.sort(removed_i), new_loops
 
 
@@ -360,6 +372,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2)
     n = len(points)
     cost = cost_map[points[:, 1], points[:, 0]]
+    cost_order = np.lexsort((np.arange(n), cost)).astype(np.int64)  # smallest cost first, ties by id
     ids0 = np.arange(n, dtype=np.int64)
     lv = Level(0, ids0, level_simplices(points, ids0, loops), is_b, tuple(loops), {})
     out = [lv]
@@ -392,7 +405,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
             d = max(float(np.median(dist)), DMAX_GROWTH * prev_d, DMAX_FLOOR)
             d = float(np.float32(d))  # a short, stable number in summary.json
         prev_d = d
-        rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost=cost, max_degree=int(max_degree),
+        rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
                                           grid_args=gargs, alive=alive)
         if len(rb) + len(ri) == 0:
             stopped = "nothing removable"
@@ -403,7 +416,9 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         if rebuild:
             simp = level_simplices(points, ids, new_loops)
         else:
-            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops)
+            bmask = np.zeros(n, dtype=np.bool_)
+            bmask[rb] = True
+            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask)
         lv = Level(k, ids, simp, is_boundary_global[ids], tuple(new_loops),
                    {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
         out.append(lv)

@@ -272,14 +272,15 @@ def raster_inside(seg, height, width):
 
 
 @njit(cache=True)
-def greedy_independent(order, indptr, indices, marked):
-    """Section 2.3's greedy pass: walk ``order``; take a node that is not marked, mark its
-    neighbours (CSR ``indptr``/``indices``).  ``marked`` is updated in place; returns taken ids."""
+def greedy_independent(order, eligible, indptr, indices, marked):
+    """Section 2.3's greedy pass: walk ``order``; take an ``eligible`` node that is not marked,
+    mark its neighbours (CSR ``indptr``/``indices``).  ``marked`` is updated in place; returns
+    the taken ids in the order taken."""
     out = np.empty(order.shape[0], dtype=np.int64)
     k = 0
     for t in range(order.shape[0]):
         v = order[t]
-        if marked[v]:
+        if marked[v] or not eligible[v]:
             continue
         out[k] = v
         k += 1
@@ -390,8 +391,9 @@ def remove_independent(simplices, removed, xs, ys):
     triangle has at most one of them).  The hole of a node is bounded by its
     link, closed (interior node) or open from its next to its previous loop
     neighbour and closed by the new chord (boundary node).  Returns
-    ``(keep (m,) bool, new (q, 3) triangles, failed node ids)``; the holes of
-    ``failed`` nodes (no qualifying ear) are not filled here.
+    ``(keep (m,) bool, new (q, 3) triangles, src (q,) removed node of each new
+    triangle, failed node ids)``; the holes of ``failed`` nodes (no qualifying
+    ear) are not filled here.
     """
     m = simplices.shape[0]
     n = removed.shape[0]
@@ -414,7 +416,8 @@ def remove_independent(simplices, removed, xs, ys):
             v = simplices[t, owner[t]]
             tri_of[fill[v]] = t
             fill[v] += 1
-    out = np.empty((cnt[n], 3), dtype=np.int64)  # a hole of d triangles gets at most d - 2 + ... < d
+    out = np.empty((cnt[n], 3), dtype=np.int64)  # a hole of d triangles gets at most d - 1 new ones
+    src = np.empty(cnt[n], dtype=np.int64)
     no = 0
     failed = np.empty(n, dtype=np.int64)
     nf = 0
@@ -466,22 +469,54 @@ def remove_independent(simplices, removed, xs, ys):
             failed[nf] = v
             nf += 1
         else:
+            for q in range(no, r):
+                src[q] = v
             no = r
-    return keep, out[:no].copy(), failed[:nf].copy()
+    return keep, out[:no].copy(), src[:no].copy(), failed[:nf].copy()
 
 
 @njit(cache=True)
-def lawson_flip(tri, seed_from, nxt_loop, xs, ys, n):
+def _materialize(t, tri, nbr, cnt, vt):
+    """Fill the unknown (-2) neighbours of triangle ``t`` from the vertex -> triangle lists.
+
+    The lists are those of the triangulation before any flip.  Every triangle
+    changed by a flip, and every neighbour of one, is materialized before the
+    flip and kept exact by it, so an unknown entry only ever has unchanged
+    neighbours, which the old lists still hold.
+    """
+    for i in range(3):
+        if nbr[t, i] != -2:
+            continue
+        a = tri[t, (i + 1) % 3]
+        b = tri[t, (i + 2) % 3]
+        found = -1
+        for q in range(cnt[b], cnt[b + 1]):
+            s = vt[q]
+            if s == t:
+                continue
+            for j in range(3):
+                if tri[s, j] == b and tri[s, (j + 1) % 3] == a:
+                    found = s
+                    break
+            if found >= 0:
+                break
+        nbr[t, i] = found
+
+
+@njit(cache=True)
+def lawson_flip(tri, seed, nxt_loop, xs, ys, n):
     """Make a triangulation constrained Delaunay by Lawson flips, in place; returns the flip count.
 
-    ``tri`` (m, 3) CCW triangles; only edges of triangles ``>= seed_from`` (the
-    re-filled holes) can be non-locally-Delaunay, so they seed the flip stack
-    (an edge between two untouched triangles keeps its status: the test looks
-    at those two triangles only).  An edge ``a-b`` with ``nxt_loop[a] == b``
-    or ``nxt_loop[b] == a`` is a constraint and is never flipped.  A
-    triangulation whose unconstrained edges are all locally Delaunay is the
-    constrained Delaunay triangulation, unique under the kernel's perturbed
-    ``incircle``.
+    ``tri`` (m, 3) CCW triangles; the edges of the triangles flagged in
+    ``seed`` (m,) bool are the only ones that may not be locally Delaunay
+    (an edge between two untouched triangles keeps its status: the test
+    looks at those two triangles only), so they seed the flip stack.  An
+    edge ``a-b`` with ``nxt_loop[a] == b`` or ``nxt_loop[b] == a`` is a
+    constraint and is never flipped.  A triangulation whose unconstrained
+    edges are all locally Delaunay is the constrained Delaunay
+    triangulation, unique under the kernel's perturbed ``incircle``.
+    Neighbours are found lazily, so the cost is the vertex -> triangle lists
+    (one counting pass) plus the work near the seeds.
     """
     m = tri.shape[0]
     cnt = np.zeros(n + 1, dtype=np.int64)
@@ -497,31 +532,24 @@ def lawson_flip(tri, seed_from, nxt_loop, xs, ys, n):
             v = tri[t, i]
             vt[fill[v]] = t
             fill[v] += 1
-    nbr = -np.ones((m, 3), dtype=np.int64)
+    nbr = np.full((m, 3), -2, dtype=np.int64)
+    ns = 0
     for t in range(m):
-        for i in range(3):
-            a = tri[t, (i + 1) % 3]
-            b = tri[t, (i + 2) % 3]
-            for q in range(cnt[b], cnt[b + 1]):
-                s = vt[q]
-                if s == t:
-                    continue
-                for j in range(3):
-                    if tri[s, j] == b and tri[s, (j + 1) % 3] == a:
-                        nbr[t, i] = s
-                        break
-                if nbr[t, i] >= 0:
-                    break
-    stack_t = np.empty(3 * (m - seed_from) + 16, dtype=np.int64)
-    stack_i = np.empty(3 * (m - seed_from) + 16, dtype=np.int64)
+        if seed[t]:
+            ns += 1
+    cap = 3 * ns + 16
+    stack_t = np.empty(cap, dtype=np.int64)
+    stack_i = np.empty(cap, dtype=np.int64)
     sp = 0
-    for t in range(seed_from, m):
-        for i in range(3):
-            stack_t[sp] = t; stack_i[sp] = i; sp += 1
+    for t in range(m):
+        if seed[t]:
+            for i in range(3):
+                stack_t[sp] = t; stack_i[sp] = i; sp += 1
     flips = 0
     while sp > 0:
         sp -= 1
         t = stack_t[sp]; i = stack_i[sp]
+        _materialize(t, tri, nbr, cnt, vt)
         t2 = nbr[t, i]
         if t2 < 0:
             continue
@@ -535,9 +563,12 @@ def lawson_flip(tri, seed_from, nxt_loop, xs, ys, n):
         d = tri[t2, j]
         if incircle(xs[c], ys[c], xs[u], ys[u], xs[w], ys[w], xs[d], ys[d]) <= 0:
             continue
+        _materialize(t2, tri, nbr, cnt, vt)
         A = nbr[t, (i + 2) % 3]; B = nbr[t, (i + 1) % 3]
         C = nbr[t2, (j + 2) % 3]; D = nbr[t2, (j + 1) % 3]
-        # tri[t2] = (d, w, u) up to rotation: C is across d-w, D across u-d
+        for x in (A, B, C, D):
+            if x >= 0:
+                _materialize(x, tri, nbr, cnt, vt)
         if tri[t2, (j + 1) % 3] != w:  # pragma: no cover - orientation guard
             return -1
         tri[t, 0] = c; tri[t, 1] = u; tri[t, 2] = d
