@@ -160,3 +160,26 @@ def test_read_yuv_and_h264_agree(shared_data):
     b, _ = read_frames(str(d / "akiyo_cif_f000-009_352x288_i420.yuv"), size="352x288", frames=2, start=1)
     assert a.shape == (2, 288, 352) and info["first_frame"] == 1
     assert np.array_equal(a, b)  # the .yuv was decoded from the .264: the same luma
+
+
+def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
+    """track -> track.hdm -> hdmesh decode: each frame's mesh at each level equals the tracker's (as triangles of
+    points: the stream decoder numbers nodes its own way)."""
+    pytest.importorskip("hdmesh.hierarchy2d")
+    pytest.importorskip("hdmesh._cli.decode")
+    import meshio
+
+    out, dec = tmp_path / "t", tmp_path / "d"
+    assert main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(out), "--nodes", "80",
+                 "--levels", "3", "--no-gif"]) == 0
+    if not (out / "track.hdm").exists():
+        pytest.skip("the stream codec does not take extension sections here")
+    assert main(["decode", str(out / "track.hdm"), "-o", str(dec)]) == 0
+    n = 0
+    for name in sorted(os.listdir(out / "meshes")):
+        a, b = meshio.read(out / "meshes" / name), meshio.read(dec / name)
+        tri_a = {frozenset(map(tuple, a.points[c][:, :2].tolist())) for c in a.cells_dict["triangle"]}
+        tri_b = {frozenset(map(tuple, b.points[c][:, :2].tolist())) for c in b.cells_dict["triangle"]}
+        assert tri_a == tri_b, name
+        n += 1
+    assert n == 4 * 3

@@ -17,11 +17,11 @@ sent progressively.  :func:`track` does all of it:
 
 Examples
 --------
->>> from hdmesh.samples import affine_sequence
->>> frames, masks, _ = affine_sequence(3)
->>> tr = track(frames, masks=masks, nodes=120, levels=3)          # doctest: +SKIP
->>> tr.positions.shape[0], tr.fold_overs.shape                    # doctest: +SKIP
-(3, (2,))
+>>> yy, xx = np.mgrid[0:64, 0:80]
+>>> frames = [128 + 60 * np.sin((xx - 0.75 * t) / 4.0) * np.cos((yy - 0.5 * t) / 5.0) for t in range(3)]
+>>> tr = track(frames, nodes=60, levels=3)
+>>> tr.positions.shape[0], tr.psnr.shape, bool(np.all(tr.psnr[:, 0] > tr.psnr_zero_motion + 10))
+(3, (2, 3), True)
 """
 
 from __future__ import annotations

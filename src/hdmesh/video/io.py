@@ -165,7 +165,7 @@ def read_frames(source, *, size=None, frames=None, start: int = 0):
 
     >>> f, info = read_frames(np.zeros((3, 8, 10), np.uint8), frames=2, start=1)
     >>> f.shape, info["first_frame"]
-    ((2, 8, 6), 1)
+    ((2, 8, 10), 1)
     """
     kind = "array"
     name = "frames"

@@ -41,7 +41,7 @@ def activity_cost(spatial_cost, activity, *, weight: float = 1.0) -> np.ndarray:
     """``C + weight * (a / a_90) * C_90`` (see the module docstring); per node, float64.
 
     >>> activity_cost(np.array([1.0, 2.0, 3.0]), np.array([0.0, 0.0, 1.0])).round(2).tolist()
-    [1.0, 2.0, 6.16]
+    [1.0, 2.0, 6.5]
     """
     c = np.asarray(spatial_cost, dtype=np.float64)
     a = np.asarray(activity, dtype=np.float64)

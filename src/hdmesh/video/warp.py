@@ -183,7 +183,7 @@ def _raster(pts, tris, covered):
 def coverage(points, simplices, shape):
     """Boolean image (H, W) of the pixel centres covered by a triangle mesh at ``points``.
 
-    >>> coverage(np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 3.0]]), np.array([[0, 2, 1]]), (4, 4)).sum()
+    >>> int(coverage(np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 3.0]]), np.array([[0, 2, 1]]), (4, 4)).sum())
     10
     """
     covered = np.zeros(shape, dtype=np.bool_)
