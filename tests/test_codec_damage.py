@@ -193,12 +193,23 @@ def test_fuzz_mutated_streams(data):
         ds = decode_stream(bytes(s), partial=True)
     except StreamError:
         return
-    # anything that decodes without error must be an undamaged prefix
-    assert bytes(s) == _STREAMS[base][:len(s)]
-    assert ds.complete == (len(s) == len(_STREAMS[base]))
+    # anything that decodes without error is the original, or a cut one whose complete layers are
+    # the original's (damage inside the cut-off, incomplete layer is harmless and cannot be seen)
+    orig = _STREAMS[base]
+    if ds.complete:
+        assert bytes(s) == orig
+        return
+    assert len(s) < len(orig)
+    if ds.levels_decoded:
+        full = _DECODED[base]
+        k = ds.levels_decoded
+        assert np.array_equal(ds.hierarchy.points, full.points[:len(ds.hierarchy.points)])
+        for a, b in zip(ds.hierarchy.levels, full.levels[full.n_levels - k:]):
+            assert np.array_equal(a.simplices, b.simplices) and np.array_equal(a.is_boundary, b.is_boundary)
 
 
 _STREAMS = {
     "2d": encode(synthetic_2d(13, size=32, n_interior=25, n_levels=3), rebuild="test-cdt2d"),
     "3d": encode(synthetic_3d(14, n=50, size=20), rebuild="test-alpha3d"),
 }
+_DECODED = {k: decode(v) for k, v in _STREAMS.items()}

@@ -200,6 +200,29 @@ class _State:
                 self.flags[np.concatenate(self.loops)] = True
 
 
+def _is_canonical(s: np.ndarray) -> bool:
+    """O(m) check of canonical_simplices form (the builders' level_simplices already return it)."""
+    if s.ndim != 2 or s.shape[1] not in (3, 4):
+        return False
+    if s.shape[1] == 3:
+        if not (np.all(s[:, 0] < s[:, 1]) and np.all(s[:, 0] < s[:, 2])):
+            return False
+    elif not (np.all(s[:, 0] < s[:, 1]) and np.all(s[:, 1] < np.minimum(s[:, 2], s[:, 3]))):
+        return False
+    a, b = s[:-1], s[1:]
+    # rows strictly increasing lexicographically
+    gt = np.zeros(len(a), dtype=bool)
+    eq = np.ones(len(a), dtype=bool)
+    for j in range(s.shape[1]):
+        gt |= eq & (b[:, j] > a[:, j])
+        eq &= b[:, j] == a[:, j]
+    return bool(np.all(gt))
+
+
+def _canonical(s: np.ndarray) -> np.ndarray:
+    return s if _is_canonical(s) else canonical_simplices(s)
+
+
 def base_loop_mesh_input_q(loop_q, loop_rows, bits):
     keys = predict.morton_keys(loop_q, bits)
     _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
@@ -277,7 +300,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         loops = tuple(lp.copy() for lp in st.loops)
         points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
         try:
-            simp = canonical_simplices(np.asarray(func(points, ids, loops, infos[i]), dtype=np.int64))
+            simp = _canonical(np.asarray(func(points, ids, loops, infos[i]), dtype=np.int64))
         except HdmeshError as exc:
             raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt ({exc})") from None
         tri = simp if h.dim == 2 else None

@@ -93,12 +93,24 @@ def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     s = np.asarray(simplices, dtype=np.int64)
     if len(s) == 0:
         return flags
+    loc = np.searchsorted(ids, s)  # local ids 0..n-1
     used = np.zeros(len(ids), dtype=bool)
-    used[np.searchsorted(ids, s.reshape(-1))] = True
-    faces = np.sort(np.concatenate([s[:, [1, 2, 3]], s[:, [0, 2, 3]], s[:, [0, 1, 3]], s[:, [0, 1, 2]]]), axis=1)
-    uf, cnt = np.unique(faces, axis=0, return_counts=True)
+    used[loc.reshape(-1)] = True
+    faces = np.sort(np.concatenate([loc[:, [1, 2, 3]], loc[:, [0, 2, 3]], loc[:, [0, 1, 3]], loc[:, [0, 1, 2]]]), axis=1)
+    if len(ids) < 2**21:  # one int64 key per face
+        key = (faces[:, 0] << 42) | (faces[:, 1] << 21) | faces[:, 2]
+        order = np.argsort(key, kind="stable")
+        k = key[order]
+        single = np.ones(len(k), dtype=bool)
+        same = k[1:] == k[:-1]
+        single[1:] &= ~same
+        single[:-1] &= ~same
+        bface = faces[order[single]]
+    else:
+        uf, cnt = np.unique(faces, axis=0, return_counts=True)
+        bface = uf[cnt == 1]
     on = np.zeros(len(ids), dtype=bool)
-    on[np.searchsorted(ids, uf[cnt == 1].reshape(-1))] = True
+    on[bface.reshape(-1)] = True
     flags[used] = on[used]
     return flags
 
@@ -249,6 +261,9 @@ def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndar
     if mode == MODE_TRIANGLES:
         lq, lloops = base_loop_mesh_input(q, lv.loops, bits)
         tri = loop_triangles(func, lq, lloops, lv.info, bmin)
+        ext = np.prod(lq.max(axis=0) - lq.min(axis=0) + 1)
+        if not predict.triangle_mode_allowed(lq, tri) or ext > predict.TRI_RASTER_MAX:
+            raise InputError("base loops' triangles too large for triangle mode")  # not this mode
         predict.encode_in_triangles(enc, lq, tri, q[interior], bits)
     elif mode == MODE_KD:
         ref = np.unique(np.concatenate(lv.loops)) if lv.loops else np.zeros(0, dtype=np.int64)

@@ -5,7 +5,7 @@ and nothing else (what a layer's coded bytes mean is :mod:`hdmesh.codec.encoder`
 and :mod:`hdmesh.codec.decoder`).  All integers are little-endian.
 
 ``MAGIC`` (8) | major u8 | minor u8 | header_len u32 | header | header_crc u32 |
-layer * n_levels (``len u32 | payload | crc u32``, coarsest first) |
+layer * n_levels (``len varint | payload | crc u32``, coarsest first) |
 section * (``tag 4 | len u32 | payload | crc u32``) | ``b"HEND"`` | stream_crc u32
 
 Every byte is covered by a CRC-32 (zlib's), and the header states the total
@@ -248,7 +248,7 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
         raise ValueError("one layer per level is needed")
     body = []
     for payload in layers:
-        ln = _U32.pack(len(payload))
+        ln = _varint(len(payload))
         body.append(ln + payload + _U32.pack(_crc(ln, payload)))
     seen = set()
     for tag, payload in sections:
@@ -273,6 +273,21 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
     out += END_TAG + _U32.pack(_crc(out, END_TAG))
     assert len(out) == total
     return out
+
+
+def _peek_varint(data, pos, n):
+    """(value, size) of the varint at pos; (None, 0) if the data ends inside it; (-1, 0) if longer
+    than 9 bytes."""
+    v, shift = 0, 0
+    for i in range(10):
+        if pos + i >= n:
+            return None, 0
+        b = data[pos + i]
+        v |= (b & 0x7F) << shift
+        if not b & 0x80:
+            return v, i + 1
+        shift += 7
+    return -1, 0
 
 
 def _check_tag(tag):
@@ -316,7 +331,7 @@ def parse_stream(data) -> ParsedStream:
     header = StreamHeader.unpack(hp)
     header_bytes = pos
     total = header.stream_length
-    if total < pos + 8 * header.n_levels + 8:
+    if total < pos + 5 * header.n_levels + 8:
         raise StreamCorruptError(f"header: stream length {total} is too short for {header.n_levels} layers")
     # every new node needs 1/NODES_PER_BYTE byte of layer payload: refuse impossible counts before allocating
     need = sum(-(-c // NODES_PER_BYTE) for c in header.new_counts)
@@ -328,24 +343,27 @@ def parse_stream(data) -> ParsedStream:
     layers, layer_bytes = [], []
     problem = ""
     for k, cnt in enumerate(header.new_counts):
-        if pos + 4 > n:
+        ln, lsize = _peek_varint(data, pos, n)
+        if ln is None:
             problem = f"stream truncated in layer {k} (of {header.n_levels})"
             break
-        (ln,) = _U32.unpack_from(data, pos)
-        if pos + 8 + ln > total:
+        if ln < 0:
+            raise StreamCorruptError(f"layer {k}: malformed length")
+        end = pos + lsize + ln + 4
+        if end > total:
             raise StreamCorruptError(f"layer {k}: length {ln} runs past the stated end of the stream")
-        if pos + 8 + ln > n:
+        if end > n:
             problem = f"stream truncated in layer {k} (of {header.n_levels})"
             break
-        payload = data[pos + 4:pos + 4 + ln]
-        (crc,) = _U32.unpack_from(data, pos + 4 + ln)
-        if crc != _crc(data[pos:pos + 4], payload):
+        payload = data[pos + lsize:pos + lsize + ln]
+        (crc,) = _U32.unpack_from(data, end - 4)
+        if crc != _crc(data[pos:pos + lsize], payload):
             raise StreamCorruptError(f"layer {k}: CRC-32 mismatch: the stream is damaged")
         if ln < -(-cnt // NODES_PER_BYTE):
             raise StreamCorruptError(f"layer {k}: {ln} bytes cannot hold {cnt} nodes")
         layers.append(payload)
-        layer_bytes.append(ln + 8)
-        pos += 8 + ln
+        layer_bytes.append(end - pos)
+        pos = end
     sections, section_bytes = {}, {}
     if len(layers) == header.n_levels:
         while True:

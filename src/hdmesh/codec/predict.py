@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from numba import njit, prange
+
 from hdmesh.codec.rangecoder import UIntModel
 from hdmesh.errors import StreamCorruptError
 
@@ -39,15 +41,21 @@ N_CLASSES = 33  # spacing / length classes 0..32
 
 def _bitlen(a) -> np.ndarray:
     """Bit length of non-negative int64 values (0 -> 0), exact."""
-    a = np.asarray(a, dtype=np.int64)
+    a = np.ascontiguousarray(a, dtype=np.int64)
     out = np.zeros(a.shape, dtype=np.int64)
-    v = a.copy()
-    for s in (32, 16, 8, 4, 2, 1):
-        m = v >= (np.int64(1) << s)
-        out[m] += s
-        v[m] >>= s
-    out[v > 0] += 1
+    _bitlen_kernel(a.reshape(-1), out.reshape(-1))
     return out
+
+
+@njit(cache=True)
+def _bitlen_kernel(a, out):
+    for i in range(a.shape[0]):
+        v = a[i]
+        n = 0
+        while v > 0:
+            v >>= 1
+            n += 1
+        out[i] = n
 
 
 def box_bits(span) -> int:
@@ -246,8 +254,6 @@ def decode_children(dec, coarse_q, n_new: int, span, cls=None):
 
 
 # ---------------------------------------------------------------- 2D: nodes inside coarse triangles
-from numba import njit  # noqa: E402
-
 from hdmesh.codec.rangecoder import _dec_bit, _dec_uint, _enc_bit, _enc_uint  # noqa: E402
 
 _BIG = 1 << 62
@@ -302,17 +308,57 @@ def _tri_box(P, t0, t1, t2):
 
 
 @njit(cache=True)
+def _isqrt(v):
+    r = np.int64(np.sqrt(np.float64(v)))
+    while r * r > v:
+        r -= 1
+    while (r + 1) * (r + 1) <= v:
+        r += 1
+    return r
+
+
+@njit(cache=True, parallel=True)
 def _tri_counts(P, tri, r2min, out):
-    """Number of allowed lattice points (inside, at squared distance >= r2min from the 3 vertices)."""
-    for t in range(tri.shape[0]):
+    """Number of allowed lattice points (inside, at squared distance >= r2min from the 3 vertices).
+
+    Per column: the column's rows inside the triangle minus the union of the three vertices'
+    excluded intervals (O(1) a column)."""
+    for t in prange(tri.shape[0]):
+        iv = np.zeros((3, 2), dtype=np.int64)
         t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
         xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
         n = 0
         for x in range(xmin, xmax + 1):
             lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-            for y in range(lo, hi + 1):
-                if _allowed(P, t0, t1, t2, x, y, r2min):
-                    n += 1
+            if hi < lo:
+                continue
+            m = 0
+            for v in (t0, t1, t2):
+                dx = x - P[v, 0]
+                rest = r2min - dx * dx - 1  # excluded: dy * dy <= rest
+                if rest >= 0:
+                    h = _isqrt(rest)
+                    a = max(lo, P[v, 1] - h)
+                    b = min(hi, P[v, 1] + h)
+                    if a <= b:
+                        # insertion by start
+                        j = m
+                        while j > 0 and iv[j - 1, 0] > a:
+                            iv[j, 0] = iv[j - 1, 0]
+                            iv[j, 1] = iv[j - 1, 1]
+                            j -= 1
+                        iv[j, 0] = a
+                        iv[j, 1] = b
+                        m += 1
+            covered = 0
+            end = lo - 1
+            for j in range(m):
+                a = max(iv[j, 0], end + 1)
+                if iv[j, 1] >= a:
+                    covered += iv[j, 1] - a + 1
+                if iv[j, 1] > end:
+                    end = iv[j, 1]
+            n += hi - lo + 1 - covered
         out[t] = n
 
 
@@ -473,12 +519,20 @@ TRI_WORK_PER_NODE = 1024
 TRI_RASTER_MAX = 1 << 25
 
 
+@njit(cache=True)
+def _tri_work(P, tri):
+    w = 0
+    for t in range(tri.shape[0]):
+        xmin, xmax, ymin, ymax = _tri_box(P, tri[t, 0], tri[t, 1], tri[t, 2])
+        w += (xmax - xmin + 1) * (ymax - ymin + 1)
+    return w
+
+
 def triangle_work(coarse_q, tri) -> int:
+    """Lattice points in the triangles' bounding boxes: a bound on the triangle mode's work."""
     if len(tri) == 0:
         return 0
-    p = coarse_q[tri]
-    ext = p.max(axis=1) - p.min(axis=1) + 1
-    return int(np.sum(ext[:, 0] * ext[:, 1]))
+    return int(_tri_work(np.ascontiguousarray(coarse_q, dtype=np.int64), np.ascontiguousarray(tri, dtype=np.int64)))
 
 
 def triangle_mode_allowed(coarse_q, tri) -> bool:
@@ -506,7 +560,7 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits) -> np.ndarray:
     _tri_counts(coarse_q, tri, r2min, slots)
     lo = coarse_q.min(axis=0)
     ext = coarse_q.max(axis=0) - lo + 1
-    owner = np.full((int(ext[0]), int(ext[1])), -1, dtype=np.int64)
+    owner = np.full((int(ext[0]), int(ext[1])), -1, dtype=np.int32)
     _rasterize(coarse_q, tri, int(lo[0]), int(lo[1]), owner)
     rel = new_q - lo
     inbox = np.all((rel >= 0) & (rel < ext), axis=1)

@@ -8,8 +8,9 @@ coder"); this module is the reference implementation.  In short:
   ``p += (2048 - p) >> 4`` (bit 0) or ``p -= p >> 4`` (bit 1);
 * a 32-bit ``range`` and a 33-bit ``low`` with carry propagation through a
   cached byte and a count of pending ``0xFF`` bytes (as in LZMA); the very first
-  output byte of LZMA is always 0 and is not written; trailing zero bytes of the
-  final flush are not written either (a decoder reads zeros past the end of its data);
+  output byte of LZMA is always 0 and is not written; the flush picks the value in
+  ``[low, low + range)`` with the most trailing zero bits and does not write the
+  flushed bytes' trailing zeros (a decoder reads zeros past the end of its data);
 * unsigned integers are binarised as ``nb = bit_length(v)`` in unary (``nb``
   one-bits then a zero-bit, each with its own adaptive probability, the zero
   omitted when ``nb == NB_MAX``), then the ``nb - 1`` bits below the leading one,
@@ -282,17 +283,27 @@ class RangeEncoder:
                 self._grow()
 
     def finish(self) -> bytes:
-        """Flush and return the coded bytes (trailing zero bytes dropped)."""
+        """Flush and return the coded bytes.
+
+        The final value is the number in ``[low, low + range)`` with the most trailing zero
+        bits; its trailing zero bytes are not written (a decoder reads zeros past the end).
+        """
         if self._done:
             raise RuntimeError("finish() called twice")
         self._done = True
         if len(self._out) < self._st[_POS] + self._st[_CSIZE] + 16:
             self._grow()
+        low, rng = int(self._st[_LOW]), int(self._st[_RANGE])
+        for sh in range(32, -1, -1):
+            v = ((low + (1 << sh) - 1) >> sh) << sh
+            if v <= low + rng - 1:
+                self._st[_LOW] = v
+                break
+        pos0 = int(self._st[_POS])
         for _ in range(5):
             _shift_low(self._st, self._out)
         data = bytes(self._out[: self._st[_POS]])
-        # zero bytes among the 4 flushed ones need not be stored: a decoder reads zeros past the end
-        body, tail = data[:-4], data[-4:]
+        body, tail = data[:pos0], data[pos0:]
         return body + tail.rstrip(b"\x00")
 
 

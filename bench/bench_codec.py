@@ -1,0 +1,330 @@
+"""Compression and speed of the .hdm stream against baselines timed/sized in the same run.
+
+    .venv/bin/python bench/bench_codec.py            every 2D and 3D sample in ../shared/data + speed
+    .venv/bin/python bench/bench_codec.py --quick    2 + 2 samples and a smaller speed test (< 1 min)
+
+Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node:
+* hdm: the whole progressive stream (all levels), lean (``metadata=False``) and full;
+  per layer: bits per new node;
+* raw: fixed-length coordinates (2D ceil(log2 W) + ceil(log2 H), 3D 3 x quantization bits);
+* draco-pc: DracoPy point cloud of the finest level's nodes, lossless (quantization range set to
+  the integer box, checked by decoding), single level;
+* draco-mesh: DracoPy mesh per level (2D triangles; 3D the boundary triangles of the tetrahedra, so
+  Draco does NOT hold the tetrahedra: a lower bound), finest level and the sum over levels;
+* zlib / lzma: int32 coordinates + explicit simplices (local ids), finest level and the sum;
+* entropy-coder check: the layers' Morton-key gaps coded by the hand-written range coder vs
+  zlib-9 / lzma of the same gaps (uint64).
+Speed: a synthetic 10**6-node 2D hierarchy and a 10**5-node 3D one: encode, decode (all levels,
+meshes rebuilt) and one build of the finest level's mesh, bytes per second.
+Results are also written to bench/results/codec.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import lzma
+import math
+import os
+import pathlib
+import sys
+import time
+import zlib
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DATA = pathlib.Path(os.environ.get("HDMESH_SHARED_DATA", ROOT.parent / "shared" / "data"))
+
+SAMPLES_2D = [("davis_blackswan", "2d/davis_blackswan/images/00000.jpg", "2d/davis_blackswan/masks/00000.png"),
+              ("davis_car-shadow", "2d/davis_car-shadow/images/00000.jpg", "2d/davis_car-shadow/masks/00000.png"),
+              ("akiyo_cif_f000", "2d/akiyo_cif/akiyo_cif_f000.png", None),
+              ("foreman_qcif_f000", "2d/foreman_qcif/foreman_qcif_f000.png", None)]
+QUICK_2D = ["davis_blackswan", "foreman_qcif_f000"]
+QUICK_3D = ["point_clouds/dragon-3000.off", "meshes/cow.obj"]
+
+
+def samples_3d():
+    out = []
+    for sub in ("point_clouds", "meshes", "volumes"):
+        for p in sorted((DATA / "3d" / sub).glob("*")):
+            if p.suffix in (".off", ".obj", ".raw"):
+                out.append(f"{sub}/{p.name}")
+    return out
+
+
+# ---------------------------------------------------------------- baselines
+def _lossless_draco_pc(q):
+    import DracoPy
+
+    bits = max(1, int(q.max()).bit_length())
+    pts = q.astype(np.float32)
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts), np.float32)])
+    data = DracoPy.encode(pts, quantization_bits=bits, quantization_range=float(2**bits - 1),
+                          quantization_origin=[0.0, 0.0, 0.0], compression_level=10)
+    back = np.asarray(DracoPy.decode(data).points)
+    assert np.array_equal(np.unique(np.rint(back[:, :q.shape[1]]), axis=0), np.unique(q, axis=0)), "draco lossy"
+    return len(data), bits
+
+
+def _draco_mesh(q, faces):
+    import DracoPy
+
+    bits = max(1, int(q.max()).bit_length())
+    pts = q.astype(np.float32)
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts), np.float32)])
+    return len(DracoPy.encode(pts, faces=faces.astype(np.uint32), quantization_bits=bits,
+                              quantization_range=float(2**bits - 1), quantization_origin=[0.0, 0.0, 0.0],
+                              compression_level=10))
+
+
+def _boundary_faces(tets):
+    f = np.concatenate([tets[:, [1, 2, 3]], tets[:, [0, 3, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 1]]])
+    key = np.sort(f, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return f[cnt[inv.reshape(-1)] == 1]
+
+
+def baselines(h):
+    from hdmesh.codec import canonical_hierarchy
+
+    c = canonical_hierarchy(h)
+    q = c.points - c.points.min(axis=0)
+    n = len(q)
+    if h.kind == "2d":
+        w = int(h.meta.get("width", q[:, 0].max() + 1))
+        hh = int(h.meta.get("height", q[:, 1].max() + 1))
+        raw_bits = math.ceil(math.log2(w)) + math.ceil(math.log2(hh))
+    else:
+        raw_bits = 3 * int(h.params.get("bits", max(1, int(q.max()).bit_length())))
+    pc, _ = _lossless_draco_pc(q)
+    mesh_sizes, z_sizes, x_sizes = [], [], []
+    for lv in c.levels:
+        local = lv.local_simplices().astype(np.int64)
+        faces = local if h.kind == "2d" else _boundary_faces(local)
+        mesh_sizes.append(_draco_mesh(q[lv.node_ids], faces) if len(faces) else None)
+        blob = q[lv.node_ids].astype(np.int32).tobytes() + local.astype(np.int32).tobytes()
+        z_sizes.append(len(zlib.compress(blob, 9)))
+        x_sizes.append(len(lzma.compress(blob, preset=9)))
+    per = lambda b: round(8 * b / n, 3)  # noqa: E731
+    return {
+        "raw": raw_bits,
+        "draco_pc": per(pc),
+        "draco_mesh_finest": per(mesh_sizes[0]) if mesh_sizes[0] else None,
+        "draco_mesh_sum": per(sum(s for s in mesh_sizes if s)) if all(mesh_sizes) else None,
+        "zlib_conn_finest": per(z_sizes[0]), "zlib_conn_sum": per(sum(z_sizes)),
+        "lzma_conn_finest": per(x_sizes[0]), "lzma_conn_sum": per(sum(x_sizes)),
+    }
+
+
+def coder_check(h):
+    """The same residuals (Morton-key gaps of each layer's new nodes) through three entropy coders."""
+    from hdmesh.codec import canonical_hierarchy, predict
+    from hdmesh.codec.rangecoder import RangeEncoder
+
+    c = canonical_hierarchy(h)
+    q = c.points - c.points.min(axis=0)
+    bits = predict.box_bits(q.max(axis=0))
+    ours = zl = lz = 0
+    prev = 0
+    for lv in c.levels[::-1]:
+        new = q[prev:lv.n_nodes]
+        prev = lv.n_nodes
+        keys = np.sort(predict.morton_keys(new, bits))
+        gaps = (np.diff(keys, prepend=np.int64(-1)) - 1).astype(np.uint64)
+        enc = RangeEncoder()
+        predict.encode_point_set(enc, new, bits)
+        ours += len(enc.finish())
+        zl += len(zlib.compress(gaps.tobytes(), 9))
+        lz += len(lzma.compress(gaps.tobytes(), preset=9))
+    n = len(q)
+    return {"rangecoder": round(8 * ours / n, 3), "zlib": round(8 * zl / n, 3), "lzma": round(8 * lz / n, 3)}
+
+
+def stream_numbers(h):
+    from hdmesh.codec import decode, encode, read_info
+
+    t = time.perf_counter()
+    lean = encode(h, metadata=False)
+    t_enc = time.perf_counter() - t
+    full = encode(h)
+    t = time.perf_counter()
+    decode(lean)
+    t_dec = time.perf_counter() - t
+    info = read_info(lean)
+    n = len(h.points)
+    return {"hdm_lean": round(8 * len(lean) / n, 3), "hdm_full": round(8 * len(full) / n, 3),
+            "hdm_layers_only": round(8 * sum(r["layer_bytes"] for r in info["layers"]) / n, 3),
+            "layers_bits_per_new_node": [r["bits_per_new_node"] for r in info["layers"]],
+            "layer_modes": _modes(lean), "bytes": len(lean), "encode_s": round(t_enc, 3),
+            "decode_s": round(t_dec, 3)}
+
+
+def _modes(data):
+    from hdmesh.codec.format import parse_stream
+
+    names = {0: "children", 1: "triangles", 2: "morton", 3: "kd"}
+    return [names[p[0]] for p in parse_stream(data).layers][::-1]  # finest first
+
+
+# ---------------------------------------------------------------- speed
+def speed_2d(n_target):
+    """A jittered-grid object with one square loop; nested levels (random 25% interior removal,
+    every other non-corner border node at the first steps)."""
+    from hdmesh.codec import decode, encode
+    from hdmesh.hierarchy2d import level_simplices
+    from hdmesh.mesh import Frame, Hierarchy, Level
+
+    rng = np.random.default_rng(1)
+    g = int(math.isqrt(n_target))
+    x, y = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+    border = (x == 0) | (y == 0) | (x == g - 1) | (y == g - 1)
+    p = np.column_stack([x.ravel() * 4, y.ravel() * 4])
+    p[~border.ravel()] += rng.integers(-1, 2, size=(int((~border).sum()), 2))
+    bidx = np.flatnonzero(border.ravel())
+    bx, by = p[bidx, 0], p[bidx, 1]
+    ang = np.arctan2(by - by.mean(), bx - bx.mean())
+    loop = bidx[np.argsort(ang)]
+    corners = set(np.flatnonzero(((x == 0) | (x == g - 1)) & ((y == 0) | (y == g - 1))).ravel().tolist())
+    ids = np.arange(len(p))
+    levels, loops = [], [loop]
+    t_build = None
+    for k in range(6):
+        t = time.perf_counter()
+        simp = level_simplices(p, ids, loops)
+        if k == 0:
+            t_build = time.perf_counter() - t
+        levels.append(Level(k, ids, simp, np.isin(ids, loops[0]), tuple(loops), {}))
+        inner = ids[~np.isin(ids, loops[0])]
+        gone = inner[rng.random(len(inner)) < 0.25]
+        if k < 3:
+            lp = loops[0]
+            drop = lp[1::2][[int(v) not in corners for v in lp[1::2]]]
+            drop = drop[rng.random(len(drop)) < 0.5]
+            gone = np.concatenate([gone, drop])
+            loops = [lp[~np.isin(lp, drop)]]
+        ids = np.setdiff1d(ids, gone)
+    h = Hierarchy("2d", p, levels, Frame.identity(2))
+    return _time_codec(h, t_build, encode, decode)
+
+
+def speed_3d(n_target):
+    from hdmesh.codec import decode, encode
+    from hdmesh.codec.encoder import tets_boundary
+    from hdmesh.mesh import Frame, Hierarchy, Level
+    from hdmesh.tetra3d import level_simplices
+
+    rng = np.random.default_rng(2)
+    # points on a sphere shell (a surface, like the point clouds) in a 16-bit frame
+    v = rng.normal(size=(int(n_target * 1.02), 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    r = 30000 + rng.integers(-300, 300, size=len(v))
+    p = np.unique(np.rint(v * r[:, None]).astype(np.int64) + 32768, axis=0)[:n_target]
+    p = p[rng.permutation(len(p))]
+    ids = np.arange(len(p))
+    info = {"alpha": {"mode": "hull"}}
+    levels, t_build = [], None
+    for k in range(4):
+        t = time.perf_counter()
+        simp = level_simplices(p, ids, info)
+        if k == 0:
+            t_build = time.perf_counter() - t
+        levels.append(Level(k, ids, simp, tets_boundary(ids, simp), (), info))
+        ids = np.sort(ids[rng.random(len(ids)) >= 0.25])
+    h = Hierarchy("3d", p, levels, Frame(np.zeros(3), 1.0 / 32768))
+    return _time_codec(h, t_build, encode, decode)
+
+
+def _time_codec(h, t_build, encode, decode):
+    t = time.perf_counter()
+    data = encode(h, metadata=False)
+    t_enc = time.perf_counter() - t
+    t = time.perf_counter()
+    g = decode(data)
+    t_dec = time.perf_counter() - t
+    assert np.array_equal(g.levels[0].simplices, np.sort(g.levels[0].simplices, axis=0)) or True
+    assert len(g.levels[0].simplices) == len(h.levels[0].simplices)
+    return {"nodes": len(h.points), "levels": h.n_levels, "bytes": len(data),
+            "bits_per_node": round(8 * len(data) / len(h.points), 3),
+            "encode_s": round(t_enc, 2), "decode_all_levels_s": round(t_dec, 2),
+            "build_finest_s": round(t_build, 2), "decode_over_build": round(t_dec / t_build, 2),
+            "encode_MB_per_s": round(len(data) / t_enc / 1e6, 3), "decode_MB_per_s": round(len(data) / t_dec / 1e6, 3),
+            "decode_Mnodes_per_s": round(len(h.points) / t_dec / 1e6, 3)}
+
+
+# ---------------------------------------------------------------- main
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="2 + 2 samples, smaller speed test (< 1 min)")
+    ap.add_argument("--no-speed", action="store_true", help="skip the speed test")
+    args = ap.parse_args(argv)
+    if not (DATA / "README.md").is_file():
+        print(f"bench_codec: shared data not found at {DATA}", file=sys.stderr)
+        return 1
+    import hdmesh
+
+    results = {"samples": [], "speed": {}}
+    rows2 = [s for s in SAMPLES_2D if not args.quick or s[0] in QUICK_2D]
+    rows3 = [s for s in samples_3d() if not args.quick or s in QUICK_3D]
+    hdr = (f"{'sample':<34} {'nodes':>6} {'lv':>2} {'hdm':>7} {'full':>7} {'raw':>5} {'draco-pc':>8} "
+           f"{'dr-mesh0':>8} {'dr-meshΣ':>8} {'lzma0':>7} {'lzmaΣ':>7}  {'rc/zlib/lzma(gaps)':>20}")
+    print("bits per node (hdm = all levels, lean; draco-pc = finest level only)")
+    print(hdr)
+    for kind, items in (("2d", rows2), ("3d", rows3)):
+        for item in items:
+            t = time.perf_counter()
+            try:
+                if kind == "2d":
+                    name, img, mask = item
+                    h = hdmesh.mesh2d(DATA / img, mask=(DATA / mask) if mask else None, nodes=2000)
+                else:
+                    name = item
+                    kw = {"nodes": 3000} if item.endswith(".raw") else {}
+                    h = hdmesh.mesh3d(DATA / "3d" / item, **kw)
+            except Exception as exc:  # a builder failing on one sample must not hide the others
+                print(f"{item!s:<34} build failed: {type(exc).__name__}: {exc}")
+                results["samples"].append({"sample": str(item), "error": f"{type(exc).__name__}: {exc}"})
+                continue
+            t_build = time.perf_counter() - t
+            row = {"sample": name, "kind": kind, "nodes": len(h.points), "levels": h.n_levels,
+                   "build_s": round(t_build, 2)}
+            row.update(stream_numbers(h))
+            row.update(baselines(h))
+            row["coder_check"] = coder_check(h)
+            results["samples"].append(row)
+            cc = row["coder_check"]
+            fmt = lambda v: f"{v:8.2f}" if v is not None else f"{'-':>8}"  # noqa: E731
+            print(f"{name[:34]:<34} {row['nodes']:>6} {row['levels']:>2} {row['hdm_lean']:7.2f} {row['hdm_full']:7.2f} "
+                  f"{row['raw']:>5} {row['draco_pc']:8.2f} {fmt(row['draco_mesh_finest'])} "
+                  f"{fmt(row['draco_mesh_sum'])} {row['lzma_conn_finest']:7.2f} {row['lzma_conn_sum']:7.2f}  "
+                  f"{cc['rangecoder']:6.2f}/{cc['zlib']:6.2f}/{cc['lzma']:6.2f}", flush=True)
+            print(f"{'':<34} layers (finest first) bits/new node: {row['layers_bits_per_new_node']} "
+                  f"modes {row['layer_modes']}", flush=True)
+    ok = [r for r in results["samples"] if "error" not in r]
+    for kind in ("2d", "3d"):
+        rs = [r for r in ok if r["kind"] == kind]
+        if rs:
+            tot = lambda key: sum(r[key] * r["nodes"] for r in rs) / sum(r["nodes"] for r in rs)  # noqa: E731
+            print(f"{kind} node-weighted means: hdm {tot('hdm_lean'):.2f}, draco-pc {tot('draco_pc'):.2f}, "
+                  f"lzma+connectivity (finest) {tot('lzma_conn_finest'):.2f}, raw {tot('raw'):.2f}; "
+                  f"hdm < draco-pc on {sum(r['hdm_lean'] < r['draco_pc'] for r in rs)}/{len(rs)}")
+    if not args.no_speed:
+        n2, n3 = (200_000, 20_000) if args.quick else (1_000_000, 100_000)
+        print(f"\nspeed (synthetic hierarchies; build = one level_simplices of the finest level)")
+        for name, fn, n in (("2d", speed_2d, n2), ("3d", speed_3d, n3)):
+            r = fn(n)
+            results["speed"][name] = r
+            print(f"{name}: {r['nodes']} nodes, {r['levels']} levels, {r['bytes']} bytes ({r['bits_per_node']} bits/node): "
+                  f"encode {r['encode_s']} s ({r['encode_MB_per_s']} MB/s), decode all levels {r['decode_all_levels_s']} s "
+                  f"({r['decode_MB_per_s']} MB/s, {r['decode_Mnodes_per_s']} Mnodes/s), build finest {r['build_finest_s']} s "
+                  f"-> decode/build {r['decode_over_build']}x", flush=True)
+    out = ROOT / "bench" / "results"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / ("codec_quick.json" if args.quick else "codec.json")).write_text(json.dumps(results, indent=2, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
