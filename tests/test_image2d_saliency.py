@@ -80,3 +80,17 @@ def test_bad_thresholds():
         susan_usan(np.zeros((5, 5)), t=0)
     with pytest.raises(OptionError):
         susan_response(np.zeros((5, 5)), geometric=1.5)
+
+
+def test_window_extreme_matches_scipy():
+    from scipy import ndimage
+
+    from hdmesh.image2d.saliency import _window_extreme
+
+    rng = np.random.default_rng(4)
+    a = rng.integers(0, 5, (13, 17)).astype(np.float64)
+    for d in (1, 2, 3):
+        np.testing.assert_array_equal(_window_extreme(a, d, 0.0, np.max),
+                                      ndimage.maximum_filter(a, size=2 * d + 1, mode="constant", cval=0.0))
+        np.testing.assert_array_equal(_window_extreme(a, d, 99.0, np.min),
+                                      ndimage.minimum_filter(a, size=2 * d + 1, mode="constant", cval=99.0))

@@ -110,11 +110,9 @@ def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:
     the first pixel in raster order wins.  Rows are ordered by decreasing
     response, ties by raster index ``y * W + x``.
     """
-    from scipy import ndimage
-
     r = np.asarray(response, dtype=np.float64)
-    size = 2 * int(min_distance) + 1
-    mx = ndimage.maximum_filter(r, size=size, mode="constant", cval=0.0)
+    d = int(min_distance)
+    mx = _window_extreme(r, d, 0.0, np.max)
     cand = (r > 0) & (r == mx)
     ys, xs = np.nonzero(cand)
     if len(ys) == 0:
@@ -125,11 +123,22 @@ def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:
     big = r.size + 1
     first = np.full(r.shape, big, dtype=np.int64)
     first[ys, xs] = raster
-    mn = ndimage.minimum_filter(first, size=size, mode="constant", cval=big)
+    mn = _window_extreme(first, d, big, np.min)
     keep = mn[ys, xs] == raster
     ys, xs, raster = ys[keep], xs[keep], raster[keep]
     order = np.lexsort((raster, -r[ys, xs]))
     return np.column_stack([xs[order], ys[order]]).astype(np.int64)
+
+
+def _window_extreme(a, d, fill, reduce):
+    """Max or min over the (2d+1)^2 window of every pixel, outside = ``fill`` (separable, numpy only)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    if d <= 0:
+        return a.copy()
+    p = np.pad(a, d, mode="constant", constant_values=fill)
+    p = reduce(sliding_window_view(p, 2 * d + 1, axis=0), axis=-1)
+    return reduce(sliding_window_view(p, 2 * d + 1, axis=1), axis=-1)
 
 
 def node_cost(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
