@@ -183,3 +183,28 @@ def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
         assert tri_a == tri_b, name
         n += 1
     assert n == 4 * 3
+
+
+def test_read_y4m_and_mp4(tmp_path):
+    av = pytest.importorskip("av")
+    w, h = 32, 24
+    rng = np.random.default_rng(0)
+    luma = [rng.integers(0, 255, (h, w), dtype=np.uint8) for _ in range(3)]
+    y4m = tmp_path / "v.y4m"
+    with open(y4m, "wb") as f:
+        f.write(f"YUV4MPEG2 W{w} H{h} F25:1 Ip A1:1 C420jpeg\n".encode())
+        for y in luma:
+            f.write(b"FRAME\n" + y.tobytes() + bytes(w * h // 2))
+    a, info = read_frames(str(y4m), start=1)
+    assert info["kind"] == "video" and np.array_equal(a, np.stack(luma[1:]))  # the Y plane, unchanged
+    mp4 = tmp_path / "v.mp4"
+    with av.open(str(mp4), "w") as c:
+        s = c.add_stream("mpeg4", rate=25)
+        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
+        for y in luma:
+            for p in s.encode(av.VideoFrame.from_ndarray(np.stack([y] * 3, -1), format="rgb24")):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+    b, _ = read_frames(str(mp4), frames=2)
+    assert b.shape == (2, h, w)
