@@ -101,8 +101,8 @@ def test_predict_from_coarser_is_exact_on_a_linear_field():
     assert n_inside > len(ids) // 2
 
 
-@given(st.integers(0, 2**31 - 1), st.integers(1, 40))
-def test_correct_fold_overs_always_ends_ccw(seed, amplitude):
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.booleans())
+def test_correct_fold_overs_always_ends_ccw(seed, amplitude, with_translation):
     h = kernel_hierarchy(64, 48, step=8, margin=4, levels=2, seed=3)
     rng = np.random.default_rng(seed)
     q = QUARTER * h.points
@@ -111,10 +111,27 @@ def test_correct_fold_overs_always_ends_ccw(seed, amplitude):
     is_new = np.zeros(len(q), dtype=bool)
     is_new[new_nodes_per_level(h)[0]] = True
     before = orientations(q + disp, tris) <= 0
-    folded, touched = correct_fold_overs(q, disp, tris, is_new)
+    shift = rng.integers(-40, 41, size=2) if with_translation else None
+    folded, touched = correct_fold_overs(q, disp, tris, is_new, translation=shift, shape=(48, 64))
     assert np.all(orientations(q + disp, tris) > 0)
     assert np.all(folded[before])  # every initially folded triangle is counted
     assert touched.any() == before.any()
+
+
+def test_fold_over_damps_the_offender_only():
+    h = kernel_hierarchy(96, 80, step=10, margin=10, levels=1, seed=4)
+    q = QUARTER * h.points
+    c = np.array([12, -4])
+    disp = np.repeat(c[None], len(q), axis=0)
+    centre = np.argmin(((h.points - [48, 40]) ** 2).sum(axis=1))
+    disp[centre] += [160, 0]  # one wild estimate, 40 px off: it folds its triangles
+    tris = h.levels[0].simplices
+    assert np.any(orientations(q + disp, tris) <= 0)
+    folded, touched = correct_fold_overs(q, disp, tris, np.ones(len(q), bool), translation=c, shape=(80, 96))
+    assert np.all(orientations(q + disp, tris) > 0)
+    assert np.flatnonzero(touched).tolist() == [centre]          # only the offender was damped ...
+    others = np.arange(len(q)) != centre
+    assert np.all(disp[others] == c)                             # ... the rest keep the common motion
 
 
 def test_reference_first_frame_and_estimators_run(affine_case):
