@@ -151,6 +151,13 @@ def test_bad_options():
         read_frames(frames, start=5)
     with pytest.raises(ReadError):
         read_frames("/nonexistent/video.mp4")
+    from tests._video_util import kernel_hierarchy
+
+    small = kernel_hierarchy(40, 30, step=8, margin=4, levels=2)
+    with pytest.raises(InputError, match="outside"):
+        track(np.zeros((2, 20, 20)), hierarchy=small)
+    with pytest.raises(OptionError, match="temporal_saliency"):
+        track(np.zeros((2, 30, 40)), hierarchy=small, temporal_saliency=True)
 
 
 @pytest.mark.shared_data

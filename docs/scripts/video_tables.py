@@ -13,7 +13,6 @@ with the two baselines).
 from __future__ import annotations
 
 import argparse
-import os
 import pathlib
 import sys
 import time

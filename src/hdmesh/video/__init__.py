@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hdmesh.errors import InputError, InvalidShapeError, OptionError
+from hdmesh.errors import InputError, OptionError
 from hdmesh.video import motion as _motion
 from hdmesh.video import tracking as _tracking
 from hdmesh.video import warp as _warp
@@ -224,7 +224,6 @@ def motion_activity(hierarchy, seq, *, estimator="lk", model: str = "affine") ->
         nbrs[a].append(b)
         nbrs[b].append(a)
     act = np.zeros(n)
-    p0 = hierarchy.points.astype(np.float64)
     for t in range(1, len(seq)):
         d = (q[t] - q[t - 1]) / _tracking.QUARTER
         pos = q[t - 1] / _tracking.QUARTER
@@ -239,7 +238,6 @@ def motion_activity(hierarchy, seq, *, estimator="lk", model: str = "affine") ->
                     act[i] += float(np.linalg.norm(d[i] - sol[2]))
                     continue
             act[i] += float(np.linalg.norm(d[i] - d[nb].mean(axis=0)))
-    del p0
     return act / max(len(seq) - 1, 1)
 
 
