@@ -56,7 +56,7 @@ import numpy as np
 from hdmesh.errors import InputError, OptionError
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 
-__all__ = ["mesh2d", "level_simplices", "initial_nodes", "simplify_step", "edge_csr", "auto_spacing"]
+__all__ = ["mesh2d", "level_simplices", "initial_nodes", "simplify_step", "local_level_simplices", "auto_spacing"]
 
 DMAX_GROWTH = 1.1
 DMAX_FLOOR = 0.25
@@ -158,28 +158,18 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     seed = np.zeros(len(tri), dtype=np.bool_)
     seed[len(kept):len(kept) + len(new)] = boundary_removed[src]
     seed[len(kept) + len(new):] = True
-    if _geom.lawson_flip(tri, seed, nxt_loop, xs, ys, n) < 0:  # pragma: no cover
+    dirty = np.zeros(len(tri), dtype=np.bool_)
+    dirty[len(kept):] = True
+    if _geom.lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty) < 0:  # pragma: no cover
         raise AssertionError("local re-triangulation lost its orientation")
-    return _canonical_triangles(tri, n)
-
-
-def edge_csr(simplices: np.ndarray, n: int):
-    """Unique undirected edges of triangles and their CSR adjacency over ``n`` ids.
-
-    Returns ``(edges (e, 2) with edges[:, 0] < edges[:, 1], indptr (n+1,), indices)``.
-    """
-    s = np.asarray(simplices, dtype=np.int64)
-    e = np.concatenate([s[:, [0, 1]], s[:, [1, 2]], s[:, [2, 0]]])
-    e.sort(axis=1)
-    key = np.unique(e[:, 0] * np.int64(n) + e[:, 1])
-    edges = np.column_stack([key // n, key % n])
-    both = np.concatenate([edges, edges[:, ::-1]])
-    order = np.lexsort((both[:, 1], both[:, 0]))
-    both = both[order]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.add.at(indptr, both[:, 0] + 1, 1)
-    np.cumsum(indptr, out=indptr)
-    return edges, indptr, np.ascontiguousarray(both[:, 1])
+    if n >= 1 << 21:
+        return canonical_simplices(tri)
+    # the untouched kept triangles are canonical rows in canonical order already: sort the rest, merge
+    clean = tri[~dirty]
+    ckeys = (clean[:, 0] * n + clean[:, 1]) * n + clean[:, 2]
+    drows, dkeys = _geom.rotate_min_first(np.ascontiguousarray(tri[dirty]), n)
+    order = np.argsort(dkeys)
+    return _geom.merge_rows(clean, ckeys, drows[order], dkeys[order])
 
 
 def auto_spacing(area: int, nodes: int) -> float:
@@ -234,7 +224,8 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     """Choose the nodes removed going from ``level`` to the next one (sections 2.2-2.3).
 
     ``alive`` (N,) bool must be True exactly on ``level.node_ids`` (it is not
-    changed); ``cost_order`` is every node id sorted by (cost, id).  Returns ``(removed_boundary ids, removed_interior ids, new loops)``.
+    changed); ``cost_order`` is every node id sorted by (cost, id).  Returns
+    ``(removed boundary ids, removed interior ids, new loops)``.
     """
     from hdmesh.image2d import _geom
     from hdmesh.image2d.contours import loop_signed_area2
@@ -276,7 +267,12 @@ def _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance,
     if levels is not None and (not isinstance(levels, (int, np.integer)) or isinstance(levels, bool) or levels < 1):
         raise OptionError(f"levels must be an integer >= 1, got {levels!r}")
     if dmax is not None:
-        d = [float(v) for v in dmax]
+        if isinstance(dmax, (str, bytes)) or not hasattr(dmax, "__len__"):
+            raise OptionError(f"dmax must be a sequence of numbers (one per step), got {dmax!r}")
+        try:
+            d = [float(v) for v in dmax]
+        except (TypeError, ValueError):
+            raise OptionError(f"dmax must be a sequence of numbers (one per step), got {dmax!r}") from None
         if any(not (v > 0 and math.isfinite(v)) for v in d):
             raise OptionError(f"dmax values must be positive and finite, got {list(dmax)}")
         if levels is not None and len(d) < levels - 1:

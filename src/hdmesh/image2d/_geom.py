@@ -504,7 +504,7 @@ def _materialize(t, tri, nbr, cnt, vt):
 
 
 @njit(cache=True)
-def lawson_flip(tri, seed, nxt_loop, xs, ys, n):
+def lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty):
     """Make a triangulation constrained Delaunay by Lawson flips, in place; returns the flip count.
 
     ``tri`` (m, 3) CCW triangles; the edges of the triangles flagged in
@@ -516,7 +516,8 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n):
     edges are all locally Delaunay is the constrained Delaunay
     triangulation, unique under the kernel's perturbed ``incircle``.
     Neighbours are found lazily, so the cost is the vertex -> triangle lists
-    (one counting pass) plus the work near the seeds.
+    (one counting pass) plus the work near the seeds.  Flipped triangles are
+    flagged in ``dirty`` (m,) bool.
     """
     m = tri.shape[0]
     cnt = np.zeros(n + 1, dtype=np.int64)
@@ -575,6 +576,8 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n):
         nbr[t, 0] = D; nbr[t, 1] = t2; nbr[t, 2] = A
         tri[t2, 0] = d; tri[t2, 1] = w; tri[t2, 2] = c
         nbr[t2, 0] = B; nbr[t2, 1] = t; nbr[t2, 2] = C
+        dirty[t] = True
+        dirty[t2] = True
         if D >= 0:
             for k in range(3):
                 if nbr[D, k] == t2:
@@ -594,3 +597,54 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n):
         stack_t[sp] = t2; stack_i[sp] = 0; sp += 1
         stack_t[sp] = t2; stack_i[sp] = 2; sp += 1
     return flips
+
+
+@njit(cache=True)
+def usan_lut(pad, lut, span, offsets):
+    """SUSAN USAN areas of an integer image padded by 3 (``lut[d + span] = exp(-(d/t)^6)``)."""
+    h = pad.shape[0] - 6
+    w = pad.shape[1] - 6
+    out = np.zeros((h, w), dtype=np.float64)
+    for y in range(h):
+        for x in range(w):
+            c0 = pad[y + 3, x + 3]
+            acc = 0.0
+            for k in range(offsets.shape[0]):
+                acc += lut[pad[y + 3 + offsets[k, 0], x + 3 + offsets[k, 1]] - c0 + span]
+            out[y, x] = acc
+    return out
+
+
+@njit(cache=True)
+def usan_float(pad, t, offsets):
+    """SUSAN USAN areas of a float image padded by 3."""
+    h = pad.shape[0] - 6
+    w = pad.shape[1] - 6
+    out = np.zeros((h, w), dtype=np.float64)
+    for y in range(h):
+        for x in range(w):
+            c0 = pad[y + 3, x + 3]
+            acc = 0.0
+            for k in range(offsets.shape[0]):
+                d = (pad[y + 3 + offsets[k, 0], x + 3 + offsets[k, 1]] - c0) / t
+                acc += np.exp(-(d ** 6))
+            out[y, x] = acc
+    return out
+
+
+@njit(cache=True)
+def merge_rows(a_rows, a_keys, b_rows, b_keys):
+    """Merge two row sets sorted by their (distinct) keys into one sorted (m, 3) array."""
+    na = a_keys.shape[0]
+    nb = b_keys.shape[0]
+    out = np.empty((na + nb, 3), dtype=np.int64)
+    i = 0
+    j = 0
+    for k in range(na + nb):
+        if j >= nb or (i < na and a_keys[i] < b_keys[j]):
+            out[k, 0] = a_rows[i, 0]; out[k, 1] = a_rows[i, 1]; out[k, 2] = a_rows[i, 2]
+            i += 1
+        else:
+            out[k, 0] = b_rows[j, 0]; out[k, 1] = b_rows[j, 1]; out[k, 2] = b_rows[j, 2]
+            j += 1
+    return out

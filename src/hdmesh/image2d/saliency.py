@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from hdmesh.errors import OptionError
+from hdmesh.image2d import _geom
 
 __all__ = ["SUSAN_OFFSETS", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
 
@@ -64,25 +65,17 @@ def susan_usan(image, *, t: float = 20.0) -> np.ndarray:
     """USAN area ``n(m0)`` of every pixel, float64 (H, W), values in [1, 37]."""
     if not t > 0:
         raise OptionError(f"SUSAN brightness threshold t must be > 0, got {t}")
-    a = np.asarray(image, dtype=np.float64)
-    h, w = a.shape
+    a = np.ascontiguousarray(image, dtype=np.float64)
     pad = np.pad(a, 3, mode="edge")
-    n = np.zeros((h, w), dtype=np.float64)
-    integral = bool(np.all(a == np.round(a))) and a.min() >= 0 and a.max() <= 65535
+    integral = bool(a.size) and bool(np.all(a == np.round(a))) and a.min() >= 0 and a.max() <= 65535
     if integral:
-        # exact same values as the formula, looked up: differences are integers
-        span = int(a.max() - a.min()) if a.size else 0
+        # the same values as the formula, looked up: differences of integers
+        span = int(a.max() - a.min())
         lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
-        ai = a.astype(np.int64)
-        padi = pad.astype(np.int64)
-        for dy, dx in SUSAN_OFFSETS:
-            d = padi[3 + dy:3 + dy + h, 3 + dx:3 + dx + w] - ai
-            n += lut[d + span]
-    else:
-        for dy, dx in SUSAN_OFFSETS:
-            d = (pad[3 + dy:3 + dy + h, 3 + dx:3 + dx + w] - a) / t
-            n += np.exp(-(d ** 6))
-    return n
+        return _geom.usan_lut(pad.astype(np.int64), lut, span, SUSAN_OFFSETS)
+    return _geom.usan_float(pad, float(t), SUSAN_OFFSETS)
+
+
 
 
 def susan_response(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
@@ -132,13 +125,19 @@ def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:
 
 def _window_extreme(a, d, fill, reduce):
     """Max or min over the (2d+1)^2 window of every pixel, outside = ``fill`` (separable, numpy only)."""
-    from numpy.lib.stride_tricks import sliding_window_view
-
     if d <= 0:
         return a.copy()
-    p = np.pad(a, d, mode="constant", constant_values=fill)
-    p = reduce(sliding_window_view(p, 2 * d + 1, axis=0), axis=-1)
-    return reduce(sliding_window_view(p, 2 * d + 1, axis=1), axis=-1)
+    op = np.maximum if reduce is np.max else np.minimum
+    h, w = a.shape
+    p = np.pad(a, ((d, d), (0, 0)), mode="constant", constant_values=fill)
+    rows = p[0:h].copy()
+    for k in range(1, 2 * d + 1):
+        op(rows, p[k:k + h], out=rows)
+    p = np.pad(rows, ((0, 0), (d, d)), mode="constant", constant_values=fill)
+    out = p[:, 0:w].copy()
+    for k in range(1, 2 * d + 1):
+        op(out, p[:, k:k + w], out=out)
+    return out
 
 
 def node_cost(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
