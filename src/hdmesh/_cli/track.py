@@ -149,7 +149,12 @@ def _plots(folder, tr):
     # decoding level k needs the chunks of levels L-1 .. k: cumulative bits
     cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1]
     for k, lv in enumerate(h.levels):
-        ax.scatter(cum[:, k], tr.psnr[:, k], label=f"level {lv.level}", s=18)
+        ax.scatter(cum[:, k], tr.psnr[:, k], s=12, alpha=0.35)
+    mb, mp = cum.mean(axis=0), tr.psnr.mean(axis=0)
+    ax.plot(mb, mp, "k-o", label="mean over frames (base at left)")
+    for k, lv in enumerate(h.levels):
+        ax.annotate(f"level {lv.level}", (mb[k], mp[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_title("dots: one per frame and level", fontsize=8)
     ax.set_xlabel("motion bits per frame (levels L-1 .. k)")
     ax.set_ylabel("prediction PSNR (dB)")
     ax.grid(True, alpha=0.3)
