@@ -115,3 +115,32 @@ def test_motion_section_through_the_hdm_stream():
     where = {tuple(p): i for i, p in enumerate(h.points.tolist())}
     perm = np.array([where[tuple(p)] for p in h2.points.tolist()])
     assert np.array_equal(ms.qpositions, q[:, perm])
+
+
+# MOTN version 1 golden payload: a hand-made 2-level hierarchy (a rectangle and its centre) and 3 frames of
+# motion.  If this changes, the format changed: bump FORMAT_VERSION and docs/stream_motion.md, never silently.
+GOLDEN_V1 = ("48444d560102040000000500000000000000020c000000005857aa1aed291c9e51fb0007000000004eb180200000")
+
+
+def _golden_case():
+    from hdmesh.mesh import Frame, Hierarchy, Level
+
+    pts = np.array([[0, 0], [40, 0], [40, 30], [0, 30], [20, 15]])
+    l0 = Level(0, [0, 1, 2, 3, 4], [[0, 1, 4], [1, 2, 4], [2, 3, 4], [0, 4, 3]], [True, True, True, True, False])
+    l1 = Level(1, [0, 1, 2, 3], [[0, 1, 2], [0, 2, 3]], [True] * 4)
+    h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    d = np.array([[[4, 0], [4, 0], [4, 1], [4, 1], [5, -2]],
+                  [[4, 0], [4, 0], [4, 1], [4, 1], [3, 0]],
+                  [[0, 0], [1, 0], [0, 0], [0, -1], [0, 0]]])
+    q = np.zeros((4, 5, 2), dtype=np.int64)
+    q[0] = QUARTER * pts
+    for t in range(1, 4):
+        q[t] = q[t - 1] + d[t - 1]
+    return h, q
+
+
+def test_golden_payload_v1():
+    h, q = _golden_case()
+    payload, _ = encode_motion(q, h)
+    assert payload.hex() == GOLDEN_V1
+    assert np.array_equal(decode_motion(bytes.fromhex(GOLDEN_V1), h).qpositions, q)
