@@ -147,29 +147,25 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         poly = np.array(poly, dtype=np.int64)
         loc = np.arange(len(poly))
         parts.append(poly[constrained_delaunay2d(points[poly], np.column_stack([loc, np.roll(loc, -1)]))])
-    kept = simplices[keep]
-    tri = np.ascontiguousarray(np.concatenate([kept] + parts), dtype=np.int64)
     nxt_loop = -np.ones(n, dtype=np.int64)
     for lp in loops:
         nxt_loop[lp] = np.roll(lp, -1)
     # seeds: the holes of removed boundary nodes (a reflex one lets nodes see each other across the
     # new chord) and the kernel-filled holes; interior holes are final (their ears are constrained
-    # Delaunay and their link edges stay locally Delaunay), the tests check every level against a rebuild
-    seed = np.zeros(len(tri), dtype=np.bool_)
-    seed[len(kept):len(kept) + len(new)] = boundary_removed[src]
-    seed[len(kept) + len(new):] = True
-    dirty = np.zeros(len(tri), dtype=np.bool_)
-    dirty[len(kept):] = True
-    if _geom.lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty) < 0:  # pragma: no cover
-        raise AssertionError("local re-triangulation lost its orientation")
+    # Delaunay and their link edges stay locally Delaunay); the tests check every level against a rebuild
+    extra = np.ascontiguousarray(np.concatenate(parts), dtype=np.int64)
+    extra_seed = np.ones(len(extra), dtype=np.bool_)
+    extra_seed[:len(new)] = boundary_removed[src]
     if n >= 1 << 21:
+        tri = np.ascontiguousarray(np.concatenate([simplices[keep], extra]), dtype=np.int64)
+        seed = np.concatenate([np.zeros(int(keep.sum()), dtype=np.bool_), extra_seed])
+        if _geom.lawson_flip(tri, seed, nxt_loop, xs, ys, n, np.zeros(len(tri), dtype=np.bool_)) < 0:
+            raise AssertionError("local re-triangulation lost its orientation")  # pragma: no cover
         return canonical_simplices(tri)
-    # the untouched kept triangles are canonical rows in canonical order already: sort the rest, merge
-    clean = tri[~dirty]
-    ckeys = (clean[:, 0] * n + clean[:, 1]) * n + clean[:, 2]
-    drows, dkeys = _geom.rotate_min_first(np.ascontiguousarray(tri[dirty]), n)
-    order = np.argsort(dkeys)
-    return _geom.merge_rows(clean, ckeys, drows[order], dkeys[order])
+    out, flips = _geom.assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
+    if flips < 0:  # pragma: no cover
+        raise AssertionError("local re-triangulation lost its orientation")
+    return out
 
 
 def auto_spacing(area: int, nodes: int) -> float:

@@ -648,3 +648,59 @@ def merge_rows(a_rows, a_keys, b_rows, b_keys):
             out[k, 0] = b_rows[j, 0]; out[k, 1] = b_rows[j, 1]; out[k, 2] = b_rows[j, 2]
             j += 1
     return out
+
+
+@njit(cache=True)
+def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
+    """Kept triangles + re-filled holes -> the next level's canonical triangle array.
+
+    ``simplices`` is the previous level in canonical form, ``keep`` its
+    surviving rows, ``extra`` the new hole triangles with ``extra_seed``
+    flagging those that seed the Lawson flips.  The untouched kept rows stay
+    canonical and in order; only new and flipped rows are rotated and sorted,
+    then merged in.  Returns (rows (m, 3), flips) with flips < 0 on an
+    internal error.  Ids must be < 2^21 (one int64 key per row).
+    """
+    m0 = simplices.shape[0]
+    nk = 0
+    for t in range(m0):
+        if keep[t]:
+            nk += 1
+    m = nk + extra.shape[0]
+    tri = np.empty((m, 3), dtype=np.int64)
+    seed = np.zeros(m, dtype=np.bool_)
+    k = 0
+    for t in range(m0):
+        if keep[t]:
+            tri[k, 0] = simplices[t, 0]; tri[k, 1] = simplices[t, 1]; tri[k, 2] = simplices[t, 2]
+            k += 1
+    for q in range(extra.shape[0]):
+        tri[k, 0] = extra[q, 0]; tri[k, 1] = extra[q, 1]; tri[k, 2] = extra[q, 2]
+        seed[k] = extra_seed[q]
+        k += 1
+    dirty = np.zeros(m, dtype=np.bool_)
+    for t in range(nk, m):
+        dirty[t] = True
+    flips = lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty)
+    if flips < 0:
+        return tri, flips
+    nd = 0
+    for t in range(m):
+        if dirty[t]:
+            nd += 1
+    clean = np.empty((m - nd, 3), dtype=np.int64)
+    ckeys = np.empty(m - nd, dtype=np.int64)
+    drows0 = np.empty((nd, 3), dtype=np.int64)
+    a = 0
+    b = 0
+    for t in range(m):
+        if dirty[t]:
+            drows0[b, 0] = tri[t, 0]; drows0[b, 1] = tri[t, 1]; drows0[b, 2] = tri[t, 2]
+            b += 1
+        else:
+            clean[a, 0] = tri[t, 0]; clean[a, 1] = tri[t, 1]; clean[a, 2] = tri[t, 2]
+            ckeys[a] = (tri[t, 0] * n + tri[t, 1]) * n + tri[t, 2]
+            a += 1
+    drows, dkeys = rotate_min_first(drows0, n)
+    order = np.argsort(dkeys)
+    return merge_rows(clean, ckeys, drows[order], dkeys[order]), flips
