@@ -99,11 +99,13 @@ def check_triangulation(P, T, N=None, *, delaunay=True):
         i, k, j = interior_facets(N)
         assert len(i) == 2 * int((cnt == 2).sum())
         assert (N == -1).sum() == int((cnt == 1).sum())
-        for a, kk, b in zip(i, k, j):
-            fa = set(T[a]) - {T[a, kk]}
-            assert (N[b] == a).sum() == 1
-            kb = int(np.nonzero(N[b] == a)[0][0])
-            assert set(T[b]) - {T[b, kb]} == fa
+        back = N[j] == i[:, None]
+        assert (back.sum(axis=1) == 1).all(), "neighbour relation not symmetric"
+        kb = back.argmax(axis=1)
+        cols = np.arange(4)
+        fa = np.sort(np.where(cols[None, :] == k[:, None], -1, T[i]), axis=1)
+        fb = np.sort(np.where(cols[None, :] == kb[:, None], -1, T[j]), axis=1)
+        assert np.array_equal(fa, fb), "neighbours do not share the face"
     if delaunay:
         check_local_delaunay(P, T, N)
     return len(T)

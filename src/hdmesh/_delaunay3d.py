@@ -449,27 +449,63 @@ def _check_input(points):
     return P
 
 
-def _canonical(simp, nbr):
-    # rows sorted ascending with orientation restored (swap the last two on
-    # odd permutations), then rows in lexicographic order; neighbours follow
-    order = np.argsort(simp, axis=1, kind="stable")
-    s = np.take_along_axis(simp, order, axis=1)
-    nb = np.take_along_axis(nbr, order, axis=1)
-    # parity of each row permutation by counting inversions
-    inv = np.zeros(len(s), np.int64)
-    for i in range(4):
-        for j in range(i + 1, 4):
-            inv += order[:, i] > order[:, j]
-    odd = (inv & 1).astype(bool)
-    s[odd, 2], s[odd, 3] = s[odd, 3].copy(), s[odd, 2].copy()
-    nb[odd, 2], nb[odd, 3] = nb[odd, 3].copy(), nb[odd, 2].copy()
-    rows = np.lexsort((s[:, 3], s[:, 2], s[:, 1], s[:, 0]))
-    rank = np.empty(len(rows), np.int64)
-    rank[rows] = np.arange(len(rows))
-    s = s[rows]
-    nb = nb[rows]
-    nb = np.where(nb >= 0, rank[np.maximum(nb, 0)], -1)
-    return s, nb
+@njit(cache=True)
+def _canonical(simp, nbr, n):
+    # rows sorted ascending with the orientation restored (last two swapped
+    # after an odd permutation), rows in lexicographic order; neighbours follow
+    m = simp.shape[0]
+    s = simp.copy()
+    nb = nbr.copy()
+    for r in range(m):
+        odd = False
+        for i in range(1, 4):
+            j = i
+            while j > 0 and s[r, j - 1] > s[r, j]:
+                s[r, j - 1], s[r, j] = s[r, j], s[r, j - 1]
+                nb[r, j - 1], nb[r, j] = nb[r, j], nb[r, j - 1]
+                odd = not odd
+                j -= 1
+        if odd:
+            s[r, 2], s[r, 3] = s[r, 3], s[r, 2]
+            nb[r, 2], nb[r, 3] = nb[r, 3], nb[r, 2]
+    # counting sort on the first id, insertion sort on (second, third, fourth) within a group
+    start = np.zeros(n + 1, np.int64)
+    for r in range(m):
+        start[s[r, 0] + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:-1].copy()
+    rows = np.empty(m, np.int64)
+    for r in range(m):
+        v = s[r, 0]
+        rows[fill[v]] = r
+        fill[v] += 1
+    for v in range(n):
+        lo = start[v]
+        hi = start[v + 1]
+        for i in range(lo + 1, hi):
+            x = rows[i]
+            j = i
+            while j > lo:
+                y = rows[j - 1]
+                if (s[y, 1], s[y, 2], s[y, 3]) > (s[x, 1], s[x, 2], s[x, 3]):
+                    rows[j] = y
+                    j -= 1
+                else:
+                    break
+            rows[j] = x
+    rank = np.empty(m, np.int64)
+    for i in range(m):
+        rank[rows[i]] = i
+    out_s = np.empty((m, 4), np.int64)
+    out_n = np.empty((m, 4), np.int64)
+    for i in range(m):
+        r = rows[i]
+        for k in range(4):
+            out_s[i, k] = s[r, k]
+            q = nb[r, k]
+            out_n[i, k] = rank[q] if q >= 0 else -1
+    return out_s, out_n
 
 
 def tetrahedralize_with_neighbors(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -483,7 +519,7 @@ def tetrahedralize_with_neighbors(points: np.ndarray) -> tuple[np.ndarray, np.nd
     order = insertion_order(P)
     tv, tn = _build(P, order)
     simp, nbr = _collect(tv, tn, P.shape[0])
-    return _canonical(simp, nbr)
+    return _canonical(simp, nbr, P.shape[0])
 
 
 def tetrahedralize(points: np.ndarray) -> np.ndarray:
