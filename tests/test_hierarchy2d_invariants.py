@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import ndimage
 
 from hdmesh.hierarchy2d import mesh2d
@@ -121,3 +123,15 @@ def test_dense_lattice_local_removal_equals_rebuild(spacing):
     assert local.n_levels == again.n_levels
     for a, b in zip(local.levels, again.levels):
         assert np.array_equal(a.node_ids, b.node_ids) and np.array_equal(a.simplices, b.simplices)
+
+
+@settings(max_examples=20)
+@given(st.integers(0, 100_000), st.sampled_from([1.0, 1.4, 2.0, 3.0]), st.integers(20, 400),
+       st.sampled_from([None, [0.5, 1.0, 2.0, 4.0, 8.0]]))
+def test_random_masks_every_level_exact(seed, spacing, nodes, dmax):
+    rng = np.random.default_rng(seed)
+    m = ndimage.gaussian_filter(rng.random((36, 44)), 1.8) > 0.5
+    if not ndimage.binary_erosion(m, np.ones((2, 2), bool)).any():
+        return
+    h = mesh2d(_texture(36, 44, seed=seed % 7), mask=m, nodes=nodes, spacing=spacing, dmax=dmax)
+    check_hierarchy(h)
