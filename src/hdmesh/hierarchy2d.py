@@ -37,7 +37,7 @@ signed area in the (x, y) frame of the CCW triangles, holes negative.
 
 Dmax: ``dmax`` gives one value per step (at least ``levels - 1``), or the
 automatic schedule: ``Dmax_k = max(median of the chord distances of the
-boundary nodes of level k-1, 1.1 * Dmax_(k-1), 0.25)``, where a node's chord
+boundary nodes of level k-1, 1.1 * Dmax_(k-1), 0.25)`` rounded to 4 decimals, where a node's chord
 distance is its distance to the chord between its two loop neighbours.  It
 is data-driven like the paper's values (0.8997, 1.6246, ...) and grows.
 
@@ -395,7 +395,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         else:
             dist = np.concatenate([_geom.chord_distances(points[lp]) for lp in lv.loops])
             d = max(float(np.median(dist)), DMAX_GROWTH * prev_d, DMAX_FLOOR)
-            d = float(np.float32(d))  # a short, stable number in summary.json
+            d = round(d, 4)  # four decimals, as in the paper's tables
         prev_d = d
         rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
                                           grid_args=gargs, alive=alive)
