@@ -1,0 +1,335 @@
+"""numba loops of the 3D hierarchy (compiled on first use, cached on disk).
+
+Float loops here never decide topology on their own: :func:`alpha_status`
+returns "unsure" where its rigorous error bound does not settle the test,
+and the caller decides those exactly with Python integers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# face i is opposite vertex i, oriented outward for a positively oriented tet
+OUTWARD = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
+EPS = np.finfo(np.float64).eps
+
+
+@njit(cache=True)
+def greedy_independent(order, indptr, indices, marked):
+    """Take each vertex of ``order`` that is not marked; mark it and its neighbours. Returns the taken ones."""
+    out = np.empty(len(order), np.int64)
+    k = 0
+    for v in order:
+        if not marked[v]:
+            out[k] = v
+            k += 1
+            marked[v] = True
+            for j in range(indptr[v], indptr[v + 1]):
+                marked[indices[j]] = True
+    return out[:k]
+
+
+@njit(cache=True)
+def unique_edges(tets, n):
+    """Distinct edges of tets (rows u < v), in lexicographic order."""
+    m = tets.shape[0]
+    cnt = np.zeros(n + 1, np.int64)
+    for t in range(m):
+        for i in range(4):
+            for j in range(i + 1, 4):
+                a, b = tets[t, i], tets[t, j]
+                cnt[min(a, b) + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    other = np.empty(cnt[n], np.int64)
+    for t in range(m):
+        for i in range(4):
+            for j in range(i + 1, 4):
+                a, b = tets[t, i], tets[t, j]
+                lo, hi = min(a, b), max(a, b)
+                other[fill[lo]] = hi
+                fill[lo] += 1
+    out = np.empty((cnt[n], 2), np.int64)
+    k = 0
+    for v in range(n):
+        s, e = cnt[v], cnt[v + 1]
+        if e == s:
+            continue
+        seg = np.sort(other[s:e])
+        last = -1
+        for w in seg:
+            if w != last:
+                out[k, 0] = v
+                out[k, 1] = w
+                k += 1
+                last = w
+    return out[:k]
+
+
+@njit(cache=True)
+def face_neighbors(tets, n):
+    """``nb[t, i]``: the tet sharing face i (opposite vertex i) of tet t, or -1."""
+    m = tets.shape[0]
+    cnt = np.zeros(n + 1, np.int64)
+    for t in range(m):
+        for i in range(4):
+            lo = n
+            for j in range(4):
+                if j != i and tets[t, j] < lo:
+                    lo = tets[t, j]
+            cnt[lo + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    keys = np.empty(4 * m, np.int64)
+    fid = np.empty(4 * m, np.int64)
+    for t in range(m):
+        for i in range(4):
+            a = n
+            b = n
+            c = n
+            for j in range(4):
+                if j == i:
+                    continue
+                x = tets[t, j]
+                if x < a:
+                    c = b
+                    b = a
+                    a = x
+                elif x < b:
+                    c = b
+                    b = x
+                else:
+                    c = x
+            pos = fill[a]
+            fill[a] += 1
+            keys[pos] = b * n + c
+            fid[pos] = 4 * t + i
+    nb = np.full((m, 4), -1, np.int64)
+    for v in range(n):
+        s, e = cnt[v], cnt[v + 1]
+        if e - s < 2:
+            continue
+        order = np.argsort(keys[s:e])
+        for j in range(e - s - 1):
+            p, q = s + order[j], s + order[j + 1]
+            if keys[p] == keys[q]:
+                f1, f2 = fid[p], fid[q]
+                nb[f1 // 4, f1 % 4] = f2 // 4
+                nb[f2 // 4, f2 % 4] = f1 // 4
+    return nb
+
+
+@njit(cache=True)
+def alpha_status(pts, tets, alpha):
+    """Per tet: 1 if R <= alpha surely, 0 if R > alpha surely, 2 if the float bound cannot tell."""
+    m = tets.shape[0]
+    out = np.empty(m, np.int8)
+    eps = 2.220446049250313e-16
+    slack = 1e-12
+    for t in range(m):
+        b = (float(pts[tets[t, 1], 0] - pts[tets[t, 0], 0]), float(pts[tets[t, 1], 1] - pts[tets[t, 0], 1]),
+             float(pts[tets[t, 1], 2] - pts[tets[t, 0], 2]))
+        c = (float(pts[tets[t, 2], 0] - pts[tets[t, 0], 0]), float(pts[tets[t, 2], 1] - pts[tets[t, 0], 1]),
+             float(pts[tets[t, 2], 2] - pts[tets[t, 0], 2]))
+        d = (float(pts[tets[t, 3], 0] - pts[tets[t, 0], 0]), float(pts[tets[t, 3], 1] - pts[tets[t, 0], 1]),
+             float(pts[tets[t, 3], 2] - pts[tets[t, 0], 2]))
+        cd0 = c[1] * d[2] - c[2] * d[1]
+        cd1 = c[2] * d[0] - c[0] * d[2]
+        cd2 = c[0] * d[1] - c[1] * d[0]
+        db0 = d[1] * b[2] - d[2] * b[1]
+        db1 = d[2] * b[0] - d[0] * b[2]
+        db2 = d[0] * b[1] - d[1] * b[0]
+        bc0 = b[1] * c[2] - b[2] * c[1]
+        bc1 = b[2] * c[0] - b[0] * c[2]
+        bc2 = b[0] * c[1] - b[1] * c[0]
+        pcd0 = abs(c[1] * d[2]) + abs(c[2] * d[1])
+        pcd1 = abs(c[2] * d[0]) + abs(c[0] * d[2])
+        pcd2 = abs(c[0] * d[1]) + abs(c[1] * d[0])
+        pdb0 = abs(d[1] * b[2]) + abs(d[2] * b[1])
+        pdb1 = abs(d[2] * b[0]) + abs(d[0] * b[2])
+        pdb2 = abs(d[0] * b[1]) + abs(d[1] * b[0])
+        pbc0 = abs(b[1] * c[2]) + abs(b[2] * c[1])
+        pbc1 = abs(b[2] * c[0]) + abs(b[0] * c[2])
+        pbc2 = abs(b[0] * c[1]) + abs(b[1] * c[0])
+        det = b[0] * cd0 + b[1] * cd1 + b[2] * cd2
+        det_err = 16 * eps * (abs(b[0]) * pcd0 + abs(b[1]) * pcd1 + abs(b[2]) * pcd2)
+        bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2]
+        cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+        dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        n0 = bb * cd0 + cc * db0 + dd * bc0
+        n1 = bb * cd1 + cc * db1 + dd * bc1
+        n2 = bb * cd2 + cc * db2 + dd * bc2
+        e0 = 16 * eps * (bb * pcd0 + cc * pdb0 + dd * pbc0)
+        e1 = 16 * eps * (bb * pcd1 + cc * pdb1 + dd * pbc1)
+        e2 = 16 * eps * (bb * pcd2 + cc * pdb2 + dd * pbc2)
+        l0, l1, l2 = max(abs(n0) - e0, 0.0), max(abs(n1) - e1, 0.0), max(abs(n2) - e2, 0.0)
+        h0, h1, h2 = abs(n0) + e0, abs(n1) + e1, abs(n2) + e2
+        dl = max(abs(det) - det_err, 0.0)
+        dh = abs(det) + det_err
+        a2 = alpha[t] * alpha[t]
+        lhs_lo = (l0 * l0 + l1 * l1 + l2 * l2) * (1 - slack)
+        lhs_hi = (h0 * h0 + h1 * h1 + h2 * h2) * (1 + slack)
+        rhs_lo = 4.0 * a2 * dl * dl * (1 - slack)
+        rhs_hi = 4.0 * a2 * dh * dh * (1 + slack)
+        if lhs_hi < rhs_lo:
+            out[t] = 1
+        elif lhs_lo > rhs_hi:
+            out[t] = 0
+        else:
+            out[t] = 2
+    return out
+
+
+@njit(cache=True, inline="always")
+def _sub(p, i, j):
+    return p[i, 0] - p[j, 0], p[i, 1] - p[j, 1], p[i, 2] - p[j, 2]
+
+
+@njit(cache=True, inline="always")
+def _cross(u0, u1, u2, v0, v1, v2):
+    return u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+
+
+@njit(cache=True)
+def radius_ratio(pts, tets):
+    """3 r / R per tet (float64, 0 for a flat one)."""
+    m = tets.shape[0]
+    out = np.empty(m)
+    for t in range(m):
+        a = tets[t, 0]
+        b0, b1, b2 = _sub(pts, tets[t, 1], a)
+        c0, c1, c2 = _sub(pts, tets[t, 2], a)
+        d0, d1, d2 = _sub(pts, tets[t, 3], a)
+        x0, x1, x2 = _cross(c0, c1, c2, d0, d1, d2)
+        y0, y1, y2 = _cross(d0, d1, d2, b0, b1, b2)
+        z0, z1, z2 = _cross(b0, b1, b2, c0, c1, c2)
+        det = b0 * x0 + b1 * x1 + b2 * x2
+        if det == 0:
+            out[t] = 0.0
+            continue
+        bb = b0 * b0 + b1 * b1 + b2 * b2
+        cc = c0 * c0 + c1 * c1 + c2 * c2
+        dd = d0 * d0 + d1 * d1 + d2 * d2
+        n0 = bb * x0 + cc * y0 + dd * z0
+        n1 = bb * x1 + cc * y1 + dd * z1
+        n2 = bb * x2 + cc * y2 + dd * z2
+        big_r = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) / (2 * abs(det))
+        w0, w1, w2 = _cross(c0 - b0, c1 - b1, c2 - b2, d0 - b0, d1 - b1, d2 - b2)
+        area = 0.5 * (math.sqrt(x0 * x0 + x1 * x1 + x2 * x2) + math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+                      + math.sqrt(z0 * z0 + z1 * z1 + z2 * z2) + math.sqrt(w0 * w0 + w1 * w1 + w2 * w2))
+        r = 0.5 * abs(det) / area
+        q = 3 * r / big_r
+        out[t] = min(max(q, 0.0), 1.0)
+    return out
+
+
+@njit(cache=True)
+def angle_deviation(pts, tris):
+    """|angle - 60| (degrees) at each corner of each triangle, (t, 3)."""
+    k = tris.shape[0]
+    out = np.empty((k, 3))
+    for t in range(k):
+        for j in range(3):
+            o = tris[t, j]
+            u0, u1, u2 = _sub(pts, tris[t, (j + 1) % 3], o)
+            v0, v1, v2 = _sub(pts, tris[t, (j + 2) % 3], o)
+            w0, w1, w2 = _cross(u0, u1, u2, v0, v1, v2)
+            ang = math.degrees(math.atan2(math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), u0 * v0 + u1 * v1 + u2 * v2))
+            out[t, j] = abs(ang - 60.0)
+    return out
+
+
+@njit(cache=True)
+def solid_angles(pts, tets):
+    """Van Oosterom-Strackee solid angle of each tet at each vertex, (m, 4)."""
+    m = tets.shape[0]
+    out = np.empty((m, 4))
+    for t in range(m):
+        for i in range(4):
+            o = tets[t, i]
+            j0 = tets[t, (i + 1) % 4]
+            j1 = tets[t, (i + 2) % 4]
+            j2 = tets[t, (i + 3) % 4]
+            a0, a1, a2 = _sub(pts, j0, o)
+            b0, b1, b2 = _sub(pts, j1, o)
+            c0, c1, c2 = _sub(pts, j2, o)
+            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            x0, x1, x2 = _cross(b0, b1, b2, c0, c1, c2)
+            num = abs(a0 * x0 + a1 * x1 + a2 * x2)
+            ab = a0 * b0 + a1 * b1 + a2 * b2
+            ac = a0 * c0 + a1 * c1 + a2 * c2
+            bc = b0 * c0 + b1 * c1 + b2 * c2
+            den = la * lb * lc + ab * lc + ac * lb + bc * la
+            out[t, i] = 2.0 * math.atan2(num, den)
+    return out
+
+
+@njit(cache=True)
+def faces_where(tets, nb, mode):
+    """Outward faces of ``tets`` with ``nb < 0`` (mode 0: boundary) or ``nb < t`` (mode 1: each face once)."""
+    m = tets.shape[0]
+    k = 0
+    for t in range(m):
+        for i in range(4):
+            if (nb[t, i] < 0) if mode == 0 else (nb[t, i] < t):
+                k += 1
+    out = np.empty((k, 3), np.int64)
+    k = 0
+    for t in range(m):
+        for i in range(4):
+            if (nb[t, i] < 0) if mode == 0 else (nb[t, i] < t):
+                for j in range(3):
+                    out[k, j] = tets[t, OUTWARD[i, j]]
+                k += 1
+    return out
+
+
+@njit(cache=True)
+def csr_from_edges(edges, n):
+    """Symmetric adjacency (indptr, indices) of an edge list; each row's neighbours in ascending order."""
+    cnt = np.zeros(n + 1, np.int64)
+    for e in range(edges.shape[0]):
+        cnt[edges[e, 0] + 1] += 1
+        cnt[edges[e, 1] + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    idx = np.empty(cnt[n], np.int64)
+    for e in range(edges.shape[0]):
+        a, b = edges[e, 0], edges[e, 1]
+        idx[fill[a]] = b
+        fill[a] += 1
+        idx[fill[b]] = a
+        fill[b] += 1
+    for v in range(n):
+        idx[cnt[v]:cnt[v + 1]] = np.sort(idx[cnt[v]:cnt[v + 1]])
+    return cnt, idx
+
+
+@njit(cache=True)
+def is_canonical(s):
+    """True when rows of positively oriented tets are in hdmesh.mesh.canonical_simplices form already.
+
+    For a positively oriented tet exactly one of (a, b, c, d) and (a, b, d, c) with a < b < c, d is
+    positive, so the row shape and the row order settle it.
+    """
+    m = s.shape[0]
+    for t in range(m):
+        if not (s[t, 0] < s[t, 1] and s[t, 1] < s[t, 2] and s[t, 1] < s[t, 3] and s[t, 2] != s[t, 3]):
+            return False
+        if t > 0:
+            less = False
+            for j in range(4):
+                if s[t - 1, j] != s[t, j]:
+                    less = s[t - 1, j] < s[t, j]
+                    break
+            if not less:
+                return False
+    return True

@@ -1,0 +1,228 @@
+"""Alpha tetrahedralization: which Delaunay tetrahedra a level keeps (paper section 3.1).
+
+A tetrahedron is kept when its circumradius ``R`` is at most its alpha.  In
+the paper (and here) alpha is a **radius**, in the units of the points
+(hdmesh stores it in the integer frame of :func:`hdmesh.quantize`; the CLI
+reports world units).  Other libraries differ: VTK's ``vtkDelaunay3D`` and
+Open3D also take a radius, CGAL's ``Alpha_shape_3`` a *squared* radius.
+
+The alpha description (``level.info["alpha"]``, JSON-able) is all a decoder
+needs besides the level's nodes; :func:`keep_mask` applies it:
+
+``{"mode": "hull"}``
+    alpha = 0 in the paper: no filtering, the convex hull.
+``{"mode": "global", "value": a}``
+    ``a`` = the mean edge length of the level's full (convex-hull) Delaunay
+    tetrahedralization (:func:`global_alpha`), as the paper prescribes.
+``{"mode": "fixed", "value": a}``
+    a value the user gave (``--alpha VALUE``), the same on every level.
+``{"mode": "local", "grid": g, "lo": [x, y, z], "extent": [ex, ey, ez], "values": [...], ...}``
+    The integer bounding box ``lo .. lo + extent - 1`` of level 0 cut into
+    ``g x g x g`` regions; a vertex with integer coordinates ``p`` lies in
+    cell ``c_i = ((p_i - lo_i) * g) // extent_i`` (clamped to ``0..g-1``),
+    region ``c_x + g * (c_y + g * c_z)``, whose alpha is ``values[region]``.
+    A tetrahedron's alpha is the **largest** alpha of the regions of its four
+    vertices: tetrahedra across a region boundary are judged by the more
+    generous side, so the regions' meshes join without a crack (Fig. 3).
+    Region assignment uses integers only, so it is the same on every machine.
+
+The test ``R <= alpha`` is exact: with ``b, c, d`` the integer edge vectors
+of the tetrahedron from its first vertex, ``D = det[b, c, d]`` and
+``n = |b|^2 (c x d) + |c|^2 (d x b) + |d|^2 (b x c)``, ``R^2 = |n|^2 / (4 D^2)``
+and the test is ``q^2 |n|^2 <= 4 p^2 D^2`` for ``alpha = p / q`` (a float is
+a dyadic rational).  It is first evaluated in float64 with a rigorous error
+bound (each term's bound from the absolute-value "permanent"); where the two
+sides' intervals overlap, it is re-evaluated with Python integers.  So the
+answer is the exact one on any machine, and it costs numpy speed.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+
+from hdmesh.errors import OptionError
+from hdmesh.tetra3d.topology import unique_edges
+
+__all__ = [
+    "global_alpha",
+    "region_grid",
+    "vertex_regions",
+    "local_alpha_values",
+    "tet_alpha",
+    "circumradius_within",
+    "keep_mask",
+    "describe_alpha",
+    "alpha_values_world",
+]
+
+def global_alpha(points, simplices, *, edges=None) -> float:
+    """Mean edge length of a tetrahedralization (the paper's optimal global alpha).
+
+    >>> global_alpha([[0, 0, 0], [3, 0, 0], [0, 4, 0], [0, 0, 5]], [[0, 1, 2, 3]])  # doctest: +ELLIPSIS
+    4.87...
+    """
+    p = np.asarray(points, dtype=np.float64)
+    e = unique_edges(simplices) if edges is None else edges
+    if len(e) == 0:
+        return 0.0
+    return float(np.linalg.norm(p[e[:, 0]] - p[e[:, 1]], axis=1).mean())
+
+
+def region_grid(points, g: int) -> dict:
+    """The integer region grid over the bounding box of ``points`` (int coordinates)."""
+    p = np.asarray(points, dtype=np.int64)
+    lo = p.min(axis=0)
+    ext = p.max(axis=0) - lo + 1
+    return {"grid": int(g), "lo": [int(v) for v in lo], "extent": [int(v) for v in ext]}
+
+
+def vertex_regions(points, desc: dict) -> np.ndarray:
+    """Region id of each point (int64) in the grid of ``desc`` (keys ``grid``, ``lo``, ``extent``)."""
+    p = np.asarray(points, dtype=np.int64)
+    g = int(desc["grid"])
+    lo = np.asarray(desc["lo"], dtype=np.int64)
+    ext = np.asarray(desc["extent"], dtype=np.int64)
+    cell = np.clip(((p - lo) * g) // ext, 0, g - 1)
+    return cell[:, 0] + g * (cell[:, 1] + g * cell[:, 2])
+
+
+def local_alpha_values(points, simplices, grid: dict, alpha_min: float, alpha_max: float, *, edges=None):
+    """Per-region alpha from the local vertex density.
+
+    The density of a region is measured by its vertices' neighbours: the mean
+    length of the Delaunay edges at the region's vertices (each edge counted
+    at both ends), i.e. the local spacing of the nodes; clamped to
+    ``[alpha_min, alpha_max]``.  Returns ``(values, counts)``: (g^3,) float
+    (``alpha_min`` where a region is empty) and the vertex count per region.
+    """
+    p = np.asarray(points)
+    e = unique_edges(simplices) if edges is None else edges
+    g3 = int(grid["grid"]) ** 3
+    reg = vertex_regions(p, grid)
+    length = np.linalg.norm(p[e[:, 0]].astype(np.float64) - p[e[:, 1]], axis=1)
+    total = np.bincount(reg[e[:, 0]], weights=length, minlength=g3) + np.bincount(reg[e[:, 1]], weights=length,
+                                                                                  minlength=g3)
+    count = np.bincount(reg[e[:, 0]], minlength=g3) + np.bincount(reg[e[:, 1]], minlength=g3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        spacing = np.where(count > 0, total / np.maximum(count, 1), alpha_min)
+    values = np.clip(spacing, alpha_min, alpha_max)
+    return values, np.bincount(reg, minlength=g3)
+
+
+def tet_alpha(points, simplices, desc: dict):
+    """Alpha of each tetrahedron under ``desc``: a float (inf for the hull), or (m,) float64 in ``local`` mode."""
+    mode = desc.get("mode")
+    if mode == "hull":
+        return np.inf
+    if mode in ("global", "fixed"):
+        return float(desc["value"])
+    if mode == "local":
+        s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+        vals = np.asarray(desc["values"], dtype=np.float64)
+        reg = vertex_regions(points, desc)
+        return vals[reg[s]].max(axis=1)
+    raise OptionError(f"unknown alpha mode {mode!r} in the level's alpha description")
+
+
+def _exact_within(b, c, d, alpha: float) -> bool:
+    b = [int(v) for v in b]
+    c = [int(v) for v in c]
+    d = [int(v) for v in d]
+
+    def cross(u, v):
+        return [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+
+    cd, db, bc = cross(c, d), cross(d, b), cross(b, c)
+    det = b[0] * cd[0] + b[1] * cd[1] + b[2] * cd[2]
+    bb, cc, dd = (sum(x * x for x in v) for v in (b, c, d))
+    num = [bb * cd[i] + cc * db[i] + dd * bc[i] for i in range(3)]
+    if det == 0:
+        return False
+    fa = Fraction(alpha)
+    p, q = fa.numerator, fa.denominator
+    return q * q * sum(x * x for x in num) <= 4 * p * p * det * det
+
+
+def circumradius_within(points, simplices, alpha) -> np.ndarray:
+    """Exactly ``R <= alpha`` per tetrahedron, (m,) bool (see the module docstring).
+
+    ``points`` must hold integers (int dtype, or floats holding integers below
+    2**26 in magnitude differences); ``alpha`` a float or an (m,) array.
+
+    >>> import numpy as np
+    >>> pts = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 2]])   # R = sqrt(3)
+    >>> circumradius_within(pts, [[0, 1, 2, 3]], 3 ** 0.5 + 1e-15).tolist(), circumradius_within(pts, [[0, 1, 2, 3]], 1.7).tolist()
+    ([True], [False])
+    """
+    from hdmesh.tetra3d._kernels import alpha_status
+
+    pi = np.ascontiguousarray(points, dtype=np.int64)
+    s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))
+    m = len(s)
+    if m == 0:
+        return np.zeros(0, bool)
+    alpha = np.ascontiguousarray(np.broadcast_to(np.asarray(alpha, dtype=np.float64), (m,)))
+    if int((pi.max(axis=0) - pi.min(axis=0)).max()) >= 2 ** 26:
+        status = np.full(m, 2, np.int8)  # beyond the float filter's exact-product range: exact path only
+    else:
+        status = alpha_status(pi, s, alpha)
+    status[np.isposinf(alpha)] = 1  # the hull: no bound
+    keep = status == 1
+    for t in np.flatnonzero(status == 2):
+        a = pi[s[t, 0]]
+        keep[t] = _exact_within(pi[s[t, 1]] - a, pi[s[t, 2]] - a, pi[s[t, 3]] - a, float(alpha[t]))
+    return keep
+
+
+def keep_mask(points, simplices, desc: dict) -> np.ndarray:
+    """Which of ``simplices`` (Delaunay tets of integer ``points``) the alpha description keeps."""
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    if desc.get("mode") == "hull":
+        return np.ones(len(s), bool)
+    return circumradius_within(points, s, tet_alpha(points, s, desc))
+
+
+def describe_alpha(points, simplices, alpha, *, grid: dict | None = None, alpha_min=None, alpha_max=None,
+                   edges=None) -> dict:
+    """Build a level's alpha description (integer-frame units) from the option value.
+
+    ``alpha``: ``'global'``, ``'local'``, ``0`` (hull) or a positive float (fixed, integer-frame units).
+    For ``'local'``, ``grid`` (:func:`region_grid` of level 0) and the clamp
+    ``alpha_min`` / ``alpha_max`` (integer-frame units; default 1x and 2x the
+    level's global alpha) are used.
+    """
+    if isinstance(alpha, str):
+        if alpha == "global":
+            return {"mode": "global", "value": global_alpha(points, simplices, edges=edges)}
+        if alpha == "local":
+            if grid is None:
+                raise OptionError("alpha='local' needs a region grid")
+            ga = global_alpha(points, simplices, edges=edges)
+            lo = ga if alpha_min is None else float(alpha_min)
+            hi = 2.0 * ga if alpha_max is None else float(alpha_max)
+            if hi < lo:
+                raise OptionError(f"alpha_max ({hi:g}) is below alpha_min ({lo:g})")
+            values, counts = local_alpha_values(points, simplices, grid, lo, hi, edges=edges)
+            return {"mode": "local", **grid, "values": [float(v) for v in values],
+                    "counts": [int(c) for c in counts], "alpha_min": lo, "alpha_max": hi, "global": ga}
+        raise OptionError(f"alpha must be 'global', 'local' or a number >= 0, got {alpha!r}")
+    a = float(alpha)
+    if not np.isfinite(a) or a < 0:
+        raise OptionError(f"alpha must be 'global', 'local' or a finite number >= 0, got {alpha!r}")
+    if a == 0:
+        return {"mode": "hull"}
+    return {"mode": "fixed", "value": a}
+
+
+def alpha_values_world(desc: dict, scale: float):
+    """The alpha of a description in world units: a float, ``None`` for the hull, or the list of the
+    non-empty regions' values (region order) in ``local`` mode."""
+    mode = desc.get("mode")
+    if mode == "hull":
+        return None
+    if mode == "local":
+        counts = desc.get("counts") or [1] * len(desc["values"])
+        return [float(v) * scale for v, c in zip(desc["values"], counts) if c > 0]
+    return float(desc["value"]) * scale

@@ -1,0 +1,241 @@
+"""Reading the inputs of :func:`hdmesh.mesh3d`: point sets, surface meshes, volumes.
+
+Point sets and models (the vertices of a surface mesh are its nodes; faces
+are not used):
+
+========================  ===================================================
+``.off``                  OFF, NOFF (with normals), COFF, CNOFF: own parser
+                          (the first three numbers of each vertex line)
+``.ply``, ``.stl``        meshio
+``.obj``                  a plain ``v x y z`` line parser (meshio refuses
+                          files whose ``vt`` count differs from the ``v``
+                          count, e.g. ``spot.obj``)
+``.xyz``, ``.csv``,       text, one point a line, the first three columns
+``.txt``, ``.pts``        (comma or white space separated, ``#`` comments,
+                          one header line allowed)
+``.npy``                  (n, >=3) array: points; 3-D array: a volume
+========================  ===================================================
+
+Volumes: ``.raw`` / ``.bin`` / ``.vol`` headerless voxels, with
+``shape=(Z, Y, X)`` (x fastest) and a numpy ``dtype``; when ``shape`` is not
+given it is taken from a name like ``tooth_103x94x161_uint8.raw`` (Open SciVis
+naming: X x Y x Z, then the dtype).  ``.npy`` with ``ndim == 3``.  A byte count
+that does not match the shape is an error.
+
+Every failure is a :class:`hdmesh.errors.ReadError` naming the file.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+
+from hdmesh.errors import ReadError
+
+__all__ = ["read_input", "read_points", "read_volume", "POINT_FORMATS", "VOLUME_FORMATS"]
+
+POINT_FORMATS = (".off", ".ply", ".stl", ".obj", ".xyz", ".csv", ".txt", ".pts", ".npy")
+VOLUME_FORMATS = (".raw", ".bin", ".vol", ".npy")
+
+
+def _ext(path) -> str:
+    return os.path.splitext(os.fspath(path))[1].lower()
+
+
+def read_input(path, *, shape=None, dtype=None):
+    """Read ``path`` into ``("points", (n, 3) float64)`` or ``("volume", 3-D ndarray)``."""
+    path = os.fspath(path)
+    ext = _ext(path)
+    if not os.path.exists(path):
+        raise ReadError(f"{path}: no such file")
+    if ext in (".raw", ".bin", ".vol"):
+        return "volume", read_volume(path, shape=shape, dtype=dtype)
+    if ext == ".npy":
+        arr = _load_npy(path)
+        if arr.ndim == 3:
+            return "volume", arr
+        return "points", _points_from_array(arr, path)
+    return "points", read_points(path)
+
+
+def _load_npy(path):
+    try:
+        return np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise ReadError(f"{path}: not a readable .npy file ({exc})") from None
+
+
+def _points_from_array(arr, path) -> np.ndarray:
+    if arr.ndim != 2 or arr.shape[1] < 3 or not np.issubdtype(arr.dtype, np.number):
+        raise ReadError(f"{path}: expected an (n, 3) numeric array of points or a 3-D volume, got shape "
+                        f"{arr.shape} of {arr.dtype}")
+    return np.ascontiguousarray(arr[:, :3], dtype=np.float64)
+
+
+def read_points(path) -> np.ndarray:
+    """The points of a point-set or mesh file, (n, 3) float64 (see the module docstring for formats)."""
+    path = os.fspath(path)
+    ext = _ext(path)
+    if not os.path.exists(path):
+        raise ReadError(f"{path}: no such file")
+    try:
+        if ext == ".off":
+            pts = _read_off(path)
+        elif ext == ".obj":
+            pts = _read_obj(path)
+        elif ext in (".ply", ".stl"):
+            pts = _read_meshio(path)
+        elif ext in (".xyz", ".csv", ".txt", ".pts"):
+            pts = _read_text(path)
+        elif ext == ".npy":
+            pts = _points_from_array(_load_npy(path), path)
+        else:
+            raise ReadError(f"{path}: unknown format {ext or '(no extension)'!r}; known: "
+                            f"{', '.join(POINT_FORMATS + VOLUME_FORMATS[:-1])}")
+    except ReadError:
+        raise
+    except (ValueError, OSError, UnicodeDecodeError, IndexError, KeyError) as exc:
+        raise ReadError(f"{path}: not a readable {ext[1:].upper()} file ({exc})") from None
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise ReadError(f"{path}: no points found")
+    return pts
+
+
+def _lines(path):
+    with open(path, encoding="utf-8", errors="strict") as fh:
+        for raw in fh:
+            line = raw.split("#", 1)[0].strip()
+            if line:
+                yield line
+
+
+def _read_off(path) -> np.ndarray:
+    it = _lines(path)
+    head = next(it, None)
+    if head is None:
+        raise ReadError(f"{path}: empty file")
+    tokens = head.split()
+    if not tokens[0].upper().endswith("OFF"):
+        raise ReadError(f"{path}: not an OFF file (first word {tokens[0]!r})")
+    if tokens[0].upper().startswith("4") or tokens[0].upper().startswith("N") and "4" in tokens[0]:
+        raise ReadError(f"{path}: 4-D OFF is not supported")
+    counts = tokens[1:]
+    if not counts:
+        counts = next(it, "").split()
+    if len(counts) < 1:
+        raise ReadError(f"{path}: OFF header without vertex count")
+    nv = int(counts[0])
+    rows = []
+    for _ in range(nv):
+        line = next(it, None)
+        if line is None:
+            raise ReadError(f"{path}: header says {nv} vertices, file ends after {len(rows)}")
+        rows.append([float(v) for v in line.split()[:3]])
+    arr = np.array(rows, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ReadError(f"{path}: a vertex line has fewer than 3 coordinates")
+    return arr
+
+
+def _read_obj(path) -> np.ndarray:
+    rows = []
+    for line in _lines(path):
+        if line.startswith("v ") or line.startswith("v\t"):
+            rows.append([float(v) for v in line.split()[1:4]])
+    if not rows:
+        raise ReadError(f"{path}: no 'v' vertex lines")
+    arr = np.array(rows, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ReadError(f"{path}: a 'v' line has fewer than 3 coordinates")
+    return arr
+
+
+def _read_meshio(path) -> np.ndarray:
+    import warnings
+
+    import meshio
+
+    if _ext(path) == ".ply":
+        with open(path, "rb") as fh:
+            if fh.read(3) != b"ply":
+                raise ReadError(f"{path}: not a PLY file (no 'ply' magic)")
+    try:
+        with warnings.catch_warnings():
+            # meshio probes binary STL first and warns on ASCII files; its warnings are not ours
+            warnings.simplefilter("ignore")
+            mesh = meshio.read(path)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, and sys.exit()s on some PLY errors
+        raise ReadError(f"{path}: meshio cannot read it ({type(exc).__name__}: {exc})") from None
+    pts = np.asarray(mesh.points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] < 3:
+        raise ReadError(f"{path}: the mesh has no 3-D points")
+    return np.ascontiguousarray(pts[:, :3])
+
+
+def _read_text(path) -> np.ndarray:
+    rows = []
+    for k, line in enumerate(_lines(path)):
+        parts = re.split(r"[,;\s]+", line.strip(",; \t"))
+        try:
+            vals = [float(v) for v in parts[:3]]
+        except ValueError:
+            if k == 0:
+                continue  # one header line
+            raise ReadError(f"{path}: line {k + 1} is not numeric: {line[:40]!r}") from None
+        if len(vals) < 3:
+            raise ReadError(f"{path}: line {k + 1} has fewer than 3 columns")
+        rows.append(vals)
+    if not rows:
+        raise ReadError(f"{path}: no points found")
+    return np.array(rows, dtype=np.float64)
+
+
+_NAME_SHAPE = re.compile(r"(\d+)x(\d+)x(\d+)")
+_NAME_DTYPE = re.compile(r"(uint8|uint16|int8|int16|uint32|int32|float32|float64)")
+
+
+def read_volume(path, *, shape=None, dtype=None) -> np.ndarray:
+    """A headerless raw volume as an array of shape ``(Z, Y, X)``.
+
+    ``shape``: ``(Z, Y, X)`` (a ``"ZxYxX"`` string is accepted); when None it
+    is read from the file name (``..._XxYxZ_dtype.raw``).  ``dtype``: numpy
+    dtype name (default from the name, else ``uint8``).
+    """
+    path = os.fspath(path)
+    name = os.path.basename(path)
+    if shape is None:
+        m = _NAME_SHAPE.search(name)
+        if not m:
+            raise ReadError(f"{path}: raw volume needs a shape (--shape ZxYxX), none given and none in the name")
+        x, y, z = (int(v) for v in m.groups())
+        shape = (z, y, x)
+    elif isinstance(shape, str):
+        shape = parse_shape(shape)
+    shape = tuple(int(v) for v in shape)
+    if len(shape) != 3 or min(shape) < 1:
+        raise ReadError(f"{path}: volume shape must be 3 positive sizes, got {shape}")
+    if dtype is None:
+        m = _NAME_DTYPE.search(name)
+        dtype = m.group(1) if m else "uint8"
+    try:
+        dt = np.dtype(dtype)
+    except TypeError:
+        raise ReadError(f"{path}: unknown dtype {dtype!r}") from None
+    size = os.path.getsize(path)
+    need = int(np.prod(shape)) * dt.itemsize
+    if size != need:
+        raise ReadError(f"{path}: {size} bytes, but shape {'x'.join(map(str, shape))} of {dt.name} needs {need}")
+    return np.fromfile(path, dtype=dt).reshape(shape)
+
+
+def parse_shape(text: str) -> tuple:
+    """``"161x94x103"`` -> ``(161, 94, 103)`` (Z, Y, X)."""
+    try:
+        vals = tuple(int(v) for v in re.split(r"[x,X ]", text.strip()) if v)
+    except ValueError:
+        raise ReadError(f"shape {text!r}: expected ZxYxX, e.g. 161x94x103") from None
+    if len(vals) != 3:
+        raise ReadError(f"shape {text!r}: expected three sizes ZxYxX")
+    return vals

@@ -1,0 +1,136 @@
+"""Nodes of a volume at salient voxels.
+
+:func:`volume_nodes` picks about ``target`` voxels of a scalar volume:
+
+1. **Iso-surface crossings.**  The object is ``volume > iso`` (``iso`` by
+   Otsu's threshold when not given).  Its surface voxels are the object
+   voxels with a 6-neighbour outside it (the array border counts as
+   outside): the voxels where the iso-surface crosses.
+2. **Gradient-salient interior voxels.**  Among the object voxels that are
+   not on the surface, those whose gradient magnitude (central differences)
+   is in the top ``100 * (1 - interior_quantile)`` percent: internal
+   structure (in the tooth: the enamel / dentin / pulp interfaces).
+3. **Thinning to the target count.**  Each candidate set is binned into cubic
+   cells of side ``h`` voxels, one voxel kept per occupied cell (the one with
+   the largest gradient magnitude; ties by the smaller linear index), and
+   ``h`` chosen (by bisection) so the count is closest to its share of
+   ``target``: ``(1 - interior_fraction)`` to the surface, the rest inside.
+
+The result is a pure function of the array and options (no randomness).
+Coordinates are voxel indices ``(x, y, z)``, i.e. array index ``[z, y, x]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hdmesh.errors import DegenerateInputError, OptionError
+
+__all__ = ["volume_nodes"]
+
+
+def _thin(cand: np.ndarray, grad: np.ndarray, shape, target: int) -> np.ndarray:
+    """Linear indices of one voxel per cell, cell side chosen so the count is closest to ``target``."""
+    if len(cand) <= target or target <= 0:
+        return cand if target > 0 else cand[:0]
+    zyx = np.stack(np.unravel_index(cand, shape), axis=1)
+    # order candidates by (gradient desc, index asc) so the first of each cell is the one kept
+    order = np.lexsort((cand, -grad[cand]))
+    cand, zyx = cand[order], zyx[order]
+
+    def pick(h):
+        cells = zyx // h
+        key = (cells[:, 0] * (shape[1] // h + 1) + cells[:, 1]) * (shape[2] // h + 1) + cells[:, 2]
+        _, first = np.unique(key, return_index=True)
+        return first
+
+    lo, hi = 1, int(max(shape))
+    best = pick(1)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        first = pick(mid)
+        if abs(len(first) - target) < abs(len(best) - target):
+            best = first
+        if len(first) > target:
+            lo = mid + 1
+        else:
+            hi = mid
+    first = pick(lo)
+    if abs(len(first) - target) < abs(len(best) - target):
+        best = first
+    return np.sort(cand[best])
+
+
+def volume_nodes(volume, *, target: int = 2000, iso: float | None = None, interior_fraction: float = 0.2,
+                 interior_quantile: float = 0.9):
+    """Select about ``target`` salient voxels of ``volume`` as mesh nodes.
+
+    Parameters
+    ----------
+    volume : ndarray of shape (Z, Y, X)
+        Scalar values, any real dtype.
+    target : int
+        Wanted number of nodes (the result is close to it, not exact).
+    iso : float, optional
+        Iso value separating object (``> iso``) from background; Otsu's by default.
+    interior_fraction : float in [0, 1)
+        Share of ``target`` given to gradient-salient interior voxels.
+    interior_quantile : float in [0, 1)
+        Gradient quantile above which an interior voxel is salient.
+
+    Returns
+    -------
+    points : ndarray of shape (n, 3), float64
+        Voxel coordinates ``(x, y, z)``.
+    info : dict
+        ``iso``, ``surface_candidates``, ``interior_candidates``, ``surface_nodes``, ``interior_nodes``.
+
+    >>> import numpy as np
+    >>> z, y, x = np.mgrid[:20, :20, :20]
+    >>> ball = ((x - 9.5) ** 2 + (y - 9.5) ** 2 + (z - 9.5) ** 2 < 49).astype(np.uint8) * 200
+    >>> pts, info = volume_nodes(ball, target=100)
+    >>> 60 <= len(pts) <= 140, info["interior_nodes"] >= 0
+    (True, True)
+    """
+    from scipy import ndimage
+
+    vol = np.asarray(volume)
+    if vol.ndim != 3:
+        raise OptionError(f"volume must be a 3-D array (Z, Y, X), got shape {vol.shape}")
+    if not np.issubdtype(vol.dtype, np.number) or np.issubdtype(vol.dtype, np.complexfloating):
+        raise OptionError(f"volume must hold real numbers, got {vol.dtype}")
+    v = vol.astype(np.float64)
+    if not np.all(np.isfinite(v)):
+        raise DegenerateInputError("volume contains NaN or infinite values")
+    if not (0 <= interior_fraction < 1) or not (0 <= interior_quantile < 1):
+        raise OptionError("interior_fraction and interior_quantile must be in [0, 1)")
+    if int(target) < 4:
+        raise OptionError(f"target must be at least 4 nodes, got {target}")
+    if v.min() == v.max():
+        raise DegenerateInputError("volume is constant: there is no surface to put nodes on")
+    if iso is None:
+        from skimage.filters import threshold_otsu
+
+        iso = float(threshold_otsu(v))
+    inside = v > iso
+    if not inside.any() or inside.all():
+        raise DegenerateInputError(f"iso value {iso:g} leaves the volume all inside or all outside")
+    core = ndimage.binary_erosion(inside, border_value=0)
+    surface = inside & ~core
+    gz, gy, gx = np.gradient(v)
+    grad = np.sqrt(gx * gx + gy * gy + gz * gz).ravel()
+    surf_c = np.flatnonzero(surface.ravel())
+    core_c = np.flatnonzero(core.ravel())
+    if len(core_c):
+        thr = np.quantile(grad[core_c], interior_quantile)
+        core_c = core_c[grad[core_c] > thr] if thr > 0 else core_c[grad[core_c] > 0]
+    n_in = int(round(target * interior_fraction)) if len(core_c) else 0
+    n_surf = int(target) - n_in
+    picks_s = _thin(surf_c, grad, vol.shape, n_surf)
+    picks_i = _thin(core_c, grad, vol.shape, n_in)
+    idx = np.union1d(picks_s, picks_i)
+    zyx = np.stack(np.unravel_index(idx, vol.shape), axis=1)
+    pts = zyx[:, ::-1].astype(np.float64)
+    info = {"iso": float(iso), "surface_candidates": int(len(surf_c)), "interior_candidates": int(len(core_c)),
+            "surface_nodes": int(len(picks_s)), "interior_nodes": int(len(picks_i))}
+    return pts, info
