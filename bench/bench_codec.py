@@ -259,6 +259,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="2 + 2 samples, smaller speed test (< 1 min)")
     ap.add_argument("--no-speed", action="store_true", help="skip the speed test")
+    ap.add_argument("--only", action="append", default=None, metavar="TEXT",
+                    help="only samples whose name contains TEXT (repeatable); 'none' for the speed test alone")
     args = ap.parse_args(argv)
     if not (DATA / "README.md").is_file():
         print(f"bench_codec: shared data not found at {DATA}", file=sys.stderr)
@@ -268,6 +270,9 @@ def main(argv=None) -> int:
     results = {"samples": [], "speed": {}}
     rows2 = [s for s in SAMPLES_2D if not args.quick or s[0] in QUICK_2D]
     rows3 = [s for s in samples_3d() if not args.quick or s in QUICK_3D]
+    if args.only:
+        rows2 = [s for s in rows2 if any(t in s[0] for t in args.only)]
+        rows3 = [s for s in rows3 if any(t in s for t in args.only)]
     hdr = (f"{'sample':<34} {'nodes':>6} {'lv':>2} {'hdm':>7} {'full':>7} {'raw':>5} {'draco-pc':>8} "
            f"{'dr-mesh0':>8} {'dr-meshΣ':>8} {'lzma0':>7} {'lzmaΣ':>7}  {'rc/zlib/lzma(gaps)':>20}")
     print("bits per node (hdm = all levels, lean; draco-pc = finest level only)")
@@ -281,7 +286,7 @@ def main(argv=None) -> int:
                     h = hdmesh.mesh2d(DATA / img, mask=(DATA / mask) if mask else None, nodes=2000)
                 else:
                     name = item
-                    kw = {"nodes": 3000} if item.endswith(".raw") else {}
+                    kw = {"volume_target": 3000} if item.endswith(".raw") else {}
                     h = hdmesh.mesh3d(DATA / "3d" / item, **kw)
             except Exception as exc:  # a builder failing on one sample must not hide the others
                 print(f"{item!s:<34} build failed: {type(exc).__name__}: {exc}")
@@ -322,7 +327,8 @@ def main(argv=None) -> int:
                   f"-> decode/build {r['decode_over_build']}x", flush=True)
     out = ROOT / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    (out / ("codec_quick.json" if args.quick else "codec.json")).write_text(json.dumps(results, indent=2, sort_keys=True))
+    name = "codec_quick.json" if args.quick else ("codec_part.json" if args.only else "codec.json")
+    (out / name).write_text(json.dumps(results, indent=2, sort_keys=True))
     return 0
 
 

@@ -317,6 +317,17 @@ def _isqrt(v):
     return r
 
 
+@njit(cache=True, inline="always")
+def _excl(P, v, x, lo, hi, r2min):
+    """Rows [a, b] of column x within [lo, hi] closer than sqrt(r2min) to vertex v (a > b: none)."""
+    dx = x - P[v, 0]
+    rest = r2min - dx * dx - 1  # excluded: dy * dy <= rest
+    if rest < 0:
+        return 1, 0
+    h = _isqrt(rest)
+    return max(lo, P[v, 1] - h), min(hi, P[v, 1] + h)
+
+
 @njit(cache=True, parallel=True)
 def _tri_counts(P, tri, r2min, out):
     """Number of allowed lattice points (inside, at squared distance >= r2min from the 3 vertices).
@@ -324,7 +335,6 @@ def _tri_counts(P, tri, r2min, out):
     Per column: the column's rows inside the triangle minus the union of the three vertices'
     excluded intervals (O(1) a column)."""
     for t in prange(tri.shape[0]):
-        iv = np.zeros((3, 2), dtype=np.int64)
         t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
         xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
         n = 0
@@ -332,32 +342,32 @@ def _tri_counts(P, tri, r2min, out):
             lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
             if hi < lo:
                 continue
-            m = 0
-            for v in (t0, t1, t2):
-                dx = x - P[v, 0]
-                rest = r2min - dx * dx - 1  # excluded: dy * dy <= rest
-                if rest >= 0:
-                    h = _isqrt(rest)
-                    a = max(lo, P[v, 1] - h)
-                    b = min(hi, P[v, 1] + h)
-                    if a <= b:
-                        # insertion by start
-                        j = m
-                        while j > 0 and iv[j - 1, 0] > a:
-                            iv[j, 0] = iv[j - 1, 0]
-                            iv[j, 1] = iv[j - 1, 1]
-                            j -= 1
-                        iv[j, 0] = a
-                        iv[j, 1] = b
-                        m += 1
+            a0, b0 = _excl(P, t0, x, lo, hi, r2min)
+            a1, b1 = _excl(P, t1, x, lo, hi, r2min)
+            a2, b2 = _excl(P, t2, x, lo, hi, r2min)
+            # sort the three intervals by start (empty ones have a > b and add nothing)
+            if a1 < a0:
+                a0, b0, a1, b1 = a1, b1, a0, b0
+            if a2 < a1:
+                a1, b1, a2, b2 = a2, b2, a1, b1
+            if a1 < a0:
+                a0, b0, a1, b1 = a1, b1, a0, b0
             covered = 0
             end = lo - 1
-            for j in range(m):
-                a = max(iv[j, 0], end + 1)
-                if iv[j, 1] >= a:
-                    covered += iv[j, 1] - a + 1
-                if iv[j, 1] > end:
-                    end = iv[j, 1]
+            if a0 <= b0:
+                s0 = max(a0, end + 1)
+                if b0 >= s0:
+                    covered += b0 - s0 + 1
+                end = max(end, b0)
+            if a1 <= b1:
+                s1 = max(a1, end + 1)
+                if b1 >= s1:
+                    covered += b1 - s1 + 1
+                end = max(end, b1)
+            if a2 <= b2:
+                s2 = max(a2, end + 1)
+                if b2 >= s2:
+                    covered += b2 - s2 + 1
             n += hi - lo + 1 - covered
         out[t] = n
 
