@@ -162,10 +162,11 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         if _geom.lawson_flip(tri, seed, nxt_loop, xs, ys, n, np.zeros(len(tri), dtype=np.bool_)) < 0:
             raise AssertionError("local re-triangulation lost its orientation")  # pragma: no cover
         return canonical_simplices(tri)
-    out, flips = _geom.assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
+    clean, ckeys, drows, dkeys, flips = _geom.assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
     if flips < 0:  # pragma: no cover
         raise AssertionError("local re-triangulation lost its orientation")
-    return out
+    order = np.argsort(dkeys)
+    return _geom.merge_rows(clean, ckeys, drows[order], dkeys[order])
 
 
 def auto_spacing(area: int, nodes: int) -> float:

@@ -657,9 +657,10 @@ def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
     ``simplices`` is the previous level in canonical form, ``keep`` its
     surviving rows, ``extra`` the new hole triangles with ``extra_seed``
     flagging those that seed the Lawson flips.  The untouched kept rows stay
-    canonical and in order; only new and flipped rows are rotated and sorted,
-    then merged in.  Returns (rows (m, 3), flips) with flips < 0 on an
-    internal error.  Ids must be < 2^21 (one int64 key per row).
+    canonical and in order; new and flipped rows are rotated.  Returns
+    ``(clean rows, their keys, changed rows, their keys, flips)``, flips < 0 on
+    an internal error; the caller sorts the changed rows (numpy's sort is
+    faster than numba's) and merges (:func:`merge_rows`).  Ids must be < 2^21.
     """
     m0 = simplices.shape[0]
     nk = 0
@@ -683,7 +684,7 @@ def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
         dirty[t] = True
     flips = lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty)
     if flips < 0:
-        return tri, flips
+        return tri, np.zeros(0, dtype=np.int64), tri, np.zeros(0, dtype=np.int64), flips
     nd = 0
     for t in range(m):
         if dirty[t]:
@@ -702,5 +703,4 @@ def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
             ckeys[a] = (tri[t, 0] * n + tri[t, 1]) * n + tri[t, 2]
             a += 1
     drows, dkeys = rotate_min_first(drows0, n)
-    order = np.argsort(dkeys)
-    return merge_rows(clean, ckeys, drows[order], dkeys[order]), flips
+    return clean, ckeys, drows, dkeys, flips
