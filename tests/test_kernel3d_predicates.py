@@ -165,31 +165,51 @@ def _float_stage_undecided(P, a, b, c, d, e):
     return abs(det_) <= 16 * 2.0**-53 * perm
 
 
-def _wip_insphere_fallback_nonzero_slivers():
-    """Slivers of volume 1/6 spanning the whole range: huge circumspheres, so
-    the determinant is tiny next to its permanent and nonzero; the float stage
-    cannot decide and the wrapped integer stage must give the exact sign."""
-    rng = random.Random(8)
-    top = 2**MAX_EXTENT_BITS - 1
+def _lattice_circle(T, kmax=0):
+    """Lattice points (x, y) with x^2 + y^2 = T - k, 0 <= k <= kmax, and their k."""
+    xs = np.arange(-math.isqrt(T), math.isqrt(T) + 1, dtype=np.int64)
+    r = T - xs * xs
+    ys = np.floor(np.sqrt(r.astype(np.float64))).astype(np.int64)
+    ys += (ys + 1) ** 2 <= r
+    ys -= ys * ys > r
+    k = r - ys * ys
+    sel = k <= kmax
+    pts = [(int(x), int(y), int(kk)) for x, y, kk in zip(xs[sel], ys[sel], k[sel])]
+    return pts + [(x, -y, kk) for x, y, kk in pts if y]
+
+
+def test_insphere_fallback_nonzero():
+    """Nonzero determinants far below their permanent, at the range limit.
+
+    a, b, c: neighbouring lattice points of one circle of a sphere of squared
+    radius M ~ 2**35 centred at 2**19 (a tiny triangle), d on a parallel
+    circle one or two units above, e at height 2**16 with power -k (k <= 40)
+    with respect to that sphere: the determinant is orient(abcd) * k ~ 2**21
+    against a permanent ~ 2**91, so the float stage cannot decide and the
+    wrapped integer stage gives the exact, nonzero sign."""
+    M = 5**4 * 13**2 * 17**2 * 29 * 37  # many representations as a sum of two squares
+    C = 2**19
+    c0 = sorted(((x, y) for x, y, _ in _lattice_circle(M)), key=lambda p: math.atan2(p[1], p[0]))
+    z1 = next(z for z in range(1, 50) if _lattice_circle(M - z * z))
+    c1 = [(x, y) for x, y, _ in _lattice_circle(M - z1 * z1)]
+    z2 = 2**16
+    ce = _lattice_circle(M - z2 * z2, kmax=40)
+    rng = random.Random(1)
     undecided = 0
-    for _ in range(600):
-        L = rng.randrange(2**17, 2**19)
-        a, b, c = (0, 0, 0), (L, 1, 0), (L - 1, 1, 0)  # (b - a) x (c - a) = (0, 0, 1)
-        d = (rng.randrange(L), rng.randrange(2), 1)
-        e = tuple(max(0, x + rng.randrange(-50, 50)) for x in rng.choice((a, b, c, d)))
-        # a unimodular shear (z += x) keeps the lattice and the volume but
-        # tilts the sliver, so the permanent grows to ~2**100
-        pts = [(x, y, z + x) for x, y, z in (a, b, c, d, e)]
-        axes = rng.sample(range(3), 3)
-        P = np.array([[p[k] for k in axes] for p in pts], np.int64)
-        assert P.max() <= top
+    for _ in range(300):
+        i0 = rng.randrange(len(c0) - 3)
+        a, b, c = c0[i0], c0[i0 + 1], c0[i0 + rng.choice((2, 3))]
+        d = rng.choice(c1)
+        ex, ey, _k = rng.choice(ce)
+        pts = [(a[0], a[1], 0), (b[0], b[1], 0), (c[0], c[1], 0), (d[0], d[1], z1), (ex, ey, z2)]
+        P = np.array(pts, np.int64) + C
+        assert P.min() >= 0 and P.max() < 2**MAX_EXTENT_BITS
         (i, j), o = positive(P, 0, 1, 2, 3)
         ids = (i, j, 2, 3, 4)
         ref = insphere_ref(P, ids)
         assert insphere(P, *ids) == ref
-        if ref != 0 and _float_stage_undecided(P, *ids):
-            undecided += 1
-    assert undecided > 100
+        undecided += ref != 0 and _float_stage_undecided(P, *ids)
+    assert undecided > 250
 
 
 def test_uint64_wraps_in_numba():
