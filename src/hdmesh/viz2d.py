@@ -26,8 +26,15 @@ _MARK = (0, 229, 255)
 _MARK_EDGE = (0, 48, 64)
 
 
-def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: int = 480, crop: bool = True):
-    """The levels picture as a ``PIL.Image`` (RGB); see the module docstring."""
+def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: int = 480, crop: bool = True,
+                  edge_limit: int = 50_000):
+    """The levels picture as a ``PIL.Image`` (RGB); see the module docstring.
+
+    Levels with more than ``edge_limit`` triangles are drawn without their
+    edges (loops and node marks only; the title says so): at that density the
+    edges fill the panel anyway, and drawing them one by one would take longer
+    than building the hierarchy.
+    """
     from PIL import Image, ImageDraw
 
     img = np.asarray(image, dtype=np.float64)
@@ -59,13 +66,18 @@ def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: 
         panel = base.copy()
         d = ImageDraw.Draw(panel)
         s = lv.simplices
-        for a, b in ((0, 1), (1, 2), (2, 0)):
-            for u, v in zip(s[:, a].tolist(), s[:, b].tolist()):
-                d.line((sx[u], sy[u], sx[v], sy[v]), fill=_EDGE, width=1)
+        if len(s) <= edge_limit:
+            # every edge once (u < v); a hull edge seen only as v -> u is a loop segment, drawn below
+            for a, b in ((0, 1), (1, 2), (2, 0)):
+                for u, v in zip(s[:, a].tolist(), s[:, b].tolist()):
+                    if u < v:
+                        d.line((sx[u], sy[u], sx[v], sy[v]), fill=_EDGE, width=1)
         for lp in lv.loops:
             q = [(sx[i], sy[i]) for i in lp.tolist()]
             d.line(q + q[:1], fill=_LOOP, width=2)
         title = f"level {lv.level}: {lv.n_nodes} nodes ({lv.n_boundary} boundary), {len(s)} triangles"
+        if len(s) > edge_limit:
+            title += " (edges not drawn)"
         if k + 1 < nl:
             nxt = hierarchy.levels[k + 1]
             gone = np.setdiff1d(lv.node_ids, nxt.node_ids, assume_unique=True)
