@@ -256,6 +256,80 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     return np.array(sorted(removed_b), dtype=np.int64), np.sort(removed_i), new_loops
 
 
+def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_degree: int = 6,
+                    spacing: float = 4.0, base_fraction: float = 0.25, rebuild: bool = False, progress=None):
+    """The coarser levels of a hierarchy from its level 0 (sections 2.1-2.3).
+
+    ``cost`` (N,) float is the saliency C_n of every node (smallest removed
+    first, ties by node id); ``levels``, ``dmax``, ``max_degree``,
+    ``base_fraction``, ``rebuild`` and ``progress`` mean what they mean in
+    :func:`mesh2d`, ``spacing`` is the level-0 node spacing (it sizes the
+    point grid).  Returns ``(levels, stopped)``: the list of :class:`Level`,
+    level 0 first, and why the hierarchy stopped.  :func:`mesh2d` calls this;
+    so does :func:`hdmesh.video.saliency.rebuild_with_cost` with a cost that
+    includes motion activity.
+    """
+    from hdmesh.image2d import _geom
+
+    n = len(points)
+    cost_order = np.lexsort((np.arange(n), np.asarray(cost, dtype=np.float64))).astype(np.int64)
+    lv = level0
+    out = [lv]
+    sp = float(spacing)
+    cell = max(4, int(2 * sp))
+    grid = _geom.PointGrid(points, cell)
+    gargs = grid.args()
+    is_boundary_global = np.zeros(n, dtype=bool)
+    is_boundary_global[level0.node_ids[level0.is_boundary]] = True
+    dlist = None if dmax is None else [float(v) for v in dmax]
+    if levels is not None:
+        n_levels = int(levels)
+    elif dlist is not None:
+        n_levels = len(dlist) + 1
+    else:
+        n_levels = MAX_AUTO_LEVELS
+    base = math.ceil(base_fraction * n) if levels is None else 0
+    stopped = "levels reached"
+    prev_d = 0.0
+    alive = np.zeros(n, dtype=np.bool_)
+    alive[level0.node_ids] = True
+    for k in range(1, n_levels):
+        if levels is None and dlist is None and lv.n_nodes <= base:
+            stopped = "base size reached"
+            break
+        if dlist is not None:
+            d = dlist[k - 1]
+        else:
+            dist = np.concatenate([_geom.chord_distances(points[lp]) for lp in lv.loops])
+            d = max(float(np.median(dist)), DMAX_GROWTH * prev_d, DMAX_FLOOR)
+            d = round(d, 4)  # four decimals, as in the paper's tables
+        prev_d = d
+        rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
+                                          grid_args=gargs, alive=alive)
+        if len(rb) + len(ri) == 0:
+            stopped = "nothing removable"
+            break
+        alive[rb] = False
+        alive[ri] = False
+        ids = lv.node_ids[alive[lv.node_ids]]
+        if rebuild:
+            simp = level_simplices(points, ids, new_loops)
+        else:
+            bmask = np.zeros(n, dtype=np.bool_)
+            bmask[rb] = True
+            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask)
+        lv = Level(k, ids, simp, is_boundary_global[ids], tuple(new_loops),
+                   {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
+        out.append(lv)
+        if progress is not None:
+            progress(k, lv)
+    else:
+        if levels is None and dlist is None:
+            stopped = "level limit reached"
+
+    return out, stopped
+
+
 def _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction):
     if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
         raise OptionError(f"nodes must be an integer, got {nodes!r}")
@@ -365,61 +439,14 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2)
     n = len(points)
     cost = cost_map[points[:, 1], points[:, 0]]
-    cost_order = np.lexsort((np.arange(n), cost)).astype(np.int64)  # smallest cost first, ties by id
     ids0 = np.arange(n, dtype=np.int64)
     lv = Level(0, ids0, level_simplices(points, ids0, loops), is_b, tuple(loops), {})
-    out = [lv]
     if progress is not None:
         progress(0, lv)
 
-    cell = max(4, int(2 * sp))
-    grid = _geom.PointGrid(points, cell)
-    gargs = grid.args()
-    is_boundary_global = is_b.copy()
+    out, stopped = simplify_levels(points, lv, cost, levels=levels, dmax=dmax, max_degree=max_degree,
+                                   spacing=sp, base_fraction=base_fraction, rebuild=rebuild, progress=progress)
     dlist = None if dmax is None else [float(v) for v in dmax]
-    if levels is not None:
-        n_levels = int(levels)
-    elif dlist is not None:
-        n_levels = len(dlist) + 1
-    else:
-        n_levels = MAX_AUTO_LEVELS
-    base = math.ceil(base_fraction * n) if levels is None else 0
-    stopped = "levels reached"
-    prev_d = 0.0
-    alive = np.ones(n, dtype=np.bool_)
-    for k in range(1, n_levels):
-        if levels is None and dlist is None and lv.n_nodes <= base:
-            stopped = "base size reached"
-            break
-        if dlist is not None:
-            d = dlist[k - 1]
-        else:
-            dist = np.concatenate([_geom.chord_distances(points[lp]) for lp in lv.loops])
-            d = max(float(np.median(dist)), DMAX_GROWTH * prev_d, DMAX_FLOOR)
-            d = round(d, 4)  # four decimals, as in the paper's tables
-        prev_d = d
-        rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
-                                          grid_args=gargs, alive=alive)
-        if len(rb) + len(ri) == 0:
-            stopped = "nothing removable"
-            break
-        alive[rb] = False
-        alive[ri] = False
-        ids = lv.node_ids[alive[lv.node_ids]]
-        if rebuild:
-            simp = level_simplices(points, ids, new_loops)
-        else:
-            bmask = np.zeros(n, dtype=np.bool_)
-            bmask[rb] = True
-            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask)
-        lv = Level(k, ids, simp, is_boundary_global[ids], tuple(new_loops),
-                   {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
-        out.append(lv)
-        if progress is not None:
-            progress(k, lv)
-    else:
-        if levels is None and dlist is None:
-            stopped = "level limit reached"
 
     src = os.fspath(image) if isinstance(image, (str, os.PathLike)) else "array"
     msrc = None if mask is None else (os.fspath(mask) if isinstance(mask, (str, os.PathLike)) else "array")

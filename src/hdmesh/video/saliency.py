@@ -18,14 +18,10 @@ gives no formula for the temporal part; here:
   both criteria weigh alike (``weight`` 1);
 * the hierarchy is rebuilt from the same level-0 mesh with the same Dmax
   schedule and number of levels, by the 2D hierarchy's own step
-  (:func:`hdmesh.hierarchy2d.simplify_step`, :func:`~hdmesh.hierarchy2d.level_simplices`)
-  with ``C'`` in place of ``C``.  Only the choice of removed interior nodes
-  changes (and, through it, which boundary removals are valid).
-
-:func:`hdmesh.mesh2d` has no argument for an extra per-node cost, so this
-re-runs its simplification loop (its public step functions, and the grid
-helper of :mod:`hdmesh.image2d._geom` it uses); the loop is short and
-mirrors ``mesh2d``'s exactly, but it must be kept in step with it.
+  (:func:`hdmesh.hierarchy2d.simplify_levels`, the same function
+  :func:`hdmesh.mesh2d` runs) with ``C'`` in place of ``C``.  Only the choice
+  of removed interior nodes changes (and, through it, which boundary removals
+  are valid).
 """
 
 from __future__ import annotations
@@ -60,11 +56,10 @@ def rebuild_with_cost(h0, image, activity, *, weight: float = 1.0):
     Returns ``(hierarchy, cost)``: the new Hierarchy (``params["temporal_saliency"]``
     records the weight) and the per-node cost used.
     """
-    from hdmesh.hierarchy2d import level_simplices, simplify_step
-    from hdmesh.image2d import _geom
+    from hdmesh.hierarchy2d import simplify_levels
     from hdmesh.image2d.io import read_image
     from hdmesh.image2d.saliency import node_cost
-    from hdmesh.mesh import Hierarchy, Level
+    from hdmesh.mesh import Hierarchy
 
     p = h0.params
     needed = ("spacing", "max_degree", "susan_t", "susan_geometric")
@@ -75,31 +70,9 @@ def rebuild_with_cost(h0, image, activity, *, weight: float = 1.0):
     points = h0.points
     cmap = node_cost(luma, t=float(p["susan_t"]), geometric=float(p["susan_geometric"]))
     cost = activity_cost(cmap[points[:, 1], points[:, 0]], activity, weight=weight)
-    lv = h0.levels[0]
-    out = [lv]
-    grid = _geom.PointGrid(points, max(4, int(2 * float(p["spacing"]))))
-    gargs = grid.args()
-    is_b = np.zeros(len(points), dtype=bool)
-    is_b[lv.node_ids[lv.is_boundary]] = True
-    alive = np.zeros(len(points), dtype=np.bool_)
-    alive[lv.node_ids] = True
-    import inspect
-
-    by_order = "cost_order" in inspect.signature(simplify_step).parameters
-    order = np.lexsort((np.arange(len(points)), cost)).astype(np.int64)  # smallest cost first, ties by id
-    for k in range(1, h0.n_levels):
-        d = float(h0.levels[k].info["dmax"])
-        kw = {"cost_order": order} if by_order else {"cost": cost}
-        rb, ri, loops = simplify_step(points, lv, dmax=d, max_degree=int(p["max_degree"]), grid_args=gargs,
-                                      alive=alive, **kw)
-        if len(rb) + len(ri) == 0:
-            break
-        alive[rb] = False
-        alive[ri] = False
-        ids = lv.node_ids[alive[lv.node_ids]]
-        lv = Level(k, ids, level_simplices(points, ids, loops), is_b[ids], tuple(loops),
-                   {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
-        out.append(lv)
+    schedule = [float(lv.info["dmax"]) for lv in h0.levels[1:]]
+    out, _stopped = simplify_levels(points, h0.levels[0], cost, levels=h0.n_levels, dmax=schedule,
+                                    max_degree=int(p["max_degree"]), spacing=float(p["spacing"]))
     params = dict(p)
     params["temporal_saliency"] = {"weight": float(weight)}
     return Hierarchy("2d", points, out, h0.frame, params, dict(h0.meta)), cost
