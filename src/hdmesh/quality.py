@@ -161,10 +161,14 @@ def quality_summary(points, simplices, *, neighbors=None) -> dict:
     """
     from hdmesh.tetra3d.topology import face_neighbors
 
+    from hdmesh.tetra3d.topology import unique_faces
+
     nb = face_neighbors(simplices) if neighbors is None else neighbors
     v = volume_test(points, simplices)
-    a = angle_test(points, simplices, faces="all", neighbors=nb)
-    ab = angle_test(points, simplices, faces="boundary", neighbors=nb)
+    tri, counts = unique_faces(simplices, neighbors=nb)
+    dev = angle_deviation(points, tri)
+    a = _stats(dev.ravel(), ANGLE_BINS)
+    ab = _stats(dev[counts == 1].ravel(), ANGLE_BINS)
     return {
         "volume_test": v["mean"],
         "volume_test_min": v["min"],

@@ -1,13 +1,19 @@
-"""Pictures of 3D hierarchies (paper Figs. 3-5), matplotlib Agg, imported lazily.
+"""Pictures of 3D hierarchies (paper Figs. 3-5): boundary surfaces rendered to PNG.
 
-* :func:`render_surface`: the boundary surface (faces held by one kept
-  tetrahedron) of one mesh, flat-shaded by a fixed light, to a PNG.
-* :func:`save_level_pictures`: ``level_<k>.png`` for every level.
+* :func:`render_surface`: the boundary surface (the faces held by one kept
+  tetrahedron) of one mesh, flat-shaded, to a PNG.
+* :func:`save_level_pictures`: ``level_<k>.png`` for every level, one camera.
 * :func:`render_alpha_comparison`: global against local alpha side by side
   (Fig. 3), one panel per mesh.
 
-All views use the same camera (elevation 20, azimuth -60 unless given) and
-equal axis scaling; outputs are deterministic (no timestamps in the PNG).
+The renderer is a small painter's-algorithm rasteriser on Pillow (faces sorted
+far to near, Lambert shading from a fixed light, thin dark edges), not
+matplotlib's mplot3d: mplot3d costs about a second of import and drawing for
+the paper-sized model (the whole ``hdmesh mesh3d cat.off`` command must stay
+well under 2 s) and minutes for 10^5 faces, and its depth sorting is the same
+painter's algorithm anyway.  The camera matches mplot3d's default
+(elevation 20 deg, azimuth -60 deg, orthographic, z up).  Outputs are
+deterministic (no timestamps, stable sort).
 """
 
 from __future__ import annotations
@@ -16,88 +22,96 @@ import os
 
 import numpy as np
 
-__all__ = ["render_surface", "save_level_pictures", "render_alpha_comparison"]
+__all__ = ["render_surface", "save_level_pictures", "render_alpha_comparison", "project"]
 
 _LIGHT = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+SIZE = 480
 
 
-def _figure(ncols: int, size: float = 4.5):
-    import matplotlib
+def project(points, *, elev: float = 20, azim: float = -60):
+    """Orthographic view: ``(x, y, depth)`` columns, y up, larger depth nearer the viewer."""
+    e, a = np.radians(elev), np.radians(azim)
+    view = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    right = np.cross([0.0, 0.0, 1.0], view)
+    right /= np.linalg.norm(right)
+    up = np.cross(view, right)
+    p = np.asarray(points, dtype=np.float64)
+    return np.column_stack([p @ right, p @ up, p @ view])
 
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(size * ncols, size), dpi=100)
-    axes = [fig.add_subplot(1, ncols, i + 1, projection="3d") for i in range(ncols)]
-    return fig, axes
+def _frame(world_points, elev, azim, size):
+    """Screen transform fitted to all points, shared by the panels of one picture."""
+    xyz = project(world_points, elev=elev, azim=azim)
+    lo, hi = xyz[:, :2].min(0), xyz[:, :2].max(0)
+    span = float(max(hi[0] - lo[0], hi[1] - lo[1])) or 1.0
+    margin, top = 12, 24
+    s = (size - 2 * margin - top) / span
+    off = np.array([margin + (size - 2 * margin - s * (hi[0] - lo[0])) / 2 - s * lo[0],
+                    top + margin + (size - top - 2 * margin - s * (hi[1] - lo[1])) / 2 + s * hi[1]])
+    return xyz, s, off
 
 
-def _draw(ax, world_points, simplices, title, elev, azim, lims):
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+def _panel(world_points, simplices, title, xyz, s, off, size):
+    from PIL import Image, ImageDraw
 
     from hdmesh.tetra3d.topology import boundary_faces
 
+    img = Image.new("RGB", (size, size), (255, 255, 255))
+    draw = ImageDraw.Draw(img)
     p = np.asarray(world_points, dtype=np.float64)
-    f = boundary_faces(simplices)
+    f = boundary_faces(simplices) if len(simplices) else np.zeros((0, 3), np.int64)
     if len(f):
+        depth = xyz[f, 2].mean(axis=1)
+        order = np.lexsort((np.arange(len(f)), depth))  # far first, ties by face order
         tri = p[f]
         nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         ln = np.linalg.norm(nrm, axis=1)
         ln[ln == 0] = 1
         shade = 0.35 + 0.65 * np.abs((nrm / ln[:, None]) @ _LIGHT)
-        colors = np.column_stack([0.55 * shade, 0.7 * shade, 0.9 * shade, np.ones(len(f))])
-        ax.add_collection3d(Poly3DCollection(tri, facecolors=colors, edgecolors=(0.1, 0.1, 0.2, 0.35),
-                                             linewidths=0.2))
-    (x0, y0, z0), (x1, y1, z1) = lims
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_zlim(z0, z1)
-    ax.set_box_aspect((x1 - x0, y1 - y0, z1 - z0))
-    ax.view_init(elev=elev, azim=azim)
-    ax.set_axis_off()
-    ax.set_title(title, fontsize=9)
+        rgb = np.column_stack([110 * shade + 30, 150 * shade + 30, 200 * shade + 40]).astype(int)
+        sx = off[0] + s * xyz[:, 0]
+        sy = off[1] - s * xyz[:, 1]
+        for k in order:
+            a, b, c = f[k]
+            draw.polygon([(sx[a], sy[a]), (sx[b], sy[b]), (sx[c], sy[c])], fill=tuple(rgb[k]),
+                         outline=(40, 45, 70))
+    draw.text((8, 6), title, fill=(0, 0, 0))
+    return img
 
 
-def _limits(world_points):
-    p = np.asarray(world_points, dtype=np.float64)
-    lo, hi = p.min(0), p.max(0)
-    span = np.maximum(hi - lo, 1e-12 * max(1.0, float(np.abs(p).max())))
-    hi = lo + span
-    return lo, hi
-
-
-def _save(fig, path):
+def _save(img, path):
     tmp = os.fspath(path) + ".tmp.png"
-    fig.savefig(tmp, format="png", metadata={"Software": None})
+    img.save(tmp, format="PNG")
     os.replace(tmp, path)
 
 
-def render_surface(world_points, simplices, path, *, title: str = "", elev: float = 20, azim: float = -60):
+def render_surface(world_points, simplices, path, *, title: str = "", elev: float = 20, azim: float = -60,
+                   size: int = SIZE):
     """Render the boundary surface of tetrahedra ``simplices`` (ids into ``world_points``) to ``path``."""
-    fig, (ax,) = _figure(1)
-    _draw(ax, world_points, simplices, title, elev, azim, _limits(world_points))
-    _save(fig, path)
+    xyz, s, off = _frame(world_points, elev, azim, size)
+    _save(_panel(world_points, simplices, title, xyz, s, off, size), path)
 
 
-def save_level_pictures(hierarchy, folder, *, elev: float = 20, azim: float = -60) -> list[str]:
-    """``level_<k>.png`` for every level of a 3D hierarchy; returns the file names."""
+def save_level_pictures(hierarchy, folder, *, elev: float = 20, azim: float = -60, size: int = SIZE) -> list[str]:
+    """``level_<k>.png`` for every level of a 3D hierarchy (one camera for all); returns the file names."""
     world = hierarchy.world_points()
-    lims = _limits(world)
+    xyz, s, off = _frame(world, elev, azim, size)
     names = []
     for lv in hierarchy.levels:
-        fig, (ax,) = _figure(1)
         title = f"level {lv.level}: {lv.n_nodes} vertices, {lv.n_boundary} boundary, {len(lv.simplices)} tets"
-        _draw(ax, world, lv.simplices, title, elev, azim, lims)
         name = f"level_{lv.level}.png"
-        _save(fig, os.path.join(folder, name))
+        _save(_panel(world, lv.simplices, title, xyz, s, off, size), os.path.join(folder, name))
         names.append(name)
     return names
 
 
-def render_alpha_comparison(world_points, panels, path, *, elev: float = 20, azim: float = -60):
+def render_alpha_comparison(world_points, panels, path, *, elev: float = 20, azim: float = -60, size: int = SIZE):
     """Side-by-side boundary surfaces; ``panels`` is a list of ``(title, simplices)`` (Fig. 3)."""
-    lims = _limits(world_points)
-    fig, axes = _figure(len(panels))
-    for ax, (title, simp) in zip(axes, panels):
-        _draw(ax, world_points, simp, title, elev, azim, lims)
-    _save(fig, path)
+    from PIL import Image
+
+    xyz, s, off = _frame(world_points, elev, azim, size)
+    imgs = [_panel(world_points, simp, title, xyz, s, off, size) for title, simp in panels]
+    out = Image.new("RGB", (size * len(imgs), size), (255, 255, 255))
+    for i, im in enumerate(imgs):
+        out.paste(im, (i * size, 0))
+    _save(out, path)

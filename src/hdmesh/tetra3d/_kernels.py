@@ -17,6 +17,16 @@ OUTWARD = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
 EPS = np.finfo(np.float64).eps
 
 
+@njit(cache=True, inline="always")
+def _sub(p, i, j):
+    return p[i, 0] - p[j, 0], p[i, 1] - p[j, 1], p[i, 2] - p[j, 2]
+
+
+@njit(cache=True, inline="always")
+def _cross(u0, u1, u2, v0, v1, v2):
+    return u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+
+
 @njit(cache=True)
 def greedy_independent(order, indptr, indices, marked):
     """Take each vertex of ``order`` that is not marked; mark it and its neighbours. Returns the taken ones."""
@@ -54,19 +64,22 @@ def unique_edges(tets, n):
                 other[fill[lo]] = hi
                 fill[lo] += 1
     out = np.empty((cnt[n], 2), np.int64)
+    mark = np.full(n, -1, np.int64)
     k = 0
     for v in range(n):
-        s, e = cnt[v], cnt[v + 1]
-        if e == s:
-            continue
-        seg = np.sort(other[s:e])
-        last = -1
-        for w in seg:
-            if w != last:
+        k0 = k
+        for j in range(cnt[v], cnt[v + 1]):
+            w = other[j]
+            if mark[w] != v:
+                mark[w] = v
+                # insertion into the sorted run out[k0:k]
+                pos = k
+                while pos > k0 and out[pos - 1, 1] > w:
+                    out[pos, 1] = out[pos - 1, 1]
+                    pos -= 1
+                out[pos, 1] = w
                 out[k, 0] = v
-                out[k, 1] = w
                 k += 1
-                last = w
     return out[:k]
 
 
@@ -112,16 +125,129 @@ def face_neighbors(tets, n):
     nb = np.full((m, 4), -1, np.int64)
     for v in range(n):
         s, e = cnt[v], cnt[v + 1]
-        if e - s < 2:
-            continue
-        order = np.argsort(keys[s:e])
-        for j in range(e - s - 1):
-            p, q = s + order[j], s + order[j + 1]
-            if keys[p] == keys[q]:
-                f1, f2 = fid[p], fid[q]
+        # insertion sort of the bucket by key (buckets are small)
+        for j in range(s + 1, e):
+            kj, fj = keys[j], fid[j]
+            q = j
+            while q > s and keys[q - 1] > kj:
+                keys[q] = keys[q - 1]
+                fid[q] = fid[q - 1]
+                q -= 1
+            keys[q] = kj
+            fid[q] = fj
+        for j in range(s, e - 1):
+            if keys[j] == keys[j + 1]:
+                f1, f2 = fid[j], fid[j + 1]
                 nb[f1 // 4, f1 % 4] = f2 // 4
                 nb[f2 // 4, f2 % 4] = f1 // 4
     return nb
+
+
+@njit(cache=True)
+def components(nb):
+    """Face-connected components: labels numbered by first tet (union-find with path halving)."""
+    m = nb.shape[0]
+    parent = np.arange(m)
+    for t in range(m):
+        for i in range(4):
+            u = nb[t, i]
+            if u > t:
+                a = t
+                while parent[a] != a:
+                    parent[a] = parent[parent[a]]
+                    a = parent[a]
+                b = u
+                while parent[b] != b:
+                    parent[b] = parent[parent[b]]
+                    b = parent[b]
+                if a != b:
+                    if a < b:
+                        parent[b] = a
+                    else:
+                        parent[a] = b
+    label = np.full(m, -1, np.int64)
+    count = 0
+    for t in range(m):
+        a = t
+        while parent[a] != a:
+            a = parent[a]
+        if label[a] < 0:
+            label[a] = count
+            count += 1
+        label[t] = label[a]
+    return count, label
+
+
+@njit(cache=True)
+def edges_and_map(tets):
+    """Distinct edges of ``tets`` (rows u < v, lexicographic) and ``tet_edge`` (m, 6): the edge id of each
+    tet's edges (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)."""
+    m = tets.shape[0]
+    n = 0
+    for t in range(m):
+        for i in range(4):
+            if tets[t, i] + 1 > n:
+                n = tets[t, i] + 1
+    cnt = np.zeros(n + 1, np.int64)
+    for t in range(m):
+        for i in range(4):
+            for j in range(i + 1, 4):
+                cnt[min(tets[t, i], tets[t, j]) + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    other = np.empty(cnt[n], np.int64)
+    src = np.empty(cnt[n], np.int64)
+    for t in range(m):
+        e = 0
+        for i in range(4):
+            for j in range(i + 1, 4):
+                a, b = tets[t, i], tets[t, j]
+                lo, hi = min(a, b), max(a, b)
+                other[fill[lo]] = hi
+                src[fill[lo]] = 6 * t + e
+                fill[lo] += 1
+                e += 1
+    out = np.empty((cnt[n], 2), np.int64)
+    tet_edge = np.empty((m, 6), np.int64)
+    mark = np.full(n, -1, np.int64)
+    slot = np.empty(n, np.int64)
+    k = 0
+    for v in range(n):
+        k0 = k
+        for j in range(cnt[v], cnt[v + 1]):
+            w = other[j]
+            if mark[w] != v:
+                mark[w] = v
+                pos = k
+                while pos > k0 and out[pos - 1, 1] > w:
+                    out[pos, 1] = out[pos - 1, 1]
+                    pos -= 1
+                out[pos, 1] = w
+                out[k, 0] = v
+                k += 1
+        for a in range(k0, k):
+            slot[out[a, 1]] = a
+        for j in range(cnt[v], cnt[v + 1]):
+            q = src[j]
+            tet_edge[q // 6, q % 6] = slot[other[j]]
+    return out[:k], tet_edge
+
+
+@njit(cache=True)
+def vertex_volumes(pts, tets, n):
+    """Sum of |volume| of the tets at each vertex."""
+    out = np.zeros(n)
+    for t in range(tets.shape[0]):
+        a = tets[t, 0]
+        b0, b1, b2 = _sub(pts, tets[t, 1], a)
+        c0, c1, c2 = _sub(pts, tets[t, 2], a)
+        d0, d1, d2 = _sub(pts, tets[t, 3], a)
+        x0, x1, x2 = _cross(c0, c1, c2, d0, d1, d2)
+        vol = abs(b0 * x0 + b1 * x1 + b2 * x2) / 6.0
+        for i in range(4):
+            out[tets[t, i]] += vol
+    return out
 
 
 @njit(cache=True)
@@ -185,16 +311,6 @@ def alpha_status(pts, tets, alpha):
     return out
 
 
-@njit(cache=True, inline="always")
-def _sub(p, i, j):
-    return p[i, 0] - p[j, 0], p[i, 1] - p[j, 1], p[i, 2] - p[j, 2]
-
-
-@njit(cache=True, inline="always")
-def _cross(u0, u1, u2, v0, v1, v2):
-    return u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
-
-
 @njit(cache=True)
 def radius_ratio(pts, tets):
     """3 r / R per tet (float64, 0 for a flat one)."""
@@ -230,17 +346,31 @@ def radius_ratio(pts, tets):
 
 @njit(cache=True)
 def angle_deviation(pts, tris):
-    """|angle - 60| (degrees) at each corner of each triangle, (t, 3)."""
+    """|angle - 60| (degrees) at each corner of each triangle, (t, 3); angle j at vertex j.
+
+    Law of cosines on the squared side lengths (clamped), one acos per corner.
+    """
     k = tris.shape[0]
     out = np.empty((k, 3))
     for t in range(k):
+        p0, p1, p2 = tris[t, 0], tris[t, 1], tris[t, 2]
+        u0, u1, u2 = _sub(pts, p1, p2)
+        v0, v1, v2 = _sub(pts, p2, p0)
+        w0, w1, w2 = _sub(pts, p0, p1)
+        a2 = u0 * u0 + u1 * u1 + u2 * u2   # opposite vertex 0
+        b2 = v0 * v0 + v1 * v1 + v2 * v2   # opposite vertex 1
+        c2 = w0 * w0 + w1 * w1 + w2 * w2   # opposite vertex 2
+        a, b, c = math.sqrt(a2), math.sqrt(b2), math.sqrt(c2)
         for j in range(3):
-            o = tris[t, j]
-            u0, u1, u2 = _sub(pts, tris[t, (j + 1) % 3], o)
-            v0, v1, v2 = _sub(pts, tris[t, (j + 2) % 3], o)
-            w0, w1, w2 = _cross(u0, u1, u2, v0, v1, v2)
-            ang = math.degrees(math.atan2(math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), u0 * v0 + u1 * v1 + u2 * v2))
-            out[t, j] = abs(ang - 60.0)
+            if j == 0:
+                num, den = b2 + c2 - a2, 2 * b * c
+            elif j == 1:
+                num, den = a2 + c2 - b2, 2 * a * c
+            else:
+                num, den = a2 + b2 - c2, 2 * a * b
+            cs = num / den if den > 0 else 1.0
+            cs = min(1.0, max(-1.0, cs))
+            out[t, j] = abs(math.degrees(math.acos(cs)) - 60.0)
     return out
 
 

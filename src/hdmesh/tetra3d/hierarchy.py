@@ -63,7 +63,7 @@ from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
 from hdmesh.tetra3d.importance import importance
-from hdmesh.tetra3d.topology import boundary_faces, face_components, face_neighbors, unique_edges
+from hdmesh.tetra3d.topology import boundary_faces, face_components, face_neighbors
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
 
@@ -245,13 +245,19 @@ class _LevelMesh:
 
     def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level):
         self.pts, self.ids = pts, ids
-        tets = _delaunay3d(pts)
-        self.full_edges = unique_edges(tets)
+        from hdmesh.tetra3d._kernels import edges_and_map
+
+        tets = np.ascontiguousarray(_delaunay3d(pts))
+        full_edges, tet_edge = edges_and_map(tets)
         self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
-                                    edges=self.full_edges)
+                                    edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
         self.kept = np.ascontiguousarray(tets[keep])
         self.nb = face_neighbors(self.kept)
+        # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
+        used = np.zeros(len(full_edges), bool)
+        used[tet_edge[keep].ravel()] = True
+        self.edges = full_edges[used]
         self.n_full = len(tets)
         self.level = level
 
@@ -394,7 +400,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             progress(f"level {k}: {n} nodes, {len(cur.kept)} tetrahedra")
         if k == levels - 1:
             break
-        edges = unique_edges(cur.kept, n)
+        edges = cur.edges
         if dmax_sched is None:
             bf = boundary_faces(cur.kept, neighbors=cur.nb)
             be = np.concatenate([bf[:, [0, 1]], bf[:, [1, 2]], bf[:, [2, 0]]])

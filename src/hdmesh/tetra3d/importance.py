@@ -19,11 +19,11 @@ __all__ = ["vertex_volumes", "importance"]
 
 def vertex_volumes(points, simplices, n: int) -> np.ndarray:
     """Total volume of the tetrahedra incident to each vertex, (n,) float64."""
-    p = np.asarray(points, dtype=np.float64)
-    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
-    a = p[s[:, 0]]
-    vol = np.abs(np.einsum("ij,ij->i", p[s[:, 1]] - a, np.cross(p[s[:, 2]] - a, p[s[:, 3]] - a))) / 6.0
-    return np.bincount(s.ravel(), weights=np.repeat(vol, 4), minlength=n)[:n]
+    from hdmesh.tetra3d._kernels import vertex_volumes as kernel
+
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))
+    return kernel(p, s, int(n))
 
 
 def importance(points, simplices, n: int | None = None, *, edges=None) -> np.ndarray:

@@ -104,17 +104,9 @@ def face_components(simplices, *, neighbors=None) -> tuple[int, np.ndarray]:
     Returns ``(count, labels)``, ``labels`` (m,) int64 numbered in the order
     of each component's first tet.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     s = _as_tets(simplices)
-    m = len(s)
-    if m == 0:
+    if len(s) == 0:
         return 0, np.zeros(0, np.int64)
-    nb = face_neighbors(s) if neighbors is None else np.asarray(neighbors)
-    t, i = np.nonzero(nb > np.arange(m)[:, None])
-    g = coo_matrix((np.ones(len(t), np.int8), (t, nb[t, i])), shape=(m, m))
-    count, labels = connected_components(g, directed=False)
-    _, first = np.unique(labels, return_index=True)
-    rank = np.argsort(np.argsort(first)).astype(np.int64)
-    return int(count), rank[labels]
+    nb = face_neighbors(s) if neighbors is None else np.ascontiguousarray(neighbors, dtype=np.int64)
+    count, labels = _kernels.components(nb)
+    return int(count), labels

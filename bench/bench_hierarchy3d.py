@@ -1,0 +1,115 @@
+"""Benchmark: the 3D hierarchy (all levels) against one canonical 3D Delaunay of the same points.
+
+    .venv/bin/python bench/bench_hierarchy3d.py            # 10^5 uniform + the bunny's vertices + paper size
+    .venv/bin/python bench/bench_hierarchy3d.py --quick    # 2*10^4 uniform + bunny-1000, < 1 min
+    .venv/bin/python bench/bench_hierarchy3d.py --million  # also 10^6 uniform points (minutes, ~GBs)
+
+Each case runs in a fresh interpreter (warm numba cache) so that its peak RSS
+is its own.  In one process it times ``delaunay3d(quantize(points, 16))``
+(the baseline: one build) and then ``mesh3d(points, levels=4)`` (every level:
+Delaunay rebuilds, alpha filter, boundary, IP, removal, quality), and prints
+the ratio.  Must: <= 6x; goal: <= 2x.  The paper-sized case times the whole
+``hdmesh mesh3d cat.off -o DIR`` command (pictures included) as a user runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parent
+DATA = pathlib.Path(os.environ.get("HDMESH_SHARED_DATA", ROOT.parent / "shared" / "data"))
+
+
+def _points(case: str, n: int):
+    import numpy as np
+
+    if case == "uniform":
+        return np.random.default_rng(12345).random((n, 3))
+    from hdmesh.tetra3d.io import read_points
+
+    path = {"bunny": DATA / "3d" / "meshes" / "stanford-bunny.obj",
+            "bunny-1000": DATA / "3d" / "point_clouds" / "bunny-1000.off"}[case]
+    return read_points(path)
+
+
+def run_case(case: str, n: int, levels: int) -> dict:
+    import numpy as np
+
+    from hdmesh import delaunay3d, quantize
+    from hdmesh.tetra3d import mesh3d
+
+    pts = _points(case, n)
+    # warm-up on a small set so that numba compilation / cache loading is not timed
+    mesh3d(np.random.default_rng(0).random((200, 3)), levels=2)
+    q = np.unique(quantize(pts, 16).points, axis=0)
+    t0 = time.perf_counter()
+    tets = delaunay3d(q)
+    t_build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    h = mesh3d(pts, levels=levels)
+    t_hier = time.perf_counter() - t0
+    return {"case": case, "points": int(len(pts)), "levels": h.n_levels, "tets_level0": int(len(tets)),
+            "nodes_per_level": [lv.n_nodes for lv in h.levels], "delaunay_s": t_build, "hierarchy_s": t_hier,
+            "ratio": t_hier / t_build,
+            "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def run_command() -> dict:
+    cat = DATA / "3d" / "point_clouds" / "cat.off"
+    exe = pathlib.Path(sys.executable).with_name("hdmesh")
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [str(exe), "mesh3d", str(cat), "-o", os.path.join(tmp, "cat"), "--alpha", "local"]
+        subprocess.run(cmd, check=True, capture_output=True)  # warm numba cache
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        dt = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        subprocess.run(cmd + ["--no-pictures"], check=True, capture_output=True)
+        dt_np = time.perf_counter() - t0
+    return {"case": "paper-size command", "command": "hdmesh mesh3d cat.off -o DIR --alpha local",
+            "seconds": dt, "seconds_no_pictures": dt_np}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--million", action="store_true")
+    ap.add_argument("--levels", type=int, default=4)
+    ap.add_argument("--one", nargs=2, metavar=("CASE", "N"), help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.one:
+        print(json.dumps(run_case(args.one[0], int(args.one[1]), args.levels)))
+        return 0
+    cases = [("uniform", 20000), ("bunny-1000", 0)] if args.quick else [("uniform", 100000), ("bunny", 0)]
+    if args.million:
+        cases.append(("uniform", 1000000))
+    print(f"{'case':<12} {'points':>8} {'levels':>6} {'delaunay s':>10} {'hierarchy s':>11} {'ratio':>6} "
+          f"{'peak RSS MiB':>12}  nodes per level")
+    for case, n in cases:
+        if case != "uniform" and not DATA.exists():
+            print(f"{case:<12} skipped: {DATA} not found")
+            continue
+        out = subprocess.run([sys.executable, __file__, "--one", case, str(n), "--levels", str(args.levels)],
+                             check=True, capture_output=True, text=True).stdout
+        r = json.loads(out.strip().splitlines()[-1])
+        verdict = "goal" if r["ratio"] <= 2 else ("ok (<= 6x)" if r["ratio"] <= 6 else "OVER 6x")
+        print(f"{case:<12} {r['points']:>8} {r['levels']:>6} {r['delaunay_s']:>10.2f} {r['hierarchy_s']:>11.2f} "
+              f"{r['ratio']:>6.2f} {r['peak_rss_mib']:>12.0f}  {r['nodes_per_level']}  {verdict}", flush=True)
+    if DATA.exists():
+        c = run_command()
+        print(f"\n{c['command']}: {c['seconds']:.2f} s whole command (warm numba cache), "
+              f"{c['seconds_no_pictures']:.2f} s with --no-pictures")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
