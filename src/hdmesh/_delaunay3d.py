@@ -417,7 +417,24 @@ def _build(P, order):
 
 
 @njit(cache=True)
-def _collect(tv, tn, inf):
+def _row_less(s, y, x):
+    # (s[y, 1], s[y, 2], s[y, 3]) > (s[x, 1], s[x, 2], s[x, 3]) lexicographically
+    if s[y, 1] != s[x, 1]:
+        return s[y, 1] > s[x, 1]
+    if s[y, 2] != s[x, 2]:
+        return s[y, 2] > s[x, 2]
+    return s[y, 3] > s[x, 3]
+
+
+@njit(cache=True)
+def _collect_canonical(tv, tn, n, want_neighbors):
+    """Finite live tetrahedra in canonical form and order, with their neighbours.
+
+    Rows sorted ascending with the orientation restored (the last two swapped
+    after an odd permutation), rows in lexicographic order (counting sort on
+    the first id, insertion sort within each group); neighbours follow.
+    """
+    inf = n
     ntet = tv.shape[0]
     ids = np.full(ntet, -1, np.int64)
     m = 0
@@ -428,49 +445,31 @@ def _collect(tv, tn, inf):
             continue
         ids[t] = m
         m += 1
-    simp = np.empty((m, 4), np.int64)
-    nbr = np.empty((m, 4), np.int64)
+    s = np.empty((m, 4), np.int64)
+    nb = np.empty((m if want_neighbors else 0, 4), np.int64)
+    start = np.zeros(n + 1, np.int64)
     for t in range(ntet):
         r = ids[t]
         if r < 0:
             continue
         for k in range(4):
-            simp[r, k] = tv[t, k]
-            nbr[r, k] = ids[tn[t, k] >> 2]
-    return simp, nbr
-
-
-def _check_input(points):
-    P = np.ascontiguousarray(points, dtype=np.int64)
-    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 4:
-        raise ValueError("tetrahedralize: points must have shape (n >= 4, 3)")
-    if P.min() < 0 or P.max() >= (1 << MAX_EXTENT_BITS):
-        raise ValueError(f"tetrahedralize: coordinates must lie in [0, 2**{MAX_EXTENT_BITS})")
-    return P
-
-
-@njit(cache=True)
-def _canonical(simp, nbr, n):
-    # rows sorted ascending with the orientation restored (last two swapped
-    # after an odd permutation), rows in lexicographic order; neighbours follow
-    m = simp.shape[0]
-    s = simp.copy()
-    nb = nbr.copy()
-    for r in range(m):
+            s[r, k] = tv[t, k]
+        if want_neighbors:
+            for k in range(4):
+                nb[r, k] = ids[tn[t, k] >> 2]
         odd = False
         for i in range(1, 4):
             j = i
             while j > 0 and s[r, j - 1] > s[r, j]:
                 s[r, j - 1], s[r, j] = s[r, j], s[r, j - 1]
-                nb[r, j - 1], nb[r, j] = nb[r, j], nb[r, j - 1]
+                if want_neighbors:
+                    nb[r, j - 1], nb[r, j] = nb[r, j], nb[r, j - 1]
                 odd = not odd
                 j -= 1
         if odd:
             s[r, 2], s[r, 3] = s[r, 3], s[r, 2]
-            nb[r, 2], nb[r, 3] = nb[r, 3], nb[r, 2]
-    # counting sort on the first id, insertion sort on (second, third, fourth) within a group
-    start = np.zeros(n + 1, np.int64)
-    for r in range(m):
+            if want_neighbors:
+                nb[r, 2], nb[r, 3] = nb[r, 3], nb[r, 2]
         start[s[r, 0] + 1] += 1
     for v in range(n):
         start[v + 1] += start[v]
@@ -486,26 +485,35 @@ def _canonical(simp, nbr, n):
         for i in range(lo + 1, hi):
             x = rows[i]
             j = i
-            while j > lo:
-                y = rows[j - 1]
-                if (s[y, 1], s[y, 2], s[y, 3]) > (s[x, 1], s[x, 2], s[x, 3]):
-                    rows[j] = y
-                    j -= 1
-                else:
-                    break
+            while j > lo and _row_less(s, rows[j - 1], x):
+                rows[j] = rows[j - 1]
+                j -= 1
             rows[j] = x
-    rank = np.empty(m, np.int64)
-    for i in range(m):
-        rank[rows[i]] = i
     out_s = np.empty((m, 4), np.int64)
-    out_n = np.empty((m, 4), np.int64)
     for i in range(m):
         r = rows[i]
         for k in range(4):
             out_s[i, k] = s[r, k]
-            q = nb[r, k]
-            out_n[i, k] = rank[q] if q >= 0 else -1
+    out_n = np.empty((m if want_neighbors else 0, 4), np.int64)
+    if want_neighbors:
+        rank = np.empty(m, np.int64)
+        for i in range(m):
+            rank[rows[i]] = i
+        for i in range(m):
+            r = rows[i]
+            for k in range(4):
+                q = nb[r, k]
+                out_n[i, k] = rank[q] if q >= 0 else -1
     return out_s, out_n
+
+
+def _check_input(points):
+    P = np.ascontiguousarray(points, dtype=np.int64)
+    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 4:
+        raise ValueError("tetrahedralize: points must have shape (n >= 4, 3)")
+    if P.min() < 0 or P.max() >= (1 << MAX_EXTENT_BITS):
+        raise ValueError(f"tetrahedralize: coordinates must lie in [0, 2**{MAX_EXTENT_BITS})")
+    return P
 
 
 def tetrahedralize_with_neighbors(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -516,10 +524,8 @@ def tetrahedralize_with_neighbors(points: np.ndarray) -> tuple[np.ndarray, np.nd
     ``simplices[i, k]``, -1 on the hull (scipy's convention).
     """
     P = _check_input(points)
-    order = insertion_order(P)
-    tv, tn = _build(P, order)
-    simp, nbr = _collect(tv, tn, P.shape[0])
-    return _canonical(simp, nbr, P.shape[0])
+    tv, tn = _build(P, insertion_order(P))
+    return _collect_canonical(tv, tn, P.shape[0], True)
 
 
 def tetrahedralize(points: np.ndarray) -> np.ndarray:
@@ -531,4 +537,6 @@ def tetrahedralize(points: np.ndarray) -> np.ndarray:
     >>> len(tets)
     6
     """
-    return tetrahedralize_with_neighbors(points)[0]
+    P = _check_input(points)
+    tv, tn = _build(P, insertion_order(P))
+    return _collect_canonical(tv, tn, P.shape[0], False)[0]
