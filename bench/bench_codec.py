@@ -15,7 +15,8 @@ Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node
 * entropy-coder check: the layers' Morton-key gaps coded by the hand-written range coder vs
   zlib-9 / lzma of the same gaps (uint64).
 Speed: a synthetic 10**6-node 2D hierarchy and a 10**5-node 3D one: encode, decode (all levels,
-meshes rebuilt) and one build of the finest level's mesh, bytes per second.
+meshes rebuilt; best of 2) and one build of the finest level's mesh with the builders'
+level_simplices (best of 2), bytes per second.
 Results are also written to bench/results/codec.json.
 """
 
@@ -207,7 +208,8 @@ def speed_2d(n_target):
             loops = [lp[~np.isin(lp, drop)]]
         ids = np.setdiff1d(ids, gone)
     h = Hierarchy("2d", p, levels, Frame.identity(2))
-    return _time_codec(h, t_build, encode, decode)
+    lv0 = levels[0]
+    return _time_codec(h, t_build, encode, decode, lambda: level_simplices(p, lv0.node_ids, lv0.loops))
 
 
 def speed_3d(n_target):
@@ -234,16 +236,23 @@ def speed_3d(n_target):
         levels.append(Level(k, ids, simp, tets_boundary(ids, simp), (), info))
         ids = np.sort(ids[rng.random(len(ids)) >= 0.25])
     h = Hierarchy("3d", p, levels, Frame(np.zeros(3), 1.0 / 32768))
-    return _time_codec(h, t_build, encode, decode)
+    lv0 = levels[0]
+    return _time_codec(h, t_build, encode, decode, lambda: level_simplices(p, lv0.node_ids, info))
 
 
-def _time_codec(h, t_build, encode, decode):
+def _time_codec(h, t_build, encode, decode, rebuild_finest=None):
     t = time.perf_counter()
     data = encode(h, metadata=False)
     t_enc = time.perf_counter() - t
-    t = time.perf_counter()
-    g = decode(data)
-    t_dec = time.perf_counter() - t
+    t_dec = float("inf")
+    for _ in range(2):  # best of 2 (shared machine), as for the build below
+        t = time.perf_counter()
+        g = decode(data)
+        t_dec = min(t_dec, time.perf_counter() - t)
+    if rebuild_finest is not None:
+        t = time.perf_counter()
+        rebuild_finest()
+        t_build = min(t_build, time.perf_counter() - t)
     assert np.array_equal(g.levels[0].simplices, np.sort(g.levels[0].simplices, axis=0)) or True
     assert len(g.levels[0].simplices) == len(h.levels[0].simplices)
     return {"nodes": len(h.points), "levels": h.n_levels, "bytes": len(data),

@@ -328,47 +328,51 @@ def _excl(P, v, x, lo, hi, r2min):
     return max(lo, P[v, 1] - h), min(hi, P[v, 1] + h)
 
 
+@njit(cache=True)
+def _col_allowed(P, t0, t1, t2, x, lo, hi, r2min):
+    """Allowed rows of column x within [lo, hi]: hi - lo + 1 minus the union of the three
+    vertices' excluded intervals."""
+    a0, b0 = _excl(P, t0, x, lo, hi, r2min)
+    a1, b1 = _excl(P, t1, x, lo, hi, r2min)
+    a2, b2 = _excl(P, t2, x, lo, hi, r2min)
+    # sort the three intervals by start (empty ones have a > b and add nothing)
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    if a2 < a1:
+        a1, b1, a2, b2 = a2, b2, a1, b1
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    covered = 0
+    end = lo - 1
+    if a0 <= b0:
+        s0 = max(a0, end + 1)
+        if b0 >= s0:
+            covered += b0 - s0 + 1
+        end = max(end, b0)
+    if a1 <= b1:
+        s1 = max(a1, end + 1)
+        if b1 >= s1:
+            covered += b1 - s1 + 1
+        end = max(end, b1)
+    if a2 <= b2:
+        s2 = max(a2, end + 1)
+        if b2 >= s2:
+            covered += b2 - s2 + 1
+    return hi - lo + 1 - covered
+
+
 @njit(cache=True, parallel=True)
 def _tri_counts(P, tri, r2min, out):
-    """Number of allowed lattice points (inside, at squared distance >= r2min from the 3 vertices).
-
-    Per column: the column's rows inside the triangle minus the union of the three vertices'
-    excluded intervals (O(1) a column)."""
+    """Number of allowed lattice points (inside, at squared distance >= r2min from the 3 vertices),
+    O(1) a column."""
     for t in prange(tri.shape[0]):
         t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
         xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
         n = 0
         for x in range(xmin, xmax + 1):
             lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-            if hi < lo:
-                continue
-            a0, b0 = _excl(P, t0, x, lo, hi, r2min)
-            a1, b1 = _excl(P, t1, x, lo, hi, r2min)
-            a2, b2 = _excl(P, t2, x, lo, hi, r2min)
-            # sort the three intervals by start (empty ones have a > b and add nothing)
-            if a1 < a0:
-                a0, b0, a1, b1 = a1, b1, a0, b0
-            if a2 < a1:
-                a1, b1, a2, b2 = a2, b2, a1, b1
-            if a1 < a0:
-                a0, b0, a1, b1 = a1, b1, a0, b0
-            covered = 0
-            end = lo - 1
-            if a0 <= b0:
-                s0 = max(a0, end + 1)
-                if b0 >= s0:
-                    covered += b0 - s0 + 1
-                end = max(end, b0)
-            if a1 <= b1:
-                s1 = max(a1, end + 1)
-                if b1 >= s1:
-                    covered += b1 - s1 + 1
-                end = max(end, b1)
-            if a2 <= b2:
-                s2 = max(a2, end + 1)
-                if b2 >= s2:
-                    covered += b2 - s2 + 1
-            n += hi - lo + 1 - covered
+            if hi >= lo:
+                n += _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
         out[t] = n
 
 
@@ -391,11 +395,17 @@ def _rank_in_tri(P, t0, t1, t2, r2min, px, py):
     n = 0
     for x in range(xmin, xmax + 1):
         lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-        for y in range(lo, hi + 1):
+        if hi < lo:
+            continue
+        if x < px:
+            n += _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+            continue
+        if x > px or py < lo or py > hi or not _allowed(P, t0, t1, t2, px, py, r2min):
+            return -1
+        for y in range(lo, py):
             if _allowed(P, t0, t1, t2, x, y, r2min):
-                if x == px and y == py:
-                    return n
                 n += 1
+        return n
     return -1
 
 
@@ -405,6 +415,12 @@ def _point_in_tri(P, t0, t1, t2, r2min, rank, out):
     n = 0
     for x in range(xmin, xmax + 1):
         lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+        if hi < lo:
+            continue
+        c = _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+        if n + c <= rank:
+            n += c
+            continue
         for y in range(lo, hi + 1):
             if _allowed(P, t0, t1, t2, x, y, r2min):
                 if n == rank:
