@@ -9,8 +9,8 @@ coder"); this module is the reference implementation.  In short:
 * a 32-bit ``range`` and a 33-bit ``low`` with carry propagation through a
   cached byte and a count of pending ``0xFF`` bytes (as in LZMA); the very first
   output byte of LZMA is always 0 and is not written; the flush picks the value in
-  ``[low, low + range)`` with the most trailing zero bits and does not write the
-  flushed bytes' trailing zeros (a decoder reads zeros past the end of its data);
+  ``[low, low + range)`` with the most trailing zero bits and does not write up to 4
+  trailing zero bytes of the flush (a decoder reads zeros past the end of its data);
 * unsigned integers are binarised as ``nb = bit_length(v)`` in unary (``nb``
   one-bits then a zero-bit, each with its own adaptive probability, the zero
   omitted when ``nb == NB_MAX``), then the ``nb - 1`` bits below the leading one,
@@ -286,7 +286,8 @@ class RangeEncoder:
         """Flush and return the coded bytes.
 
         The final value is the number in ``[low, low + range)`` with the most trailing zero
-        bits; its trailing zero bytes are not written (a decoder reads zeros past the end).
+        bits; up to 4 trailing zero bytes of the flush are not written (a decoder reads zeros
+        past the end).
         """
         if self._done:
             raise RuntimeError("finish() called twice")
@@ -303,8 +304,10 @@ class RangeEncoder:
         for _ in range(5):
             _shift_low(self._st, self._out)
         data = bytes(self._out[: self._st[_POS]])
-        body, tail = data[:pos0], data[pos0:]
-        return body + tail.rstrip(b"\x00")
+        # at most 4 zero bytes dropped, so a decoder never reads more than 4 past the end
+        # (a carry through a long run of 0xFF could otherwise leave many zeros here)
+        keep = max(len(data.rstrip(b"\x00")), len(data) - 4, pos0)
+        return data[:keep]
 
 
 class RangeDecoder:
