@@ -223,6 +223,25 @@ def test_uint64_wraps_in_numba():
     assert f(big, big) == ((big * big - 1 + 2**63) % 2**64) - 2**63
 
 
+@pytest.mark.parametrize("name,args", [("_insphere_wrapped", (0, 1, 2, 3, 4)), ("_incircle_proj_wrapped", (0, 1, 0, 1, 2, 3))])
+def test_wrapped_stage_has_no_overflow_assumptions(name, args):
+    """The wrapped stage relies on arithmetic modulo 2**64: in its LLVM IR no
+    multiplication or addition may carry nsw/nuw (signed int64 arithmetic in
+    numba does carry nsw, which would make overflow undefined behaviour; that
+    is why the stage is written in uint64).  Re-jitted without cache so that
+    the IR can be inspected."""
+    import re
+
+    from numba import njit
+
+    f = njit(getattr(pr, name).py_func)
+    f(np.zeros((5, 3), np.int64), *args)
+    ir = "".join(f.inspect_llvm().values())
+    ops = re.findall(r"= (mul|add)((?: nuw)?(?: nsw)?) i64", ir)
+    assert sum(1 for op, flags in ops if op == "mul") >= 20
+    assert all(flags == "" for _, flags in ops), sorted(set(ops))
+
+
 def _icc_geometric(P, a, b, c, p):
     A, B, C, Q = ([Fraction(int(x)) for x in P[i]] for i in (a, b, c, p))
     sub = lambda x, y: [xi - yi for xi, yi in zip(x, y)]  # noqa: E731

@@ -289,9 +289,7 @@ def _orient2d_axis(P, k, a, b, c):
 
 
 @njit(cache=True)
-def _incircle_proj_wrapped(P, k, a, b, c, p):
-    i = (k + 1) % 3
-    j = (k + 2) % 3
+def _incircle_proj_wrapped(P, i, j, a, b, c, p):
     ux = np.uint64(P[b, 0] - P[a, 0])
     uy = np.uint64(P[b, 1] - P[a, 1])
     uz = np.uint64(P[b, 2] - P[a, 2])
@@ -370,7 +368,7 @@ def incircle_coplanar(P, a, b, c, p):
     elif -g > err:
         sg = -1
     else:
-        ge = _incircle_proj_wrapped(P, k, a, b, c, p)
+        ge = _incircle_proj_wrapped(P, i, j, a, b, c, p)
         sg = 1 if ge > 0 else (-1 if ge < 0 else 0)
     if sg == 0:
         return 0
