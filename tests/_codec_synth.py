@@ -140,3 +140,45 @@ def synthetic_3d(seed=0, n=150, size=40, n_levels=3, stored_flags=False) -> Hier
         gone = ids[_independent(rng, np.arange(len(ids)), _edges(full), 0.7)]
         ids = np.setdiff1d(ids, gone)
     return Hierarchy("3d", pts, levels, Frame(np.array([0.5, -1.0, 2.0]), 0.125), {"seed": seed}, {})
+
+
+def synthetic_grid_2d(seed=0, g=14, n_levels=4) -> Hierarchy:
+    """A jittered grid (nodes kept apart, as the builders' spacing does) inside one square loop;
+    nested levels: random quarter of the interior and every other border node removed."""
+    rng = np.random.default_rng(seed)
+    x, y = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+    border = ((x == 0) | (y == 0) | (x == g - 1) | (y == g - 1)).ravel()
+    p = np.column_stack([x.ravel() * 5, y.ravel() * 5])
+    p[~border] += rng.integers(-1, 2, size=(int((~border).sum()), 2))
+    b = np.flatnonzero(border)
+    ang = np.arctan2(p[b, 1] - p[b, 1].mean(), p[b, 0] - p[b, 0].mean())
+    loop = b[np.argsort(ang)]
+    corners = {int(i) for i in b if p[i, 0] in (0, 5 * (g - 1)) and p[i, 1] in (0, 5 * (g - 1))}
+    ids, loops, levels = np.arange(len(p)), [loop], []
+    for k in range(n_levels):
+        simp = cdt_rebuild(p, ids, loops, {})
+        levels.append(Level(k, ids, simp, np.isin(ids, loops[0]), tuple(loops), {"step": k}))
+        inner = ids[~np.isin(ids, loops[0])]
+        gone = inner[rng.random(len(inner)) < 0.3]
+        lp = loops[0]
+        drop = np.array([v for v in lp[1::2] if int(v) not in corners and rng.random() < 0.5], dtype=np.int64)
+        loops = [lp[~np.isin(lp, drop)]]
+        ids = np.setdiff1d(ids, np.concatenate([gone, drop]))
+    return Hierarchy("2d", p, levels, Frame.identity(2), {"g": g}, {"input": "grid"})
+
+
+def synthetic_dense_3d(seed=0, g=7, n_levels=3) -> Hierarchy:
+    """A jittered 3D grid (dense: children of coarse nodes pay), hull alpha."""
+    rng = np.random.default_rng(seed)
+    x, y, z = np.meshgrid(np.arange(g), np.arange(g), np.arange(g), indexing="ij")
+    p = np.column_stack([x.ravel(), y.ravel(), z.ravel()]) * 6 + rng.integers(-1, 2, size=(g**3, 3))
+    ids, levels = np.arange(len(p)), []
+    for k in range(n_levels):
+        simp = alpha_rebuild(p, ids, (), {"alpha": 63})
+        faces = np.sort(np.concatenate([simp[:, [1, 2, 3]], simp[:, [0, 2, 3]], simp[:, [0, 1, 3]],
+                                        simp[:, [0, 1, 2]]]), axis=1)
+        uf, cnt = np.unique(faces, axis=0, return_counts=True)
+        bnd = np.isin(ids, uf[cnt == 1]) | ~np.isin(ids, simp)
+        levels.append(Level(k, ids, simp, bnd, (), {"alpha": 63}))
+        ids = np.sort(ids[rng.random(len(ids)) >= 0.3])
+    return Hierarchy("3d", p, levels, Frame.identity(3), {}, {})

@@ -16,7 +16,7 @@ import pytest
 
 from hdmesh.codec import canonical_hierarchy, decode, encode, read_info
 
-from ._codec_synth import synthetic_2d, synthetic_3d
+from ._codec_synth import synthetic_2d, synthetic_3d, synthetic_grid_2d
 from .test_codec_roundtrip import assert_same_hierarchy
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
@@ -28,6 +28,13 @@ CASES = {
     "cube3d": (lambda: synthetic_3d(23, n=70, size=24, n_levels=3), "test-alpha3d", {}),
     "cube3d-flags-lean": (lambda: synthetic_3d(24, n=50, size=20, n_levels=2, stored_flags=True), "test-alpha3d",
                           {"metadata": False}),
+    # jittered grid: the triangle coder wins its finer layers (modes [2, 3, 1, 1])
+    "grid2d": (lambda: synthetic_grid_2d(41), "test-cdt2d", {}),
+    # every coder forced once, so each one's bytes are guarded
+    "grid2d-children": (lambda: synthetic_grid_2d(43, g=9, n_levels=3), "test-cdt2d", {"modes": ["children"]}),
+    "cube3d-children-flags": (lambda: synthetic_3d(44, n=60, size=20, n_levels=3, stored_flags=True), "test-alpha3d",
+                              {"modes": ["children"]}),
+    "grid2d-base-triangles": (lambda: synthetic_grid_2d(45, g=9, n_levels=2), "test-cdt2d", {"modes": ["triangles"]}),
 }
 
 
@@ -64,6 +71,13 @@ def test_golden_files_are_small_and_listed():
         info = read_info(p.read_bytes())
         assert info["complete"] and info["version"] == "1.0"
     assert read_info((GOLDEN / "hole2d.hdm").read_bytes())["sections"] == {"MOTN": 20, "XTRA": 31}
+
+
+def test_golden_streams_cover_every_coder():
+    from hdmesh.codec.format import parse_stream
+
+    modes = {p[0] for n in CASES for p in parse_stream((GOLDEN / f"{n}.hdm").read_bytes()).layers}
+    assert modes == {0, 1, 2, 3}
 
 
 def test_golden_level_counts():

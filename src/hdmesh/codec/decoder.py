@@ -303,6 +303,10 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             simp = _canonical(np.asarray(func(points, ids, loops, infos[i]), dtype=np.int64))
         except HdmeshError as exc:
             raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt ({exc})") from None
+        except (ValueError, IndexError, KeyError, TypeError, ArithmeticError) as exc:
+            # a rebuilder given nodes it cannot take (a crafted stream with valid CRCs): one clear line
+            raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt "
+                                     f"({type(exc).__name__}: {exc})") from None
         tri = simp if h.dim == 2 else None
         if not stored and h.dim == 3:
             st.flags = tets_boundary(ids, simp)

@@ -128,7 +128,7 @@ def _check_loops(lv: Level, n_nodes: int):
 
 
 def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: str | None = None,
-           verify: bool = False) -> bytes:
+           verify: bool = False, modes=None) -> bytes:
     """Encode a hierarchy as a progressive node-only stream.
 
     Parameters
@@ -150,12 +150,23 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     verify : bool
         Rebuild every level with that method and check it gives the level's
         simplices before writing (costs a full decode).
+    modes : sequence of str, optional
+        Restrict the per-layer coders to these (``"children"``, ``"triangles"``,
+        ``"morton"``, ``"kd"``; default: all, the smallest wins); for tests and
+        analysis.  The base layer falls back to ``"morton"`` if none applies.
 
     Returns
     -------
     bytes
         The stream; ``decode(encode(h))`` is :func:`canonical_hierarchy` ``(h)``.
     """
+    allowed = None
+    if modes is not None:
+        names = {"children": MODE_CHILDREN, "triangles": MODE_TRIANGLES, "morton": MODE_MORTON, "kd": MODE_KD}
+        try:
+            allowed = {names[m] for m in modes}
+        except (KeyError, TypeError):
+            raise InputError(f"modes must be a subset of {sorted(names)}, got {modes!r}") from None
     c = canonical_hierarchy(h)
     dim = c.dim
     n = len(c.points)
@@ -191,6 +202,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
                 ext = np.prod(q[:cf[i - 1].n_nodes].max(axis=0) - q[:cf[i - 1].n_nodes].min(axis=0) + 1)
                 if ext <= predict.TRI_RASTER_MAX:
                     candidates.insert(0, MODE_TRIANGLES)
+        if allowed is not None:
+            candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])
         best = None
         for mode in candidates:
             enc = RangeEncoder()

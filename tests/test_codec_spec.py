@@ -1,0 +1,411 @@
+"""docs/stream.md is a complete specification: an independent, slow, pure-Python reader written from
+that document alone (no hdmesh.codec code) decodes every golden stream to the codec's own result.
+
+Only the meshes come from outside the format: mode-1 layers need the coarser level's rebuilt
+triangles, which the spec defines as the rebuild method's output (taken here from the test rebuilder).
+"""
+
+import json
+import pathlib
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+from hdmesh.codec import decode, decode_stream
+
+from ._codec_synth import cdt_rebuild
+
+GOLDEN = pathlib.Path(__file__).parent / "golden"
+
+
+# ---------------------------------------------------------------- section 1 / 2 / 3
+class Bytes:
+    def __init__(self, b, pos=0):
+        self.b, self.pos = b, pos
+
+    def u8(self):
+        self.pos += 1
+        return self.b[self.pos - 1]
+
+    def u32(self):
+        self.pos += 4
+        return struct.unpack("<I", self.b[self.pos - 4:self.pos])[0]
+
+    def f64(self):
+        self.pos += 8
+        return struct.unpack("<d", self.b[self.pos - 8:self.pos])[0]
+
+    def varint(self):
+        v = s = 0
+        while True:
+            c = self.u8()
+            v |= (c & 0x7F) << s
+            s += 7
+            if not c & 0x80:
+                return v
+
+    def take(self, n):
+        self.pos += n
+        return self.b[self.pos - n:self.pos]
+
+
+def unzz(u):
+    return u >> 1 if u % 2 == 0 else -(u >> 1) - 1
+
+
+def read_container(data):
+    r = Bytes(data)
+    assert r.take(8) == b"\x89HDM\r\n\x1a\n"
+    major, minor, hlen = r.u8(), r.u8(), r.u32()
+    assert major == 1
+    hdr = r.take(hlen)
+    assert r.u32() == zlib.crc32(data[8:14 + hlen])
+    h = Bytes(hdr)
+    dim, flags = h.u8(), h.u8()
+    L, offset, total = h.varint(), h.varint(), h.varint()
+    assert total == len(data)
+    if flags & 2:
+        origin, scale = [0.0] * dim, 1.0
+    else:
+        origin = [h.f64() for _ in range(dim)]
+        scale = h.f64()
+    bmin = [unzz(h.varint()) for _ in range(dim)]
+    span = [h.varint() for _ in range(dim)]
+    counts = [h.varint() for _ in range(L)]
+    rebuild = h.take(h.varint()).decode("ascii")
+    raw = h.take(h.varint())
+    meta = json.loads(zlib.decompress(raw)) if raw else {}
+    layers = []
+    for _ in range(L):
+        start = r.pos
+        n = r.varint()
+        payload = r.take(n)
+        assert r.u32() == zlib.crc32(data[start:r.pos - 4])
+        layers.append(payload)
+    sections = {}
+    while r.b[r.pos:r.pos + 4] != b"HEND":
+        start = r.pos
+        tag, n = r.take(4), r.u32()
+        sections[tag] = r.take(n)
+        assert r.u32() == zlib.crc32(data[start:r.pos - 4])
+    r.take(4)
+    assert r.u32() == zlib.crc32(data[:r.pos - 4]) and r.pos == len(data)
+    return dict(dim=dim, flags=flags, L=L, offset=offset, origin=origin, scale=scale, bmin=bmin, span=span,
+                counts=counts, rebuild=rebuild, meta=meta, layers=layers, sections=sections)
+
+
+# ---------------------------------------------------------------- section 6.1
+class RC:
+    def __init__(self, data):
+        self.d, self.pos, self.range, self.code = data, 0, 0xFFFFFFFF, 0
+        for _ in range(4):
+            self.code = (self.code << 8) | self.byte()
+
+    def byte(self):
+        b = self.d[self.pos] if self.pos < len(self.d) else 0
+        self.pos += 1
+        return b
+
+    def bit(self, probs, i, adapt=True):
+        p = probs[i]
+        bound = (self.range >> 11) * p
+        if self.code < bound:
+            self.range, b = bound, 0
+            if adapt:
+                probs[i] = p + ((2048 - p) >> 4)
+        else:
+            self.code -= bound
+            self.range -= bound
+            b = 1
+            if adapt:
+                probs[i] = p - (p >> 4)
+        while self.range < 2**24:
+            self.range <<= 8
+            self.code = ((self.code << 8) | self.byte()) & 0xFFFFFFFF
+        return b
+
+    def uniform(self, n):
+        lo, hi = 0, n
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            p = min(2047, max(1, ((mid - lo) * 2048 + (hi - lo) // 2) // (hi - lo)))
+            if self.bit([p], 0, adapt=False):
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+
+class UM:
+    def __init__(self, contexts):
+        self.p = [[1024] * 4096 for _ in range(contexts)]
+
+    def get(self, rc, c):
+        row = self.p[c]
+        nb = 0
+        while nb < 63 and rc.bit(row, nb):
+            nb += 1
+        if nb == 0:
+            return 0
+        v = 1
+        for j in range(nb - 2, -1, -1):
+            v = (v << 1) | rc.bit(row, 64 + nb * 63 + j)
+        return v
+
+    def sget(self, rc, c):
+        return unzz(self.get(rc, c))
+
+
+class BM:
+    def __init__(self, contexts):
+        self.p = [1024] * contexts
+
+    def get(self, rc, c):
+        return rc.bit(self.p, c)
+
+
+def bitlen(v):
+    return int(v).bit_length()
+
+
+# ---------------------------------------------------------------- 6.2 - 6.9
+def morton(q, d, bits):
+    return sum(((q[a] >> b) & 1) << (b * d + a) for b in range(bits) for a in range(d))
+
+
+def unmorton(k, d, bits):
+    return tuple(sum(((k >> (b * d + a)) & 1) << b for b in range(bits)) for a in range(d))
+
+
+def morton_set(rc, n, d, bits):
+    m, out, k = UM(1), [], -1
+    for _ in range(n):
+        k = k + 1 + m.get(rc, 0)
+        out.append(unmorton(k, d, bits))
+    return out
+
+
+def chain(rc, m, d):
+    um = UM(2 * d)
+    p = [um.get(rc, a) for a in range(d)]
+    out = [tuple(p)]
+    for _ in range(m - 1):
+        p = [p[a] + um.sget(rc, d + a) for a in range(d)]
+        out.append(tuple(p))
+    return out
+
+
+def kd_set(rc, n, refs, d, bits):
+    D = d * bits
+    refk = sorted(morton(r, d, bits) for r in refs)
+    bm, um = BM(96), UM(32)
+    out = []
+
+    def cnt(lo, hi):
+        return sum(lo <= k < hi for k in refk)
+
+    def walk(lo_key, k, n):
+        if k == D:
+            assert n == 1
+            out.append(unmorton(lo_key, d, bits))
+            return
+        mid = lo_key + 2 ** (D - k - 1)
+        cl, cr = cnt(lo_key, mid), cnt(mid, lo_key + 2 ** (D - k))
+        if n == 1:
+            rc_ = 0 if cl == cr == 0 else 1 if cr == 0 else 2 if cl == 0 else 3 if cl > cr else 4 if cl < cr else 5
+            nl = 1 - bm.get(rc, rc_ * 16 + min((D - k) // d, 15))
+        else:
+            pred = (n * (cl + 1) + (cl + cr + 2) // 2) // (cl + cr + 2)
+            nl = pred + um.sget(rc, (cl + cr > 0) * 16 + min(bitlen(n), 15))
+        if nl:
+            walk(lo_key, k + 1, nl)
+        if n - nl:
+            walk(mid, k + 1, n - nl)
+
+    if n:
+        walk(0, 0, n)
+    return out
+
+
+def allowed_points(P, t, r2):
+    (ax, ay), (bx, by), (cx, cy) = (P[i] for i in t)
+    out = []
+    for x in range(min(ax, bx, cx), max(ax, bx, cx) + 1):
+        for y in range(min(ay, by, cy), max(ay, by, cy) + 1):
+            o = lambda u, v: (v[0] - u[0]) * (y - u[1]) - (v[1] - u[1]) * (x - u[0])  # noqa: E731
+            A, B, C = (ax, ay), (bx, by), (cx, cy)
+            if o(A, B) >= 0 and o(B, C) >= 0 and o(C, A) >= 0 and all(
+                    (x - vx) ** 2 + (y - vy) ** 2 >= r2 for vx, vy in (A, B, C)):
+                out.append((x, y))
+    return out
+
+
+def triangles(rc, n, P, T, bits):
+    r2 = UM(1).get(rc, 0)
+    slots = [allowed_points(P, t, r2) for t in T]
+    cm = UM(33)
+    counts = [cm.get(rc, min(bitlen(len(s)), 32)) if s else 0 for s in slots]
+    gap, out = UM(33), []
+    for s, c in zip(slots, counts):
+        r = -1
+        for _ in range(c):
+            r = rc.uniform(len(s)) if c == 1 else r + 1 + gap.get(rc, min(bitlen(len(s) // c), 32))
+            out.append(s[r])
+    return out + morton_set(rc, n - sum(counts), 2, bits), [
+        t for t, c in zip(T, counts) for _ in range(c)]
+
+
+def children(rc, n, P, d):
+    cls = []
+    for i, p in enumerate(P):
+        d2 = min((sum((a - b) ** 2 for a, b in zip(p, o)) for j, o in enumerate(P) if j != i), default=0)
+        cls.append(min((bitlen(d2) + 1) // 2, 32))
+    cm, rm = UM(33), UM(33 * d)
+    counts = [cm.get(rc, c) for c in cls]
+    out, parents = [], []
+    for i, c in enumerate(counts):
+        for _ in range(c):
+            out.append(tuple(P[i][a] + rm.sget(rc, cls[i] * d + a) for a in range(d)))
+            parents.append(i)
+    assert len(out) == n
+    return out, parents
+
+
+# ---------------------------------------------------------------- sections 4 and 5
+def read_stream(data, meshes):
+    c = read_container(data)
+    d, bits = c["dim"], max(1, max(c["span"]).bit_length())
+    stored = c["flags"] & 1
+    q, loops, flags, levels = [], [], [], []
+    for i, payload in enumerate(c["layers"]):
+        mode = payload[0]
+        r = Bytes(payload, 1)
+        n_new = r.varint()
+        assert n_new == c["counts"][i] - (c["counts"][i - 1] if i else 0)
+        rc = RC(payload[r.pos:])
+        nc = len(q)
+        ctx = [1 + f for f in flags]  # section 6.7: a node of the coarser level
+        kinds = []
+        if i == 0:
+            chains = []
+            if d == 2:
+                misc = UM(4)
+                lens = [misc.get(rc, 1) for _ in range(misc.get(rc, 0))]
+                chains = [chain(rc, m, 2) for m in lens]
+            lp_nodes = sorted({p for ch in chains for p in ch}, key=lambda p: morton(p, d, bits))
+            n_int = n_new - len(lp_nodes)
+            if mode == 2:
+                inner = morton_set(rc, n_int, d, bits)
+            elif mode == 3:
+                inner = kd_set(rc, n_int, lp_nodes, d, bits)
+            else:
+                idx = {p: j for j, p in enumerate(lp_nodes)}
+                lloops = [np.array([idx[p] for p in ch]) for ch in chains]
+                absl = np.array(lp_nodes) + np.array(c["bmin"])
+                T = cdt_rebuild(absl, np.arange(len(absl)), lloops, {}).tolist()
+                inner, _ = triangles(rc, n_int, [tuple(p) for p in lp_nodes], T, bits)
+            allnew = lp_nodes + inner
+            kinds = [0] * len(allnew)
+        else:
+            ins, nl_chains = [], []
+            if d == 2:
+                um, rm = UM(33), UM(66)
+                segs = []
+                for lp in loops:
+                    for s in range(len(lp)):
+                        a, b = q[lp[s]], q[lp[(s + 1) % len(lp)]]
+                        segs.append((a, b, min(bitlen(max(abs(b[0] - a[0]), abs(b[1] - a[1]))), 32)))
+                cnts = [um.get(rc, cl) for _, _, cl in segs]
+                for (a, b, cl), cnt in zip(segs, cnts):
+                    major = 0 if abs(b[0] - a[0]) >= abs(b[1] - a[1]) else 1
+                    for j in range(1, cnt + 1):
+                        pred = [(a[x] * (cnt + 1 - j) + b[x] * j + (cnt + 1) // 2) // (cnt + 1) for x in range(2)]
+                        ins.append(tuple(pred[x] + rm.sget(rc, 2 * cl + (x == major)) for x in range(2)))
+                misc = UM(4)
+                lens = [misc.get(rc, 1) for _ in range(misc.get(rc, 0))]
+                nl_chains = [chain(rc, m, 2) for m in lens]
+            loop_new = ins + [p for ch in nl_chains for p in ch]
+            n_int = n_new - len(set(loop_new))
+            parents = None
+            if mode == 0:
+                inner, parents = children(rc, n_int, q, d)
+            elif mode == 1:
+                T = meshes[i - 1]
+                inner, tri_of = triangles(rc, n_int, q, T, bits)
+            elif mode == 2:
+                inner = morton_set(rc, n_int, d, bits)
+            else:
+                inner = kd_set(rc, n_int, q, d, bits)
+            allnew = loop_new + inner
+            kinds = [5] * len(loop_new)
+            for j in range(len(inner)):
+                if mode == 0:
+                    kinds.append(3 + flags[parents[j]])
+                elif mode == 1 and j < len(tri_of):
+                    kinds.append(3 + flags[tri_of[j][0]])
+                else:
+                    kinds.append(6)
+        uniq = sorted(set(allnew))  # lexicographic: the canonical ids
+        assert len(uniq) == n_new and not set(uniq) & set(q)
+        ident = {p: nc + j for j, p in enumerate(uniq)}
+        q = q + uniq
+        ctx += [None] * (len(q) - len(ctx))
+        for p, kk in zip(allnew, kinds):
+            ctx[ident[p]] = kk
+        if d == 2 and i == 0:
+            loops = [[ident[p] for p in ch] for ch in chains]
+        elif d == 2:
+            out, k = [], 0
+            for lp in loops:
+                nl = []
+                for s in range(len(lp)):
+                    nl.append(lp[s])
+                    for _ in range(cnts[k]):
+                        nl.append(ident[ins.pop(0)])
+                    k += 1
+                out.append(nl)
+            out += [[ident[p] for p in ch] for ch in nl_chains]
+            loops = sorted(out, key=lambda a: a[0])
+        if stored:
+            bm = BM(7)
+            flags = [bm.get(rc, ctx[j]) for j in range(len(q))]
+        elif d == 2:
+            on = {v for lp in loops for v in lp}
+            flags = [int(j in on) for j in range(len(q))]
+        else:
+            flags = tets_flags(meshes[i], len(q))
+        levels.append((len(q), [list(lp) for lp in loops], list(flags)))
+    pts = np.array(q) + np.array(c["bmin"])
+    return pts, levels, c
+
+
+def tets_flags(tets, n):
+    """Section 4: a node on a face that exactly one tetrahedron holds, or in no tetrahedron."""
+    faces = {}
+    for t in tets:
+        for f in ((t[1], t[2], t[3]), (t[0], t[2], t[3]), (t[0], t[1], t[3]), (t[0], t[1], t[2])):
+            k = tuple(sorted(f))
+            faces[k] = faces.get(k, 0) + 1
+    used = {v for t in tets for v in t}
+    on = {v for f, m in faces.items() if m == 1 for v in f}
+    return [int(j in on or j not in used) for j in range(n)]
+
+
+@pytest.mark.parametrize("path", sorted(GOLDEN.glob("*.hdm")), ids=lambda p: p.stem)
+def test_spec_reader_matches_the_codec(path):
+    data = path.read_bytes()
+    g = decode(data)
+    cf = g.levels[::-1]
+    meshes = [lv.simplices.tolist() for lv in cf]  # the rebuild method's output (section 7)
+    pts, levels, c = read_stream(data, meshes)
+    assert np.array_equal(pts, g.points)
+    for (n, loops, flags), lv in zip(levels, cf):
+        assert n == lv.n_nodes
+        assert loops == [lp.tolist() for lp in lv.loops]
+        assert flags == lv.is_boundary.astype(int).tolist()
+    assert c["meta"].get("levels_info", [{}] * c["L"]) == [lv.info for lv in cf]
+    assert c["meta"].get("params", {}) == g.params and c["meta"].get("meta", {}) == g.meta
+    assert c["sections"] == decode_stream(data).sections
+    assert [c["offset"] + c["L"] - 1 - i for i in range(c["L"])] == [lv.level for lv in cf]
