@@ -99,7 +99,7 @@ def face_neighbors(tets, n):
         cnt[v + 1] += cnt[v]
     fill = cnt[:-1].copy()
     keys = np.empty(4 * m, np.int64)
-    fid = np.empty(4 * m, np.int64)
+    fid = np.empty(4 * m, np.int32)
     for t in range(m):
         for i in range(4):
             a = n
@@ -196,8 +196,8 @@ def edges_and_map(tets):
     for v in range(n):
         cnt[v + 1] += cnt[v]
     fill = cnt[:-1].copy()
-    other = np.empty(cnt[n], np.int64)
-    src = np.empty(cnt[n], np.int64)
+    other = np.empty(cnt[n], np.int32)
+    src = np.empty(cnt[n], np.int32)
     for t in range(m):
         e = 0
         for i in range(4):
@@ -205,7 +205,7 @@ def edges_and_map(tets):
                 a, b = tets[t, i], tets[t, j]
                 lo, hi = min(a, b), max(a, b)
                 other[fill[lo]] = hi
-                src[fill[lo]] = 6 * t + e
+                src[fill[lo]] = 6 * t + e  # m < 2**28 tets assumed (int32 buffers)
                 fill[lo] += 1
                 e += 1
     out = np.empty((cnt[n], 2), np.int64)

@@ -360,7 +360,10 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     pts_world = _validate_points(raw)
     quant = _quantize(pts_world, bits)
     q = np.asarray(quant.points, dtype=np.int64)
-    q, kept_rows, pairs = _dedup(q, duplicates, bits)
+    if getattr(quant, "n_merged", 1):
+        q, kept_rows, pairs = _dedup(q, duplicates, bits)
+    else:
+        pairs = []
     if len(q) < 4:
         raise DegenerateInputError(f"points: only {len(q)} distinct points after quantization to {bits} bits; "
                                    "a tetrahedral mesh needs 4")
