@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hdmesh.codec import decode, decode_stream, encode, read_info
-from hdmesh.codec.format import MAGIC, StreamHeader, parse_stream
+from hdmesh.codec.format import MAGIC, StreamHeader, _varint, parse_stream
 from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
 
 from ._codec_synth import synthetic_2d, synthetic_3d
@@ -213,3 +213,12 @@ _STREAMS = {
     "3d": encode(synthetic_3d(14, n=50, size=20), rebuild="test-alpha3d"),
 }
 _DECODED = {k: decode(v) for k, v in _STREAMS.items()}
+
+
+def test_metadata_zip_bomb_is_refused(stream2d):
+    bomb = zlib.compress(b'{"a":"' + b"x" * (40 * 2**20) + b'"}', 9)  # 40 MiB from about 40 KiB
+    ps = parse_stream(stream2d)
+    hp = StreamHeader(**{**ps.header.__dict__, "meta": {}}).pack()
+    assert hp.endswith(b"\x00")  # empty metadata: a zero length at the end
+    with pytest.raises(StreamCorruptError, match="inflates beyond"):
+        StreamHeader.unpack(hp[:-1] + _varint(len(bomb)) + bomb)

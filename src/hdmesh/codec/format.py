@@ -154,9 +154,12 @@ class StreamHeader:
         if raw:
             try:
                 d = zlib.decompressobj()
-                text = d.decompress(raw, MAX_META_BYTES)
+                # inflate no more than the compressed size can honestly justify
+                cap = min(MAX_META_BYTES, 256 * len(raw) + 2**20)
+                text = d.decompress(raw, cap)
                 if d.unconsumed_tail or not d.eof or d.unused_data:
-                    raise StreamCorruptError("header: metadata is not one complete zlib stream (or over 64 MiB)")
+                    raise StreamCorruptError("header: metadata is not one complete zlib stream "
+                                             f"(or inflates beyond {cap} bytes)")
                 meta = json.loads(text.decode("utf-8"))
             except (zlib.error, UnicodeDecodeError, ValueError) as exc:
                 if isinstance(exc, StreamError):
