@@ -43,12 +43,13 @@ def table(info) -> str:
              f"frame origin={info['frame']['origin']} scale={info['frame']['scale']}  "
              f"box {info['bbox']['min']}..{info['bbox']['max']}",
              f"header: {info['header_bytes']} bytes (metadata {info['metadata_bytes']})",
-             f"{'level':>5} {'nodes':>9} {'new':>9} {'bytes':>9} {'bits/new node':>14} {'cum. bits/node':>15}"]
+             f"{'level':>5} {'nodes':>9} {'new':>9} {'bytes':>9} {'bits/new node':>14} {'cum. bits/node':>15} "
+             f"{'coder':>10}"]
     for r in info["layers"]:
         if r["complete"]:
             lines.append(f"{r['level']:>5} {r['nodes']:>9} {r['new_nodes']:>9} {r['layer_bytes']:>9} "
                          f"{r['bits_per_new_node'] if r['bits_per_new_node'] is not None else '-':>14} "
-                         f"{r['cumulative_bits_per_node']:>15}")
+                         f"{r['cumulative_bits_per_node']:>15} {r['coder']:>10}")
         else:
             lines.append(f"{r['level']:>5} {r['nodes']:>9} {r['new_nodes']:>9} {'missing':>9}")
     for tag, n in info["sections"].items():

@@ -344,6 +344,9 @@ def decode(data, *, levels: int | None = None) -> Hierarchy:
     return decode_stream(data, levels=levels).hierarchy
 
 
+_MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd"}
+
+
 def read_info(data) -> dict:
     """Header, layers and sections of a stream, without decoding positions.
 
@@ -366,6 +369,7 @@ def read_info(data) -> dict:
         rows.append({
             "layer": i, "level": int(numbers[i]), "nodes": int(h.counts[i]), "new_nodes": int(new),
             "layer_bytes": lb, "complete": have,
+            "coder": _MODE_NAMES.get(ps.layers[i][0], "?") if have and ps.layers[i] else None,
             "bits_per_new_node": round(8 * lb / new, 4) if have and new else None,
             "cumulative_bits_per_node": round(8 * cum / h.counts[i], 4) if have else None,
         })
