@@ -1,25 +1,26 @@
 """Position prediction and residual coding for the stream's layers.
 
-Positions are integer offsets ``q = p - bbox_min`` (all >= 0).  Four coders,
-each an ``encode_*`` / ``decode_*`` pair over a shared range coder, specified in
-``docs/stream.md`` ("Coding of positions"):
+Positions are integer offsets ``q = p - bbox_min`` (all >= 0).  The coders,
+each an ``encode_*`` / ``decode_*`` pair over a shared range coder, are
+specified in ``docs/stream.md`` (section 6); the encoder tries every one that
+applies to a layer and keeps the smallest:
 
-* :func:`encode_point_set`: a set of points with no coarser reference (the base
-  level's interior nodes): sorted by Morton (Z-order) key, the key gaps coded;
-  costs about ``log2(volume / n) + 1.5`` bits a point.
-* :func:`encode_chain`: a closed loop of points (a base-level or newly appearing
-  2D contour): the first point absolute, then the steps.
-* :func:`encode_loop_refinement`: 2D boundary nodes that a finer level inserts
-  into a coarser loop: for each coarse segment the number of nodes inserted,
-  then each one's offset from its position interpolated along the segment (the
-  chord: the boundary simplification keeps removed nodes within ``Dmax`` of it).
-* :func:`encode_children`: nodes predicted from the coarser level's nodes: each
-  new node is a child of its nearest coarse node (the coarse Delaunay mesh's
-  Voronoi dual); per coarse node the number of children, then each child's offset
-  from its parent, the adaptive models chosen by the parent's spacing class (the
-  distance to its nearest coarse neighbour), so dense regions cost few bits.
-
-The decoder never needs the coarser mesh's simplices to decode positions.
+* :func:`encode_in_triangles` (2D, mode 1): a finer level's node lies in a hole
+  of the coarser Delaunay mesh (paper 2.1: removed nodes are an independent
+  set), away from the coarse nodes: per coarse triangle the number of new nodes
+  inside, then each one's rank among the triangle's lattice points that are at
+  least ``sqrt(r2min)`` from its corners.  The decoder uses the coarse level's
+  rebuilt triangles.
+* :func:`encode_kd_set` (mode 3): a kd-tree (Morton trie) set coder whose split
+  decisions take contexts from the coarser level's nodes in each half.
+* :func:`encode_point_set` (mode 2): Morton (Z-order) key gaps, no reference.
+* :func:`encode_children` (mode 0): offsets from the nearest coarse node (the
+  coarse mesh's Voronoi dual), contexts from the parent's spacing class.
+* :func:`encode_chain`: a closed 2D loop (base level, or a loop appearing at a
+  finer level): first point, then steps.
+* :func:`encode_loop_refinement`: 2D boundary nodes a finer level inserts into a
+  coarser loop: per coarse segment how many, then offsets from the chord (paper
+  2.2: removed boundary nodes lie within Dmax of it).
 """
 
 from __future__ import annotations
