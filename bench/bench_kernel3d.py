@@ -5,15 +5,19 @@ Each (method, n) runs in its own subprocess, so its peak resident memory
 allocations, unlike tracemalloc) is its own.  Reported per case:
 
 * ``time_s``: best of ``--repeat`` calls on the same points, after a warm-up
-  call on 1000 points (numba compilation / cache loading excluded);
+  call on 1000 points (numba compilation / cache loading excluded); ``cpu_s``
+  the best process CPU time (steadier than wall time on a shared machine;
+  scipy/Qhull and hdmesh are both single-threaded here);
 * ``peak_rss_mb``: the process's peak RSS, and ``delta_rss_mb`` = peak minus
   the RSS just before the timed calls (points built, libraries loaded);
 * once, ``compile_s``: the first call in a fresh process with an empty numba
   cache (cold JIT compilation of the 3D kernel), and ``first_call_s`` with
   the on-disk cache (what a user sees after the first run);
-* ``rebuild`` (10^5): removing an independent set of vertices (one Luby
-  round on the tetrahedra's edges) by rebuilding the rest from scratch, the
-  3D kernel's way of removing vertices (see docs/kernel3d.md).
+* ``remove`` (10^5): removing an independent set of vertices (one Luby
+  round on the tetrahedra's edges) locally (``hdmesh._delaunay3d.remove_vertices``)
+  against rebuilding the remaining points from scratch, same process, with a
+  check that both give the same mesh (the measurement behind the choice of
+  local removal, see docs/kernel3d.md).
 
 Points: ``n`` distinct integer points drawn uniformly in ``[0, 2**16)^3``
 (seed 0), int64.  ``tetgen`` (AGPL, never a dependency) is timed too where it
@@ -75,24 +79,26 @@ def _runner(method: str):
 
 
 def _child(method: str, n: int, repeat: int) -> dict:
-    if method == "rebuild":
-        return _rebuild_case(n, repeat)
+    if method == "remove":
+        return _remove_case(n, repeat)
     run = _runner(method)
     t0 = time.perf_counter()
     run(_points(1000))
     first = time.perf_counter() - t0
     pts = _points(n)
     base = _rss_mb()
-    best = float("inf")
+    best = cpu = float("inf")
     m = 0
     for _ in range(repeat):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         out = run(pts)
+        cpu = min(cpu, time.process_time() - c0)
         best = min(best, time.perf_counter() - t0)
         m = len(out)
         del out
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return dict(method=method, n=n, time_s=best, tets=m, peak_rss_mb=peak, delta_rss_mb=peak - base,
+    return dict(method=method, n=n, time_s=best, cpu_s=cpu, tets=m, peak_rss_mb=peak, delta_rss_mb=peak - base,
                 first_call_s=first)
 
 
@@ -108,25 +114,34 @@ def _independent_set(tets, n, seed=0):
     return np.flatnonzero(best == pri)
 
 
-def _rebuild_case(n: int, repeat: int) -> dict:
+def _remove_case(n: int, repeat: int) -> dict:
     import numpy as np
 
+    from hdmesh._delaunay3d import remove_vertices
     from hdmesh.delaunay import delaunay3d
+    from hdmesh.mesh import canonical_simplices
 
-    delaunay3d(_points(1000))
+    small = _points(1000)
+    t_small = delaunay3d(small)
+    remove_vertices(small, t_small, _independent_set(t_small, 1000))
     pts = _points(n)
     tets = delaunay3d(pts)
     rem = _independent_set(tets, n)
     keep = np.setdiff1d(np.arange(n), rem)
     base = _rss_mb()
-    best = float("inf")
+    t_local = t_rebuild = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
-        out = keep[delaunay3d(pts[keep])]
-        best = min(best, time.perf_counter() - t0)
+        out = remove_vertices(pts, tets, rem)
+        t_local = min(t_local, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ref = keep[delaunay3d(pts[keep])]
+        t_rebuild = min(t_rebuild, time.perf_counter() - t0)
+    same = bool(np.array_equal(out, canonical_simplices(ref)))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return dict(method="rebuild", n=n, removed=int(len(rem)), time_s=best, tets=len(out), peak_rss_mb=peak,
-                delta_rss_mb=peak - base, first_call_s=0.0)
+    return dict(method="remove", n=n, removed=int(len(rem)), time_s=t_local, cpu_s=float("nan"),
+                rebuild_s=t_rebuild, same=same,
+                tets=len(out), peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=0.0)
 
 
 def _run_child(method: str, n: int, repeat: int, env=None) -> dict | None:
@@ -165,7 +180,7 @@ def main(argv=None) -> int:
         return 0
     repeat = args.repeat or (1 if args.quick else 3)
     cases = [("hdmesh", 10**4), ("scipy", 10**4), ("hdmesh", 10**5), ("scipy", 10**5), ("tetgen", 10**5),
-             ("rebuild", 10**5)]
+             ("remove", 10**5)]
     if not args.quick:
         cases += [("hdmesh", 10**6)]
     results = {"compile_s": _compile_time(), "cases": []}
@@ -181,19 +196,22 @@ def main(argv=None) -> int:
             b = by.get((base, n))
             if h and b:
                 ratios[f"{base}/hdmesh n={n}"] = b["time_s"] / h["time_s"]
+                ratios[f"{base}/hdmesh n={n} (cpu)"] = b["cpu_s"] / h["cpu_s"]
     results["ratios"] = ratios
     if args.json:
         print(json.dumps(results, indent=2, sort_keys=True))
         return 0
     print(f"3D Delaunay, uniform random integer points in [0, 2**16)^3; best of {repeat}")
     print(f"numba cold compile (empty cache, first call): {results['compile_s']:.1f} s")
-    print(f"{'method':8s} {'n':>8s} {'time_s':>8s} {'tets':>9s} {'peak_MB':>8s} {'delta_MB':>8s} {'1st_call_s':>10s}")
+    print(f"{'method':8s} {'n':>8s} {'time_s':>8s} {'cpu_s':>8s} {'tets':>9s} {'peak_MB':>8s} {'delta_MB':>8s} "
+          f"{'1st_call_s':>10s}")
     for r in results["cases"]:
-        print(f"{r['method']:8s} {r['n']:8d} {r['time_s']:8.3f} {r['tets']:9d} {r['peak_rss_mb']:8.0f} "
-              f"{r['delta_rss_mb']:8.0f} {r['first_call_s']:10.2f}")
-    rb = by.get(("rebuild", 10**5))
+        print(f"{r['method']:8s} {r['n']:8d} {r['time_s']:8.3f} {r['cpu_s']:8.3f} {r['tets']:9d} "
+              f"{r['peak_rss_mb']:8.0f} {r['delta_rss_mb']:8.0f} {r['first_call_s']:10.2f}")
+    rb = by.get(("remove", 10**5))
     if rb:
-        print(f"rebuild after removing {rb['removed']} of 10^5 vertices (independent set): {rb['time_s']:.3f} s")
+        print(f"removing {rb['removed']} of 10^5 vertices (independent set): local {rb['time_s']:.3f} s, "
+              f"rebuild {rb['rebuild_s']:.3f} s, ratio {rb['rebuild_s'] / rb['time_s']:.2f}x, same mesh: {rb['same']}")
     for k, v in ratios.items():
         print(f"ratio {k}: {v:.2f}x")
     return 0

@@ -51,7 +51,7 @@ from hdmesh.predicates3d import (
     orient3d,
 )
 
-__all__ = ["tetrahedralize", "tetrahedralize_with_neighbors", "insertion_order"]
+__all__ = ["tetrahedralize", "tetrahedralize_with_neighbors", "insertion_order", "remove_vertices"]
 
 
 # ---------------------------------------------------------------- ordering
@@ -200,12 +200,16 @@ def _build(P, order):
         if uy * vz - uz * vy != 0 or uz * vx - ux * vz != 0 or ux * vy - uy * vx != 0:
             ci = i
             break
+    if ci < 0:
+        return tv[:0], tn[:0]  # all collinear: no tetrahedron (callers exclude it)
     c = order[ci]
     di = -1
     for i in range(ci + 1, n):
         if orient3d(P, a, b, c, order[i]) != 0:
             di = i
             break
+    if di < 0:
+        return tv[:0], tn[:0]  # all coplanar: no tetrahedron
     d = order[di]
     if orient3d(P, a, b, c, d) < 0:
         a, b = b, a
@@ -540,3 +544,190 @@ def tetrahedralize(points: np.ndarray) -> np.ndarray:
     P = _check_input(points)
     tv, tn = _build(P, insertion_order(P))
     return _collect_canonical(tv, tn, P.shape[0], False)[0]
+
+
+# ---------------------------------------------------------------- removal
+@njit(cache=True)
+def _remove(P, T, rem):
+    """Local removal of an independent set: each hole refilled from the
+    Delaunay tetrahedralization of its link (see :func:`remove_vertices`).
+    Returns (tets, status): status 0 ok, 1 not independent, 2 internal."""
+    n = P.shape[0]
+    m = T.shape[0]
+    isrem = np.zeros(n, np.bool_)
+    for i in range(rem.shape[0]):
+        isrem[rem[i]] = True
+    cnt = np.zeros(n + 1, np.int64)
+    for t in range(m):
+        c = 0
+        for k in range(4):
+            cnt[T[t, k] + 1] += 1
+            if isrem[T[t, k]]:
+                c += 1
+        if c > 1:
+            return T[:0].copy(), 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    inc = np.empty(cnt[n], np.int64)
+    for t in range(m):
+        for k in range(4):
+            v = T[t, k]
+            inc[fill[v]] = t
+            fill[v] += 1
+    out = np.empty((m + 16, 4), np.int64)
+    nout = 0
+    for t in range(m):
+        if not (isrem[T[t, 0]] or isrem[T[t, 1]] or isrem[T[t, 2]] or isrem[T[t, 3]]):
+            out[nout] = T[t]
+            nout += 1
+    loc = np.full(n, -1, np.int64)
+    buf = np.empty(64, np.int64)
+    for r in range(rem.shape[0]):
+        v = rem[r]
+        nl = 0
+        for i in range(cnt[v], cnt[v + 1]):
+            t = inc[i]
+            for k in range(4):
+                u = T[t, k]
+                if u != v and loc[u] < 0:
+                    if nl >= buf.shape[0]:
+                        buf = _grow1(buf, 2 * buf.shape[0])
+                    loc[u] = nl
+                    buf[nl] = u
+                    nl += 1
+        L = np.empty((nl, 3), np.int64)
+        for i in range(nl):
+            for k in range(3):
+                L[i, k] = P[buf[i], k]
+        for k in range(3):
+            lo = L[0, k]
+            for i in range(nl):
+                lo = min(lo, L[i, k])
+            for i in range(nl):
+                L[i, k] -= lo
+        tv, tn = _build(L, np.arange(nl))
+        linf = nl
+        nt = tv.shape[0]
+        inside = np.zeros(nt, np.bool_)
+        blocked = np.zeros((nt, 4), np.bool_)
+        stack = np.empty(nt, np.int64)
+        ns = 0
+        ok = True
+        if nt > 0:
+            for i in range(cnt[v], cnt[v + 1]):
+                t = inc[i]
+                # the link face of t (opposite v), in local ids, and v's side of it
+                la = -1
+                lb = -1
+                lc = -1
+                for k in range(4):
+                    u = T[t, k]
+                    if u == v:
+                        continue
+                    if la < 0:
+                        la = loc[u]
+                    elif lb < 0:
+                        lb = loc[u]
+                    else:
+                        lc = loc[u]
+                sv = orient3d(P, buf[la], buf[lb], buf[lc], v)
+                found = False
+                present = False
+                for x in range(nt):
+                    if tv[x, 0] < 0:
+                        continue
+                    w = -1
+                    hit = 0
+                    for k in range(4):
+                        y = tv[x, k]
+                        if y == la or y == lb or y == lc:
+                            hit += 1
+                        else:
+                            w = k
+                    if hit != 3:
+                        continue
+                    present = True
+                    if tv[x, w] == linf:
+                        continue
+                    sw = orient3d(L, la, lb, lc, tv[x, w])
+                    if (sw > 0) == (sv > 0):
+                        blocked[x, w] = True
+                        if not inside[x]:
+                            inside[x] = True
+                            stack[ns] = x
+                            ns += 1
+                        found = True
+                        break
+                # not found but present: only the infinite side lies towards v,
+                # the face becomes a hull face (v was a hull vertex)
+                if not found and not present:
+                    ok = False
+        if not ok:
+            return T[:0].copy(), 2
+        while ns > 0:
+            ns -= 1
+            x = stack[ns]
+            for k in range(4):
+                if blocked[x, k]:
+                    continue
+                u = tn[x, k] >> 2
+                if tv[u, 0] == linf or tv[u, 1] == linf or tv[u, 2] == linf or tv[u, 3] == linf:
+                    continue  # a hull face of the link's tetrahedralization: new hull
+                if not inside[u]:
+                    inside[u] = True
+                    stack[ns] = u
+                    ns += 1
+        for x in range(nt):
+            if inside[x]:
+                if nout >= out.shape[0]:
+                    out = _grow2(out, 2 * out.shape[0])
+                for k in range(4):
+                    out[nout, k] = buf[tv[x, k]]
+                nout += 1
+        for i in range(nl):
+            loc[buf[i]] = -1
+    return out[:nout], 0
+
+
+def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed) -> np.ndarray:
+    """Delaunay tetrahedra after removing an independent set of vertices, locally.
+
+    ``points`` : (n, 3) integer coordinates with extents below
+    ``2**MAX_EXTENT_BITS`` (translated here so each axis minimum is 0);
+    ``simplices`` : (m, 4) the Delaunay tetrahedra of ``points`` (every point
+    a vertex), e.g. :func:`tetrahedralize` or a previous result of this
+    function; ``removed`` : row ids, or a bool mask of shape (n,), no two of
+    which share a tetrahedron.  Returns the canonical tetrahedra of the remaining
+    points as ids into ``points`` (no removed id appears), equal to
+    ``keep[tetrahedralize(points[keep])]`` (tested), where ``keep`` is the
+    complement of ``removed``.  The remaining points must not be coplanar.
+    Each hole is refilled with the tetrahedra of the (perturbed) Delaunay
+    tetrahedralization of its link that lie inside it: with the canonical
+    perturbation those are exactly the global ones.
+
+    >>> import numpy as np
+    >>> cube = np.array([[x, y, z] for x in (0, 2) for y in (0, 2) for z in (0, 2)] + [[1, 1, 1]])
+    >>> tets = tetrahedralize(cube)
+    >>> len(tets), len(remove_vertices(cube, tets, [8]))
+    (12, 6)
+    """
+    P = np.asarray(points, dtype=np.int64)
+    P = _check_input(P - P.min(axis=0) if P.ndim == 2 and len(P) else P)
+    T = np.ascontiguousarray(simplices, dtype=np.int64)
+    if T.ndim != 2 or T.shape[1] != 4 or (len(T) and (T.min() < 0 or T.max() >= len(P))):
+        raise ValueError("remove_vertices: simplices must be (m, 4) ids into points")
+    r = np.asarray(removed)
+    if r.dtype == bool:
+        if r.shape != (len(P),):
+            raise ValueError(f"remove_vertices: a removed mask must have shape ({len(P)},)")
+        r = np.flatnonzero(r)
+    rem = np.unique(r.astype(np.int64))
+    if rem.size and (rem[0] < 0 or rem[-1] >= len(P)):
+        raise ValueError("remove_vertices: removed ids out of range")
+    out, status = _remove(P, T, rem)
+    if status == 1:
+        raise ValueError("remove_vertices: removed vertices must be independent (no two in one tetrahedron)")
+    if status != 0:
+        raise RuntimeError("internal error in the 3D vertex removal (a link face was not found); please report it")
+    return _collect_canonical(out, out, P.shape[0], False)[0]

@@ -1,0 +1,114 @@
+"""Local removal of an independent set of vertices (hdmesh._delaunay3d.remove_vertices).
+
+The result must equal a from-scratch tetrahedralization of the remaining points
+(as canonical arrays of ids into the original points), on grids (many
+cospherical ties, hull vertices removed), random and degenerate sets, with
+independent sets from one Luby round and from greedy maximal independent sets.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from hdmesh._delaunay3d import remove_vertices, tetrahedralize
+from hdmesh.mesh import canonical_simplices
+from tests._kernel3d_checks import check_triangulation
+
+
+def grid(k):
+    return np.array(list(itertools.product(range(k), repeat=3)), np.int64)
+
+
+def luby(T, n, seed):
+    pri = np.random.default_rng(seed).permutation(n)
+    e = np.concatenate([T[:, [i, j]] for i in range(4) for j in range(i + 1, 4)])
+    best = pri.copy()
+    np.minimum.at(best, e[:, 0], pri[e[:, 1]])
+    np.minimum.at(best, e[:, 1], pri[e[:, 0]])
+    return np.flatnonzero(best == pri)
+
+
+def greedy_mis(T, n, seed):
+    adj = [set() for _ in range(n)]
+    for t in T:
+        for a in t:
+            adj[a].update(int(b) for b in t if b != a)
+    blocked = np.zeros(n, bool)
+    out = []
+    for v in np.random.default_rng(seed).permutation(n):
+        if not blocked[v]:
+            out.append(v)
+            blocked[v] = True
+            blocked[list(adj[v])] = True
+    return np.array(sorted(out), np.int64)
+
+
+def _same_as_rebuild(P, T, rem):
+    keep = np.setdiff1d(np.arange(len(P)), rem)
+    R = remove_vertices(P, T, rem)
+    ref = canonical_simplices(keep[tetrahedralize(P[keep])])
+    assert np.array_equal(R, ref)
+    assert not np.isin(R, rem).any()
+    return R
+
+
+def _sets():
+    rng = np.random.default_rng(3)
+    return {
+        "grid3": grid(3),
+        "grid6": grid(6),
+        "grid10": grid(10),
+        "small_box": np.unique(rng.integers(0, 5, (200, 3)), axis=0),
+        "slab": np.unique(np.column_stack([rng.integers(0, 20, (300, 2)), rng.integers(0, 3, 300)]), axis=0),
+        "random": np.unique(rng.integers(0, 2**16, (4000, 3)), axis=0),
+        "cube_and_centre": np.array([[x, y, z] for x in (0, 2) for y in (0, 2) for z in (0, 2)] + [[1, 1, 1]]),
+    }
+
+
+SETS = _sets()
+
+
+@pytest.mark.parametrize("name", sorted(SETS))
+@pytest.mark.parametrize("pick", ["luby", "greedy"])
+def test_removal_equals_rebuild(name, pick):
+    P = SETS[name]
+    T = tetrahedralize(P)
+    for seed in range(2):
+        rem = (luby if pick == "luby" else greedy_mis)(T, len(P), seed)
+        keep = np.setdiff1d(np.arange(len(P)), rem)
+        if np.linalg.matrix_rank((P[keep][1:] - P[keep][0]).astype(float)) < 3:
+            continue
+        R = _same_as_rebuild(P, T, rem)
+        sub = np.full(len(P), -1)
+        sub[keep] = np.arange(len(keep))
+        check_triangulation(P[keep], sub[R], delaunay=name != "random")
+
+
+def test_removal_chain_and_mask():
+    """Removing level after level (as a hierarchy does), with a bool mask."""
+    P = grid(7)
+    T = tetrahedralize(P)
+    alive = np.ones(len(P), bool)
+    for seed in range(3):
+        cand = greedy_mis(T, len(P), seed)
+        cand = cand[alive[cand]]
+        mask = np.zeros(len(P), bool)
+        mask[cand] = True
+        T2 = remove_vertices(P, T, mask)
+        alive[cand] = False
+        keep = np.flatnonzero(alive)
+        assert np.array_equal(T2, canonical_simplices(keep[tetrahedralize(P[keep])]))
+        T = T2  # the next round starts from the reduced mesh
+
+
+def test_removal_rejects_dependent_sets():
+    P = grid(3)
+    T = tetrahedralize(P)
+    a, b = T[0, :2]
+    with pytest.raises(ValueError, match="independent"):
+        remove_vertices(P, T, [a, b])
+    with pytest.raises(ValueError, match="out of range"):
+        remove_vertices(P, T, [len(P)])
