@@ -4,6 +4,8 @@
     .venv/bin/python bench/bench_hierarchy3d.py --quick    # 2*10^4 uniform + bunny-1000, < 1 min
     .venv/bin/python bench/bench_hierarchy3d.py --million  # also 10^6 uniform points (minutes, ~GBs)
 
+Times are the best of ``--repeat`` runs (default 3): the machine is shared.
+
 Each case runs in a fresh interpreter (warm numba cache) so that its peak RSS
 is its own.  In one process it times ``delaunay3d(quantize(points, 16))``
 (the baseline: one build), then ``mesh3d(points, levels=4, quality=False)``
@@ -42,7 +44,7 @@ def _points(case: str, n: int):
     return read_points(path)
 
 
-def run_case(case: str, n: int, levels: int) -> dict:
+def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
     import numpy as np
 
     from hdmesh import delaunay3d, quantize
@@ -51,19 +53,40 @@ def run_case(case: str, n: int, levels: int) -> dict:
     pts = _points(case, n)
     # warm-up on a small set so that numba compilation / cache loading is not timed
     mesh3d(np.random.default_rng(0).random((200, 3)), levels=2)
-    q = np.unique(quantize(pts, 16).points, axis=0)
-    t0 = time.perf_counter()
-    tets = delaunay3d(q)
-    t_build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    h = mesh3d(pts, levels=levels, quality=False)
-    t_hier = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    mesh3d(pts, levels=levels)
-    t_q = time.perf_counter() - t0
+    # the same integer points, in the same order, as mesh3d hands to the kernel (first of each duplicate kept)
+    qz = quantize(pts, 16).points
+    q = qz[np.sort(np.unique(qz, axis=0, return_index=True)[1])]
+    import hdmesh.tetra3d.hierarchy as hier
+
+    kernel_s = [0.0]
+    inner = hier._delaunay3d
+
+    def timed(p):
+        t = time.perf_counter()
+        try:
+            return inner(p)
+        finally:
+            kernel_s[0] += time.perf_counter() - t
+
+    t_build = t_hier = t_q = t_kernel = float("inf")
+    for _ in range(repeat):   # best of `repeat`: the machine is shared, the minimum is the least disturbed
+        t0 = time.perf_counter()
+        tets = delaunay3d(q)
+        t_build = min(t_build, time.perf_counter() - t0)
+        kernel_s[0] = 0.0
+        hier._delaunay3d = timed
+        t0 = time.perf_counter()
+        h = mesh3d(pts, levels=levels, quality=False)
+        dt = time.perf_counter() - t0
+        hier._delaunay3d = inner
+        if dt < t_hier:
+            t_hier, t_kernel = dt, kernel_s[0]
+        t0 = time.perf_counter()
+        mesh3d(pts, levels=levels)
+        t_q = min(t_q, time.perf_counter() - t0)
     return {"case": case, "points": int(len(pts)), "levels": h.n_levels, "tets_level0": int(len(tets)),
             "nodes_per_level": [lv.n_nodes for lv in h.levels], "delaunay_s": t_build, "hierarchy_s": t_hier,
-            "ratio": t_hier / t_build, "with_quality_s": t_q, "ratio_with_quality": t_q / t_build,
+            "ratio": t_hier / t_build, "kernel_builds_s": t_kernel, "with_quality_s": t_q, "ratio_with_quality": t_q / t_build,
             "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -88,10 +111,13 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--million", action="store_true")
     ap.add_argument("--levels", type=int, default=4)
+    ap.add_argument("--repeat", type=int, default=None, help="best of N runs (default 3, 1 with --quick)")
     ap.add_argument("--one", nargs=2, metavar=("CASE", "N"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.repeat is None:
+        args.repeat = 1 if args.quick else 3
     if args.one:
-        print(json.dumps(run_case(args.one[0], int(args.one[1]), args.levels)))
+        print(json.dumps(run_case(args.one[0], int(args.one[1]), args.levels, args.repeat)))
         return 0
     cases = [("uniform", 20000), ("bunny-1000", 0)] if args.quick else [("uniform", 100000), ("bunny", 0)]
     if args.million:
@@ -102,13 +128,19 @@ def main(argv=None) -> int:
         if case != "uniform" and not DATA.exists():
             print(f"{case:<12} skipped: {DATA} not found")
             continue
-        out = subprocess.run([sys.executable, __file__, "--one", case, str(n), "--levels", str(args.levels)],
+        rep = 1 if n >= 10 ** 6 else args.repeat
+        out = subprocess.run([sys.executable, __file__, "--one", case, str(n), "--levels", str(args.levels),
+                              "--repeat", str(rep)],
                              check=True, capture_output=True, text=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
         verdict = "goal" if r["ratio"] <= 2 else ("ok (<= 6x)" if r["ratio"] <= 6 else "OVER 6x")
         print(f"{case:<12} {r['points']:>8} {r['levels']:>6} {r['delaunay_s']:>10.2f} {r['hierarchy_s']:>11.2f} "
               f"{r['ratio']:>6.2f} {r['with_quality_s']:>10.2f} {r['ratio_with_quality']:>6.2f} "
               f"{r['peak_rss_mib']:>12.0f}  {r['nodes_per_level']}  {verdict}", flush=True)
+        print(f"{'':<12} of which {r['kernel_builds_s']:.2f} s in the {r['levels']} Delaunay builds "
+              f"({r['kernel_builds_s'] / r['delaunay_s']:.2f} builds), "
+              f"{(r['hierarchy_s'] - r['kernel_builds_s']) / r['delaunay_s']:.2f} builds' worth of our own work",
+              flush=True)
     if DATA.exists():
         c = run_command()
         print(f"\n{c['command']}: {c['seconds']:.2f} s whole command (warm numba cache), "

@@ -463,3 +463,34 @@ def is_canonical(s):
             if not less:
                 return False
     return True
+
+
+@njit(cache=True)
+def edge_length_sums(pts, edges, weights_region, n_regions):
+    """Total edge length (float64) and, per region of each endpoint, the length sums and counts."""
+    total = 0.0
+    rsum = np.zeros(n_regions)
+    rcnt = np.zeros(n_regions, np.int64)
+    for e in range(edges.shape[0]):
+        a, b = edges[e, 0], edges[e, 1]
+        d0, d1, d2 = _sub(pts, a, b)
+        ln = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        total += ln
+        if n_regions > 0:
+            ra, rb = weights_region[a], weights_region[b]
+            rsum[ra] += ln
+            rcnt[ra] += 1
+            rsum[rb] += ln
+            rcnt[rb] += 1
+    return total, rsum, rcnt
+
+
+@njit(cache=True)
+def used_edges(tet_edge, keep, n_edges):
+    """Mask of the edges that belong to at least one kept tet."""
+    used = np.zeros(n_edges, np.bool_)
+    for t in range(tet_edge.shape[0]):
+        if keep[t]:
+            for j in range(6):
+                used[tet_edge[t, j]] = True
+    return used

@@ -63,11 +63,14 @@ def global_alpha(points, simplices, *, edges=None) -> float:
     >>> global_alpha([[0, 0, 0], [3, 0, 0], [0, 4, 0], [0, 0, 5]], [[0, 1, 2, 3]])  # doctest: +ELLIPSIS
     4.87...
     """
-    p = np.asarray(points, dtype=np.float64)
-    e = unique_edges(simplices) if edges is None else edges
+    from hdmesh.tetra3d._kernels import edge_length_sums
+
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    e = unique_edges(simplices) if edges is None else np.ascontiguousarray(edges, dtype=np.int64)
     if len(e) == 0:
         return 0.0
-    return float(np.linalg.norm(p[e[:, 0]] - p[e[:, 1]], axis=1).mean())
+    total, _, _ = edge_length_sums(p, e, np.zeros(1, np.int64), 0)
+    return float(total / len(e))
 
 
 def region_grid(points, g: int) -> dict:
@@ -97,14 +100,13 @@ def local_alpha_values(points, simplices, grid: dict, alpha_min: float, alpha_ma
     ``[alpha_min, alpha_max]``.  Returns ``(values, counts)``: (g^3,) float
     (``alpha_min`` where a region is empty) and the vertex count per region.
     """
-    p = np.asarray(points)
-    e = unique_edges(simplices) if edges is None else edges
+    from hdmesh.tetra3d._kernels import edge_length_sums
+
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    e = unique_edges(simplices) if edges is None else np.ascontiguousarray(edges, dtype=np.int64)
     g3 = int(grid["grid"]) ** 3
-    reg = vertex_regions(p, grid)
-    length = np.linalg.norm(p[e[:, 0]].astype(np.float64) - p[e[:, 1]], axis=1)
-    total = np.bincount(reg[e[:, 0]], weights=length, minlength=g3) + np.bincount(reg[e[:, 1]], weights=length,
-                                                                                  minlength=g3)
-    count = np.bincount(reg[e[:, 0]], minlength=g3) + np.bincount(reg[e[:, 1]], minlength=g3)
+    reg = vertex_regions(points, grid)
+    _, total, count = edge_length_sums(p, e, reg, g3)
     with np.errstate(divide="ignore", invalid="ignore"):
         spacing = np.where(count > 0, total / np.maximum(count, 1), alpha_min)
     values = np.clip(spacing, alpha_min, alpha_max)

@@ -204,22 +204,20 @@ def _dedup(q: np.ndarray, policy: str, bits: int):
 
 
 def _check_not_coplanar(p: np.ndarray):
-    """Exact test (Python ints) that the integer points span 3-D."""
-    p0 = p[0]
-    d = p - p0
+    """Exact test that the integer points (coordinates in [0, 2**20]) span 3-D.
+
+    int64 is exact here: differences < 2**20, the normal's entries < 2**41, each product < 2**61.
+    """
+    d = p - p[0]
     nz = np.flatnonzero(np.any(d != 0, axis=1))
     if len(nz) == 0:
         raise DegenerateInputError("points: all points coincide")
-    u = [int(v) for v in d[nz[0]]]
-    # a second direction not parallel to u
-    cr = np.cross(d, np.array(u, dtype=np.float64))
-    cand = np.flatnonzero(np.any(np.abs(cr) > 0, axis=1))
+    u = d[nz[0]]
+    cr = np.cross(d, u)
+    cand = np.flatnonzero(np.any(cr != 0, axis=1))
     if len(cand) == 0:
         raise DegenerateInputError("points: all points are collinear (a tetrahedral mesh needs 3-D extent)")
-    v = [int(x) for x in d[cand[0]]]
-    nrm = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
-    vals = d.astype(object) @ np.array(nrm, dtype=object)
-    if not any(x != 0 for x in vals):
+    if not np.any(d @ cr[cand[0]] != 0):
         raise DegenerateInputError("points: all points are coplanar (a tetrahedral mesh needs 3-D extent)")
 
 
@@ -245,7 +243,7 @@ class _LevelMesh:
 
     def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level):
         self.pts, self.ids = pts, ids
-        from hdmesh.tetra3d._kernels import edges_and_map
+        from hdmesh.tetra3d._kernels import edges_and_map, used_edges
 
         tets = np.ascontiguousarray(_delaunay3d(pts))
         full_edges, tet_edge = edges_and_map(tets)
@@ -255,9 +253,7 @@ class _LevelMesh:
         self.kept = np.ascontiguousarray(tets[keep])
         self.nb = face_neighbors(self.kept)
         # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
-        used = np.zeros(len(full_edges), bool)
-        used[tet_edge[keep].ravel()] = True
-        self.edges = full_edges[used]
+        self.edges = full_edges[used_edges(tet_edge, keep, len(full_edges))]
         self.n_full = len(tets)
         self.level = level
 
