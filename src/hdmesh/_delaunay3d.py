@@ -272,8 +272,18 @@ def _build(P, order):
         # ---- locate: visibility walk
         t = last
         prev = -1
+        steps = 0
         while True:
             if tv[t, 0] == inf or tv[t, 1] == inf or tv[t, 2] == inf or tv[t, 3] == inf:
+                break
+            steps += 1
+            if steps > ntet + 16:
+                # a visibility walk in a Delaunay (regular) triangulation is
+                # acyclic, so this never happens; if it did, scan for a conflict
+                for x in range(ntet):
+                    if tv[x, 0] >= 0 and _conflict(P, tv, x, p, inf):
+                        t = x
+                        break
                 break
             seed = (seed * 1103515245 + 12345) & 0x7FFFFFFF
             r = (seed >> 16) & 3
@@ -334,6 +344,10 @@ def _build(P, order):
         need = ntet + nbnd - nfree
         if need > cap:
             newcap = max(2 * cap, need + 64)
+            if newcap >= 2**29:
+                newcap = need + 64
+                if newcap >= 2**29:
+                    raise MemoryError("tetrahedralize: more than 2**29 tetrahedra (int32 ids)")
             tv = _grow2(tv, newcap)
             tn = _grow2(tn, newcap)
             mark = _grow1(mark, newcap)
@@ -515,6 +529,9 @@ def _check_input(points):
     P = np.ascontiguousarray(points, dtype=np.int64)
     if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 4:
         raise ValueError("tetrahedralize: points must have shape (n >= 4, 3)")
+    if P.shape[0] > 2**26:
+        # int32 tetrahedron ids (4 * id + face) in the kernel: about 7 n tetrahedra
+        raise ValueError("tetrahedralize: at most 2**26 points")
     if P.min() < 0 or P.max() >= (1 << MAX_EXTENT_BITS):
         raise ValueError(f"tetrahedralize: coordinates must lie in [0, 2**{MAX_EXTENT_BITS})")
     return P
