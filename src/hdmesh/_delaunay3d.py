@@ -37,6 +37,14 @@ Method
   same perturbation) is grown by a search over neighbours, then its boundary
   is starred from the new point; the new faces are glued through a small
   hash table keyed by edge.
+* Removal (:func:`remove_vertices`): an independent set, each hole refilled
+  from the tetrahedralization of its link; equal to a rebuild, about 3x
+  faster (docs/kernel3d.md).
+
+Limits: at most 2**26 points and 2**29 tetrahedra (int32 ids in the kernel);
+10**6 uniform points need under 1 GB.  numba's on-disk cache of this module
+does not notice edits of :mod:`hdmesh.predicates3d` (compiled into it): touch
+this file after editing that one.
 """
 
 from __future__ import annotations
