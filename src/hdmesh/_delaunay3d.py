@@ -313,12 +313,9 @@ def _build(P, order):
         stamp += 2
         cin = stamp
         cout = stamp + 1
-        ncav = 0
         nbnd = 0
-        if ncav >= cav.shape[0]:
-            cav = _grow1(cav, 2 * cav.shape[0])
-        cav[ncav] = t
-        ncav += 1
+        cav[0] = t
+        ncav = 1
         mark[t] = cin
         i = 0
         while i < ncav:
