@@ -9,8 +9,8 @@ Times are the best of ``--repeat`` runs (default 3): the machine is shared.
 Each case runs in a fresh interpreter (warm numba cache) so that its peak RSS
 is its own.  In one process it times ``delaunay3d(quantize(points, 16))``
 (the baseline: one build), then ``mesh3d(points, levels=4, quality=False)``
-(every level: Delaunay rebuild, alpha filter, boundary, IP, removal: what an
-encoder needs) and ``mesh3d(points, levels=4)`` (plus the Volume / Angle Tests
+(every level: the kernel's local removal of the independent set, alpha filter,
+boundary, IP, selection: what an encoder needs) and ``mesh3d(points, levels=4)`` (plus the Volume / Angle Tests
 of every level, as the CLI reports them), and prints both ratios.  Must: <= 6x; goal: <= 2x.  The paper-sized case times the whole
 ``hdmesh mesh3d cat.off -o DIR`` command (pictures included) as a user runs it.
 """
@@ -59,12 +59,19 @@ def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
     import hdmesh.tetra3d.hierarchy as hier
 
     kernel_s = [0.0]
-    inner = hier._delaunay3d
+    inner, inner_rm = hier._delaunay3d, hier._remove_locally
 
     def timed(p):
         t = time.perf_counter()
         try:
             return inner(p)
+        finally:
+            kernel_s[0] += time.perf_counter() - t
+
+    def timed_rm(*a):
+        t = time.perf_counter()
+        try:
+            return inner_rm(*a)
         finally:
             kernel_s[0] += time.perf_counter() - t
 
@@ -74,11 +81,11 @@ def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
         tets = delaunay3d(q)
         t_build = min(t_build, time.perf_counter() - t0)
         kernel_s[0] = 0.0
-        hier._delaunay3d = timed
+        hier._delaunay3d, hier._remove_locally = timed, timed_rm
         t0 = time.perf_counter()
         h = mesh3d(pts, levels=levels, quality=False)
         dt = time.perf_counter() - t0
-        hier._delaunay3d = inner
+        hier._delaunay3d, hier._remove_locally = inner, inner_rm
         if dt < t_hier:
             t_hier, t_kernel = dt, kernel_s[0]
         t0 = time.perf_counter()
@@ -137,7 +144,8 @@ def main(argv=None) -> int:
         print(f"{case:<12} {r['points']:>8} {r['levels']:>6} {r['delaunay_s']:>10.2f} {r['hierarchy_s']:>11.2f} "
               f"{r['ratio']:>6.2f} {r['with_quality_s']:>10.2f} {r['ratio_with_quality']:>6.2f} "
               f"{r['peak_rss_mib']:>12.0f}  {r['nodes_per_level']}  {verdict}", flush=True)
-        print(f"{'':<12} of which {r['kernel_builds_s']:.2f} s in the {r['levels']} Delaunay builds "
+        print(f"{'':<12} of which {r['kernel_builds_s']:.2f} s in the kernel (level-0 build + "
+              f"{r['levels'] - 1} local removals) "
               f"({r['kernel_builds_s'] / r['delaunay_s']:.2f} builds), "
               f"{(r['hierarchy_s'] - r['kernel_builds_s']) / r['delaunay_s']:.2f} builds' worth of our own work",
               flush=True)

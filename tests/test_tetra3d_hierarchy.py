@@ -49,11 +49,14 @@ def check_hierarchy(h, *, brute_sphere=False):
             # removed boundary nodes were boundary nodes of the finer level, interior ones interior
             b_prev = set(prev.node_ids[prev.is_boundary].tolist())
             assert sum(r in b_prev for r in removed.tolist()) == lv.info["removed_boundary"]
-            # independent in the finer level's edge graph
-            e = unique_edges(prev.simplices)
+            # independent in the finer level's edge graph (default: even in its full Delaunay tetrahedralization)
             rem = np.zeros(len(pts), bool)
             rem[removed] = True
+            e = unique_edges(prev.simplices)
             assert not np.any(rem[e[:, 0]] & rem[e[:, 1]])
+            if h.params.get("independent_in", "delaunay") == "delaunay":
+                ef = unique_edges(prev.node_ids[delaunay3d(pts[prev.node_ids])])
+                assert not np.any(rem[ef[:, 0]] & rem[ef[:, 1]])
         # kept tets are tets of the canonical Delaunay of the level's vertices
         full = canonical_simplices(ids[delaunay3d(pts[ids])])
         full_set = {tuple(r) for r in full.tolist()}
@@ -124,11 +127,21 @@ def test_random_ball_small_brute_force_empty_sphere():
         check_hierarchy(h, brute_sphere=alpha == "global")
 
 
-def test_integer_grid_degenerate_cospherical():
+@pytest.mark.parametrize("independent_in", ["delaunay", "mesh"])
+def test_integer_grid_degenerate_cospherical(independent_in):
     g = np.array([[i, j, k] for i in range(5) for j in range(5) for k in range(4)], dtype=float)
-    h = mesh3d(g, levels=3)
+    h = mesh3d(g, levels=3, independent_in=independent_in)
     check_hierarchy(h)
     assert h.levels[0].n_nodes == 100
+
+
+@pytest.mark.shared_data
+def test_cat_mesh_independence_rebuilds(cat):
+    h = mesh3d(cat, levels=3, independent_in="mesh")
+    check_hierarchy(h)
+    d = mesh3d(cat, levels=3)
+    # the weaker condition removes at least as many nodes in the first step
+    assert h.levels[1].n_nodes <= d.levels[1].n_nodes
 
 
 def test_fixed_alpha_is_world_units_and_hull():
@@ -199,7 +212,8 @@ def test_alpha_too_small_says_how_to_fix():
 
 @pytest.mark.parametrize("kw", [dict(alpha="medium"), dict(alpha=-1), dict(bits=0), dict(bits=21), dict(levels=0),
                                 dict(duplicates="drop"), dict(dmax=-1.0), dict(alpha="local", alpha_min=2.0,
-                                                                             alpha_max=1.0)])
+                                                                             alpha_max=1.0),
+                                dict(independent_in="edges")])
 def test_bad_options(kw):
     with pytest.raises(OptionError):
         mesh3d(np.random.default_rng(0).random((30, 3)), **kw)

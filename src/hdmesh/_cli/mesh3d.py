@@ -73,6 +73,9 @@ def register(sub) -> None:
                    help="boundary distance bound of level 1 (grows by --dmax-growth), or one per level; "
                         "world units (default 0.1 x mean boundary edge length)")
     p.add_argument("--dmax-growth", type=float, default=1.5, help="Dmax factor per level (default 1.5)")
+    p.add_argument("--independent-in", choices=("delaunay", "mesh"), default="delaunay",
+                   help="removed nodes share no edge of the level's full Delaunay tetrahedralization (default; "
+                        "removed locally by the kernel) or only of its alpha mesh (a few more per level, rebuilt)")
     p.add_argument("--shape", default=None, metavar="ZxYxX", help="raw volume shape (x fastest)")
     p.add_argument("--dtype", default=None, help="raw volume dtype (default from the name, else uint8)")
     p.add_argument("--nodes", type=int, default=2000, help="volume input: target node count (default 2000)")
@@ -148,7 +151,7 @@ def run(args) -> int:
     h = mesh3d(args.input, bits=args.bits, levels=args.levels, alpha=args.alpha, alpha_min=args.alpha_min,
                alpha_max=args.alpha_max, regions=args.regions, dmax=args.dmax, dmax_growth=args.dmax_growth,
                duplicates=args.on_duplicates, shape=shape, dtype=args.dtype, volume_target=args.nodes,
-               iso=args.iso, progress=progress)
+               iso=args.iso, independent_in=args.independent_in, progress=progress)
     rows = [_row(lv, h.frame.scale) for lv in h.levels]
     summary = {"command": "mesh3d", "input": os.path.basename(args.input), "kind": "3d",
                "params": h.params, "meta": h.meta, "frame": {"origin": h.frame.origin.tolist(),

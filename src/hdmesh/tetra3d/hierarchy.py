@@ -165,6 +165,23 @@ def boundary_distances(points, kept, n: int, *, neighbors=None) -> np.ndarray:
     return dist
 
 
+def _remove_locally(cur, removed, left):
+    """The next level's full Delaunay tets (ids into ``cur.pts[left]``) by the kernel's local removal.
+
+    ``removed`` is independent in ``cur.full_tets``; the kernel returns the canonical tets of the
+    remaining points, equal to a rebuild (tested there and by this module's invariant tests), and the
+    monotone renumbering keeps the canonical form.  None (rebuild) where the kernel has no local removal.
+    """
+    try:
+        from hdmesh._delaunay3d import remove_vertices
+    except ImportError:
+        return None
+    tets = remove_vertices(cur.pts, cur.full_tets, np.asarray(removed, dtype=np.int64))
+    rank = np.full(len(cur.pts), -1, np.int64)
+    rank[left] = np.arange(len(left))
+    return rank[np.asarray(tets, dtype=np.int64)]
+
+
 def _validate_points(pts) -> np.ndarray:
     arr = np.asarray(pts)
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -241,12 +258,14 @@ def _dmax_schedule(dmax, growth, levels, base_length):
 class _LevelMesh:
     """One level's geometry while building (local ids 0..n-1 into ``pts``)."""
 
-    def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level):
+    def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None):
         self.pts, self.ids = pts, ids
         from hdmesh.tetra3d._kernels import edges_and_map, used_edges
 
-        tets = np.ascontiguousarray(_delaunay3d(pts))
+        tets = np.ascontiguousarray(_delaunay3d(pts) if tets is None else tets, dtype=np.int64)
+        self.full_tets = tets
         full_edges, tet_edge = edges_and_map(tets)
+        self.full_edges = full_edges
         self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
                                     edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
@@ -281,7 +300,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
            alpha_min: float | None = None, alpha_max: float | None = None, regions: int = 2, dmax=None,
            dmax_growth: float = DEFAULT_DMAX_GROWTH, duplicates: str = "merge", shape=None, dtype=None,
            volume_target: int = 2000, iso: float | None = None, quality: bool = True,
-           progress=None) -> Hierarchy:
+           independent_in: str = "delaunay", progress=None) -> Hierarchy:
     """Build the 3D hierarchy of alpha-filtered Delaunay tetrahedral meshes.
 
     Parameters
@@ -314,6 +333,13 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     volume_target, iso : node count and iso value for volume input.
     quality : bool
         Compute the Volume / Angle Tests into ``level.info``.
+    independent_in : 'delaunay' or 'mesh'
+        The graph in which the removed set must be independent: the level's
+        full Delaunay tetrahedralization (default; de Berg's condition, and it
+        lets the kernel remove the set locally instead of rebuilding), or only
+        the alpha-filtered mesh (removes a few more vertices per level, every
+        level rebuilt from scratch).  Both give levels equal to
+        :func:`level_simplices`.
     progress : callable(str), optional
         Called with a short message after each level (the library never prints).
 
@@ -328,6 +354,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     >>> [lv.n_nodes for lv in h.levels][0], h.levels[0].info["alpha"]["mode"]
     (300, 'global')
     """
+    if independent_in not in ("delaunay", "mesh"):
+        raise OptionError(f"independent_in must be 'delaunay' or 'mesh', got {independent_in!r}")
     if duplicates not in ("merge", "error"):
         raise OptionError(f"duplicates must be 'merge' or 'error', got {duplicates!r}")
     if not isinstance(bits, (int, np.integer)) or not 1 <= int(bits) <= 20:
@@ -406,7 +434,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             blen = float(np.linalg.norm(cur.pts[be[:, 0]] - cur.pts[be[:, 1]].astype(np.float64), axis=1).mean())
             dmax_sched = _dmax_schedule(dmax, dmax_growth, levels, blen * scale)
         dmax_k = dmax_sched[k]
-        indptr, indices = _csr(edges, n)
+        indptr, indices = _csr(cur.full_edges if independent_in == "delaunay" else edges, n)
         marked = np.zeros(n, bool)
         dist = boundary_distances(cur.pts, cur.kept, n, neighbors=cur.nb) * scale
         cand = np.flatnonzero(is_b & ~isolated & (dist < dmax_k))
@@ -425,7 +453,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             stopped = f"level {k + 1}: fewer than 4 nodes would remain"
             break
         try:
-            nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1)
+            tets_next = _remove_locally(cur, removed, left) if independent_in == "delaunay" else None
+            nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1, tets_next)
         except DegenerateInputError as exc:
             stopped = f"level {k + 1}: {exc}"
             break
@@ -440,7 +469,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     params = {"bits": bits, "levels": levels, "alpha": alpha if isinstance(alpha, str) else float(alpha),
               "alpha_min": alpha_min, "alpha_max": alpha_max, "regions": int(regions),
               "dmax": dmax if dmax is None or np.ndim(dmax) == 0 else [float(v) for v in dmax],
-              "dmax_growth": float(dmax_growth), "duplicates": duplicates}
+              "dmax_growth": float(dmax_growth), "duplicates": duplicates, "independent_in": independent_in}
     meta = {"source": source, "input_points": int(len(pts_world)), "nodes": int(len(q)),
             "merged_duplicates": int(len(pts_world) - len(q)), "duplicate_pairs": pairs, "stopped": stopped,
             "dmax_schedule": [float(v) for v in (dmax_sched or [])]}
