@@ -187,3 +187,25 @@ def test_importance_equation_4_by_hand():
     nbr = vol[1] + vol[2] + vol[3] + vol[4]
     assert ip[0] == pytest.approx(4 * nbr / vol[0])
     assert importance(STAR_PTS, STAR[:1], 5)[0] == np.inf   # vertex 0 in no tet
+
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+
+@given(st.lists(st.integers(-40, 40), min_size=12, max_size=12), st.integers(0, 2 ** 20), st.integers(1, 64))
+def test_alpha_test_property_exact_against_fractions(coords, shift, den):
+    """R <= alpha decided exactly, for small and shifted tets and alphas near R (including R itself)."""
+    p = np.array(coords, dtype=np.int64).reshape(4, 3) + shift
+    t = [0, 1, 2, 3]
+    o = _orient(p, t)
+    if o == 0:
+        return
+    if o < 0:
+        t = [0, 1, 3, 2]
+    r2 = _brute_R2(p, t)
+    import math
+
+    base = math.sqrt(float(r2))
+    for alpha in (base, np.nextafter(base, 0), np.nextafter(base, np.inf), base * (1 + 1 / den), base / (1 + 1 / den)):
+        assert circumradius_within(p, [t], float(alpha)).tolist() == [r2 <= Fraction(float(alpha)) ** 2]

@@ -184,7 +184,7 @@ def test_duplicates_merge_or_error():
     y = np.vstack([x, x[:5]])
     h = mesh3d(y, levels=1)
     assert h.meta["merged_duplicates"] == 5 and h.levels[0].n_nodes == 60
-    assert h.meta["duplicate_pairs"][0] == [0, 60] or tuple(h.meta["duplicate_pairs"][0]) == (0, 60)
+    assert h.meta["duplicate_pairs"][0] == [0, 60]
     with pytest.raises(DuplicatePointsError, match="raise bits"):
         mesh3d(y, levels=1, duplicates="error")
     # three tight clusters: after quantization only 3 distinct points -> a clear message

@@ -211,7 +211,7 @@ def _dedup(q: np.ndarray, policy: str, bits: int):
     if len(first) == len(q):
         return q, np.arange(len(q)), []
     dup_rows = np.setdiff1d(np.arange(len(q)), first)
-    pairs = [(int(first[inverse[r]]), int(r)) for r in dup_rows[:10]]
+    pairs = [[int(first[inverse[r]]), int(r)] for r in dup_rows[:10]]
     if policy == "error":
         raise DuplicatePointsError(
             f"points: {len(dup_rows)} rows coincide with earlier ones after quantization to {bits} bits "
