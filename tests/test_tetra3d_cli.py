@@ -71,6 +71,7 @@ def test_json_output_and_help(tmp_path, capsys):
                  "--dmax", "0.01,0.02"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["levels"][1]["dmax"] == pytest.approx(0.01)
+    assert set(doc["alpha_comparison"]) == {"global", "local"}
     assert not any(p.suffix == ".png" for p in (tmp_path / "o").iterdir())
     with pytest.raises(SystemExit):
         main(["mesh3d", "--help"])
@@ -102,11 +103,14 @@ def _bad_cases(tmp_path):
     raw = tmp_path / "vol.raw"
     np.zeros(1000, np.uint8).tofile(raw)
     cases["shape mismatch"] = (raw, "1000 bytes, but shape 10x10x11", ["--shape", "10x10x11"])
+    garbage = tmp_path / "broken.ply"
+    garbage.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 5\n\x00\x01")
+    cases["unreadable"] = (garbage, "broken.ply", [])
     return cases
 
 
 @pytest.mark.parametrize("case", ["unknown format", "missing", "three points", "coplanar", "nan", "duplicates",
-                                  "tiny alpha", "bad alpha", "shape mismatch"])
+                                  "tiny alpha", "bad alpha", "shape mismatch", "unreadable"])
 def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, case):
     src, match, extra = _bad_cases(tmp_path)[case]
     out = tmp_path / "result"

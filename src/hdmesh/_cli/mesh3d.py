@@ -82,7 +82,7 @@ def register(sub) -> None:
     p.add_argument("--iso", type=float, default=None, help="volume input: iso value (default Otsu)")
     p.add_argument("--on-duplicates", choices=("merge", "error"), default="merge",
                    help="points equal after quantization: merge them (reported) or fail (default merge)")
-    p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures and the alpha comparison")
+    p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout instead of the table")
     p.add_argument("--progress", action="store_true", help="progress messages on stderr (default: if a TTY)")
     p.set_defaults(func=run)
@@ -157,9 +157,14 @@ def run(args) -> int:
                "params": h.params, "meta": h.meta, "frame": {"origin": h.frame.origin.tolist(),
                                                             "scale": h.frame.scale},
                "levels": rows}
+    from hdmesh.tetra3d.hierarchy import alpha_variants
+
+    variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
+    summary["alpha_comparison"] = {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes", "alpha")}
+                                   for name, v in variants.items()}
     with atomic_output_dir(args.output) as tmp:
         if not args.no_pictures:
-            summary["alpha_comparison"] = _pictures(h, tmp, args)
+            _pictures(h, variants, tmp)
             progress("pictures written")
         write_hierarchy_files(tmp, h, summary)
     if h.meta.get("merged_duplicates"):
@@ -189,15 +194,11 @@ def _default(o):
     raise TypeError(type(o).__name__)
 
 
-def _pictures(h, folder, args) -> dict:
-    """Level pictures and the global-vs-local comparison of level 0 (Fig. 3); returns their component counts."""
-    from hdmesh.tetra3d.hierarchy import alpha_variants
+def _pictures(h, variants, folder) -> None:
+    """Level pictures and the global-vs-local comparison of level 0 (Fig. 3)."""
     from hdmesh.viz3d import render_alpha_comparison, save_level_pictures
 
     save_level_pictures(h, folder)
-    variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
     panels = [(f"{name} alpha: {v['tetrahedra']} tets, {v['components']} components", v["simplices"])
               for name, v in variants.items()]
     render_alpha_comparison(h.world_points(), panels, os.path.join(folder, "alpha_global_vs_local.png"))
-    return {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes", "alpha")}
-            for name, v in variants.items()}

@@ -500,10 +500,12 @@ def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, al
     grid = region_grid(q[ids], int(regions))
     to_int = (lambda v: None if v is None else float(v) / scale)
     out = {}
+    pts = q[ids]
+    tets = np.ascontiguousarray(_delaunay3d(pts))
     for name in ("global", "local"):
-        lm = _LevelMesh(q[ids], ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0)
+        lm = _LevelMesh(pts, ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0, tets)
         is_b, _ = boundary_vertices(lm.pts, lm.kept, len(ids), neighbors=lm.nb)
         out[name] = {"simplices": _canonical(ids[lm.kept]), "tetrahedra": int(len(lm.kept)),
-                     "components": int(face_components(lm.kept, neighbors=lm.nb)[0]), "boundary_nodes": int(is_b.sum()),
-                     "alpha": alpha_values_world(lm.alpha, scale)}
+                     "components": int(face_components(lm.kept, neighbors=lm.nb)[0]),
+                     "boundary_nodes": int(is_b.sum()), "alpha": alpha_values_world(lm.alpha, scale)}
     return out

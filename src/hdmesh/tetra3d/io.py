@@ -161,12 +161,19 @@ def _read_meshio(path) -> np.ndarray:
         with open(path, "rb") as fh:
             if fh.read(3) != b"ply":
                 raise ReadError(f"{path}: not a PLY file (no 'ply' magic)")
+    import contextlib
+    import io as _io
+
     try:
-        with warnings.catch_warnings():
-            # meshio probes binary STL first and warns on ASCII files; its warnings are not ours
+        # meshio probes binary STL first and warns on ASCII files, and prints its own messages before a
+        # sys.exit() on some broken PLY files: none of that is ours to show
+        with warnings.catch_warnings(), contextlib.redirect_stderr(_io.StringIO()), \
+                contextlib.redirect_stdout(_io.StringIO()):
             warnings.simplefilter("ignore")
             mesh = meshio.read(path)
-    except (Exception, SystemExit) as exc:  # meshio raises many types, and sys.exit()s on some PLY errors
+    except SystemExit:  # meshio sys.exit()s on some malformed PLY files
+        raise ReadError(f"{path}: meshio cannot read it (malformed {_ext(path)[1:].upper()} file)") from None
+    except Exception as exc:  # meshio raises many types (ReadError, struct.error, ...)
         raise ReadError(f"{path}: meshio cannot read it ({type(exc).__name__}: {exc})") from None
     pts = np.asarray(mesh.points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] < 3:
