@@ -12,7 +12,10 @@
   per-angle values.
 
 Also the minimum / maximum and fixed-bin histograms that TetGen and VTK users
-expect.  Functions take ``points`` (n, 3) (any real dtype; integer frames are
+expect.  The per-simplex loops are numba kernels (:mod:`hdmesh.tetra3d._kernels`):
+``3 r / R`` from the edge vectors, angles by the law of cosines (clamped);
+:func:`circumradius`, :func:`inradius` and :func:`triangle_angles` are plain
+numpy versions.  Functions take ``points`` (n, 3) (any real dtype; integer frames are
 exact up to the float64 evaluation) and ``simplices`` / ``triangles`` as ids.
 
 >>> import numpy as np
