@@ -2,14 +2,14 @@
 
 Nothing here comes from ``../shared``: the 2D samples are images that
 scikit-image ships inside its wheel (``skimage.data.coins``, public domain,
-from the Library of Congress via scikit-image), the 3D sample and the video
-sequence are generated.
+from the Library of Congress via scikit-image), the 3D volume and the
+video sequence are generated.
 
 * :func:`coins_vop`: a video object plane, the coins image and an object mask
   (Otsu threshold, holes filled, components touching the border and small
   specks removed): several components.
-* :func:`torus_points`: the vertices of a marching-cubes surface of a torus
-  with a bump (a closed surface, a few hundred vertices: paper-sized).
+* :func:`bumpy_torus_volume`: a synthetic CT-like volume of a solid torus
+  with a bump, for the 3D hierarchy of a volume (nodes at salient voxels).
 * :func:`affine_sequence`: a short synthetic sequence, the coins image moved by
   a known affine motion per frame, with its masks, for tracking.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["coins_vop", "torus_points", "affine_sequence"]
+__all__ = ["coins_vop", "bumpy_torus_volume", "affine_sequence"]
 
 
 def coins_vop():
@@ -45,22 +45,24 @@ def coins_vop():
     return image, mask
 
 
-def torus_points(*, resolution: int = 20) -> np.ndarray:
-    """Vertices (float64, shape (n, 3)) of a bumpy torus surface from marching cubes.
+def bumpy_torus_volume(*, size: int = 48) -> np.ndarray:
+    """A synthetic CT-like volume (uint8, shape (size, size, size), z, y, x): a solid torus with a bump.
 
-    >>> pts = torus_points()
-    >>> pts.ndim, pts.shape[1]
-    (2, 3)
+    Intensity falls smoothly from 230 inside to 20 outside across the surface,
+    with a brighter ring in the core, so both iso-surface and interior
+    saliency have something to find.
+
+    >>> vol = bumpy_torus_volume(size=24)
+    >>> vol.shape, vol.dtype.name, int(vol.min()) < 40 < 200 < int(vol.max())
+    ((24, 24, 24), 'uint8', True)
     """
-    from skimage.measure import marching_cubes
-
-    g = np.linspace(-1.6, 1.6, resolution)
-    x, y, z = np.meshgrid(g, g, g, indexing="ij")
-    big, small = 1.0, 0.42
-    q = np.sqrt(x**2 + y**2) - big
-    sdf = np.sqrt(q**2 + z**2) - small - 0.12 * np.exp(-((x - 1.0) ** 2 + y**2) / 0.1)
-    verts, _faces, _normals, _values = marching_cubes(sdf, level=0.0, spacing=(g[1] - g[0],) * 3)
-    return verts + g[0]
+    g = np.linspace(-1.6, 1.6, size)
+    z, y, x = np.meshgrid(g, g, g, indexing="ij")
+    q = np.sqrt(x**2 + y**2) - 1.0
+    sdf = np.sqrt(q**2 + z**2) - 0.45 - 0.15 * np.exp(-((x - 1.0) ** 2 + y**2) / 0.1)
+    body = 1.0 / (1.0 + np.exp(sdf / 0.04))
+    core = np.exp(-(q**2 + z**2) / 0.02)
+    return np.clip(20 + 190 * body + 40 * core, 0, 255).astype(np.uint8)
 
 
 def affine_sequence(n_frames: int = 5):

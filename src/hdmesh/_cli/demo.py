@@ -2,11 +2,11 @@
 
 Each step runs the real subcommand (through :func:`hdmesh.cli.main`) on
 samples from :mod:`hdmesh.samples` (scikit-image's bundled coins image, a
-generated torus surface, a generated affine sequence), so the demo exercises
+generated torus volume, a generated affine sequence), so the demo exercises
 exactly what a user runs:
 
 1. ``mesh2d``: 2D hierarchy of the coins video object plane -> ``OUT/coins2d/``
-2. ``mesh3d``: 3D hierarchy of the torus vertices -> ``OUT/torus3d/``
+2. ``mesh3d``: 3D hierarchy of the torus volume -> ``OUT/torus3d/``
 3. ``encode`` / ``decode`` / ``info``: both hierarchies through the stream,
    checked level by level against the encoder's meshes -> ``OUT/*.hdm``
 4. ``track``: the 2D mesh tracked through the affine sequence -> ``OUT/track/``
@@ -87,14 +87,14 @@ def run(args) -> int:
     sample_dir = os.path.join(out, "samples")
     os.makedirs(sample_dir, exist_ok=True)
 
-    t0 = _step("built-in samples (scikit-image's coins image; generated torus and sequence)")
+    t0 = _step("built-in samples (scikit-image's coins image; generated torus volume and sequence)")
     image, mask = samples.coins_vop()
     img_path = os.path.join(sample_dir, "coins.png")
     mask_path = os.path.join(sample_dir, "coins_mask.png")
     Image.fromarray(image).save(img_path)
     Image.fromarray((mask * 255).astype(np.uint8)).save(mask_path)
-    torus_path = os.path.join(sample_dir, "torus.xyz")
-    np.savetxt(torus_path, samples.torus_points(), fmt="%.6f")
+    torus_path = os.path.join(sample_dir, "torus_volume.npy")
+    np.save(torus_path, samples.bumpy_torus_volume())
     frames, masks, _ = samples.affine_sequence(6)
     seq_dir = os.path.join(sample_dir, "sequence")
     os.makedirs(os.path.join(seq_dir, "masks"), exist_ok=True)
@@ -110,8 +110,8 @@ def run(args) -> int:
         made.append("coins2d")
         _done(t0, os.path.join(out, "coins2d", "levels.png"))
     if "mesh3d" not in skip:
-        t0 = _step("3D: alpha-tetrahedral hierarchy of a point set")
-        _call(["mesh3d", torus_path, "-o", os.path.join(out, "torus3d"), "--alpha", "local"])
+        t0 = _step("3D: alpha-tetrahedral hierarchy of a volume (nodes at salient voxels)")
+        _call(["mesh3d", torus_path, "-o", os.path.join(out, "torus3d"), "--alpha", "local", "--nodes", "600"])
         made.append("torus3d")
         _done(t0, os.path.join(out, "torus3d"))
     if "stream" not in skip and _have("hdmesh.codec"):
