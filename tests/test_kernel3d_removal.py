@@ -112,3 +112,7 @@ def test_removal_rejects_dependent_sets():
         remove_vertices(P, T, [a, b])
     with pytest.raises(ValueError, match="out of range"):
         remove_vertices(P, T, [len(P)])
+    # a plane plus an apex: removing the apex leaves a plane
+    Q = np.array([[x, y, 0] for x in range(3) for y in range(3)] + [[1, 1, 2]], np.int64)
+    with pytest.raises(ValueError, match="coplanar"):
+        remove_vertices(Q, tetrahedralize(Q), [9])

@@ -712,6 +712,33 @@ def _remove(P, T, rem):
     return out[:nout], 0
 
 
+@njit(cache=True)
+def _spans_3d(P, keep):
+    # True when the kept points are not all coplanar (exact)
+    a = -1
+    b = -1
+    c = -1
+    for i in range(P.shape[0]):
+        if not keep[i]:
+            continue
+        if a < 0:
+            a = i
+        elif b < 0:
+            b = i
+        elif c < 0:
+            ux = P[b, 0] - P[a, 0]
+            uy = P[b, 1] - P[a, 1]
+            uz = P[b, 2] - P[a, 2]
+            vx = P[i, 0] - P[a, 0]
+            vy = P[i, 1] - P[a, 1]
+            vz = P[i, 2] - P[a, 2]
+            if uy * vz - uz * vy != 0 or uz * vx - ux * vz != 0 or ux * vy - uy * vx != 0:
+                c = i
+        elif orient3d(P, a, b, c, i) != 0:
+            return True
+    return False
+
+
 def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed) -> np.ndarray:
     """Delaunay tetrahedra after removing an independent set of vertices, locally.
 
@@ -747,6 +774,10 @@ def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed) -> np.nd
     rem = np.unique(r.astype(np.int64))
     if rem.size and (rem[0] < 0 or rem[-1] >= len(P)):
         raise ValueError("remove_vertices: removed ids out of range")
+    keep = np.ones(len(P), np.bool_)
+    keep[rem] = False
+    if not _spans_3d(P, keep):
+        raise ValueError("remove_vertices: the remaining points are coplanar (or fewer than 4)")
     out, status = _remove(P, T, rem)
     if status == 1:
         raise ValueError("remove_vertices: removed vertices must be independent (no two in one tetrahedron)")
