@@ -230,3 +230,17 @@ def test_volume_input_array():
     h = mesh3d(ball, levels=2, volume_target=150)
     assert h.meta["source"]["kind"] == "volume" and 100 <= h.levels[0].n_nodes <= 200
     check_hierarchy(h)
+
+
+@pytest.mark.shared_data
+@pytest.mark.parametrize("alpha", ["local", "global", 0, 150.0])
+def test_stream_round_trip_rebuilds_every_level(cat, alpha):
+    """The decoder rebuilds each level from nodes + level.info["alpha"] alone (via level_simplices)."""
+    codec = pytest.importorskip("hdmesh.codec")
+    h = mesh3d(cat, alpha=alpha, levels=3)
+    d = codec.decode(codec.encode(h))
+    assert d.n_levels == h.n_levels
+    for la, lb in zip(h.levels, d.levels):
+        cells_a = {frozenset(map(tuple, c)) for c in h.points[la.simplices].tolist()}
+        cells_b = {frozenset(map(tuple, c)) for c in d.points[lb.simplices].tolist()}
+        assert cells_a == cells_b and len(la.simplices) == len(lb.simplices)
