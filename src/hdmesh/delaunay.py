@@ -54,7 +54,8 @@ from hdmesh.errors import (
     SegmentError,
 )
 
-__all__ = ["delaunay2d", "constrained_delaunay2d", "delaunay3d", "unique_points", "remove_vertices"]
+__all__ = ["delaunay2d", "constrained_delaunay2d", "delaunay3d", "unique_points", "remove_vertices",
+           "remove_vertices3d"]
 
 _INT64_MAX = 2**63 - 1
 
@@ -472,6 +473,23 @@ def delaunay3d(points) -> np.ndarray:
     return np.asarray(tetrahedralize(local), dtype=np.int64)
 
 
+def _removed_mask(removed, n: int) -> np.ndarray:
+    """``removed`` (indices or a bool mask) as a fresh bool mask of shape (n,), validated."""
+    r = np.asarray(removed)
+    if r.dtype == bool:
+        if r.shape != (n,):
+            raise InvalidShapeError(f"removed as a mask must have shape ({n},), got {r.shape}")
+        return r.copy()
+    if r.size and r.dtype.kind not in "iu":
+        raise InvalidShapeError(f"removed must hold integer point indices or be a bool mask, got dtype {r.dtype}")
+    r = r.astype(np.int64).ravel()
+    if r.size and (r.min() < 0 or r.max() >= n):
+        raise InputError(f"removed holds an index outside 0..{n - 1}")
+    mask = np.zeros(n, dtype=bool)
+    mask[r] = True
+    return mask
+
+
 def remove_vertices(points, simplices, removed) -> np.ndarray:
     """Remove an independent set of vertices from a 2D Delaunay triangulation, locally.
 
@@ -527,19 +545,7 @@ def remove_vertices(points, simplices, removed) -> np.ndarray:
         raise InputError("simplices is empty: pass delaunay2d(points)")
     if s.min() < 0 or s.max() >= n:
         raise InputError(f"simplices refer to rows outside 0..{n - 1} of points")
-    r = np.asarray(removed)
-    if r.dtype == bool:
-        if r.shape != (n,):
-            raise InvalidShapeError(f"removed as a mask must have shape ({n},), got {r.shape}")
-        mask = r.copy()
-    else:
-        if r.size and r.dtype.kind not in "iu":
-            raise InvalidShapeError(f"removed must hold integer point indices or be a bool mask, got dtype {r.dtype}")
-        r = r.astype(np.int64).ravel()
-        if r.size and (r.min() < 0 or r.max() >= n):
-            raise InputError(f"removed holds an index outside 0..{n - 1}")
-        mask = np.zeros(n, dtype=bool)
-        mask[r] = True
+    mask = _removed_mask(removed, n)
     nkeep = n - int(np.count_nonzero(mask))
     if nkeep < 3:
         raise DegenerateInputError(f"removing {n - nkeep} of {n} points leaves fewer than 3")
@@ -555,3 +561,61 @@ def remove_vertices(points, simplices, removed) -> np.ndarray:
     if len(out) == 0:
         _check_not_collinear(local[~mask])  # the remaining points are collinear: raises
     return out
+
+
+def remove_vertices3d(points, simplices, removed) -> np.ndarray:
+    """Remove an independent set of vertices from a 3D Delaunay tetrahedralization, locally.
+
+    The 3D counterpart of :func:`remove_vertices`: each hole is refilled with
+    the canonical Delaunay tetrahedra of its link, so the result equals
+    ``delaunay3d`` of the remaining points (ids into the same ``points``;
+    tested against rebuilds), for a fraction of a rebuild's cost.
+
+    Parameters
+    ----------
+    points : array_like of shape (n, 3)
+        As for :func:`delaunay3d`.
+    simplices : array_like of shape (m, 4), int
+        ``delaunay3d(points)`` or a previous result of this function.
+    removed : array_like of int, or of bool with shape (n,)
+        The vertices to remove; no two of them may share a tetrahedron (an edge).
+
+    Returns
+    -------
+    simplices : ndarray of shape (m2, 4), int64
+        Positively oriented tetrahedra of the remaining points, in canonical order.
+
+    Raises
+    ------
+    InputError
+        Two removed vertices share a tetrahedron, or an index is out of range.
+    DegenerateInputError
+        Fewer than 4 points remain, or they are coplanar.
+
+    Examples
+    --------
+    >>> cube = np.array([[x, y, z] for x in (0, 2) for y in (0, 2) for z in (0, 2)] + [[1, 1, 1]])
+    >>> tets = delaunay3d(cube)
+    >>> len(tets), len(remove_vertices3d(cube, tets, [8]))
+    (12, 6)
+    """
+    from hdmesh import _delaunay3d, predicates3d
+
+    local = _prepare(points, 3, predicates3d.MAX_EXTENT_BITS, duplicates=False)
+    n = len(local)
+    s = np.asarray(simplices)
+    if s.ndim != 2 or s.shape[1] != 4 or (len(s) and s.dtype.kind not in "iu"):
+        raise InvalidShapeError(f"simplices must be an integer array of shape (m, 4), got {s.dtype} {s.shape}")
+    s = s.astype(np.int64)
+    if len(s) == 0:
+        raise InputError("simplices is empty: pass delaunay3d(points)")
+    if s.min() < 0 or s.max() >= n:
+        raise InputError(f"simplices refer to rows outside 0..{n - 1} of points")
+    mask = _removed_mask(removed, n)
+    if n - int(np.count_nonzero(mask)) < 4:
+        raise DegenerateInputError(f"removing {int(np.count_nonzero(mask))} of {n} points leaves fewer than 4")
+    _check_not_coplanar(local[~mask])
+    try:
+        return _delaunay3d.remove_vertices(local, s, mask)
+    except ValueError as exc:  # the kernel's own checks (independence); its message names the problem
+        raise InputError(str(exc)) from None

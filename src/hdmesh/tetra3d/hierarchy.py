@@ -170,13 +170,11 @@ def _remove_locally(cur, removed, left):
 
     ``removed`` is independent in ``cur.full_tets``; the kernel returns the canonical tets of the
     remaining points, equal to a rebuild (tested there and by this module's invariant tests), and the
-    monotone renumbering keeps the canonical form.  None (rebuild) where the kernel has no local removal.
+    monotone renumbering keeps the canonical form.
     """
-    try:
-        from hdmesh._delaunay3d import remove_vertices
-    except ImportError:
-        return None
-    tets = remove_vertices(cur.pts, cur.full_tets, np.asarray(removed, dtype=np.int64))
+    from hdmesh.delaunay import remove_vertices3d
+
+    tets = remove_vertices3d(cur.pts, cur.full_tets, np.asarray(removed, dtype=np.int64))
     rank = np.full(len(cur.pts), -1, np.int64)
     rank[left] = np.arange(len(left))
     return rank[np.asarray(tets, dtype=np.int64)]
