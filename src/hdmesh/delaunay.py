@@ -473,6 +473,19 @@ def delaunay3d(points) -> np.ndarray:
     return np.asarray(tetrahedralize(local), dtype=np.int64)
 
 
+def _checked_simplices(simplices, n: int, width: int, builder: str) -> np.ndarray:
+    """``simplices`` as (m, width) int64 ids into ``n`` points, or a typed error."""
+    s = np.asarray(simplices)
+    if s.ndim != 2 or s.shape[1] != width or (len(s) and s.dtype.kind not in "iu"):
+        raise InvalidShapeError(f"simplices must be an integer array of shape (m, {width}), got {s.dtype} {s.shape}")
+    s = s.astype(np.int64)
+    if len(s) == 0:
+        raise InputError(f"simplices is empty: pass {builder}(points)")
+    if s.min() < 0 or s.max() >= n:
+        raise InputError(f"simplices refer to rows outside 0..{n - 1} of points")
+    return s
+
+
 def _removed_mask(removed, n: int) -> np.ndarray:
     """``removed`` (indices or a bool mask) as a fresh bool mask of shape (n,), validated."""
     r = np.asarray(removed)
@@ -537,14 +550,7 @@ def remove_vertices(points, simplices, removed) -> np.ndarray:
 
     local = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False)
     n = len(local)
-    s = np.asarray(simplices)
-    if s.ndim != 2 or s.shape[1] != 3 or (len(s) and s.dtype.kind not in "iu"):
-        raise InvalidShapeError(f"simplices must be an integer array of shape (m, 3), got {s.dtype} {s.shape}")
-    s = s.astype(np.int64)
-    if len(s) == 0:
-        raise InputError("simplices is empty: pass delaunay2d(points)")
-    if s.min() < 0 or s.max() >= n:
-        raise InputError(f"simplices refer to rows outside 0..{n - 1} of points")
+    s = _checked_simplices(simplices, n, 3, "delaunay2d")
     mask = _removed_mask(removed, n)
     nkeep = n - int(np.count_nonzero(mask))
     if nkeep < 3:
@@ -603,14 +609,7 @@ def remove_vertices3d(points, simplices, removed) -> np.ndarray:
 
     local = _prepare(points, 3, predicates3d.MAX_EXTENT_BITS, duplicates=False)
     n = len(local)
-    s = np.asarray(simplices)
-    if s.ndim != 2 or s.shape[1] != 4 or (len(s) and s.dtype.kind not in "iu"):
-        raise InvalidShapeError(f"simplices must be an integer array of shape (m, 4), got {s.dtype} {s.shape}")
-    s = s.astype(np.int64)
-    if len(s) == 0:
-        raise InputError("simplices is empty: pass delaunay3d(points)")
-    if s.min() < 0 or s.max() >= n:
-        raise InputError(f"simplices refer to rows outside 0..{n - 1} of points")
+    s = _checked_simplices(simplices, n, 4, "delaunay3d")
     mask = _removed_mask(removed, n)
     if n - int(np.count_nonzero(mask)) < 4:
         raise DegenerateInputError(f"removing {int(np.count_nonzero(mask))} of {n} points leaves fewer than 4")
