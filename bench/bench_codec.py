@@ -326,7 +326,7 @@ def main(argv=None) -> int:
                   f"hdm < draco-pc on {sum(r['hdm_lean'] < r['draco_pc'] for r in rs)}/{len(rs)}")
     if not args.no_speed:
         n2, n3 = (200_000, 20_000) if args.quick else (1_000_000, 100_000)
-        print(f"\nspeed (synthetic hierarchies; build = one level_simplices of the finest level)")
+        print("\nspeed (synthetic hierarchies; build = one level_simplices of the finest level)")
         for name, fn, n in (("2d", speed_2d, n2), ("3d", speed_3d, n3)):
             r = fn(n)
             results["speed"][name] = r

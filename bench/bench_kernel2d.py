@@ -37,24 +37,15 @@ import sys
 import tempfile
 import time
 
+from _common import luby_independent_set as _independent_set
+from _common import random_points, rss_mb as _rss_mb
+
 
 def _points(n: int):
-    import numpy as np
-
-    rng = np.random.default_rng(0)
-    p = rng.integers(0, 2**26, size=(int(n * 1.01) + 10, 2), dtype=np.int64)
-    _, idx = np.unique(p, axis=0, return_index=True)
-    return np.ascontiguousarray(p[np.sort(idx)][:n])
-
-
-def _rss_mb() -> float:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    return random_points(n, 2, 26)
 
 
 def _child(method: str, n: int, repeat: int) -> dict:
-    import numpy as np
-
     if method == "hdmesh":
         from hdmesh.delaunay import delaunay2d as run
     elif method == "hdmesh_cdt":
@@ -91,18 +82,6 @@ def _child(method: str, n: int, repeat: int) -> dict:
         del out
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return dict(method=method, n=n, time_s=best, triangles=m, peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=first)
-
-
-def _independent_set(tri, n, seed=0):
-    """One Luby round: a vertex whose random priority beats all its neighbours' (about n/7 vertices)."""
-    import numpy as np
-
-    pri = np.random.default_rng(seed).permutation(n)
-    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    best = pri.copy()
-    np.minimum.at(best, e[:, 0], pri[e[:, 1]])
-    np.minimum.at(best, e[:, 1], pri[e[:, 0]])
-    return np.flatnonzero(best == pri)
 
 
 def _remove_case(n: int, repeat: int) -> dict:

@@ -41,19 +41,12 @@ import sys
 import tempfile
 import time
 
+from _common import luby_independent_set as _independent_set
+from _common import random_points, rss_mb as _rss_mb
+
 
 def _points(n: int):
-    import numpy as np
-
-    rng = np.random.default_rng(0)
-    p = rng.integers(0, 2**16, size=(int(n * 1.01) + 10, 3), dtype=np.int64)
-    _, idx = np.unique(p, axis=0, return_index=True)
-    return np.ascontiguousarray(p[np.sort(idx)][:n])
-
-
-def _rss_mb() -> float:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    return random_points(n, 3, 16)
 
 
 def _runner(method: str):
@@ -100,18 +93,6 @@ def _child(method: str, n: int, repeat: int) -> dict:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return dict(method=method, n=n, time_s=best, cpu_s=cpu, tets=m, peak_rss_mb=peak, delta_rss_mb=peak - base,
                 first_call_s=first)
-
-
-def _independent_set(tets, n, seed=0):
-    """One Luby round: vertices whose random priority beats all their neighbours'."""
-    import numpy as np
-
-    pri = np.random.default_rng(seed).permutation(n)
-    e = np.concatenate([tets[:, [i, j]] for i in range(4) for j in range(i + 1, 4)])
-    best = pri.copy()
-    np.minimum.at(best, e[:, 0], pri[e[:, 1]])
-    np.minimum.at(best, e[:, 1], pri[e[:, 0]])
-    return np.flatnonzero(best == pri)
 
 
 def _remove_case(n: int, repeat: int) -> dict:
