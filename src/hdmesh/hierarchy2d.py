@@ -414,7 +414,6 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     >>> [lv.n_nodes for lv in h.levels] == sorted((lv.n_nodes for lv in h.levels), reverse=True)
     True
     """
-    from hdmesh.image2d import _geom
     from hdmesh.image2d.io import read_image, read_mask
     from hdmesh.image2d.saliency import N_MAX, gradient, susan_response
 

@@ -130,7 +130,7 @@ def table(rows) -> str:
 def run(args) -> int:
     import json
 
-    from hdmesh.outputs import atomic_output_dir, write_hierarchy_files, write_json
+    from hdmesh.outputs import atomic_output_dir, write_hierarchy_files
     from hdmesh.tetra3d import mesh3d
 
     show = args.progress or sys.stderr.isatty()

@@ -126,7 +126,7 @@ class _State:
         old_flags = self.flags.astype(np.int64)
         ctx_bits = np.empty(nf, dtype=np.int64)
         ctx_bits[:nc] = CTX_OLD + old_flags
-        parts, kinds = [], []
+        parts = []
         loop_info = None
         if self.d == 2:
             counts, ins_q = predict.decode_loop_refinement(dec, [self.q[lp] for lp in self.loops], n_new, self.span)
