@@ -92,7 +92,8 @@ def _as_integer_points(points, dim: int | None, name: str = "points") -> np.ndar
                 f"{name} row {i} has non-integer coordinates {_fmt_row(a[i])}; the kernel needs "
                 f"integers: map float points with hdmesh.quantize(points, bits)"
             )
-        big = (np.abs(a) >= 2.0**63).any(axis=1)
+        # compared in float64: 2**63 overflows a narrow float dtype (float16) with a RuntimeWarning
+        big = (np.abs(a.astype(np.float64)) >= 2.0**63).any(axis=1)
         if big.any():
             i = int(np.argmax(big))
             raise CoordinateRangeError(f"{name} row {i} is beyond the int64 range: {_fmt_row(a[i])}")

@@ -152,7 +152,13 @@ def quantize(points, bits: int, *, origin=None, scale=None) -> Quantized:
             raise NonFiniteError(f"origin is not finite: {org.tolist()}")
     steps = 2**bits - 1
     if scale is None:
-        ext = float(np.max(p.max(axis=0) - org))
+        with np.errstate(over="ignore", invalid="ignore"):
+            ext = float(np.max(p.max(axis=0) - org))
+        if not np.isfinite(ext):
+            raise CoordinateRangeError(
+                f"points span more than the float64 range (from {org.tolist()} to {p.max(axis=0).tolist()}); "
+                f"their extent cannot be quantized"
+            )
         s = ext / steps if ext > 0 else 1.0
     else:
         try:
@@ -161,8 +167,10 @@ def quantize(points, bits: int, *, origin=None, scale=None) -> Quantized:
             raise OptionError(f"scale must be a positive number, got {scale!r}") from None
         if not (np.isfinite(s) and s > 0):
             raise OptionError(f"scale must be a positive finite number, got {scale!r}")
-    q = np.rint((p - org) / s)
-    bad = ((q < 0) | (q > steps)).any(axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        q = np.rint((p - org) / s)
+    # an overflowing division (a tiny scale, a far origin) gives inf: outside the grid, never a cast
+    bad = (~np.isfinite(q) | (q < 0) | (q > steps)).any(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
         raise CoordinateRangeError(
