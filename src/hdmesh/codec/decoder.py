@@ -2,8 +2,13 @@
 
 Layers are decoded coarsest first; each adds its new nodes (ids following the
 coarser level's, in lexicographic order of position), its loops (2D) and its
-``is_boundary`` flags, and the level's simplices are rebuilt by the rebuild
-method the header names (the builders' own ``level_simplices``).
+``is_boundary`` flags.  Level meshes: the finest decoded level is built once by
+the rebuild method the header names (the builders' own ``level_simplices``);
+each coarser level is derived from the next finer one by the builders' exact
+local removal of its independent set (:mod:`hdmesh.codec.levels`), except where
+the next layer predicts from that level's triangles (2D triangle mode: built
+while decoding) or a precondition of the local removal fails (built from
+scratch).  ``DecodedStream.level_sources`` says which way each level went.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import zlib
 
 from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, dumps_json, parse_stream
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
+from hdmesh.codec.levels import NotDerivable, get_deriver
 from hdmesh.codec.registry import get_rebuilder
 from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
@@ -45,6 +51,10 @@ class DecodedStream:
     layer_bytes: tuple  # bytes per complete layer, coarsest (base) first
     section_bytes: dict = field(default_factory=dict)
     problem: str = ""
+    #: how each decoded level's mesh was made, coarsest first: "built" (the rebuild method from
+    #: scratch), "derived" (local removal from the next finer level, module levels.py) or
+    #: "rebuilt" (a precondition of the local removal failed: built from scratch instead)
+    level_sources: tuple = ()
 
 
 def _lexorder(q):
@@ -223,6 +233,20 @@ def _canonical(s: np.ndarray) -> np.ndarray:
     return s if _is_canonical(s) else canonical_simplices(s)
 
 
+def _build_level(func, deriver, points, n, loops, info, number):
+    """Level ``number`` (ids 0..n-1) from scratch: the rebuild method's simplices (and the deriver's state)."""
+    try:
+        if deriver is not None:
+            return deriver.build(points, n, loops, info)
+        return _canonical(np.asarray(func(points, np.arange(n), loops, info), dtype=np.int64)), None
+    except HdmeshError as exc:
+        raise StreamCorruptError(f"level {number}: the mesh cannot be rebuilt ({exc})") from None
+    except (ValueError, IndexError, KeyError, TypeError, ArithmeticError) as exc:
+        # a rebuilder given nodes it cannot take (a crafted stream with valid CRCs): one clear line
+        raise StreamCorruptError(f"level {number}: the mesh cannot be rebuilt "
+                                 f"({type(exc).__name__}: {exc})") from None
+
+
 def base_loop_mesh_input_q(loop_q, loop_rows, bits):
     keys = predict.morton_keys(loop_q, bits)
     _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
@@ -269,10 +293,16 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             or not isinstance(meta.get("params", {}), dict) or not isinstance(meta.get("meta", {}), dict)):
         raise StreamCorruptError("header metadata does not describe every level")
     func = get_rebuilder(h.rebuild) if todo else None
+    deriver = get_deriver(h.rebuild) if todo else None
     st = _State(h)
     stored = bool(h.flags & FLAG_BOUNDARY_STORED)
-    lv_out = []
     new_counts = h.new_counts
+    modes = [ps.layers[i][0] if ps.layers[i] else -1 for i in range(todo)]
+    # a level is built while decoding only where the next layer predicts from its triangles (2D
+    # mode 1) or where no local derivation exists; the others come from the next finer level by
+    # local removal once every layer is decoded (module levels.py), finest built once
+    simps, states, loops_of, flags_of = [None] * todo, [None] * todo, [None] * todo, [None] * todo
+    sources = ["built"] * todo
     tri = None
     for i in range(todo):
         payload = ps.layers[i]
@@ -296,28 +326,40 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             raise StreamCorruptError(f"layer {i}: {exc}") from None
         except (ValueError, IndexError, OverflowError, MemoryError) as exc:
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
-        ids = np.arange(len(st.q))
-        loops = tuple(lp.copy() for lp in st.loops)
-        points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
-        try:
-            simp = _canonical(np.asarray(func(points, ids, loops, infos[i]), dtype=np.int64))
-        except HdmeshError as exc:
-            raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt ({exc})") from None
-        except (ValueError, IndexError, KeyError, TypeError, ArithmeticError) as exc:
-            # a rebuilder given nodes it cannot take (a crafted stream with valid CRCs): one clear line
-            raise StreamCorruptError(f"level {numbers[i]}: the mesh cannot be rebuilt "
-                                     f"({type(exc).__name__}: {exc})") from None
-        tri = simp if h.dim == 2 else None
+        loops_of[i] = tuple(lp.copy() for lp in st.loops)
+        flags_of[i] = st.flags.copy()
+        needed = h.dim == 2 and i + 1 < todo and modes[i + 1] == MODE_TRIANGLES
+        if deriver is None or needed or i == todo - 1:
+            points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+            simps[i], states[i] = _build_level(func, deriver, points, len(st.q), loops_of[i], infos[i], numbers[i])
+        tri = simps[i] if needed else None
+    points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+    counts = h.counts
+    for i in range(todo - 2, -1, -1):  # coarser levels from finer ones, by local removal
+        if simps[i] is None:
+            sources[i] = "derived"
+            try:
+                simps[i], states[i] = deriver.derive(points, int(counts[i]), int(counts[i + 1]), states[i + 1],
+                                                     loops_of[i + 1], loops_of[i], infos[i])
+            except (NotDerivable, HdmeshError, ValueError, IndexError, AssertionError, ArithmeticError):
+                # a precondition of the local removal fails: rebuild from scratch
+                sources[i] = "rebuilt"
+                simps[i], states[i] = _build_level(func, deriver, points, int(counts[i]), loops_of[i], infos[i],
+                                                   numbers[i])
+        states[i + 1] = None
+    lv_out = []
+    for i in range(todo):
+        ids = np.arange(int(counts[i]))
         if not stored and h.dim == 3:
-            st.flags = tets_boundary(ids, simp)
-        lv_out.append(Level(int(numbers[i]), ids, simp, st.flags.copy(), loops, infos[i]))
+            flags_of[i] = tets_boundary(ids, simps[i])
+        lv_out.append(Level(int(numbers[i]), ids, simps[i], flags_of[i], loops_of[i], infos[i]))
     hier = None
     if todo:
         points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
         hier = Hierarchy("2d" if h.dim == 2 else "3d", points, lv_out[::-1], Frame(np.asarray(h.origin), h.scale),
                          meta.get("params", {}), meta.get("meta", {}))
     out = DecodedStream(hier, dict(ps.sections), ps.complete, todo, h.n_levels, h, ps.header_bytes,
-                        tuple(ps.layer_bytes), dict(ps.section_bytes), ps.problem)
+                        tuple(ps.layer_bytes), dict(ps.section_bytes), ps.problem, tuple(sources))
     if not ps.complete and not partial:
         raise StreamTruncatedError(f"{ps.problem}; {len(ps.layers)} of {h.n_levels} layers complete "
                                    "(decode with partial=True / --partial to keep them)", partial=out)

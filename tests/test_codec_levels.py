@@ -1,0 +1,183 @@
+"""The decoder's fast level meshes (codec/levels.py): one build of the finest level, local removals
+down; every level must equal a from-scratch rebuild (the builders' level_simplices) and the encoder's
+mesh, the fallback must take over where a precondition of the local removal fails."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
+from hdmesh.codec.levels import CDT2DDeriver, NotDerivable, get_deriver, reference_simplices
+from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
+
+from ._codec_synth import synthetic_2d, synthetic_grid_2d
+
+
+def _texture(h, w, seed=0):
+    rng = np.random.default_rng(seed)
+    img = ndimage.gaussian_filter(rng.random((h, w)), 3)
+    img = (img - img.min()) / (np.ptp(img) + 1e-12)
+    return (img * 255).astype(np.uint8)
+
+
+def _mask_components_and_holes():
+    m = np.zeros((60, 80), bool)
+    m[4:56, 4:44] = True
+    m[18:34, 14:30] = False  # a hole
+    yy, xx = np.mgrid[:60, :80]
+    m |= (xx - 62) ** 2 + (yy - 20) ** 2 < 13 ** 2  # a second component (a disc)
+    m[44:56, 52:76] = True  # a third
+    return m
+
+
+def _check_levels(h, *, modes=None, levels=None):
+    """Decode the lean stream; each level equals the rebuild from scratch and the encoder's mesh."""
+    data = encode(h, metadata=False, modes=modes)
+    ds = decode_stream(data, levels=levels)
+    g = ds.hierarchy
+    c = canonical_hierarchy(h)
+    name = read_info(data)["rebuild"]
+    for lv, ref in zip(g.levels, c.levels[c.n_levels - g.n_levels:]):
+        n = len(lv.node_ids)
+        assert np.array_equal(lv.node_ids, np.arange(n))
+        assert np.array_equal(lv.simplices, reference_simplices(name, g.points, n, lv.loops, lv.info))
+        assert np.array_equal(lv.simplices, canonical_simplices(ref.simplices))
+        assert np.array_equal(lv.is_boundary, ref.is_boundary)
+    assert len(ds.level_sources) == ds.levels_decoded
+    assert ds.level_sources[-1] == "built"  # the finest decoded level: built once
+    return data, ds
+
+
+@pytest.fixture(scope="module")
+def h2d():
+    m = _mask_components_and_holes()
+    from hdmesh.hierarchy2d import mesh2d
+
+    h = mesh2d(_texture(*m.shape, seed=4), mask=m, nodes=260)
+    assert h.n_levels >= 4 and len(h.levels[0].loops) >= 4
+    return h
+
+
+@pytest.mark.parametrize("modes", [None, ["morton"], ["kd"], ["children"]])
+def test_2d_components_holes_boundary_removals(h2d, modes):
+    # the builder removes boundary nodes on most levels: the derivation must handle them
+    loop_nodes = [sum(len(lp) for lp in lv.loops) for lv in h2d.levels]
+    assert sum(a > b for a, b in zip(loop_nodes, loop_nodes[1:])) >= 2
+    _, ds = _check_levels(h2d, modes=modes)
+    if modes is not None:  # no layer predicts from the coarse triangles: all but the finest derived
+        assert ds.level_sources == ("derived",) * (h2d.n_levels - 1) + ("built",)
+
+
+def test_2d_triangle_mode_levels_are_built_while_decoding(h2d):
+    data, ds = _check_levels(h2d, modes=["triangles"])
+    # a layer in triangle mode needs its coarser level's triangles before its positions: built
+    layer_modes = [row["coder"] for row in read_info(data)["layers"][::-1]]
+    for i in range(h2d.n_levels - 1):
+        if layer_modes[i + 1] == "triangles":
+            assert ds.level_sources[i] == "built"
+
+
+def test_2d_synthetic_hole_derived():
+    h = synthetic_2d(6, holes=True, n_levels=5)
+    _, ds = _check_levels(h, modes=["kd"])
+    assert ds.level_sources == ("derived",) * 4 + ("built",)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_first_k_levels_are_the_coarsest(h2d, k):
+    data = encode(h2d, metadata=False, modes=["morton"])
+    full = decode(data)
+    ds = decode_stream(data, levels=k)
+    assert ds.levels_decoded == k and ds.level_sources[-1] == "built"
+    for a, b in zip(ds.hierarchy.levels, full.levels[full.n_levels - k:]):
+        assert np.array_equal(a.node_ids, b.node_ids)
+        assert np.array_equal(a.simplices, b.simplices)
+        assert [lp.tolist() for lp in a.loops] == [lp.tolist() for lp in b.loops]
+    _check_levels(h2d, modes=["morton"], levels=k)
+
+
+def test_truncated_stream_builds_its_finest_complete_level(h2d):
+    data = encode(h2d, metadata=False, modes=["kd"])
+    rows = read_info(data)["layers"][::-1]
+    cut = read_info(data)["header_bytes"] + sum(r["layer_bytes"] for r in rows[:3]) + 3
+    ds = decode_stream(data[:cut], partial=True)
+    assert ds.levels_decoded == 3 and ds.level_sources == ("derived", "derived", "built")
+    c = canonical_hierarchy(h2d)
+    for a, b in zip(ds.hierarchy.levels, c.levels[c.n_levels - 3:]):
+        assert np.array_equal(a.simplices, canonical_simplices(b.simplices))
+
+
+def test_2d_fallback_where_removed_sets_are_not_independent():
+    # random quarters of the interior: removed nodes share edges, the local removal does not apply
+    h = synthetic_grid_2d(3, g=12, n_levels=4)
+    _, ds = _check_levels(h, modes=["morton"])
+    assert "rebuilt" in ds.level_sources
+
+
+def test_2d_deriver_refuses_broken_preconditions():
+    pts = np.array([[0, 0], [8, 0], [8, 8], [0, 8], [3, 4], [5, 4], [4, 1]])
+    loop = np.array([0, 1, 2, 3])
+    from hdmesh.hierarchy2d import level_simplices
+
+    fine = level_simplices(pts, np.arange(7), [loop])
+    d = CDT2DDeriver()
+    with pytest.raises(NotDerivable, match="share an edge"):  # 4, 5 and 6 are mutually adjacent
+        d.derive(pts, 4, 7, fine, [loop], [loop], {})
+    got, _ = d.derive(pts, 6, 7, fine, [loop], [loop], {})  # removing 6 alone: fine
+    assert np.array_equal(got, level_simplices(pts, np.arange(6), [loop]))
+    # a removed boundary node whose loop triangle holds another node
+    pts2 = np.array([[0, 0], [8, 0], [8, 8], [0, 8], [4, -6], [4, -1], [4, 4]])
+    loop2 = np.array([0, 4, 1, 2, 3])
+    with pytest.raises(NotDerivable, match="loop triangle"):
+        d._check_boundary_triangles(pts2, [loop2], np.array([4]))
+    # the loops change in number
+    with pytest.raises(NotDerivable, match="loops"):
+        d.derive(pts, 6, 7, fine, [loop, loop], [loop], {})
+
+
+def test_registered_rebuilders_have_no_deriver():
+    assert get_deriver("test-cdt2d") is None and get_deriver("nonsense") is None
+    assert get_deriver("cdt2d") is not None and get_deriver("alpha3d") is not None
+
+
+# ---------------------------------------------------------------- 3D
+def _sphere(n, seed=0, r=1000):
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    return np.rint(v * r * (1 + 0.05 * rng.random((n, 1)))).astype(np.int64)
+
+
+@pytest.mark.parametrize("alpha", ["global", "local", 150.0, 0])
+def test_3d_alpha_modes_derived(alpha):
+    from hdmesh.tetra3d import mesh3d
+
+    h = mesh3d(_sphere(900, seed=1), alpha=alpha, levels=4, quality=False)
+    assert h.n_levels >= 3
+    _, ds = _check_levels(h)
+    assert ds.level_sources == ("derived",) * (h.n_levels - 1) + ("built",)
+    _, ds2 = _check_levels(h, levels=2)
+    assert ds2.level_sources == ("derived", "built")
+
+
+def test_3d_independent_in_mesh_falls_back_where_needed():
+    from hdmesh.tetra3d import mesh3d
+
+    h = mesh3d(_sphere(700, seed=2), alpha="global", levels=4, independent_in="mesh", quality=False)
+    _check_levels(h)
+
+
+def test_3d_fallback_where_removed_sets_are_not_independent():
+    from hdmesh.codec.encoder import tets_boundary
+    from hdmesh.tetra3d import level_simplices
+
+    rng = np.random.default_rng(3)
+    p = np.unique(_sphere(500, seed=3), axis=0)
+    ids, levels, info = np.arange(len(p)), [], {"alpha": {"mode": "hull"}}
+    for k in range(3):
+        simp = level_simplices(p, ids, info)
+        levels.append(Level(k, ids, simp, tets_boundary(ids, simp), (), info))
+        ids = np.sort(ids[rng.random(len(ids)) >= 0.3])  # random removal: neighbours go together
+    h = Hierarchy("3d", p, levels, Frame.identity(3))
+    _, ds = _check_levels(h)
+    assert ds.level_sources == ("rebuilt", "rebuilt", "built")
