@@ -44,7 +44,9 @@ def _check_levels(h, *, modes=None, levels=None):
         assert np.array_equal(lv.simplices, canonical_simplices(ref.simplices))
         assert np.array_equal(lv.is_boundary, ref.is_boundary)
     assert len(ds.level_sources) == ds.levels_decoded
-    assert ds.level_sources[-1] == "built"  # the finest decoded level: built once
+    # the finest decoded level: built once (or rebuilt where its insertion did not apply), or
+    # inserted into the coarser one (2D triangle mode)
+    assert ds.level_sources[-1] in ("built", "inserted", "rebuilt")
     return data, ds
 
 
@@ -68,13 +70,56 @@ def test_2d_components_holes_boundary_removals(h2d, modes):
         assert ds.level_sources == ("derived",) * (h2d.n_levels - 1) + ("built",)
 
 
-def test_2d_triangle_mode_levels_are_built_while_decoding(h2d):
+def test_2d_triangle_mode_levels_are_inserted(h2d):
     data, ds = _check_levels(h2d, modes=["triangles"])
-    # a layer in triangle mode needs its coarser level's triangles before its positions: built
+    # a layer in triangle mode needs its coarser level's triangles before its positions: that level
+    # is built (the base) or inserted, and so is the layer's own level (its nodes located by the coder)
     layer_modes = [row["coder"] for row in read_info(data)["layers"][::-1]]
-    for i in range(h2d.n_levels - 1):
-        if layer_modes[i + 1] == "triangles":
-            assert ds.level_sources[i] == "built"
+    assert layer_modes[1:] == ["triangles"] * (h2d.n_levels - 1)
+    assert ds.level_sources == ("built",) + ("inserted",) * (h2d.n_levels - 1)
+
+
+def _hier2d(pts, level_nodes, level_loops):
+    from hdmesh.hierarchy2d import level_simplices
+
+    pts = np.asarray(pts, dtype=np.int64)
+    levels = []
+    for k, (ids, loops) in enumerate(zip(level_nodes, level_loops)):
+        ids = np.asarray(ids, dtype=np.int64)
+        loops = tuple(np.asarray(lp, dtype=np.int64) for lp in loops)
+        levels.append(Level(k, ids, level_simplices(pts, ids, loops), np.isin(ids, np.concatenate(loops)), loops, {}))
+    return Hierarchy("2d", pts, levels, Frame.identity(2))
+
+
+SQUARE = [[0, 0], [16, 0], [16, 16], [0, 16]]
+INSERT_CASES = {
+    # a node on the (cocircular) square's diagonal: it splits two triangles
+    "on-edge": ([[8, 8]], [[0, 1, 2, 3]]),
+    # a loop node outside the coarse domain (a bump: one triangle more)
+    "bump": ([[8, -3]], [[0, 4, 1, 2, 3]]),
+    # a loop node inside the coarse triangle on its segment (a dent)
+    "dent": ([[15, 8]], [[0, 1, 4, 2, 3]]),
+    # a deep dent reaching past the triangle on its segment (the polygon path)
+    "deep-dent": ([[9, 8]], [[0, 1, 2, 3, 4]]),
+    # an interior node and a bump together
+    "mixed": ([[5, 9], [8, 19]], [[0, 1, 2, 5, 3]]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(INSERT_CASES))
+def test_2d_insertion_cases(name):
+    extra, fine_loops = INSERT_CASES[name]
+    pts = SQUARE + extra
+    h = _hier2d(pts, [np.arange(len(pts)), np.arange(4)], [fine_loops, [[0, 1, 2, 3]]])
+    _, ds = _check_levels(h, modes=["triangles"])
+    assert ds.level_sources == ("built", "inserted")
+
+
+def test_2d_insertion_falls_back_when_two_new_nodes_share_a_triangle():
+    # random removals (not independent): some coarse triangle holds two new nodes
+    h = synthetic_grid_2d(3, g=12, n_levels=3)
+    _, ds = _check_levels(h, modes=["triangles"])
+    assert "rebuilt" in ds.level_sources
 
 
 def test_2d_synthetic_hole_derived():

@@ -73,6 +73,7 @@ class _State:
         self.loops: list = []
         self.flags = np.zeros(0, dtype=bool)
         self.keys = np.zeros(0, dtype=np.int64)  # sorted Morton keys of all nodes so far
+        self.located = None
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
@@ -132,6 +133,7 @@ class _State:
 
     def enhancement(self, dec, n_new, mode, tri):
         nc = len(self.q)
+        self.located = None  # triangle mode: the coarse triangle of each new node (-1: none / loop node)
         nf = nc + n_new
         old_flags = self.flags.astype(np.int64)
         ctx_bits = np.empty(nf, dtype=np.int64)
@@ -171,6 +173,8 @@ class _State:
         if mode == MODE_CHILDREN:
             ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
         elif mode == MODE_TRIANGLES:
+            self.located = np.full(n_new, -1, dtype=np.int64)
+            self.located[child_ids - nc] = t_of
             ctx_bits[child_ids] = np.where(t_of >= 0, CTX_CHILD + old_flags[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
         else:
             ctx_bits[child_ids] = CTX_NEW
@@ -231,6 +235,10 @@ def _is_canonical(s: np.ndarray) -> bool:
 
 def _canonical(s: np.ndarray) -> np.ndarray:
     return s if _is_canonical(s) else canonical_simplices(s)
+
+
+# what a failed local derivation may raise (its preconditions are checked, the rest is a safety net)
+_NOT_DERIVABLE = (NotDerivable, HdmeshError, ValueError, IndexError, AssertionError, ArithmeticError)
 
 
 def _build_level(func, deriver, points, n, loops, info, number):
@@ -329,8 +337,16 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         loops_of[i] = tuple(lp.copy() for lp in st.loops)
         flags_of[i] = st.flags.copy()
         needed = h.dim == 2 and i + 1 < todo and modes[i + 1] == MODE_TRIANGLES
-        if deriver is None or needed or i == todo - 1:
-            points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+        points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+        if i > 0 and deriver is not None and st.located is not None and simps[i - 1] is not None:
+            # 2D triangle mode: insert the new nodes into the coarser level's triangles
+            try:
+                simps[i], states[i] = deriver.insert(points, int(h.counts[i - 1]), len(st.q), simps[i - 1],
+                                                     loops_of[i - 1], loops_of[i], st.located)
+                sources[i] = "inserted"
+            except _NOT_DERIVABLE:
+                sources[i] = "rebuilt"
+        if simps[i] is None and (deriver is None or needed or i == todo - 1):
             simps[i], states[i] = _build_level(func, deriver, points, len(st.q), loops_of[i], infos[i], numbers[i])
         tri = simps[i] if needed else None
     points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
@@ -341,7 +357,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             try:
                 simps[i], states[i] = deriver.derive(points, int(counts[i]), int(counts[i + 1]), states[i + 1],
                                                      loops_of[i + 1], loops_of[i], infos[i])
-            except (NotDerivable, HdmeshError, ValueError, IndexError, AssertionError, ArithmeticError):
+            except _NOT_DERIVABLE:
                 # a precondition of the local removal fails: rebuild from scratch
                 sources[i] = "rebuilt"
                 simps[i], states[i] = _build_level(func, deriver, points, int(counts[i]), loops_of[i], infos[i],

@@ -75,6 +75,212 @@ class CDT2DDeriver:
         self._check_result(simp, fine, n_c, len(pts), fine_loops, coarse_loops)
         return simp, simp
 
+    def insert(self, points, n_c, n_f, coarse, coarse_loops, fine_loops, located):
+        """The finer level's triangles from the coarser level's by inserting the new nodes.
+
+        ``located`` (n_f - n_c,) int64: for each new node (id ``n_c + j``) the row of ``coarse`` whose
+        closed triangle holds it (the triangle coder's own location, 6.5), -1 for new loop nodes.
+        An interior node splits its triangle (3 triangles; 4 with the neighbour when it lies on an
+        unconstrained edge); a new loop node ``v`` between its loop neighbours ``a``, ``b`` either adds
+        the triangle ``a v b`` outside the coarse domain, or splits the coarse triangle on ``a-b`` into
+        ``a v c``, ``v b c``.  Then Lawson flips from the new triangles (the builders'
+        :func:`hdmesh.image2d._geom.lawson_flip`, the kernel's perturbed ``incircle``): a constrained
+        triangulation whose free edges are all locally Delaunay is the unique CDT, so the result
+        equals :func:`hdmesh.hierarchy2d.level_simplices`.  Raises :class:`NotDerivable` where the
+        start triangulation cannot be formed this way (a node outside the coarse triangles, two new
+        nodes in one triangle, adjacent new loop nodes, a new loop, ...).
+        """
+        from hdmesh.image2d import _geom
+
+        pts = np.ascontiguousarray(points[:n_f], dtype=np.int64)
+        if len(fine_loops) != len(coarse_loops):
+            raise NotDerivable("new loops")
+        C = coarse
+        new_ids = np.arange(n_c, n_f, dtype=np.int64)
+        loc = np.asarray(located, dtype=np.int64)
+        nxt = np.full(n_f, -1, dtype=np.int64)
+        prv = np.full(n_f, -1, dtype=np.int64)
+        for lp in fine_loops:
+            nxt[lp] = np.roll(lp, -1)
+            prv[lp] = np.roll(lp, 1)
+        on_loop = nxt[new_ids] >= 0
+        if np.any(loc[on_loop] >= 0) or np.any(loc[~on_loop] < 0):
+            raise NotDerivable("a new interior node lies outside the coarse triangles")
+        x, y = pts[:, 0], pts[:, 1]
+
+        def orient(a, b, c):
+            return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
+
+        touched, new_tris = [], []
+        # interior nodes
+        v = new_ids[~on_loop]
+        t = loc[~on_loop]
+        a, b, c = C[t, 0], C[t, 1], C[t, 2]
+        o = np.stack([orient(b, c, v), orient(c, a, v), orient(a, b, v)], axis=1)  # edge opposite corner k
+        if np.any(o < 0):
+            raise NotDerivable("a located node is outside its triangle")
+        strict = np.all(o > 0, axis=1)
+        touched.append(t[strict])
+        vs, as_, bs, cs = v[strict], a[strict], b[strict], c[strict]
+        new_tris += [np.column_stack([vs, as_, bs]), np.column_stack([vs, bs, cs]), np.column_stack([vs, cs, as_])]
+        edge_nodes = np.flatnonzero(~strict)
+        # new loop nodes: v between a = prev and b = next (both coarse nodes, a -> b a coarse segment)
+        lv = new_ids[on_loop]
+        la, lb = prv[lv], nxt[lv]
+        if np.any(la >= n_c) or np.any(lb >= n_c):
+            raise NotDerivable("adjacent new loop nodes")
+        cn = np.full(n_c, -1, dtype=np.int64)
+        for lp in coarse_loops:
+            cn[lp] = np.roll(lp, -1)
+        if len(lv) and np.any(cn[la] != lb):
+            raise NotDerivable("a new loop node is not between the two ends of a coarse segment")
+        need_edges = len(edge_nodes) > 0 or len(lv) > 0
+        if need_edges:  # directed edge (u, w) -> its triangle and the opposite corner
+            m = len(C)
+            keys = np.concatenate([C[:, 0] * n_f + C[:, 1], C[:, 1] * n_f + C[:, 2], C[:, 2] * n_f + C[:, 0]])
+            order = np.argsort(keys)
+            skeys = keys[order]
+
+            def find(u, w):
+                k = u * n_f + w
+                at = np.minimum(np.searchsorted(skeys, k), len(skeys) - 1)
+                hit = skeys[at] == k
+                e = order[at]
+                return np.where(hit, e % m, -1), np.where(hit, C[e % m, (e // m + 2) % 3], -1)
+        if len(edge_nodes):
+            ev, et = v[edge_nodes], t[edge_nodes]
+            k = np.argmin(o[edge_nodes], axis=1)  # the zero: v on the edge opposite corner k
+            p = C[et, k]
+            u, w = C[et, (k + 1) % 3], C[et, (k + 2) % 3]
+            if np.any((nxt[u] == w) | (nxt[w] == u)):
+                raise NotDerivable("a new interior node lies on a constraint segment")
+            t2, q = find(w, u)
+            if np.any(t2 < 0):
+                raise NotDerivable("no neighbour across the edge a new node lies on")
+            touched += [et, t2]
+            new_tris += [np.column_stack([ev, p, u]), np.column_stack([ev, w, p]),
+                         np.column_stack([ev, u, q]), np.column_stack([ev, q, w])]
+        if len(lv):
+            ol = orient(la, lb, lv)
+            out = ol < 0
+            new_tris.append(np.column_stack([la[out], lv[out], lb[out]]))
+            ia, iv, ib = la[~out], lv[~out], lb[~out]
+            t2, q = find(ia, ib)
+            if np.any(t2 < 0):
+                raise NotDerivable("a coarse loop segment is not a triangle edge")
+            simple = (orient(ib, q, iv) > 0) & (orient(q, ia, iv) > 0)
+            for j in np.flatnonzero(~simple).tolist():  # the dent a v b reaches past the triangle on a-b
+                ts, tris = self._dent(pts, C, find, int(t2[j]), int(ia[j]), int(ib[j]), int(iv[j]))
+                touched.append(ts)
+                new_tris.append(tris)
+            t2, q, ia, ib, iv = t2[simple], q[simple], ia[simple], ib[simple], iv[simple]
+            touched.append(t2)
+            new_tris += [np.column_stack([ia, iv, q]), np.column_stack([iv, ib, q])]
+            if np.any(out):  # the added triangle a v b must hold no other node (the builder's rule)
+                self._check_boundary_triangles(pts, fine_loops, lv[out])
+        touched = np.concatenate(touched) if touched else np.zeros(0, dtype=np.int64)
+        if len(np.unique(touched)) != len(touched):
+            raise NotDerivable("two new nodes change the same coarse triangle")
+        extra = np.ascontiguousarray(np.concatenate(new_tris), dtype=np.int64)
+        if len(extra) and np.any(orient(extra[:, 0], extra[:, 1], extra[:, 2]) <= 0):
+            raise NotDerivable("a start triangle is not counter-clockwise")
+        keep = np.ones(len(C), dtype=np.bool_)
+        keep[touched] = False
+        self._check_area(pts, np.concatenate([C[keep], extra]), fine_loops)
+        xs, ys = np.ascontiguousarray(x), np.ascontiguousarray(y)
+        seed = np.ones(len(extra), dtype=np.bool_)
+        if n_f >= 1 << 21:
+            tri = np.ascontiguousarray(np.concatenate([C[keep], extra]), dtype=np.int64)
+            flag = np.concatenate([np.zeros(int(keep.sum()), dtype=np.bool_), seed])
+            if _geom.lawson_flip(tri, flag, nxt, xs, ys, n_f, np.zeros(len(tri), dtype=np.bool_)) < 0:
+                raise NotDerivable("the flips lost the orientation")
+            simp = canonical_simplices(tri)
+            return simp, simp
+        clean, ckeys, drows, dkeys, flips = _geom.assemble_level(np.ascontiguousarray(C), keep, extra, seed, nxt,
+                                                                 xs, ys, n_f)
+        if flips < 0:
+            raise NotDerivable("the flips lost the orientation")
+        order = np.argsort(dkeys)
+        simp = _geom.merge_rows(clean, ckeys, drows[order], dkeys[order])
+        return simp, simp
+
+    @staticmethod
+    def _dent(pts, C, find, t0, a, b, v, cap=64):
+        """A new loop node ``v`` inside the coarse domain whose triangle ``a v b`` (no node in it) is not
+        inside the coarse triangle ``t0`` on the segment ``a -> b``: the coarse triangles whose interior
+        meets that of ``a b v`` (found by a walk from ``t0``, exact separating-edge tests) form a
+        polygon; it loses ``a b v`` and is re-triangulated by the kernel's CDT (the Lawson flips
+        afterwards make the whole constrained Delaunay).  Returns (rows of C replaced, new triangles)."""
+        from hdmesh import constrained_delaunay2d
+
+        x, y = pts[:, 0], pts[:, 1]
+
+        def o(p, q, r):
+            return int((x[q] - x[p]) * (y[r] - y[p]) - (y[q] - y[p]) * (x[r] - x[p]))
+
+        region = (a, b, v)
+
+        def meets(t):  # open interiors of two CCW triangles intersect: no separating edge
+            tri = tuple(int(u) for u in C[t])
+            for P, Q in ((tri, region), (region, tri)):
+                for k in range(3):
+                    if all(o(P[k], P[(k + 1) % 3], r) <= 0 for r in Q):
+                        return False
+            return True
+
+        seen, todo = {t0}, [t0]
+        while todo:
+            t = todo.pop()
+            for k in range(3):
+                u, w = int(C[t, k]), int(C[t, (k + 1) % 3])
+                t2, _ = find(np.array([w]), np.array([u]))
+                t2 = int(t2[0])
+                on_edge = o(u, w, v) == 0 and min(x[u], x[w]) <= x[v] <= max(x[u], x[w]) and \
+                    min(y[u], y[w]) <= y[v] <= max(y[u], y[w])  # v on this edge: take both sides
+                if t2 >= 0 and t2 not in seen and (on_edge or meets(t2)):
+                    seen.add(t2)
+                    todo.append(t2)
+                    if len(seen) > cap:
+                        raise NotDerivable("a boundary dent crosses too many triangles")
+        ts = np.array(sorted(seen), dtype=np.int64)
+        edges = {(int(C[t, k]), int(C[t, (k + 1) % 3])) for t in ts.tolist() for k in range(3)}
+        nxt = {}
+        for u, w in edges:
+            if (w, u) not in edges:
+                if u in nxt:
+                    raise NotDerivable("the triangles a boundary dent crosses pinch")
+                nxt[u] = w
+        if nxt.get(a) != b:
+            raise NotDerivable("a boundary dent's polygon does not hold its segment")
+        poly, u = [a, v], b
+        while u != a:
+            poly.append(u)
+            u = nxt.get(u, a)
+            if len(poly) > len(nxt) + 1:
+                raise NotDerivable("a boundary dent's polygon is not one loop")
+        if len(poly) != len(nxt) + 1:
+            raise NotDerivable("a boundary dent's polygon is not one loop")
+        poly = np.array(poly, dtype=np.int64)
+        loc = np.arange(len(poly))
+        tri = constrained_delaunay2d(pts[poly], np.column_stack([loc, np.roll(loc, -1)]))
+        return ts, poly[np.asarray(tri, dtype=np.int64)]
+
+    @staticmethod
+    def _check_area(pts, tri, loops):
+        """The start triangulation covers exactly the domain: twice its area (exact integers) equals
+        the loops' (object on the left: outer loops positive, holes negative)."""
+        x, y = pts[:, 0], pts[:, 1]
+        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+        d = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
+        if len(d) and int(d.max()) >= (1 << 62) // len(d):
+            raise NotDerivable("areas too large for an exact int64 sum")
+        loop_area = 0
+        for lp in loops:
+            nx_ = np.roll(lp, -1)
+            loop_area += int(np.sum(x[lp] * y[nx_] - x[nx_] * y[lp]))
+        if int(d.sum()) != loop_area:
+            raise NotDerivable("the start triangulation does not cover the domain exactly")
+
     @staticmethod
     def _check_boundary_triangles(pts, fine_loops, removed_b):
         """The builder's rule (hierarchy2d, step 1b): the closed triangle u-v-w of a removed boundary
