@@ -20,6 +20,8 @@ import tempfile
 
 import numpy as np
 
+from hdmesh.errors import OptionError
+
 __all__ = ["atomic_output_dir", "write_level_vtu", "write_json", "write_hierarchy_files"]
 
 
@@ -27,25 +29,58 @@ __all__ = ["atomic_output_dir", "write_level_vtu", "write_json", "write_hierarch
 def atomic_output_dir(path):
     """Yield a temporary folder that replaces ``path`` only if the block succeeds.
 
-    An existing ``path`` is replaced whole (its old files do not linger).
+    An existing ``path`` is replaced whole (its old files do not linger).  Refused with
+    :class:`hdmesh.errors.OptionError` (before anything is written): an empty path, the current
+    folder or one above it (``-o .`` would delete the files the user is working among), a path
+    that exists and is not a folder, and a parent folder that cannot be created or written.
     """
-    path = os.path.abspath(os.fspath(path))
+    path = _checked_output_dir(path)
     parent = os.path.dirname(path) or "."
-    os.makedirs(parent, exist_ok=True)
-    tmp = tempfile.mkdtemp(prefix="." + os.path.basename(path) + ".tmp-", dir=parent)
+    try:
+        os.makedirs(parent, exist_ok=True)
+        tmp = tempfile.mkdtemp(prefix="." + os.path.basename(path) + ".tmp-", dir=parent)
+    except OSError as exc:
+        raise OptionError(f"-o {path}: cannot write there ({exc.strerror or exc})") from None
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would hide the results from other users
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     old = None
-    if os.path.exists(path):
-        old = tempfile.mkdtemp(prefix="." + os.path.basename(path) + ".old-", dir=parent)
-        os.rmdir(old)
-        os.replace(path, old)
-    os.replace(tmp, path)
+    try:
+        if os.path.exists(path):
+            old = tempfile.mkdtemp(prefix="." + os.path.basename(path) + ".old-", dir=parent)
+            os.rmdir(old)
+            os.replace(path, old)
+        os.replace(tmp, path)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and os.path.exists(old) and not os.path.exists(path):
+            os.replace(old, path)
+        raise OptionError(f"-o {path}: cannot replace it ({exc.strerror or exc})") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _checked_output_dir(path) -> str:
+    """The absolute output folder ``path``, refused where replacing it would destroy other files."""
+    raw = os.fspath(path)
+    if raw == "":
+        raise OptionError("-o: the output folder is empty; name a folder")
+    path = os.path.abspath(raw)
+    try:
+        above_cwd = os.path.commonpath([path, os.path.abspath(os.getcwd())]) == path
+    except (OSError, ValueError):  # no current folder (deleted), or another drive
+        above_cwd = False
+    if above_cwd:
+        raise OptionError(f"-o {raw}: is the current folder or one above it; it would be replaced whole, "
+                          f"name a new or an output folder instead")
+    if os.path.lexists(path) and not os.path.isdir(path):
+        raise OptionError(f"-o {raw}: exists and is not a folder")
+    return path
 
 
 def write_json(path, doc) -> None:

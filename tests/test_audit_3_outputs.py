@@ -1,0 +1,129 @@
+"""Audit of "nothing half-written" (issues 3-6): where ``-o`` points.
+
+Found by trying the CLI: ``hdmesh mesh2d IMG -o ""`` (and ``-o .``) replaced the *current folder*
+whole, deleting every file in it; ``mesh3d``/``decode``/``track`` silently replaced an existing
+*file* named by ``-o`` with a folder; an unwritable ``-o`` gave a raw traceback; result folders
+were created mode 0700 (mkdtemp's).  Fixed in :func:`hdmesh.outputs.atomic_output_dir`; these
+tests guard it.  ``encode``'s own writer (``hdmesh/_cli/encode.py``, the stream engineer's) still
+has the traceback cases: xfail, reported.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from hdmesh.cli import main
+from hdmesh.codec import encode
+from hdmesh.errors import OptionError
+from hdmesh.outputs import atomic_output_dir
+
+from ._codec_synth import synthetic_2d
+
+
+@pytest.fixture()
+def work(tmp_path, monkeypatch):
+    """A user's working folder (the current folder) holding inputs and unrelated files."""
+    rng = np.random.default_rng(9)
+    Image.fromarray((rng.random((40, 48)) * 255).astype(np.uint8)).save(tmp_path / "img.png")
+    np.savetxt(tmp_path / "pts.xyz", rng.random((40, 3)))
+    h = synthetic_2d(3, size=30, n_interior=20, n_levels=2)
+    (tmp_path / "s.hdm").write_bytes(encode(h))
+    (tmp_path / "notes.txt").write_text("precious")
+    fr = 32 * 24 * 3 // 2
+    (tmp_path / "v.yuv").write_bytes(rng.integers(0, 256, 2 * fr, dtype=np.uint8).tobytes())
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+COMMANDS = {
+    "mesh2d": ["mesh2d", "img.png", "--nodes", "40", "--no-png"],
+    "mesh3d": ["mesh3d", "pts.xyz", "--no-pictures"],
+    "decode": ["decode", "s.hdm"],
+    "track": ["track", "v.yuv", "--size", "32x24", "--nodes", "20", "--levels", "1", "--no-gif"],
+}
+
+
+def _listing(folder):
+    return {p: (folder / p).read_bytes() for p in sorted(os.listdir(folder)) if (folder / p).is_file()}
+
+
+def _one_line(err, want):
+    assert err.startswith("hdmesh: error: ") and err.count("\n") == 1 and want in err, err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("cmd", sorted(COMMANDS))
+@pytest.mark.parametrize("target", ["", ".", ".."])
+def test_current_folder_or_above_is_refused(work, capsys, cmd, target):
+    before = _listing(work)
+    rc = main([*COMMANDS[cmd], "-o", target])
+    err = capsys.readouterr().err
+    assert rc == 2
+    _one_line(err, "is the current folder or one above it" if target else "-o")
+    assert "current folder" in err or "output folder is empty" in err, err
+    assert _listing(work) == before and sorted(os.listdir(work)) == sorted(before)
+
+
+@pytest.mark.parametrize("cmd", sorted(COMMANDS))
+def test_existing_file_is_not_replaced_by_a_folder(work, capsys, cmd):
+    rc = main([*COMMANDS[cmd], "-o", "notes.txt"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    _one_line(err, "exists and is not a folder")
+    assert (work / "notes.txt").read_text() == "precious"
+
+
+@pytest.mark.parametrize("cmd", sorted(COMMANDS))
+def test_unwritable_location_is_a_one_line_error(work, capsys, cmd):
+    rc = main([*COMMANDS[cmd], "-o", "notes.txt/sub/out"])  # a parent that is a file: cannot be created
+    err = capsys.readouterr().err
+    assert rc == 2
+    _one_line(err, "cannot write there")
+    assert (work / "notes.txt").read_text() == "precious"
+
+
+def test_result_folder_follows_the_umask(work, capsys):
+    old = os.umask(0o022)
+    try:
+        assert main([*COMMANDS["mesh2d"], "-o", "res"]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(os.stat(work / "res").st_mode) == 0o755
+
+
+def test_library_context_manager_refuses_before_yielding(work):
+    with pytest.raises(OptionError, match="empty"):
+        with atomic_output_dir(""):
+            pytest.fail("must not be entered")
+    with pytest.raises(OptionError, match="current folder"):
+        with atomic_output_dir(work):
+            pytest.fail("must not be entered")
+    assert (work / "notes.txt").read_text() == "precious"
+
+
+@pytest.mark.xfail(strict=True, reason="encode -o an existing folder: raw IsADirectoryError traceback "
+                                       "(hdmesh/_cli/encode.py write_atomic, stream engineer's file)")
+def test_encode_to_an_existing_folder(work, capsys):
+    (work / "dir.hdm").mkdir()
+    main(["decode", "s.hdm", "-o", "dec"])
+    capsys.readouterr()
+    rc = main(["encode", "dec", "-o", "dir.hdm"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    _one_line(err, "dir.hdm")
+
+
+@pytest.mark.xfail(strict=True, reason="encode -o under a file / unwritable place: raw OSError traceback "
+                                       "(hdmesh/_cli/encode.py write_atomic, stream engineer's file)")
+def test_encode_to_an_unwritable_place(work, capsys):
+    main(["decode", "s.hdm", "-o", "dec"])
+    capsys.readouterr()
+    rc = main(["encode", "dec", "-o", "notes.txt/x.hdm"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    _one_line(err, "x.hdm")
