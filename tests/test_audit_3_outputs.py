@@ -3,7 +3,7 @@
 Found by trying the CLI: ``hdmesh mesh2d IMG -o ""`` (and ``-o .``) replaced the *current folder*
 whole, deleting every file in it; ``mesh3d``/``decode``/``track`` silently replaced an existing
 *file* named by ``-o`` with a folder; an unwritable ``-o`` gave a raw traceback; result folders
-were created mode 0700 (mkdtemp's).  Fixed in :func:`hdmesh.outputs.atomic_output_dir`; these
+were created mode 0700 (mkdtemp's); ``mesh2d data/img.png -o data`` deleted the input folder.  Fixed in :func:`hdmesh.outputs.atomic_output_dir`; these
 tests guard it.  ``encode``'s own writer (``hdmesh/_cli/encode.py``, the stream engineer's) still
 has the traceback cases: xfail, reported.
 """
@@ -127,3 +127,33 @@ def test_encode_to_an_unwritable_place(work, capsys):
     err = capsys.readouterr().err
     assert rc == 2
     _one_line(err, "x.hdm")
+
+
+@pytest.mark.parametrize("cmd", ["mesh2d", "mesh3d", "track"])
+def test_folder_holding_the_input_is_refused(work, capsys, cmd):
+    """``mesh2d data/img.png -o data`` used to succeed and delete the input folder with the image."""
+    data = work / "data"
+    data.mkdir()
+    argv = list(COMMANDS[cmd])
+    os.replace(work / argv[1], data / argv[1])
+    (data / "other.txt").write_text("keep")
+    argv[1] = str(data / argv[1])
+    before = _listing(data)
+    rc = main([*argv, "-o", str(data)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    _one_line(err, "holds the input")
+    assert _listing(data) == before
+    # an output folder inside the input's folder is fine
+    assert main([*argv, "-o", str(data / "out")]) == 0
+    assert (data / "out" / "summary.json").is_file() and _listing(data) == before
+
+
+def test_track_mask_folder_is_protected(work, capsys):
+    masks = work / "masks"
+    masks.mkdir()
+    for t in range(2):
+        Image.fromarray(np.full((24, 32), 255, np.uint8)).save(masks / f"{t}.png")
+    rc = main([*COMMANDS["track"], "--masks", str(masks), "-o", str(masks)])
+    assert rc == 2 and "holds the input" in capsys.readouterr().err
+    assert sorted(os.listdir(masks)) == ["0.png", "1.png"]

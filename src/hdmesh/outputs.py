@@ -26,15 +26,17 @@ __all__ = ["atomic_output_dir", "write_level_vtu", "write_json", "write_hierarch
 
 
 @contextlib.contextmanager
-def atomic_output_dir(path):
+def atomic_output_dir(path, *, protect=()):
     """Yield a temporary folder that replaces ``path`` only if the block succeeds.
 
     An existing ``path`` is replaced whole (its old files do not linger).  Refused with
     :class:`hdmesh.errors.OptionError` (before anything is written): an empty path, the current
     folder or one above it (``-o .`` would delete the files the user is working among), a path
-    that exists and is not a folder, and a parent folder that cannot be created or written.
+    that exists and is not a folder, a parent folder that cannot be created or written, and a
+    folder that holds one of the paths in ``protect`` (the command's inputs: ``mesh2d img/a.png
+    -o img`` would delete the image folder).
     """
-    path = _checked_output_dir(path)
+    path = _checked_output_dir(path, protect)
     parent = os.path.dirname(path) or "."
     try:
         os.makedirs(parent, exist_ok=True)
@@ -65,7 +67,7 @@ def atomic_output_dir(path):
         shutil.rmtree(old, ignore_errors=True)
 
 
-def _checked_output_dir(path) -> str:
+def _checked_output_dir(path, protect=()) -> str:
     """The absolute output folder ``path``, refused where replacing it would destroy other files."""
     raw = os.fspath(path)
     if raw == "":
@@ -80,6 +82,13 @@ def _checked_output_dir(path) -> str:
                           f"name a new or an output folder instead")
     if os.path.lexists(path) and not os.path.isdir(path):
         raise OptionError(f"-o {raw}: exists and is not a folder")
+    for item in protect:
+        if item is None:
+            continue
+        inp = os.path.abspath(os.fspath(item))
+        if os.path.commonpath([path, inp]) == path:
+            raise OptionError(f"-o {raw}: holds the input {os.fspath(item)}; it would be replaced whole, "
+                              f"name another output folder")
     return path
 
 

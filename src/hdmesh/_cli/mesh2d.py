@@ -128,7 +128,7 @@ def run(args) -> int:
            "size": size, "frame": args.frame, "width": h.meta["width"], "height": h.meta["height"],
            "object_pixels": h.meta["object_pixels"]}
     doc = summary_doc(h, inp)
-    with atomic_output_dir(out) as tmp:
+    with atomic_output_dir(out, protect=(args.image, args.mask)) as tmp:
         write_hierarchy_files(tmp, h, doc)
         if not args.no_png:
             from hdmesh.viz2d import levels_png

@@ -162,7 +162,7 @@ def run(args) -> int:
     variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
     summary["alpha_comparison"] = {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes", "alpha")}
                                    for name, v in variants.items()}
-    with atomic_output_dir(args.output) as tmp:
+    with atomic_output_dir(args.output, protect=(args.input,)) as tmp:
         if not args.no_pictures:
             _pictures(h, variants, tmp)
             progress("pictures written")

@@ -196,7 +196,7 @@ def run(args) -> int:
                 "temporal_saliency": args.temporal_saliency, "estimator": args.estimator,
                 "reference": args.reference}
     doc = summary_doc(tr, args_doc)
-    with atomic_output_dir(args.output) as tmp:
+    with atomic_output_dir(args.output, protect=(args.input, args.mask, args.masks)) as tmp:
         h = tr.hierarchy
         for k in range(h.n_levels):
             write_level_vtu(os.path.join(tmp, f"level_{h.levels[k].level}.vtu"), h, k)
