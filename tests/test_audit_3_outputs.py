@@ -157,3 +157,14 @@ def test_track_mask_folder_is_protected(work, capsys):
     rc = main([*COMMANDS["track"], "--masks", str(masks), "-o", str(masks)])
     assert rc == 2 and "holds the input" in capsys.readouterr().err
     assert sorted(os.listdir(masks)) == ["0.png", "1.png"]
+
+
+@pytest.mark.xfail(strict=True, reason="decode data/s.hdm -o data deletes the stream it decoded: hdmesh/_cli/decode.py "
+                                       "does not pass protect=(args.input,) to atomic_output_dir (stream engineer's file)")
+def test_decode_folder_holding_the_stream_is_refused(work, capsys):
+    data = work / "data"
+    data.mkdir()
+    os.replace(work / "s.hdm", data / "s.hdm")
+    rc = main(["decode", str(data / "s.hdm"), "-o", str(data)])
+    capsys.readouterr()
+    assert rc == 2 and (data / "s.hdm").is_file()
