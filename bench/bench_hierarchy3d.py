@@ -44,6 +44,57 @@ def _points(case: str, n: int):
     return read_points(path)
 
 
+#: (phase, [(module, function name), ...]): the functions the per-phase table times (none nests in another)
+PHASES = [
+    ("kernel: level-0 build", [("hdmesh.tetra3d.hierarchy", "_delaunay3d_with_neighbors")]),
+    ("kernel: local removals", [("hdmesh.tetra3d.hierarchy", "_remove_locally")]),
+    ("edge table + adjacency", [("hdmesh.tetra3d._kernels", "edge_table"),
+                                ("hdmesh.tetra3d._kernels", "csr_from_sorted_edges"),
+                                ("hdmesh.tetra3d._kernels", "kept_edge_mask")]),
+    ("face neighbours", [("hdmesh.tetra3d.hierarchy", "face_neighbors"),
+                         ("hdmesh.tetra3d._kernels", "kept_neighbors")]),
+    ("alpha value + exact filter", [("hdmesh.tetra3d.hierarchy", "describe_alpha"),
+                                    ("hdmesh.tetra3d.hierarchy", "keep_mask")]),
+    ("boundary vertices", [("hdmesh.tetra3d.hierarchy", "boundary_vertices")]),
+    ("components", [("hdmesh.tetra3d.hierarchy", "face_components")]),
+    ("boundary distances", [("hdmesh.tetra3d.hierarchy", "boundary_distances")]),
+    ("importance (IP)", [("hdmesh.tetra3d.hierarchy", "importance")]),
+    ("independent sets", [("hdmesh.tetra3d.hierarchy", "_greedy_independent")]),
+    ("canonical level rows", [("hdmesh.tetra3d.hierarchy", "_canonical")]),
+    ("input: quantize + dedup", [("hdmesh.tetra3d.hierarchy", "_quantize"),
+                                 ("hdmesh.tetra3d.hierarchy", "_dedup")]),
+]
+KERNEL_PHASES = ("kernel: level-0 build", "kernel: local removals")
+
+
+def _instrument(acc: dict):
+    """Wrap the PHASES functions so that their time adds up in ``acc``; returns an undo callable."""
+    import importlib
+
+    undo = []
+    for phase, funcs in PHASES:
+        acc.setdefault(phase, 0.0)
+        for mod_name, fn_name in funcs:
+            mod = importlib.import_module(mod_name)
+            inner = getattr(mod, fn_name)
+
+            def timed(*a, _inner=inner, _phase=phase, **kw):
+                t = time.perf_counter()
+                try:
+                    return _inner(*a, **kw)
+                finally:
+                    acc[_phase] += time.perf_counter() - t
+
+            setattr(mod, fn_name, timed)
+            undo.append((mod, fn_name, inner))
+
+    def restore():
+        for mod, fn_name, inner in undo:
+            setattr(mod, fn_name, inner)
+
+    return restore
+
+
 def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
     import numpy as np
 
@@ -56,44 +107,34 @@ def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
     # the same integer points, in the same order, as mesh3d hands to the kernel (first of each duplicate kept)
     qz = quantize(pts, 16).points
     q = qz[np.sort(np.unique(qz, axis=0, return_index=True)[1])]
-    import hdmesh.tetra3d.hierarchy as hier
 
-    kernel_s = [0.0]
-    inner, inner_rm = hier._delaunay3d, hier._remove_locally
-
-    def timed(p):
-        t = time.perf_counter()
-        try:
-            return inner(p)
-        finally:
-            kernel_s[0] += time.perf_counter() - t
-
-    def timed_rm(*a):
-        t = time.perf_counter()
-        try:
-            return inner_rm(*a)
-        finally:
-            kernel_s[0] += time.perf_counter() - t
-
-    t_build = t_hier = t_q = t_kernel = float("inf")
+    t_build = t_hier = t_q = float("inf")
+    phases = {}
     for _ in range(repeat):   # best of `repeat`: the machine is shared, the minimum is the least disturbed
         t0 = time.perf_counter()
         tets = delaunay3d(q)
         t_build = min(t_build, time.perf_counter() - t0)
-        kernel_s[0] = 0.0
-        hier._delaunay3d, hier._remove_locally = timed, timed_rm
         t0 = time.perf_counter()
         h = mesh3d(pts, levels=levels, quality=False)
-        dt = time.perf_counter() - t0
-        hier._delaunay3d, hier._remove_locally = inner, inner_rm
-        if dt < t_hier:
-            t_hier, t_kernel = dt, kernel_s[0]
+        t_hier = min(t_hier, time.perf_counter() - t0)
         t0 = time.perf_counter()
         mesh3d(pts, levels=levels)
         t_q = min(t_q, time.perf_counter() - t0)
+    # one more, instrumented run for the per-phase table (wrappers cost microseconds per call)
+    acc = {}
+    restore = _instrument(acc)
+    try:
+        t0 = time.perf_counter()
+        mesh3d(pts, levels=levels, quality=False)
+        t_phased = time.perf_counter() - t0
+    finally:
+        restore()
+    acc["other (glue, numpy)"] = t_phased - sum(acc.values())
     return {"case": case, "points": int(len(pts)), "levels": h.n_levels, "tets_level0": int(len(tets)),
             "nodes_per_level": [lv.n_nodes for lv in h.levels], "delaunay_s": t_build, "hierarchy_s": t_hier,
-            "ratio": t_hier / t_build, "kernel_builds_s": t_kernel, "with_quality_s": t_q, "ratio_with_quality": t_q / t_build,
+            "ratio": t_hier / t_build, "kernel_builds_s": sum(acc[p] for p in KERNEL_PHASES),
+            "phases_s": acc, "phased_run_s": t_phased,
+            "with_quality_s": t_q, "ratio_with_quality": t_q / t_build,
             "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -119,6 +160,7 @@ def main(argv=None) -> int:
     ap.add_argument("--million", action="store_true")
     ap.add_argument("--levels", type=int, default=4)
     ap.add_argument("--repeat", type=int, default=None, help="best of N runs (default 3, 1 with --quick)")
+    ap.add_argument("--phases", action="store_true", help="also print the per-phase table of each case")
     ap.add_argument("--one", nargs=2, metavar=("CASE", "N"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.repeat is None:
@@ -144,11 +186,14 @@ def main(argv=None) -> int:
         print(f"{case:<12} {r['points']:>8} {r['levels']:>6} {r['delaunay_s']:>10.2f} {r['hierarchy_s']:>11.2f} "
               f"{r['ratio']:>6.2f} {r['with_quality_s']:>10.2f} {r['ratio_with_quality']:>6.2f} "
               f"{r['peak_rss_mib']:>12.0f}  {r['nodes_per_level']}  {verdict}", flush=True)
-        print(f"{'':<12} of which {r['kernel_builds_s']:.2f} s in the kernel (level-0 build + "
-              f"{r['levels'] - 1} local removals) "
-              f"({r['kernel_builds_s'] / r['delaunay_s']:.2f} builds), "
-              f"{(r['hierarchy_s'] - r['kernel_builds_s']) / r['delaunay_s']:.2f} builds' worth of our own work",
-              flush=True)
+        k_share = r["kernel_builds_s"] / r["phased_run_s"] * r["hierarchy_s"]
+        print(f"{'':<12} of which ~{k_share:.2f} s in the kernel (level-0 build + {r['levels'] - 1} local "
+              f"removals) ({k_share / r['delaunay_s']:.2f} builds), "
+              f"{(r['hierarchy_s'] - k_share) / r['delaunay_s']:.2f} builds' worth of our own work", flush=True)
+        if args.phases:
+            print(f"{'':<12} per phase (one instrumented run, {r['phased_run_s']:.2f} s; in builds = / delaunay s):")
+            for name, sec in sorted(r["phases_s"].items(), key=lambda kv: -kv[1]):
+                print(f"{'':<14}{name:<30} {sec:>7.3f} s {sec / r['delaunay_s']:>6.2f} builds")
     if DATA.exists():
         c = run_command()
         print(f"\n{c['command']}: {c['seconds']:.2f} s whole command (warm numba cache), "

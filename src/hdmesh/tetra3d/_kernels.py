@@ -494,3 +494,169 @@ def used_edges(tet_edge, keep, n_edges):
             for j in range(6):
                 used[tet_edge[t, j]] = True
     return used
+
+
+@njit(cache=True)
+def csr_from_sorted_edges(edges, n):
+    """:func:`csr_from_edges` for edges already in lexicographic order (rows u < v, as
+    :func:`edges_and_map` gives them): each row comes out ascending without a sort (its neighbours
+    below it are appended first, in ascending order, then those above it, in ascending order)."""
+    cnt = np.zeros(n + 1, np.int64)
+    for e in range(edges.shape[0]):
+        cnt[edges[e, 0] + 1] += 1
+        cnt[edges[e, 1] + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    idx = np.empty(cnt[n], np.int64)
+    for e in range(edges.shape[0]):
+        a, b = edges[e, 0], edges[e, 1]
+        idx[fill[a]] = b
+        fill[a] += 1
+        idx[fill[b]] = a
+        fill[b] += 1
+    return cnt, idx
+
+
+@njit(cache=True)
+def kept_neighbors(nb_full, keep):
+    """Face neighbours of the kept tets ``tets[keep]`` from those of all ``tets`` (-1 across a dropped one)."""
+    m = nb_full.shape[0]
+    rank = np.full(m, -1, np.int64)
+    k = 0
+    for t in range(m):
+        if keep[t]:
+            rank[t] = k
+            k += 1
+    out = np.empty((k, 4), np.int64)
+    k = 0
+    for t in range(m):
+        if keep[t]:
+            for i in range(4):
+                u = nb_full[t, i]
+                out[k, i] = rank[u] if u >= 0 else -1
+            k += 1
+    return out
+
+
+@njit(cache=True)
+def boundary_plane_sums(p, f, n):
+    """The sums behind :func:`hdmesh.tetra3d.hierarchy.boundary_distances`, in numpy's order.
+
+    ``p`` (n, 3) float64, ``f`` (k, 3) boundary faces.  Returns ``normal`` (n, 3): per vertex the sum
+    of the area vectors ``0.5 * (p1 - p0) x (p2 - p0)`` of its faces, accumulated face by face (as
+    ``np.bincount(f.ravel(), weights=np.repeat(area, 3))``); ``cnt`` (n,) the number of distinct
+    boundary neighbours and ``cen`` (n, 3) the sum of their coordinates in ascending neighbour order
+    (as ``np.bincount`` over the ``np.unique``-sorted directed edges).  Same operations, same order:
+    bit-identical to the numpy expressions it replaces.
+    """
+    k = f.shape[0]
+    normal = np.zeros((n, 3))
+    deg = np.zeros(n + 1, np.int64)
+    for t in range(k):
+        a, b, c = f[t, 0], f[t, 1], f[t, 2]
+        u0 = p[b, 0] - p[a, 0]
+        u1 = p[b, 1] - p[a, 1]
+        u2 = p[b, 2] - p[a, 2]
+        v0 = p[c, 0] - p[a, 0]
+        v1 = p[c, 1] - p[a, 1]
+        v2 = p[c, 2] - p[a, 2]
+        x0 = 0.5 * (u1 * v2 - u2 * v1)
+        x1 = 0.5 * (u2 * v0 - u0 * v2)
+        x2 = 0.5 * (u0 * v1 - u1 * v0)
+        for j in range(3):
+            v = f[t, j]
+            normal[v, 0] += x0
+            normal[v, 1] += x1
+            normal[v, 2] += x2
+            deg[v + 1] += 2
+    for v in range(n):
+        deg[v + 1] += deg[v]
+    fill = deg[:-1].copy()
+    nbr = np.empty(deg[n], np.int64)
+    for t in range(k):
+        for j in range(3):
+            a, b = f[t, j], f[t, (j + 1) % 3]
+            nbr[fill[a]] = b
+            fill[a] += 1
+            nbr[fill[b]] = a
+            fill[b] += 1
+    cnt = np.zeros(n, np.int64)
+    cen = np.zeros((n, 3))
+    for v in range(n):
+        s, e = deg[v], deg[v + 1]
+        for j in range(s + 1, e):
+            x = nbr[j]
+            q = j
+            while q > s and nbr[q - 1] > x:
+                nbr[q] = nbr[q - 1]
+                q -= 1
+            nbr[q] = x
+        for j in range(s, e):
+            w = nbr[j]
+            if j > s and w == nbr[j - 1]:
+                continue
+            cnt[v] += 1
+            cen[v, 0] += p[w, 0]
+            cen[v, 1] += p[w, 1]
+            cen[v, 2] += p[w, 2]
+    return normal, cnt, cen
+
+
+@njit(cache=True)
+def edge_table(tets, n):
+    """Distinct edges of ``tets`` (rows u < v, lexicographic: the same array as :func:`edges_and_map`)
+    with, for the later :func:`kept_edge_mask`, the tet ``src[j]`` and edge id ``eid[j]`` of each of the
+    6m edge occurrences (grouped by lower vertex, so ``eid`` ascends: cache-friendly, unlike a (m, 6) map)."""
+    m = tets.shape[0]
+    cnt = np.zeros(n + 1, np.int64)
+    for t in range(m):
+        for i in range(4):
+            for j in range(i + 1, 4):
+                cnt[min(tets[t, i], tets[t, j]) + 1] += 1
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+    fill = cnt[:-1].copy()
+    other = np.empty(cnt[n], np.int32)
+    src = np.empty(cnt[n], np.int32)  # m < 2**31 tets, n < 2**31 points
+    for t in range(m):
+        for i in range(4):
+            for j in range(i + 1, 4):
+                a, b = tets[t, i], tets[t, j]
+                lo = min(a, b)
+                other[fill[lo]] = max(a, b)
+                src[fill[lo]] = t
+                fill[lo] += 1
+    out = np.empty((cnt[n], 2), np.int64)
+    eid = np.empty(cnt[n], np.int32)
+    mark = np.full(n, -1, np.int64)
+    slot = np.empty(n, np.int64)
+    k = 0
+    for v in range(n):
+        k0 = k
+        for j in range(cnt[v], cnt[v + 1]):
+            w = other[j]
+            if mark[w] != v:
+                mark[w] = v
+                pos = k
+                while pos > k0 and out[pos - 1, 1] > w:
+                    out[pos, 1] = out[pos - 1, 1]
+                    pos -= 1
+                out[pos, 1] = w
+                out[k, 0] = v
+                k += 1
+        for a in range(k0, k):
+            slot[out[a, 1]] = a
+        for j in range(cnt[v], cnt[v + 1]):
+            eid[j] = slot[other[j]]
+    return out[:k], src, eid
+
+
+@njit(cache=True)
+def kept_edge_mask(src, eid, keep, n_edges):
+    """Mask of the edges of :func:`edge_table` that belong to at least one tet with ``keep`` set."""
+    used = np.zeros(n_edges, np.bool_)
+    for j in range(src.shape[0]):
+        if keep[src[j]]:
+            used[eid[j]] = True
+    return used

@@ -82,6 +82,20 @@ def _delaunay3d(points):
     return np.asarray(delaunay3d(points), dtype=np.int64)
 
 
+def _delaunay3d_with_neighbors(points):
+    """``(delaunay3d(points), neighbors)`` for points :func:`mesh3d` has validated already.
+
+    The kernel tracks the face neighbours while it builds, so taking them costs
+    almost nothing; the simplices are those of :func:`hdmesh.delaunay.delaunay3d`
+    (which translates to the same local frame and calls the same builder).
+    ``points``: distinct int64 rows, not coplanar, extents below 2**20.
+    """
+    from hdmesh._delaunay3d import tetrahedralize_with_neighbors
+
+    p = np.asarray(points, dtype=np.int64)
+    return tetrahedralize_with_neighbors(np.ascontiguousarray(p - p.min(axis=0)))
+
+
 def level_simplices(points, node_ids, info) -> np.ndarray:
     """Rebuild a level's tetrahedra from its nodes and ``level.info`` (the decoder's entry point).
 
@@ -146,17 +160,10 @@ def boundary_distances(points, kept, n: int, *, neighbors=None) -> np.ndarray:
     dist = np.full(n, np.inf)
     if len(f) == 0:
         return dist
-    area = 0.5 * np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
-    normal = np.zeros((n, 3))
-    for c in range(3):
-        normal[:, c] = np.bincount(f.ravel(), weights=np.repeat(area[:, c], 3), minlength=n)[:n]
-    # boundary neighbours: the other ends of the boundary edges, each once
-    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    e = np.concatenate([e, e[:, ::-1]])
-    e = np.unique(e[:, 0] * n + e[:, 1])
-    a, b = e // n, e % n
-    cnt = np.bincount(a, minlength=n)[:n]
-    cen = np.stack([np.bincount(a, weights=p[b, c], minlength=n)[:n] for c in range(3)], axis=1)
+    from hdmesh.tetra3d._kernels import boundary_plane_sums
+
+    # area-weighted normal sums and the boundary neighbours' count and coordinate sums, per vertex
+    normal, cnt, cen = boundary_plane_sums(np.ascontiguousarray(p), np.ascontiguousarray(f, dtype=np.int64), n)
     has = cnt > 0
     cen[has] /= cnt[has, None]
     norm = np.linalg.norm(normal, axis=1)
@@ -254,25 +261,39 @@ def _dmax_schedule(dmax, growth, levels, base_length):
 
 
 class _LevelMesh:
-    """One level's geometry while building (local ids 0..n-1 into ``pts``)."""
+    """One level's geometry while building (local ids 0..n-1 into ``pts``).
 
-    def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None):
+    ``tets`` (the level's full Delaunay tetrahedralization) is built here when
+    not given; ``full_nb`` are its face neighbours when known (the kernel's, on
+    a fresh build), else the kept tets' neighbours are matched here.
+    """
+
+    def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None, full_nb=None):
         self.pts, self.ids = pts, ids
-        from hdmesh.tetra3d._kernels import edges_and_map, used_edges
+        from hdmesh.tetra3d._kernels import csr_from_sorted_edges, edge_table, kept_edge_mask, kept_neighbors
 
-        tets = np.ascontiguousarray(_delaunay3d(pts) if tets is None else tets, dtype=np.int64)
+        if tets is None:
+            tets, full_nb = _delaunay3d_with_neighbors(pts)
+        tets = np.ascontiguousarray(tets, dtype=np.int64)
         self.full_tets = tets
-        full_edges, tet_edge = edges_and_map(tets)
+        self.n_full = len(tets)
+        self.level = level
+        # the full edge list (global / local alpha), its adjacency (the independent sets) and, after
+        # the filter, the kept edges (IP), all from one edge map
+        full_edges, edge_src, edge_id = edge_table(tets, len(pts))
         self.full_edges = full_edges
+        self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
         self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
                                     edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
+        self.keep = keep
         self.kept = np.ascontiguousarray(tets[keep])
-        self.nb = face_neighbors(self.kept)
+        if full_nb is not None:
+            self.nb = kept_neighbors(np.ascontiguousarray(full_nb, dtype=np.int64), keep)
+        else:
+            self.nb = face_neighbors(self.kept)
         # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
-        self.edges = full_edges[used_edges(tet_edge, keep, len(full_edges))]
-        self.n_full = len(tets)
-        self.level = level
+        self.edges = full_edges[kept_edge_mask(edge_src, edge_id, keep, len(full_edges))]
 
 
 def _as_points(points_or_path, shape, dtype, volume_target, iso):
@@ -432,7 +453,10 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             blen = float(np.linalg.norm(cur.pts[be[:, 0]] - cur.pts[be[:, 1]].astype(np.float64), axis=1).mean())
             dmax_sched = _dmax_schedule(dmax, dmax_growth, levels, blen * scale)
         dmax_k = dmax_sched[k]
-        indptr, indices = _csr(cur.full_edges if independent_in == "delaunay" else edges, n)
+        if independent_in == "delaunay":
+            indptr, indices = cur.indptr, cur.indices
+        else:
+            indptr, indices = _csr(edges, n)
         marked = np.zeros(n, bool)
         dist = boundary_distances(cur.pts, cur.kept, n, neighbors=cur.nb) * scale
         cand = np.flatnonzero(is_b & ~isolated & (dist < dmax_k))
@@ -446,7 +470,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         if len(removed) == 0:
             stopped = f"level {k + 1}: no removable vertex (raise dmax?)"
             break
-        left = np.setdiff1d(np.arange(n), removed)
+        gone = np.zeros(n, bool)
+        gone[removed] = True
+        left = np.flatnonzero(~gone)
         if len(left) < 4:
             stopped = f"level {k + 1}: fewer than 4 nodes would remain"
             break
@@ -499,9 +525,9 @@ def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, al
     to_int = (lambda v: None if v is None else float(v) / scale)
     out = {}
     pts = q[ids]
-    tets = np.ascontiguousarray(_delaunay3d(pts))
+    tets, nb = _delaunay3d_with_neighbors(pts)
     for name in ("global", "local"):
-        lm = _LevelMesh(pts, ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0, tets)
+        lm = _LevelMesh(pts, ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0, tets, nb)
         is_b, _ = boundary_vertices(lm.pts, lm.kept, len(ids), neighbors=lm.nb)
         out[name] = {"simplices": _canonical(ids[lm.kept]), "tetrahedra": int(len(lm.kept)),
                      "components": int(face_components(lm.kept, neighbors=lm.nb)[0]),
