@@ -164,6 +164,7 @@ def test_track_mask_folder_is_protected(work, capsys):
 def test_decode_folder_holding_the_stream_is_refused(work, capsys):
     data = work / "data"
     data.mkdir()
+    (data / "summary.json").write_text("{}")  # an earlier result folder, so only `protect` can save the stream
     os.replace(work / "s.hdm", data / "s.hdm")
     rc = main(["decode", str(data / "s.hdm"), "-o", str(data)])
     capsys.readouterr()

@@ -20,18 +20,20 @@ def _tiny3d():
 def test_failure_leaves_nothing_and_keeps_old(tmp_path):
     target = tmp_path / "out"
     target.mkdir()
+    (target / "summary.json").write_text("{}")  # an earlier hdmesh result
     (target / "old.txt").write_text("keep me")
     with pytest.raises(RuntimeError):
         with atomic_output_dir(target) as tmp:
             (open(os.path.join(tmp, "half.txt"), "w")).close()
             raise RuntimeError("boom")
     assert sorted(os.listdir(tmp_path)) == ["out"]
-    assert os.listdir(target) == ["old.txt"]
+    assert sorted(os.listdir(target)) == ["old.txt", "summary.json"]
 
 
 def test_success_replaces_whole_folder(tmp_path):
     target = tmp_path / "out"
     target.mkdir()
+    (target / "summary.json").write_text("{}")  # an earlier hdmesh result
     (target / "stale.txt").write_text("x")
     with atomic_output_dir(target) as tmp:
         write_json(os.path.join(tmp, "summary.json"), {"b": np.int64(2), "a": np.float32(0.5)})
@@ -51,3 +53,15 @@ def test_vtu_has_world_coordinates_and_point_data(tmp_path):
     first = (tmp_path / "level_0.vtu").read_bytes()
     write_hierarchy_files(tmp_path, h, {"levels": h.level_table()})
     assert (tmp_path / "level_0.vtu").read_bytes() == first
+
+
+def test_folder_with_other_files_is_refused(tmp_path):
+    from hdmesh.errors import OptionError
+
+    target = tmp_path / "photos"
+    target.mkdir()
+    (target / "holiday.jpg").write_text("precious")
+    with pytest.raises(OptionError, match="not an hdmesh output"):
+        with atomic_output_dir(target):
+            pass
+    assert os.listdir(target) == ["holiday.jpg"]

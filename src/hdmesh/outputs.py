@@ -29,7 +29,8 @@ __all__ = ["atomic_output_dir", "write_level_vtu", "write_json", "write_hierarch
 def atomic_output_dir(path, *, protect=()):
     """Yield a temporary folder that replaces ``path`` only if the block succeeds.
 
-    An existing ``path`` is replaced whole (its old files do not linger).  Refused with
+    An existing ``path`` is replaced whole (its old files do not linger); only an empty folder or
+    an earlier hdmesh result (a folder with a ``summary.json``) is replaced.  Refused with
     :class:`hdmesh.errors.OptionError` (before anything is written): an empty path, the current
     folder or one above it (``-o .`` would delete the files the user is working among), a path
     that exists and is not a folder, a parent folder that cannot be created or written, and a
@@ -89,6 +90,10 @@ def _checked_output_dir(path, protect=()) -> str:
         if os.path.commonpath([path, inp]) == path:
             raise OptionError(f"-o {raw}: holds the input {os.fspath(item)}; it would be replaced whole, "
                               f"name another output folder")
+    if os.path.isdir(path) and os.listdir(path) and not os.path.isfile(os.path.join(path, "summary.json")):
+        # only an earlier hdmesh result (it has a summary.json) or an empty folder is replaced whole
+        raise OptionError(f"-o {raw}: is a folder with other files in it (not an hdmesh output); "
+                          f"name a new folder")
     return path
 
 
