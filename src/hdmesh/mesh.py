@@ -262,13 +262,35 @@ def _write_npz_stable(path, arrays: dict) -> None:
                 np.lib.format.write_array(fh, np.asanyarray(arrays[name]), allow_pickle=False)
 
 
+def _check_loaded(h: Hierarchy, path: str) -> None:
+    """The index contract of the module docstring, checked on a loaded file (ReadError naming the fault)."""
+    n = len(h.points)
+    if h.frame.origin.shape != (h.dim,) or not np.isfinite(h.frame.origin).all():
+        raise ReadError(f"{path}: frame origin must be {h.dim} finite numbers, got {h.frame.origin.tolist()}")
+    if not (np.isfinite(h.frame.scale) and h.frame.scale > 0):
+        raise ReadError(f"{path}: frame scale must be a positive finite number, got {h.frame.scale}")
+    finer = None
+    for lv in h.levels:
+        ids = lv.node_ids
+        if ids.ndim != 1 or (len(ids) and (ids[0] < 0 or ids[-1] >= n or np.any(np.diff(ids) <= 0))):
+            raise ReadError(f"{path}: level {lv.level}: node_ids must be sorted, unique and within 0..{n - 1}")
+        if lv.simplices.shape[1] != h.dim + 1 or not np.isin(lv.simplices, ids).all():
+            raise ReadError(f"{path}: level {lv.level}: simplices must be {h.dim + 1} node ids of the level each")
+        if lv.loops and not np.isin(np.concatenate(lv.loops), ids).all():
+            raise ReadError(f"{path}: level {lv.level}: loops name nodes that are not in the level")
+        if finer is not None and not np.isin(ids, finer).all():
+            raise ReadError(f"{path}: level {lv.level}: its nodes must be a subset of the finer level's")
+        finer = ids
+
+
 def load(path) -> Hierarchy:
     """Load a hierarchy written by :meth:`Hierarchy.save` (``hierarchy.npz``)."""
     path = os.fspath(path)
     if os.path.isdir(path):
         path = os.path.join(path, "hierarchy.npz")
     try:
-        with np.load(path, allow_pickle=False) as z:
+        # our own handle: np.load leaks its file on a damaged zip (a ResourceWarning)
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
             if str(z["format"]) != NPZ_FORMAT:
                 raise ReadError(f"{path}: not an hdmesh hierarchy file")
             if int(z["version"]) > NPZ_VERSION:
@@ -278,11 +300,16 @@ def load(path) -> Hierarchy:
             for k, lvdoc in enumerate(doc["levels"]):
                 lens = z[f"level_{k}_loop_lengths"]
                 ids = z[f"level_{k}_loop_ids"]
+                if int(np.sum(lens)) != len(ids) or (len(lens) and int(np.min(lens)) < 3):
+                    raise ReadError(f"{path}: level {k}: loop lengths {lens.tolist()[:8]} do not add up to its "
+                                    f"{len(ids)} loop ids (or a loop has fewer than 3 nodes)")
                 loops = tuple(np.split(ids, np.cumsum(lens)[:-1])) if len(lens) else ()
                 levels.append(Level(lvdoc["level"], z[f"level_{k}_node_ids"], z[f"level_{k}_simplices"],
                                     z[f"level_{k}_is_boundary"], loops, lvdoc["info"]))
-            return Hierarchy(str(z["kind"]), z["points"], levels,
-                             Frame(z["frame_origin"], float(z["frame_scale"])), doc["params"], doc["meta"])
+            h = Hierarchy(str(z["kind"]), z["points"], levels,
+                          Frame(z["frame_origin"], float(z["frame_scale"])), doc["params"], doc["meta"])
+        _check_loaded(h, path)
+        return h
     except FileNotFoundError:
         raise ReadError(f"{path}: no such file") from None
     except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
