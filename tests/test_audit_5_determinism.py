@@ -103,3 +103,18 @@ def test_help_teaches_with_examples(cmd, capsys):
     assert exc.value.code == 0
     text = capsys.readouterr().out
     assert "examples:" in text and f"hdmesh {cmd} " in text.split("examples:", 1)[1]
+
+
+def test_library_never_prints(capfd):
+    """House rule: the library never prints (progress only from the CLI)."""
+    import hdmesh
+
+    rng = np.random.default_rng(0)
+    h = hdmesh.mesh2d(rng.random((40, 50)) * 255, nodes=60)
+    h3 = hdmesh.mesh3d(rng.random((60, 3)))
+    hdmesh.decode(hdmesh.encode(h))
+    hdmesh.decode(hdmesh.encode(h3))
+    frames = np.stack([np.roll(rng.random((40, 50)) * 255, t, axis=1) for t in range(3)])
+    hdmesh.track(frames, nodes=40, levels=2)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
