@@ -4,7 +4,10 @@
     .venv/bin/python bench/bench_hierarchy3d.py --quick    # 2*10^4 uniform + bunny-1000, < 1 min
     .venv/bin/python bench/bench_hierarchy3d.py --million  # also 10^6 uniform points (minutes, ~GBs)
 
-Times are the best of ``--repeat`` runs (default 3): the machine is shared.
+Times are the best of ``--repeat`` runs (default 3): the machine is shared.  ``cpu ratio`` is the same
+ratio on process CPU time (everything here is single-threaded), which other engineers' jobs disturb less.
+``--phases`` adds a per-phase table from one more, instrumented run (the functions of ``PHASES`` wrapped
+with timers; "other" is the rest: numpy glue between the phases).
 
 Each case runs in a fresh interpreter (warm numba cache) so that its peak RSS
 is its own.  In one process it times ``delaunay3d(quantize(points, 16))``
@@ -76,7 +79,9 @@ def _instrument(acc: dict):
         acc.setdefault(phase, 0.0)
         for mod_name, fn_name in funcs:
             mod = importlib.import_module(mod_name)
-            inner = getattr(mod, fn_name)
+            inner = getattr(mod, fn_name, None)
+            if inner is None:   # an older tree (before/after comparisons): that phase reads 0
+                continue
 
             def timed(*a, _inner=inner, _phase=phase, **kw):
                 t = time.perf_counter()
@@ -108,15 +113,14 @@ def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
     qz = quantize(pts, 16).points
     q = qz[np.sort(np.unique(qz, axis=0, return_index=True)[1])]
 
-    t_build = t_hier = t_q = float("inf")
-    phases = {}
+    t_build = t_hier = t_q = c_build = c_hier = float("inf")
     for _ in range(repeat):   # best of `repeat`: the machine is shared, the minimum is the least disturbed
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         tets = delaunay3d(q)
-        t_build = min(t_build, time.perf_counter() - t0)
-        t0 = time.perf_counter()
+        t_build, c_build = min(t_build, time.perf_counter() - t0), min(c_build, time.process_time() - c0)
+        t0, c0 = time.perf_counter(), time.process_time()
         h = mesh3d(pts, levels=levels, quality=False)
-        t_hier = min(t_hier, time.perf_counter() - t0)
+        t_hier, c_hier = min(t_hier, time.perf_counter() - t0), min(c_hier, time.process_time() - c0)
         t0 = time.perf_counter()
         mesh3d(pts, levels=levels)
         t_q = min(t_q, time.perf_counter() - t0)
@@ -132,7 +136,7 @@ def run_case(case: str, n: int, levels: int, repeat: int = 1) -> dict:
     acc["other (glue, numpy)"] = t_phased - sum(acc.values())
     return {"case": case, "points": int(len(pts)), "levels": h.n_levels, "tets_level0": int(len(tets)),
             "nodes_per_level": [lv.n_nodes for lv in h.levels], "delaunay_s": t_build, "hierarchy_s": t_hier,
-            "ratio": t_hier / t_build, "kernel_builds_s": sum(acc[p] for p in KERNEL_PHASES),
+            "ratio": t_hier / t_build, "cpu_ratio": c_hier / c_build, "kernel_builds_s": sum(acc[p] for p in KERNEL_PHASES),
             "phases_s": acc, "phased_run_s": t_phased,
             "with_quality_s": t_q, "ratio_with_quality": t_q / t_build,
             "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
@@ -172,7 +176,7 @@ def main(argv=None) -> int:
     if args.million:
         cases.append(("uniform", 1000000))
     print(f"{'case':<12} {'points':>8} {'levels':>6} {'delaunay s':>10} {'hierarchy s':>11} {'ratio':>6} "
-          f"{'+quality s':>10} {'ratio':>6} {'peak RSS MiB':>12}  nodes per level")
+          f"{'cpu ratio':>9} {'+quality s':>10} {'ratio':>6} {'peak RSS MiB':>12}  nodes per level")
     for case, n in cases:
         if case != "uniform" and not DATA.exists():
             print(f"{case:<12} skipped: {DATA} not found")
@@ -184,7 +188,7 @@ def main(argv=None) -> int:
         r = json.loads(out.strip().splitlines()[-1])
         verdict = "goal" if r["ratio"] <= 2 else ("ok (<= 6x)" if r["ratio"] <= 6 else "OVER 6x")
         print(f"{case:<12} {r['points']:>8} {r['levels']:>6} {r['delaunay_s']:>10.2f} {r['hierarchy_s']:>11.2f} "
-              f"{r['ratio']:>6.2f} {r['with_quality_s']:>10.2f} {r['ratio_with_quality']:>6.2f} "
+              f"{r['ratio']:>6.2f} {r['cpu_ratio']:>9.2f} {r['with_quality_s']:>10.2f} {r['ratio_with_quality']:>6.2f} "
               f"{r['peak_rss_mib']:>12.0f}  {r['nodes_per_level']}  {verdict}", flush=True)
         k_share = r["kernel_builds_s"] / r["phased_run_s"] * r["hierarchy_s"]
         print(f"{'':<12} of which ~{k_share:.2f} s in the kernel (level-0 build + {r['levels'] - 1} local "

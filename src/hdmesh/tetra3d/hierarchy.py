@@ -266,9 +266,13 @@ class _LevelMesh:
     ``tets`` (the level's full Delaunay tetrahedralization) is built here when
     not given; ``full_nb`` are its face neighbours when known (the kernel's, on
     a fresh build), else the kept tets' neighbours are matched here.
+    ``step_tables=False`` (the last level) skips the adjacency and kept edges
+    that only a further simplification step reads (``indptr``, ``indices``,
+    ``edges`` are then None).
     """
 
-    def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None, full_nb=None):
+    def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None, full_nb=None,
+                 step_tables=True):
         self.pts, self.ids = pts, ids
         from hdmesh.tetra3d._kernels import csr_from_sorted_edges, edge_table, kept_edge_mask, kept_neighbors
 
@@ -282,7 +286,9 @@ class _LevelMesh:
         # the filter, the kept edges (IP), all from one edge map
         full_edges, edge_src, edge_id = edge_table(tets, len(pts))
         self.full_edges = full_edges
-        self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
+        self.indptr = self.indices = self.edges = None
+        if step_tables:
+            self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
         self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
                                     edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
@@ -292,8 +298,9 @@ class _LevelMesh:
             self.nb = kept_neighbors(np.ascontiguousarray(full_nb, dtype=np.int64), keep)
         else:
             self.nb = face_neighbors(self.kept)
-        # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
-        self.edges = full_edges[kept_edge_mask(edge_src, edge_id, keep, len(full_edges))]
+        if step_tables:
+            # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
+            self.edges = full_edges[kept_edge_mask(edge_src, edge_id, keep, len(full_edges))]
 
 
 def _as_points(points_or_path, shape, dtype, volume_target, iso):
@@ -422,7 +429,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         raise OptionError(f"alpha_max ({alpha_max:g}) is below alpha_min ({alpha_min:g})")
 
     ids = np.arange(len(q), dtype=np.int64)
-    cur = _LevelMesh(q, ids, alpha_opt, grid, amin, amax, 0)
+    cur = _LevelMesh(q, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
     if len(cur.kept) == 0:
         raise InputError(_nothing_kept_message(alpha, cur, scale))
 
@@ -478,7 +485,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             break
         try:
             tets_next = _remove_locally(cur, removed, left) if independent_in == "delaunay" else None
-            nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1, tets_next)
+            nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1, tets_next,
+                             step_tables=k + 2 < levels)
         except DegenerateInputError as exc:
             stopped = f"level {k + 1}: {exc}"
             break
@@ -527,7 +535,7 @@ def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, al
     pts = q[ids]
     tets, nb = _delaunay3d_with_neighbors(pts)
     for name in ("global", "local"):
-        lm = _LevelMesh(pts, ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0, tets, nb)
+        lm = _LevelMesh(pts, ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0, tets, nb, step_tables=False)
         is_b, _ = boundary_vertices(lm.pts, lm.kept, len(ids), neighbors=lm.nb)
         out[name] = {"simplices": _canonical(ids[lm.kept]), "tetrahedra": int(len(lm.kept)),
                      "components": int(face_components(lm.kept, neighbors=lm.nb)[0]),
