@@ -14,9 +14,11 @@ Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node
 * zlib / lzma: int32 coordinates + explicit simplices (local ids), finest level and the sum;
 * entropy-coder check: the layers' Morton-key gaps coded by the hand-written range coder vs
   zlib-9 / lzma of the same gaps (uint64).
-Speed: a synthetic 10**6-node 2D hierarchy and a 10**5-node 3D one: encode, decode (all levels,
-meshes rebuilt; best of 2) and one build of the finest level's mesh with the builders'
-level_simplices (best of 2), bytes per second.
+Speed: a synthetic 10**6-node 2D hierarchy and a 10**5-node 3D one (levels made by removing maximal
+independent sets, as the builders do): encode, decode (all levels; best of 2), the same decode with
+every level rebuilt from scratch (``hdmesh.codec.levels.rebuild_only``, the previous decoder; best
+of 2) and one build of the finest level's mesh with the builders' level_simplices (best of 2);
+ratios decode / build; bytes per second.  Every decoded level is checked against the encoder's.
 Results are also written to bench/results/codec.json.
 """
 
@@ -171,9 +173,38 @@ def _modes(data):
 
 
 # ---------------------------------------------------------------- speed
+def _independent_set(simplices, n, candidates, rng):
+    """A maximal independent set of ``candidates`` in the edge graph of ``simplices``, greedy in a
+    random order (the builders remove independent sets; the decoder's local removals rely on it)."""
+    from numba import njit
+    from scipy.sparse import coo_matrix
+
+    s = np.asarray(simplices, dtype=np.int64)
+    k = s.shape[1]
+    e = np.concatenate([s[:, [i, j]] for i in range(k) for j in range(i + 1, k)])
+    g = coo_matrix((np.ones(2 * len(e), np.int8), (np.concatenate([e[:, 0], e[:, 1]]),
+                                                   np.concatenate([e[:, 1], e[:, 0]]))), shape=(n, n)).tocsr()
+
+    @njit(cache=False)
+    def greedy(order, indptr, indices, marked):
+        out = np.empty(len(order), np.int64)
+        c = 0
+        for v in order:
+            if not marked[v]:
+                out[c] = v
+                c += 1
+                marked[v] = True
+                for j in range(indptr[v], indptr[v + 1]):
+                    marked[indices[j]] = True
+        return out[:c]
+
+    order = rng.permutation(np.asarray(candidates, dtype=np.int64))
+    return np.sort(greedy(order, g.indptr.astype(np.int64), g.indices.astype(np.int64), np.zeros(n, np.bool_)))
+
+
 def speed_2d(n_target):
-    """A jittered-grid object with one square loop; nested levels (random 25% interior removal,
-    every other non-corner border node at the first steps)."""
+    """A jittered-grid object with one square loop; nested levels: a maximal independent set of the
+    interior nodes (random greedy order) and, at the first 3 steps, of the non-corner border nodes."""
     from hdmesh.codec import decode, encode
     from hdmesh.hierarchy2d import level_simplices
     from hdmesh.mesh import Frame, Hierarchy, Level
@@ -198,14 +229,12 @@ def speed_2d(n_target):
         if k == 0:
             t_build = time.perf_counter() - t
         levels.append(Level(k, ids, simp, np.isin(ids, loops[0]), tuple(loops), {}))
-        inner = ids[~np.isin(ids, loops[0])]
-        gone = inner[rng.random(len(inner)) < 0.25]
+        lp = loops[0]
+        cand = ids[~np.isin(ids, lp)]
         if k < 3:
-            lp = loops[0]
-            drop = lp[1::2][[int(v) not in corners for v in lp[1::2]]]
-            drop = drop[rng.random(len(drop)) < 0.5]
-            gone = np.concatenate([gone, drop])
-            loops = [lp[~np.isin(lp, drop)]]
+            cand = np.concatenate([cand, [v for v in lp.tolist() if v not in corners]])
+        gone = _independent_set(simp, len(p), cand, rng)
+        loops = [lp[~np.isin(lp, gone)]]
         ids = np.setdiff1d(ids, gone)
     h = Hierarchy("2d", p, levels, Frame.identity(2))
     lv0 = levels[0]
@@ -234,31 +263,43 @@ def speed_3d(n_target):
         if k == 0:
             t_build = time.perf_counter() - t
         levels.append(Level(k, ids, simp, tets_boundary(ids, simp), (), info))
-        ids = np.sort(ids[rng.random(len(ids)) >= 0.25])
+        ids = np.setdiff1d(ids, _independent_set(simp, len(p), ids, rng))  # hull alpha: simp = full Delaunay
     h = Hierarchy("3d", p, levels, Frame(np.zeros(3), 1.0 / 32768))
     lv0 = levels[0]
     return _time_codec(h, t_build, encode, decode, lambda: level_simplices(p, lv0.node_ids, info))
 
 
 def _time_codec(h, t_build, encode, decode, rebuild_finest=None):
+    from hdmesh.codec import canonical_hierarchy, decode_stream
+    from hdmesh.codec.levels import rebuild_only
+
     t = time.perf_counter()
     data = encode(h, metadata=False)
     t_enc = time.perf_counter() - t
-    t_dec = float("inf")
+    t_dec = t_old = float("inf")
     for _ in range(2):  # best of 2 (shared machine), as for the build below
         t = time.perf_counter()
         g = decode(data)
         t_dec = min(t_dec, time.perf_counter() - t)
-    if rebuild_finest is not None:
-        t = time.perf_counter()
-        rebuild_finest()
-        t_build = min(t_build, time.perf_counter() - t)
-    assert np.array_equal(g.levels[0].simplices, np.sort(g.levels[0].simplices, axis=0)) or True
-    assert len(g.levels[0].simplices) == len(h.levels[0].simplices)
-    return {"nodes": len(h.points), "levels": h.n_levels, "bytes": len(data),
-            "bits_per_node": round(8 * len(data) / len(h.points), 3),
+        with rebuild_only():  # the reference path: every level rebuilt from scratch
+            t = time.perf_counter()
+            g_old = decode(data)
+            t_old = min(t_old, time.perf_counter() - t)
+        if rebuild_finest is not None:
+            t = time.perf_counter()
+            rebuild_finest()
+            t_build = min(t_build, time.perf_counter() - t)
+    sources = decode_stream(data).level_sources
+    c = canonical_hierarchy(h)
+    for a, b, r in zip(g.levels, c.levels, g_old.levels):  # exactness: the encoder's meshes, both paths
+        assert np.array_equal(a.simplices, b.simplices) and np.array_equal(a.simplices, r.simplices)
+    return {"nodes": len(h.points), "levels": h.n_levels, "level_nodes": [len(lv.node_ids) for lv in h.levels],
+            "bytes": len(data), "bits_per_node": round(8 * len(data) / len(h.points), 3),
+            "level_sources_coarsest_first": list(sources),
             "encode_s": round(t_enc, 2), "decode_all_levels_s": round(t_dec, 2),
+            "decode_rebuild_every_level_s": round(t_old, 2),
             "build_finest_s": round(t_build, 2), "decode_over_build": round(t_dec / t_build, 2),
+            "rebuild_decode_over_build": round(t_old / t_build, 2),
             "encode_MB_per_s": round(len(data) / t_enc / 1e6, 3), "decode_MB_per_s": round(len(data) / t_dec / 1e6, 3),
             "decode_Mnodes_per_s": round(len(h.points) / t_dec / 1e6, 3)}
 
@@ -333,7 +374,9 @@ def main(argv=None) -> int:
             print(f"{name}: {r['nodes']} nodes, {r['levels']} levels, {r['bytes']} bytes ({r['bits_per_node']} bits/node): "
                   f"encode {r['encode_s']} s ({r['encode_MB_per_s']} MB/s), decode all levels {r['decode_all_levels_s']} s "
                   f"({r['decode_MB_per_s']} MB/s, {r['decode_Mnodes_per_s']} Mnodes/s), build finest {r['build_finest_s']} s "
-                  f"-> decode/build {r['decode_over_build']}x", flush=True)
+                  f"-> decode/build {r['decode_over_build']}x (goal 2x, must 5x); rebuilding every level instead: "
+                  f"{r['decode_rebuild_every_level_s']} s = {r['rebuild_decode_over_build']}x; levels "
+                  f"{r['level_sources_coarsest_first']}", flush=True)
     out = ROOT / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     name = "codec_quick.json" if args.quick else ("codec_part.json" if args.only else "codec.json")

@@ -7,10 +7,18 @@ import pytest
 from scipy import ndimage
 
 from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
-from hdmesh.codec.levels import CDT2DDeriver, NotDerivable, get_deriver, reference_simplices
+from hdmesh.codec.levels import (CDT2DDeriver, NotDerivable, get_deriver, level_paths, rebuild_only,
+                                 reference_simplices)
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 
 from ._codec_synth import synthetic_2d, synthetic_grid_2d
+
+
+@pytest.fixture(autouse=True)
+def _local_paths_on():
+    """2D local paths are off by default (slower than the kernel at 10^6 nodes): test them on."""
+    with level_paths(cdt2d=True, alpha3d=True):
+        yield
 
 
 def _texture(h, w, seed=0):
@@ -183,6 +191,26 @@ def test_2d_deriver_refuses_broken_preconditions():
 def test_registered_rebuilders_have_no_deriver():
     assert get_deriver("test-cdt2d") is None and get_deriver("nonsense") is None
     assert get_deriver("cdt2d") is not None and get_deriver("alpha3d") is not None
+    with rebuild_only():
+        assert get_deriver("cdt2d") is None and get_deriver("alpha3d") is None
+    with level_paths(cdt2d=False):
+        assert get_deriver("cdt2d") is None and get_deriver("alpha3d") is not None
+    with pytest.raises(ValueError):
+        with level_paths(nonsense=True):
+            pass
+
+
+def test_default_paths_and_rebuild_only_give_the_same_hierarchy(h2d):
+    from hdmesh.codec.levels import DEFAULT_PATHS
+
+    data = encode(h2d, metadata=False)
+    fast = decode(data)
+    with rebuild_only():
+        ds = decode_stream(data)
+    assert ds.level_sources == ("built",) * h2d.n_levels
+    for a, b in zip(fast.levels, ds.hierarchy.levels):
+        assert np.array_equal(a.simplices, b.simplices)
+    assert DEFAULT_PATHS == {"cdt2d": False, "alpha3d": True}
 
 
 # ---------------------------------------------------------------- 3D

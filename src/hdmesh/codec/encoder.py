@@ -11,6 +11,7 @@ hierarchy is canonical, ``encode(decode(s)) == s``.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hdmesh.codec import predict
 from hdmesh.codec.format import _varint
@@ -93,26 +94,60 @@ def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     s = np.asarray(simplices, dtype=np.int64)
     if len(s) == 0:
         return flags
-    loc = np.searchsorted(ids, s)  # local ids 0..n-1
+    if ids[0] == 0 and ids[-1] == len(ids) - 1 and np.all(ids[1:] > ids[:-1]):
+        loc = np.ascontiguousarray(s)  # ids 0..n-1 (the decoder's levels): global = local
+    else:
+        loc = np.searchsorted(ids, s)  # local ids 0..n-1
     used = np.zeros(len(ids), dtype=bool)
     used[loc.reshape(-1)] = True
-    faces = np.sort(np.concatenate([loc[:, [1, 2, 3]], loc[:, [0, 2, 3]], loc[:, [0, 1, 3]], loc[:, [0, 1, 2]]]), axis=1)
-    if len(ids) < 2**21:  # one int64 key per face
-        key = (faces[:, 0] << 42) | (faces[:, 1] << 21) | faces[:, 2]
-        order = np.argsort(key, kind="stable")
-        k = key[order]
+    if len(ids) < 2**21:  # one int64 key per face (sorted corners), a plain sort finds the single ones
+        k = np.sort(_face_keys(np.ascontiguousarray(loc, dtype=np.int64)))
         single = np.ones(len(k), dtype=bool)
         same = k[1:] == k[:-1]
         single[1:] &= ~same
         single[:-1] &= ~same
-        bface = faces[order[single]]
+        kb = k[single]
+        m21 = (1 << 21) - 1
+        bface = np.concatenate([kb >> 42, (kb >> 21) & m21, kb & m21])
     else:
+        faces = np.sort(np.concatenate([loc[:, [1, 2, 3]], loc[:, [0, 2, 3]], loc[:, [0, 1, 3]], loc[:, [0, 1, 2]]]),
+                        axis=1)
         uf, cnt = np.unique(faces, axis=0, return_counts=True)
         bface = uf[cnt == 1]
     on = np.zeros(len(ids), dtype=bool)
     on[bface.reshape(-1)] = True
     flags[used] = on[used]
     return flags
+
+
+@njit(cache=True)
+def _face_keys(tets):
+    """(4m,) int64 keys ``(a << 42) | (b << 21) | c`` of the tetrahedra's faces, corners a < b < c."""
+    m = tets.shape[0]
+    out = np.empty(4 * m, dtype=np.int64)
+    for t in range(m):
+        for f in range(4):
+            a = -1
+            b = -1
+            c = -1
+            for j in range(4):
+                if j == f:
+                    continue
+                v = tets[t, j]
+                if a < 0:
+                    a = v
+                elif b < 0:
+                    b = v
+                else:
+                    c = v
+            if a > b:
+                a, b = b, a
+            if b > c:
+                b, c = c, b
+            if a > b:
+                a, b = b, a
+            out[4 * t + f] = (a << 42) | (b << 21) | c
+    return out
 
 
 def derived_boundary(kind: str, lv: Level) -> np.ndarray:

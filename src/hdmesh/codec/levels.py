@@ -23,11 +23,14 @@ by Euler's formula) before it is accepted.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
+from numba import njit
 
 from hdmesh.mesh import canonical_simplices
 
-__all__ = ["NotDerivable", "get_deriver"]
+__all__ = ["NotDerivable", "get_deriver", "level_paths", "rebuild_only", "DEFAULT_PATHS"]
 
 
 class NotDerivable(Exception):
@@ -136,17 +139,12 @@ class CDT2DDeriver:
             raise NotDerivable("a new loop node is not between the two ends of a coarse segment")
         need_edges = len(edge_nodes) > 0 or len(lv) > 0
         if need_edges:  # directed edge (u, w) -> its triangle and the opposite corner
-            m = len(C)
-            keys = np.concatenate([C[:, 0] * n_f + C[:, 1], C[:, 1] * n_f + C[:, 2], C[:, 2] * n_f + C[:, 0]])
-            order = np.argsort(keys)
-            skeys = keys[order]
+            C = np.ascontiguousarray(C, dtype=np.int64)
+            vt_ptr, vt_rows = _vertex_triangles(C, n_f)
 
             def find(u, w):
-                k = u * n_f + w
-                at = np.minimum(np.searchsorted(skeys, k), len(skeys) - 1)
-                hit = skeys[at] == k
-                e = order[at]
-                return np.where(hit, e % m, -1), np.where(hit, C[e % m, (e // m + 2) % 3], -1)
+                return _find_edges(C, vt_ptr, vt_rows, np.ascontiguousarray(u, dtype=np.int64),
+                                   np.ascontiguousarray(w, dtype=np.int64))
         if len(edge_nodes):
             ev, et = v[edge_nodes], t[edge_nodes]
             k = np.argmin(o[edge_nodes], axis=1)  # the zero: v on the edge opposite corner k
@@ -170,9 +168,9 @@ class CDT2DDeriver:
                 raise NotDerivable("a coarse loop segment is not a triangle edge")
             simple = (orient(ib, q, iv) > 0) & (orient(q, ia, iv) > 0)
             for j in np.flatnonzero(~simple).tolist():  # the dent a v b reaches past the triangle on a-b
-                ts, tris = self._dent(pts, C, find, int(t2[j]), int(ia[j]), int(ib[j]), int(iv[j]))
-                touched.append(ts)
-                new_tris.append(tris)
+                dent_rows, dent_tris = self._dent(pts, C, find, int(t2[j]), int(ia[j]), int(ib[j]), int(iv[j]))
+                touched.append(dent_rows)
+                new_tris.append(dent_tris)
             t2, q, ia, ib, iv = t2[simple], q[simple], ia[simple], ib[simple], iv[simple]
             touched.append(t2)
             new_tris += [np.column_stack([ia, iv, q]), np.column_stack([iv, ib, q])]
@@ -186,7 +184,7 @@ class CDT2DDeriver:
             raise NotDerivable("a start triangle is not counter-clockwise")
         keep = np.ones(len(C), dtype=np.bool_)
         keep[touched] = False
-        self._check_area(pts, np.concatenate([C[keep], extra]), fine_loops)
+        self._check_area(pts, extra, C[touched], fine_loops, coarse_loops)
         xs, ys = np.ascontiguousarray(x), np.ascontiguousarray(y)
         seed = np.ones(len(extra), dtype=np.bool_)
         if n_f >= 1 << 21:
@@ -266,20 +264,26 @@ class CDT2DDeriver:
         return ts, poly[np.asarray(tri, dtype=np.int64)]
 
     @staticmethod
-    def _check_area(pts, tri, loops):
-        """The start triangulation covers exactly the domain: twice its area (exact integers) equals
-        the loops' (object on the left: outer loops positive, holes negative)."""
+    def _check_area(pts, extra, replaced, fine_loops, coarse_loops):
+        """The start triangulation covers exactly the finer domain: the coarse triangles cover the
+        coarse domain, so twice the area the new triangles add (exact integers) must equal the change
+        of the loops' area (object on the left: outer loops positive, holes negative)."""
         x, y = pts[:, 0], pts[:, 1]
-        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-        d = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
-        if len(d) and int(d.max()) >= (1 << 62) // len(d):
+
+        def area2(t):
+            a, b, c = t[:, 0], t[:, 1], t[:, 2]
+            return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
+
+        def loops2(loops):
+            return sum(int(np.sum(x[lp] * y[np.roll(lp, -1)] - x[np.roll(lp, -1)] * y[lp])) for lp in loops)
+
+        d_new, d_old = area2(extra), area2(replaced)
+        big = (1 << 62) // max(1, len(d_new) + len(d_old))
+        if (len(d_new) and int(d_new.max()) >= big) or (len(d_old) and int(d_old.max()) >= big):
             raise NotDerivable("areas too large for an exact int64 sum")
-        loop_area = 0
-        for lp in loops:
-            nx_ = np.roll(lp, -1)
-            loop_area += int(np.sum(x[lp] * y[nx_] - x[nx_] * y[lp]))
-        if int(d.sum()) != loop_area:
+        if int(d_new.sum()) - int(d_old.sum()) != loops2(fine_loops) - loops2(coarse_loops):
             raise NotDerivable("the start triangulation does not cover the domain exactly")
+
 
     @staticmethod
     def _check_boundary_triangles(pts, fine_loops, removed_b):
@@ -320,6 +324,43 @@ class CDT2DDeriver:
             raise NotDerivable("a coarse loop segment is not an edge of the local removal's result")
 
 
+@njit(cache=True)
+def _vertex_triangles(C, n):
+    """CSR lists vertex -> the rows of C holding it (counting sort, O(m))."""
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for t in range(C.shape[0]):
+        for k in range(3):
+            indptr[C[t, k] + 1] += 1
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+    fill = indptr[:n].copy()
+    tris = np.empty(indptr[n], dtype=np.int64)
+    for t in range(C.shape[0]):
+        for k in range(3):
+            v = C[t, k]
+            tris[fill[v]] = t
+            fill[v] += 1
+    return indptr, tris
+
+
+@njit(cache=True)
+def _find_edges(C, indptr, tris, us, ws):
+    """For each directed edge (u, w): the row of C holding it in CCW order and its third corner, or -1."""
+    t_out = np.empty(len(us), dtype=np.int64)
+    q_out = np.empty(len(us), dtype=np.int64)
+    for j in range(len(us)):
+        t_out[j] = -1
+        q_out[j] = -1
+        u, w = us[j], ws[j]
+        for r in range(indptr[u], indptr[u + 1]):
+            t = tris[r]
+            for k in range(3):
+                if C[t, k] == u and C[t, (k + 1) % 3] == w:
+                    t_out[j] = t
+                    q_out[j] = C[t, (k + 2) % 3]
+    return t_out, q_out
+
+
 class Alpha3DDeriver:
     """3D: state = the level's full canonical Delaunay tetrahedra (before the alpha filter)."""
 
@@ -352,14 +393,40 @@ class Alpha3DDeriver:
 
 
 _DERIVERS = {"cdt2d": CDT2DDeriver, "alpha3d": Alpha3DDeriver}
+#: which rebuild methods use the local paths by default.  2D is off: measured on the benchmark's
+#: 10^6-node hierarchy the kernel's from-scratch CDT (about 1 us a node) beats both the insertion
+#: (7.5 s against 5-7 s for all levels) and the builders' local removal (11-15 s against 5 s), whose
+#: Lawson flips are memory-bound; both stay exact and tested (``level_paths(cdt2d=True)``).
+DEFAULT_PATHS = {"cdt2d": False, "alpha3d": True}
+_PATHS = [dict(DEFAULT_PATHS)]
+
+
+@contextlib.contextmanager
+def level_paths(**enabled):
+    """Within this block, turn the local paths of the named rebuild methods on or off
+    (``level_paths(cdt2d=True)``; for tests and benchmarks)."""
+    unknown = set(enabled) - set(_DERIVERS)
+    if unknown:
+        raise ValueError(f"no local path for {sorted(unknown)}")
+    _PATHS.append({**_PATHS[-1], **{k: bool(v) for k, v in enabled.items()}})
+    try:
+        yield
+    finally:
+        _PATHS.pop()
+
+
+def rebuild_only():
+    """Within this block the decoder rebuilds every level from scratch (the reference path, for the
+    benchmark's before/after and the tests' fast = rebuild comparisons)."""
+    return level_paths(**{k: False for k in _DERIVERS})
 
 
 def get_deriver(name: str):
-    """The :class:`Deriver` for the built-in rebuild method ``name``, or None (registered rebuilders
-    are always called as they are)."""
+    """The deriver for the built-in rebuild method ``name`` when its local paths are on, else None
+    (registered rebuilders are always called as they are)."""
     from hdmesh.codec.registry import _REGISTERED
 
-    if name in _REGISTERED or name not in _DERIVERS:
+    if name in _REGISTERED or name not in _DERIVERS or not _PATHS[-1].get(name, False):
         return None
     return _DERIVERS[name]()
 
