@@ -4,8 +4,8 @@ Found by trying the CLI: ``hdmesh mesh2d IMG -o ""`` (and ``-o .``) replaced the
 whole, deleting every file in it; ``mesh3d``/``decode``/``track`` silently replaced an existing
 *file* named by ``-o`` with a folder; an unwritable ``-o`` gave a raw traceback; result folders
 were created mode 0700 (mkdtemp's); ``mesh2d data/img.png -o data`` deleted the input folder.  Fixed in :func:`hdmesh.outputs.atomic_output_dir`; these
-tests guard it.  ``encode``'s own writer (``hdmesh/_cli/encode.py``, the stream engineer's) still
-has the traceback cases: xfail, reported.
+tests guard it, and the same for ``encode``'s file (:func:`hdmesh.outputs.write_file_atomic`) and
+``decode`` into the folder that holds its stream.
 """
 
 from __future__ import annotations
@@ -106,8 +106,6 @@ def test_library_context_manager_refuses_before_yielding(work):
     assert (work / "notes.txt").read_text() == "precious"
 
 
-@pytest.mark.xfail(strict=True, reason="encode -o an existing folder: raw IsADirectoryError traceback "
-                                       "(hdmesh/_cli/encode.py write_atomic, stream engineer's file)")
 def test_encode_to_an_existing_folder(work, capsys):
     (work / "dir.hdm").mkdir()
     main(["decode", "s.hdm", "-o", "dec"])
@@ -118,8 +116,6 @@ def test_encode_to_an_existing_folder(work, capsys):
     _one_line(err, "dir.hdm")
 
 
-@pytest.mark.xfail(strict=True, reason="encode -o under a file / unwritable place: raw OSError traceback "
-                                       "(hdmesh/_cli/encode.py write_atomic, stream engineer's file)")
 def test_encode_to_an_unwritable_place(work, capsys):
     main(["decode", "s.hdm", "-o", "dec"])
     capsys.readouterr()
@@ -159,8 +155,6 @@ def test_track_mask_folder_is_protected(work, capsys):
     assert sorted(os.listdir(masks)) == ["0.png", "1.png"]
 
 
-@pytest.mark.xfail(strict=True, reason="decode data/s.hdm -o data deletes the stream it decoded: hdmesh/_cli/decode.py "
-                                       "does not pass protect=(args.input,) to atomic_output_dir (stream engineer's file)")
 def test_decode_folder_holding_the_stream_is_refused(work, capsys):
     data = work / "data"
     data.mkdir()

@@ -22,7 +22,7 @@ import numpy as np
 
 from hdmesh.errors import OptionError
 
-__all__ = ["atomic_output_dir", "write_level_vtu", "write_json", "write_hierarchy_files"]
+__all__ = ["atomic_output_dir", "write_file_atomic", "write_level_vtu", "write_json", "write_hierarchy_files"]
 
 
 @contextlib.contextmanager
@@ -66,6 +66,40 @@ def atomic_output_dir(path, *, protect=()):
         raise OptionError(f"-o {path}: cannot replace it ({exc.strerror or exc})") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def write_file_atomic(path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then rename it into place.
+
+    A failure leaves an existing ``path`` as it was and no temporary file behind.  Refused with
+    :class:`hdmesh.errors.OptionError`: an empty path, a path that is a folder, and a place that
+    cannot be written.  The file follows the umask (``mkstemp`` alone would make it 0600).
+    """
+    raw = os.fspath(path)
+    if raw == "":
+        raise OptionError("-o: the output file is empty; name a file")
+    path = os.path.abspath(raw)
+    if os.path.isdir(path):
+        raise OptionError(f"-o {raw}: is a folder; name a file")
+    folder = os.path.dirname(path) or "."
+    try:
+        os.makedirs(folder, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".tmp-", dir=folder)
+    except OSError as exc:
+        raise OptionError(f"-o {raw}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise OptionError(f"-o {raw}: cannot write it ({exc.strerror or exc})") from None
+        raise
 
 
 def _checked_output_dir(path, protect=()) -> str:

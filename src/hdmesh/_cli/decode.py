@@ -64,7 +64,7 @@ def run(args) -> int:
                           "sections": {t.decode("ascii"): n for t, n in ds.section_bytes.items()}},
                "levels": h.level_table()}
     notes = []
-    with atomic_output_dir(args.output) as tmp:
+    with atomic_output_dir(args.output, protect=(args.input,)) as tmp:
         if b"MOTN" in ds.sections:
             if not ds.complete or ds.levels_decoded < ds.n_levels:
                 notes.append("MOTN section skipped: it needs every level of the hierarchy")

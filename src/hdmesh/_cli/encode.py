@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 
 EPILOG = """\
 examples:
@@ -36,29 +34,14 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def write_atomic(path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it into place."""
-    path = os.path.abspath(os.fspath(path))
-    folder = os.path.dirname(path) or "."
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".tmp-", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def run(args) -> int:
     from hdmesh.codec import encode, read_info
+    from hdmesh.outputs import write_file_atomic
     from hdmesh.mesh import load
 
     h = load(args.input)
     data = encode(h, verify=args.verify, metadata=not args.no_metadata)
-    write_atomic(args.output, data)
+    write_file_atomic(args.output, data)
     info = read_info(data)
     if args.json:
         print(json.dumps(info, indent=2, sort_keys=True))
