@@ -24,3 +24,25 @@ def test_no_command_prints_help_and_fails(capsys):
 def test_python_m_hdmesh_version():
     r = subprocess.run([sys.executable, "-m", "hdmesh", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("hdmesh ")
+
+
+def test_broken_pipe_is_quiet(tmp_path):
+    """`hdmesh ... | head -1`: no BrokenPipeError traceback when the reader goes away."""
+    script = (
+        "import sys, hdmesh.cli as c\n"
+        "class P:\n"
+        "    def register(self, sub):\n"
+        "        p = sub.add_parser('spam'); p.set_defaults(func=self.run)\n"
+        "    def run(self, args):\n"
+        "        for i in range(200000): print('line', i)\n"
+        "c.SUBCOMMANDS[:] = []\n"
+        "parser = c.build_parser\n"
+        "def build():\n"
+        "    ap = parser(); sub = [a for a in ap._actions if a.dest == 'command'][0]\n"
+        "    P().register(sub); return ap\n"
+        "c.build_parser = build\n"
+        "sys.exit(c.main(['spam']))\n"
+    )
+    r = subprocess.run(f"{sys.executable} -c \"{script}\" | head -1", shell=True, capture_output=True, text=True)
+    assert r.stdout == "line 0\n"
+    assert "Traceback" not in r.stderr and "BrokenPipe" not in r.stderr

@@ -64,6 +64,10 @@ def main(argv=None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        # the reader went away (`hdmesh info f.hdm | head`): stop quietly, like other Unix tools
+        _silence_stdout()
+        return 141
     except HdmeshError as exc:
         print(f"hdmesh: error: {exc}", file=sys.stderr)
         return 2
@@ -73,3 +77,14 @@ def main(argv=None) -> int:
     except MemoryError:
         print("hdmesh: error: out of memory", file=sys.stderr)
         return 2
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass

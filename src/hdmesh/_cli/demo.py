@@ -14,6 +14,7 @@ exactly what a user runs:
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import os
 import sys
@@ -29,7 +30,11 @@ def register(sub) -> None:
         "demo",
         help="run the whole pipeline on built-in sample data",
         description=__doc__,
-        formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  hdmesh demo                      everything, results in ./out/\n"
+               "  hdmesh demo -o /tmp/hd           results elsewhere\n"
+               "  hdmesh demo --skip track,mesh3d  only the 2D hierarchy and its stream\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("-o", "--output", default="out", help="folder for all results (default: ./out)")
     p.add_argument("--skip", default="", help="comma-separated steps to skip: mesh2d,mesh3d,stream,track")
