@@ -16,8 +16,6 @@ import pytest
 from hdmesh.cli import main
 
 
-@pytest.mark.xfail(strict=True, reason="mesh3d: collinear points made non-coplanar by quantization are not reported "
-                                       "as coplanar (tetra3d); global alpha gives a misleading alpha error")
 @pytest.mark.parametrize("alpha", ["global", "0"])
 def test_collinear_points_are_reported_as_degenerate(tmp_path, capsys, alpha):
     t = np.arange(10.0)
@@ -47,3 +45,29 @@ def test_too_few_distinct_points_after_quantization(tmp_path, capsys):
     rc = main(["mesh3d", str(src), "-o", str(tmp_path / "o"), "--no-pictures"])
     err = capsys.readouterr().err
     assert rc == 2 and "only 3 distinct points after quantization" in err and not (tmp_path / "o").exists()
+
+
+def test_tilted_plane_rounded_off_its_plane_is_reported_as_coplanar(tmp_path, capsys):
+    # random points on x + 2y + 3z = 1: rounding to the 20-bit grid lifts them off the plane by < 1 step
+    rng = np.random.default_rng(7)
+    xy = rng.random((200, 2))
+    p = np.column_stack([xy, (1 - xy[:, 0] - 2 * xy[:, 1]) / 3])
+    src = tmp_path / "plane.xyz"
+    np.savetxt(src, p)
+    rc = main(["mesh3d", str(src), "-o", str(tmp_path / "o"), "--no-pictures"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "coplanar" in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+def test_a_thin_slab_well_above_the_step_is_meshed():
+    # 1e-4 of the extent is ~100 grid steps at 20 bits: thin, but real 3-D extent
+    from hdmesh.tetra3d.hierarchy import _check_not_flat_within_step
+    from hdmesh.quantization import quantize
+
+    rng = np.random.default_rng(3)
+    p = rng.random((300, 3))
+    p[:, 2] *= 1e-4
+    _check_not_flat_within_step(np.asarray(quantize(p, 20).points), 20)   # no error
+    p[:, 2] *= 1e-3                                                        # ~0.1 step: flat
+    with pytest.raises(Exception, match="coplanar at the 20-bit"):
+        _check_not_flat_within_step(np.asarray(quantize(p, 20).points), 20)

@@ -243,6 +243,37 @@ def _check_not_coplanar(p: np.ndarray):
         raise DegenerateInputError("points: all points are coplanar (a tetrahedral mesh needs 3-D extent)")
 
 
+# Rounding moves each point by at most half a step per axis, so points that were on one plane (line) in the
+# world lie within sqrt(3) steps of a plane (line) after quantization: more than that is real 3-D extent.
+_FLAT_WIDTH_STEPS = 2.0
+
+
+def _check_not_flat_within_step(p: np.ndarray, bits: int):
+    """Reject points whose 3-D extent is no more than quantization rounding.
+
+    The exact test (:func:`_check_not_coplanar`) sees the rounded points, and rounding lifts a collinear or
+    coplanar input off its line or plane by up to half a step per axis: the kernel would then tetrahedralize
+    that rounding noise into slivers.  The widths are measured along the principal axes of the points (a float
+    measure used only to refuse an input, never to decide topology); a set flatter than ``_FLAT_WIDTH_STEPS``
+    grid steps has no shape at this resolution.
+    """
+    x = p.astype(np.float64)
+    x -= x.mean(axis=0)
+    _, vecs = np.linalg.eigh(x.T @ x)          # ascending eigenvalues: column 0 is the thinnest direction
+    proj = x @ vecs
+    width = proj.max(axis=0) - proj.min(axis=0)
+    if width[1] <= _FLAT_WIDTH_STEPS:
+        radial = np.sqrt(proj[:, 0] ** 2 + proj[:, 1] ** 2).max()
+        if radial <= _FLAT_WIDTH_STEPS:
+            raise DegenerateInputError(
+                f"points: all points are collinear at the {bits}-bit quantization (within {radial:.2g} grid steps "
+                "of one line); a tetrahedral mesh needs 3-D extent")
+    if width[0] <= _FLAT_WIDTH_STEPS:
+        raise DegenerateInputError(
+            f"points: all points are coplanar at the {bits}-bit quantization (within {width[0]:.2g} grid steps "
+            "of one plane); a tetrahedral mesh needs 3-D extent")
+
+
 def _dmax_schedule(dmax, growth, levels, base_length):
     if dmax is None:
         d1 = DEFAULT_DMAX_FRACTION * base_length
@@ -418,6 +449,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         raise DegenerateInputError(f"points: only {len(q)} distinct points after quantization to {bits} bits; "
                                    "a tetrahedral mesh needs 4")
     _check_not_coplanar(q)
+    _check_not_flat_within_step(q, bits)
     scale = float(np.asarray(quant.scale, dtype=np.float64).reshape(-1)[0])
     frame = Frame(np.asarray(quant.origin, dtype=np.float64).reshape(3), scale)
 
