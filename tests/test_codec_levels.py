@@ -210,7 +210,7 @@ def test_default_paths_and_rebuild_only_give_the_same_hierarchy(h2d):
     assert ds.level_sources == ("built",) * h2d.n_levels
     for a, b in zip(fast.levels, ds.hierarchy.levels):
         assert np.array_equal(a.simplices, b.simplices)
-    assert DEFAULT_PATHS == {"cdt2d": False, "alpha3d": True}
+    assert DEFAULT_PATHS == {"cdt2d": False, "alpha3d": True, "incremental2d": True}
 
 
 # ---------------------------------------------------------------- 3D

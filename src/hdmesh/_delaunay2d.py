@@ -121,19 +121,17 @@ def _in_conflict(tv, t, xs, ys, p):
 
 
 @njit(cache=True)
-def triangulate(xs, ys, order):
-    """Delaunay triangulation with ghost triangles.
+def start_triangulation(xs, ys, order, n, cap):
+    """The first triangle of ``order[:n]`` and its three ghosts, in arrays of ``cap`` slots.
 
-    Returns ``(status, tv, tn, ntri, info0, info1)``; ``status`` is ``OK`` or an
-    ``ERR_*`` code (``ERR_DUPLICATE``: rows ``info0`` and ``info1`` coincide).
+    Swaps the first point not collinear with ``order[0]``, ``order[1]`` into ``order[2]`` (in
+    place).  Returns ``(status, tv, tn, ntri, info0, info1)``; insert ``order[3:n]`` next with
+    :func:`insert_points`.
     """
-    n = xs.shape[0]
-    cap = 2 * n + 4
     tv = np.full((cap, 3), -2, np.int32)
     tn = np.full((cap, 3), -2, np.int32)
     if n < 3:
         return ERR_COLLINEAR, tv, tn, 0, -1, -1
-    order = order.copy()
     p0 = order[0]
     p1 = order[1]
     if xs[p0] == xs[p1] and ys[p0] == ys[p1]:
@@ -161,8 +159,36 @@ def triangulate(xs, ys, order):
     tn[2, 0], tn[2, 1], tn[2, 2] = 1, 3, 0
     tv[3, 0], tv[3, 1], tv[3, 2] = b, a, INF
     tn[3, 0], tn[3, 1], tn[3, 2] = 2, 1, 0
-    ntri = 4
+    return OK, tv, tn, 4, -1, -1
 
+
+@njit(cache=True)
+def triangulate(xs, ys, order):
+    """Delaunay triangulation with ghost triangles.
+
+    Returns ``(status, tv, tn, ntri, info0, info1)``; ``status`` is ``OK`` or an
+    ``ERR_*`` code (``ERR_DUPLICATE``: rows ``info0`` and ``info1`` coincide).
+    """
+    n = xs.shape[0]
+    order = order.copy()
+    status, tv, tn, ntri, i0, i1 = start_triangulation(xs, ys, order, n, 2 * n + 4)
+    if status != OK:
+        return status, tv, tn, ntri, i0, i1
+    status, ntri, _, i0, i1 = insert_points(xs, ys, order, 3, n, tv, tn, ntri, 0)
+    return status, tv, tn, ntri, i0, i1
+
+
+@njit(cache=True)
+def insert_points(xs, ys, order, lo, hi, tv, tn, ntri, last):
+    """Insert the points ``order[lo:hi]`` into the triangulation ``tv, tn`` (``ntri`` slots used).
+
+    The arrays must have room for ``2 * (points present after) + 4`` triangles; ``last`` is a
+    triangle to start the first walk from.  Returns ``(status, ntri, last, info0, info1)``.  The
+    triangulation before the call may come from any insertion order (it is the unique Delaunay
+    triangulation of its points), so this also continues a finished one with more points.
+    """
+    cap = tv.shape[0]
+    n = xs.shape[0]
     mark = np.full(cap, -1, np.int64)  # 2*stamp: in the cavity, 2*stamp+1: tested, not
     stack = np.empty(cap, np.int32)
     cavity = np.empty(cap, np.int32)
@@ -172,9 +198,8 @@ def triangulate(xs, ys, order):
     bj = np.empty(cap, np.int32)
     newt = np.empty(cap, np.int32)
     start_of = np.full(n + 1, -1, np.int32)  # vertex (INF -> n) -> new triangle
-    last = 0
     rot = 0
-    for it in range(3, n):
+    for it in range(lo, hi):
         p = order[it]
         px = xs[p]
         py = ys[p]
@@ -198,12 +223,12 @@ def triangulate(xs, ys, order):
                 break
             steps += 1
             if steps > 4 * cap:
-                return ERR_INTERNAL, tv, tn, ntri, p, -1
+                return ERR_INTERNAL, ntri, last, p, -1
         if tv[t, 2] >= 0:
             for i in range(3):
                 q = tv[t, i]
                 if xs[q] == px and ys[q] == py:
-                    return ERR_DUPLICATE, tv, tn, ntri, q, p
+                    return ERR_DUPLICATE, ntri, last, q, p
         # 2. cavity
         ins = 2 * it
         outs = 2 * it + 1
@@ -240,7 +265,7 @@ def triangulate(xs, ys, order):
                         break
                 nb += 1
         if nb != ncav + 2:
-            return ERR_INTERNAL, tv, tn, ntri, p, -1
+            return ERR_INTERNAL, ntri, last, p, -1
         # 3. new triangles (u, v, p), reusing the cavity's slots
         for k2 in range(nb):
             if k2 < ncav:
@@ -278,7 +303,9 @@ def triangulate(xs, ys, order):
                 tn[s, 0], tn[s, 1], tn[s, 2] = n2, n0, n1
             else:
                 last = s
-    return OK, tv, tn, ntri, -1, -1
+    return OK, ntri, last, -1, -1
+
+
 
 
 @njit(cache=True)

@@ -95,16 +95,13 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
 
 
 def _canonical_triangles(s: np.ndarray, n: int) -> np.ndarray:
-    """:func:`hdmesh.mesh.canonical_simplices` for triangles, with one int64 sort key when ids < 2^21
-    (the same array, several times faster than a 3-key lexsort)."""
-    if n >= 1 << 21 or len(s) == 0:
+    """:func:`hdmesh.mesh.canonical_simplices` for triangles with ids below ``n``: a counting sort by
+    the smallest id (the same array, several times faster than a lexsort or a key sort)."""
+    if len(s) == 0:
         return canonical_simplices(s)
-    from hdmesh.image2d._geom import rotate_min_first
+    from hdmesh.image2d._geom import sorted_triangles_min_first
 
-    out, key = rotate_min_first(np.ascontiguousarray(s, dtype=np.int64), n)
-    # keys are distinct, so any sort gives the same order; the stable one (timsort) is fast on the
-    # already sorted run of kept triangles
-    return out[np.argsort(key, kind="stable")]
+    return sorted_triangles_min_first(np.ascontiguousarray(s, dtype=np.int64), int(n))
 
 
 def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None) -> np.ndarray:

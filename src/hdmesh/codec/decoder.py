@@ -2,13 +2,15 @@
 
 Layers are decoded coarsest first; each adds its new nodes (ids following the
 coarser level's, in lexicographic order of position), its loops (2D) and its
-``is_boundary`` flags.  Level meshes: the finest decoded level is built once by
-the rebuild method the header names (the builders' own ``level_simplices``);
-each coarser level is derived from the next finer one by the builders' exact
-local removal of its independent set (:mod:`hdmesh.codec.levels`), except where
-the next layer predicts from that level's triangles (2D triangle mode: built
-while decoding) or a precondition of the local removal fails (built from
-scratch).  ``DecodedStream.level_sources`` says which way each level went.
+``is_boundary`` flags.  Level meshes (:mod:`hdmesh.codec.levels`): 2D levels of
+the built-in ``cdt2d`` rebuild come from one Delaunay triangulation grown coarse
+to fine by the kernel's insertion, each level's CDT cut from a copy
+(:mod:`hdmesh._incremental2d`; "incremental"); 3D levels: the finest decoded
+level is built once by the rebuild method the header names and each coarser
+level is derived from the next finer one by the exact local removal of its
+independent set ("derived").  A level whose fast path does not apply is built
+from scratch ("built", "rebuilt").  ``DecodedStream.level_sources`` says which
+way each level went.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ import zlib
 
 from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, dumps_json, parse_stream
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
-from hdmesh.codec.levels import NotDerivable, get_deriver
+from hdmesh._incremental2d import Unsupported
+from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.registry import get_rebuilder
 from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
@@ -52,8 +55,10 @@ class DecodedStream:
     section_bytes: dict = field(default_factory=dict)
     problem: str = ""
     #: how each decoded level's mesh was made, coarsest first: "built" (the rebuild method from
-    #: scratch), "derived" (local removal from the next finer level, module levels.py) or
-    #: "rebuilt" (a precondition of the local removal failed: built from scratch instead)
+    #: scratch), "incremental" (2D: the coarser level's triangulation continued by insertion),
+    #: "inserted" (2D, opt-in: Lawson-flip insertion into the coarser CDT), "derived" (local
+    #: removal from the next finer level, module levels.py) or "rebuilt" (a precondition of the
+    #: local path failed: built from scratch instead)
     level_sources: tuple = ()
 
 
@@ -302,6 +307,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         raise StreamCorruptError("header metadata does not describe every level")
     func = get_rebuilder(h.rebuild) if todo else None
     deriver = get_deriver(h.rebuild) if todo else None
+    incremental = get_incremental(h.rebuild) if todo and deriver is None else None
     st = _State(h)
     stored = bool(h.flags & FLAG_BOUNDARY_STORED)
     new_counts = h.new_counts
@@ -346,6 +352,14 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
                 sources[i] = "inserted"
             except _NOT_DERIVABLE:
                 sources[i] = "rebuilt"
+        if simps[i] is None and incremental is not None:
+            # the next finer triangulation continues this one: insert the layer's nodes, cut the CDT
+            try:
+                incremental.add(st.q[incremental.n:])
+                simps[i] = incremental.level(loops_of[i], keep=i < todo - 1)
+                sources[i] = "incremental"
+            except Unsupported:
+                incremental = None  # this level and the finer ones from scratch (which names the fault)
         if simps[i] is None and (deriver is None or needed or i == todo - 1):
             simps[i], states[i] = _build_level(func, deriver, points, len(st.q), loops_of[i], infos[i], numbers[i])
         tri = simps[i] if needed else None

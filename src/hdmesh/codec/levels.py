@@ -30,7 +30,7 @@ from numba import njit
 
 from hdmesh.mesh import canonical_simplices
 
-__all__ = ["NotDerivable", "get_deriver", "level_paths", "rebuild_only", "DEFAULT_PATHS"]
+__all__ = ["NotDerivable", "get_deriver", "get_incremental", "level_paths", "rebuild_only", "DEFAULT_PATHS"]
 
 
 class NotDerivable(Exception):
@@ -393,11 +393,13 @@ class Alpha3DDeriver:
 
 
 _DERIVERS = {"cdt2d": CDT2DDeriver, "alpha3d": Alpha3DDeriver}
-#: which rebuild methods use the local paths by default.  2D is off: measured on the benchmark's
-#: 10^6-node hierarchy the kernel's from-scratch CDT (about 1 us a node) beats both the insertion
-#: (7.5 s against 5-7 s for all levels) and the builders' local removal (11-15 s against 5 s), whose
-#: Lawson flips are memory-bound; both stay exact and tested (``level_paths(cdt2d=True)``).
-DEFAULT_PATHS = {"cdt2d": False, "alpha3d": True}
+#: which local paths are on by default.  ``cdt2d`` (the builders' local removal and the Lawson-flip
+#: insertion, :class:`CDT2DDeriver`) is off: measured on the benchmark's 10^6-node hierarchy both lose
+#: to a from-scratch build (7.5 s and 11-15 s against 5-7 s for all levels; their flips are
+#: memory-bound); they stay exact and tested (``level_paths(cdt2d=True)``).  ``incremental2d`` (on)
+#: grows one unconstrained Delaunay triangulation coarse to fine with the kernel's own insertion and
+#: cuts each level's CDT from a copy (:mod:`hdmesh._incremental2d`); it is used where ``cdt2d`` is off.
+DEFAULT_PATHS = {"cdt2d": False, "alpha3d": True, "incremental2d": True}
 _PATHS = [dict(DEFAULT_PATHS)]
 
 
@@ -405,7 +407,7 @@ _PATHS = [dict(DEFAULT_PATHS)]
 def level_paths(**enabled):
     """Within this block, turn the local paths of the named rebuild methods on or off
     (``level_paths(cdt2d=True)``; for tests and benchmarks)."""
-    unknown = set(enabled) - set(_DERIVERS)
+    unknown = set(enabled) - set(DEFAULT_PATHS)
     if unknown:
         raise ValueError(f"no local path for {sorted(unknown)}")
     _PATHS.append({**_PATHS[-1], **{k: bool(v) for k, v in enabled.items()}})
@@ -418,7 +420,7 @@ def level_paths(**enabled):
 def rebuild_only():
     """Within this block the decoder rebuilds every level from scratch (the reference path, for the
     benchmark's before/after and the tests' fast = rebuild comparisons)."""
-    return level_paths(**{k: False for k in _DERIVERS})
+    return level_paths(**{k: False for k in DEFAULT_PATHS})
 
 
 def get_deriver(name: str):
@@ -429,6 +431,18 @@ def get_deriver(name: str):
     if name in _REGISTERED or name not in _DERIVERS or not _PATHS[-1].get(name, False):
         return None
     return _DERIVERS[name]()
+
+
+def get_incremental(name: str):
+    """An :class:`hdmesh._incremental2d.IncrementalCDT` for the built-in ``"cdt2d"`` rebuild when the
+    incremental path is on and the ``cdt2d`` deriver is off, else None."""
+    from hdmesh._incremental2d import IncrementalCDT
+    from hdmesh.codec.registry import _REGISTERED
+
+    paths = _PATHS[-1]
+    if name != "cdt2d" or name in _REGISTERED or not paths.get("incremental2d") or paths.get("cdt2d"):
+        return None
+    return IncrementalCDT()
 
 
 def reference_simplices(name, points, n, loops, info):

@@ -341,6 +341,48 @@ def rotate_min_first(s, n):
 
 
 @njit(cache=True)
+def sorted_triangles_min_first(s, n):
+    """:func:`hdmesh.mesh.canonical_simplices` of triangles with ids in ``[0, n)``, in O(m + n).
+
+    Each row rotated so its smallest id comes first (orientation kept); rows bucketed by that id
+    (counting sort), and each bucket (a vertex's few triangles) sorted by ``(second, third)`` by
+    insertion sort.  Rows are distinct in a triangulation, so the order is the lexicographic one.
+    """
+    m = s.shape[0]
+    rot = np.empty((m, 3), dtype=np.int64)
+    start = np.zeros(n + 1, dtype=np.int64)
+    for t in range(m):
+        a, b, c = s[t, 0], s[t, 1], s[t, 2]
+        if b < a and b < c:
+            a, b, c = b, c, a
+        elif c < a and c < b:
+            a, b, c = c, a, b
+        rot[t, 0] = a
+        rot[t, 1] = b
+        rot[t, 2] = c
+        start[a + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:n].copy()
+    out = np.empty((m, 3), dtype=np.int64)
+    for t in range(m):
+        a = rot[t, 0]
+        r = fill[a]
+        fill[a] += 1
+        b, c = rot[t, 1], rot[t, 2]
+        # insertion into the bucket's sorted prefix start[a] .. r-1
+        while r > start[a] and (out[r - 1, 1] > b or (out[r - 1, 1] == b and out[r - 1, 2] > c)):
+            out[r, 0] = out[r - 1, 0]
+            out[r, 1] = out[r - 1, 1]
+            out[r, 2] = out[r - 1, 2]
+            r -= 1
+        out[r, 0] = a
+        out[r, 1] = b
+        out[r, 2] = c
+    return out
+
+
+@njit(cache=True)
 def _ear_clip(poly, k, xs, ys, out, no):
     """Constrained-Delaunay ears of the CCW polygon ``poly[:k]`` into ``out`` from row ``no``.
 

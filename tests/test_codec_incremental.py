@@ -1,0 +1,158 @@
+"""The decoder's default 2D level path (hdmesh._incremental2d): one Delaunay triangulation grown coarse
+to fine by the kernel's insertion, each level's CDT cut from a copy.  Every level must equal a
+from-scratch build (the builders' level_simplices) and the encoder's mesh, on every coding mode, on
+degenerate (grid, cocircular) sets, with holes and several components, and under partial decoding."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from hdmesh import constrained_delaunay2d
+from hdmesh._incremental2d import IncrementalCDT, Unsupported
+from hdmesh.codec import canonical_hierarchy, decode_stream, encode, read_info
+from hdmesh.codec.levels import get_incremental, level_paths, rebuild_only, reference_simplices
+from hdmesh.mesh import canonical_simplices
+
+from ._codec_synth import synthetic_2d, synthetic_grid_2d
+
+
+def _check(h, *, modes=None, levels=None):
+    data = encode(h, metadata=False, modes=modes)
+    ds = decode_stream(data, levels=levels)
+    c = canonical_hierarchy(h)
+    g = ds.hierarchy
+    assert ds.level_sources == ("incremental",) * ds.levels_decoded
+    for lv, ref in zip(g.levels, c.levels[c.n_levels - g.n_levels:]):
+        n = len(lv.node_ids)
+        assert np.array_equal(lv.simplices, reference_simplices("cdt2d", g.points, n, lv.loops, lv.info))
+        assert np.array_equal(lv.simplices, canonical_simplices(ref.simplices))
+    with rebuild_only():
+        old = decode_stream(data, levels=levels)
+    assert old.level_sources == ("built",) * old.levels_decoded
+    for a, b in zip(g.levels, old.hierarchy.levels):
+        assert np.array_equal(a.simplices, b.simplices)
+    return ds
+
+
+@pytest.fixture(scope="module")
+def h_real():
+    from hdmesh.hierarchy2d import mesh2d
+
+    m = np.zeros((60, 80), bool)
+    m[4:56, 4:44] = True
+    m[18:34, 14:30] = False  # a hole
+    yy, xx = np.mgrid[:60, :80]
+    m |= (xx - 62) ** 2 + (yy - 20) ** 2 < 13 ** 2  # a second component
+    rng = np.random.default_rng(4)
+    img = ndimage.gaussian_filter(rng.random(m.shape), 3)
+    img = ((img - img.min()) / np.ptp(img) * 255).astype(np.uint8)
+    return mesh2d(img, mask=m, nodes=260)
+
+
+@pytest.mark.parametrize("modes", [None, ["triangles"], ["morton"], ["kd"], ["children"]])
+def test_every_mode_components_holes(h_real, modes):
+    _check(h_real, modes=modes)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_partial_levels(h_real, k):
+    ds = _check(h_real, levels=k)
+    assert ds.levels_decoded == k
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_jittered_grid_and_holes(seed):
+    _check(synthetic_grid_2d(seed=seed, g=16, n_levels=4))
+    _check(synthetic_2d(seed=seed, holes=True, n_levels=4))
+
+
+def _cdt(points, loops):
+    seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops])
+    return canonical_simplices(constrained_delaunay2d(points, seg))
+
+
+def test_grows_to_the_from_scratch_cdt_on_cocircular_and_grid_points():
+    # a full integer grid (every unit square cocircular) inside its border loop, in random batches,
+    # then the points on one circle: every prefix equals the kernel's CDT of that prefix
+    g = 12
+    x, y = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+    p = np.column_stack([x.ravel(), y.ravel()])
+    border = np.flatnonzero((p[:, 0] % (g - 1) == 0) | (p[:, 1] % (g - 1) == 0))
+    ang = np.arctan2(p[border, 1] - 5.5, p[border, 0] - 5.5)
+    loop_pts = p[border[np.argsort(ang)]]
+    inner = p[np.setdiff1d(np.arange(len(p)), border)]
+    rng = np.random.default_rng(0)
+    inner = inner[rng.permutation(len(inner))]
+    pts = np.concatenate([loop_pts, inner])
+    loops = [np.arange(len(loop_pts))]
+    inc = IncrementalCDT()
+    for hi in (len(loop_pts), len(loop_pts) + 7, len(loop_pts) + 40, len(pts)):
+        inc.add(pts[inc.n:hi])
+        assert np.array_equal(inc.level(loops), _cdt(pts[:hi], loops))
+    # cocircular: 8 points of the circle x^2 + y^2 = 25 (shifted), then its centre
+    c = np.array([[5, 0], [4, 3], [3, 4], [0, 5], [-3, 4], [-4, 3], [-5, 0], [-4, -3], [-3, -4], [0, -5],
+                  [3, -4], [4, -3]]) + 10
+    ang = np.arctan2(c[:, 1] - 10, c[:, 0] - 10)
+    c = c[np.argsort(ang)]
+    inc = IncrementalCDT()
+    inc.add(c[::2])
+    lp = [np.arange(6)]
+    assert np.array_equal(inc.level(lp), _cdt(c[::2], lp))
+    more = np.concatenate([c[::2], [[10, 10]]])
+    inc.add(more[6:])
+    assert np.array_equal(inc.level(lp), _cdt(more, lp))
+
+
+def test_translation_and_batches_do_not_change_the_result():
+    rng = np.random.default_rng(5)
+    loop = np.array([[0, 0], [400, 0], [400, 300], [0, 300]])
+    inner = np.unique(rng.integers(1, 300, size=(500, 2)), axis=0)
+    pts = np.concatenate([loop, inner[inner[:, 0] < 400]])
+    ref = _cdt(pts, [np.arange(4)])
+    for shift, cuts in (((0, 0), [4, 100, len(pts)]), ((1 << 20, 17), [4, len(pts)]), ((3, 5), [60, 61, len(pts)])):
+        inc = IncrementalCDT()
+        for hi in cuts:
+            inc.add(pts[inc.n:hi] + np.array(shift))
+        assert np.array_equal(inc.level([np.arange(4)], keep=False), ref)
+
+
+def test_unsupported_inputs_say_so():
+    inc = IncrementalCDT()
+    with pytest.raises(Unsupported, match="range"):
+        inc.add(np.array([[0, 0], [1 << 26, 0], [0, 1]]))
+    with pytest.raises(Unsupported):  # collinear: the rebuild names it
+        IncrementalCDT().add(np.array([[0, 0], [1, 1], [2, 2]]))
+    inc = IncrementalCDT()
+    inc.add(np.array([[0, 0], [4, 0], [4, 4], [0, 4], [2, 0]]))
+    with pytest.raises(Unsupported):  # point 4 lies on the segment 0-1
+        inc.level([np.array([0, 1, 2, 3])])
+    with pytest.raises(Unsupported):  # not a closed loop of distinct segments
+        inc.level([np.array([0, 1, 0])])
+    with pytest.raises(Unsupported):
+        IncrementalCDT().level([np.array([0, 1, 2])])
+
+
+def test_the_decoder_falls_back_when_the_incremental_path_refuses(h_real, monkeypatch):
+    from hdmesh import _incremental2d
+
+    data = encode(h_real, metadata=False)
+
+    def refuse(self, loops, *, keep=True):
+        raise Unsupported("test")
+
+    monkeypatch.setattr(_incremental2d.IncrementalCDT, "level", refuse)
+    ds = decode_stream(data)
+    assert set(ds.level_sources) == {"built"}
+    c = canonical_hierarchy(h_real)
+    for a, b in zip(ds.hierarchy.levels, c.levels):
+        assert np.array_equal(a.simplices, canonical_simplices(b.simplices))
+
+
+def test_paths():
+    assert get_incremental("cdt2d") is not None
+    assert get_incremental("alpha3d") is None and get_incremental("test-cdt2d") is None
+    with rebuild_only():
+        assert get_incremental("cdt2d") is None
+    with level_paths(cdt2d=True):  # the opt-in Lawson paths take precedence
+        assert get_incremental("cdt2d") is None
+    assert read_info(encode(synthetic_2d(seed=1), metadata=False))["rebuild"] == "cdt2d"
