@@ -62,8 +62,16 @@ class DecodedStream:
     level_sources: tuple = ()
 
 
-def _lexorder(q):
-    return np.lexsort(tuple(q[:, a] for a in range(q.shape[1] - 1, -1, -1)))
+def _lexorder(q, bits=None):
+    """Lexicographic order of the rows of ``q`` (non-negative offsets below ``2**bits``): one packed
+    int64 key and one sort where the key fits (rows are distinct, so it is the lexsort's order)."""
+    d = q.shape[1]
+    if bits is not None and d * bits <= 62 and len(q):
+        key = q[:, 0].copy()
+        for a in range(1, d):
+            key = (key << bits) | q[:, a]
+        return np.argsort(key, kind="stable")
+    return np.lexsort(tuple(q[:, a] for a in range(d - 1, -1, -1)))
 
 
 class _State:
@@ -91,12 +99,12 @@ class _State:
             if np.any(self.keys[at] == ukeys):
                 raise StreamCorruptError("layer decodes a node that a coarser level already has")
         uq = new_q[first]
-        order = _lexorder(uq)
+        order = _lexorder(uq, self.bits)
         rank = np.empty(len(uq), dtype=np.int64)
         rank[order] = np.arange(len(uq))
         base = len(self.q)
         self.q = np.concatenate([self.q, uq[order]])
-        self.keys = np.sort(np.concatenate([self.keys, ukeys]))
+        self.keys = np.sort(np.concatenate([self.keys, ukeys]), kind="stable")  # two sorted runs: a merge
         return base + rank[inv.reshape(-1)]
 
     def base(self, dec, n_new, mode, func, info):
