@@ -1,7 +1,9 @@
-"""The decoder's default 2D level path (hdmesh._incremental2d): one Delaunay triangulation grown coarse
-to fine by the kernel's insertion, each level's CDT cut from a copy.  Every level must equal a
+"""The decoder's default level paths: one Delaunay triangulation (2D, hdmesh._incremental2d) or
+tetrahedralization (3D, hdmesh._incremental3d) grown coarse to fine by the kernel's insertion, each
+level cut from it (2D: the loops inserted into a copy; 3D: the alpha filter).  Every level must equal a
 from-scratch build (the builders' level_simplices) and the encoder's mesh, on every coding mode, on
-degenerate (grid, cocircular) sets, with holes and several components, and under partial decoding."""
+degenerate (grid, cocircular / cospherical) sets, with holes and several components, and under partial
+decoding."""
 
 import numpy as np
 import pytest
@@ -21,10 +23,12 @@ def _check(h, *, modes=None, levels=None):
     ds = decode_stream(data, levels=levels)
     c = canonical_hierarchy(h)
     g = ds.hierarchy
+    name = read_info(data)["rebuild"]
     assert ds.level_sources == ("incremental",) * ds.levels_decoded
     for lv, ref in zip(g.levels, c.levels[c.n_levels - g.n_levels:]):
         n = len(lv.node_ids)
-        assert np.array_equal(lv.simplices, reference_simplices("cdt2d", g.points, n, lv.loops, lv.info))
+        assert np.array_equal(lv.simplices, reference_simplices(name, g.points, n, lv.loops, lv.info))
+        assert np.array_equal(lv.is_boundary, ref.is_boundary)
         assert np.array_equal(lv.simplices, canonical_simplices(ref.simplices))
     with rebuild_only():
         old = decode_stream(data, levels=levels)
@@ -149,10 +153,66 @@ def test_the_decoder_falls_back_when_the_incremental_path_refuses(h_real, monkey
 
 
 def test_paths():
-    assert get_incremental("cdt2d") is not None
-    assert get_incremental("alpha3d") is None and get_incremental("test-cdt2d") is None
+    assert get_incremental("cdt2d") is not None and get_incremental("alpha3d") is not None
+    assert get_incremental("test-cdt2d") is None and get_incremental("test-alpha3d") is None
     with rebuild_only():
-        assert get_incremental("cdt2d") is None
+        assert get_incremental("cdt2d") is None and get_incremental("alpha3d") is None
     with level_paths(cdt2d=True):  # the opt-in Lawson paths take precedence
         assert get_incremental("cdt2d") is None
+    with level_paths(incremental3d=False):
+        assert get_incremental("alpha3d") is None and get_incremental("cdt2d") is not None
     assert read_info(encode(synthetic_2d(seed=1), metadata=False))["rebuild"] == "cdt2d"
+
+
+# ---------------------------------------------------------------- 3D
+def _sphere(n, seed=0, r=1000):
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    return np.rint(v * r * (1 + 0.05 * rng.random((n, 1)))).astype(np.int64)
+
+
+@pytest.mark.parametrize("alpha", ["global", "local", 150.0, 0])
+def test_3d_alpha_modes(alpha):
+    from hdmesh.tetra3d import mesh3d
+
+    h = mesh3d(_sphere(900, seed=1), alpha=alpha, levels=4, quality=False)
+    assert h.n_levels >= 3
+    _check(h)
+    _check(h, levels=2)
+
+
+def test_3d_real_shapes_and_modes():
+    from hdmesh.samples import bumpy_torus_volume
+    from hdmesh.tetra3d import mesh3d
+
+    h = mesh3d(bumpy_torus_volume(), levels=4, quality=False)
+    for modes in (None, ["kd"], ["morton"], ["children"]):
+        _check(h, modes=modes)
+
+
+def test_3d_grows_to_the_from_scratch_tetrahedralization_on_a_cospherical_grid():
+    from hdmesh import delaunay3d
+    from hdmesh._incremental3d import IncrementalDelaunay3D
+
+    rng = np.random.default_rng(0)
+    g = 5
+    x, y, z = np.meshgrid(*[np.arange(g)] * 3, indexing="ij")
+    grid = np.column_stack([x.ravel(), y.ravel(), z.ravel()])   # every unit cube cospherical
+    grid = grid[rng.permutation(len(grid))]
+    for shift in ((0, 0, 0), (1000, 3, 77)):
+        inc = IncrementalDelaunay3D()
+        for hi in (10, 30, 31, 80, len(grid)):
+            inc.add(grid[inc.n:hi] + np.array(shift))
+            assert np.array_equal(inc.full_tetrahedra(), canonical_simplices(delaunay3d(grid[:hi])))
+
+
+def test_3d_unsupported_inputs_say_so():
+    from hdmesh._incremental3d import IncrementalDelaunay3D
+
+    with pytest.raises(Unsupported, match="coplanar"):
+        IncrementalDelaunay3D().add(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]))
+    with pytest.raises(Unsupported, match="range"):
+        IncrementalDelaunay3D().add(np.array([[0, 0, 0], [1 << 20, 0, 0], [0, 1, 0], [0, 0, 1]]))
+    with pytest.raises(Unsupported):
+        IncrementalDelaunay3D().full_tetrahedra()

@@ -17,7 +17,7 @@ from ._codec_synth import synthetic_2d, synthetic_grid_2d
 @pytest.fixture(autouse=True)
 def _local_paths_on():
     """2D local paths are off by default (slower than the kernel at 10^6 nodes): test them on."""
-    with level_paths(cdt2d=True, alpha3d=True):
+    with level_paths(cdt2d=True, alpha3d=True, incremental3d=False):
         yield
 
 
@@ -210,7 +210,7 @@ def test_default_paths_and_rebuild_only_give_the_same_hierarchy(h2d):
     assert ds.level_sources == ("built",) * h2d.n_levels
     for a, b in zip(fast.levels, ds.hierarchy.levels):
         assert np.array_equal(a.simplices, b.simplices)
-    assert DEFAULT_PATHS == {"cdt2d": False, "alpha3d": True, "incremental2d": True}
+    assert DEFAULT_PATHS == {"cdt2d": False, "alpha3d": True, "incremental2d": True, "incremental3d": True}
 
 
 # ---------------------------------------------------------------- 3D

@@ -184,14 +184,22 @@ def _grow1(a, newcap):
 @njit(cache=True)
 def _build(P, order):
     n = P.shape[0]
-    inf = n
-    cap = 7 * n + 64
+    ok, tv, tn, mark, a, b, c, d = _start(P, order, n, n, 7 * n + 64)
+    if not ok:
+        return tv[:0], tn[:0]
+    tv, tn, mark, ntet, free, nfree, last = _insert_range(P, order, 0, n, n, tv, tn, mark, 5,
+                                                          np.empty(256, np.int32), 0, 0, a, b, c, d)
+    return tv[:ntet], tn[:ntet]
+
+
+@njit(cache=True)
+def _start(P, order, n, inf, cap):
+    """The first tetrahedron of ``order[:n]`` and its 4 infinite ones (vertex ``inf``), in arrays of
+    ``cap`` slots.  Returns ``(ok, tv, tn, mark, a, b, c, d)``; ``ok`` is False where the points are
+    collinear or coplanar."""
     tv = np.empty((cap, 4), np.int32)
     tn = np.empty((cap, 4), np.int32)
     mark = np.zeros(cap, np.int64)
-    ntet = 0
-    free = np.empty(256, np.int32)
-    nfree = 0
 
     # ---- initial tetrahedron from the first points of the order
     a = order[0]
@@ -209,7 +217,7 @@ def _build(P, order):
             ci = i
             break
     if ci < 0:
-        return tv[:0], tn[:0]  # all collinear: no tetrahedron (callers exclude it)
+        return False, tv, tn, mark, -1, -1, -1, -1  # all collinear (callers exclude it)
     c = order[ci]
     di = -1
     for i in range(ci + 1, n):
@@ -217,7 +225,7 @@ def _build(P, order):
             di = i
             break
     if di < 0:
-        return tv[:0], tn[:0]  # all coplanar: no tetrahedron
+        return False, tv, tn, mark, -1, -1, -1, -1  # all coplanar
     d = order[di]
     if orient3d(P, a, b, c, d) < 0:
         a, b = b, a
@@ -236,7 +244,6 @@ def _build(P, order):
         tmp = tv[t, s1]
         tv[t, s1] = tv[t, s2]
         tv[t, s2] = tmp
-    ntet = 5
     # glue the five by brute force: faces with equal vertex sets
     for t in range(5):
         for k in range(4):
@@ -259,7 +266,19 @@ def _build(P, order):
                     if cnt == 3:
                         tn[t, k] = 4 * u + j
                         tn[u, j] = 4 * t + k
-    last = 0
+    return True, tv, tn, mark, a, b, c, d
+
+
+@njit(cache=True)
+def _insert_range(P, order, lo, hi, inf, tv, tn, mark, ntet, free, nfree, last, a, b, c, d):
+    """Insert ``order[lo:hi]`` (skipping ``a, b, c, d``, the first tetrahedron's corners) into the
+    tetrahedralization ``tv, tn`` (``ntet`` slots used, free list ``free[:nfree]``), walking first
+    from ``last``; any Delaunay tetrahedralization of the points present will do, so this also
+    continues a finished one.  Returns ``(tv, tn, mark, ntet, free, nfree, last)`` (arrays may have
+    grown)."""
+    n = inf  # edge keys below use x * (n + 1) + y with ids <= inf
+    cap = tv.shape[0]
+    mark[:] = 0  # stamps restart below: no mark of an earlier call may match one
 
     # ---- work arrays
     cav = np.empty(64, np.int32)
@@ -273,7 +292,7 @@ def _build(P, order):
     seed = np.int64(12345)
     stamp = np.int64(0)
 
-    for it in range(n):
+    for it in range(lo, hi):
         p = order[it]
         if p == a or p == b or p == c or p == d:
             continue
@@ -436,7 +455,9 @@ def _build(P, order):
             for s in range(4):
                 if tv[w, s] == inf:
                     last = tn[w, s] >> 2
-    return tv[:ntet], tn[:ntet]
+    return tv, tn, mark, ntet, free, nfree, last
+
+
 
 
 @njit(cache=True)
@@ -457,7 +478,12 @@ def _collect_canonical(tv, tn, n, want_neighbors):
     after an odd permutation), rows in lexicographic order (counting sort on
     the first id, insertion sort within each group); neighbours follow.
     """
-    inf = n
+    return _collect_canonical_inf(tv, tn, n, n, want_neighbors)
+
+
+@njit(cache=True)
+def _collect_canonical_inf(tv, tn, n, inf, want_neighbors):
+    """:func:`_collect_canonical` of vertex ids below ``n`` with the infinite vertex ``inf``."""
     ntet = tv.shape[0]
     ids = np.full(ntet, -1, np.int64)
     m = 0

@@ -315,7 +315,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         raise StreamCorruptError("header metadata does not describe every level")
     func = get_rebuilder(h.rebuild) if todo else None
     deriver = get_deriver(h.rebuild) if todo else None
-    incremental = get_incremental(h.rebuild) if todo and deriver is None else None
+    incremental = get_incremental(h.rebuild) if todo else None
     st = _State(h)
     stored = bool(h.flags & FLAG_BOUNDARY_STORED)
     new_counts = h.new_counts
@@ -364,7 +364,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             # the next finer triangulation continues this one: insert the layer's nodes, cut the CDT
             try:
                 incremental.add(st.q[incremental.n:])
-                simps[i] = incremental.level(loops_of[i], keep=i < todo - 1)
+                simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1)
                 sources[i] = "incremental"
             except Unsupported:
                 incremental = None  # this level and the finer ones from scratch (which names the fault)

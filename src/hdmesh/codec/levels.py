@@ -399,7 +399,10 @@ _DERIVERS = {"cdt2d": CDT2DDeriver, "alpha3d": Alpha3DDeriver}
 #: memory-bound); they stay exact and tested (``level_paths(cdt2d=True)``).  ``incremental2d`` (on)
 #: grows one unconstrained Delaunay triangulation coarse to fine with the kernel's own insertion and
 #: cuts each level's CDT from a copy (:mod:`hdmesh._incremental2d`); it is used where ``cdt2d`` is off.
-DEFAULT_PATHS = {"cdt2d": False, "alpha3d": True, "incremental2d": True}
+#: ``incremental3d`` (on) does the same in 3D (:mod:`hdmesh._incremental3d` + the alpha filter) and
+#: takes precedence over ``alpha3d`` (finest built once, coarser by local removal), which it beats
+#: (measured: all levels of the benchmark's 10^5-node hierarchy 1.4x one build against 3x).
+DEFAULT_PATHS = {"cdt2d": False, "alpha3d": True, "incremental2d": True, "incremental3d": True}
 _PATHS = [dict(DEFAULT_PATHS)]
 
 
@@ -433,16 +436,68 @@ def get_deriver(name: str):
     return _DERIVERS[name]()
 
 
+class _Incremental2DLevels:
+    """Adapter: the decoder's view of :class:`hdmesh._incremental2d.IncrementalCDT`."""
+
+    def __init__(self):
+        from hdmesh._incremental2d import IncrementalCDT
+
+        self.inc = IncrementalCDT()
+
+    @property
+    def n(self):
+        return self.inc.n
+
+    def add(self, q):
+        self.inc.add(q)
+
+    def level(self, points, loops, info, last):
+        return self.inc.level(loops, keep=not last)
+
+
+class _Incremental3DLevels:
+    """Adapter: :class:`hdmesh._incremental3d.IncrementalDelaunay3D` plus the level's alpha filter
+    (:func:`hdmesh.tetra3d.alpha.keep_mask` of ``info["alpha"]``, as ``tetra3d.level_simplices``)."""
+
+    def __init__(self):
+        from hdmesh._incremental3d import IncrementalDelaunay3D
+
+        self.inc = IncrementalDelaunay3D()
+
+    @property
+    def n(self):
+        return self.inc.n
+
+    def add(self, q):
+        self.inc.add(q)
+
+    def level(self, points, loops, info, last):
+        from hdmesh._incremental2d import Unsupported
+
+        if not isinstance(info, dict) or "alpha" not in info:
+            raise Unsupported("no alpha")
+        pts = np.ascontiguousarray(points[: self.inc.n], dtype=np.int64)
+        return Alpha3DDeriver._filter(pts, self.inc.full_tetrahedra(), info)
+
+
+_INCREMENTAL = {"cdt2d": ("incremental2d", _Incremental2DLevels), "alpha3d": ("incremental3d", _Incremental3DLevels)}
+
+
 def get_incremental(name: str):
-    """An :class:`hdmesh._incremental2d.IncrementalCDT` for the built-in ``"cdt2d"`` rebuild when the
-    incremental path is on and the ``cdt2d`` deriver is off, else None."""
-    from hdmesh._incremental2d import IncrementalCDT
+    """The coarse-to-fine incremental builder for the built-in rebuild ``name`` (``"cdt2d"``,
+    ``"alpha3d"``) when its path is on (2D: and the opt-in ``cdt2d`` Lawson paths are off), else None.
+    Its ``add(q)`` inserts the next layer's nodes, ``level(points, loops, info, last)`` returns the
+    level's canonical simplices; both raise :class:`hdmesh._incremental2d.Unsupported` where the
+    decoder must build from scratch instead."""
     from hdmesh.codec.registry import _REGISTERED
 
     paths = _PATHS[-1]
-    if name != "cdt2d" or name in _REGISTERED or not paths.get("incremental2d") or paths.get("cdt2d"):
+    if name not in _INCREMENTAL or name in _REGISTERED:
         return None
-    return IncrementalCDT()
+    key, cls = _INCREMENTAL[name]
+    if not paths.get(key) or (name == "cdt2d" and paths.get("cdt2d")):
+        return None
+    return cls()
 
 
 def reference_simplices(name, points, n, loops, info):
