@@ -182,3 +182,11 @@ def synthetic_dense_3d(seed=0, g=7, n_levels=3) -> Hierarchy:
         levels.append(Level(k, ids, simp, bnd, (), {"alpha": 63}))
         ids = np.sort(ids[rng.random(len(ids)) >= 0.3])
     return Hierarchy("3d", p, levels, Frame.identity(3), {}, {})
+
+
+def sphere_shell(n, seed=0, r=1000):
+    """``n`` integer points in a thin shell around a sphere of radius ``r`` (a surface-like point set)."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    return np.rint(v * r * (1 + 0.05 * rng.random((n, 1)))).astype(np.int64)

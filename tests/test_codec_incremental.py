@@ -15,7 +15,7 @@ from hdmesh.codec import canonical_hierarchy, decode_stream, encode, read_info
 from hdmesh.codec.levels import get_incremental, level_paths, rebuild_only, reference_simplices
 from hdmesh.mesh import canonical_simplices
 
-from ._codec_synth import synthetic_2d, synthetic_grid_2d
+from ._codec_synth import sphere_shell as _sphere, synthetic_2d, synthetic_grid_2d
 
 
 def _check(h, *, modes=None, levels=None):
@@ -165,11 +165,6 @@ def test_paths():
 
 
 # ---------------------------------------------------------------- 3D
-def _sphere(n, seed=0, r=1000):
-    rng = np.random.default_rng(seed)
-    v = rng.normal(size=(n, 3))
-    v /= np.linalg.norm(v, axis=1)[:, None]
-    return np.rint(v * r * (1 + 0.05 * rng.random((n, 1)))).astype(np.int64)
 
 
 @pytest.mark.parametrize("alpha", ["global", "local", 150.0, 0])

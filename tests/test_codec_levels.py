@@ -11,7 +11,7 @@ from hdmesh.codec.levels import (CDT2DDeriver, NotDerivable, get_deriver, level_
                                  reference_simplices)
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 
-from ._codec_synth import synthetic_2d, synthetic_grid_2d
+from ._codec_synth import sphere_shell as _sphere, synthetic_2d, synthetic_grid_2d
 
 
 @pytest.fixture(autouse=True)
@@ -214,11 +214,6 @@ def test_default_paths_and_rebuild_only_give_the_same_hierarchy(h2d):
 
 
 # ---------------------------------------------------------------- 3D
-def _sphere(n, seed=0, r=1000):
-    rng = np.random.default_rng(seed)
-    v = rng.normal(size=(n, 3))
-    v /= np.linalg.norm(v, axis=1)[:, None]
-    return np.rint(v * r * (1 + 0.05 * rng.random((n, 1)))).astype(np.int64)
 
 
 @pytest.mark.parametrize("alpha", ["global", "local", 150.0, 0])

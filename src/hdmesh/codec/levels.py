@@ -436,13 +436,11 @@ def get_deriver(name: str):
     return _DERIVERS[name]()
 
 
-class _Incremental2DLevels:
-    """Adapter: the decoder's view of :class:`hdmesh._incremental2d.IncrementalCDT`."""
+class _IncrementalLevels:
+    """The decoder's view of an incremental builder ``self.inc`` (``n``, ``add(q)``)."""
 
-    def __init__(self):
-        from hdmesh._incremental2d import IncrementalCDT
-
-        self.inc = IncrementalCDT()
+    def __init__(self, inc):
+        self.inc = inc
 
     @property
     def n(self):
@@ -450,26 +448,28 @@ class _Incremental2DLevels:
 
     def add(self, q):
         self.inc.add(q)
+
+
+class _Incremental2DLevels(_IncrementalLevels):
+    """:class:`hdmesh._incremental2d.IncrementalCDT`; a level is its loops' CDT."""
+
+    def __init__(self):
+        from hdmesh._incremental2d import IncrementalCDT
+
+        super().__init__(IncrementalCDT())
 
     def level(self, points, loops, info, last):
         return self.inc.level(loops, keep=not last)
 
 
-class _Incremental3DLevels:
-    """Adapter: :class:`hdmesh._incremental3d.IncrementalDelaunay3D` plus the level's alpha filter
+class _Incremental3DLevels(_IncrementalLevels):
+    """:class:`hdmesh._incremental3d.IncrementalDelaunay3D` plus the level's alpha filter
     (:func:`hdmesh.tetra3d.alpha.keep_mask` of ``info["alpha"]``, as ``tetra3d.level_simplices``)."""
 
     def __init__(self):
         from hdmesh._incremental3d import IncrementalDelaunay3D
 
-        self.inc = IncrementalDelaunay3D()
-
-    @property
-    def n(self):
-        return self.inc.n
-
-    def add(self, q):
-        self.inc.add(q)
+        super().__init__(IncrementalDelaunay3D())
 
     def level(self, points, loops, info, last):
         from hdmesh._incremental2d import Unsupported

@@ -323,6 +323,16 @@ def triangle_adjacency(simplices, n, seg_from, seg_to):
     return cnt, out
 
 
+@njit(cache=True, inline="always")
+def _min_first(a, b, c):
+    """The rotation of the triangle (a, b, c) that starts at its smallest id (orientation kept)."""
+    if b < a and b < c:
+        return b, c, a
+    if c < a and c < b:
+        return c, a, b
+    return a, b, c
+
+
 @njit(cache=True)
 def rotate_min_first(s, n):
     """Rotate each triangle so its smallest id comes first; also return its sort key (ids < 2^21)."""
@@ -330,11 +340,7 @@ def rotate_min_first(s, n):
     out = np.empty((m, 3), dtype=np.int64)
     key = np.empty(m, dtype=np.int64)
     for t in range(m):
-        a, b, c = s[t, 0], s[t, 1], s[t, 2]
-        if b < a and b < c:
-            a, b, c = b, c, a
-        elif c < a and c < b:
-            a, b, c = c, a, b
+        a, b, c = _min_first(s[t, 0], s[t, 1], s[t, 2])
         out[t, 0] = a; out[t, 1] = b; out[t, 2] = c
         key[t] = (a * n + b) * n + c
     return out, key
@@ -352,11 +358,7 @@ def sorted_triangles_min_first(s, n):
     rot = np.empty((m, 3), dtype=np.int64)
     start = np.zeros(n + 1, dtype=np.int64)
     for t in range(m):
-        a, b, c = s[t, 0], s[t, 1], s[t, 2]
-        if b < a and b < c:
-            a, b, c = b, c, a
-        elif c < a and c < b:
-            a, b, c = c, a, b
+        a, b, c = _min_first(s[t, 0], s[t, 1], s[t, 2])
         rot[t, 0] = a
         rot[t, 1] = b
         rot[t, 2] = c
