@@ -595,6 +595,17 @@ def tetrahedralize(points: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- removal
+@njit(cache=True, inline="always")
+def _sorted3(a, b, c):
+    if a > b:
+        a, b = b, a
+    if b > c:
+        b, c = c, b
+    if a > b:
+        a, b = b, a
+    return a, b, c
+
+
 @njit(cache=True)
 def _remove(P, T, rem):
     """Local removal of an independent set: each hole refilled from the
@@ -631,6 +642,12 @@ def _remove(P, T, rem):
             nout += 1
     loc = np.full(n, -1, np.int64)
     buf = np.empty(64, np.int64)
+    hsize = 512
+    hkey = np.full(hsize, -1, np.int64)
+    hv1 = np.empty(hsize, np.int64)
+    hv2 = np.empty(hsize, np.int64)
+    hgen = np.zeros(hsize, np.int64)
+    gen = 0
     for r in range(rem.shape[0]):
         v = rem[r]
         nl = 0
@@ -663,6 +680,33 @@ def _remove(P, T, rem):
         ns = 0
         ok = True
         if nt > 0:
+            # every face of the link's tetrahedralization, by its sorted vertex triple, -> the (at most
+            # two) tetrahedra holding it as 4 * x + w (w = the slot off the face); open addressing
+            while hsize < 8 * nt:
+                hsize *= 2
+                hkey = np.full(hsize, -1, np.int64)
+                hv1 = np.empty(hsize, np.int64)
+                hv2 = np.empty(hsize, np.int64)
+                hgen = np.zeros(hsize, np.int64)
+            gen += 1
+            hmask = hsize - 1
+            base = nl + 1
+            for x in range(nt):
+                if tv[x, 0] < 0:
+                    continue
+                for w in range(4):
+                    a, b, c = _sorted3(tv[x, (w + 1) & 3], tv[x, (w + 2) & 3], tv[x, (w + 3) & 3])
+                    key = (a * base + b) * base + c
+                    h = (key * 2654435761) & hmask
+                    while hgen[h] == gen and hkey[h] != key:
+                        h = (h + 1) & hmask
+                    if hgen[h] != gen:
+                        hgen[h] = gen
+                        hkey[h] = key
+                        hv1[h] = 4 * x + w
+                        hv2[h] = -1
+                    else:
+                        hv2[h] = 4 * x + w
             for i in range(cnt[v], cnt[v + 1]):
                 t = inc[i]
                 # the link face of t (opposite v), in local ids, and v's side of it
@@ -680,22 +724,21 @@ def _remove(P, T, rem):
                     else:
                         lc = loc[u]
                 sv = orient3d(P, buf[la], buf[lb], buf[lc], v)
-                found = False
-                present = False
-                for x in range(nt):
-                    if tv[x, 0] < 0:
+                a, b, c = _sorted3(la, lb, lc)
+                key = (a * base + b) * base + c
+                h = (key * 2654435761) & hmask
+                while hgen[h] == gen and hkey[h] != key:
+                    h = (h + 1) & hmask
+                if hgen[h] != gen:
+                    ok = False  # the face is not in the link's tetrahedralization
+                    continue
+                # of the two tetrahedra on the face at most one lies on v's side; an infinite one on
+                # v's side means the face becomes a hull face (v was a hull vertex)
+                for e in (hv1[h], hv2[h]):
+                    if e < 0:
                         continue
-                    w = -1
-                    hit = 0
-                    for k in range(4):
-                        y = tv[x, k]
-                        if y == la or y == lb or y == lc:
-                            hit += 1
-                        else:
-                            w = k
-                    if hit != 3:
-                        continue
-                    present = True
+                    x = e >> 2
+                    w = e & 3
                     if tv[x, w] == linf:
                         continue
                     sw = orient3d(L, la, lb, lc, tv[x, w])
@@ -705,12 +748,7 @@ def _remove(P, T, rem):
                             inside[x] = True
                             stack[ns] = x
                             ns += 1
-                        found = True
                         break
-                # not found but present: only the infinite side lies towards v,
-                # the face becomes a hull face (v was a hull vertex)
-                if not found and not present:
-                    ok = False
         if not ok:
             return T[:0].copy(), 2
         while ns > 0:
