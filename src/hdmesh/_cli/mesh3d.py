@@ -16,6 +16,7 @@ examples:
   hdmesh mesh3d casting.off -o out/cast --levels 6 --dmax 0.002,0.004,0.006,0.008,0.01
   hdmesh mesh3d bunny.obj -o out/bunny --alpha 0            no filtering: the convex hull
   hdmesh mesh3d tooth.raw -o out/tooth --shape 161x94x103 --dtype uint8 --nodes 1500
+  hdmesh mesh3d head.nii.gz -o out/head --nodes 3000       NIfTI volume (hdmesh[nifti]): nodes in world mm
   hdmesh mesh3d points.xyz -o out/p --alpha 0.05 --json     fixed alpha radius, JSON summary on stdout
 
 outputs in DIR: summary.json (one row per level: nodes, boundary_nodes, tetrahedra,
@@ -59,7 +60,8 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("input", metavar="INPUT",
-                   help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, or a volume (.raw with --shape, .npy 3-D)")
+                   help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, or a volume (.raw with --shape, .npy 3-D, "
+                        "NIfTI .nii/.nii.gz with hdmesh[nifti]: nodes in world mm)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
     p.add_argument("--bits", type=int, default=16, help="coordinate quantization bits, 1..20 (default 16)")
     p.add_argument("--levels", type=int, default=4, help="number of levels L, level 0 finest (default 4)")

@@ -336,10 +336,14 @@ class _LevelMesh:
 
 def _as_points(points_or_path, shape, dtype, volume_target, iso):
     source = {}
+    affine = None
     if isinstance(points_or_path, (str, os.PathLike)):
-        from hdmesh.tetra3d.io import read_input
+        from hdmesh.tetra3d.io import is_nifti, read_input, read_nifti
 
-        kind, data = read_input(points_or_path, shape=shape, dtype=dtype)
+        if is_nifti(points_or_path):
+            kind, (data, affine) = "volume", read_nifti(points_or_path)
+        else:
+            kind, data = read_input(points_or_path, shape=shape, dtype=dtype)
         source["input"] = os.path.basename(os.fspath(points_or_path))
     else:
         data = np.asarray(points_or_path)
@@ -348,6 +352,10 @@ def _as_points(points_or_path, shape, dtype, volume_target, iso):
         from hdmesh.tetra3d.volume import volume_nodes
 
         data, vinfo = volume_nodes(data, target=volume_target, iso=iso)
+        if affine is not None:
+            # voxel (x, y, z) -> the scanner's world coordinates (NIfTI affine; anisotropic voxels)
+            data = data @ affine[:3, :3].T + affine[:3, 3]
+            vinfo["affine"] = affine.tolist()
         source["volume"] = vinfo
     source["kind"] = kind
     return data, source
@@ -364,8 +372,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     ----------
     points_or_path : ndarray of shape (n, 3), a 3-D volume array (Z, Y, X), or a path
         Points (the vertices of a model are its nodes) or a volume, whose nodes
-        are then picked by :func:`hdmesh.tetra3d.volume.volume_nodes`.
-        Files: see :mod:`hdmesh.tetra3d.io`.
+        are then picked by :func:`hdmesh.tetra3d.volume.volume_nodes` (in voxel
+        coordinates; a NIfTI file's nodes are mapped to world coordinates by its
+        affine).  Files: see :mod:`hdmesh.tetra3d.io`.
     bits : int, 1..20
         Quantization of the coordinates (:func:`hdmesh.quantize`); default 16.
     levels : int >= 1

@@ -20,7 +20,11 @@ Volumes: ``.raw`` / ``.bin`` / ``.vol`` headerless voxels, with
 ``shape=(Z, Y, X)`` (x fastest) and a numpy ``dtype``; when ``shape`` is not
 given it is taken from a name like ``tooth_103x94x161_uint8.raw`` (Open SciVis
 naming: X x Y x Z, then the dtype).  ``.npy`` with ``ndim == 3``.  A byte count
-that does not match the shape is an error.
+that does not match the shape is an error.  NIfTI-1/2 (``.nii``, ``.nii.gz``)
+through nibabel (the optional extra ``hdmesh[nifti]``): the voxels (scaled by
+the header's slope and intercept) and the voxel-to-world affine, so that the
+nodes of :func:`hdmesh.mesh3d` lie in the scanner's world coordinates
+(millimetres), anisotropic voxels included; a 4-D file must hold one volume.
 
 Every failure is a :class:`hdmesh.errors.ReadError` naming the file.
 """
@@ -34,14 +38,48 @@ import numpy as np
 
 from hdmesh.errors import ReadError
 
-__all__ = ["read_input", "read_points", "read_volume", "POINT_FORMATS", "VOLUME_FORMATS"]
+__all__ = ["read_input", "read_points", "read_volume", "read_nifti", "is_nifti", "POINT_FORMATS",
+           "VOLUME_FORMATS"]
 
 POINT_FORMATS = (".off", ".ply", ".stl", ".obj", ".xyz", ".csv", ".txt", ".pts", ".npy")
-VOLUME_FORMATS = (".raw", ".bin", ".vol", ".npy")
+VOLUME_FORMATS = (".raw", ".bin", ".vol", ".npy", ".nii", ".nii.gz")
 
 
 def _ext(path) -> str:
     return os.path.splitext(os.fspath(path))[1].lower()
+
+
+def is_nifti(path) -> bool:
+    name = os.fspath(path).lower()
+    return name.endswith(".nii") or name.endswith(".nii.gz")
+
+
+def read_nifti(path):
+    """A NIfTI volume as ``(volume (Z, Y, X) ndarray, affine (4, 4) float64)``.
+
+    ``affine`` maps voxel indices ``(x, y, z, 1)`` (x = the file's first axis) to world coordinates
+    (the header's sform, else qform, as nibabel chooses).  Needs nibabel (``pip install
+    'hdmesh[nifti]'``).
+    """
+    path = os.fspath(path)
+    try:
+        import nibabel
+    except ImportError:
+        raise ReadError(f"{path}: reading NIfTI needs nibabel (pip install 'hdmesh[nifti]')") from None
+    try:
+        img = nibabel.load(path)
+        data = np.asanyarray(img.dataobj)
+        affine = np.asarray(img.affine, dtype=np.float64)
+    except Exception as exc:  # noqa: BLE001 - nibabel raises many kinds for a damaged file
+        raise ReadError(f"{path}: not a readable NIfTI file ({type(exc).__name__}: {exc})") from None
+    while data.ndim > 3 and data.shape[-1] == 1:
+        data = data[..., 0]
+    if data.ndim != 3:
+        raise ReadError(f"{path}: NIfTI data of shape {data.shape}: one 3-D volume is needed "
+                        "(a 4-D series must hold a single volume)")
+    if affine.shape != (4, 4) or not np.all(np.isfinite(affine)) or abs(np.linalg.det(affine[:3, :3])) == 0:
+        raise ReadError(f"{path}: the NIfTI header's voxel-to-world affine is not invertible")
+    return np.ascontiguousarray(np.transpose(data, (2, 1, 0))), affine
 
 
 def read_input(path, *, shape=None, dtype=None):
@@ -52,6 +90,8 @@ def read_input(path, *, shape=None, dtype=None):
         raise ReadError(f"{path}: no such file")
     if ext in (".raw", ".bin", ".vol"):
         return "volume", read_volume(path, shape=shape, dtype=dtype)
+    if is_nifti(path):
+        return "volume", read_nifti(path)[0]
     if ext == ".npy":
         arr = _load_npy(path)
         if arr.ndim == 3:
