@@ -211,3 +211,11 @@ def test_3d_unsupported_inputs_say_so():
         IncrementalDelaunay3D().add(np.array([[0, 0, 0], [1 << 20, 0, 0], [0, 1, 0], [0, 0, 1]]))
     with pytest.raises(Unsupported):
         IncrementalDelaunay3D().full_tetrahedra()
+    for k in (1, 2, 3):
+        with pytest.raises(Unsupported, match="fewer than 4"):
+            IncrementalDelaunay3D().add(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]])[:k])
+    inc = IncrementalDelaunay3D()   # a layer without new nodes changes nothing
+    inc.add(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]))
+    before = inc.full_tetrahedra()
+    inc.add(np.zeros((0, 3), np.int64))
+    assert np.array_equal(inc.full_tetrahedra(), before)

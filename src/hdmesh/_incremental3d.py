@@ -63,6 +63,8 @@ class IncrementalDelaunay3D:
             raise Unsupported("too many points for the kernel")
         P = np.concatenate([self.P, q])
         if self.tv is None:
+            if k < 4:
+                raise Unsupported("fewer than 4 points")
             order = k3.insertion_order(q)  # from scratch: the kernel's BRIO order
             ok, tv, tn, mark, a, b, c, d = k3._start(P, order, k, INF, 7 * k + 64)
             if not ok:
