@@ -219,3 +219,42 @@ def test_3d_unsupported_inputs_say_so():
     before = inc.full_tetrahedra()
     inc.add(np.zeros((0, 3), np.int64))
     assert np.array_equal(inc.full_tetrahedra(), before)
+
+
+# ---------------------------------------------------------------- property tests
+from hypothesis import given, strategies as st  # noqa: E402
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(4, 60), st.integers(1, 4), st.sampled_from([3, 8, 40]))
+def test_property_2d_prefixes_equal_from_scratch(seed, n, batches, extent):
+    from hdmesh._incremental2d import IncrementalCDT
+
+    rng = np.random.default_rng(seed)
+    inner = np.unique(rng.integers(0, extent, size=(n, 2)), axis=0)
+    inner = inner[rng.permutation(len(inner))]
+    box = np.array([[-1, -1], [extent, -1], [extent, extent], [-1, extent]])
+    pts = np.concatenate([box, inner]) + 5
+    loops = [np.arange(4)]
+    cuts = np.unique(np.concatenate([[4], rng.integers(4, len(pts) + 1, size=batches), [len(pts)]]))
+    inc = IncrementalCDT()
+    for hi in cuts:
+        inc.add(pts[inc.n:hi])
+        assert np.array_equal(inc.level(loops), _cdt(pts[:hi], loops))
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(5, 50), st.integers(1, 4), st.sampled_from([3, 6, 1000]))
+def test_property_3d_prefixes_equal_from_scratch(seed, n, batches, extent):
+    from hdmesh import delaunay3d
+    from hdmesh._incremental3d import IncrementalDelaunay3D
+
+    rng = np.random.default_rng(seed)
+    pts = np.unique(rng.integers(0, extent, size=(n, 3)), axis=0)
+    pts = pts[rng.permutation(len(pts))]
+    # the base must span 3-D: put a tetrahedron's corners first
+    corners = np.array([[0, 0, 0], [extent, 0, 0], [0, extent, 0], [0, 0, extent]])
+    pts = np.concatenate([corners, pts[~(pts[:, None, :] == corners[None]).all(axis=2).any(axis=1)]])
+    cuts = np.unique(np.concatenate([[4], rng.integers(4, len(pts) + 1, size=batches), [len(pts)]]))
+    inc = IncrementalDelaunay3D()
+    for hi in cuts:
+        inc.add(pts[inc.n:hi])
+        assert np.array_equal(inc.full_tetrahedra(), canonical_simplices(delaunay3d(pts[:hi])))
