@@ -168,7 +168,7 @@ def stream_numbers(h):
 def _modes(data):
     from hdmesh.codec.format import parse_stream
 
-    names = {0: "children", 1: "triangles", 2: "morton", 3: "kd"}
+    names = {0: "children", 1: "triangles", 2: "morton", 3: "kd", 4: "faces"}
     return [names[p[0]] for p in parse_stream(data).layers][::-1]  # finest first
 
 

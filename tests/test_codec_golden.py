@@ -35,6 +35,8 @@ CASES = {
     "cube3d-children-flags": (lambda: synthetic_3d(44, n=60, size=20, n_levels=3, stored_flags=True), "test-alpha3d",
                               {"modes": ["children"]}),
     "grid2d-base-triangles": (lambda: synthetic_grid_2d(45, g=9, n_levels=2), "test-cdt2d", {"modes": ["triangles"]}),
+    # format 1.1: layer mode 4 (faces), forced (the 1.0 files above stay as they were)
+    "cube3d-faces-1.1": (lambda: synthetic_3d(46, n=90, size=24, n_levels=3), "test-alpha3d", {"modes": ["faces"]}),
 }
 
 
@@ -69,7 +71,7 @@ def test_golden_files_are_small_and_listed():
     for p in GOLDEN.glob("*.hdm"):
         assert p.stat().st_size < 4096
         info = read_info(p.read_bytes())
-        assert info["complete"] and info["version"] == "1.0"
+        assert info["complete"] and info["version"] == ("1.1" if p.stem.endswith("-1.1") else "1.0")
     assert read_info((GOLDEN / "hole2d.hdm").read_bytes())["sections"] == {"MOTN": 20, "XTRA": 31}
 
 
@@ -77,7 +79,7 @@ def test_golden_streams_cover_every_coder():
     from hdmesh.codec.format import parse_stream
 
     modes = {p[0] for n in CASES for p in parse_stream((GOLDEN / f"{n}.hdm").read_bytes()).layers}
-    assert modes == {0, 1, 2, 3}
+    assert modes == {0, 1, 2, 3, 4}
 
 
 def test_golden_level_counts():

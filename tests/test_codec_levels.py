@@ -222,9 +222,12 @@ def test_3d_alpha_modes_derived(alpha):
 
     h = mesh3d(_sphere(900, seed=1), alpha=alpha, levels=4, quality=False)
     assert h.n_levels >= 3
-    _, ds = _check_levels(h)
+    # the format 1.0 modes: a layer in mode 4 (faces) needs its coarser level built before it, so that
+    # level is "built", not derived (tests/test_codec_mode4.py)
+    modes = ["children", "morton", "kd"]
+    _, ds = _check_levels(h, modes=modes)
     assert ds.level_sources == ("derived",) * (h.n_levels - 1) + ("built",)
-    _, ds2 = _check_levels(h, levels=2)
+    _, ds2 = _check_levels(h, levels=2, modes=modes)
     assert ds2.level_sources == ("derived", "built")
 
 

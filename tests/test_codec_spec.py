@@ -1,8 +1,8 @@
 """docs/stream.md is a complete specification: an independent, slow, pure-Python reader written from
 that document alone (no hdmesh.codec code) decodes every golden stream to the codec's own result.
 
-Only the meshes come from outside the format: mode-1 layers need the coarser level's rebuilt
-triangles, which the spec defines as the rebuild method's output (taken here from the test rebuilder).
+Only the meshes come from outside the format: mode-1 (mode-4) layers need the coarser level's rebuilt
+triangles (tetrahedra), which the spec defines as the rebuild method's output (taken here from the decoder).
 """
 
 import json
@@ -273,6 +273,60 @@ def children(rc, n, P, d):
     return out, parents
 
 
+def faces4(rc, n, P, T, bits):
+    """Section 6.10 (mode 4, format 1.1)."""
+    assert bits <= 18
+    held, opp = {}, {}
+    for t in T:
+        for j in range(4):
+            f = tuple(sorted(t[:j] + t[j + 1:]))
+            held[f] = held.get(f, 0) + 1
+            opp[f] = t[j]
+    faces = sorted(f for f, m in held.items() if m == 1)
+    assert faces
+    geo = []
+    for f in faces:
+        A, B, C, O = (P[v] for v in f + (opp[f],))
+        e, g = [B[k] - A[k] for k in range(3)], [C[k] - A[k] for k in range(3)]
+        N = [e[1] * g[2] - e[2] * g[1], e[2] * g[0] - e[0] * g[2], e[0] * g[1] - e[1] * g[0]]
+        if sum(N[k] * (O[k] - A[k]) for k in range(3)) > 0:
+            N = [-x for x in N]
+        ax = max(range(3), key=lambda k: (abs(N[k]), -k))
+        u, v = [k for k in range(3) if k != ax]
+        tri = [(X[u], X[v]) for X in (A, B, C)]
+        (x0, y0), (x1, y1), (x2, y2) = tri
+        if (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0) < 0:
+            tri = [tri[0], tri[2], tri[1]]
+        geo.append((A, N, ax, u, v, tri))
+    m2 = UM(2)
+    r2, rest = m2.get(rc, 0), m2.get(rc, 1)
+    assert 1 <= r2 <= 2**40 and rest in (0, 1)
+    cls = [min(bitlen(abs(gm[1][gm[2]])), 32) for gm in geo]
+    cm = UM(33)
+    counts = [cm.get(rc, c) if any(gm[1]) else 0 for c, gm in zip(cls, geo)]
+    assert sum(counts) <= n
+    slots = [allowed_points(gm[5], (0, 1, 2), r2) if c else [] for c, gm in zip(counts, geo)]
+    gap, uvs = UM(33), []
+    for f, (sl, c) in enumerate(zip(slots, counts)):
+        r = -1
+        for _ in range(c):
+            r = rc.uniform(len(sl)) if c == 1 else r + 1 + gap.get(rc, min(bitlen(len(sl) // c), 32))
+            uvs.append((f, sl[r]))
+    om, out = UM(33), []
+    for f, (pu, pv) in uvs:
+        A, N, ax, u, v, _ = geo[f]
+        s_ = om.sget(rc, cls[f] >> 3)
+        num, den = N[ax] * A[ax] - N[u] * (pu - A[u]) - N[v] * (pv - A[v]), N[ax]
+        if den < 0:
+            num, den = -num, -den
+        p = [0, 0, 0]
+        p[u], p[v], p[ax] = pu, pv, (2 * num + den) // (2 * den) + s_ * (1 if N[ax] > 0 else -1)
+        out.append(tuple(p))
+    if rest == 0:
+        return out + kd_set(rc, n - len(out), list(P) + out, 3, bits)
+    return out + children(rc, n - len(out), P, 3)[0]
+
+
 # ---------------------------------------------------------------- sections 4 and 5
 def read_stream(data, meshes):
     c = read_container(data)
@@ -336,8 +390,11 @@ def read_stream(data, meshes):
                 inner, tri_of = triangles(rc, n_int, q, T, bits)
             elif mode == 2:
                 inner = morton_set(rc, n_int, d, bits)
-            else:
+            elif mode == 3:
                 inner = kd_set(rc, n_int, q, d, bits)
+            else:
+                assert mode == 4 and d == 3
+                inner = faces4(rc, n_int, q, meshes[i - 1], bits)
             allnew = loop_new + inner
             kinds = [5] * len(loop_new)
             for j in range(len(inner)):

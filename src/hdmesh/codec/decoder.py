@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hdmesh.codec import predict
-from hdmesh.codec.encoder import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, MODE_CHILDREN, MODE_KD, MODE_MORTON,
-                                  MODE_TRIANGLES, N_BIT_CTX, _misc_model, loop_triangles, tets_boundary)
+from hdmesh.codec.encoder import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, MODE_CHILDREN, MODE_FACES, MODE_KD,
+                                  MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, _misc_model, loop_triangles, tets_boundary)
 import zlib
 
 from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, dumps_json, parse_stream
@@ -178,6 +178,10 @@ class _State:
             child_q = predict.decode_point_set(dec, n_int, self.d, self.bits, self.span)
         elif mode == MODE_KD:
             child_q = predict.decode_kd_set(dec, n_int, self.q, self.d, self.bits, self.span)
+        elif mode == MODE_FACES and self.d == 3:
+            if tri is None:
+                raise StreamCorruptError("faces mode in a stream without coarse tetrahedra")
+            child_q, _ = predict.decode_on_faces(dec, self.q, tri, n_int, self.bits, self.span)
         else:
             raise StreamCorruptError(f"unknown layer coding mode {mode}")
         ids = self._add_nodes(np.concatenate([loop_q, child_q]), n_new)
@@ -331,7 +335,8 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         if not payload:
             raise StreamCorruptError(f"layer {i}: empty")
         mode = payload[0]
-        if (i == 0 and mode == MODE_CHILDREN) or mode not in (MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD):
+        if ((i == 0 and mode in (MODE_CHILDREN, MODE_FACES)) or (h.dim == 2 and mode == MODE_FACES)
+                or mode not in (MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES)):
             raise StreamCorruptError(f"layer {i}: unknown coding mode {mode}")
         r = _Reader(payload, f"layer {i}")
         r.take(1)
@@ -350,7 +355,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
         loops_of[i] = tuple(lp.copy() for lp in st.loops)
         flags_of[i] = st.flags.copy()
-        needed = h.dim == 2 and i + 1 < todo and modes[i + 1] == MODE_TRIANGLES
+        needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
         points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
         if i > 0 and deriver is not None and st.located is not None and simps[i - 1] is not None:
             # 2D triangle mode: insert the new nodes into the coarser level's triangles
@@ -424,7 +429,8 @@ def decode(data, *, levels: int | None = None) -> Hierarchy:
     return decode_stream(data, levels=levels).hierarchy
 
 
-_MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd"}
+_MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd",
+               MODE_FACES: "faces"}
 
 
 def read_info(data) -> dict:
@@ -456,7 +462,7 @@ def read_info(data) -> dict:
     from hdmesh.codec.format import VERSION
 
     return {
-        "format": "hdm", "version": f"{VERSION[0]}.{VERSION[1]}",
+        "format": "hdm", "version": f"{VERSION[0]}.{ps.minor}",
         "kind": "2d" if h.dim == 2 else "3d", "rebuild": h.rebuild,
         "n_levels": h.n_levels, "nodes": int(h.counts[-1]),
         "boundary_flags": "stored" if h.flags & FLAG_BOUNDARY_STORED else ("derived from the loops" if h.dim == 2 else "derived from the tetrahedra"),

@@ -28,7 +28,7 @@ __all__ = ["encode", "canonical_hierarchy"]
 CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP, CTX_NEW = 0, 1, 3, 5, 6
 N_BIT_CTX = 7
 # how a layer codes its new interior nodes (the layer's first byte)
-MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD = 0, 1, 2, 3
+MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES = 0, 1, 2, 3, 4
 
 
 def _lexorder(points: np.ndarray) -> np.ndarray:
@@ -197,7 +197,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     """
     allowed = None
     if modes is not None:
-        names = {"children": MODE_CHILDREN, "triangles": MODE_TRIANGLES, "morton": MODE_MORTON, "kd": MODE_KD}
+        names = {"children": MODE_CHILDREN, "triangles": MODE_TRIANGLES, "morton": MODE_MORTON, "kd": MODE_KD,
+                 "faces": MODE_FACES}
         try:
             allowed = {names[m] for m in modes}
         except (KeyError, TypeError):
@@ -225,6 +226,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     q = c.points - bmin
     cf = c.levels[::-1]  # coarsest first
     func = get_rebuilder(rebuild) if dim == 2 else None
+    func3 = get_rebuilder(rebuild) if dim == 3 and n_faces_candidates(c, allowed) else None
     layers = []
     tri = None
     for i, lv in enumerate(cf):
@@ -233,14 +235,20 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
             candidates = [MODE_MORTON, MODE_KD] + ([MODE_TRIANGLES] if func is not None and lv.loops else [])
         else:
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
-            if tri is not None and predict.triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
+            if tri is not None and dim == 2 and predict.triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
                 ext = np.prod(q[:cf[i - 1].n_nodes].max(axis=0) - q[:cf[i - 1].n_nodes].min(axis=0) + 1)
                 if ext <= predict.TRI_RASTER_MAX:
                     candidates.insert(0, MODE_TRIANGLES)
+            if tri is not None and dim == 3 and predict.faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
+                candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
             candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])
         best = None
-        for mode in candidates:
+        # mode 4 may find it cannot take the layer (the decoder's work bound): children then
+        fallback = [MODE_CHILDREN] if i else []
+        for k, mode in enumerate(candidates + fallback):
+            if k == len(candidates) and best is not None:
+                break
             enc = RangeEncoder()
             if i == 0:
                 try:
@@ -248,7 +256,10 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
                 except HdmeshError:
                     continue  # the loops alone cannot be triangulated: not this mode
             else:
-                ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, mode, tri, bits)
+                try:
+                    ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, mode, tri, bits)
+                except predict.NotApplicable:
+                    continue
             if stored:
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
             payload = bytes([mode]) + _varint(n_new) + enc.finish()
@@ -259,6 +270,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
         if func is not None and i < len(cf) - 1:
             # the decoder predicts from the REBUILT coarse mesh, so the encoder must use the same
             tri = canonical_simplices(np.asarray(func(c.points, lv.node_ids, lv.loops, lv.info), dtype=np.int64))
+        if func3 is not None and i < len(cf) - 1:
+            # mode 4 predicts from the coarse level's REBUILT tetrahedra (what the decoder has)
+            tri = canonical_simplices(np.asarray(func3(c.points, lv.node_ids, lv.loops, lv.info), dtype=np.int64))
     header = StreamHeader(
         dim=dim, flags=FLAG_BOUNDARY_STORED if stored else 0, level_offset=int(c.levels[0].level),
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
@@ -272,6 +286,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     if verify:
         _verify(c, rebuild)
     return data
+
+
+def n_faces_candidates(c: Hierarchy, allowed) -> bool:
+    """Whether mode 4 may be tried at all (3D, more than one level, not excluded by ``modes``)."""
+    return c.n_levels > 1 and (allowed is None or MODE_FACES in allowed)
 
 
 def _metadata(c, cf, full: bool, rebuild: str) -> dict:
@@ -394,6 +413,9 @@ def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
         predict.encode_kd_set(enc, q[interior], q[:nc], bits)
+        ctx_bits[interior] = CTX_NEW
+    elif mode == MODE_FACES:
+        predict.encode_on_faces(enc, q[:nc], tri, q[interior], bits)
         ctx_bits[interior] = CTX_NEW
     else:
         predict.encode_point_set(enc, q[interior], bits)

@@ -27,7 +27,9 @@ __all__ = ["MAGIC", "VERSION", "StreamHeader", "ParsedStream", "write_stream", "
            "FLAG_BOUNDARY_STORED", "NODES_PER_BYTE", "MAX_NODES", "END_TAG", "dumps_json"]
 
 MAGIC = b"\x89HDM\r\n\x1a\n"
-VERSION = (1, 0)
+VERSION = (1, 1)
+#: layer mode 4 (3D "faces") is format 1.1; a stream without it is written as 1.0 (readable by 1.0 decoders)
+MINOR_BY_MODE = {4: 1}
 END_TAG = b"HEND"
 #: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
 FLAG_BOUNDARY_STORED = 1
@@ -236,6 +238,7 @@ class ParsedStream:
     header_bytes: int
     complete: bool
     problem: str = ""  # why the stream is incomplete
+    minor: int = 0  # the stream's minor format version
 
 
 def _crc(*parts) -> int:
@@ -270,7 +273,8 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
         if new_total == total:
             break
         total = new_total
-    pre = _PRE.pack(VERSION[0], VERSION[1], len(hp))
+    minor = max([0] + [MINOR_BY_MODE.get(p[0], 0) for p in layers if p])
+    pre = _PRE.pack(VERSION[0], minor, len(hp))
     head = MAGIC + pre + hp + _U32.pack(_crc(pre, hp))
     out = head + body
     out += END_TAG + _U32.pack(_crc(out, END_TAG))
@@ -411,4 +415,5 @@ def parse_stream(data) -> ParsedStream:
         problem = "stream truncated"
     if not truncated and problem:
         raise StreamCorruptError(f"stream structure inconsistent with its stated length ({problem})")
-    return ParsedStream(header, layers, layer_bytes, sections, section_bytes, header_bytes, not truncated, problem)
+    return ParsedStream(header, layers, layer_bytes, sections, section_bytes, header_bytes, not truncated, problem,
+                        minor)
