@@ -220,3 +220,36 @@ def test_fuzz_mode4_payloads(data):
     except StreamError:
         return
     assert g.n_levels == _DECODED.n_levels
+
+
+def test_rank_and_point_without_the_column_scan_equal_the_scan():
+    """Mode 4's faces are thousands of columns wide: rank <-> point by floor sums and a binary search
+    (predict._point_in_tri_fast / _rank_in_tri_fast) must give exactly the scan's answers."""
+    from hdmesh.codec import predict as P
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(150):
+        sc = int(rng.choice([5, 40, 300, 5000, 200000]))
+        pts = rng.integers(0, sc, size=(3, 2)).astype(np.int64)
+        o = (pts[1, 0] - pts[0, 0]) * (pts[2, 1] - pts[0, 1]) - (pts[1, 1] - pts[0, 1]) * (pts[2, 0] - pts[0, 0])
+        if o == 0:
+            continue
+        if o < 0:
+            pts = pts[[0, 2, 1]]
+        tri = np.array([[0, 1, 2]], np.int64)
+        for r2 in (1, 2, 5, 50, 400):
+            slots = np.zeros(1, np.int64)
+            P._tri_counts(pts, tri, r2, slots)
+            n = int(slots[0])
+            ranks = rng.integers(0, n, size=6) if n else np.zeros(0, np.int64)
+            for r in np.concatenate([ranks, [0, max(n - 1, 0), n]]):
+                a, b = np.zeros(2, np.int64), np.zeros(2, np.int64)
+                assert P._point_in_tri(pts, 0, 1, 2, r2, int(r), a) == P._point_in_tri_fast(pts, 0, 1, 2, r2, int(r), b)
+                assert np.array_equal(a, b)
+                checked += 1
+            lo, hi = pts.min(axis=0) - 2, pts.max(axis=0) + 2
+            for x, y in zip(rng.integers(lo[0], hi[0] + 1, 8), rng.integers(lo[1], hi[1] + 1, 8)):
+                assert P._rank_in_tri(pts, 0, 1, 2, r2, int(x), int(y)) == P._rank_in_tri_fast(pts, 0, 1, 2, r2,
+                                                                                               int(x), int(y))
+    assert checked > 1000

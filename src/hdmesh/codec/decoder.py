@@ -375,6 +375,8 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
                 incremental = None  # this level and the finer ones from scratch (which names the fault)
         if simps[i] is None and (deriver is None or needed or i == todo - 1):
             simps[i], states[i] = _build_level(func, deriver, points, len(st.q), loops_of[i], infos[i], numbers[i])
+        if simps[i] is not None and h.dim == 3:
+            simps[i].flags.writeable = False  # final; lets predict.boundary_faces reuse its faces
         tri = simps[i] if needed else None
     points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
     counts = h.counts
@@ -394,7 +396,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     for i in range(todo):
         ids = np.arange(int(counts[i]))
         if not stored and h.dim == 3:
-            flags_of[i] = tets_boundary(ids, simps[i])
+            flags_of[i] = predict.boundary_flags(ids, simps[i])  # = tets_boundary, faces shared with mode 4
         lv_out.append(Level(int(numbers[i]), ids, simps[i], flags_of[i], loops_of[i], infos[i]))
     hier = None
     if todo:

@@ -873,23 +873,66 @@ def _face_extents(P, tri):
     return out
 
 
+#: recent (weak reference to a read-only tets array, result) pairs of :func:`boundary_faces`: the
+#: decoder asks for a level's faces twice (mode 4 of the next layer, then the level's boundary
+#: flags), and each costs a sort of 4m keys
+_BOUNDARY_FACES_RECENT: list = []
+_BOUNDARY_FACES_KEEP = 16
+
+
 def boundary_faces(tets):
     """Faces held by exactly one tetrahedron, corners ascending, rows in lexicographic order, and
-    the fourth corner of that tetrahedron (inside the mesh)."""
+    the fourth corner of that tetrahedron (inside the mesh).  The results are read-only; those of
+    the last few read-only arrays are kept and given again for the same array."""
+    recent = _BOUNDARY_FACES_RECENT
+    frozen = isinstance(tets, np.ndarray) and not tets.flags.writeable
+    if frozen:
+        for ref, res in recent:
+            if ref() is tets:
+                return res
+    out = _boundary_faces(tets)
+    for a in out:
+        a.flags.writeable = False
+    if frozen:
+        import weakref
+
+        recent[:] = [(r, v) for r, v in recent if r() is not None][-(_BOUNDARY_FACES_KEEP - 1):]
+        recent.append((weakref.ref(tets), out))
+    return out
+
+
+def boundary_flags(node_ids, tets):
+    """``tets_boundary`` from :func:`boundary_faces` (sharing its last result): a node on a face
+    that one tetrahedron holds, or in no tetrahedron.  Node ids ``0 .. n - 1`` (the decoder's)."""
+    n = len(node_ids)
+    t = np.asarray(tets, dtype=np.int64)
+    flags = np.ones(n, dtype=bool)
+    if len(t) == 0:
+        return flags
+    used = np.zeros(n, dtype=bool)
+    used[t.reshape(-1)] = True
+    on = np.zeros(n, dtype=bool)
+    on[boundary_faces(tets)[0].reshape(-1)] = True
+    flags[used] = on[used]
+    return flags
+
+
+def _boundary_faces(tets):
     t = np.asarray(tets, dtype=np.int64)
     if len(t) == 0:
         return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
     if t.min() >= 0 and t.max() < (1 << 21):
         k, opp = _face_keys_opp(np.ascontiguousarray(t))
-        o = np.argsort(k, kind="stable")
-        k = k[o]
-        single = np.ones(len(k), dtype=bool)
-        same = k[1:] == k[:-1]
+        # the single keys by a plain sort (5-10x faster than an argsort of the 4m keys), then the
+        # fourth corner of each through a small hash of those keys
+        ks = np.sort(k)
+        single = np.ones(len(ks), dtype=bool)
+        same = ks[1:] == ks[:-1]
         single[1:] &= ~same
         single[:-1] &= ~same
-        kb = k[single]
+        kb = ks[single]
         m21 = (1 << 21) - 1
-        return np.stack([kb >> 42, (kb >> 21) & m21, kb & m21], axis=1), opp[o[single]]
+        return np.stack([kb >> 42, (kb >> 21) & m21, kb & m21], axis=1), _opp_of_keys(k, opp, kb)
     f = np.sort(np.concatenate([t[:, [1, 2, 3]], t[:, [0, 2, 3]], t[:, [0, 1, 3]], t[:, [0, 1, 2]]]), axis=1)
     opp = np.concatenate([t[:, 0], t[:, 1], t[:, 2], t[:, 3]])
     if t.max() < (1 << 21):
@@ -1024,47 +1067,203 @@ def _face_ranks(P, tri, r2min, seq_tri, seq_pt, out):
     """Rank of each point among its face's allowed points (-1: not an allowed point), in parallel."""
     for k in prange(seq_tri.shape[0]):
         t = seq_tri[k]
-        out[k] = _rank_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+        out[k] = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
 
 
 @njit(cache=True)
-def _point_in_tri_from_right(P, t0, t1, t2, r2min, rank, slots, out):
-    """``_point_in_tri`` scanning from the last column: the point with ``slots - 1 - rank`` allowed
-    points after it in the enumeration order."""
+def _floor_sum(n, m, a, b):
+    """``sum(floor((a * i + b) / m) for i in range(n))`` for ``m > 0``, in O(log m) (the Euclid-like
+    reduction of the AtCoder Library); exact in int64 for the face sizes mode 4 allows (at most 18
+    bits an axis: every term stays below 2**55)."""
+    ans = 0
+    if a < 0:
+        a2 = a % m
+        ans -= (n * (n - 1) // 2) * ((a2 - a) // m)
+        a = a2
+    if b < 0:
+        b2 = b % m
+        ans -= n * ((b2 - b) // m)
+        b = b2
+    while True:
+        if a >= m:
+            ans += (n * (n - 1) // 2) * (a // m)
+            a %= m
+        if b >= m:
+            ans += n * (b // m)
+            b %= m
+        y_max = a * n + b
+        if y_max < m:
+            break
+        n = y_max // m
+        b = y_max % m
+        m, a = a, m
+    return ans
+
+
+@njit(cache=True)
+def _closed_before(P, t0, t1, t2, xmin, x):
+    """Lattice points of the closed CCW triangle in the columns ``xmin .. x - 1`` (``x <= xmax``):
+    the sum of ``hi - lo + 1`` of :func:`_col_range` by floor sums along its edges.  The edges going
+    right (``vx > ux``) are the lower chain and tile ``[xmin, xmax)`` half-open, those going left the
+    upper chain; on each, ``lo = ceil(b / a)`` / ``hi = floor(b / a)`` exactly as in ``_col_range``
+    (the chains are the max / min of their lines on a convex polygon, and never leave the box)."""
+    tot = x - xmin
+    for e in range(3):
+        if e == 0:
+            u, v = t0, t1
+        elif e == 1:
+            u, v = t1, t2
+        else:
+            u, v = t2, t0
+        ux, uy, vx, vy = P[u, 0], P[u, 1], P[v, 0], P[v, 1]
+        a = vx - ux
+        dy = vy - uy
+        if a > 0:  # lower: sum of ceil(b / a) = -sum of floor(-b / a)
+            c0 = ux
+            c1 = min(vx, x)
+            if c1 > c0:
+                tot += _floor_sum(c1 - c0, a, -dy, -dy * (c0 - ux) - a * uy)
+        elif a < 0:  # upper: sum of floor(b / a) = floor(-b / -a)
+            c0 = vx
+            c1 = min(ux, x)
+            if c1 > c0:
+                tot += _floor_sum(c1 - c0, -a, -dy, -a * uy - dy * (c0 - ux))
+    return tot
+
+
+@njit(cache=True)
+def _nth_allowed_row(P, t0, t1, t2, x, lo, hi, r2min, j):
+    """The ``j``-th (from 0) allowed row of column ``x`` within ``[lo, hi]``, ascending, or ``lo - 1``."""
+    a0, b0 = _excl(P, t0, x, lo, hi, r2min)
+    a1, b1 = _excl(P, t1, x, lo, hi, r2min)
+    a2, b2 = _excl(P, t2, x, lo, hi, r2min)
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    if a2 < a1:
+        a1, b1, a2, b2 = a2, b2, a1, b1
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    y = lo  # the next candidate row
+    for k in range(3):
+        if k == 0:
+            ea, eb = a0, b0
+        elif k == 1:
+            ea, eb = a1, b1
+        else:
+            ea, eb = a2, b2
+        if ea > eb or eb < y:
+            continue
+        free = ea - y  # allowed rows y .. ea - 1
+        if free > 0:
+            if j < free:
+                return y + j
+            j -= free
+        y = eb + 1
+    if y + j <= hi:
+        return y + j
+    return lo - 1
+
+
+@njit(cache=True)
+def _corner_columns(P, t0, t1, t2, r2min, h, xmin, xmax, ymin, ymax):
+    """The columns within ``h = isqrt(r2min - 1)`` of a corner (merged, ascending) and the prefix sums
+    of their excluded points: ``(cols, pre, nc)``."""
+    w0 = P[t0, 0]
+    w1 = P[t1, 0]
+    w2 = P[t2, 0]
+    if w1 < w0:
+        w0, w1 = w1, w0
+    if w2 < w1:
+        w1, w2 = w2, w1
+    if w1 < w0:
+        w0, w1 = w1, w0
+    cols = np.empty(3 * (2 * h + 1), dtype=np.int64)
+    pre = np.zeros(3 * (2 * h + 1) + 1, dtype=np.int64)
+    nc = 0
+    x = xmin
+    for wc in (w0, w1, w2):
+        x = max(x, max(xmin, wc - h))
+        end = min(xmax, wc + h)
+        while x <= end:
+            lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+            ex = 0
+            if hi >= lo:
+                ex = (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+            cols[nc] = x
+            pre[nc + 1] = pre[nc] + ex
+            nc += 1
+            x += 1
+    return cols, pre, nc
+
+
+@njit(cache=True)
+def _allowed_before(P, t0, t1, t2, xmin, cols, pre, nc, x):
+    """Allowed points in the columns ``xmin .. x - 1``: the closed triangle's minus the excluded."""
+    k = 0
+    while k < nc and cols[k] < x:
+        k += 1
+    return _closed_before(P, t0, t1, t2, xmin, x) - pre[k]
+
+
+@njit(cache=True)
+def _point_in_tri_fast(P, t0, t1, t2, r2min, rank, out):
+    """:func:`_point_in_tri` in O(sqrt(r2min) + log(width) log(size)): the column by a binary search
+    on the allowed points before it (floor sums for the closed triangle, the few columns within
+    ``sqrt(r2min)`` of a corner counted one by one), then the row within the column.  The same point
+    (tested against the scan); falls back to the scan where the corner windows cover the triangle."""
     xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
-    want = slots - 1 - rank
-    n = 0
-    for x in range(xmax, xmin - 1, -1):
-        lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-        if hi < lo:
-            continue
-        c = _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
-        if n + c <= want:
-            n += c
-            continue
-        for y in range(hi, lo - 1, -1):
-            if _allowed(P, t0, t1, t2, x, y, r2min):
-                if n == want:
-                    out[0] = x
-                    out[1] = y
-                    return True
-                n += 1
-    return False
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    if h < 0 or 3 * (2 * h + 1) >= xmax - xmin + 1:
+        return _point_in_tri(P, t0, t1, t2, r2min, rank, out)
+    cols, pre, nc = _corner_columns(P, t0, t1, t2, r2min, h, xmin, xmax, ymin, ymax)
+    # the last column x with allowed_before(x) <= rank
+    a = xmin
+    b = xmax + 1
+    while b - a > 1:
+        mid = (a + b) // 2
+        if _allowed_before(P, t0, t1, t2, xmin, cols, pre, nc, mid) <= rank:
+            a = mid
+        else:
+            b = mid
+    lo, hi = _col_range(P, t0, t1, t2, a, ymin, ymax)
+    if hi < lo:
+        return False
+    y = _nth_allowed_row(P, t0, t1, t2, a, lo, hi, r2min, rank - _allowed_before(P, t0, t1, t2, xmin, cols, pre,
+                                                                                  nc, a))
+    if y < lo:
+        return False
+    out[0] = a
+    out[1] = y
+    return True
+
+
+@njit(cache=True)
+def _rank_in_tri_fast(P, t0, t1, t2, r2min, px, py):
+    """:func:`_rank_in_tri` (-1: not an allowed point) without the column scan, as
+    :func:`_point_in_tri_fast`."""
+    xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    if h < 0 or 3 * (2 * h + 1) >= xmax - xmin + 1:
+        return _rank_in_tri(P, t0, t1, t2, r2min, px, py)
+    if px < xmin or px > xmax:
+        return -1
+    lo, hi = _col_range(P, t0, t1, t2, px, ymin, ymax)
+    if py < lo or py > hi or not _allowed(P, t0, t1, t2, px, py, r2min):
+        return -1
+    cols, pre, nc = _corner_columns(P, t0, t1, t2, r2min, h, xmin, xmax, ymin, ymax)
+    below = _col_allowed(P, t0, t1, t2, px, lo, py - 1, r2min) if py > lo else 0
+    return _allowed_before(P, t0, t1, t2, xmin, cols, pre, nc, px) + below
 
 
 @njit(cache=True, parallel=True)
 def _face_points(P, tri, r2min, seq_tri, ranks, slots, out):
-    """The allowed point of each rank (ranks already checked below the face's slots), in parallel;
-    returns the number of failures (0 on consistent data)."""
+    """The allowed point of each rank (ranks already checked below the face's slots), in parallel
+    (:func:`_point_in_tri_fast`); returns the number of failures (0 on consistent data)."""
     bad = 0
     for k in prange(seq_tri.shape[0]):
         t = seq_tri[k]
         pt = np.zeros(2, dtype=np.int64)
-        if 2 * ranks[k] >= slots[t]:  # nearer the end: scan from the last column (the same point)
-            ok = _point_in_tri_from_right(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, ranks[k], slots[t], pt)
-        else:
-            ok = _point_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, ranks[k], pt)
-        if ok:
+        if _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, ranks[k], pt):
             out[k, 0] = pt[0]
             out[k, 1] = pt[1]
         else:
@@ -1104,6 +1303,38 @@ def _decode_face_ranks(st, data, slots, counts, gap_probs, seq_tri, ranks, limit
             return False
         ranks[k] = r
     return True
+
+
+@njit(cache=True, inline="always")
+def _key_hash(key, mask):
+    # Fibonacci hashing in uint64 (wrapping multiplication is defined there, not in int64)
+    return np.int64((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(40)) & mask
+
+
+@njit(cache=True)
+def _opp_of_keys(keys, opp, wanted):
+    """``opp`` of the (single) occurrence of each of the distinct ``wanted`` keys in ``keys``."""
+    size = 16
+    while size < 4 * len(wanted):
+        size *= 2
+    mask = size - 1
+    table = np.full(size, -1, dtype=np.int64)
+    slot = np.empty(size, dtype=np.int64)
+    for i in range(len(wanted)):
+        h = _key_hash(wanted[i], mask)
+        while table[h] >= 0:
+            h = (h + 1) & mask
+        table[h] = wanted[i]
+        slot[h] = i
+    out = np.full(len(wanted), -1, dtype=np.int64)
+    for j in range(len(keys)):
+        h = _key_hash(keys[j], mask)
+        while table[h] >= 0:
+            if table[h] == keys[j]:
+                out[slot[h]] = opp[j]
+                break
+            h = (h + 1) & mask
+    return out
 
 
 @njit(cache=True)
