@@ -81,6 +81,17 @@ def canonical_simplices(simplices: np.ndarray) -> np.ndarray:
         raise InvalidShapeError(f"simplices must have shape (m, 3) or (m, 4), got {s.shape}")
     if len(s) == 0:
         return s.reshape(0, s.shape[1]).copy()
+    if len(s) >= 4096 and s.min() >= 0 and s.max() < 2**26:
+        # the same array in O(m + n) by the kernels' counting sorts (numba), instead of a lexsort
+        n = int(s.max()) + 1
+        if s.shape[1] == 3:
+            from hdmesh.image2d._geom import sorted_triangles_min_first
+
+            return sorted_triangles_min_first(np.ascontiguousarray(s), n)
+        from hdmesh._delaunay3d import _collect_canonical_inf
+
+        tv = np.ascontiguousarray(s, dtype=np.int32)
+        return _collect_canonical_inf(tv, tv, n, n, False)[0]
     if s.shape[1] == 3:
         shift = np.argmin(s, axis=1)
         idx = (shift[:, None] + np.arange(3)[None, :]) % 3

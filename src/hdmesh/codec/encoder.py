@@ -18,6 +18,8 @@ from hdmesh.codec.format import _varint
 from hdmesh.codec.format import (FLAG_BOUNDARY_STORED, MAX_KEY_BITS, NODES_PER_BYTE, StreamHeader,
                                  write_stream, MAX_COORD_SPAN, MAX_NODES)
 from hdmesh.codec.rangecoder import BitModel, RangeEncoder, UIntModel
+from hdmesh._incremental2d import Unsupported
+from hdmesh.codec.levels import get_incremental
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
 from hdmesh.errors import HdmeshError, InputError
 from hdmesh.mesh import Hierarchy, Level, canonical_simplices
@@ -229,6 +231,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     func3 = get_rebuilder(rebuild) if dim == 3 and n_faces_candidates(c, allowed) else None
     layers = []
     tri = None
+    incremental = get_incremental(rebuild) if (func is not None or func3 is not None) else None
     for i, lv in enumerate(cf):
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
         if i == 0:
@@ -267,12 +270,20 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
                 best = payload
         need = -(-n_new // NODES_PER_BYTE)
         layers.append(best + b"\x00" * max(0, need - len(best)))
-        if func is not None and i < len(cf) - 1:
-            # the decoder predicts from the REBUILT coarse mesh, so the encoder must use the same
-            tri = canonical_simplices(np.asarray(func(c.points, lv.node_ids, lv.loops, lv.info), dtype=np.int64))
-        if func3 is not None and i < len(cf) - 1:
-            # mode 4 predicts from the coarse level's REBUILT tetrahedra (what the decoder has)
-            tri = canonical_simplices(np.asarray(func3(c.points, lv.node_ids, lv.loops, lv.info), dtype=np.int64))
+        rebuild_func = func if func is not None else func3
+        if rebuild_func is not None and i < len(cf) - 1:
+            # the decoder predicts from the REBUILT coarse mesh (2D triangles, mode 4's tetrahedra), so the
+            # encoder must use the same: grown coarse to fine as the decoder does, from scratch otherwise
+            tri = None
+            if incremental is not None:
+                try:
+                    incremental.add(q[incremental.n:lv.n_nodes])
+                    tri = incremental.level(c.points, lv.loops, lv.info, False)
+                except Unsupported:
+                    incremental = None
+            if tri is None:
+                tri = canonical_simplices(np.asarray(rebuild_func(c.points, lv.node_ids, lv.loops, lv.info),
+                                                     dtype=np.int64))
     header = StreamHeader(
         dim=dim, flags=FLAG_BOUNDARY_STORED if stored else 0, level_offset=int(c.levels[0].level),
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
