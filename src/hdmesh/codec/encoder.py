@@ -11,7 +11,6 @@ hierarchy is canonical, ``encode(decode(s)) == s``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from hdmesh.codec import predict
 from hdmesh.codec.format import _varint
@@ -103,7 +102,7 @@ def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     used = np.zeros(len(ids), dtype=bool)
     used[loc.reshape(-1)] = True
     if len(ids) < 2**21:  # one int64 key per face (sorted corners), a plain sort finds the single ones
-        k = np.sort(_face_keys(np.ascontiguousarray(loc, dtype=np.int64)))
+        k = np.sort(predict._face_keys_opp(np.ascontiguousarray(loc, dtype=np.int64))[0])
         single = np.ones(len(k), dtype=bool)
         same = k[1:] == k[:-1]
         single[1:] &= ~same
@@ -120,36 +119,6 @@ def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     on[bface.reshape(-1)] = True
     flags[used] = on[used]
     return flags
-
-
-@njit(cache=True)
-def _face_keys(tets):
-    """(4m,) int64 keys ``(a << 42) | (b << 21) | c`` of the tetrahedra's faces, corners a < b < c."""
-    m = tets.shape[0]
-    out = np.empty(4 * m, dtype=np.int64)
-    for t in range(m):
-        for f in range(4):
-            a = -1
-            b = -1
-            c = -1
-            for j in range(4):
-                if j == f:
-                    continue
-                v = tets[t, j]
-                if a < 0:
-                    a = v
-                elif b < 0:
-                    b = v
-                else:
-                    c = v
-            if a > b:
-                a, b = b, a
-            if b > c:
-                b, c = c, b
-            if a > b:
-                a, b = b, a
-            out[4 * t + f] = (a << 42) | (b << 21) | c
-    return out
 
 
 def derived_boundary(kind: str, lv: Level) -> np.ndarray:

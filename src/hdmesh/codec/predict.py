@@ -29,6 +29,7 @@ import numpy as np
 
 from numba import njit, prange
 
+from hdmesh._delaunay3d import _sorted3
 from hdmesh.codec.rangecoder import UIntModel
 from hdmesh.errors import StreamCorruptError
 
@@ -260,18 +261,23 @@ from hdmesh.codec.rangecoder import _dec_bit, _dec_uint, _enc_bit, _enc_uint  # 
 _BIG = 1 << 62
 
 
+@njit(cache=True, inline="always")
+def _edge(t0, t1, t2, e):
+    """Edge ``e`` (0, 1, 2) of the triangle (t0, t1, t2), in its orientation."""
+    if e == 0:
+        return t0, t1
+    if e == 1:
+        return t1, t2
+    return t2, t0
+
+
 @njit(cache=True)
 def _col_range(P, t0, t1, t2, x, ymin, ymax):
     """Rows y of column x inside the closed CCW triangle (t0, t1, t2): [lo, hi], exact."""
     lo = ymin
     hi = ymax
     for e in range(3):
-        if e == 0:
-            u, v = t0, t1
-        elif e == 1:
-            u, v = t1, t2
-        else:
-            u, v = t2, t0
+        u, v = _edge(t0, t1, t2, e)
         ux, uy, vx, vy = P[u, 0], P[u, 1], P[v, 0], P[v, 1]
         a = vx - ux
         b = a * uy + (vy - uy) * (x - ux)
@@ -329,20 +335,26 @@ def _excl(P, v, x, lo, hi, r2min):
     return max(lo, P[v, 1] - h), min(hi, P[v, 1] + h)
 
 
-@njit(cache=True)
-def _col_allowed(P, t0, t1, t2, x, lo, hi, r2min):
-    """Allowed rows of column x within [lo, hi]: hi - lo + 1 minus the union of the three
-    vertices' excluded intervals."""
+@njit(cache=True, inline="always")
+def _excl_sorted(P, t0, t1, t2, x, lo, hi, r2min):
+    """The three vertices' excluded row intervals of column x, sorted by start (empty: a > b)."""
     a0, b0 = _excl(P, t0, x, lo, hi, r2min)
     a1, b1 = _excl(P, t1, x, lo, hi, r2min)
     a2, b2 = _excl(P, t2, x, lo, hi, r2min)
-    # sort the three intervals by start (empty ones have a > b and add nothing)
     if a1 < a0:
         a0, b0, a1, b1 = a1, b1, a0, b0
     if a2 < a1:
         a1, b1, a2, b2 = a2, b2, a1, b1
     if a1 < a0:
         a0, b0, a1, b1 = a1, b1, a0, b0
+    return a0, b0, a1, b1, a2, b2
+
+
+@njit(cache=True)
+def _col_allowed(P, t0, t1, t2, x, lo, hi, r2min):
+    """Allowed rows of column x within [lo, hi]: hi - lo + 1 minus the union of the three
+    vertices' excluded intervals."""
+    a0, b0, a1, b1, a2, b2 = _excl_sorted(P, t0, t1, t2, x, lo, hi, r2min)
     covered = 0
     end = lo - 1
     if a0 <= b0:
@@ -512,6 +524,21 @@ def _gap_ctx(n, c):
     return min(b, 32)
 
 
+@njit(cache=True, inline="always")
+def _dec_rank(st, data, scratch, gap_probs, slots, count, base, limit):
+    """One rank of 6.5 step 4 (``base`` = the previous rank + 1 in the same triangle, else 0), or -1
+    where the data are inconsistent (no slot left, past the end, beyond the slots)."""
+    if slots - base < 1:
+        return -1
+    if count == 1:
+        r = base + _dec_uniform(st, data, scratch, slots - base)
+    else:
+        r = base + _dec_uint(st, data, gap_probs, _gap_ctx(slots, count))
+    if st[3] > limit or r >= slots:
+        return -1
+    return r
+
+
 @njit(cache=True)
 def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_pts, r2min, limit):
     scratch = np.zeros(1, dtype=np.int32)
@@ -521,13 +548,8 @@ def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_p
     for k in range(seq_tri.shape[0]):
         t = seq_tri[k]
         base = prev_r + 1 if t == prev_t else 0
-        if slots[t] - base < 1:
-            return False
-        if counts[t] == 1:
-            r = base + _dec_uniform(st, data, scratch, slots[t] - base)
-        else:
-            r = base + _dec_uint(st, data, gap_probs, _gap_ctx(slots[t], counts[t]))
-        if st[3] > limit or r >= slots[t]:
+        r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
+        if r < 0:
             return False
         if not _point_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
             return False
@@ -1041,15 +1063,7 @@ def _face_slots(P, tri, r2min, out):
         if h >= 0:
             xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
             # the union of the corners' column windows, in x order
-            w0 = P[t0, 0]
-            w1 = P[t1, 0]
-            w2 = P[t2, 0]
-            if w1 < w0:
-                w0, w1 = w1, w0
-            if w2 < w1:
-                w1, w2 = w2, w1
-            if w1 < w0:
-                w0, w1 = w1, w0
+            w0, w1, w2 = _sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
             x = max(xmin, w0 - h)
             for wc in (w0, w1, w2):
                 x = max(x, max(xmin, wc - h))
@@ -1109,12 +1123,7 @@ def _closed_before(P, t0, t1, t2, xmin, x):
     (the chains are the max / min of their lines on a convex polygon, and never leave the box)."""
     tot = x - xmin
     for e in range(3):
-        if e == 0:
-            u, v = t0, t1
-        elif e == 1:
-            u, v = t1, t2
-        else:
-            u, v = t2, t0
+        u, v = _edge(t0, t1, t2, e)
         ux, uy, vx, vy = P[u, 0], P[u, 1], P[v, 0], P[v, 1]
         a = vx - ux
         dy = vy - uy
@@ -1134,15 +1143,7 @@ def _closed_before(P, t0, t1, t2, xmin, x):
 @njit(cache=True)
 def _nth_allowed_row(P, t0, t1, t2, x, lo, hi, r2min, j):
     """The ``j``-th (from 0) allowed row of column ``x`` within ``[lo, hi]``, ascending, or ``lo - 1``."""
-    a0, b0 = _excl(P, t0, x, lo, hi, r2min)
-    a1, b1 = _excl(P, t1, x, lo, hi, r2min)
-    a2, b2 = _excl(P, t2, x, lo, hi, r2min)
-    if a1 < a0:
-        a0, b0, a1, b1 = a1, b1, a0, b0
-    if a2 < a1:
-        a1, b1, a2, b2 = a2, b2, a1, b1
-    if a1 < a0:
-        a0, b0, a1, b1 = a1, b1, a0, b0
+    a0, b0, a1, b1, a2, b2 = _excl_sorted(P, t0, t1, t2, x, lo, hi, r2min)
     y = lo  # the next candidate row
     for k in range(3):
         if k == 0:
@@ -1168,15 +1169,7 @@ def _nth_allowed_row(P, t0, t1, t2, x, lo, hi, r2min, j):
 def _corner_columns(P, t0, t1, t2, r2min, h, xmin, xmax, ymin, ymax):
     """The columns within ``h = isqrt(r2min - 1)`` of a corner (merged, ascending) and the prefix sums
     of their excluded points: ``(cols, pre, nc)``."""
-    w0 = P[t0, 0]
-    w1 = P[t1, 0]
-    w2 = P[t2, 0]
-    if w1 < w0:
-        w0, w1 = w1, w0
-    if w2 < w1:
-        w1, w2 = w2, w1
-    if w1 < w0:
-        w0, w1 = w1, w0
+    w0, w1, w2 = _sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
     cols = np.empty(3 * (2 * h + 1), dtype=np.int64)
     pre = np.zeros(3 * (2 * h + 1) + 1, dtype=np.int64)
     nc = 0
@@ -1293,13 +1286,8 @@ def _decode_face_ranks(st, data, slots, counts, gap_probs, seq_tri, ranks, limit
     for k in range(seq_tri.shape[0]):
         t = seq_tri[k]
         base = ranks[k - 1] + 1 if k > 0 and seq_tri[k - 1] == t else 0
-        if slots[t] - base < 1:
-            return False
-        if counts[t] == 1:
-            r = base + _dec_uniform(st, data, scratch, slots[t] - base)
-        else:
-            r = base + _dec_uint(st, data, gap_probs, _gap_ctx(slots[t], counts[t]))
-        if st[3] > limit or r >= slots[t]:
+        r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
+        if r < 0:
             return False
         ranks[k] = r
     return True
@@ -1359,12 +1347,7 @@ def _face_keys_opp(tets):
                     b = v
                 else:
                     c = v
-            if a > b:
-                a, b = b, a
-            if b > c:
-                b, c = c, b
-            if a > b:
-                a, b = b, a
+            a, b, c = _sorted3(a, b, c)
             keys[4 * t + f] = (a << 42) | (b << 21) | c
             opp[4 * t + f] = tets[t, f]
     return keys, opp
