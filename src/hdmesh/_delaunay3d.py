@@ -104,6 +104,13 @@ def _hilbert_keys(Q, bits):
     return keys
 
 
+def hilbert_keys(points: np.ndarray) -> np.ndarray:
+    """16-bit-per-axis Hilbert keys of nonnegative int64 points (coordinates shifted down to fit)."""
+    ext = int(points.max()) + 1 if len(points) else 1
+    shift = max(0, ext.bit_length() - 16)
+    return _hilbert_keys(points >> shift, 16)
+
+
 def insertion_order(points: np.ndarray, *, seed: int = 0) -> np.ndarray:
     """BRIO rounds (each half the size of the next), each sorted along a Hilbert curve.
 
@@ -113,10 +120,7 @@ def insertion_order(points: np.ndarray, *, seed: int = 0) -> np.ndarray:
     n = points.shape[0]
     rng = np.random.default_rng(seed)
     perm = rng.permutation(n).astype(np.int64)
-    ext = int(points.max()) + 1 if n else 1
-    bits = 16
-    shift = max(0, ext.bit_length() - bits)
-    keys = _hilbert_keys(points >> shift, bits)
+    keys = hilbert_keys(points)
     bounds = [n]
     while bounds[-1] > 2000:
         bounds.append(bounds[-1] // 8)

@@ -106,7 +106,7 @@ class IncrementalCDT:
         no more points will come), saving a copy.
         """
         from hdmesh.delaunay import _as_segments
-        from hdmesh.hierarchy2d import _canonical_triangles
+        from hdmesh.mesh import canonical_simplices
 
         if self.tv is None or not len(loops):
             raise Unsupported("no triangulation")
@@ -123,4 +123,4 @@ class IncrementalCDT:
         if status != _cdt.OK:
             raise Unsupported(f"constraint status {status}")
         tri = self.to_global[_cdt.inside_triangles(tv, tn, tc, self.ntri)]
-        return _canonical_triangles(tri, self.n)
+        return canonical_simplices(tri)

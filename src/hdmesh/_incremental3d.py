@@ -29,12 +29,6 @@ __all__ = ["IncrementalDelaunay3D", "Unsupported", "INF"]
 INF = 1 << 26
 
 
-def _hilbert_order(q: np.ndarray) -> np.ndarray:
-    ext = int(q.max()) + 1 if len(q) else 1
-    shift = max(0, ext.bit_length() - 16)
-    return np.argsort(k3._hilbert_keys(q >> shift, 16), kind="stable").astype(np.int64)
-
-
 class IncrementalDelaunay3D:
     """The Delaunay tetrahedralization of ``points[:n]``, grown by :meth:`add`.
 
@@ -43,8 +37,7 @@ class IncrementalDelaunay3D:
 
     def __init__(self):
         self.P = np.zeros((0, 3), np.int64)
-        self.tv = None
-        self.state = None
+        self.state = None  # the kernel's (tv, tn, mark, ntet, free, nfree, last)
 
     @property
     def n(self) -> int:
@@ -62,7 +55,7 @@ class IncrementalDelaunay3D:
         if lo + k >= INF:
             raise Unsupported("too many points for the kernel")
         P = np.concatenate([self.P, q])
-        if self.tv is None:
+        if self.state is None:
             if k < 4:
                 raise Unsupported("fewer than 4 points")
             order = k3.insertion_order(q)  # from scratch: the kernel's BRIO order
@@ -72,17 +65,16 @@ class IncrementalDelaunay3D:
             state = (tv, tn, mark, 5, np.empty(256, np.int32), 0, 0)
         else:
             # into an existing tetrahedralization: one Hilbert sweep (walks start next to their point)
-            order = lo + _hilbert_order(q)
+            order = lo + np.argsort(k3.hilbert_keys(q), kind="stable").astype(np.int64)
             a = b = c = d = -1
             state = self.state
         tv, tn, mark, ntet, free, nfree, last = state
         self.state = k3._insert_range(P, order, 0, k, INF, tv, tn, mark, ntet, free, nfree, last, a, b, c, d)
-        self.tv = self.state[0]
         self.P = P
 
     def full_tetrahedra(self) -> np.ndarray:
         """The canonical Delaunay tetrahedra of all points so far, (m, 4) int64."""
-        if self.tv is None:
+        if self.state is None:
             raise Unsupported("no tetrahedralization")
         tv, tn, _, ntet = self.state[:4]
         return k3._collect_canonical_inf(tv[:ntet], tn[:ntet], self.n, INF, False)[0]

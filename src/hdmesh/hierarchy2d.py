@@ -91,17 +91,7 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
     if np.any(local >= len(ids)) or np.any(ids[np.minimum(local, len(ids) - 1)] != seg):
         raise InputError("loops refer to nodes that are not in node_ids")
     tri = np.asarray(constrained_delaunay2d(pts[ids], local), dtype=np.int64)
-    return _canonical_triangles(ids[tri], len(pts))
-
-
-def _canonical_triangles(s: np.ndarray, n: int) -> np.ndarray:
-    """:func:`hdmesh.mesh.canonical_simplices` for triangles with ids below ``n``: a counting sort by
-    the smallest id (the same array, several times faster than a lexsort or a key sort)."""
-    if len(s) == 0:
-        return canonical_simplices(s)
-    from hdmesh.image2d._geom import sorted_triangles_min_first
-
-    return sorted_triangles_min_first(np.ascontiguousarray(s, dtype=np.int64), int(n))
+    return canonical_simplices(ids[tri])
 
 
 def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None) -> np.ndarray:

@@ -2,15 +2,15 @@
 
 Layers are decoded coarsest first; each adds its new nodes (ids following the
 coarser level's, in lexicographic order of position), its loops (2D) and its
-``is_boundary`` flags.  Level meshes (:mod:`hdmesh.codec.levels`): 2D levels of
-the built-in ``cdt2d`` rebuild come from one Delaunay triangulation grown coarse
-to fine by the kernel's insertion, each level's CDT cut from a copy
-(:mod:`hdmesh._incremental2d`; "incremental"); 3D levels: the finest decoded
-level is built once by the rebuild method the header names and each coarser
-level is derived from the next finer one by the exact local removal of its
-independent set ("derived").  A level whose fast path does not apply is built
-from scratch ("built", "rebuilt").  ``DecodedStream.level_sources`` says which
-way each level went.
+``is_boundary`` flags.  Level meshes (:mod:`hdmesh.codec.levels`): for the
+built-in rebuilds one Delaunay triangulation (2D, :mod:`hdmesh._incremental2d`)
+or tetrahedralization (3D, :mod:`hdmesh._incremental3d`) is grown coarse to fine
+by the kernel's insertion, and each level is cut from it (2D: its loops inserted
+into a copy; 3D: its alpha filter) — "incremental".  Where that path is off or
+does not apply, the opt-in local paths ("inserted", "derived": local removal of
+the independent set from the next finer level) or a build from scratch
+("built", "rebuilt") take over.  ``DecodedStream.level_sources`` says which way
+each level went.
 """
 
 from __future__ import annotations
@@ -396,7 +396,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     for i in range(todo):
         ids = np.arange(int(counts[i]))
         if not stored and h.dim == 3:
-            flags_of[i] = predict.boundary_flags(ids, simps[i])  # = tets_boundary, faces shared with mode 4
+            flags_of[i] = tets_boundary(ids, simps[i])  # its boundary faces are shared with mode 4
         lv_out.append(Level(int(numbers[i]), ids, simps[i], flags_of[i], loops_of[i], infos[i]))
     hier = None
     if todo:

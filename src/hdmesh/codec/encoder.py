@@ -89,34 +89,21 @@ def _loops_boundary(lv: Level) -> np.ndarray:
 
 def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     """3D boundary flags derived from the tetrahedra: a node on a face that only one tetrahedron
-    holds, or in no tetrahedron (tetra3d's solid-angle rule, decided the same way)."""
+    holds (:func:`hdmesh.codec.predict.boundary_faces`, which the decoder's mode 4 shares), or in no
+    tetrahedron (tetra3d's solid-angle rule, decided the same way)."""
     ids = np.asarray(node_ids, dtype=np.int64)
     flags = np.ones(len(ids), dtype=bool)
     s = np.asarray(simplices, dtype=np.int64)
     if len(s) == 0:
         return flags
     if ids[0] == 0 and ids[-1] == len(ids) - 1 and np.all(ids[1:] > ids[:-1]):
-        loc = np.ascontiguousarray(s)  # ids 0..n-1 (the decoder's levels): global = local
+        loc = s  # ids 0..n-1 (the decoder's levels): global = local, and the same array for the cache
     else:
         loc = np.searchsorted(ids, s)  # local ids 0..n-1
     used = np.zeros(len(ids), dtype=bool)
     used[loc.reshape(-1)] = True
-    if len(ids) < 2**21:  # one int64 key per face (sorted corners), a plain sort finds the single ones
-        k = np.sort(predict._face_keys_opp(np.ascontiguousarray(loc, dtype=np.int64))[0])
-        single = np.ones(len(k), dtype=bool)
-        same = k[1:] == k[:-1]
-        single[1:] &= ~same
-        single[:-1] &= ~same
-        kb = k[single]
-        m21 = (1 << 21) - 1
-        bface = np.concatenate([kb >> 42, (kb >> 21) & m21, kb & m21])
-    else:
-        faces = np.sort(np.concatenate([loc[:, [1, 2, 3]], loc[:, [0, 2, 3]], loc[:, [0, 1, 3]], loc[:, [0, 1, 2]]]),
-                        axis=1)
-        uf, cnt = np.unique(faces, axis=0, return_counts=True)
-        bface = uf[cnt == 1]
     on = np.zeros(len(ids), dtype=bool)
-    on[bface.reshape(-1)] = True
+    on[predict.boundary_faces(loc)[0].reshape(-1)] = True
     flags[used] = on[used]
     return flags
 

@@ -923,22 +923,6 @@ def boundary_faces(tets):
     return out
 
 
-def boundary_flags(node_ids, tets):
-    """``tets_boundary`` from :func:`boundary_faces` (sharing its last result): a node on a face
-    that one tetrahedron holds, or in no tetrahedron.  Node ids ``0 .. n - 1`` (the decoder's)."""
-    n = len(node_ids)
-    t = np.asarray(tets, dtype=np.int64)
-    flags = np.ones(n, dtype=bool)
-    if len(t) == 0:
-        return flags
-    used = np.zeros(n, dtype=bool)
-    used[t.reshape(-1)] = True
-    on = np.zeros(n, dtype=bool)
-    on[boundary_faces(tets)[0].reshape(-1)] = True
-    flags[used] = on[used]
-    return flags
-
-
 def _boundary_faces(tets):
     t = np.asarray(tets, dtype=np.int64)
     if len(t) == 0:
