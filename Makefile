@@ -11,11 +11,15 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 
+# `hdmesh warmup` compiles the numba kernels into their on-disk cache once, two processes at once,
+# so that the demo, the tests and a user's first command do not each wait for it
 install: $(BIN)/python
 	$(BIN)/python -m pip install -q -e ".[video]"
+	$(BIN)/hdmesh warmup
 
 install-test: $(BIN)/python
 	$(BIN)/python -m pip install -q -e ".[test]"
+	$(BIN)/hdmesh warmup
 
 demo: install
 	$(BIN)/hdmesh demo -o out

@@ -124,21 +124,22 @@ def baselines(h):
 
 def coder_check(h):
     """The same residuals (Morton-key gaps of each layer's new nodes) through three entropy coders."""
-    from hdmesh.codec import canonical_hierarchy, predict
+    from hdmesh.codec import canonical_hierarchy
+    from hdmesh.codec.coders.points import box_bits, encode_point_set, morton_keys
     from hdmesh.codec.rangecoder import RangeEncoder
 
     c = canonical_hierarchy(h)
     q = c.points - c.points.min(axis=0)
-    bits = predict.box_bits(q.max(axis=0))
+    bits = box_bits(q.max(axis=0))
     ours = zl = lz = 0
     prev = 0
     for lv in c.levels[::-1]:
         new = q[prev:lv.n_nodes]
         prev = lv.n_nodes
-        keys = np.sort(predict.morton_keys(new, bits))
+        keys = np.sort(morton_keys(new, bits))
         gaps = (np.diff(keys, prepend=np.int64(-1)) - 1).astype(np.uint64)
         enc = RangeEncoder()
-        predict.encode_point_set(enc, new, bits)
+        encode_point_set(enc, new, bits)
         ours += len(enc.finish())
         zl += len(zlib.compress(gaps.tobytes(), 9))
         lz += len(lzma.compress(gaps.tobytes(), preset=9))
@@ -167,17 +168,18 @@ def stream_numbers(h):
 
 def _modes(data):
     from hdmesh.codec.format import parse_stream
+    from hdmesh.codec.syntax import MODE_NAMES
 
-    names = {0: "children", 1: "triangles", 2: "morton", 3: "kd", 4: "faces"}
-    return [names[p[0]] for p in parse_stream(data).layers][::-1]  # finest first
+    return [MODE_NAMES[p[0]] for p in parse_stream(data).layers][::-1]  # finest first
 
 
 # ---------------------------------------------------------------- speed
 def _independent_set(simplices, n, candidates, rng):
     """A maximal independent set of ``candidates`` in the edge graph of ``simplices``, greedy in a
     random order (the builders remove independent sets; the decoder's local removals rely on it)."""
-    from numba import njit
     from scipy.sparse import coo_matrix
+
+    from hdmesh.geometry.independent import greedy_independent
 
     s = np.asarray(simplices, dtype=np.int64)
     k = s.shape[1]
@@ -185,28 +187,16 @@ def _independent_set(simplices, n, candidates, rng):
     g = coo_matrix((np.ones(2 * len(e), np.int8), (np.concatenate([e[:, 0], e[:, 1]]),
                                                    np.concatenate([e[:, 1], e[:, 0]]))), shape=(n, n)).tocsr()
 
-    @njit(cache=False)
-    def greedy(order, indptr, indices, marked):
-        out = np.empty(len(order), np.int64)
-        c = 0
-        for v in order:
-            if not marked[v]:
-                out[c] = v
-                c += 1
-                marked[v] = True
-                for j in range(indptr[v], indptr[v + 1]):
-                    marked[indices[j]] = True
-        return out[:c]
-
     order = rng.permutation(np.asarray(candidates, dtype=np.int64))
-    return np.sort(greedy(order, g.indptr.astype(np.int64), g.indices.astype(np.int64), np.zeros(n, np.bool_)))
+    return np.sort(greedy_independent(order, np.ones(n, np.bool_), g.indptr.astype(np.int64), g.indices.astype(np.int64),
+                                      np.zeros(n, np.bool_)))
 
 
 def speed_2d(n_target):
     """A jittered-grid object with one square loop; nested levels: a maximal independent set of the
     interior nodes (random greedy order) and, at the first 3 steps, of the non-corner border nodes."""
     from hdmesh.codec import decode, encode
-    from hdmesh.hierarchy2d import level_simplices
+    from hdmesh.image2d.hierarchy import level_simplices
     from hdmesh.mesh import Frame, Hierarchy, Level
 
     rng = np.random.default_rng(1)
@@ -243,7 +233,7 @@ def speed_2d(n_target):
 
 def speed_3d(n_target):
     from hdmesh.codec import decode, encode
-    from hdmesh.codec.encoder import tets_boundary
+    from hdmesh.codec.layers import tets_boundary
     from hdmesh.mesh import Frame, Hierarchy, Level
     from hdmesh.tetra3d import level_simplices
 

@@ -52,7 +52,7 @@ def synthetic(n_nodes: int, seed: int = 0):
 
 
 def _build(img, mask, n_nodes, levels, rebuild):
-    from hdmesh.hierarchy2d import mesh2d
+    from hdmesh.image2d.hierarchy import mesh2d
 
     stamps = []
     t0 = time.perf_counter()
@@ -63,7 +63,7 @@ def _build(img, mask, n_nodes, levels, rebuild):
 
 def run(n_nodes: int, levels: int | None):
     import hdmesh
-    from hdmesh.hierarchy2d import level_simplices, mesh2d
+    from hdmesh.image2d.hierarchy import level_simplices, mesh2d
 
     img, mask = synthetic(n_nodes)
     # warm the numba caches on a small case so compile time is not measured
@@ -109,7 +109,7 @@ def paper():
     import os
     import tempfile
 
-    from hdmesh.samples import coins_vop
+    from hdmesh.io.samples import coins_vop
     from PIL import Image
 
     image, mask = coins_vop()

@@ -40,7 +40,7 @@ def _points(case: str, n: int):
 
     if case == "uniform":
         return np.random.default_rng(12345).random((n, 3))
-    from hdmesh.tetra3d.io import read_points
+    from hdmesh.io.models import read_points
 
     path = {"bunny": DATA / "3d" / "meshes" / "stanford-bunny.obj",
             "bunny-1000": DATA / "3d" / "point_clouds" / "bunny-1000.off"}[case]
@@ -51,11 +51,11 @@ def _points(case: str, n: int):
 PHASES = [
     ("kernel: level-0 build", [("hdmesh.tetra3d.hierarchy", "_delaunay3d_with_neighbors")]),
     ("kernel: local removals", [("hdmesh.tetra3d.hierarchy", "_remove_locally")]),
-    ("edge table + adjacency", [("hdmesh.tetra3d._kernels", "edge_table"),
-                                ("hdmesh.tetra3d._kernels", "csr_from_sorted_edges"),
-                                ("hdmesh.tetra3d._kernels", "kept_edge_mask")]),
+    ("edge table + adjacency", [("hdmesh.geometry.tables3d", "edge_table"),
+                                ("hdmesh.geometry.tables3d", "csr_from_sorted_edges"),
+                                ("hdmesh.geometry.tables3d", "kept_edge_mask")]),
     ("face neighbours", [("hdmesh.tetra3d.hierarchy", "face_neighbors"),
-                         ("hdmesh.tetra3d._kernels", "kept_neighbors")]),
+                         ("hdmesh.geometry.tables3d", "kept_neighbors")]),
     ("alpha value + exact filter", [("hdmesh.tetra3d.hierarchy", "describe_alpha"),
                                     ("hdmesh.tetra3d.hierarchy", "keep_mask")]),
     ("boundary vertices", [("hdmesh.tetra3d.hierarchy", "boundary_vertices")]),

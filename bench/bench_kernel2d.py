@@ -6,7 +6,7 @@ allocations, unlike tracemalloc) is its own.  Reported per case:
 
 * ``time_s``: best of ``--repeat`` calls on the same points, after a warm-up
   call on 1000 points (so numba compilation / cache loading is excluded);
-* ``remove`` (10^5 and up): ``hdmesh.delaunay.remove_vertices`` of an independent
+* ``remove`` (10^5 and up): ``hdmesh.kernel.api.remove_vertices`` of an independent
   set (one Luby round, about n/7 vertices) against ``delaunay2d`` of the remaining
   points, timed in the same process, with a check that both give the same mesh;
 * ``peak_rss_mb``: the process's peak RSS, and ``delta_rss_mb`` = peak minus
@@ -47,9 +47,9 @@ def _points(n: int):
 
 def _child(method: str, n: int, repeat: int) -> dict:
     if method == "hdmesh":
-        from hdmesh.delaunay import delaunay2d as run
+        from hdmesh.kernel.api import delaunay2d as run
     elif method == "hdmesh_cdt":
-        from hdmesh.delaunay import constrained_delaunay2d
+        from hdmesh.kernel.api import constrained_delaunay2d
 
         def run(p):
             return constrained_delaunay2d(p, _hull_loop(p))
@@ -88,7 +88,7 @@ def _remove_case(n: int, repeat: int) -> dict:
     """Local removal of an independent set against rebuilding the remaining points, same process."""
     import numpy as np
 
-    from hdmesh.delaunay import delaunay2d, remove_vertices
+    from hdmesh.kernel.api import delaunay2d, remove_vertices
 
     small = _points(1000)
     t_small = delaunay2d(small)

@@ -14,7 +14,7 @@ allocations, unlike tracemalloc) is its own.  Reported per case:
   cache (cold JIT compilation of the 3D kernel), and ``first_call_s`` with
   the on-disk cache (what a user sees after the first run);
 * ``remove`` (10^5): removing an independent set of vertices (one Luby
-  round on the tetrahedra's edges) locally (``hdmesh._delaunay3d.remove_vertices``)
+  round on the tetrahedra's edges) locally (``hdmesh.kernel.removal3d.remove_vertices``)
   against rebuilding the remaining points from scratch, same process, with a
   check that both give the same mesh (the measurement behind the choice of
   local removal, see docs/kernel3d.md).
@@ -51,7 +51,7 @@ def _points(n: int):
 
 def _runner(method: str):
     if method == "hdmesh":
-        from hdmesh.delaunay import delaunay3d
+        from hdmesh.kernel.api import delaunay3d
 
         return delaunay3d
     if method == "scipy":
@@ -98,8 +98,8 @@ def _child(method: str, n: int, repeat: int) -> dict:
 def _remove_case(n: int, repeat: int) -> dict:
     import numpy as np
 
-    from hdmesh._delaunay3d import remove_vertices
-    from hdmesh.delaunay import delaunay3d
+    from hdmesh.kernel.removal3d import remove_vertices
+    from hdmesh.kernel.api import delaunay3d
     from hdmesh.mesh import canonical_simplices
 
     small = _points(1000)
@@ -139,7 +139,7 @@ def _compile_time() -> float:
     """First call in a fresh process with an empty numba cache: cold compilation."""
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
-        code = ("import time,numpy as np;from hdmesh.delaunay import delaunay3d;"
+        code = ("import time,numpy as np;from hdmesh.kernel.api import delaunay3d;"
                 "p=np.array([[0,0,0],[1,0,0],[0,1,0],[0,0,1],[1,1,1]]);"
                 "t=time.perf_counter();delaunay3d(p);print(time.perf_counter()-t)")
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)

@@ -88,7 +88,8 @@ def estimators(quick):
 
 def throughput(quick):
     from hdmesh import mesh2d
-    from hdmesh.video import _track_positions, motion
+    from hdmesh.video import motion
+    from hdmesh.video.pipeline import _track_positions
 
     seq, what = cif_sequence(10 if not quick else 6)
     print(f"\n[2] tracking throughput: {what}, {len(seq)} frames ({len(seq) - 1} steps), 352x288")

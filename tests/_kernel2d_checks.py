@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import _kernel2d_oracle as orc
@@ -82,3 +84,16 @@ def check_triangulation(points, tri, *, brute=False, constrained_edges=None):
                     assert dets[j] <= 0, "a point lies strictly inside a circumcircle"
                     if dets[j] == 0:
                         assert orc.sos_incircle(a, b, c, P[j]) < 0, "perturbed empty-circle violated"
+
+
+def lattice_circle(R):
+    """Every integer point on the circle of radius ``R`` about the origin (all cocircular), (k, 2) int64."""
+    out = []
+    for x in range(-R, R + 1):
+        y2 = R * R - x * x
+        y = math.isqrt(y2)
+        if y * y == y2:
+            out.append((x, y))
+            if y:
+                out.append((x, -y))
+    return np.array(out, dtype=np.int64)

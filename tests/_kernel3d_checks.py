@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from hdmesh.predicates3d import insphere_sos
+from hdmesh.kernel.predicates3d import insphere_sos
 
 
 def orient(P, T):
@@ -127,7 +127,7 @@ def check_local_delaunay(P, T, N=None):
     """Local Delaunay test on every interior facet, exact and with the SoS predicate.
 
     Unperturbed: the opposite vertex is never strictly inside.  Perturbed
-    (:func:`hdmesh.predicates3d.insphere_sos`): it is always outside, which
+    (:func:`hdmesh.kernel.predicates3d.insphere_sos`): it is always outside, which
     with hull coverage makes T the unique perturbed Delaunay triangulation.
     """
     P = np.ascontiguousarray(P, dtype=np.int64)

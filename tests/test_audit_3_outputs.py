@@ -3,8 +3,8 @@
 Found by trying the CLI: ``hdmesh mesh2d IMG -o ""`` (and ``-o .``) replaced the *current folder*
 whole, deleting every file in it; ``mesh3d``/``decode``/``track`` silently replaced an existing
 *file* named by ``-o`` with a folder; an unwritable ``-o`` gave a raw traceback; result folders
-were created mode 0700 (mkdtemp's); ``mesh2d data/img.png -o data`` deleted the input folder.  Fixed in :func:`hdmesh.outputs.atomic_output_dir`; these
-tests guard it, and the same for ``encode``'s file (:func:`hdmesh.outputs.write_file_atomic`) and
+were created mode 0700 (mkdtemp's); ``mesh2d data/img.png -o data`` deleted the input folder.  Fixed in :func:`hdmesh.io.outputs.atomic_output_dir`; these
+tests guard it, and the same for ``encode``'s file (:func:`hdmesh.io.outputs.write_file_atomic`) and
 ``decode`` into the folder that holds its stream.
 """
 
@@ -20,7 +20,7 @@ from PIL import Image
 from hdmesh.cli import main
 from hdmesh.codec import encode
 from hdmesh.errors import OptionError
-from hdmesh.outputs import atomic_output_dir
+from hdmesh.io.outputs import atomic_output_dir
 
 from ._codec_synth import synthetic_2d
 

@@ -62,7 +62,7 @@ def test_tilted_plane_rounded_off_its_plane_is_reported_as_coplanar(tmp_path, ca
 def test_a_thin_slab_well_above_the_step_is_meshed():
     # 1e-4 of the extent is ~100 grid steps at 20 bits: thin, but real 3-D extent
     from hdmesh.tetra3d.hierarchy import _check_not_flat_within_step
-    from hdmesh.quantization import quantize
+    from hdmesh.kernel.quantization import quantize
 
     rng = np.random.default_rng(3)
     p = rng.random((300, 3))

@@ -19,16 +19,7 @@ from PIL import Image
 
 from hdmesh.cli import main
 
-
-def _tree(folder):
-    out = {}
-    for root, _, files in os.walk(folder):
-        for f in files:
-            p = os.path.join(root, f)
-            with open(p, "rb") as fh:
-                out[os.path.relpath(p, folder)] = fh.read()
-    return out
-
+from ._files import folder_bytes
 
 _SCRIPT = """
 import sys
@@ -86,7 +77,7 @@ def test_outputs_byte_identical_across_processes(inputs, tmp_path):
             ["decode", o / "m3.hdm", "-o", o / "d3"],
             ["track", inputs / "seq.yuv", "--size", "64x48", "-o", o / "tr", "--nodes", "60", "--levels", "2"],
         ])
-        trees.append(_tree(o))
+        trees.append(folder_bytes(o))
     a, b = trees
     assert sorted(a) == sorted(b)
     for name in ("m2/levels.png", "m2/summary.json", "m3/summary.json", "m2.hdm", "m3.hdm", "d3/summary.json",

@@ -29,7 +29,7 @@ def test_python_m_hdmesh_version():
 def test_broken_pipe_is_quiet(tmp_path):
     """`hdmesh ... | head -1`: no BrokenPipeError traceback when the reader goes away."""
     script = (
-        "import sys, hdmesh.cli as c\n"
+        "import sys, hdmesh.cli.command as c\n"
         "class P:\n"
         "    def register(self, sub):\n"
         "        p = sub.add_parser('spam'); p.set_defaults(func=self.run)\n"

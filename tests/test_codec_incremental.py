@@ -1,5 +1,5 @@
-"""The decoder's default level paths: one Delaunay triangulation (2D, hdmesh._incremental2d) or
-tetrahedralization (3D, hdmesh._incremental3d) grown coarse to fine by the kernel's insertion, each
+"""The decoder's default level paths: one Delaunay triangulation (2D, hdmesh.kernel.incremental2d) or
+tetrahedralization (3D, hdmesh.kernel.incremental3d) grown coarse to fine by the kernel's insertion, each
 level cut from it (2D: the loops inserted into a copy; 3D: the alpha filter).  Every level must equal a
 from-scratch build (the builders' level_simplices) and the encoder's mesh, on every coding mode, on
 degenerate (grid, cocircular / cospherical) sets, with holes and several components, and under partial
@@ -10,7 +10,7 @@ import pytest
 from scipy import ndimage
 
 from hdmesh import constrained_delaunay2d
-from hdmesh._incremental2d import IncrementalCDT, Unsupported
+from hdmesh.kernel.incremental2d import IncrementalCDT, Unsupported
 from hdmesh.codec import canonical_hierarchy, decode_stream, encode, read_info
 from hdmesh.codec.levels import get_incremental, level_paths, rebuild_only, reference_simplices
 from hdmesh.mesh import canonical_simplices
@@ -40,7 +40,7 @@ def _check(h, *, modes=None, levels=None):
 
 @pytest.fixture(scope="module")
 def h_real():
-    from hdmesh.hierarchy2d import mesh2d
+    from hdmesh.image2d.hierarchy import mesh2d
 
     m = np.zeros((60, 80), bool)
     m[4:56, 4:44] = True
@@ -137,7 +137,7 @@ def test_unsupported_inputs_say_so():
 
 
 def test_the_decoder_falls_back_when_the_incremental_path_refuses(h_real, monkeypatch):
-    from hdmesh import _incremental2d
+    from hdmesh.kernel import incremental2d as _incremental2d
 
     data = encode(h_real, metadata=False)
 
@@ -178,7 +178,7 @@ def test_3d_alpha_modes(alpha):
 
 
 def test_3d_real_shapes_and_modes():
-    from hdmesh.samples import bumpy_torus_volume
+    from hdmesh.io.samples import bumpy_torus_volume
     from hdmesh.tetra3d import mesh3d
 
     h = mesh3d(bumpy_torus_volume(), levels=4, quality=False)
@@ -188,7 +188,7 @@ def test_3d_real_shapes_and_modes():
 
 def test_3d_grows_to_the_from_scratch_tetrahedralization_on_a_cospherical_grid():
     from hdmesh import delaunay3d
-    from hdmesh._incremental3d import IncrementalDelaunay3D
+    from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
 
     rng = np.random.default_rng(0)
     g = 5
@@ -203,7 +203,7 @@ def test_3d_grows_to_the_from_scratch_tetrahedralization_on_a_cospherical_grid()
 
 
 def test_3d_unsupported_inputs_say_so():
-    from hdmesh._incremental3d import IncrementalDelaunay3D
+    from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
 
     with pytest.raises(Unsupported, match="coplanar"):
         IncrementalDelaunay3D().add(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]))
@@ -227,7 +227,7 @@ from hypothesis import given, strategies as st  # noqa: E402
 
 @given(st.integers(0, 2**32 - 1), st.integers(4, 60), st.integers(1, 4), st.sampled_from([3, 8, 40]))
 def test_property_2d_prefixes_equal_from_scratch(seed, n, batches, extent):
-    from hdmesh._incremental2d import IncrementalCDT
+    from hdmesh.kernel.incremental2d import IncrementalCDT
 
     rng = np.random.default_rng(seed)
     inner = np.unique(rng.integers(0, extent, size=(n, 2)), axis=0)
@@ -245,7 +245,7 @@ def test_property_2d_prefixes_equal_from_scratch(seed, n, batches, extent):
 @given(st.integers(0, 2**32 - 1), st.integers(5, 50), st.integers(1, 4), st.sampled_from([3, 6, 1000]))
 def test_property_3d_prefixes_equal_from_scratch(seed, n, batches, extent):
     from hdmesh import delaunay3d
-    from hdmesh._incremental3d import IncrementalDelaunay3D
+    from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
 
     rng = np.random.default_rng(seed)
     pts = np.unique(rng.integers(0, extent, size=(n, 3)), axis=0)

@@ -61,7 +61,7 @@ def _check_levels(h, *, modes=None, levels=None):
 @pytest.fixture(scope="module")
 def h2d():
     m = _mask_components_and_holes()
-    from hdmesh.hierarchy2d import mesh2d
+    from hdmesh.image2d.hierarchy import mesh2d
 
     h = mesh2d(_texture(*m.shape, seed=4), mask=m, nodes=260)
     assert h.n_levels >= 4 and len(h.levels[0].loops) >= 4
@@ -88,7 +88,7 @@ def test_2d_triangle_mode_levels_are_inserted(h2d):
 
 
 def _hier2d(pts, level_nodes, level_loops):
-    from hdmesh.hierarchy2d import level_simplices
+    from hdmesh.image2d.hierarchy import level_simplices
 
     pts = np.asarray(pts, dtype=np.int64)
     levels = []
@@ -170,7 +170,7 @@ def test_2d_fallback_where_removed_sets_are_not_independent():
 def test_2d_deriver_refuses_broken_preconditions():
     pts = np.array([[0, 0], [8, 0], [8, 8], [0, 8], [3, 4], [5, 4], [4, 1]])
     loop = np.array([0, 1, 2, 3])
-    from hdmesh.hierarchy2d import level_simplices
+    from hdmesh.image2d.hierarchy import level_simplices
 
     fine = level_simplices(pts, np.arange(7), [loop])
     d = CDT2DDeriver()
@@ -239,7 +239,7 @@ def test_3d_independent_in_mesh_falls_back_where_needed():
 
 
 def test_3d_fallback_where_removed_sets_are_not_independent():
-    from hdmesh.codec.encoder import tets_boundary
+    from hdmesh.codec.layers import tets_boundary
     from hdmesh.tetra3d import level_simplices
 
     rng = np.random.default_rng(3)

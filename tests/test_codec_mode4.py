@@ -10,7 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, predict, read_info
+from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
+from hdmesh.codec.coders.faces import _face_slots, boundary_faces, face_geometry, face_prediction
+from hdmesh.codec.coders.lattice import _tri_counts
 from hdmesh.codec.format import parse_stream, write_stream
 from hdmesh.codec.levels import level_paths, rebuild_only
 from hdmesh.errors import StreamCorruptError, StreamError
@@ -53,7 +55,7 @@ def sphere_h():
 
 @pytest.fixture(scope="module")
 def torus_h():
-    from hdmesh import samples
+    from hdmesh.io import samples
     from hdmesh.tetra3d import mesh3d
 
     return mesh3d(samples.bumpy_torus_volume(), quality=False)
@@ -113,8 +115,8 @@ def test_face_slots_equal_column_counts():
         for r2 in (1, 2, 5, 50, int(rng.integers(1, sc * sc + 2))):
             a = np.zeros(len(tri), np.int64)
             b = np.zeros(len(tri), np.int64)
-            predict._tri_counts(pts, tri, r2, a)
-            predict._face_slots(pts, tri, r2, b)
+            _tri_counts(pts, tri, r2, a)
+            _face_slots(pts, tri, r2, b)
             assert np.array_equal(a, b)
 
 
@@ -124,8 +126,8 @@ def test_face_geometry_is_exact():
     q = h.points - h.points.min(axis=0)
     coarse = h.levels[1]
     Q = q[:coarse.n_nodes]
-    faces, opp = predict.boundary_faces(coarse.simplices)
-    N, ax, keep, P2, tri2 = predict.face_geometry(Q, faces, opp)
+    faces, opp = boundary_faces(coarse.simplices)
+    N, ax, keep, P2, tri2 = face_geometry(Q, faces, opp)
     assert len(faces) and np.all(np.sum(N * (Q[opp] - Q[faces[:, 0]]), axis=1) < 0)
     a, b, c = P2[tri2[:, 0]], P2[tri2[:, 1]], P2[tri2[:, 2]]
     assert np.all((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) > 0)
@@ -133,7 +135,7 @@ def test_face_geometry_is_exact():
     for j in range(3):
         corner = Q[faces[:, j]]
         uv = np.take_along_axis(corner, keep, axis=1)
-        assert np.array_equal(predict.face_prediction(Q, faces, N, ax, keep, f, uv), corner[f, ax])
+        assert np.array_equal(face_prediction(Q, faces, N, ax, keep, f, uv), corner[f, ax])
 
 
 def _rewrite(data, layer, payload):
@@ -225,7 +227,7 @@ def test_fuzz_mode4_payloads(data):
 def test_rank_and_point_without_the_column_scan_equal_the_scan():
     """Mode 4's faces are thousands of columns wide: rank <-> point by floor sums and a binary search
     (predict._point_in_tri_fast / _rank_in_tri_fast) must give exactly the scan's answers."""
-    from hdmesh.codec import predict as P
+    from hdmesh.codec.coders.lattice import _point_in_tri, _point_in_tri_fast, _rank_in_tri, _rank_in_tri_fast, _tri_counts
 
     rng = np.random.default_rng(11)
     checked = 0
@@ -240,16 +242,16 @@ def test_rank_and_point_without_the_column_scan_equal_the_scan():
         tri = np.array([[0, 1, 2]], np.int64)
         for r2 in (1, 2, 5, 50, 400):
             slots = np.zeros(1, np.int64)
-            P._tri_counts(pts, tri, r2, slots)
+            _tri_counts(pts, tri, r2, slots)
             n = int(slots[0])
             ranks = rng.integers(0, n, size=6) if n else np.zeros(0, np.int64)
             for r in np.concatenate([ranks, [0, max(n - 1, 0), n]]):
                 a, b = np.zeros(2, np.int64), np.zeros(2, np.int64)
-                assert P._point_in_tri(pts, 0, 1, 2, r2, int(r), a) == P._point_in_tri_fast(pts, 0, 1, 2, r2, int(r), b)
+                assert _point_in_tri(pts, 0, 1, 2, r2, int(r), a) == _point_in_tri_fast(pts, 0, 1, 2, r2, int(r), b)
                 assert np.array_equal(a, b)
                 checked += 1
             lo, hi = pts.min(axis=0) - 2, pts.max(axis=0) + 2
             for x, y in zip(rng.integers(lo[0], hi[0] + 1, 8), rng.integers(lo[1], hi[1] + 1, 8)):
-                assert P._rank_in_tri(pts, 0, 1, 2, r2, int(x), int(y)) == P._rank_in_tri_fast(pts, 0, 1, 2, r2,
+                assert _rank_in_tri(pts, 0, 1, 2, r2, int(x), int(y)) == _rank_in_tri_fast(pts, 0, 1, 2, r2,
                                                                                                int(x), int(y))
     assert checked > 1000

@@ -5,7 +5,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hdmesh.codec import predict
+from hdmesh.codec.coders.children import decode_children, encode_children
+from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
+from hdmesh.codec.coders.lattice import _point_in_tri, _rank_in_tri, _tri_counts
+from hdmesh.codec.coders.points import box_bits, decode_point_set, encode_point_set, morton_keys
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder, RangeEncoder, UIntModel, unzigzag, zigzag
 from hdmesh.errors import StreamCorruptError
 
@@ -87,25 +90,25 @@ def test_point_set_coders_round_trip(d):
     span = np.array([300, 200, 100][:d])
     q = np.unique(rng.integers(0, span + 1, size=(500, d)), axis=0)
     ref = np.unique(rng.integers(0, span + 1, size=(200, d)), axis=0)
-    bits = predict.box_bits(span)
+    bits = box_bits(span)
     for name in ("morton", "kd", "children"):
         enc = RangeEncoder()
         if name == "morton":
-            predict.encode_point_set(enc, q, bits)
+            encode_point_set(enc, q, bits)
         elif name == "kd":
-            predict.encode_kd_set(enc, q, ref, bits)
+            encode_kd_set(enc, q, ref, bits)
         else:
-            new = q[~np.isin(predict.morton_keys(q, bits), predict.morton_keys(ref, bits))]
-            predict.encode_children(enc, ref, new)
+            new = q[~np.isin(morton_keys(q, bits), morton_keys(ref, bits))]
+            encode_children(enc, ref, new)
         dec = RangeDecoder(enc.finish())
         if name == "morton":
-            back = predict.decode_point_set(dec, len(q), d, bits, span)
+            back = decode_point_set(dec, len(q), d, bits, span)
             want = q
         elif name == "kd":
-            back = predict.decode_kd_set(dec, len(q), ref, d, bits, span)
+            back = decode_kd_set(dec, len(q), ref, d, bits, span)
             want = q
         else:
-            back, _ = predict.decode_children(dec, ref, len(new), span)
+            back, _ = decode_children(dec, ref, len(new), span)
             want = new
         assert sorted(map(tuple, back.tolist())) == sorted(map(tuple, want.tolist())), name
 
@@ -118,7 +121,7 @@ def test_triangle_lattice_counts_against_brute_force():
     tri = np.asarray(delaunay2d(q))
     for r2 in (1, 4, 13):
         slots = np.zeros(len(tri), dtype=np.int64)
-        predict._tri_counts(q, tri, r2, slots)
+        _tri_counts(q, tri, r2, slots)
         X, Y = np.meshgrid(np.arange(41), np.arange(41), indexing="ij")
         X, Y = X.ravel(), Y.ravel()
         for t, (a, b, c) in enumerate(q[tri]):
@@ -130,5 +133,5 @@ def test_triangle_lattice_counts_against_brute_force():
             assert slots[t] == int(np.count_nonzero(inside & far))
             out = np.zeros(2, dtype=np.int64)
             for k in range(slots[t]):
-                assert predict._point_in_tri(q, *tri[t], r2, k, out)
-                assert predict._rank_in_tri(q, *tri[t], r2, out[0], out[1]) == k
+                assert _point_in_tri(q, *tri[t], r2, k, out)
+                assert _rank_in_tri(q, *tri[t], r2, out[0], out[1]) == k

@@ -36,7 +36,7 @@ def _check(h):
 
 @pytest.mark.shared_data
 def test_real_2d(shared_data):
-    from hdmesh.hierarchy2d import mesh2d
+    from hdmesh.image2d.hierarchy import mesh2d
 
     d = shared_data / "2d" / "davis_car-shadow"
     h = mesh2d(d / "images" / "00000.jpg", mask=d / "masks" / "00000.png", nodes=400)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hdmesh.hierarchy2d import level_simplices
+from hdmesh.image2d.hierarchy import level_simplices
 
 
 def _area2(p, lp):
@@ -29,7 +29,7 @@ def _area2(p, lp):
 
 
 def check_level(h, lv):
-    from hdmesh.predicates import incircle
+    from hdmesh.kernel.predicates2d import incircle
 
     p = h.points
     s = lv.simplices
@@ -120,7 +120,7 @@ def check_hierarchy(h, *, max_degree=6):
 
 # ---------------------------------------------------------------------------- the checks catch faults
 def _small():
-    from hdmesh.hierarchy2d import mesh2d
+    from hdmesh.image2d.hierarchy import mesh2d
 
     img = np.zeros((40, 48), dtype=np.uint8)
     img[8:30, 10:38] = 180

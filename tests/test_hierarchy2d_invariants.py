@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from hdmesh.hierarchy2d import mesh2d
+from hdmesh.image2d.hierarchy import mesh2d
 from tests.test_hierarchy2d_checks import check_hierarchy
 
 

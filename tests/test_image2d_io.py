@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 from hdmesh.errors import InputError, ReadError
-from hdmesh.image2d.io import parse_size, read_image, read_mask, read_yuv_frame, to_luma
+from hdmesh.io.images import parse_size, read_image, read_mask, read_yuv_frame, to_luma
 
 
 @pytest.fixture

@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from hdmesh.image2d import _geom
+from hdmesh.geometry.chord import chord_removable
+from hdmesh.image2d.raster import raster_inside
 from hdmesh.image2d.contours import loop_signed_area2, mask_loops
 from hdmesh.image2d.nodes import interior_nodes, simplify_loops
 
@@ -16,14 +17,14 @@ def test_chord_rule_by_hand():
     # a square-ish loop with a small bump (node 2) and a big corner (node 4)
     xy = np.array([[0, 0], [2, 0], [4, 1], [6, 0], [8, 0], [8, 8], [0, 8]], dtype=np.int64)
     # Dmax 2: chords 0-2, 0-3, 0-4 pass (bump 1 < 2), 0-5 fails (node 4 at distance 5.66 from 0-(8,8))
-    rem = _geom.chord_removable(xy, 2.0, np.inf)
+    rem = chord_removable(xy, 2.0, np.inf)
     assert rem.tolist() == [False, True, True, True, False, False, False]
     # Dmax 0.5: chord 0-2 fails on node 1? no: node 1 is on chord 0-2 ((0,0)-(4,1)) at distance 0.485 < 0.5;
     # chord 0-3 fails (node 2 at distance 1): retained 2, node 1 removable
-    rem = _geom.chord_removable(xy, 0.5, np.inf)
+    rem = chord_removable(xy, 0.5, np.inf)
     assert rem[1] and not rem[2]
     # chord length cap 3: no chord longer than 3 -> only node 1 (chord 0-2 has length 4.1 > 3: retains 1)
-    assert not _geom.chord_removable(xy, 2.0, 3.0).any()
+    assert not chord_removable(xy, 2.0, 3.0).any()
 
 
 def _segments_cross(p, q, r, s):
@@ -100,7 +101,7 @@ def test_raster_inside_is_exact(seed):
     if not loops:
         return
     seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1, axis=0)]) for lp in loops])
-    inside, on = _geom.raster_inside(seg, 30, 34)
+    inside, on = raster_inside(seg, 30, 34)
     for y in range(30):
         for x in range(34):
             want = _inside_exact(loops, x, y)

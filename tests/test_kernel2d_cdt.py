@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import hdmesh
-from hdmesh.delaunay import constrained_delaunay2d, delaunay2d
+from hdmesh.kernel.api import constrained_delaunay2d, delaunay2d
 from hdmesh.errors import SegmentError
 
 from . import _kernel2d_oracle as orc
@@ -166,7 +166,7 @@ def test_several_components_and_holes_canonical():
 
 def test_cocircular_domain_canonical():
     # a lattice circle as the boundary, grid points inside: maximal degeneracy
-    from .test_kernel2d_delaunay import lattice_circle
+    from ._kernel2d_checks import lattice_circle
 
     circ = lattice_circle(65)
     ang = np.arctan2(circ[:, 1], circ[:, 0])
@@ -186,7 +186,7 @@ def test_cocircular_domain_canonical():
 
 
 def test_convex_hull_loop_equals_delaunay():
-    from .test_kernel2d_delaunay import lattice_circle
+    from ._kernel2d_checks import lattice_circle
 
     circ = lattice_circle(325)
     circ = circ[np.argsort(np.arctan2(circ[:, 1], circ[:, 0]))]

@@ -10,27 +10,16 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import hdmesh
-from hdmesh.delaunay import delaunay2d
+from hdmesh.kernel.api import delaunay2d
 from hdmesh.mesh import canonical_simplices
 
+from ._kernel2d_checks import lattice_circle
 from . import _kernel2d_oracle as orc
 from ._kernel2d_checks import check_triangulation
 
 
 def grid(nx, ny, step=1, origin=(0, 0)):
     return np.array([[origin[0] + step * x, origin[1] + step * y] for x in range(nx) for y in range(ny)], dtype=np.int64)
-
-
-def lattice_circle(R):
-    out = []
-    for x in range(-R, R + 1):
-        y2 = R * R - x * x
-        y = math.isqrt(y2)
-        if y * y == y2:
-            out.append((x, y))
-            if y:
-                out.append((x, -y))
-    return np.array(out, dtype=np.int64)
 
 
 def random_unique(n, hi, seed):

@@ -11,9 +11,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hdmesh import predicates as pr
+from hdmesh.kernel import predicates2d as pr
 
 from . import _kernel2d_oracle as orc
+from ._kernel2d_checks import lattice_circle
 
 I = np.int64
 M = 2**pr.MAX_EXTENT_BITS - 1
@@ -34,24 +35,12 @@ def test_orient2d_exact_at_the_range_limit():
         assert _call(pr.orient2d, *pts) == orc.orient(*pts)
 
 
-def _cocircular_lattice(R):
-    out = []
-    for x in range(-R, R + 1):
-        y2 = R * R - x * x
-        y = math.isqrt(y2)
-        if y * y == y2:
-            out.append((x, y))
-            if y:
-                out.append((x, -y))
-    return out
-
-
 def test_incircle_exact_on_wrapping_path():
     """Cocircular and nearly cocircular quadruples whose terms reach ~2**104 (the int64 path wraps)."""
     rng = random.Random(5)
     base = (M // 2, M // 2)
     # a circle of radius 5525 has 900 lattice points; blow it up to reach 2**25
-    circ = _cocircular_lattice(5525)
+    circ = _lattice_points(5525)
     s = 6000  # 5525 * 6000 < 2**25
     pts = [(base[0] + s * x, base[1] + s * y) for x, y in circ]
     n_zero = n_int_path = 0
@@ -103,9 +92,9 @@ def test_sos_matches_explicit_rational_perturbation():
     sets = [
         [(0, 0), (1, 0), (1, 1), (0, 1)],
         [(0, 0), (2, 0), (2, 2), (0, 2), (1, 1 + 0)],
-        _cocircular_lattice(25)[:12],
+        _lattice_points(25)[:12],
         [(x, y) for x in range(3) for y in range(3)],
-        [(5 + x, 7 + y) for x, y in _cocircular_lattice(65)][:16],
+        [(5 + x, 7 + y) for x, y in _lattice_points(65)][:16],
     ]
     checked = 0
     for pts in sets:
@@ -126,7 +115,7 @@ def test_sos_matches_explicit_rational_perturbation():
 
 
 def test_sos_translation_invariant_and_never_zero():
-    pts = _cocircular_lattice(65)
+    pts = _lattice_points(65)
     rng = random.Random(7)
     for _ in range(500):
         a, b, c, d = rng.sample(pts, 4)
@@ -159,3 +148,7 @@ def test_oracle_incircle_is_the_lifted_4x4_determinant():
         assert orc.incircle_det(*q) == orc._det(rows)
     # sign convention: d inside the circle of a CCW triangle is positive
     assert orc.incircle_det((0, 0), (4, 0), (0, 4), (1, 1)) > 0
+
+
+def _lattice_points(R):
+    return [tuple(p) for p in lattice_circle(R).tolist()]

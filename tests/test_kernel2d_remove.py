@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hdmesh.delaunay import delaunay2d, remove_vertices
+from hdmesh.kernel.api import delaunay2d, remove_vertices
 from hdmesh.errors import DegenerateInputError, InputError
 from hdmesh.mesh import canonical_simplices
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hdmesh import predicates
-from hdmesh.delaunay import constrained_delaunay2d, delaunay2d, delaunay3d, unique_points
+from hdmesh.kernel import predicates2d as predicates
+from hdmesh.kernel.api import constrained_delaunay2d, delaunay2d, delaunay3d
+from hdmesh.kernel.validate import unique_points
 from hdmesh.errors import (
     CoordinateRangeError,
     DegenerateInputError,

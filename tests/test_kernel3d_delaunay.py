@@ -1,6 +1,6 @@
 """The 3D Delaunay kernel on exact invariants.
 
-``hdmesh._delaunay3d.tetrahedralize`` directly, and the public facade
+``hdmesh.kernel.tetrahedralize.tetrahedralize`` directly, and the public facade
 ``hdmesh.delaunay3d`` (which validates and translates): empty sphere (brute
 force on small sets, local test on every interior facet on large ones, both
 exact and through the perturbed predicate), hull coverage (6 x volumes sum
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import hdmesh
-from hdmesh._delaunay3d import tetrahedralize, tetrahedralize_with_neighbors
+from hdmesh.kernel.tetrahedralize import tetrahedralize, tetrahedralize_with_neighbors
 from hdmesh.mesh import canonical_simplices
-from hdmesh.predicates3d import MAX_EXTENT_BITS
+from hdmesh.kernel.predicates3d import MAX_EXTENT_BITS
 from tests._kernel3d_checks import (
     canonical_sets,
     check_empty_sphere_bruteforce,

@@ -11,8 +11,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import hdmesh
-from hdmesh._delaunay3d import tetrahedralize, tetrahedralize_with_neighbors
-from hdmesh.predicates3d import MAX_EXTENT_BITS, insphere_sos, orient3d
+from hdmesh.kernel.tetrahedralize import tetrahedralize, tetrahedralize_with_neighbors
+from hdmesh.kernel.predicates3d import MAX_EXTENT_BITS, insphere_sos, orient3d
 from tests._kernel3d_checks import canonical_sets, check_empty_sphere_bruteforce, check_triangulation
 
 

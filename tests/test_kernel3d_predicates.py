@@ -1,4 +1,4 @@
-"""Exactness and sign conventions of hdmesh.predicates3d.
+"""Exactness and sign conventions of hdmesh.kernel.predicates3d.
 
 * orient3d / insphere / incircle_coplanar against exact rational references;
 * the float filter's fallback (wrapping uint64 evaluation) forced with
@@ -17,8 +17,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from hdmesh import predicates3d as pr
-from hdmesh.predicates3d import (
+from hdmesh.kernel import predicates3d as pr
+from hdmesh.kernel.predicates3d import (
     MAX_EXTENT_BITS,
     incircle_coplanar,
     incircle_coplanar_sos,

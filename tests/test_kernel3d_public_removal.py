@@ -1,10 +1,10 @@
-"""The public 3D local removal, hdmesh.delaunay.remove_vertices3d: equal to a rebuild, clear errors."""
+"""The public 3D local removal, hdmesh.kernel.api.remove_vertices3d: equal to a rebuild, clear errors."""
 
 import numpy as np
 import pytest
 
 from hdmesh import DegenerateInputError, InputError, InvalidShapeError, delaunay3d
-from hdmesh.delaunay import remove_vertices3d
+from hdmesh.kernel.api import remove_vertices3d
 from hdmesh.mesh import canonical_simplices
 
 

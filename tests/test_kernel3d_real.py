@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import hdmesh
-from hdmesh._delaunay3d import remove_vertices, tetrahedralize, tetrahedralize_with_neighbors
+from hdmesh.kernel.removal3d import remove_vertices
+from hdmesh.kernel.tetrahedralize import tetrahedralize, tetrahedralize_with_neighbors
 from hdmesh.mesh import canonical_simplices
 from tests._kernel3d_checks import canonical_sets, check_triangulation
 

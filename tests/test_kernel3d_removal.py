@@ -1,4 +1,4 @@
-"""Local removal of an independent set of vertices (hdmesh._delaunay3d.remove_vertices).
+"""Local removal of an independent set of vertices (hdmesh.kernel.removal3d.remove_vertices).
 
 The result must equal a from-scratch tetrahedralization of the remaining points
 (as canonical arrays of ids into the original points), on grids (many
@@ -13,7 +13,8 @@ import itertools
 import numpy as np
 import pytest
 
-from hdmesh._delaunay3d import remove_vertices, tetrahedralize
+from hdmesh.kernel.removal3d import remove_vertices
+from hdmesh.kernel.tetrahedralize import tetrahedralize
 from hdmesh.mesh import canonical_simplices
 from tests._kernel3d_checks import check_triangulation
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hdmesh.mesh import Frame, Hierarchy, Level
-from hdmesh.outputs import atomic_output_dir, write_hierarchy_files, write_json
+from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files, write_json
 
 
 def _tiny3d():

@@ -8,9 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import hdmesh
-from hdmesh import predicates
+from hdmesh.kernel import predicates2d as predicates
 from hdmesh.errors import CoordinateRangeError, InvalidShapeError, NonFiniteError, OptionError
-from hdmesh.quantization import Quantized, quantize
+from hdmesh.kernel.quantization import Quantized, quantize
 
 
 def test_range_uniform_scale_and_round_trip():

@@ -12,7 +12,7 @@ from hdmesh.tetra3d.alpha import (circumradius_within, describe_alpha, global_al
                                   vertex_regions)
 from hdmesh.tetra3d.boundary import FOUR_PI, boundary_vertices, solid_angle_sums, solid_angles
 from hdmesh.tetra3d.importance import importance, vertex_volumes
-from hdmesh.tetra3d.topology import (boundary_faces, face_components, face_neighbors, unique_edges,
+from hdmesh.geometry.topology3d import (boundary_faces, face_components, face_neighbors, unique_edges,
                                      unique_faces)
 
 # a point inside a big tetrahedron, joined to its four faces: 4 tets, vertex 4 interior
@@ -27,7 +27,7 @@ def _orient(p, t):
 
 
 def _kernel_mesh(n=80, seed=0, span=1000):
-    from hdmesh.delaunay import delaunay3d
+    from hdmesh.kernel.api import delaunay3d
 
     rng = np.random.default_rng(seed)
     pts = np.unique(rng.integers(0, span, (n, 3)), axis=0)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from hdmesh.delaunay import delaunay3d
+from hdmesh.kernel.api import delaunay3d
 from hdmesh.errors import (DegenerateInputError, DuplicatePointsError, HdmeshError, InputError, NonFiniteError,
                            OptionError)
 from hdmesh.mesh import canonical_simplices
@@ -15,7 +15,7 @@ from hdmesh.quality import circumradius
 from hdmesh.tetra3d import level_simplices, mesh3d
 from hdmesh.tetra3d.alpha import circumradius_within, tet_alpha
 from hdmesh.tetra3d.boundary import FOUR_PI, boundary_vertices
-from hdmesh.tetra3d.topology import boundary_faces, unique_edges
+from hdmesh.geometry.topology3d import boundary_faces, unique_edges
 
 
 def _insphere_exact(p, t, x):

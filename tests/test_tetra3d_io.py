@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hdmesh.errors import DegenerateInputError, ReadError
-from hdmesh.tetra3d.io import read_input, read_points, read_volume
+from hdmesh.io.models import read_input, read_points, read_volume
 from hdmesh.tetra3d.volume import volume_nodes
 
 PTS = np.array([[0, 0, 0], [1.5, 0, 0], [0, 2, 0], [0, 0, 3.25], [1, 1, 1]])

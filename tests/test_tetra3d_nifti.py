@@ -11,9 +11,9 @@ nibabel = pytest.importorskip("nibabel", reason="NIfTI input needs the optional 
 
 from hdmesh.cli import main  # noqa: E402
 from hdmesh.errors import ReadError  # noqa: E402
-from hdmesh.samples import bumpy_torus_volume  # noqa: E402
+from hdmesh.io.samples import bumpy_torus_volume  # noqa: E402
 from hdmesh.tetra3d import mesh3d  # noqa: E402
-from hdmesh.tetra3d.io import read_input, read_nifti  # noqa: E402
+from hdmesh.io.models import read_input, read_nifti  # noqa: E402
 from hdmesh.tetra3d.volume import volume_nodes  # noqa: E402
 
 AFFINE = np.array([[0.5, 0, 0, -10.0], [0, 0.8, 0, 4.0], [0, 0, 2.5, 30.0], [0, 0, 0, 1]])

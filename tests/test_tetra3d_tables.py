@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hdmesh.delaunay import delaunay3d
-from hdmesh.tetra3d import _kernels as K
+from hdmesh.kernel.api import delaunay3d
+from hdmesh.geometry.tables3d import csr_from_edges, csr_from_sorted_edges, edge_table, kept_edge_mask, kept_neighbors
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask
 from hdmesh.tetra3d.hierarchy import _delaunay3d_with_neighbors, boundary_distances
-from hdmesh.tetra3d.topology import boundary_faces, face_neighbors, unique_edges
+from hdmesh.geometry.topology3d import boundary_faces, face_neighbors, unique_edges
 
 
 def _sets():
@@ -48,19 +48,22 @@ def test_kernel_build_with_neighbors_is_delaunay3d(mesh):
 def test_kept_neighbors_match_face_neighbors_of_the_kept(mesh):
     _, tets, nb, keep = mesh
     assert 0 < keep.sum() < len(keep) or len(keep) == keep.sum()
-    assert np.array_equal(K.kept_neighbors(nb, keep), face_neighbors(tets[keep]))
+    assert np.array_equal(kept_neighbors(nb, keep), face_neighbors(tets[keep]))
 
 
 def test_edge_table_adjacency_and_kept_edges(mesh):
     pts, tets, _, keep = mesh
-    edges, src, eid = K.edge_table(tets, len(pts))
+    edges, src, eid = edge_table(tets, len(pts))
     assert np.array_equal(edges, unique_edges(tets))
-    ref_edges, tet_edge = K.edges_and_map(tets)
-    assert np.array_equal(edges, ref_edges)
-    assert np.array_equal(K.kept_edge_mask(src, eid, keep, len(edges)), K.used_edges(tet_edge, keep, len(edges)))
-    assert np.array_equal(edges[K.kept_edge_mask(src, eid, keep, len(edges))], unique_edges(tets[keep]))
-    indptr, indices = K.csr_from_sorted_edges(edges, len(pts))
-    ref_ptr, ref_idx = K.csr_from_edges(edges, len(pts))
+    pairs = np.sort(tets[:, [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]].reshape(-1, 2), axis=1)
+    assert np.array_equal(edges, np.unique(pairs, axis=0))  # numpy's own sort, the oracle
+    # every occurrence names a tet that holds the edge, six per tet
+    ends = edges[eid]
+    assert np.all((tets[src] == ends[:, :1]).any(axis=1) & (tets[src] == ends[:, 1:]).any(axis=1))
+    assert np.array_equal(np.bincount(src, minlength=len(tets)), np.full(len(tets), 6))
+    assert np.array_equal(edges[kept_edge_mask(src, eid, keep, len(edges))], unique_edges(tets[keep]))
+    indptr, indices = csr_from_sorted_edges(edges, len(pts))
+    ref_ptr, ref_idx = csr_from_edges(edges, len(pts))
     assert np.array_equal(indptr, ref_ptr) and np.array_equal(indices, ref_idx)
 
 

@@ -14,6 +14,8 @@ from hdmesh.errors import InputError, InvalidShapeError, OptionError, ReadError
 from hdmesh.video import read_frames, read_masks, track
 from tests._video_util import affine_frames, rotation_affines, textured
 
+from ._files import folder_bytes
+
 
 def _write_seq(folder, frames, masks=None):
     os.makedirs(folder, exist_ok=True)
@@ -36,25 +38,15 @@ def seq_dir(tmp_path_factory):
     return str(d)
 
 
-def _listing(folder):
-    out = {}
-    for root, _, files in os.walk(folder):
-        for f in files:
-            p = os.path.join(root, f)
-            with open(p, "rb") as fh:
-                out[os.path.relpath(p, folder)] = fh.read()
-    return out
-
-
 def test_track_cli_outputs_and_determinism(seq_dir, tmp_path, capsys):
-    pytest.importorskip("hdmesh.hierarchy2d")
+    pytest.importorskip("hdmesh.image2d.hierarchy")
     outs = []
     for name in ("a", "b"):
         out = tmp_path / name
         rc = main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(out), "--nodes", "80",
                    "--levels", "3"])
         assert rc == 0
-        outs.append(_listing(str(out)))
+        outs.append(folder_bytes(str(out)))
     assert outs[0] == outs[1]  # byte-identical
     files = outs[0]
     for f in ("summary.json", "hierarchy.npz", "level_0.vtu", "track.gif", "psnr_frames.png", "psnr_bits.png",
@@ -172,8 +164,8 @@ def test_read_yuv_and_h264_agree(shared_data):
 def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
     """track -> track.hdm -> hdmesh decode: each frame's mesh at each level equals the tracker's (as triangles of
     points: the stream decoder numbers nodes its own way)."""
-    pytest.importorskip("hdmesh.hierarchy2d")
-    pytest.importorskip("hdmesh._cli.decode")
+    pytest.importorskip("hdmesh.image2d.hierarchy")
+    pytest.importorskip("hdmesh.cli.decode")
     import meshio
 
     out, dec = tmp_path / "t", tmp_path / "d"

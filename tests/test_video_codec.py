@@ -98,7 +98,7 @@ def test_motion_section_through_the_hdm_stream():
     codec = pytest.importorskip("hdmesh.codec")
     if not hasattr(codec, "decode_stream"):
         pytest.skip("hdmesh.codec.decode_stream not available")
-    pytest.importorskip("hdmesh.hierarchy2d")
+    pytest.importorskip("hdmesh.image2d.hierarchy")
     from hdmesh import mesh2d
     from hdmesh.video.motion_codec import TAG
     from tests._video_util import textured

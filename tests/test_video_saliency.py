@@ -9,7 +9,7 @@ from hdmesh.video import motion_activity, track
 from hdmesh.video.saliency import activity_cost, rebuild_with_cost
 from tests._video_util import affine_frames, rotation_affines, textured
 
-pytest.importorskip("hdmesh.hierarchy2d")
+pytest.importorskip("hdmesh.image2d.hierarchy")
 
 
 @pytest.fixture(scope="module")

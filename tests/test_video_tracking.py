@@ -143,8 +143,8 @@ def test_reference_first_frame_and_estimators_run(affine_case):
 
 
 def test_mesh2d_designed_track_on_sample_sequence():
-    pytest.importorskip("hdmesh.hierarchy2d")
-    from hdmesh.samples import affine_sequence
+    pytest.importorskip("hdmesh.image2d.hierarchy")
+    from hdmesh.io.samples import affine_sequence
 
     frames, masks, aff = affine_sequence(4)
     tr = track(frames, masks=masks, nodes=150, levels=3)

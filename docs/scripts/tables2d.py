@@ -65,9 +65,9 @@ def main(argv=None):
     ap.add_argument("--data", type=pathlib.Path, default=ROOT.parent / "shared" / "data")
     ap.add_argument("--out", type=pathlib.Path, default=ROOT / "docs" / "img")
     args = ap.parse_args(argv)
-    from hdmesh.hierarchy2d import mesh2d
-    from hdmesh.image2d.io import read_image
-    from hdmesh.viz2d import levels_png
+    from hdmesh.image2d.hierarchy import mesh2d
+    from hdmesh.io.images import read_image
+    from hdmesh.viz.levels2d import levels_png
 
     if not (args.data / "2d").is_dir():
         print(f"no data at {args.data}/2d", file=sys.stderr)

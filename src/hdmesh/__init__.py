@@ -23,19 +23,19 @@ import importlib
 from hdmesh.errors import *  # noqa: F401,F403  (the exception tree is part of the API)
 from hdmesh.errors import __all__ as _error_names
 
-__version__ = "0.1.0"
+from hdmesh._version import __version__
 
 # public name -> module that defines it (imported lazily, PEP 562)
 _LAZY = {
-    "delaunay2d": "hdmesh.delaunay",
-    "constrained_delaunay2d": "hdmesh.delaunay",
-    "delaunay3d": "hdmesh.delaunay",
-    "quantize": "hdmesh.quantization",
-    "Quantized": "hdmesh.quantization",
+    "delaunay2d": "hdmesh.kernel",
+    "constrained_delaunay2d": "hdmesh.kernel",
+    "delaunay3d": "hdmesh.kernel",
+    "quantize": "hdmesh.kernel",
+    "Quantized": "hdmesh.kernel",
     "Hierarchy": "hdmesh.mesh",
     "Level": "hdmesh.mesh",
     "load": "hdmesh.mesh",
-    "mesh2d": "hdmesh.hierarchy2d",
+    "mesh2d": "hdmesh.image2d.hierarchy",
     "mesh3d": "hdmesh.tetra3d",
     "encode": "hdmesh.codec",
     "decode": "hdmesh.codec",

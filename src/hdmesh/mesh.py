@@ -49,66 +49,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hdmesh._arrays import readonly
 from hdmesh.errors import InvalidShapeError, ReadError
+from hdmesh.kernel.canonical import canonical_simplices
 
 __all__ = ["Frame", "Level", "Hierarchy", "load", "canonical_simplices"]
 
 NPZ_FORMAT = "hdmesh-hierarchy"
 NPZ_VERSION = 1
-
-
-def _readonly(a, dtype=None):
-    a = np.array(a, dtype=dtype, copy=True)
-    a.setflags(write=False)
-    return a
-
-
-def canonical_simplices(simplices: np.ndarray) -> np.ndarray:
-    """Return ``simplices`` in canonical row form and row order.
-
-    2D (triangles): each row is rotated so its smallest id comes first
-    (orientation kept), rows sorted lexicographically.  3D (tetrahedra): each
-    row is sorted ascending and, where that reverses the orientation, its
-    last two entries are swapped; rows are then sorted lexicographically.
-    Two meshes are the same mesh exactly when their canonical arrays are equal.
-
-    >>> canonical_simplices(np.array([[2, 0, 1], [3, 1, 2]]))
-    array([[0, 1, 2],
-           [1, 2, 3]])
-    """
-    s = np.asarray(simplices, dtype=np.int64)
-    if s.ndim != 2 or s.shape[1] not in (3, 4):
-        raise InvalidShapeError(f"simplices must have shape (m, 3) or (m, 4), got {s.shape}")
-    if len(s) == 0:
-        return s.reshape(0, s.shape[1]).copy()
-    if len(s) >= 4096 and s.min() >= 0 and s.max() < 2**26:
-        # the same array in O(m + n) by the kernels' counting sorts (numba), instead of a lexsort
-        n = int(s.max()) + 1
-        if s.shape[1] == 3:
-            from hdmesh.image2d._geom import sorted_triangles_min_first
-
-            return sorted_triangles_min_first(np.ascontiguousarray(s), n)
-        from hdmesh._delaunay3d import _collect_canonical_inf
-
-        tv = np.ascontiguousarray(s, dtype=np.int32)
-        return _collect_canonical_inf(tv, tv, n, n, False)[0]
-    if s.shape[1] == 3:
-        shift = np.argmin(s, axis=1)
-        idx = (shift[:, None] + np.arange(3)[None, :]) % 3
-        out = np.take_along_axis(s, idx, axis=1)
-    else:
-        order = np.argsort(s, axis=1, kind="stable")
-        out = np.take_along_axis(s, order, axis=1)
-        # parity of the sorting permutation: odd -> orientation flipped
-        parity = np.zeros(len(s), dtype=np.int64)
-        o = order.copy()
-        for i in range(4):
-            for j in range(i + 1, 4):
-                parity += o[:, i] > o[:, j]
-        odd = (parity % 2) == 1
-        out[odd, 2], out[odd, 3] = out[odd, 3].copy(), out[odd, 2].copy()
-    keys = np.lexsort(out.T[::-1])
-    return np.ascontiguousarray(out[keys])
 
 
 @dataclass(frozen=True)
@@ -123,7 +71,7 @@ class Frame:
     scale: float = 1.0
 
     def __post_init__(self):
-        object.__setattr__(self, "origin", _readonly(self.origin, np.float64))
+        object.__setattr__(self, "origin", readonly(self.origin, np.float64))
         object.__setattr__(self, "scale", float(self.scale))
 
     @classmethod
@@ -146,13 +94,13 @@ class Level:
     info: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        object.__setattr__(self, "node_ids", _readonly(self.node_ids, np.int64))
+        object.__setattr__(self, "node_ids", readonly(self.node_ids, np.int64))
         simplices = np.asarray(self.simplices, dtype=np.int64)
         if simplices.ndim != 2 or simplices.shape[1] not in (3, 4):
             raise InvalidShapeError(f"level {self.level}: simplices must be (m, 3) or (m, 4), got {simplices.shape}")
-        object.__setattr__(self, "simplices", _readonly(simplices))
-        object.__setattr__(self, "is_boundary", _readonly(self.is_boundary, bool))
-        object.__setattr__(self, "loops", tuple(_readonly(lp, np.int64) for lp in self.loops))
+        object.__setattr__(self, "simplices", readonly(simplices))
+        object.__setattr__(self, "is_boundary", readonly(self.is_boundary, bool))
+        object.__setattr__(self, "loops", tuple(readonly(lp, np.int64) for lp in self.loops))
         if self.is_boundary.shape != self.node_ids.shape:
             raise InvalidShapeError(f"level {self.level}: is_boundary must align with node_ids")
 
@@ -198,7 +146,7 @@ class Hierarchy:
         dim = 2 if self.kind == "2d" else 3
         if pts.ndim != 2 or pts.shape[1] != dim:
             raise InvalidShapeError(f"points must have shape (N, {dim}) for kind {self.kind!r}, got {pts.shape}")
-        object.__setattr__(self, "points", _readonly(pts))
+        object.__setattr__(self, "points", readonly(pts))
         object.__setattr__(self, "levels", tuple(self.levels))
 
     @property

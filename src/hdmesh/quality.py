@@ -12,7 +12,7 @@
   per-angle values.
 
 Also the minimum / maximum and fixed-bin histograms that TetGen and VTK users
-expect.  The per-simplex loops are numba kernels (:mod:`hdmesh.tetra3d._kernels`):
+expect.  The per-simplex loops are numba kernels (:mod:`hdmesh.geometry.measures3d`):
 ``3 r / R`` from the edge vectors, angles by the law of cosines (clamped);
 :func:`circumradius`, :func:`inradius` and :func:`triangle_angles` are plain
 numpy versions.  Functions take ``points`` (n, 3) (any real dtype; integer frames are
@@ -87,7 +87,7 @@ def inradius(points, simplices) -> np.ndarray:
 
 def radius_ratio(points, simplices) -> np.ndarray:
     """``3 r / R`` per tetrahedron, (m,) float64 in [0, 1]: 1 regular, 0 sliver (numba loop)."""
-    from hdmesh.tetra3d._kernels import radius_ratio as kernel
+    from hdmesh.geometry.measures3d import radius_ratio as kernel
 
     p = np.ascontiguousarray(points, dtype=np.float64)
     s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))
@@ -110,7 +110,7 @@ def triangle_angles(points, triangles) -> np.ndarray:
 
 def angle_deviation(points, triangles) -> np.ndarray:
     """``|angle - 60|`` in degrees for every angle of every triangle, (t, 3) float64 (numba loop)."""
-    from hdmesh.tetra3d._kernels import angle_deviation as kernel
+    from hdmesh.geometry.measures3d import angle_deviation as kernel
 
     p = np.ascontiguousarray(points, dtype=np.float64)
     t = np.ascontiguousarray(np.asarray(triangles, dtype=np.int64).reshape(-1, 3))
@@ -141,7 +141,7 @@ def angle_test(points, simplices, *, faces: str = "all", neighbors=None) -> dict
     ``faces='all'``: every distinct face of the tetrahedra, once;
     ``faces='boundary'``: the faces held by exactly one tetrahedron.
     """
-    from hdmesh.tetra3d.topology import boundary_faces, unique_faces
+    from hdmesh.geometry.topology3d import boundary_faces, unique_faces
 
     if faces == "all":
         tri = unique_faces(simplices, neighbors=neighbors)[0]
@@ -160,11 +160,11 @@ def quality_summary(points, simplices, *, neighbors=None) -> dict:
     Keys: ``volume_test`` (mean 3r/R), ``volume_test_min``,
     ``volume_histogram``, ``angle_test`` (all faces), ``angle_test_boundary``,
     ``angle_test_max``, ``angle_histogram`` (all faces), ``histogram_bins``.
-    ``neighbors`` (:func:`hdmesh.tetra3d.topology.face_neighbors`) may be passed when known.
+    ``neighbors`` (:func:`hdmesh.geometry.topology3d.face_neighbors`) may be passed when known.
     """
-    from hdmesh.tetra3d.topology import face_neighbors
+    from hdmesh.geometry.topology3d import face_neighbors
 
-    from hdmesh.tetra3d.topology import unique_faces
+    from hdmesh.geometry.topology3d import unique_faces
 
     nb = face_neighbors(simplices) if neighbors is None else neighbors
     v = volume_test(points, simplices)

@@ -3,8 +3,8 @@
 Layers are decoded coarsest first; each adds its new nodes (ids following the
 coarser level's, in lexicographic order of position), its loops (2D) and its
 ``is_boundary`` flags.  Level meshes (:mod:`hdmesh.codec.levels`): for the
-built-in rebuilds one Delaunay triangulation (2D, :mod:`hdmesh._incremental2d`)
-or tetrahedralization (3D, :mod:`hdmesh._incremental3d`) is grown coarse to fine
+built-in rebuilds one Delaunay triangulation (2D, :mod:`hdmesh.kernel.incremental2d`)
+or tetrahedralization (3D, :mod:`hdmesh.kernel.incremental3d`) is grown coarse to fine
 by the kernel's insertion, and each level is cut from it (2D: its loops inserted
 into a copy; 3D: its alpha filter) — "incremental".  Where that path is off or
 does not apply, the opt-in local paths ("inserted", "derived": local removal of
@@ -15,22 +15,29 @@ each level went.
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from hdmesh.codec import predict
-from hdmesh.codec.encoder import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, MODE_CHILDREN, MODE_FACES, MODE_KD,
-                                  MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, _misc_model, loop_triangles, tets_boundary)
-import zlib
-
-from hdmesh.codec.format import FLAG_BOUNDARY_STORED, StreamHeader, _Reader, dumps_json, parse_stream
-from hdmesh.codec.rangecoder import BitModel, RangeDecoder
-from hdmesh._incremental2d import Unsupported
+from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement
+from hdmesh.codec.coders.children import decode_children
+from hdmesh.codec.coders.faces import decode_on_faces
+from hdmesh.codec.coders.kdtrie import decode_kd_set
+from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
+from hdmesh.codec.coders.triangles import decode_in_triangles
+from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream
+from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
 from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
+from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder
+from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
+                                 MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON, MODE_NAMES, MODE_TRIANGLES,
+                                 N_BIT_CTX, misc_model)
 from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
-from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
+from hdmesh.kernel.canonical import as_canonical
+from hdmesh.kernel.incremental2d import Unsupported
+from hdmesh.mesh import Frame, Hierarchy, Level
 
 __all__ = ["decode", "decode_stream", "read_info", "DecodedStream"]
 
@@ -81,7 +88,7 @@ class _State:
         self.h = header
         self.d = header.dim
         self.span = np.asarray(header.bbox_max, dtype=np.int64) - np.asarray(header.bbox_min, dtype=np.int64)
-        self.bits = predict.box_bits(self.span)
+        self.bits = box_bits(self.span)
         self.q = np.zeros((0, self.d), dtype=np.int64)
         self.loops: list = []
         self.flags = np.zeros(0, dtype=bool)
@@ -90,7 +97,7 @@ class _State:
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
-        keys = predict.morton_keys(new_q, self.bits)
+        keys = morton_keys(new_q, self.bits)
         ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
         if len(ukeys) != n_new:
             raise StreamCorruptError(f"layer decodes {len(ukeys)} distinct new nodes, the header says {n_new}")
@@ -111,7 +118,7 @@ class _State:
         ctx_bits = None
         parts, loop_rows = [], []
         if self.d == 2:
-            misc = _misc_model()
+            misc = misc_model()
             (n_loops,) = dec.decode_uints(misc, [0])
             if n_loops > n_new // 3:
                 raise StreamCorruptError(f"base layer claims {n_loops} loops for {n_new} nodes")
@@ -120,25 +127,25 @@ class _State:
                 raise StreamCorruptError("base layer loop lengths do not fit its node count")
             start = 0
             for ln in lens:
-                parts.append(predict.decode_chain(dec, int(ln), 2, self.span))
+                parts.append(decode_chain(dec, int(ln), 2, self.span))
                 loop_rows.append(np.arange(start, start + ln))
                 start += int(ln)
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
-        n_loop_nodes = len(np.unique(predict.morton_keys(loop_q, self.bits))) if len(loop_q) else 0
+        n_loop_nodes = len(np.unique(morton_keys(loop_q, self.bits))) if len(loop_q) else 0
         if mode == MODE_TRIANGLES:
             if not parts:
                 raise StreamCorruptError("triangle mode in a base layer without loops")
-            lq, lloops = base_loop_mesh_input_q(loop_q, loop_rows, self.bits)
+            lq, lloops = base_loop_mesh_input(loop_q, loop_rows, self.bits)
             try:
                 tri = loop_triangles(func, lq, lloops, info, np.asarray(self.h.bbox_min, dtype=np.int64))
             except HdmeshError as exc:
                 raise StreamCorruptError(f"the base loops cannot be triangulated ({exc})") from None
-            interior, _ = predict.decode_in_triangles(dec, lq, tri, n_new - n_loop_nodes, self.bits, self.span)
+            interior, _ = decode_in_triangles(dec, lq, tri, n_new - n_loop_nodes, self.bits, self.span)
         elif mode == MODE_KD:
             ref = np.unique(loop_q, axis=0) if len(loop_q) else np.zeros((0, self.d), dtype=np.int64)
-            interior = predict.decode_kd_set(dec, n_new - n_loop_nodes, ref, self.d, self.bits, self.span)
+            interior = decode_kd_set(dec, n_new - n_loop_nodes, ref, self.d, self.bits, self.span)
         else:
-            interior = predict.decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
+            interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
         self.loops = [ids[r] for r in loop_rows]
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
@@ -154,34 +161,34 @@ class _State:
         parts = []
         loop_info = None
         if self.d == 2:
-            counts, ins_q = predict.decode_loop_refinement(dec, [self.q[lp] for lp in self.loops], n_new, self.span)
-            misc = _misc_model()
+            counts, ins_q = decode_loop_refinement(dec, [self.q[lp] for lp in self.loops], n_new, self.span)
+            misc = misc_model()
             (n_nl,) = dec.decode_uints(misc, [0])
             if n_nl > n_new // 3:
                 raise StreamCorruptError(f"layer claims {n_nl} new loops for {n_new} new nodes")
             lens = dec.decode_uints(misc, np.ones(int(n_nl), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() + len(ins_q) > n_new):
                 raise StreamCorruptError("layer's new loops do not fit its node count")
-            nl_q = [predict.decode_chain(dec, int(ln), 2, self.span) for ln in lens]
+            nl_q = [decode_chain(dec, int(ln), 2, self.span) for ln in lens]
             parts = [ins_q] + nl_q
             loop_info = (counts, [len(x) for x in nl_q])
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
-        n_loop_new = len(np.unique(predict.morton_keys(loop_q, self.bits))) if len(loop_q) else 0
+        n_loop_new = len(np.unique(morton_keys(loop_q, self.bits))) if len(loop_q) else 0
         n_int = n_new - n_loop_new
         if mode == MODE_CHILDREN:
-            child_q, parent = predict.decode_children(dec, self.q, n_int, self.span)
+            child_q, parent = decode_children(dec, self.q, n_int, self.span)
         elif mode == MODE_TRIANGLES:
             if tri is None:
                 raise StreamCorruptError("triangle mode in a stream without coarse triangles")
-            child_q, t_of = predict.decode_in_triangles(dec, self.q, tri, n_int, self.bits, self.span)
+            child_q, t_of = decode_in_triangles(dec, self.q, tri, n_int, self.bits, self.span)
         elif mode == MODE_MORTON:
-            child_q = predict.decode_point_set(dec, n_int, self.d, self.bits, self.span)
+            child_q = decode_point_set(dec, n_int, self.d, self.bits, self.span)
         elif mode == MODE_KD:
-            child_q = predict.decode_kd_set(dec, n_int, self.q, self.d, self.bits, self.span)
+            child_q = decode_kd_set(dec, n_int, self.q, self.d, self.bits, self.span)
         elif mode == MODE_FACES and self.d == 3:
             if tri is None:
                 raise StreamCorruptError("faces mode in a stream without coarse tetrahedra")
-            child_q, _ = predict.decode_on_faces(dec, self.q, tri, n_int, self.bits, self.span)
+            child_q, _ = decode_on_faces(dec, self.q, tri, n_int, self.bits, self.span)
         else:
             raise StreamCorruptError(f"unknown layer coding mode {mode}")
         ids = self._add_nodes(np.concatenate([loop_q, child_q]), n_new)
@@ -231,29 +238,6 @@ class _State:
                 self.flags[np.concatenate(self.loops)] = True
 
 
-def _is_canonical(s: np.ndarray) -> bool:
-    """O(m) check of canonical_simplices form (the builders' level_simplices already return it)."""
-    if s.ndim != 2 or s.shape[1] not in (3, 4):
-        return False
-    if s.shape[1] == 3:
-        if not (np.all(s[:, 0] < s[:, 1]) and np.all(s[:, 0] < s[:, 2])):
-            return False
-    elif not (np.all(s[:, 0] < s[:, 1]) and np.all(s[:, 1] < np.minimum(s[:, 2], s[:, 3]))):
-        return False
-    a, b = s[:-1], s[1:]
-    # rows strictly increasing lexicographically
-    gt = np.zeros(len(a), dtype=bool)
-    eq = np.ones(len(a), dtype=bool)
-    for j in range(s.shape[1]):
-        gt |= eq & (b[:, j] > a[:, j])
-        eq &= b[:, j] == a[:, j]
-    return bool(np.all(gt))
-
-
-def _canonical(s: np.ndarray) -> np.ndarray:
-    return s if _is_canonical(s) else canonical_simplices(s)
-
-
 # what a failed local derivation may raise (its preconditions are checked, the rest is a safety net)
 _NOT_DERIVABLE = (NotDerivable, HdmeshError, ValueError, IndexError, AssertionError, ArithmeticError)
 
@@ -263,20 +247,13 @@ def _build_level(func, deriver, points, n, loops, info, number):
     try:
         if deriver is not None:
             return deriver.build(points, n, loops, info)
-        return _canonical(np.asarray(func(points, np.arange(n), loops, info), dtype=np.int64)), None
+        return as_canonical(np.asarray(func(points, np.arange(n), loops, info), dtype=np.int64)), None
     except HdmeshError as exc:
         raise StreamCorruptError(f"level {number}: the mesh cannot be rebuilt ({exc})") from None
     except (ValueError, IndexError, KeyError, TypeError, ArithmeticError) as exc:
         # a rebuilder given nodes it cannot take (a crafted stream with valid CRCs): one clear line
         raise StreamCorruptError(f"level {number}: the mesh cannot be rebuilt "
                                  f"({type(exc).__name__}: {exc})") from None
-
-
-def base_loop_mesh_input_q(loop_q, loop_rows, bits):
-    keys = predict.morton_keys(loop_q, bits)
-    _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
-    inv = inv.reshape(-1)
-    return loop_q[first], [inv[r] for r in loop_rows]
 
 
 def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> DecodedStream:
@@ -431,10 +408,6 @@ def decode(data, *, levels: int | None = None) -> Hierarchy:
     return decode_stream(data, levels=levels).hierarchy
 
 
-_MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd",
-               MODE_FACES: "faces"}
-
-
 def read_info(data) -> dict:
     """Header, layers and sections of a stream, without decoding positions.
 
@@ -457,7 +430,7 @@ def read_info(data) -> dict:
         rows.append({
             "layer": i, "level": int(numbers[i]), "nodes": int(h.counts[i]), "new_nodes": int(new),
             "layer_bytes": lb, "complete": have,
-            "coder": _MODE_NAMES.get(ps.layers[i][0], "?") if have and ps.layers[i] else None,
+            "coder": MODE_NAMES.get(ps.layers[i][0], "?") if have and ps.layers[i] else None,
             "bits_per_new_node": round(8 * lb / new, 4) if have and new else None,
             "cumulative_bits_per_node": round(8 * cum / h.counts[i], 4) if have else None,
         })

@@ -12,25 +12,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdmesh.codec import predict
-from hdmesh.codec.format import _varint
-from hdmesh.codec.format import (FLAG_BOUNDARY_STORED, MAX_KEY_BITS, NODES_PER_BYTE, StreamHeader,
-                                 write_stream, MAX_COORD_SPAN, MAX_NODES)
-from hdmesh.codec.rangecoder import BitModel, RangeEncoder, UIntModel
-from hdmesh._incremental2d import Unsupported
+from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
+from hdmesh.codec.coders.children import encode_children
+from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
+from hdmesh.codec.coders.kdtrie import encode_kd_set
+from hdmesh.codec.coders.points import box_bits, encode_point_set
+from hdmesh.codec.coders.triangles import TRI_RASTER_MAX, encode_in_triangles, triangle_mode_allowed
+from hdmesh.codec.format import StreamHeader, _varint, write_stream
+from hdmesh.codec.layers import base_loop_mesh_input, derived_boundary, loop_triangles
 from hdmesh.codec.levels import get_incremental
+from hdmesh.codec.rangecoder import BitModel, RangeEncoder
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
+from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
+                                 MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
+                                 MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE, misc_model)
 from hdmesh.errors import HdmeshError, InputError
-from hdmesh.mesh import Hierarchy, Level, canonical_simplices
+from hdmesh.kernel.canonical import canonical_simplices
+from hdmesh.kernel.incremental2d import Unsupported
+from hdmesh.mesh import Hierarchy, Level
 
 __all__ = ["encode", "canonical_hierarchy"]
-
-# is_boundary bit contexts
-CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP, CTX_NEW = 0, 1, 3, 5, 6
-N_BIT_CTX = 7
-# how a layer codes its new interior nodes (the layer's first byte)
-MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES = 0, 1, 2, 3, 4
-
 
 def _lexorder(points: np.ndarray) -> np.ndarray:
     return np.lexsort(tuple(points[:, a] for a in range(points.shape[1] - 1, -1, -1)))
@@ -79,37 +80,6 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
         simp = canonical_simplices(newid[lv.simplices]) if len(lv.simplices) else lv.simplices
         levels.append(Level(lv.level, ids[srt], simp, lv.is_boundary[srt], tuple(loops), lv.info))
     return Hierarchy(h.kind, h.points[order], levels, h.frame, h.params, h.meta)
-
-
-def _loops_boundary(lv: Level) -> np.ndarray:
-    if not lv.loops:
-        return np.zeros(lv.n_nodes, dtype=bool)
-    return np.isin(lv.node_ids, np.concatenate(lv.loops))
-
-
-def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
-    """3D boundary flags derived from the tetrahedra: a node on a face that only one tetrahedron
-    holds (:func:`hdmesh.codec.predict.boundary_faces`, which the decoder's mode 4 shares), or in no
-    tetrahedron (tetra3d's solid-angle rule, decided the same way)."""
-    ids = np.asarray(node_ids, dtype=np.int64)
-    flags = np.ones(len(ids), dtype=bool)
-    s = np.asarray(simplices, dtype=np.int64)
-    if len(s) == 0:
-        return flags
-    if ids[0] == 0 and ids[-1] == len(ids) - 1 and np.all(ids[1:] > ids[:-1]):
-        loc = s  # ids 0..n-1 (the decoder's levels): global = local, and the same array for the cache
-    else:
-        loc = np.searchsorted(ids, s)  # local ids 0..n-1
-    used = np.zeros(len(ids), dtype=bool)
-    used[loc.reshape(-1)] = True
-    on = np.zeros(len(ids), dtype=bool)
-    on[predict.boundary_faces(loc)[0].reshape(-1)] = True
-    flags[used] = on[used]
-    return flags
-
-
-def derived_boundary(kind: str, lv: Level) -> np.ndarray:
-    return _loops_boundary(lv) if kind == "2d" else tets_boundary(lv.node_ids, lv.simplices)
 
 
 def _check_loops(lv: Level, n_nodes: int):
@@ -169,7 +139,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     rebuild = rebuild or default_rebuild_name(c.kind)
     bmin = c.points.min(axis=0)
     span = c.points.max(axis=0) - bmin
-    bits = predict.box_bits(span)
+    bits = box_bits(span)
     if np.any(span >= MAX_COORD_SPAN) or bits * dim > MAX_KEY_BITS:
         raise InputError(f"hierarchy: coordinates span {span.tolist()}, wider than the stream's "
                          f"{min(26, MAX_KEY_BITS // dim)} bits per axis")
@@ -194,11 +164,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
             candidates = [MODE_MORTON, MODE_KD] + ([MODE_TRIANGLES] if func is not None and lv.loops else [])
         else:
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
-            if tri is not None and dim == 2 and predict.triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
+            if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
                 ext = np.prod(q[:cf[i - 1].n_nodes].max(axis=0) - q[:cf[i - 1].n_nodes].min(axis=0) + 1)
-                if ext <= predict.TRI_RASTER_MAX:
+                if ext <= TRI_RASTER_MAX:
                     candidates.insert(0, MODE_TRIANGLES)
-            if tri is not None and dim == 3 and predict.faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
+            if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
             candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])
@@ -217,7 +187,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
             else:
                 try:
                     ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, mode, tri, bits)
-                except predict.NotApplicable:
+                except NotApplicable:
                     continue
             if stored:
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
@@ -279,51 +249,30 @@ def _verify(c: Hierarchy, rebuild: str) -> None:
                              "(the stream would not decode to this hierarchy)")
 
 
-def _misc_model():
-    return UIntModel(4)  # 0: number of loops, 1: loop lengths
-
-
 def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndarray:
     ids = lv.node_ids
-    misc = _misc_model()
+    misc = misc_model()
     if q.shape[1] == 2:
         enc.encode_uints(misc, [0], [len(lv.loops)])
         enc.encode_uints(misc, np.ones(len(lv.loops), dtype=np.int64), [len(lp) for lp in lv.loops])
         for lp in lv.loops:
-            predict.encode_chain(enc, q[lp])
+            encode_chain(enc, q[lp])
     interior = ids[~np.isin(ids, np.concatenate(lv.loops))] if lv.loops else ids
     if mode == MODE_TRIANGLES:
-        lq, lloops = base_loop_mesh_input(q, lv.loops, bits)
+        lens = np.cumsum([0] + [len(lp) for lp in lv.loops])
+        lq, lloops = base_loop_mesh_input(np.concatenate([q[lp] for lp in lv.loops]),
+                                          [np.arange(lens[i], lens[i + 1]) for i in range(len(lv.loops))], bits)
         tri = loop_triangles(func, lq, lloops, lv.info, bmin)
         ext = np.prod(lq.max(axis=0) - lq.min(axis=0) + 1)
-        if not predict.triangle_mode_allowed(lq, tri) or ext > predict.TRI_RASTER_MAX:
+        if not triangle_mode_allowed(lq, tri) or ext > TRI_RASTER_MAX:
             raise InputError("base loops' triangles too large for triangle mode")  # not this mode
-        predict.encode_in_triangles(enc, lq, tri, q[interior], bits)
+        encode_in_triangles(enc, lq, tri, q[interior], bits)
     elif mode == MODE_KD:
         ref = np.unique(np.concatenate(lv.loops)) if lv.loops else np.zeros(0, dtype=np.int64)
-        predict.encode_kd_set(enc, q[interior], q[ref], bits)
+        encode_kd_set(enc, q[interior], q[ref], bits)
     else:
-        predict.encode_point_set(enc, q[interior], bits)
+        encode_point_set(enc, q[interior], bits)
     return np.full(len(ids), CTX_BASE, dtype=np.int64)
-
-
-def base_loop_mesh_input(q, loops, bits):
-    """The base level's loop nodes alone, ordered by Morton key, and the loops as indices into them."""
-    lq_all = np.concatenate([q[lp] for lp in loops])
-    keys = predict.morton_keys(lq_all, bits)
-    _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
-    inv = inv.reshape(-1)
-    out, start = [], 0
-    for lp in loops:
-        out.append(inv[start:start + len(lp)])
-        start += len(lp)
-    return lq_all[first], out
-
-
-def loop_triangles(func, lq, lloops, info, bmin) -> np.ndarray:
-    """CDT of the base loops' nodes alone (the base layer's coarser 'level'), by the rebuild method."""
-    tri = func(lq + bmin, np.arange(len(lq)), tuple(lloops), info)
-    return canonical_simplices(np.asarray(tri, dtype=np.int64))
 
 
 def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits: int) -> np.ndarray:
@@ -355,16 +304,16 @@ def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits
             inserted.append(np.delete(fl, pos))
         counts = np.concatenate(counts) if counts else np.zeros(0, dtype=np.int64)
         inserted = np.concatenate(inserted) if inserted else np.zeros(0, dtype=np.int64)
-        predict.encode_loop_refinement(enc, [q[cl] for cl in coarse.loops], counts, q[inserted])
+        encode_loop_refinement(enc, [q[cl] for cl in coarse.loops], counts, q[inserted])
         new_loops = sorted(fine_by_min.values(), key=lambda a: int(a[0]))
         for lp in new_loops:
             if lp.min() < nc:
                 raise InputError(f"hierarchy: level {fine.level} has a new loop through nodes of level {coarse.level}")
-        misc = _misc_model()
+        misc = misc_model()
         enc.encode_uints(misc, [0], [len(new_loops)])
         enc.encode_uints(misc, np.ones(len(new_loops), dtype=np.int64), [len(lp) for lp in new_loops])
         for lp in new_loops:
-            predict.encode_chain(enc, q[lp])
+            encode_chain(enc, q[lp])
         if fine.loops:
             in_loop[np.concatenate(fine.loops)] = True
         ctx_bits[inserted] = CTX_LOOP
@@ -373,18 +322,18 @@ def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits
     new = np.arange(nc, nf)
     interior = new[~in_loop[nc:]]
     if mode == MODE_CHILDREN:
-        order, parent = predict.encode_children(enc, q[:nc], q[interior])
+        order, parent = encode_children(enc, q[:nc], q[interior])
         ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
     elif mode == MODE_TRIANGLES:
-        t_of = predict.encode_in_triangles(enc, q[:nc], tri, q[interior], bits)
+        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits)
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
-        predict.encode_kd_set(enc, q[interior], q[:nc], bits)
+        encode_kd_set(enc, q[interior], q[:nc], bits)
         ctx_bits[interior] = CTX_NEW
     elif mode == MODE_FACES:
-        predict.encode_on_faces(enc, q[:nc], tri, q[interior], bits)
+        encode_on_faces(enc, q[:nc], tri, q[interior], bits)
         ctx_bits[interior] = CTX_NEW
     else:
-        predict.encode_point_set(enc, q[interior], bits)
+        encode_point_set(enc, q[interior], bits)
         ctx_bits[interior] = CTX_NEW
     return ctx_bits

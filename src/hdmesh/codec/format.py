@@ -21,28 +21,23 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 
+from hdmesh.codec.syntax import (
+    END_TAG,
+    FLAG_FRAME_IDENTITY,
+    KNOWN_FLAGS,
+    MAGIC,
+    MAX_COORD_SPAN,
+    MAX_KEY_BITS,
+    MAX_LEVELS,
+    MAX_META_BYTES,
+    MAX_NODES,
+    MINOR_BY_MODE,
+    NODES_PER_BYTE,
+    VERSION,
+)
 from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
 
-__all__ = ["MAGIC", "VERSION", "StreamHeader", "ParsedStream", "write_stream", "parse_stream",
-           "FLAG_BOUNDARY_STORED", "NODES_PER_BYTE", "MAX_NODES", "END_TAG", "dumps_json"]
-
-MAGIC = b"\x89HDM\r\n\x1a\n"
-VERSION = (1, 1)
-#: layer mode 4 (3D "faces") is format 1.1; a stream without it is written as 1.0 (readable by 1.0 decoders)
-MINOR_BY_MODE = {4: 1}
-END_TAG = b"HEND"
-#: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
-FLAG_BOUNDARY_STORED = 1
-#: flag bit 1: the frame is the identity (origin 0, scale 1) and is not written
-FLAG_FRAME_IDENTITY = 2
-KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY
-#: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
-NODES_PER_BYTE = 64
-MAX_NODES = 2**32 - 1
-MAX_LEVELS = 4096
-MAX_COORD_SPAN = 2**26  # the 2D kernel's range; 3D is bounded by MAX_KEY_BITS (20 bits an axis)
-MAX_KEY_BITS = 62  # dim * bits per axis of the Morton keys
-MAX_META_BYTES = 64 * 2**20
+__all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json"]
 
 _PRE = struct.Struct("<BBI")  # major, minor, header_len
 _U32 = struct.Struct("<I")

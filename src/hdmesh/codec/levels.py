@@ -5,9 +5,9 @@ the ids ``0 .. n_k - 1``, and the coarser level is the finer one minus the ids `
 which the builders chose as an *independent set* (paper section 2.1).  Both builders already have
 exact local removals that equal a rebuild (tested by their owners):
 
-* 2D (``"cdt2d"``): :func:`hdmesh.hierarchy2d.local_level_simplices` on the finer level's constrained
+* 2D (``"cdt2d"``): :func:`hdmesh.image2d.hierarchy.local_level_simplices` on the finer level's constrained
   Delaunay triangles, with the coarser level's loops and the removed boundary nodes;
-* 3D (``"alpha3d"``): :func:`hdmesh.delaunay.remove_vertices3d` on the finer level's *full* Delaunay
+* 3D (``"alpha3d"``): :func:`hdmesh.kernel.api.remove_vertices3d` on the finer level's *full* Delaunay
   tetrahedra, followed by the coarser level's alpha filter
   (:func:`hdmesh.tetra3d.alpha.keep_mask` of ``info["alpha"]``, exactly what
   :func:`hdmesh.tetra3d.level_simplices` applies).
@@ -28,7 +28,7 @@ import contextlib
 import numpy as np
 from numba import njit
 
-from hdmesh.mesh import canonical_simplices
+from hdmesh.kernel.canonical import as_canonical, canonical_simplices
 
 __all__ = ["NotDerivable", "get_deriver", "get_incremental", "level_paths", "rebuild_only", "DEFAULT_PATHS"]
 
@@ -37,23 +37,17 @@ class NotDerivable(Exception):
     """A precondition of the local removal fails: rebuild this level instead."""
 
 
-def _canonical(s: np.ndarray) -> np.ndarray:
-    from hdmesh.codec.decoder import _canonical as canon
-
-    return canon(np.asarray(s, dtype=np.int64))
-
-
 class CDT2DDeriver:
     """2D: state = the level's canonical constrained Delaunay triangles (global ids = prefix ids)."""
 
     def build(self, points, n, loops, info):
-        from hdmesh.hierarchy2d import level_simplices
+        from hdmesh.image2d.hierarchy import level_simplices
 
-        simp = _canonical(level_simplices(points, np.arange(n), loops))
+        simp = as_canonical(level_simplices(points, np.arange(n), loops))
         return simp, simp
 
     def derive(self, points, n_c, n_f, fine_state, fine_loops, coarse_loops, info):
-        from hdmesh.hierarchy2d import local_level_simplices
+        from hdmesh.image2d.hierarchy import local_level_simplices
 
         fine = fine_state
         pts = np.ascontiguousarray(points[:n_f], dtype=np.int64)
@@ -74,7 +68,7 @@ class CDT2DDeriver:
             self._check_boundary_triangles(pts, fine_loops, removed_b)
         removed = np.arange(n_c, len(pts), dtype=np.int64)
         simp = local_level_simplices(pts, fine, removed, list(coarse_loops), bnd)
-        simp = _canonical(simp)
+        simp = as_canonical(simp)
         self._check_result(simp, fine, n_c, len(pts), fine_loops, coarse_loops)
         return simp, simp
 
@@ -89,11 +83,11 @@ class CDT2DDeriver:
         ``a v c``, ``v b c``.  Then Lawson flips from the new triangles (the builders'
         :func:`hdmesh.image2d._geom.lawson_flip`, the kernel's perturbed ``incircle``): a constrained
         triangulation whose free edges are all locally Delaunay is the unique CDT, so the result
-        equals :func:`hdmesh.hierarchy2d.level_simplices`.  Raises :class:`NotDerivable` where the
+        equals :func:`hdmesh.image2d.hierarchy.level_simplices`.  Raises :class:`NotDerivable` where the
         start triangulation cannot be formed this way (a node outside the coarse triangles, two new
         nodes in one triangle, adjacent new loop nodes, a new loop, ...).
         """
-        from hdmesh.image2d import _geom
+        from hdmesh.kernel.cdt_removal import assemble_level, lawson_flip, merge_rows
 
         pts = np.ascontiguousarray(points[:n_f], dtype=np.int64)
         if len(fine_loops) != len(coarse_loops):
@@ -190,16 +184,16 @@ class CDT2DDeriver:
         if n_f >= 1 << 21:
             tri = np.ascontiguousarray(np.concatenate([C[keep], extra]), dtype=np.int64)
             flag = np.concatenate([np.zeros(int(keep.sum()), dtype=np.bool_), seed])
-            if _geom.lawson_flip(tri, flag, nxt, xs, ys, n_f, np.zeros(len(tri), dtype=np.bool_)) < 0:
+            if lawson_flip(tri, flag, nxt, xs, ys, n_f, np.zeros(len(tri), dtype=np.bool_)) < 0:
                 raise NotDerivable("the flips lost the orientation")
             simp = canonical_simplices(tri)
             return simp, simp
-        clean, ckeys, drows, dkeys, flips = _geom.assemble_level(np.ascontiguousarray(C), keep, extra, seed, nxt,
+        clean, ckeys, drows, dkeys, flips = assemble_level(np.ascontiguousarray(C), keep, extra, seed, nxt,
                                                                  xs, ys, n_f)
         if flips < 0:
             raise NotDerivable("the flips lost the orientation")
         order = np.argsort(dkeys)
-        simp = _geom.merge_rows(clean, ckeys, drows[order], dkeys[order])
+        simp = merge_rows(clean, ckeys, drows[order], dkeys[order])
         return simp, simp
 
     @staticmethod
@@ -209,7 +203,7 @@ class CDT2DDeriver:
         meets that of ``a b v`` (found by a walk from ``t0``, exact separating-edge tests) form a
         polygon; it loses ``a b v`` and is re-triangulated by the kernel's CDT (the Lawson flips
         afterwards make the whole constrained Delaunay).  Returns (rows of C replaced, new triangles)."""
-        from hdmesh import constrained_delaunay2d
+        from hdmesh.kernel import constrained_delaunay2d
 
         x, y = pts[:, 0], pts[:, 1]
 
@@ -289,7 +283,7 @@ class CDT2DDeriver:
     def _check_boundary_triangles(pts, fine_loops, removed_b):
         """The builder's rule (hierarchy2d, step 1b): the closed triangle u-v-w of a removed boundary
         node v and its loop neighbours holds no other node of the finer level."""
-        from hdmesh.image2d import _geom
+        from hdmesh.geometry.pointgrid import PointGrid, triangle_is_empty
 
         prev = np.full(len(pts), -1, dtype=np.int64)
         nxt = np.full(len(pts), -1, dtype=np.int64)
@@ -298,10 +292,10 @@ class CDT2DDeriver:
             nxt[lp] = np.roll(lp, -1)
         u, w = prev[removed_b], nxt[removed_b]
         span = np.maximum(np.abs(pts[u] - pts[removed_b]).max(axis=1), np.abs(pts[w] - pts[removed_b]).max(axis=1))
-        grid = _geom.PointGrid(pts, max(1, int(np.median(span))))
+        grid = PointGrid(pts, max(1, int(np.median(span))))
         alive = np.ones(len(pts), dtype=np.bool_)
         for a, v, b in zip(u.tolist(), removed_b.tolist(), w.tolist()):
-            if not _geom.triangle_is_empty(a, v, b, alive, *grid.args()):
+            if not triangle_is_empty(a, v, b, alive, *grid.args()):
                 raise NotDerivable(f"removed boundary node {v}: its loop triangle holds another node")
 
     @staticmethod
@@ -368,17 +362,17 @@ class Alpha3DDeriver:
     def _filter(pts, tets, info):
         from hdmesh.tetra3d.alpha import keep_mask
 
-        return _canonical(tets[keep_mask(pts, tets, info["alpha"])])
+        return as_canonical(tets[keep_mask(pts, tets, info["alpha"])])
 
     def build(self, points, n, loops, info):
-        from hdmesh.delaunay import delaunay3d
+        from hdmesh.kernel.api import delaunay3d
 
         pts = np.ascontiguousarray(points[:n], dtype=np.int64)
         tets = np.asarray(delaunay3d(pts), dtype=np.int64)
         return self._filter(pts, tets, info), tets
 
     def derive(self, points, n_c, n_f, fine_state, fine_loops, coarse_loops, info):
-        from hdmesh.delaunay import remove_vertices3d
+        from hdmesh.kernel.api import remove_vertices3d
         from hdmesh.errors import HdmeshError
 
         full = fine_state
@@ -398,8 +392,8 @@ _DERIVERS = {"cdt2d": CDT2DDeriver, "alpha3d": Alpha3DDeriver}
 #: to a from-scratch build (7.5 s and 11-15 s against 5-7 s for all levels; their flips are
 #: memory-bound); they stay exact and tested (``level_paths(cdt2d=True)``).  ``incremental2d`` (on)
 #: grows one unconstrained Delaunay triangulation coarse to fine with the kernel's own insertion and
-#: cuts each level's CDT from a copy (:mod:`hdmesh._incremental2d`); it is used where ``cdt2d`` is off.
-#: ``incremental3d`` (on) does the same in 3D (:mod:`hdmesh._incremental3d` + the alpha filter) and
+#: cuts each level's CDT from a copy (:mod:`hdmesh.kernel.incremental2d`); it is used where ``cdt2d`` is off.
+#: ``incremental3d`` (on) does the same in 3D (:mod:`hdmesh.kernel.incremental3d` + the alpha filter) and
 #: takes precedence over ``alpha3d`` (finest built once, coarser by local removal), which it beats
 #: (measured: all levels of the benchmark's 10^5-node hierarchy 1.4x one build against 3x).
 DEFAULT_PATHS = {"cdt2d": False, "alpha3d": True, "incremental2d": True, "incremental3d": True}
@@ -451,10 +445,10 @@ class _IncrementalLevels:
 
 
 class _Incremental2DLevels(_IncrementalLevels):
-    """:class:`hdmesh._incremental2d.IncrementalCDT`; a level is its loops' CDT."""
+    """:class:`hdmesh.kernel.incremental2d.IncrementalCDT`; a level is its loops' CDT."""
 
     def __init__(self):
-        from hdmesh._incremental2d import IncrementalCDT
+        from hdmesh.kernel.incremental2d import IncrementalCDT
 
         super().__init__(IncrementalCDT())
 
@@ -463,16 +457,16 @@ class _Incremental2DLevels(_IncrementalLevels):
 
 
 class _Incremental3DLevels(_IncrementalLevels):
-    """:class:`hdmesh._incremental3d.IncrementalDelaunay3D` plus the level's alpha filter
+    """:class:`hdmesh.kernel.incremental3d.IncrementalDelaunay3D` plus the level's alpha filter
     (:func:`hdmesh.tetra3d.alpha.keep_mask` of ``info["alpha"]``, as ``tetra3d.level_simplices``)."""
 
     def __init__(self):
-        from hdmesh._incremental3d import IncrementalDelaunay3D
+        from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
 
         super().__init__(IncrementalDelaunay3D())
 
     def level(self, points, loops, info, last):
-        from hdmesh._incremental2d import Unsupported
+        from hdmesh.kernel.incremental2d import Unsupported
 
         if not isinstance(info, dict) or "alpha" not in info:
             raise Unsupported("no alpha")
@@ -487,7 +481,7 @@ def get_incremental(name: str):
     """The coarse-to-fine incremental builder for the built-in rebuild ``name`` (``"cdt2d"``,
     ``"alpha3d"``) when its path is on (2D: and the opt-in ``cdt2d`` Lawson paths are off), else None.
     Its ``add(q)`` inserts the next layer's nodes, ``level(points, loops, info, last)`` returns the
-    level's canonical simplices; both raise :class:`hdmesh._incremental2d.Unsupported` where the
+    level's canonical simplices; both raise :class:`hdmesh.kernel.incremental2d.Unsupported` where the
     decoder must build from scratch instead."""
     from hdmesh.codec.registry import _REGISTERED
 

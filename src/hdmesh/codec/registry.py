@@ -3,7 +3,7 @@
 The stream stores no simplices; the header names the rebuild method, and the
 decoder calls the SAME function the hierarchy builder used:
 
-* ``"cdt2d"``: :func:`hdmesh.hierarchy2d.level_simplices` ``(points, node_ids, loops)``,
+* ``"cdt2d"``: :func:`hdmesh.image2d.hierarchy.level_simplices` ``(points, node_ids, loops)``,
   the constrained Delaunay triangulation of the level's nodes with its loops;
 * ``"alpha3d"``: :func:`hdmesh.tetra3d.level_simplices` ``(points, node_ids, info)``,
   canonical Delaunay plus the alpha filter that ``level.info`` describes.
@@ -23,7 +23,7 @@ __all__ = ["register_rebuilder", "get_rebuilder", "default_rebuild_name", "rebui
 # name -> (module, function, which level data the function takes besides points, node_ids,
 #          the level.info keys it reads)
 _BUILTIN = {
-    "cdt2d": ("hdmesh.hierarchy2d", "level_simplices", "loops", ()),
+    "cdt2d": ("hdmesh.image2d.hierarchy", "level_simplices", "loops", ()),
     "alpha3d": ("hdmesh.tetra3d", "level_simplices", "info", ("alpha",)),
 }
 _DEFAULT = {"2d": "cdt2d", "3d": "alpha3d"}

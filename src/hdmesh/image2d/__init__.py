@@ -1,6 +1,6 @@
 """Video object plane -> mesh nodes: image reading, saliency, contours, node selection.
 
-* :mod:`hdmesh.image2d.io`: read images (PNG/JPEG/TIFF, 8/16-bit, grey/RGB/RGBA),
+* :mod:`hdmesh.io.images`: read images (PNG/JPEG/TIFF, 8/16-bit, grey/RGB/RGBA),
   one frame of raw I420 ``.yuv``, and object masks; luma conversion.
 * :mod:`hdmesh.image2d.saliency`: image gradient and the SUSAN corner response
   (Smith and Brady 1997), the node cost ``C_n`` of the paper's eq. (1).
@@ -11,7 +11,7 @@
 All coordinates are integer pixel positions ``(x, y) = (column, row)``.
 """
 
-from hdmesh.image2d.io import read_image, read_mask, read_yuv_frame, to_luma
+from hdmesh.io.images import read_image, read_mask, read_yuv_frame, to_luma
 from hdmesh.image2d.saliency import gradient, susan_response, susan_corners, node_cost
 from hdmesh.image2d.contours import mask_loops, loop_signed_area2
 

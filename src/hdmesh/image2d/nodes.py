@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdmesh.image2d import _geom
+from hdmesh.geometry.chord import chord_removable
+from hdmesh.geometry.pointgrid import PointGrid, select_spaced, triangle_is_empty
+from hdmesh.image2d.raster import raster_inside
 from hdmesh.image2d.contours import loop_signed_area2
 
 __all__ = ["valid_removals", "simplify_loops", "interior_nodes"]
@@ -64,7 +66,7 @@ def valid_removals(loop, cand_pos, alive, grid_args, area2, blocked=None, indptr
         u, v, w = int(loop[p - 1]), int(loop[p]), int(loop[(p + 1) % n])
         if blocked is not None and blocked[v]:
             continue
-        if not _geom.triangle_is_empty(u, v, w, alive, *grid_args):
+        if not triangle_is_empty(u, v, w, alive, *grid_args):
             continue
         o = int((pts[v, 0] - pts[u, 0]) * (pts[w, 1] - pts[u, 1]) - (pts[v, 1] - pts[u, 1]) * (pts[w, 0] - pts[u, 0]))
         new = area2 - o
@@ -95,13 +97,13 @@ def simplify_loops(loops_xy, *, tolerance: float = 1.0, max_length: float = np.i
     loops = [np.arange(offs[i], offs[i + 1], dtype=np.int64) for i in range(len(loops_xy))]
     areas = [loop_signed_area2(lp) for lp in loops_xy]
     alive = np.ones(len(pts), dtype=np.bool_)
-    grid = _geom.PointGrid(pts, 8)
+    grid = PointGrid(pts, 8)
     gargs = grid.args()
     for _ in range(max_passes):
         removed_any = False
         snapshot = alive.copy()  # validity is judged against the state before the pass
         for li, lp in enumerate(loops):
-            rem = _geom.chord_removable(pts[lp], float(tolerance), float(max_length))
+            rem = chord_removable(pts[lp], float(tolerance), float(max_length))
             cand = np.flatnonzero(rem)
             if len(cand) == 0:
                 continue
@@ -126,7 +128,7 @@ def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_respons
     if count <= 0 or not loops_xy:
         return np.zeros((0, 2), dtype=np.int64)
     seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1, axis=0)]) for lp in loops_xy]).astype(np.int64)
-    inside, _on = _geom.raster_inside(seg, h, w)
+    inside, _on = raster_inside(seg, h, w)
     inside &= mask
     ys, xs = np.nonzero(inside)
     if len(ys) == 0:
@@ -144,5 +146,5 @@ def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_respons
     order = np.lexsort((raster, key2, key1))
     cand = np.column_stack([xs[order], ys[order]]).astype(np.int64)
     fixed = np.concatenate(loops_xy).astype(np.int64)
-    kept = _geom.select_spaced(cand, fixed, float(spacing), int(count), w, h)
+    kept = select_spaced(cand, fixed, float(spacing), int(count), w, h)
     return cand[kept]

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from hdmesh.errors import OptionError
-from hdmesh.image2d import _geom
+from hdmesh.image2d.usan import usan_float, usan_lut
 
 __all__ = ["SUSAN_OFFSETS", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
 
@@ -72,8 +72,8 @@ def susan_usan(image, *, t: float = 20.0) -> np.ndarray:
         # the same values as the formula, looked up: differences of integers
         span = int(a.max() - a.min())
         lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
-        return _geom.usan_lut(pad.astype(np.int64), lut, span, SUSAN_OFFSETS)
-    return _geom.usan_float(pad, float(t), SUSAN_OFFSETS)
+        return usan_lut(pad.astype(np.int64), lut, span, SUSAN_OFFSETS)
+    return usan_float(pad, float(t), SUSAN_OFFSETS)
 
 
 

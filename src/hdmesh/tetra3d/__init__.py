@@ -7,11 +7,11 @@ kind ``"3d"`` from points, a model file or a volume) and
 :mod:`hdmesh.tetra3d.hierarchy` for the contract and ``docs/method3d.md``
 for the method.
 
-Modules: :mod:`~hdmesh.tetra3d.io` (readers), :mod:`~hdmesh.tetra3d.volume`
+Modules: :mod:`~hdmesh.io.models` (readers), :mod:`~hdmesh.tetra3d.volume`
 (nodes of a volume), :mod:`~hdmesh.tetra3d.alpha` (global / local / fixed
 alpha, exact circumradius test), :mod:`~hdmesh.tetra3d.boundary` (solid
 angles, exact boundary vertices), :mod:`~hdmesh.tetra3d.importance` (IP,
-eq. 4), :mod:`~hdmesh.tetra3d.topology` (faces, edges, components).
+eq. 4), :mod:`~hdmesh.geometry.topology3d` (faces, edges, components).
 """
 
 from hdmesh.tetra3d.hierarchy import level_simplices, mesh3d

@@ -43,7 +43,7 @@ from fractions import Fraction
 import numpy as np
 
 from hdmesh.errors import OptionError
-from hdmesh.tetra3d.topology import unique_edges
+from hdmesh.geometry.topology3d import unique_edges
 
 __all__ = [
     "global_alpha",
@@ -63,7 +63,7 @@ def global_alpha(points, simplices, *, edges=None) -> float:
     >>> global_alpha([[0, 0, 0], [3, 0, 0], [0, 4, 0], [0, 0, 5]], [[0, 1, 2, 3]])  # doctest: +ELLIPSIS
     4.87...
     """
-    from hdmesh.tetra3d._kernels import edge_length_sums
+    from hdmesh.tetra3d.kernels import edge_length_sums
 
     p = np.ascontiguousarray(points, dtype=np.float64)
     e = unique_edges(simplices) if edges is None else np.ascontiguousarray(edges, dtype=np.int64)
@@ -100,7 +100,7 @@ def local_alpha_values(points, simplices, grid: dict, alpha_min: float, alpha_ma
     ``[alpha_min, alpha_max]``.  Returns ``(values, counts)``: (g^3,) float
     (``alpha_min`` where a region is empty) and the vertex count per region.
     """
-    from hdmesh.tetra3d._kernels import edge_length_sums
+    from hdmesh.tetra3d.kernels import edge_length_sums
 
     p = np.ascontiguousarray(points, dtype=np.float64)
     e = unique_edges(simplices) if edges is None else np.ascontiguousarray(edges, dtype=np.int64)
@@ -158,7 +158,7 @@ def circumradius_within(points, simplices, alpha) -> np.ndarray:
     >>> circumradius_within(pts, [[0, 1, 2, 3]], 3 ** 0.5 + 1e-15).tolist(), circumradius_within(pts, [[0, 1, 2, 3]], 1.7).tolist()
     ([True], [False])
     """
-    from hdmesh.tetra3d._kernels import alpha_status
+    from hdmesh.tetra3d.kernels import alpha_status
 
     pi = np.ascontiguousarray(points, dtype=np.int64)
     s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdmesh.tetra3d.topology import boundary_faces
+from hdmesh.geometry.topology3d import boundary_faces
 
 __all__ = ["solid_angles", "solid_angle_sums", "boundary_vertices", "FOUR_PI"]
 
@@ -37,7 +37,7 @@ def solid_angles(points, simplices) -> np.ndarray:
     >>> bool(np.isclose(corner, np.pi / 2))
     True
     """
-    from hdmesh.tetra3d._kernels import solid_angles as kernel
+    from hdmesh.geometry.measures3d import solid_angles as kernel
 
     p = np.ascontiguousarray(points, dtype=np.float64)
     s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))
@@ -64,7 +64,7 @@ def boundary_vertices(points, simplices, n: int | None = None, *, with_sums: boo
     with_sums : bool
         Also return the float solid-angle sums.
     neighbors : ndarray of shape (m, 4), optional
-        :func:`hdmesh.tetra3d.topology.face_neighbors` of ``simplices``, when known.
+        :func:`hdmesh.geometry.topology3d.face_neighbors` of ``simplices``, when known.
 
     Returns
     -------
@@ -77,7 +77,7 @@ def boundary_vertices(points, simplices, n: int | None = None, *, with_sums: boo
 
     >>> import numpy as np
     >>> pts = np.array([[0, 0, 0], [9, 0, 0], [0, 9, 0], [0, 0, 9], [2, 2, 2]])
-    >>> from hdmesh.tetra3d.topology import tet_faces
+    >>> from hdmesh.geometry.topology3d import tet_faces
     >>> tets = np.array([[4, 1, 2, 3], [0, 4, 2, 3], [0, 1, 4, 3], [0, 1, 2, 4]])
     >>> boundary_vertices(pts, tets)[0].tolist()
     [True, True, True, True, False]

@@ -63,7 +63,7 @@ from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
 from hdmesh.tetra3d.importance import importance
-from hdmesh.tetra3d.topology import boundary_faces, face_components, face_neighbors
+from hdmesh.geometry.topology3d import boundary_faces, face_components, face_neighbors
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
 
@@ -77,7 +77,7 @@ DEFAULT_DMAX_GROWTH = 1.5
 
 
 def _delaunay3d(points):
-    from hdmesh.delaunay import delaunay3d
+    from hdmesh.kernel.api import delaunay3d
 
     return np.asarray(delaunay3d(points), dtype=np.int64)
 
@@ -86,11 +86,11 @@ def _delaunay3d_with_neighbors(points):
     """``(delaunay3d(points), neighbors)`` for points :func:`mesh3d` has validated already.
 
     The kernel tracks the face neighbours while it builds, so taking them costs
-    almost nothing; the simplices are those of :func:`hdmesh.delaunay.delaunay3d`
+    almost nothing; the simplices are those of :func:`hdmesh.kernel.api.delaunay3d`
     (which translates to the same local frame and calls the same builder).
     ``points``: distinct int64 rows, not coplanar, extents below 2**20.
     """
-    from hdmesh._delaunay3d import tetrahedralize_with_neighbors
+    from hdmesh.kernel.tetrahedralize import tetrahedralize_with_neighbors
 
     p = np.asarray(points, dtype=np.int64)
     return tetrahedralize_with_neighbors(np.ascontiguousarray(p - p.min(axis=0)))
@@ -123,7 +123,7 @@ def level_simplices(points, node_ids, info) -> np.ndarray:
 
 # ---------------------------------------------------------------- helpers
 def _csr(edges: np.ndarray, n: int):
-    from hdmesh.tetra3d._kernels import csr_from_edges
+    from hdmesh.geometry.tables3d import csr_from_edges
 
     return csr_from_edges(np.ascontiguousarray(edges, dtype=np.int64), int(n))
 
@@ -134,7 +134,7 @@ def _canonical(simplices: np.ndarray) -> np.ndarray:
     The kernel returns canonical rows and ``node_ids`` are ascending, so
     ``node_ids[kept]`` usually is canonical; the check is exact and cheap.
     """
-    from hdmesh.tetra3d._kernels import is_canonical
+    from hdmesh.geometry.tables3d import is_canonical
 
     s = np.ascontiguousarray(simplices, dtype=np.int64)
     if len(s) and is_canonical(s):
@@ -144,9 +144,10 @@ def _canonical(simplices: np.ndarray) -> np.ndarray:
 
 def _greedy_independent(order, indptr, indices, marked):
     """Take vertices in ``order`` unless marked; each taken one marks itself and its neighbours."""
-    from hdmesh.tetra3d._kernels import greedy_independent
+    from hdmesh.geometry.independent import greedy_independent
 
-    return greedy_independent(np.ascontiguousarray(order, np.int64), indptr, indices, marked)
+    eligible = np.ones(len(marked), dtype=np.bool_)
+    return greedy_independent(np.ascontiguousarray(order, np.int64), eligible, indptr, indices, marked)
 
 
 def boundary_distances(points, kept, n: int, *, neighbors=None) -> np.ndarray:
@@ -160,7 +161,7 @@ def boundary_distances(points, kept, n: int, *, neighbors=None) -> np.ndarray:
     dist = np.full(n, np.inf)
     if len(f) == 0:
         return dist
-    from hdmesh.tetra3d._kernels import boundary_plane_sums
+    from hdmesh.tetra3d.kernels import boundary_plane_sums
 
     # area-weighted normal sums and the boundary neighbours' count and coordinate sums, per vertex
     normal, cnt, cen = boundary_plane_sums(np.ascontiguousarray(p), np.ascontiguousarray(f, dtype=np.int64), n)
@@ -179,7 +180,7 @@ def _remove_locally(cur, removed, left):
     remaining points, equal to a rebuild (tested there and by this module's invariant tests), and the
     monotone renumbering keeps the canonical form.
     """
-    from hdmesh.delaunay import remove_vertices3d
+    from hdmesh.kernel.api import remove_vertices3d
 
     tets = remove_vertices3d(cur.pts, cur.full_tets, np.asarray(removed, dtype=np.int64))
     rank = np.full(len(cur.pts), -1, np.int64)
@@ -204,7 +205,7 @@ def _validate_points(pts) -> np.ndarray:
 
 
 def _quantize(pts, bits):
-    from hdmesh.quantization import quantize
+    from hdmesh.kernel.quantization import quantize
 
     return quantize(pts, bits)
 
@@ -305,7 +306,7 @@ class _LevelMesh:
     def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None, full_nb=None,
                  step_tables=True):
         self.pts, self.ids = pts, ids
-        from hdmesh.tetra3d._kernels import csr_from_sorted_edges, edge_table, kept_edge_mask, kept_neighbors
+        from hdmesh.geometry.tables3d import csr_from_sorted_edges, edge_table, kept_edge_mask, kept_neighbors
 
         if tets is None:
             tets, full_nb = _delaunay3d_with_neighbors(pts)
@@ -338,7 +339,7 @@ def _as_points(points_or_path, shape, dtype, volume_target, iso):
     source = {}
     affine = None
     if isinstance(points_or_path, (str, os.PathLike)):
-        from hdmesh.tetra3d.io import is_nifti, read_input, read_nifti
+        from hdmesh.io.models import is_nifti, read_input, read_nifti
 
         if is_nifti(points_or_path):
             kind, (data, affine) = "volume", read_nifti(points_or_path)
@@ -374,7 +375,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         Points (the vertices of a model are its nodes) or a volume, whose nodes
         are then picked by :func:`hdmesh.tetra3d.volume.volume_nodes` (in voxel
         coordinates; a NIfTI file's nodes are mapped to world coordinates by its
-        affine).  Files: see :mod:`hdmesh.tetra3d.io`.
+        affine).  Files: see :mod:`hdmesh.io.models`.
     bits : int, 1..20
         Quantization of the coordinates (:func:`hdmesh.quantize`); default 16.
     levels : int >= 1

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdmesh.tetra3d.topology import unique_edges
+from hdmesh.geometry.topology3d import unique_edges
 
 __all__ = ["vertex_volumes", "importance"]
 
 
 def vertex_volumes(points, simplices, n: int) -> np.ndarray:
     """Total volume of the tetrahedra incident to each vertex, (n,) float64."""
-    from hdmesh.tetra3d._kernels import vertex_volumes as kernel
+    from hdmesh.geometry.measures3d import vertex_volumes as kernel
 
     p = np.ascontiguousarray(points, dtype=np.float64)
     s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))

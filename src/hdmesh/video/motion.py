@@ -30,6 +30,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hdmesh.video.warp import _bilin
+
 __all__ = ["Pyramid", "Support", "lucas_kanade", "window_ssd", "dense_flow_at", "block_match", "ESTIMATORS"]
 
 ESTIMATORS = ("lk", "ilk", "tvl1", "block")
@@ -88,28 +90,6 @@ class Support:
             self.levels.append(np.ascontiguousarray(m[::step, ::step][: im.shape[0], : im.shape[1]]))
 
 
-@njit(cache=True, inline="always")
-def _bilinear(img, x, y):
-    h, w = img.shape
-    if x < 0.0:
-        x = 0.0
-    if y < 0.0:
-        y = 0.0
-    if x > w - 1.0:
-        x = w - 1.0
-    if y > h - 1.0:
-        y = h - 1.0
-    x0 = int(np.floor(x))
-    y0 = int(np.floor(y))
-    x1 = min(x0 + 1, w - 1)
-    y1 = min(y0 + 1, h - 1)
-    fx = x - x0
-    fy = y - y0
-    top = img[y0, x0] * (1.0 - fx) + img[y0, x1] * fx
-    bot = img[y1, x0] * (1.0 - fx) + img[y1, x1] * fx
-    return top * (1.0 - fy) + bot * fy
-
-
 @njit(cache=True)
 def _window(img, px, py, radius, out):
     """Bilinear samples of ``img`` on the (2r+1)^2 grid centred at (px, py), row-major into ``out``.
@@ -142,7 +122,7 @@ def _window(img, px, py, radius, out):
         k = 0
         for j in range(-radius, radius + 1):
             for i in range(-radius, radius + 1):
-                out[k] = _bilinear(img, px + i, py + j)
+                out[k] = _bilin(img, px + i, py + j)
                 k += 1
 
 

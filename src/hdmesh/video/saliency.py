@@ -18,7 +18,7 @@ gives no formula for the temporal part; here:
   both criteria weigh alike (``weight`` 1);
 * the hierarchy is rebuilt from the same level-0 mesh with the same Dmax
   schedule and number of levels, by the 2D hierarchy's own step
-  (:func:`hdmesh.hierarchy2d.simplify_levels`, the same function
+  (:func:`hdmesh.image2d.hierarchy.simplify_levels`, the same function
   :func:`hdmesh.mesh2d` runs) with ``C'`` in place of ``C``.  Only the choice
   of removed interior nodes changes (and, through it, which boundary removals
   are valid).
@@ -56,8 +56,8 @@ def rebuild_with_cost(h0, image, activity, *, weight: float = 1.0):
     Returns ``(hierarchy, cost)``: the new Hierarchy (``params["temporal_saliency"]``
     records the weight) and the per-node cost used.
     """
-    from hdmesh.hierarchy2d import simplify_levels
-    from hdmesh.image2d.io import read_image
+    from hdmesh.image2d.hierarchy import simplify_levels
+    from hdmesh.io.images import read_image
     from hdmesh.image2d.saliency import node_cost
     from hdmesh.mesh import Hierarchy
 

@@ -1,1 +1,0 @@
-"""Subcommands of the ``hdmesh`` CLI, one module each (see :mod:`hdmesh.cli`)."""

@@ -1,0 +1,93 @@
+"""``hdmesh decode``: .hdm stream -> level_<k>.vtu, hierarchy.npz, summary.json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+EPILOG = """\
+examples:
+  hdmesh decode frame.hdm -o out/decoded              every level
+  hdmesh decode frame.hdm -o out/coarse --levels 2    the coarsest 2 levels only
+  hdmesh decode cut.hdm -o out/part --partial         a truncated stream: keep its complete layers
+
+DIR gets the same files as hdmesh mesh2d / mesh3d: level_<k>.vtu (meshio /
+ParaView; point data node_id, is_boundary), hierarchy.npz and summary.json.
+Node ids are the stream's canonical ones (base nodes first, then each finer
+level's new nodes, each group in lexicographic order of position).
+A truncated stream is an error (exit 2) unless --partial is given; a damaged
+one (CRC mismatch) always is.  A MOTN section (node motion from hdmesh track)
+is decoded into per-frame files by hdmesh.video.motion_codec when available.
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("decode", help="decode an .hdm stream into level meshes (VTU) and hierarchy.npz",
+                       description="Decode an .hdm stream: rebuild every level's mesh from the node positions.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", metavar="FILE.hdm")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
+    p.add_argument("--levels", type=int, default=None, metavar="K", help="decode only the coarsest K levels")
+    p.add_argument("--partial", action="store_true",
+                   help="accept a truncated stream: decode the complete layers it holds")
+    p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from hdmesh.cli.info import read_stream_file
+    from hdmesh.codec import decode_stream
+    from hdmesh.errors import OptionError, StreamTruncatedError
+    from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files
+
+    if args.levels is not None and args.levels < 1:
+        raise OptionError(f"--levels must be >= 1, got {args.levels}")
+    data = read_stream_file(args.input)
+    try:
+        ds = decode_stream(data, levels=args.levels, partial=args.partial)
+    except StreamTruncatedError as exc:
+        got = exc.partial.levels_decoded if exc.partial is not None else 0
+        raise StreamTruncatedError(f"{args.input}: {exc} [{got} level(s) could be rebuilt]",
+                                   partial=exc.partial) from None
+    if ds.hierarchy is None:
+        raise StreamTruncatedError(f"{args.input}: {ds.problem}; not even the base layer is complete, "
+                                   "nothing to decode", partial=ds)
+    h = ds.hierarchy
+    summary = {"command": "decode", "input": os.path.basename(args.input), "kind": h.kind,
+               "params": h.params, "meta": h.meta,
+               "frame": {"origin": h.frame.origin.tolist(), "scale": h.frame.scale},
+               "stream": {"bytes": len(data), "complete": ds.complete, "levels_in_stream": ds.n_levels,
+                          "levels_decoded": ds.levels_decoded, "header_bytes": ds.header_bytes,
+                          "layer_bytes": list(ds.layer_bytes),
+                          "sections": {t.decode("ascii"): n for t, n in ds.section_bytes.items()}},
+               "levels": h.level_table()}
+    notes = []
+    with atomic_output_dir(args.output, protect=(args.input,)) as tmp:
+        if b"MOTN" in ds.sections:
+            if not ds.complete or ds.levels_decoded < ds.n_levels:
+                notes.append("MOTN section skipped: it needs every level of the hierarchy")
+            else:
+                try:
+                    from hdmesh.video.motion_codec import write_decoded_frames
+                except ImportError:
+                    notes.append("MOTN section skipped: hdmesh.video.motion_codec is not available")
+                else:
+                    summary["frames"] = write_decoded_frames(tmp, h, ds.sections[b"MOTN"])
+        others = sorted(t.decode("ascii") for t in ds.sections if t != b"MOTN")
+        if others:
+            notes.append(f"unknown section(s) skipped: {', '.join(others)}")
+        summary["notes"] = notes
+        write_hierarchy_files(tmp, h, summary)
+    if args.json:
+        print(json.dumps(summary, indent=2, sort_keys=True))
+    else:
+        print(f"decoded {args.input}: {h.kind}, {ds.levels_decoded} of {ds.n_levels} levels, "
+              f"{len(h.points)} nodes -> {args.output}/")
+    for n in notes:
+        print(f"hdmesh decode: note: {n}", file=sys.stderr)
+    if not ds.complete:
+        print(f"hdmesh decode: warning: {ds.problem}; rebuilt {ds.levels_decoded} of {ds.n_levels} levels "
+              "(--partial)", file=sys.stderr)
+    return 0

@@ -1,0 +1,51 @@
+"""``hdmesh encode``: a hierarchy (mesh2d/mesh3d output folder or hierarchy.npz) -> .hdm stream."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+EPILOG = """\
+examples:
+  hdmesh encode out/frame -o frame.hdm             the folder hdmesh mesh2d / mesh3d wrote
+  hdmesh encode out/model/hierarchy.npz -o m.hdm   a hierarchy.npz directly
+  hdmesh encode out/frame -o frame.hdm --verify    rebuild every level first to check exactness
+  hdmesh encode out/frame -o f.hdm --no-metadata   smallest stream: geometry + what rebuilding needs
+
+The stream holds node positions only (lossless, integer frame) plus what a
+decoder cannot derive; 'hdmesh decode' rebuilds every level's triangles or
+tetrahedra with the builders' own functions.  Format: docs/stream.md.
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("encode", help="encode a hierarchy as a progressive node-only stream (.hdm)",
+                       description="Encode a 2D or 3D hierarchy as a progressive stream: a base layer "
+                                   "(the coarsest level) and one enhancement layer per finer level.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", metavar="DIR_OR_NPZ", help="mesh2d/mesh3d output folder, or a hierarchy.npz")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.hdm", help="stream to write (atomically)")
+    p.add_argument("--verify", action="store_true",
+                   help="rebuild every level before writing and check it gives the same simplices")
+    p.add_argument("--no-metadata", action="store_true",
+                   help="leave out params, meta and level info (only what rebuilding needs, e.g. 3D alpha)")
+    p.add_argument("--json", action="store_true", help="print the stream info as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from hdmesh.codec import encode, read_info
+    from hdmesh.io.outputs import write_file_atomic
+    from hdmesh.mesh import load
+
+    h = load(args.input)
+    data = encode(h, verify=args.verify, metadata=not args.no_metadata)
+    write_file_atomic(args.output, data)
+    info = read_info(data)
+    if args.json:
+        print(json.dumps(info, indent=2, sort_keys=True))
+    else:
+        print(f"wrote {args.output}: {info['kind']}, {info['nodes']} nodes, {info['n_levels']} levels, "
+              f"{len(data)} bytes ({info['bits_per_node']:.2f} bits per node)", file=sys.stdout)
+    return 0

@@ -1,0 +1,145 @@
+"""``hdmesh mesh2d``: the content-based 2D mesh of a video object plane and its hierarchy."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from hdmesh.errors import OptionError
+
+EPILOG = """\
+examples:
+  hdmesh mesh2d frame.png --mask mask.png -o out/frame
+      hierarchy of the masked object, levels until a base size is reached
+  hdmesh mesh2d akiyo.yuv --size 352x288 --frame 0 -o out/akiyo --nodes 210 --levels 4
+      one frame of a raw I420 file, the whole frame as the object
+  hdmesh mesh2d frame.png --mask mask.png -o out/f --levels 5 --dmax 0.9,1.6,1.8,2.1
+      Dmax of each step given (section 2.2), as in the paper's Table 1
+  hdmesh mesh2d frame.png -o out/f --json
+      the summary as JSON on stdout instead of the table
+
+DIR gets summary.json, level_<k>.vtu (ParaView / meshio; point data node_id,
+is_boundary), hierarchy.npz (hdmesh.load) and levels.png (Figs. 1-2 style:
+the nodes the next step removes as empty (boundary) and filled (interior)
+squares).  DIR is written atomically: on an error nothing is left behind.
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "mesh2d",
+        help="2D content-based mesh of an image / video object plane and its Delaunay hierarchy",
+        description="Build the initial fine mesh of a video object plane (boundary nodes on the mask "
+                    "contours, interior nodes at salient edge and corner points, constrained Delaunay) "
+                    "and simplify it level by level (paper sections 2.1-2.3).",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("image", help="frame: PNG/JPEG/TIFF (8/16-bit, grey/RGB/RGBA) or raw I420 .yuv")
+    p.add_argument("--mask", help="object mask image (nonzero = object); default: the whole frame")
+    p.add_argument("--size", help="WxH of a raw .yuv file (e.g. 352x288)")
+    p.add_argument("--frame", type=int, default=None, help="frame index in a raw .yuv file (default 0)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
+    p.add_argument("--nodes", type=int, default=250, help="target number of level-0 nodes (default 250)")
+    p.add_argument("--levels", type=int, default=None,
+                   help="number of levels incl. level 0 (default: until nothing can be removed or "
+                        "25%% of the level-0 nodes are left)")
+    p.add_argument("--dmax", default=None,
+                   help="comma-separated Dmax per step, e.g. 0.9,1.6,1.8,2.1 (default: automatic schedule)")
+    p.add_argument("--max-degree", type=int, default=6, help="largest degree of a removable interior node (6)")
+    p.add_argument("--spacing", type=float, default=None,
+                   help="minimum node spacing in pixels (default 0.8*sqrt(object area / nodes))")
+    p.add_argument("--boundary-tolerance", type=float, default=None,
+                   help="contour simplification tolerance in pixels (default: automatic)")
+    p.add_argument("--no-png", action="store_true", help="skip levels.png")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON instead of the table")
+    p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
+    p.set_defaults(func=run)
+
+
+def _parse_dmax(text):
+    if text is None:
+        return None
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise OptionError(f"--dmax must be comma-separated numbers, got {text!r}") from None
+    if not vals:
+        raise OptionError("--dmax is empty")
+    return vals
+
+
+def format_table(rows) -> str:
+    """The per-level table, like the paper's Tables 1-2 plus node and triangle counts."""
+    head = f"{'level':>5}  {'Dmax':>8}  {'rem. boundary':>13}  {'rem. interior':>13}  {'nodes':>7}  " \
+           f"{'boundary':>8}  {'triangles':>9}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        if r["level"] == 0:
+            d, rb, ri = "-", "-", "-"
+        else:
+            d, rb, ri = f"{r['dmax']:.4f}", str(r["removed_boundary"]), str(r["removed_interior"])
+        lines.append(f"{r['level']:>5}  {d:>8}  {rb:>13}  {ri:>13}  {r['nodes']:>7}  {r['boundary_nodes']:>8}  "
+                     f"{r['triangles']:>9}")
+    return "\n".join(lines)
+
+
+def summary_doc(h, args_input) -> dict:
+    from hdmesh._version import __version__
+
+    return {
+        "command": "mesh2d",
+        "hdmesh_version": __version__,
+        "input": args_input,
+        "parameters": h.params,
+        "stopped": h.meta.get("stopped"),
+        "levels": h.level_table(),
+    }
+
+
+def run(args) -> int:
+    import json
+
+    from hdmesh.image2d.hierarchy import mesh2d
+    from hdmesh.io.images import read_image
+    from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files
+
+    dmax = _parse_dmax(args.dmax)
+    out = os.path.abspath(args.output)
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise OptionError(f"-o {args.output}: exists and is not a folder")
+    size = args.size
+    if args.frame is not None and size is None and not args.image.lower().endswith(".yuv"):
+        raise OptionError("--frame applies to raw .yuv input only (give --size WxH)")
+    show = args.progress or sys.stderr.isatty()
+
+    def progress(k, lv):
+        if show:
+            print(f"\rmesh2d: level {k}: {lv.n_nodes} nodes, {len(lv.simplices)} triangles", end="",
+                  file=sys.stderr, flush=True)
+
+    h = mesh2d(args.image, mask=args.mask, nodes=args.nodes, levels=args.levels, dmax=dmax,
+               max_degree=args.max_degree, spacing=args.spacing, boundary_tolerance=args.boundary_tolerance,
+               size=size, frame=args.frame, progress=progress)
+    if show:
+        print(file=sys.stderr)
+    inp = {"image": os.path.basename(args.image), "mask": None if args.mask is None else os.path.basename(args.mask),
+           "size": size, "frame": args.frame, "width": h.meta["width"], "height": h.meta["height"],
+           "object_pixels": h.meta["object_pixels"]}
+    doc = summary_doc(h, inp)
+    with atomic_output_dir(out, protect=(args.image, args.mask)) as tmp:
+        write_hierarchy_files(tmp, h, doc)
+        if not args.no_png:
+            from hdmesh.viz.levels2d import levels_png
+
+            levels_png(h, read_image(args.image, size=size, frame=args.frame), os.path.join(tmp, "levels.png"))
+    if args.json:
+        print(json.dumps(doc, indent=2, sort_keys=True))
+    else:
+        print(f"{args.image}: {h.meta['width']}x{h.meta['height']}, {h.meta['object_pixels']} object pixels, "
+              f"{h.n_levels} levels ({doc['stopped']})")
+        print(format_table(doc["levels"]))
+        print(f"wrote {args.output}/ (summary.json, level_0..{h.n_levels - 1}.vtu, hierarchy.npz"
+              f"{'' if args.no_png else ', levels.png'})")
+    return 0

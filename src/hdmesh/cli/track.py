@@ -1,0 +1,242 @@
+"""``hdmesh track``: the 2D hierarchical mesh of the first frame tracked through a video.
+
+Writes into DIR (atomically: a failed run leaves nothing behind):
+
+* ``summary.json``: input, options, ``levels`` (the hierarchy's table), and
+  ``frames``: one row per predicted frame with ``frame``, ``psnr`` (per level),
+  ``psnr_zero_motion``, ``psnr_global_affine``, ``bits`` (per level),
+  ``fold_overs``, ``corrected_nodes``; ``totals`` (means and sums);
+* ``hierarchy.npz`` and ``level_<k>.vtu``: the hierarchy of the first frame;
+* ``meshes/frame_<t>_level_<k>.vtu``: every level at every frame, written from
+  the *decoded* motion section (and checked against the tracker's meshes);
+* ``track.hdm``: the stream with its ``MOTN`` motion section (or ``motion.motn``
+  alone when the stream codec is not installed);
+* ``track.gif`` (the finest and the base mesh over the video),
+  ``psnr_frames.png`` (PSNR against frame), ``psnr_bits.png`` (PSNR against bits).
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import os
+import sys
+
+import numpy as np
+
+EPILOG = """\
+examples:
+  hdmesh track akiyo.264 -o out/akiyo --frames 10 --nodes 200
+  hdmesh track foreman.yuv --size 176x144 -o out/foreman
+  hdmesh track davis/images --masks davis/masks -o out/swan --levels 4
+  hdmesh track frames/ --mask first_mask.png -o out/obj --temporal-saliency --json
+
+PSNR is luma inside the object (the per-frame masks, else the area of the tracked
+finest mesh), frame t predicted from frame t-1 through each level's mesh,
+beside no motion and one global affine motion. Motion is coded in 1/4 pixels.
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("track", help="track a 2D hierarchical mesh through a video",
+                       description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", metavar="INPUT", help="video file (MP4, .264, Y4M, ...), folder of frames, or .yuv")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced whole)")
+    p.add_argument("--size", metavar="WxH", help="frame size of a raw I420 .yuv input")
+    p.add_argument("--frames", type=int, metavar="N", help="use N frames (default: all)")
+    p.add_argument("--start", type=int, default=0, metavar="S", help="first frame to use (default 0)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--mask", metavar="M", help="object mask of the first frame (nonzero = object)")
+    g.add_argument("--masks", metavar="DIR", help="folder of masks, one per input frame (sorted by name)")
+    p.add_argument("--levels", type=int, metavar="L", help="hierarchy levels (default: mesh2d's)")
+    p.add_argument("--nodes", type=int, metavar="N", help="target node count of the finest mesh")
+    p.add_argument("--temporal-saliency", action="store_true",
+                   help="keep nodes with locally important motion to coarser levels (section 2.3)")
+    p.add_argument("--estimator", default="lk", choices=["lk", "ilk", "tvl1", "block"],
+                   help="motion estimator (default lk: pyramidal Lucas-Kanade at the nodes)")
+    p.add_argument("--reference", default="previous", choices=["previous", "first"],
+                   help="predict frame t from frame t-1 (default) or from the first frame")
+    p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
+    p.add_argument("--json", action="store_true", help="print summary.json on stdout instead of the table")
+    p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
+    p.set_defaults(func=run)
+
+
+class _Progress:
+    def __init__(self, enabled):
+        self.enabled = enabled
+        self.last = None
+
+    def __call__(self, phase, done, total):
+        if not self.enabled:
+            return
+        width = 30
+        fill = int(width * done / max(total, 1))
+        sys.stderr.write(f"\r{phase}: [{'#' * fill}{'.' * (width - fill)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _stream(h, payload, folder):
+    """Write track.hdm with the MOTN section if the stream codec takes extra sections, else motion.motn."""
+    from hdmesh.video.motion_codec import TAG
+
+    try:
+        from hdmesh import codec
+        encode = codec.encode
+        ok = "extra_sections" in inspect.signature(encode).parameters
+    except (ImportError, AttributeError):
+        ok = False
+    if ok:
+        data = encode(h, extra_sections=[(TAG, payload)])
+        name = "track.hdm"
+    else:
+        data = payload
+        name = "motion.motn"
+    path = os.path.join(folder, name)
+    with open(path, "wb") as fh:
+        fh.write(data)
+    note = (None if ok else "hdmesh.codec with extra_sections is not available: the MOTN payload is written "
+            "alone (motion.motn, docs/stream_motion.md)")
+    return name, len(data), note
+
+
+def _gif(path, frames, tr, every=1):
+    from PIL import Image, ImageDraw
+
+    h = tr.hierarchy
+    pics = []
+    fine, base = h.levels[0], h.levels[-1]
+    for t in range(0, len(frames), every):
+        grey = np.clip(np.rint(frames[t]), 0, 255).astype(np.uint8)
+        im = Image.fromarray(grey).convert("RGB")
+        draw = ImageDraw.Draw(im)
+        pos = tr.positions[t]
+        for lv, colour, width in ((fine, (255, 210, 0), 1), (base, (255, 40, 40), 2)):
+            edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
+            edges = np.unique(np.sort(edges, axis=1), axis=0)
+            for a, b in edges:
+                draw.line([tuple(pos[a]), tuple(pos[b])], fill=colour, width=width)
+        pics.append(im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+    pics[0].save(path, save_all=True, append_images=pics[1:], duration=200, loop=0, optimize=False)
+
+
+
+def _save(fig, ax, path) -> None:
+    """Grid, legend, tight layout; a PNG without a timestamp (the same run gives the same bytes)."""
+    import matplotlib.pyplot as plt
+
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, metadata={"Software": None})
+    plt.close(fig)
+
+
+def _plots(folder, tr):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = tr.hierarchy
+    x = np.arange(1, tr.n_frames)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for k, lv in enumerate(h.levels):
+        ax.plot(x, tr.psnr[:, k], marker="o", label=f"level {lv.level} ({lv.n_nodes} nodes)")
+    ax.plot(x, tr.psnr_global_affine, "k--", label="global affine")
+    ax.plot(x, tr.psnr_zero_motion, "k:", label="zero motion")
+    ax.set_xlabel("frame")
+    ax.set_ylabel("prediction PSNR inside the object (dB)")
+    _save(fig, ax, os.path.join(folder, "psnr_frames.png"))
+    if tr.bits is None:
+        return
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    # decoding level k needs the chunks of levels L-1 .. k: cumulative bits
+    cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1]
+    for k, lv in enumerate(h.levels):
+        ax.scatter(cum[:, k], tr.psnr[:, k], s=12, alpha=0.35)
+    mb, mp = cum.mean(axis=0), tr.psnr.mean(axis=0)
+    ax.plot(mb, mp, "k-o", label="mean over frames (base at left)")
+    for k, lv in enumerate(h.levels):
+        ax.annotate(f"level {lv.level}", (mb[k], mp[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_title("dots: one per frame and level", fontsize=8)
+    ax.set_xlabel("motion bits per frame (levels L-1 .. k)")
+    ax.set_ylabel("prediction PSNR (dB)")
+    _save(fig, ax, os.path.join(folder, "psnr_bits.png"))
+
+
+def summary_doc(tr, args_doc) -> dict:
+    h = tr.hierarchy
+    labels = [str(lv.level) for lv in h.levels]
+    totals = {
+        "mean_psnr": {labels[k]: round(float(np.mean(tr.psnr[:, k])), 4) for k in range(h.n_levels)},
+        "mean_psnr_zero_motion": round(float(np.mean(tr.psnr_zero_motion)), 4),
+        "mean_psnr_global_affine": round(float(np.mean(tr.psnr_global_affine)), 4),
+        "fold_overs": int(tr.fold_overs.sum()),
+        "corrected_nodes": int(tr.corrected_nodes.sum()),
+    }
+    if tr.bits is not None:
+        totals["bits"] = {labels[k]: round(float(tr.bits[:, k].sum()), 3) for k in range(h.n_levels)}
+        totals["payload_bytes"] = len(tr.payload)
+    return {"command": "track", "input": tr.info, "options": args_doc, "params": tr.params,
+            "levels": h.level_table(), "frames": tr.rows(), "totals": totals}
+
+
+def run(args) -> int:
+    from hdmesh.errors import HdmeshError
+    from hdmesh.io.outputs import atomic_output_dir, write_json, write_level_vtu
+    from hdmesh.video import read_frames, track
+    from hdmesh.video.motion_codec import write_decoded_frames
+
+    prog = _Progress(args.progress or sys.stderr.isatty())
+    tr = track(args.input, mask=args.mask, masks=args.masks, frames=args.frames, start=args.start,
+               size=args.size, levels=args.levels, nodes=args.nodes, temporal_saliency=args.temporal_saliency,
+               estimator=args.estimator, reference=args.reference, progress=prog)
+    args_doc = {"input": args.input, "size": args.size, "frames": args.frames, "start": args.start,
+                "mask": args.mask, "masks": args.masks, "levels": args.levels, "nodes": args.nodes,
+                "temporal_saliency": args.temporal_saliency, "estimator": args.estimator,
+                "reference": args.reference}
+    doc = summary_doc(tr, args_doc)
+    with atomic_output_dir(args.output, protect=(args.input, args.mask, args.masks)) as tmp:
+        h = tr.hierarchy
+        for k in range(h.n_levels):
+            write_level_vtu(os.path.join(tmp, f"level_{h.levels[k].level}.vtu"), h, k)
+        h.save(os.path.join(tmp, "hierarchy.npz"))
+        meshes = os.path.join(tmp, "meshes")
+        os.makedirs(meshes)
+        rows = write_decoded_frames(meshes, h, tr.payload)
+        from hdmesh.video.motion_codec import decode_motion
+
+        if not np.array_equal(decode_motion(tr.payload, h).qpositions, tr.qpositions):
+            raise HdmeshError("internal: decoded motion differs from the tracker's (please report)")
+        name, size, note = _stream(h, tr.payload, tmp)
+        doc["stream"] = {"file": name, "bytes": size, "motion_payload_bytes": len(tr.payload),
+                         "decoded_frames": len(rows)}
+        if note:
+            doc["stream"]["note"] = note
+        if not args.no_gif:
+            frames, _ = read_frames(args.input, size=args.size, frames=args.frames, start=args.start)
+            _gif(os.path.join(tmp, "track.gif"), frames, tr)
+        _plots(tmp, tr)
+        write_json(os.path.join(tmp, "summary.json"), doc)
+    if args.json:
+        print(json.dumps(doc, indent=2, sort_keys=True))
+        return 0
+    h = tr.hierarchy
+    head = "frame " + " ".join(f"L{lv.level:<2d} dB  " for lv in h.levels) + " zero dB  affine dB  bits  folds"
+    print(head)
+    for r in doc["frames"]:
+        cells = " ".join(f"{r['psnr'][str(lv.level)]:8.2f}" for lv in h.levels)
+        bits = sum(r.get("bits", {}).values())
+        print(f"{r['frame']:5d} {cells} {r['psnr_zero_motion']:8.2f} {r['psnr_global_affine']:9.2f} "
+              f"{bits:6.0f} {r['fold_overs']:6d}")
+    t = tr.timing
+    fps = (tr.n_frames - 1) / t["track"] if t.get("track") else float("nan")
+    print(f"{len(h.points)} nodes, {h.n_levels} levels, {tr.n_frames} frames; tracking {fps:.1f} frames/s; "
+          f"-> {os.path.abspath(args.output)}")
+    if doc["stream"].get("note"):
+        print("note: " + doc["stream"]["note"])
+    return 0

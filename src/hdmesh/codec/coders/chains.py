@@ -1,0 +1,97 @@
+"""Closed 2D loops: a chain (first point, then steps) and the refinement of a coarser loop.
+
+The refinement codes, per coarse segment, how many boundary nodes a finer level inserts, then each
+one's offset from the chord (paper 2.2: removed boundary nodes lie within Dmax of it).
+Specified in docs/stream.md section 6.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hdmesh.codec.coders.points import N_CLASSES, _bitlen, _check_box
+
+# ---------------------------------------------------------------- 2D: nodes inside coarse triangles
+from hdmesh.codec.rangecoder import UIntModel  # noqa: E402
+from hdmesh.errors import StreamCorruptError
+
+
+
+
+# ---------------------------------------------------------------- chains (closed loops)
+def encode_chain(enc, q: np.ndarray) -> None:
+    """Code one loop whose length the decoder already knows."""
+    q = np.asarray(q, dtype=np.int64)
+    d = q.shape[1]
+    m = UIntModel(2 * d)
+    enc.encode_uints(m, np.arange(d), q[0])
+    steps = np.diff(q, axis=0)
+    enc.encode_sints(m, np.tile(np.arange(d, 2 * d), len(steps)), steps.reshape(-1))
+
+
+def decode_chain(dec, length: int, d: int, span) -> np.ndarray:
+    m = UIntModel(2 * d)
+    first = dec.decode_uints(m, np.arange(d))
+    steps = dec.decode_sints(m, np.tile(np.arange(d, 2 * d), length - 1)).reshape(length - 1, d)
+    q = np.concatenate([first[None, :], first[None, :] + np.cumsum(steps, axis=0)])
+    _check_box(q, span)
+    return q
+
+
+# ---------------------------------------------------------------- 2D loop refinement
+def _segment_classes(coarse_loops_q):
+    """Per coarse segment: (a, b, class); class from the segment's Chebyshev length."""
+    if not coarse_loops_q:
+        z = np.zeros((0, 2), dtype=np.int64)
+        return z, z, np.zeros(0, dtype=np.int64)
+    a = np.concatenate([lp for lp in coarse_loops_q])
+    b = np.concatenate([np.roll(lp, -1, axis=0) for lp in coarse_loops_q])
+    cls = np.minimum(_bitlen(np.max(np.abs(b - a), axis=1)), N_CLASSES - 1)
+    return a, b, cls
+
+
+def _interpolate(a, b, counts):
+    """Predicted positions of the inserted nodes: node j of c on segment a->b is
+    ``floor((a * (c + 1 - j) + b * j + (c + 1) // 2) / (c + 1))``, j = 1..c."""
+    seg = np.repeat(np.arange(len(counts)), counts)
+    c = counts[seg]
+    start = np.cumsum(counts) - counts
+    j = np.arange(len(seg)) - start[seg] + 1
+    num = a[seg] * (c + 1 - j)[:, None] + b[seg] * j[:, None] + ((c + 1) // 2)[:, None]
+    return seg, np.floor_divide(num, (c + 1)[:, None])
+
+
+def _residual_ctx(a, b, cls, seg, d):
+    # per (class, axis-is-the-segment's-major-axis): a chord's along-axis offsets are wide,
+    # its across-axis offsets narrow
+    major = np.argmax(np.abs(b - a), axis=1)[seg]
+    axis = np.tile(np.arange(d), len(seg)).reshape(len(seg), d)
+    return (2 * cls[seg][:, None] + (axis == major[:, None])).reshape(-1)
+
+
+def encode_loop_refinement(enc, coarse_loops_q, counts, inserted_q) -> None:
+    """``counts[s]`` nodes inserted after segment ``s``'s start (segments in loop order,
+    loops in order); ``inserted_q`` their positions in the same order."""
+    a, b, cls = _segment_classes(coarse_loops_q)
+    counts = np.asarray(counts, dtype=np.int64)
+    enc.encode_uints(UIntModel(N_CLASSES), cls, counts)
+    if counts.sum():
+        seg, pred = _interpolate(a, b, counts)
+        res = np.asarray(inserted_q, dtype=np.int64) - pred
+        enc.encode_sints(UIntModel(2 * N_CLASSES), _residual_ctx(a, b, cls, seg, 2), res.reshape(-1))
+
+
+def decode_loop_refinement(dec, coarse_loops_q, max_new: int, span):
+    """Return ``(counts, inserted_q)``."""
+    a, b, cls = _segment_classes(coarse_loops_q)
+    counts = dec.decode_uints(UIntModel(N_CLASSES), cls)
+    total = int(counts.sum()) if len(counts) else 0
+    if len(counts) and (counts.max() > max_new or total > max_new):
+        raise StreamCorruptError("layer inserts more boundary nodes than it has new nodes")
+    if total == 0:
+        return counts, np.zeros((0, 2), dtype=np.int64)
+    seg, pred = _interpolate(a, b, counts)
+    res = dec.decode_sints(UIntModel(2 * N_CLASSES), _residual_ctx(a, b, cls, seg, 2)).reshape(-1, 2)
+    q = pred + res
+    _check_box(q, span)
+    return counts, q

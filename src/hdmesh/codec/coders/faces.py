@@ -1,0 +1,534 @@
+"""Mode 4, faces (3D, format 1.1): a new node coded by the coarse boundary face it lies near.
+
+Per face the count of new nodes, then each one's rank of its projection along the face's dominant
+axis (:mod:`hdmesh.codec.coders.lattice`) and its signed offset from the face's plane, exact integers;
+the nodes no face takes go by the kd or children coder.  docs/stream.md section 6.10.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from hdmesh.codec.coders.chains import _check_box
+from hdmesh.codec.coders.children import decode_children, encode_children
+from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
+from hdmesh.codec.coders.lattice import (
+    _col_allowed,
+    _col_range,
+    _gcd,
+    _isqrt,
+    _point_in_tri_fast,
+    _rank_in_tri_fast,
+    _tri_box,
+)
+from hdmesh.codec.coders.points import (
+    _BOUNDARY_FACES_RECENT,
+    FACE_R2_QUANTILES,
+    N_CLASSES,
+    _bitlen,
+    spacing_classes,
+)
+from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
+
+# ---------------------------------------------------------------- 2D: nodes inside coarse triangles
+from hdmesh.codec.rangecoder import UIntModel, _enc_uint  # noqa: E402
+from hdmesh.errors import StreamCorruptError
+from hdmesh.kernel.canonical import sorted3
+
+# ---------------------------------------------------------------- 3D: nodes near the coarse surface (mode 4)
+# A finer level's boundary node was removed because it lies close to the plane of its neighbours
+# (tetra3d's decimation criterion), so it sits near a boundary face of the coarser alpha mesh.  Each
+# face is projected along its normal's dominant axis (a 2D triangle, exact integers); a new node is
+# coded by its face (counts), the rank of its projection among the projected triangle's lattice
+# points (the 2D triangle coder's enumeration, 6.5), and its signed offset from the face's plane
+# along the dropped axis.  Nodes near no face go to a kd set.
+#: mode 4 needs bit_length(max span) <= FACE_MAX_BITS so that the plane arithmetic fits int64
+FACE_MAX_BITS = 18
+
+
+#: candidate faces (nearest centroids) the encoder examines per new node (its choice, not the format's)
+FACE_CANDIDATES = 32
+
+
+#: the decoder's work bound for mode 4 (column steps): sum over faces of (projected width + 1), and
+#: sum over the coded nodes of (their face's projected width + height + 2), each at most this
+FACE_WORK_BASE = 1 << 26
+
+
+FACE_WORK_PER_NODE = 4096
+
+
+class NotApplicable(Exception):
+    """The encoder's: this coder cannot take the layer (it is not tried)."""
+
+
+@njit(cache=True)
+def _face_extents(P, tri):
+    """(width + 1, height + 1) of each projected triangle's bounding box."""
+    out = np.zeros((tri.shape[0], 2), dtype=np.int64)
+    for t in range(tri.shape[0]):
+        xmin, xmax, ymin, ymax = _tri_box(P, tri[t, 0], tri[t, 1], tri[t, 2])
+        out[t, 0] = xmax - xmin + 1
+        out[t, 1] = ymax - ymin + 1
+    return out
+
+
+_BOUNDARY_FACES_KEEP = 16
+
+
+def boundary_faces(tets):
+    """Faces held by exactly one tetrahedron, corners ascending, rows in lexicographic order, and
+    the fourth corner of that tetrahedron (inside the mesh).  The results are read-only; those of
+    the last few read-only arrays are kept and given again for the same array."""
+    recent = _BOUNDARY_FACES_RECENT
+    frozen = isinstance(tets, np.ndarray) and not tets.flags.writeable
+    if frozen:
+        for ref, res in recent:
+            if ref() is tets:
+                return res
+    out = _boundary_faces(tets)
+    for a in out:
+        a.flags.writeable = False
+    if frozen:
+        import weakref
+
+        recent[:] = [(r, v) for r, v in recent if r() is not None][-(_BOUNDARY_FACES_KEEP - 1):]
+        recent.append((weakref.ref(tets), out))
+    return out
+
+
+def _boundary_faces(tets):
+    t = np.asarray(tets, dtype=np.int64)
+    if len(t) == 0:
+        return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if t.min() >= 0 and t.max() < (1 << 21):
+        k, opp = _face_keys_opp(np.ascontiguousarray(t))
+        # the single keys by a plain sort (5-10x faster than an argsort of the 4m keys), then the
+        # fourth corner of each through a small hash of those keys
+        ks = np.sort(k)
+        single = np.ones(len(ks), dtype=bool)
+        same = ks[1:] == ks[:-1]
+        single[1:] &= ~same
+        single[:-1] &= ~same
+        kb = ks[single]
+        m21 = (1 << 21) - 1
+        return np.stack([kb >> 42, (kb >> 21) & m21, kb & m21], axis=1), _opp_of_keys(k, opp, kb)
+    f = np.sort(np.concatenate([t[:, [1, 2, 3]], t[:, [0, 2, 3]], t[:, [0, 1, 3]], t[:, [0, 1, 2]]]), axis=1)
+    opp = np.concatenate([t[:, 0], t[:, 1], t[:, 2], t[:, 3]])
+    if t.max() < (1 << 21):
+        k = (f[:, 0] << 42) | (f[:, 1] << 21) | f[:, 2]
+    else:
+        k = np.unique(f, axis=0, return_inverse=True)[1].reshape(-1)
+    o = np.argsort(k, kind="stable")
+    k = k[o]
+    single = np.ones(len(k), dtype=bool)
+    same = k[1:] == k[:-1]
+    single[1:] &= ~same
+    single[:-1] &= ~same
+    return f[o[single]], opp[o[single]]
+
+
+def face_geometry(coarse_q, faces, opp):
+    """Per face: normal N (exact cross product, turned to point out of the mesh: away from ``opp``),
+    dropped axis (largest |N_a|, lowest axis on a tie), the kept axes, and the projected
+    counter-clockwise 2D triangles as (P2, tri2)."""
+    Q = np.asarray(coarse_q, dtype=np.int64)
+    A, B, C = Q[faces[:, 0]], Q[faces[:, 1]], Q[faces[:, 2]]
+    N0 = np.cross(B - A, C - A)
+    N = np.where((np.sum(N0 * (Q[opp] - A), axis=1) > 0)[:, None], -N0, N0)
+    ax = np.argmax(np.abs(N), axis=1)
+    keep = np.array([[1, 2], [0, 2], [0, 1]], dtype=np.int64)[ax]
+    nf = len(faces)
+    P2 = np.empty((3 * nf, 2), dtype=np.int64)
+    for j, X in enumerate((A, B, C)):
+        P2[j::3] = np.take_along_axis(X, keep, axis=1)
+    tri2 = np.arange(3 * nf, dtype=np.int64).reshape(nf, 3)
+    na = N0[np.arange(nf), ax]
+    # orient2d of the projection (kept axes in increasing order) is +-N[ax]: + for ax 0 and 2, - for ax 1
+    cw = np.where(ax == 1, -na, na) < 0
+    tri2[cw] = tri2[cw][:, [0, 2, 1]]
+    return N, ax, keep, P2, tri2
+
+
+def face_prediction(coarse_q, faces, N, ax, keep, f, uv):
+    """Predicted dropped coordinate of projected points ``uv`` on face rows ``f``: the plane through
+    the face, rounded half up: ``floor((2 num + den) / (2 den))``, den = |N_ax| (exact int64)."""
+    Q = np.asarray(coarse_q, dtype=np.int64)
+    A = Q[faces[f, 0]]
+    n = N[f]
+    a = ax[f]
+    r = np.arange(len(f))
+    nu = np.take_along_axis(n, keep[f], axis=1)
+    au = np.take_along_axis(A, keep[f], axis=1)
+    den = n[r, a]
+    num = den * A[r, a] - nu[:, 0] * (uv[:, 0] - au[:, 0]) - nu[:, 1] * (uv[:, 1] - au[:, 1])
+    sg = np.where(den < 0, -1, 1)
+    num, den = num * sg, np.maximum(den * sg, 1)  # den 0: a degenerate face (holds no node)
+    return np.floor_divide(2 * num + den, 2 * den)
+
+
+def faces_mode_allowed(coarse_q, tets, bits) -> bool:
+    if bits > FACE_MAX_BITS or len(tets) == 0:
+        return False
+    faces, opp = boundary_faces(tets)
+    if len(faces) == 0:
+        return False
+    N, ax = face_geometry(coarse_q, faces, opp)[:2]
+    return bool(np.any(N[np.arange(len(faces)), ax] != 0))
+
+
+def _size_class(N, ax):
+    """Per face: ``min(bit_length(|N_ax|), 32)`` (|N_ax| = twice the projected area), O(1) a face."""
+    return np.minimum(_bitlen(np.abs(N[np.arange(len(N)), ax])), N_CLASSES - 1)
+
+
+def _face_slots_of(P2, tri2, r2min, which):
+    """slots (6.10 step 4) of the faces ``which``; 0 elsewhere."""
+    slots = np.zeros(len(tri2), dtype=np.int64)
+    if len(which):
+        sub = np.zeros(len(which), dtype=np.int64)
+        _face_slots(P2, np.ascontiguousarray(tri2[which]), r2min, sub)
+        slots[which] = sub
+    return slots
+
+
+@njit(cache=True, parallel=True)
+def _face_slots(P, tri, r2min, out):
+    """``_tri_counts`` by Pick's theorem: the closed triangle's lattice points ``(2A + B) / 2 + 1``
+    (2A = |orient|, B = lattice points on the edges), minus the excluded points near the corners,
+    counted only on the columns within ``sqrt(r2min)`` of a corner: O(sqrt(r2min)) a triangle."""
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    for t in prange(tri.shape[0]):
+        t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
+        ax_, ay_ = P[t0, 0], P[t0, 1]
+        a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
+        if a2 < 0:
+            a2 = -a2
+        if a2 == 0:  # a degenerate face holds no node
+            out[t] = 0
+            continue
+        b = (_gcd(abs(P[t1, 0] - P[t0, 0]), abs(P[t1, 1] - P[t0, 1]))
+             + _gcd(abs(P[t2, 0] - P[t1, 0]), abs(P[t2, 1] - P[t1, 1]))
+             + _gcd(abs(P[t0, 0] - P[t2, 0]), abs(P[t0, 1] - P[t2, 1])))
+        n = (a2 + b) // 2 + 1
+        if h >= 0:
+            xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+            # the union of the corners' column windows, in x order
+            w0, w1, w2 = sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
+            x = max(xmin, w0 - h)
+            for wc in (w0, w1, w2):
+                x = max(x, max(xmin, wc - h))
+                end = min(xmax, wc + h)
+                while x <= end:
+                    lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+                    if hi >= lo:
+                        n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+                    x += 1
+        out[t] = n
+
+
+@njit(cache=True, parallel=True)
+def _face_ranks(P, tri, r2min, seq_tri, seq_pt, out):
+    """Rank of each point among its face's allowed points (-1: not an allowed point), in parallel."""
+    for k in prange(seq_tri.shape[0]):
+        t = seq_tri[k]
+        out[k] = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+
+
+@njit(cache=True, parallel=True)
+def _face_points(P, tri, r2min, seq_tri, ranks, slots, out):
+    """The allowed point of each rank (ranks already checked below the face's slots), in parallel
+    (:func:`_point_in_tri_fast`); returns the number of failures (0 on consistent data)."""
+    bad = 0
+    for k in prange(seq_tri.shape[0]):
+        t = seq_tri[k]
+        pt = np.zeros(2, dtype=np.int64)
+        if _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, ranks[k], pt):
+            out[k, 0] = pt[0]
+            out[k, 1] = pt[1]
+        else:
+            bad += 1
+    return bad
+
+
+@njit(cache=True)
+def _encode_face_ranks(st, out, slots, counts, gap_probs, seq_tri, ranks, start):
+    """6.5 step 4 on precomputed ranks; returns the index reached (the output buffer filled up)."""
+    scratch = np.zeros(1, dtype=np.int32)
+    for k in range(start, seq_tri.shape[0]):
+        t = seq_tri[k]
+        base = ranks[k - 1] + 1 if k > 0 and seq_tri[k - 1] == t else 0
+        if st[4] + st[3] + 256 > out.shape[0]:
+            return k
+        if counts[t] == 1:
+            _enc_uniform(st, out, scratch, ranks[k] - base, slots[t] - base)
+        else:
+            _enc_uint(st, out, gap_probs, _gap_ctx(slots[t], counts[t]), ranks[k] - base)
+    return seq_tri.shape[0]
+
+
+@njit(cache=True)
+def _decode_face_ranks(st, data, slots, counts, gap_probs, seq_tri, ranks, limit):
+    scratch = np.zeros(1, dtype=np.int32)
+    for k in range(seq_tri.shape[0]):
+        t = seq_tri[k]
+        base = ranks[k - 1] + 1 if k > 0 and seq_tri[k - 1] == t else 0
+        r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
+        if r < 0:
+            return False
+        ranks[k] = r
+    return True
+
+
+@njit(cache=True, inline="always")
+def _key_hash(key, mask):
+    # Fibonacci hashing in uint64 (wrapping multiplication is defined there, not in int64)
+    return np.int64((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(40)) & mask
+
+
+@njit(cache=True)
+def _opp_of_keys(keys, opp, wanted):
+    """``opp`` of the (single) occurrence of each of the distinct ``wanted`` keys in ``keys``."""
+    size = 16
+    while size < 4 * len(wanted):
+        size *= 2
+    mask = size - 1
+    table = np.full(size, -1, dtype=np.int64)
+    slot = np.empty(size, dtype=np.int64)
+    for i in range(len(wanted)):
+        h = _key_hash(wanted[i], mask)
+        while table[h] >= 0:
+            h = (h + 1) & mask
+        table[h] = wanted[i]
+        slot[h] = i
+    out = np.full(len(wanted), -1, dtype=np.int64)
+    for j in range(len(keys)):
+        h = _key_hash(keys[j], mask)
+        while table[h] >= 0:
+            if table[h] == keys[j]:
+                out[slot[h]] = opp[j]
+                break
+            h = (h + 1) & mask
+    return out
+
+
+@njit(cache=True)
+def _face_keys_opp(tets):
+    """(4m,) keys ``(a << 42) | (b << 21) | c`` of the tetrahedra's faces (corners a < b < c) and the
+    fourth corner of each."""
+    m = tets.shape[0]
+    keys = np.empty(4 * m, dtype=np.int64)
+    opp = np.empty(4 * m, dtype=np.int64)
+    for t in range(m):
+        for f in range(4):
+            a = -1
+            b = -1
+            c = -1
+            for j in range(4):
+                if j == f:
+                    continue
+                v = tets[t, j]
+                if a < 0:
+                    a = v
+                elif b < 0:
+                    b = v
+                else:
+                    c = v
+            a, b, c = sorted3(a, b, c)
+            keys[4 * t + f] = (a << 42) | (b << 21) | c
+            opp[4 * t + f] = tets[t, f]
+    return keys, opp
+
+
+def _faces_assign(Q, faces, N, ax, keep, P2, tri2, new_q):
+    """Encoder: for each new node the face whose closed projected triangle holds its projection,
+    with the least |offset| from the face's plane (lowest index on a tie; -1: none), that offset,
+    the projection and its least squared distance to the projected corners."""
+    from scipy.spatial import cKDTree
+
+    nf, m = len(faces), len(new_q)
+    best = np.full(m, -1, dtype=np.int64)
+    boff = np.full(m, np.iinfo(np.int64).max, dtype=np.int64)
+    if m and nf:
+        cen = (Q[faces[:, 0]] + Q[faces[:, 1]] + Q[faces[:, 2]]).astype(np.float64) / 3.0
+        k = min(FACE_CANDIDATES, nf)
+        _, cand = cKDTree(cen).query(new_q.astype(np.float64), k=k)
+        cand = np.asarray(cand, dtype=np.int64).reshape(m, k)
+        for j in range(k):
+            f = cand[:, j]
+            uv = np.take_along_axis(new_q, keep[f], axis=1)
+            t = tri2[f]
+            ins = N[f, ax[f]] != 0
+            for e0, e1 in ((0, 1), (1, 2), (2, 0)):
+                U, V = P2[t[:, e0]], P2[t[:, e1]]
+                ins &= (V[:, 0] - U[:, 0]) * (uv[:, 1] - U[:, 1]) - (V[:, 1] - U[:, 1]) * (uv[:, 0] - U[:, 0]) >= 0
+            off = np.abs(new_q[np.arange(m), ax[f]] - face_prediction(Q, faces, N, ax, keep, f, uv))
+            better = ins & ((off < boff) | ((off == boff) & (f < best)))
+            best[better] = f[better]
+            boff[better] = off[better]
+    on = best >= 0
+    uv_all = np.zeros((m, 2), dtype=np.int64)
+    d2 = np.zeros(m, dtype=np.int64)
+    if on.any():
+        uv_all[on] = np.take_along_axis(new_q[on], keep[best[on]], axis=1)
+        d2[on] = np.iinfo(np.int64).max
+        for j in range(3):
+            dd = uv_all[on] - P2[tri2[best[on], j]]
+            d2[on] = np.minimum(d2[on], np.sum(dd * dd, axis=1))
+        # two nodes of one face with one projection: the later one is not coded on the face
+        idx = np.flatnonzero(on)
+        o = idx[np.lexsort((uv_all[idx, 1], uv_all[idx, 0], best[idx]))]
+        dup = np.zeros(len(o), dtype=bool)
+        dup[1:] = (best[o[1:]] == best[o[:-1]]) & np.all(uv_all[o[1:]] == uv_all[o[:-1]], axis=1)
+        best[o[dup]] = -1
+    return best, boff, uv_all, d2
+
+
+def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all, r2min, rest_coder, cache=None):
+    """Write mode 4's coded part: the nodes with ``face >= 0`` on their faces, the others by
+    ``rest_coder`` (0 kd, 1 children).  False if the decoder's work bound would be exceeded."""
+    nf, m = len(faces), len(new_q)
+    on = face >= 0
+    enc.encode_uints(UIntModel(2), [0, 1], [r2min, rest_coder])
+    cache = {} if cache is None else cache
+    if "ext" not in cache:
+        cache["ext"] = _face_extents(P2, tri2)
+        cache["cls"] = _size_class(N, ax)
+    ext, cls = cache["ext"], cache["cls"]
+    counts = np.bincount(face[on], minlength=nf)
+    live = N[np.arange(nf), ax] != 0
+    assert not np.any(counts[~live])
+    if int(np.sum(counts * (ext[:, 0] + ext[:, 1]))) > FACE_WORK_BASE + FACE_WORK_PER_NODE * (len(Q) + m):
+        return False
+    slots = _face_slots_of(P2, tri2, r2min, np.flatnonzero(counts))
+    enc.encode_uints(UIntModel(N_CLASSES), cls[live], counts[live])
+    idx = np.flatnonzero(on)
+    idx = idx[np.lexsort((uv_all[idx, 1], uv_all[idx, 0], face[idx]))]
+    seq_tri = np.ascontiguousarray(face[idx])
+    seq_pt = np.ascontiguousarray(uv_all[idx])
+    gap = UIntModel(N_CLASSES)
+    ranks = np.zeros(len(seq_tri), dtype=np.int64)
+    _face_ranks(P2, tri2, r2min, seq_tri, seq_pt, ranks)
+    if np.any(ranks < 0):
+        raise AssertionError("a new node is not an allowed point of its face")
+    k = 0
+    while True:
+        k = _encode_face_ranks(enc._st, enc._out, slots, counts, gap.probs, seq_tri, ranks, k)
+        if k == len(seq_tri):
+            break
+        enc._grow()
+    if len(idx):
+        res = new_q[idx, ax[seq_tri]] - face_prediction(Q, faces, N, ax, keep, seq_tri, seq_pt)
+        res = res * np.sign(N[seq_tri, ax[seq_tri]])  # positive: out of the coarse mesh
+        enc.encode_sints(UIntModel(N_CLASSES), cls[seq_tri] >> 3, res)
+    if rest_coder == 1:
+        if "spacing" not in cache:
+            cache["spacing"] = spacing_classes(Q)
+        encode_children(enc, Q, new_q[~on], cache["spacing"])
+    else:
+        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits)
+    return True
+
+
+#: the encoder's trials (its choice, not the format's): nodes farther than ``L * median + 1`` from
+#: their face's plane (L None: no limit), or closer than the ``R``-th quantile of the corner
+#: distances, are coded with the rest
+FACE_OFF_LIMITS = (None, 4, 2, 1)
+
+
+def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
+    """Mode 4: code ``new_q`` by the coarse boundary face each lies near; the rest as a kd set or
+    as children.  Returns each new node's face (-1: coded with the rest).  Raises NotApplicable
+    where the decoder's work bound would be exceeded."""
+    from hdmesh.codec.rangecoder import RangeEncoder
+
+    Q = np.ascontiguousarray(coarse_q, dtype=np.int64)
+    new_q = np.ascontiguousarray(new_q, dtype=np.int64)
+    faces, opp = boundary_faces(tets)
+    geo = face_geometry(Q, faces, opp)
+    best, boff, uv_all, d2 = _faces_assign(Q, faces, *geo, new_q)
+    ok = best >= 0
+    med = int(np.median(boff[ok])) if ok.any() else 0
+
+    def choice(lim, rq):
+        on = ok.copy()
+        if lim is not None:
+            on &= boff <= lim * med + 1
+        r2 = 1
+        if on.any():
+            r2 = max(1, int(np.quantile(d2[on], rq, method="lower")))
+        on &= d2 >= r2
+        return np.where(on, best, -1), (int(d2[on].min()) if on.any() else 1)
+
+    cache = {}
+
+    def size(face, r2, rc):
+        e = RangeEncoder()
+        return len(e.finish()) if _faces_write(e, Q, faces, *geo, new_q, bits, face, uv_all, r2, rc, cache) else None
+
+    trials = {}
+    for lim in FACE_OFF_LIMITS:  # the nodes on faces, then the rest coder, then the exclusion radius
+        for rc in (0, 1):
+            face, r2 = choice(lim, 0.0)
+            trials[(lim, 0.0, rc)] = size(face, r2, rc)
+    valid = {k: v for k, v in trials.items() if v is not None}
+    if not valid:
+        raise NotApplicable("faces too large for the decoder's work bound")
+    lim, _, rc = min(valid, key=lambda k: (valid[k], list(trials).index(k)))
+    for rq in FACE_R2_QUANTILES[1:]:
+        face, r2 = choice(lim, rq)
+        trials[(lim, rq, rc)] = size(face, r2, rc)
+    valid = {k: v for k, v in trials.items() if v is not None}
+    lim, rq, rc = min(valid, key=lambda k: (valid[k], list(trials).index(k)))
+    face, r2 = choice(lim, rq)
+    _faces_write(enc, Q, faces, *geo, new_q, bits, face, uv_all, r2, rc, cache)
+    return face
+
+
+def decode_on_faces(dec, coarse_q, tets, n_new, bits, span):
+    """Return ``(new_q, face)`` (face -1: coded in the kd set)."""
+    Q = np.ascontiguousarray(coarse_q, dtype=np.int64)
+    if bits > FACE_MAX_BITS:
+        raise StreamCorruptError("faces mode used with coordinates wider than it allows")
+    faces, opp = boundary_faces(tets)
+    if len(faces) == 0:
+        raise StreamCorruptError("faces mode used where the coarse level has no boundary face")
+    N, ax, keep, P2, tri2 = face_geometry(Q, faces, opp)
+    r2min, rest_coder = dec.decode_uints(UIntModel(2), [0, 1])
+    if r2min < 1 or r2min > (1 << 40) or rest_coder > 1:
+        raise StreamCorruptError(f"exclusion radius {r2min} or rest coder {rest_coder} out of range")
+    nf = len(faces)
+    cls = _size_class(N, ax)
+    live = np.flatnonzero(N[np.arange(nf), ax] != 0)
+    counts = dec.decode_uints(UIntModel(N_CLASSES), cls[live])
+    if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
+        raise StreamCorruptError("face counts exceed the layer's new nodes")
+    ext = _face_extents(P2, np.ascontiguousarray(tri2[live]))
+    if len(counts) and int(np.sum(counts * (ext[:, 0] + ext[:, 1]))) > (FACE_WORK_BASE + FACE_WORK_PER_NODE
+                                                                         * (len(Q) + n_new)):
+        raise StreamCorruptError("face counts exceed the faces mode's work bound")
+    slots = _face_slots_of(P2, tri2, int(r2min), live[counts > 0])
+    seq_tri = np.ascontiguousarray(np.repeat(live, counts))
+    uv = np.zeros((len(seq_tri), 2), dtype=np.int64)
+    full = np.zeros(nf, dtype=np.int64)
+    full[live] = counts
+    ranks = np.zeros(len(seq_tri), dtype=np.int64)
+    if not _decode_face_ranks(dec._st, dec._data, slots, full, UIntModel(N_CLASSES).probs, seq_tri, ranks,
+                              dec.OVERRUN_LIMIT) or _face_points(P2, tri2, int(r2min), seq_tri, ranks, slots, uv):
+        raise StreamCorruptError("node ranks inside faces are inconsistent")
+    on_q = np.zeros((len(seq_tri), 3), dtype=np.int64)
+    if len(seq_tri):
+        res = dec.decode_sints(UIntModel(N_CLASSES), cls[seq_tri] >> 3)
+        lim = 1 << (FACE_MAX_BITS + 1)
+        if np.abs(res).max() > lim:
+            raise StreamCorruptError("face offset outside the coordinate box")
+        r = np.arange(len(seq_tri))
+        np.put_along_axis(on_q, keep[seq_tri], uv, axis=1)
+        on_q[r, ax[seq_tri]] = face_prediction(Q, faces, N, ax, keep, seq_tri, uv) + res * np.sign(N[r * 0 + seq_tri, ax[seq_tri]])
+        _check_box(on_q, span)
+    if rest_coder == 1:
+        rest, _ = decode_children(dec, Q, n_new - len(seq_tri), span)
+    else:
+        rest = decode_kd_set(dec, n_new - len(seq_tri), np.concatenate([Q, on_q]), 3, bits, span)
+    return np.concatenate([on_q, rest]), np.concatenate([seq_tri, np.full(len(rest), -1, dtype=np.int64)])

@@ -1,0 +1,187 @@
+"""Mode 1, triangles (2D): a finer level's new node lies in a hole of the coarser Delaunay mesh
+(paper 2.1: removed nodes are an independent set), away from the coarse nodes.  Per coarse triangle
+the number of new nodes inside, then each one's rank among the triangle's admissible lattice points
+(:mod:`hdmesh.codec.coders.lattice`).  The decoder uses the coarse level's rebuilt triangles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hdmesh.codec.coders.lattice import (
+    _point_in_tri,
+    _rank_in_tri,
+    _rasterize,
+    _tri_box,
+    _tri_counts,
+)
+from hdmesh.codec.coders.points import (
+    N_CLASSES,
+    _bitlen,
+    decode_point_set,
+    encode_point_set,
+)
+from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
+
+# ---------------------------------------------------------------- 2D: nodes inside coarse triangles
+from hdmesh.codec.rangecoder import UIntModel, _enc_uint  # noqa: E402
+from hdmesh.errors import StreamCorruptError
+
+
+@njit(cache=True)
+def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt, r2min, start):
+    """For each (triangle, point) in order: rank among the triangle's allowed points still
+    free after the earlier points of the same triangle (ranks ascending within a triangle).
+    Returns the index reached (the output buffer filled up), or -1 - k if point k is not
+    an allowed point of its triangle."""
+    scratch = np.zeros(1, dtype=np.int32)
+    prev_t = -1
+    prev_r = -1
+    if start > 0:
+        prev_t = seq_tri[start - 1]
+        prev_r = _rank_in_tri(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
+                              seq_pt[start - 1, 0], seq_pt[start - 1, 1])
+    for k in range(start, seq_tri.shape[0]):
+        t = seq_tri[k]
+        r = _rank_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+        if r < 0:
+            return -1 - k
+        base = prev_r + 1 if t == prev_t else 0
+        if st[4] + st[3] + 256 > out.shape[0]:
+            return k
+        if counts[t] == 1:
+            _enc_uniform(st, out, scratch, r - base, slots[t] - base)
+        else:
+            _enc_uint(st, out, gap_probs, _gap_ctx(slots[t], counts[t]), r - base)
+        prev_t = t
+        prev_r = r
+    return seq_tri.shape[0]
+
+
+@njit(cache=True)
+def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_pts, r2min, limit):
+    scratch = np.zeros(1, dtype=np.int32)
+    prev_t = -1
+    prev_r = -1
+    pt = np.zeros(2, dtype=np.int64)
+    for k in range(seq_tri.shape[0]):
+        t = seq_tri[k]
+        base = prev_r + 1 if t == prev_t else 0
+        r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
+        if r < 0:
+            return False
+        if not _point_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
+            return False
+        out_pts[k, 0] = pt[0]
+        out_pts[k, 1] = pt[1]
+        prev_t = t
+        prev_r = r
+    return True
+
+
+#: triangle mode is allowed only while the coarse triangles' bounding boxes hold at most this many
+#: lattice points, plus TRI_WORK_PER_NODE per coarse node (the decoder checks it before any work)
+TRI_WORK_BASE = 1 << 24
+
+
+TRI_WORK_PER_NODE = 1024
+
+
+#: the encoder's owner map (one int32 per lattice point of the coarse box) stays below this
+TRI_RASTER_MAX = 1 << 25
+
+
+@njit(cache=True)
+def _tri_work(P, tri):
+    w = 0
+    for t in range(tri.shape[0]):
+        xmin, xmax, ymin, ymax = _tri_box(P, tri[t, 0], tri[t, 1], tri[t, 2])
+        w += (xmax - xmin + 1) * (ymax - ymin + 1)
+    return w
+
+
+def triangle_work(coarse_q, tri) -> int:
+    """Lattice points in the triangles' bounding boxes: a bound on the triangle mode's work."""
+    if len(tri) == 0:
+        return 0
+    return int(_tri_work(np.ascontiguousarray(coarse_q, dtype=np.int64), np.ascontiguousarray(tri, dtype=np.int64)))
+
+
+def triangle_mode_allowed(coarse_q, tri) -> bool:
+    return triangle_work(coarse_q, tri) <= TRI_WORK_BASE + TRI_WORK_PER_NODE * len(coarse_q)
+
+
+def _nearest_d2(coarse_q, new_q):
+    from scipy.spatial import cKDTree
+
+    _, j = cKDTree(coarse_q.astype(np.float64)).query(new_q.astype(np.float64), k=1)
+    return np.sum((coarse_q[np.asarray(j, dtype=np.int64)] - new_q) ** 2, axis=1)
+
+
+def encode_in_triangles(enc, coarse_q, tri, new_q, bits) -> np.ndarray:
+    """Code ``new_q`` by the coarse triangle holding each (2D); the rest as a Morton set.
+
+    Returns, for each new node (in ``new_q`` order), its triangle (-1: outside).
+    """
+    coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
+    new_q = np.ascontiguousarray(new_q, dtype=np.int64)
+    tri = np.ascontiguousarray(tri, dtype=np.int64)
+    r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
+    enc.encode_uints(UIntModel(1), [0], [r2min])
+    slots = np.zeros(len(tri), dtype=np.int64)
+    _tri_counts(coarse_q, tri, r2min, slots)
+    lo = coarse_q.min(axis=0)
+    ext = coarse_q.max(axis=0) - lo + 1
+    owner = np.full((int(ext[0]), int(ext[1])), -1, dtype=np.int32)
+    _rasterize(coarse_q, tri, int(lo[0]), int(lo[1]), owner)
+    rel = new_q - lo
+    inbox = np.all((rel >= 0) & (rel < ext), axis=1)
+    t_of = np.full(len(new_q), -1, dtype=np.int64)
+    t_of[inbox] = owner[rel[inbox, 0], rel[inbox, 1]]
+    inside = t_of >= 0
+    counts = np.bincount(t_of[inside], minlength=len(tri))
+    live = slots > 0
+    assert not np.any(counts[~live])
+    enc.encode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1), counts[live])
+    idx = np.flatnonzero(inside)
+    idx = idx[np.lexsort((new_q[idx, 1], new_q[idx, 0], t_of[idx]))]
+    seq_tri = np.ascontiguousarray(t_of[idx])
+    seq_pt = np.ascontiguousarray(new_q[idx])
+    gap = UIntModel(N_CLASSES)
+    k = 0
+    while True:
+        k = _encode_tri_ranks(enc._st, enc._out, coarse_q, tri, slots, counts, gap.probs, seq_tri, seq_pt, r2min, k)
+        if k < 0:
+            raise AssertionError("a new node is not an allowed point of its triangle")
+        if k == len(seq_tri):
+            break
+        enc._grow()
+    encode_point_set(enc, new_q[~inside], bits)
+    return t_of
+
+
+def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
+    """Return ``(new_q, triangle)`` (triangle -1: coded as outside)."""
+    coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
+    tri = np.ascontiguousarray(tri, dtype=np.int64)
+    if not triangle_mode_allowed(coarse_q, tri):
+        raise StreamCorruptError("triangle mode used where the coarse mesh is too large for it")
+    (r2min,) = dec.decode_uints(UIntModel(1), [0])
+    if r2min < 1 or r2min > (1 << 54):
+        raise StreamCorruptError(f"exclusion radius {r2min} out of range")
+    slots = np.zeros(len(tri), dtype=np.int64)
+    _tri_counts(coarse_q, tri, int(r2min), slots)
+    live = np.flatnonzero(slots > 0)
+    counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
+    if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
+        raise StreamCorruptError("triangle counts exceed the layer's new nodes")
+    seq_tri = np.ascontiguousarray(np.repeat(live, counts))
+    pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
+    full = np.zeros(len(tri), dtype=np.int64)
+    full[live] = counts
+    if not _decode_tri_ranks(dec._st, dec._data, coarse_q, tri, slots, full, UIntModel(N_CLASSES).probs, seq_tri,
+                             pts, int(r2min), dec.OVERRUN_LIMIT):
+        raise StreamCorruptError("node ranks inside triangles are inconsistent")
+    out = decode_point_set(dec, n_new - len(seq_tri), 2, bits, span)
+    return np.concatenate([pts, out]), np.concatenate([seq_tri, np.full(len(out), -1, dtype=np.int64)])

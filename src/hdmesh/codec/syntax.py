@@ -1,0 +1,41 @@
+"""The stream's syntax in one place: format version, flags, limits, layer modes and contexts.
+
+Both :mod:`hdmesh.codec.encoder` and :mod:`hdmesh.codec.decoder` import these; docs/stream.md
+specifies them (sections 3 to 6).  Changing any value changes the format: bump :data:`VERSION` and
+add a golden stream.
+"""
+
+from __future__ import annotations
+
+from hdmesh.codec.rangecoder import UIntModel
+
+MAGIC = b"\x89HDM\r\n\x1a\n"
+VERSION = (1, 1)
+#: layer mode 4 (3D "faces") is format 1.1; a stream without it is written as 1.0 (readable by 1.0 decoders)
+MINOR_BY_MODE = {4: 1}
+END_TAG = b"HEND"
+#: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
+FLAG_BOUNDARY_STORED = 1
+#: flag bit 1: the frame is the identity (origin 0, scale 1) and is not written
+FLAG_FRAME_IDENTITY = 2
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY
+#: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
+NODES_PER_BYTE = 64
+MAX_NODES = 2**32 - 1
+MAX_LEVELS = 4096
+MAX_COORD_SPAN = 2**26  # the 2D kernel's range; 3D is bounded by MAX_KEY_BITS (20 bits an axis)
+MAX_KEY_BITS = 62  # dim * bits per axis of the Morton keys
+MAX_META_BYTES = 64 * 2**20
+
+# is_boundary bit contexts
+CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP, CTX_NEW = 0, 1, 3, 5, 6
+N_BIT_CTX = 7
+# how a layer codes its new interior nodes (the layer's first byte)
+MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES = 0, 1, 2, 3, 4
+MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd",
+               MODE_FACES: "faces"}
+
+
+def misc_model() -> UIntModel:
+    """The base layer's model of small counts: context 0 the number of loops, 1 the loop lengths."""
+    return UIntModel(4)

@@ -1,0 +1,348 @@
+"""Local removal of an independent set of nodes from a constrained Delaunay triangulation (numba).
+
+Paper section 2.1: each removed node leaves a hole, re-triangulated by the Delaunay criterion.  The
+hole of a node is filled with constrained-Delaunay ears (:func:`remove_from_cdt`); where a removed
+reflex boundary node lets nodes see each other across its new chord, Lawson flips
+(:func:`lawson_flip`) restore the constrained Delaunay property, and :func:`assemble_level` puts the
+level's rows in canonical order.  The result equals a rebuild by
+:func:`hdmesh.kernel.constrained_delaunay2d` (tested on every level); decisions use the kernel's exact
+predicates.  The unconstrained counterpart is :mod:`hdmesh.kernel.removal2d`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hdmesh.kernel.canonical import rotate_min_first
+from hdmesh.kernel.csr import counts_to_offsets
+from hdmesh.kernel.predicates2d import incircle, orient2d
+
+
+@njit(cache=True)
+def _ear_clip(poly, k, xs, ys, out, no):
+    """Constrained-Delaunay ears of the CCW polygon ``poly[:k]`` into ``out`` from row ``no``.
+
+    An ear ``(a, b, c)`` goes when it is strictly convex and no other polygon
+    vertex is inside its circle (the kernel's perturbed incircle).  Such a
+    triangle is constrained Delaunay for the polygon, so it belongs to the
+    unique CDT whatever the order.  Returns the new row count, or -1 when no
+    ear qualifies (the caller then uses the kernel on this hole).
+    """
+    p = poly[:k].copy()
+    while k > 3:
+        found = False
+        for i in range(k):
+            a = p[(i - 1) % k]; b = p[i]; c = p[(i + 1) % k]
+            if orient2d(xs[a], ys[a], xs[b], ys[b], xs[c], ys[c]) <= 0:
+                continue
+            ok = True
+            for j in range(k):
+                x = p[j]
+                if x == a or x == b or x == c:
+                    continue
+                if incircle(xs[a], ys[a], xs[b], ys[b], xs[c], ys[c], xs[x], ys[x]) >= 0:
+                    ok = False
+                    break
+            if ok:
+                out[no, 0] = a; out[no, 1] = b; out[no, 2] = c
+                no += 1
+                for j in range(i, k - 1):
+                    p[j] = p[j + 1]
+                k -= 1
+                found = True
+                break
+        if not found:
+            return -1
+    if k == 3:
+        if orient2d(xs[p[0]], ys[p[0]], xs[p[1]], ys[p[1]], xs[p[2]], ys[p[2]]) <= 0:
+            return -1
+        out[no, 0] = p[0]; out[no, 1] = p[1]; out[no, 2] = p[2]
+        no += 1
+    return no
+
+
+@njit(cache=True)
+def remove_from_cdt(simplices, removed, xs, ys):
+    """Delete an independent set of nodes from a CDT and re-triangulate each hole locally.
+
+    ``removed`` (n,) bool marks the nodes (no two share an edge, so each
+    triangle has at most one of them).  The hole of a node is bounded by its
+    link, closed (interior node) or open from its next to its previous loop
+    neighbour and closed by the new chord (boundary node).  Returns
+    ``(keep (m,) bool, new (q, 3) triangles, src (q,) removed node of each new
+    triangle, failed node ids)``; the holes of ``failed`` nodes (no qualifying
+    ear) are not filled here.
+    """
+    m = simplices.shape[0]
+    n = removed.shape[0]
+    owner = -np.ones(m, dtype=np.int64)
+    cnt = np.zeros(n + 1, dtype=np.int64)
+    keep = np.ones(m, dtype=np.bool_)
+    for t in range(m):
+        for i in range(3):
+            v = simplices[t, i]
+            if removed[v]:
+                owner[t] = i
+                cnt[v + 1] += 1
+                keep[t] = False
+    fill = counts_to_offsets(cnt)
+    tri_of = np.empty(cnt[n], dtype=np.int64)
+    for t in range(m):
+        if owner[t] >= 0:
+            v = simplices[t, owner[t]]
+            tri_of[fill[v]] = t
+            fill[v] += 1
+    out = np.empty((cnt[n], 3), dtype=np.int64)  # a hole of d triangles gets at most d - 1 new ones
+    src = np.empty(cnt[n], dtype=np.int64)
+    no = 0
+    failed = np.empty(n, dtype=np.int64)
+    nf = 0
+    maxd = 0
+    for v in range(n):
+        maxd = max(maxd, cnt[v + 1] - cnt[v])
+    heads = np.empty(maxd, dtype=np.int64)
+    tails = np.empty(maxd, dtype=np.int64)
+    poly = np.empty(maxd + 1, dtype=np.int64)
+    for v in range(n):
+        d = cnt[v + 1] - cnt[v]
+        if d == 0:
+            continue
+        for q in range(d):
+            t = tri_of[cnt[v] + q]
+            i = owner[t]
+            heads[q] = simplices[t, (i + 1) % 3]
+            tails[q] = simplices[t, (i + 2) % 3]
+        # start: a head that is nobody's tail (open chain), else the first edge (closed link)
+        s = 0
+        for q in range(d):
+            isTail = False
+            for r in range(d):
+                if tails[r] == heads[q]:
+                    isTail = True
+                    break
+            if not isTail:
+                s = q
+                break
+        k = 0
+        poly[k] = heads[s]; k += 1
+        cur = tails[s]
+        steps = 0
+        while cur != poly[0] and steps <= d:
+            poly[k] = cur; k += 1
+            nxt = -1
+            for r in range(d):
+                if heads[r] == cur:
+                    nxt = tails[r]
+                    break
+            if nxt < 0:
+                break
+            cur = nxt
+            steps += 1
+        if k < 3:
+            continue  # a boundary node with one triangle: its ear is simply cut off
+        r = _ear_clip(poly, k, xs, ys, out, no)
+        if r < 0:
+            failed[nf] = v
+            nf += 1
+        else:
+            for q in range(no, r):
+                src[q] = v
+            no = r
+    return keep, out[:no].copy(), src[:no].copy(), failed[:nf].copy()
+
+
+@njit(cache=True)
+def _materialize(t, tri, nbr, cnt, vt):
+    """Fill the unknown (-2) neighbours of triangle ``t`` from the vertex -> triangle lists.
+
+    The lists are those of the triangulation before any flip.  Every triangle
+    changed by a flip, and every neighbour of one, is materialized before the
+    flip and kept exact by it, so an unknown entry only ever has unchanged
+    neighbours, which the old lists still hold.
+    """
+    for i in range(3):
+        if nbr[t, i] != -2:
+            continue
+        a = tri[t, (i + 1) % 3]
+        b = tri[t, (i + 2) % 3]
+        found = -1
+        for q in range(cnt[b], cnt[b + 1]):
+            s = vt[q]
+            if s == t:
+                continue
+            for j in range(3):
+                if tri[s, j] == b and tri[s, (j + 1) % 3] == a:
+                    found = s
+                    break
+            if found >= 0:
+                break
+        nbr[t, i] = found
+
+
+@njit(cache=True)
+def lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty):
+    """Make a triangulation constrained Delaunay by Lawson flips, in place; returns the flip count.
+
+    ``tri`` (m, 3) CCW triangles; the edges of the triangles flagged in
+    ``seed`` (m,) bool are the only ones that may not be locally Delaunay
+    (an edge between two untouched triangles keeps its status: the test
+    looks at those two triangles only), so they seed the flip stack.  An
+    edge ``a-b`` with ``nxt_loop[a] == b`` or ``nxt_loop[b] == a`` is a
+    constraint and is never flipped.  A triangulation whose unconstrained
+    edges are all locally Delaunay is the constrained Delaunay
+    triangulation, unique under the kernel's perturbed ``incircle``.
+    Neighbours are found lazily, so the cost is the vertex -> triangle lists
+    (one counting pass) plus the work near the seeds.  Flipped triangles are
+    flagged in ``dirty`` (m,) bool.
+    """
+    m = tri.shape[0]
+    cnt = np.zeros(n + 1, dtype=np.int64)
+    for t in range(m):
+        for i in range(3):
+            cnt[tri[t, i] + 1] += 1
+    fill = counts_to_offsets(cnt)
+    vt = np.empty(cnt[n], dtype=np.int64)
+    for t in range(m):
+        for i in range(3):
+            v = tri[t, i]
+            vt[fill[v]] = t
+            fill[v] += 1
+    nbr = np.full((m, 3), -2, dtype=np.int64)
+    ns = 0
+    for t in range(m):
+        if seed[t]:
+            ns += 1
+    cap = 3 * ns + 16
+    stack_t = np.empty(cap, dtype=np.int64)
+    stack_i = np.empty(cap, dtype=np.int64)
+    sp = 0
+    for t in range(m):
+        if seed[t]:
+            for i in range(3):
+                stack_t[sp] = t; stack_i[sp] = i; sp += 1
+    flips = 0
+    while sp > 0:
+        sp -= 1
+        t = stack_t[sp]; i = stack_i[sp]
+        _materialize(t, tri, nbr, cnt, vt)
+        t2 = nbr[t, i]
+        if t2 < 0:
+            continue
+        c = tri[t, i]; u = tri[t, (i + 1) % 3]; w = tri[t, (i + 2) % 3]
+        if nxt_loop[u] == w or nxt_loop[w] == u:
+            continue
+        j = 0
+        for jj in range(3):
+            if tri[t2, jj] != u and tri[t2, jj] != w:
+                j = jj
+        d = tri[t2, j]
+        if incircle(xs[c], ys[c], xs[u], ys[u], xs[w], ys[w], xs[d], ys[d]) <= 0:
+            continue
+        _materialize(t2, tri, nbr, cnt, vt)
+        A = nbr[t, (i + 2) % 3]; B = nbr[t, (i + 1) % 3]
+        C = nbr[t2, (j + 2) % 3]; D = nbr[t2, (j + 1) % 3]
+        for x in (A, B, C, D):
+            if x >= 0:
+                _materialize(x, tri, nbr, cnt, vt)
+        if tri[t2, (j + 1) % 3] != w:  # pragma: no cover - orientation guard
+            return -1
+        tri[t, 0] = c; tri[t, 1] = u; tri[t, 2] = d
+        nbr[t, 0] = D; nbr[t, 1] = t2; nbr[t, 2] = A
+        tri[t2, 0] = d; tri[t2, 1] = w; tri[t2, 2] = c
+        nbr[t2, 0] = B; nbr[t2, 1] = t; nbr[t2, 2] = C
+        dirty[t] = True
+        dirty[t2] = True
+        if D >= 0:
+            for k in range(3):
+                if nbr[D, k] == t2:
+                    nbr[D, k] = t
+        if B >= 0:
+            for k in range(3):
+                if nbr[B, k] == t:
+                    nbr[B, k] = t2
+        flips += 1
+        if sp + 4 > stack_t.shape[0]:
+            grow_t = np.empty(2 * stack_t.shape[0], dtype=np.int64)
+            grow_i = np.empty(2 * stack_t.shape[0], dtype=np.int64)
+            grow_t[:sp] = stack_t[:sp]; grow_i[:sp] = stack_i[:sp]
+            stack_t = grow_t; stack_i = grow_i
+        stack_t[sp] = t; stack_i[sp] = 0; sp += 1
+        stack_t[sp] = t; stack_i[sp] = 2; sp += 1
+        stack_t[sp] = t2; stack_i[sp] = 0; sp += 1
+        stack_t[sp] = t2; stack_i[sp] = 2; sp += 1
+    return flips
+
+
+@njit(cache=True)
+def merge_rows(a_rows, a_keys, b_rows, b_keys):
+    """Merge two row sets sorted by their (distinct) keys into one sorted (m, 3) array."""
+    na = a_keys.shape[0]
+    nb = b_keys.shape[0]
+    out = np.empty((na + nb, 3), dtype=np.int64)
+    i = 0
+    j = 0
+    for k in range(na + nb):
+        if j >= nb or (i < na and a_keys[i] < b_keys[j]):
+            out[k, 0] = a_rows[i, 0]; out[k, 1] = a_rows[i, 1]; out[k, 2] = a_rows[i, 2]
+            i += 1
+        else:
+            out[k, 0] = b_rows[j, 0]; out[k, 1] = b_rows[j, 1]; out[k, 2] = b_rows[j, 2]
+            j += 1
+    return out
+
+
+@njit(cache=True)
+def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
+    """Kept triangles + re-filled holes -> the next level's canonical triangle array.
+
+    ``simplices`` is the previous level in canonical form, ``keep`` its
+    surviving rows, ``extra`` the new hole triangles with ``extra_seed``
+    flagging those that seed the Lawson flips.  The untouched kept rows stay
+    canonical and in order; new and flipped rows are rotated.  Returns
+    ``(clean rows, their keys, changed rows, their keys, flips)``, flips < 0 on
+    an internal error; the caller sorts the changed rows (numpy's sort is
+    faster than numba's) and merges (:func:`merge_rows`).  Ids must be < 2^21.
+    """
+    m0 = simplices.shape[0]
+    nk = 0
+    for t in range(m0):
+        if keep[t]:
+            nk += 1
+    m = nk + extra.shape[0]
+    tri = np.empty((m, 3), dtype=np.int64)
+    seed = np.zeros(m, dtype=np.bool_)
+    k = 0
+    for t in range(m0):
+        if keep[t]:
+            tri[k, 0] = simplices[t, 0]; tri[k, 1] = simplices[t, 1]; tri[k, 2] = simplices[t, 2]
+            k += 1
+    for q in range(extra.shape[0]):
+        tri[k, 0] = extra[q, 0]; tri[k, 1] = extra[q, 1]; tri[k, 2] = extra[q, 2]
+        seed[k] = extra_seed[q]
+        k += 1
+    dirty = np.zeros(m, dtype=np.bool_)
+    for t in range(nk, m):
+        dirty[t] = True
+    flips = lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty)
+    if flips < 0:
+        return tri, np.zeros(0, dtype=np.int64), tri, np.zeros(0, dtype=np.int64), flips
+    nd = 0
+    for t in range(m):
+        if dirty[t]:
+            nd += 1
+    clean = np.empty((m - nd, 3), dtype=np.int64)
+    ckeys = np.empty(m - nd, dtype=np.int64)
+    drows0 = np.empty((nd, 3), dtype=np.int64)
+    a = 0
+    b = 0
+    for t in range(m):
+        if dirty[t]:
+            drows0[b, 0] = tri[t, 0]; drows0[b, 1] = tri[t, 1]; drows0[b, 2] = tri[t, 2]
+            b += 1
+        else:
+            clean[a, 0] = tri[t, 0]; clean[a, 1] = tri[t, 1]; clean[a, 2] = tri[t, 2]
+            ckeys[a] = (tri[t, 0] * n + tri[t, 1]) * n + tri[t, 2]
+            a += 1
+    drows, dkeys = rotate_min_first(drows0, n)
+    return clean, ckeys, drows, dkeys, flips
