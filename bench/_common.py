@@ -32,3 +32,39 @@ def luby_independent_set(simplices, n: int, seed: int = 0):
     np.minimum.at(best, e[:, 0], pri[e[:, 1]])
     np.minimum.at(best, e[:, 1], pri[e[:, 0]])
     return np.flatnonzero(best == pri)
+
+
+def remove_vs_rebuild(points, build, remove, n: int, repeat: int, *, count_key: str = "simplices") -> dict:
+    """Local removal of an independent set against rebuilding the remaining points, same process.
+
+    ``points(n)`` makes the points, ``build`` is the kernel (2D or 3D), ``remove`` its local removal;
+    ``same`` says whether both give the same mesh (canonical arrays equal); the simplex count goes
+    under ``count_key``.
+    """
+    import resource
+    import time
+
+    import numpy as np
+
+    from hdmesh.kernel.canonical import canonical_simplices
+
+    small = points(1000)
+    s_small = build(small)
+    remove(small, s_small, luby_independent_set(s_small, 1000))  # compile / warm up
+    pts = points(n)
+    simp = build(pts)
+    rem = luby_independent_set(simp, n)
+    keep = np.setdiff1d(np.arange(n), rem)
+    base = rss_mb()
+    t_local = t_rebuild = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = remove(pts, simp, rem)
+        t_local = min(t_local, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ref = keep[build(pts[keep])]
+        t_rebuild = min(t_rebuild, time.perf_counter() - t0)
+    same = bool(np.array_equal(canonical_simplices(out), canonical_simplices(ref)))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return dict(method="remove", n=n, removed=int(len(rem)), time_s=t_local, rebuild_s=t_rebuild, same=same,
+                **{count_key: len(out)}, peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=0.0)

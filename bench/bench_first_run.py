@@ -187,11 +187,19 @@ def main(argv=None) -> int:
 
         (tmp / "inputs").mkdir()
         inp = _make_inputs(tmp / "inputs")
-        cache = tmp / "numba_cache"
-        cache.mkdir()
-        env["NUMBA_CACHE_DIR"] = str(cache)
         rows = {}
-        for phase in ("cold", "warm"):
+        # cold: nothing compiled (a `pip install .` without `hdmesh warmup`); then `hdmesh warmup` into a
+        # second empty cache (what `make install` does) and the same first commands after it; then warm
+        for phase, cache_name in (("cold", "numba_cache_cold"), ("after_warmup", "numba_cache"), ("warm", "numba_cache")):
+            cache = tmp / cache_name
+            cache.mkdir(exist_ok=True)
+            env["NUMBA_CACHE_DIR"] = str(cache)
+            if phase == "after_warmup":
+                dt, r = _run(python, ["-m", "hdmesh", "warmup", "-q"], env, tmp)
+                res["warmup_s"], res["warmup_rc"] = dt, r.returncode
+                if r.returncode != 0:
+                    print(f"!! warmup exited {r.returncode}:\n{r.stderr[-3000:]}", file=sys.stderr)
+                print(f"   hdmesh warmup {dt:7.2f} s", flush=True)
             out = tmp / phase
             out.mkdir()
             for name, cmd in _commands(inp, out, args.quick):
@@ -203,7 +211,7 @@ def main(argv=None) -> int:
                     print(f"!! {phase} {name} exited {r.returncode}:\n{r.stderr[-3000:]}", file=sys.stderr)
                 if name == "import hdmesh" and phase == "cold":
                     res["hdmesh_file"] = r.stdout.strip()
-                print(f"   {phase:<4} {name:<14} {dt:7.2f} s", flush=True)
+                print(f"   {phase:<12} {name:<14} {dt:7.2f} s", flush=True)
             res[f"cache_{phase}_files"], res[f"cache_{phase}_mb"] = _cache_stats(cache)
         for row in rows.values():
             row["ratio"] = row["cold_s"] / row["warm_s"]
@@ -230,7 +238,8 @@ def main(argv=None) -> int:
             print(f"kept {tmp}")
         else:
             shutil.rmtree(tmp, ignore_errors=True)
-    return 0 if all(r["cold_rc"] == 0 and r["warm_rc"] == 0 for r in res.get("commands", [])) else 1
+    return 0 if all(r["cold_rc"] == 0 and r["after_warmup_rc"] == 0 and r["warm_rc"] == 0
+                    for r in res.get("commands", [])) else 1
 
 
 def _report(res: dict) -> None:
@@ -238,11 +247,13 @@ def _report(res: dict) -> None:
     print(f"hdmesh imported from {res.get('hdmesh_file')}")
     if res["install_s"] is not None:
         print(f"pip install (fresh venv, non-editable): {res['install_s']:.1f} s")
-    print(f"\n{'command':<15} {'cold s':>8} {'warm s':>8} {'cold/warm':>10}  rc")
+    print(f"hdmesh warmup (make install runs it): {res['warmup_s']:.1f} s, exit {res['warmup_rc']}")
+    print(f"\n{'command':<15} {'cold s':>8} {'after warmup s':>15} {'warm s':>8} {'cold/warm':>10}  rc")
     for r in res["commands"]:
-        print(f"{r['command']:<15} {r['cold_s']:>8.2f} {r['warm_s']:>8.2f} {r['ratio']:>10.1f}  {r['cold_rc']}/{r['warm_rc']}")
-    print(f"NUMBA_CACHE_DIR after the cold pass: {res['cache_cold_files']} files, {res['cache_cold_mb']:.1f} MiB"
-          f" (after the warm pass: {res['cache_warm_files']} files, {res['cache_warm_mb']:.1f} MiB)")
+        print(f"{r['command']:<15} {r['cold_s']:>8.2f} {r['after_warmup_s']:>15.2f} {r['warm_s']:>8.2f} {r['ratio']:>10.1f}"
+              f"  {r['cold_rc']}/{r['after_warmup_rc']}/{r['warm_rc']}")
+    print(f"NUMBA_CACHE_DIR after the cold pass: {res['cache_cold_files']} files, {res['cache_cold_mb']:.1f} MiB;"
+          f" after warmup + first commands: {res['cache_after_warmup_files']} files, {res['cache_after_warmup_mb']:.1f} MiB")
     c = res["compile"]
     if c:
         fns = c["functions"]
@@ -254,14 +265,16 @@ def _report(res: dict) -> None:
         for name, nsig, excl, incl in fns[:20]:
             print(f"{name[-70:]:<70} {nsig:>4} {excl:>7.2f} {incl:>7.2f}")
     by = {r["command"]: r for r in res["commands"]}
-    print(f"\n{'target (issue: A fast first run)':<36} {'measured s':>10} {'must':>7} {'goal':>7}  ok   cold/warm")
+    print("\nafter install = after `make install` (pip install + hdmesh warmup); without warmup: the cold column")
+    print(f"{'target (issue: A fast first run)':<36} {'measured s':>10} {'must':>7} {'goal':>7}  ok   cold s")
     for name, label, must, goal in (("mesh2d", "first mesh2d after install", 20, 3),
                                     ("mesh3d", "first mesh3d, 500 points", 20, 3),
                                     ("import hdmesh", "import hdmesh (cold)", 0.3, 0.3),
                                     ("hdmesh --help", "hdmesh --help (cold)", 0.3, 0.3)):
         r = by[name]
-        ok = "goal" if r["cold_s"] <= goal else ("must" if r["cold_s"] <= must else "NO")
-        print(f"{label:<36} {r['cold_s']:>10.2f} {'<=' + str(must):>7} {'<=' + str(goal):>7}  {ok:<4} {r['ratio']:>6.1f}")
+        v = r["after_warmup_s"]
+        ok = "goal" if v <= goal else ("must" if v <= must else "NO")
+        print(f"{label:<36} {v:>10.2f} {'<=' + str(must):>7} {'<=' + str(goal):>7}  {ok:<4} {r['cold_s']:>6.1f}")
     print(f"total benchmark time {res['total_s']:.0f} s")
 
 

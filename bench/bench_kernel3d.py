@@ -41,7 +41,7 @@ import sys
 import tempfile
 import time
 
-from _common import luby_independent_set as _independent_set
+from _common import remove_vs_rebuild
 from _common import random_points, rss_mb as _rss_mb
 
 
@@ -96,33 +96,10 @@ def _child(method: str, n: int, repeat: int) -> dict:
 
 
 def _remove_case(n: int, repeat: int) -> dict:
-    import numpy as np
-
-    from hdmesh.kernel.removal3d import remove_vertices
     from hdmesh.kernel.api import delaunay3d
-    from hdmesh.mesh import canonical_simplices
+    from hdmesh.kernel.removal3d import remove_vertices
 
-    small = _points(1000)
-    t_small = delaunay3d(small)
-    remove_vertices(small, t_small, _independent_set(t_small, 1000))
-    pts = _points(n)
-    tets = delaunay3d(pts)
-    rem = _independent_set(tets, n)
-    keep = np.setdiff1d(np.arange(n), rem)
-    base = _rss_mb()
-    t_local = t_rebuild = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = remove_vertices(pts, tets, rem)
-        t_local = min(t_local, time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        ref = keep[delaunay3d(pts[keep])]
-        t_rebuild = min(t_rebuild, time.perf_counter() - t0)
-    same = bool(np.array_equal(out, canonical_simplices(ref)))
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return dict(method="remove", n=n, removed=int(len(rem)), time_s=t_local, cpu_s=float("nan"),
-                rebuild_s=t_rebuild, same=same,
-                tets=len(out), peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=0.0)
+    return dict(remove_vs_rebuild(_points, delaunay3d, remove_vertices, n, repeat, count_key="tets"), cpu_s=float("nan"))
 
 
 def _run_child(method: str, n: int, repeat: int, env=None) -> dict | None:

@@ -12,7 +12,8 @@ import subprocess
 import sys
 
 HERE = pathlib.Path(__file__).resolve().parent
-ORDER = ["bench_kernel2d", "bench_kernel3d", "bench_hierarchy2d", "bench_hierarchy3d", "bench_codec", "bench_video"]
+ORDER = ["bench_kernel2d", "bench_kernel3d", "bench_hierarchy2d", "bench_hierarchy3d", "bench_codec", "bench_video",
+         "bench_first_run"]
 
 
 def main(argv=None) -> int:

@@ -190,3 +190,17 @@ def sphere_shell(n, seed=0, r=1000):
     v = rng.normal(size=(n, 3))
     v /= np.linalg.norm(v, axis=1)[:, None]
     return np.rint(v * r * (1 + 0.05 * rng.random((n, 1)))).astype(np.int64)
+
+
+def assert_every_bit_flip_rejected(data: bytes, decode_fn) -> None:
+    """Flip each bit of ``data`` in turn: ``decode_fn`` must raise :class:`hdmesh.StreamError` every time."""
+    import pytest
+
+    from hdmesh.errors import StreamError
+
+    for i in range(len(data)):
+        for bit in range(8):
+            bad = bytearray(data)
+            bad[i] ^= 1 << bit
+            with pytest.raises(StreamError):
+                decode_fn(bytes(bad))

@@ -16,11 +16,11 @@ import os
 
 import pytest
 
-from hdmesh.cli import main
 from hdmesh.codec import encode
 from hdmesh.mesh import load
 
 from ._codec_synth import synthetic_2d
+from ._cli import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -29,12 +29,6 @@ def src(tmp_path_factory):
     synthetic_2d(5, size=40, n_interior=40, n_levels=3).save(d / "hierarchy.npz")
     (d / "s.hdm").write_bytes(encode(load(d)))
     return d
-
-
-def _run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def _one_line_error(rc, err, want):
@@ -58,12 +52,12 @@ def test_damaged_stream_leaves_existing_dir_untouched(src, tmp_path, capsys, dam
     out = tmp_path / "keep"
     out.mkdir()
     (out / "level_0.vtu").write_text("old")
-    rc, _, err = _run(capsys, "decode", f, "-o", out)
+    rc, _, err = run_cli(capsys, "decode", f, "-o", out)
     _one_line_error(rc, err, {"truncated": "truncated", "layer flip": "damaged", "trailing": "trailing garbage"}[damage])
     assert os.listdir(out) == ["level_0.vtu"] and (out / "level_0.vtu").read_text() == "old"
     assert sorted(os.listdir(tmp_path)) == ["bad.hdm", "keep"]
     if damage != "truncated":  # info lists a truncated stream (exit 1); damage is an error
-        rc, _, err = _run(capsys, "info", f)
+        rc, _, err = run_cli(capsys, "info", f)
         _one_line_error(rc, err, {"layer flip": "damaged", "trailing": "trailing garbage"}[damage])
 
 
@@ -72,7 +66,7 @@ def test_failed_encode_leaves_existing_file_untouched(src, tmp_path, capsys):
     junk.write_bytes(b"not a zip file")
     keep = tmp_path / "keep.hdm"
     keep.write_bytes(b"old")
-    rc, _, err = _run(capsys, "encode", junk, "-o", keep)
+    rc, _, err = run_cli(capsys, "encode", junk, "-o", keep)
     _one_line_error(rc, err, "not a readable hierarchy file")
     assert keep.read_bytes() == b"old"
     assert sorted(os.listdir(tmp_path)) == ["junk.npz", "keep.hdm"]
@@ -80,7 +74,7 @@ def test_failed_encode_leaves_existing_file_untouched(src, tmp_path, capsys):
 
 def test_encode_of_a_folder_without_hierarchy(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
-    rc, _, err = _run(capsys, "encode", tmp_path / "empty", "-o", tmp_path / "a.hdm")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "empty", "-o", tmp_path / "a.hdm")
     _one_line_error(rc, err, "hierarchy.npz: no such file")
     assert not (tmp_path / "a.hdm").exists()
 
@@ -90,7 +84,7 @@ def test_unknown_major_version_through_the_cli(src, tmp_path, capsys):
     data[8] = 9  # the major version byte follows the 8 magic bytes (docs/stream.md, section 2)
     f = tmp_path / "v9.hdm"
     f.write_bytes(bytes(data))
-    rc, _, err = _run(capsys, "decode", f, "-o", tmp_path / "o")
+    rc, _, err = run_cli(capsys, "decode", f, "-o", tmp_path / "o")
     _one_line_error(rc, err, "unsupported stream format version")
     assert not (tmp_path / "o").exists()
 
@@ -98,7 +92,7 @@ def test_unknown_major_version_through_the_cli(src, tmp_path, capsys):
 def test_decode_is_deterministic_and_agrees_with_the_encoder(src, tmp_path, capsys):
     outs = []
     for name in ("a", "b"):
-        rc, _, err = _run(capsys, "decode", src / "s.hdm", "-o", tmp_path / name)
+        rc, _, err = run_cli(capsys, "decode", src / "s.hdm", "-o", tmp_path / name)
         assert rc == 0, err
         outs.append({p: (tmp_path / name / p).read_bytes() for p in sorted(os.listdir(tmp_path / name))})
     assert outs[0] == outs[1]
@@ -107,6 +101,6 @@ def test_decode_is_deterministic_and_agrees_with_the_encoder(src, tmp_path, caps
     assert [(r["nodes"], r["triangles"]) for r in doc["levels"]] == [(lv.n_nodes, len(lv.simplices))
                                                                      for lv in h.levels]
     # and the re-encoded decoded hierarchy is the same stream
-    rc, _, err = _run(capsys, "encode", tmp_path / "a", "-o", tmp_path / "again.hdm")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "a", "-o", tmp_path / "again.hdm")
     assert rc == 0, err
     assert (tmp_path / "again.hdm").read_bytes() == (src / "s.hdm").read_bytes()

@@ -12,6 +12,7 @@ from hdmesh.codec import canonical_hierarchy, decode, encode
 from hdmesh.mesh import load
 
 from ._codec_synth import synthetic_2d
+from ._cli import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -21,27 +22,21 @@ def npz(tmp_path_factory):
     return d
 
 
-def _run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
 def test_encode_decode_info(npz, tmp_path, capsys):
     hdm = tmp_path / "a.hdm"
-    rc, out, _ = _run(capsys, "encode", npz, "-o", hdm)
+    rc, out, _ = run_cli(capsys, "encode", npz, "-o", hdm)
     assert rc == 0 and "3 levels" in out and hdm.is_file()
     assert [p.name for p in tmp_path.iterdir()] == ["a.hdm"]  # no temporary left behind
-    rc2, _, _ = _run(capsys, "encode", npz / "hierarchy.npz", "-o", tmp_path / "b.hdm")
+    rc2, _, _ = run_cli(capsys, "encode", npz / "hierarchy.npz", "-o", tmp_path / "b.hdm")
     assert rc2 == 0 and (tmp_path / "b.hdm").read_bytes() == hdm.read_bytes()
 
-    rc, out, _ = _run(capsys, "info", hdm)
+    rc, out, _ = run_cli(capsys, "info", hdm)
     assert rc == 0 and "bits/new node" in out and "total:" in out
-    rc, out, _ = _run(capsys, "info", hdm, "--json")
+    rc, out, _ = run_cli(capsys, "info", hdm, "--json")
     info = json.loads(out)
     assert rc == 0 and info["n_levels"] == 3 and info["total_bytes"] == hdm.stat().st_size
 
-    rc, out, _ = _run(capsys, "decode", hdm, "-o", tmp_path / "d")
+    rc, out, _ = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d")
     assert rc == 0
     names = sorted(os.listdir(tmp_path / "d"))
     assert names == ["hierarchy.npz", "level_0.vtu", "level_1.vtu", "level_2.vtu", "summary.json"]
@@ -53,7 +48,7 @@ def test_encode_decode_info(npz, tmp_path, capsys):
     assert np.array_equal(g.points, c.points)
     assert all(np.array_equal(a.simplices, b.simplices) for a, b in zip(g.levels, c.levels))
 
-    rc, _, _ = _run(capsys, "decode", hdm, "-o", tmp_path / "k", "--levels", "2")
+    rc, _, _ = run_cli(capsys, "decode", hdm, "-o", tmp_path / "k", "--levels", "2")
     assert rc == 0 and sorted(os.listdir(tmp_path / "k")) == ["hierarchy.npz", "level_1.vtu", "level_2.vtu",
                                                               "summary.json"]
     import meshio
@@ -66,18 +61,18 @@ def test_truncated_stream_needs_partial(npz, tmp_path, capsys):
     data = encode(load(npz))
     cut = tmp_path / "cut.hdm"
     cut.write_bytes(data[:len(data) - 30])
-    rc, _, err = _run(capsys, "decode", cut, "-o", tmp_path / "x")
+    rc, _, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "x")
     assert rc == 2 and "truncated" in err and "level(s) could be rebuilt" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x").exists()
-    rc, out, err = _run(capsys, "decode", cut, "-o", tmp_path / "x", "--partial", "--json")
+    rc, out, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "x", "--partial", "--json")
     assert rc == 0 and "rebuilt 2 of 3 levels" in err
     assert json.loads(out)["stream"]["levels_decoded"] == 2
     assert sorted(os.listdir(tmp_path / "x")) == ["hierarchy.npz", "level_1.vtu", "level_2.vtu", "summary.json"]
-    rc, out, _ = _run(capsys, "info", cut)
+    rc, out, _ = run_cli(capsys, "info", cut)
     assert rc == 1 and "INCOMPLETE" in out
     # so short that not even the base layer is whole: an error even with --partial
     cut.write_bytes(data[:40])
-    rc, _, err = _run(capsys, "decode", cut, "-o", tmp_path / "y", "--partial")
+    rc, _, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "y", "--partial")
     assert rc == 2 and not (tmp_path / "y").exists()
 
 
@@ -98,19 +93,19 @@ def test_bad_inputs(npz, tmp_path, capsys, damage):
         extra = ["--levels", "0"]
     if damage != "missing":
         f.write_bytes(bytes(data))
-    rc, out, err = _run(capsys, "decode", f, "-o", tmp_path / "out", *extra)
+    rc, out, err = run_cli(capsys, "decode", f, "-o", tmp_path / "out", *extra)
     assert rc == 2 and err.startswith("hdmesh: error: ") and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
     want = {"missing": "no such file", "magic": "bad magic", "flip": "damaged", "garbage": "trailing garbage",
             "empty": "truncated", "levels": "--levels"}[damage]
     assert want in err
     if damage != "levels":
-        rc, _, err = _run(capsys, "info", f)
+        rc, _, err = run_cli(capsys, "info", f)
         assert rc == 2 and want in err
 
 
 def test_encode_bad_input_leaves_nothing(tmp_path, capsys):
-    rc, _, err = _run(capsys, "encode", tmp_path / "nothing", "-o", tmp_path / "a.hdm")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "nothing", "-o", tmp_path / "a.hdm")
     assert rc == 2 and "hdmesh: error:" in err and not (tmp_path / "a.hdm").exists()
     assert os.listdir(tmp_path) == []
 
@@ -120,16 +115,16 @@ def test_motion_section_absent_module_and_unknown_sections(npz, tmp_path, capsys
     f = tmp_path / "m.hdm"
     f.write_bytes(encode(h, extra_sections=[(b"MOTN", b"xx"), (b"ABCD", b"?")]))
     monkeypatch.setitem(sys.modules, "hdmesh.video.motion_codec", None)  # import fails
-    rc, _, err = _run(capsys, "decode", f, "-o", tmp_path / "d")
+    rc, _, err = run_cli(capsys, "decode", f, "-o", tmp_path / "d")
     assert rc == 0 and "MOTN section skipped" in err and "ABCD" in err
     summary = json.loads((tmp_path / "d" / "summary.json").read_text())
     assert "frames" not in summary and summary["stream"]["sections"] == {"MOTN": 14, "ABCD": 13}
-    rc, out, _ = _run(capsys, "info", f)
+    rc, out, _ = run_cli(capsys, "info", f)
     assert "section MOTN: 14 bytes" in out
 
 
 def test_no_metadata_option(npz, tmp_path, capsys):
-    rc, _, _ = _run(capsys, "encode", npz, "-o", tmp_path / "a.hdm", "--no-metadata")
+    rc, _, _ = run_cli(capsys, "encode", npz, "-o", tmp_path / "a.hdm", "--no-metadata")
     full = encode(load(npz))
     assert rc == 0 and (tmp_path / "a.hdm").stat().st_size < len(full)
     g = decode((tmp_path / "a.hdm").read_bytes())

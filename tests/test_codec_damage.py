@@ -13,6 +13,7 @@ from hdmesh.codec.format import MAGIC, StreamHeader, _varint, parse_stream
 from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
 
 from ._codec_synth import synthetic_2d, synthetic_3d
+from ._codec_synth import assert_every_bit_flip_rejected
 
 
 @pytest.fixture(scope="module")
@@ -73,13 +74,7 @@ def test_truncated_partial_rebuilds_meshes(stream2d):
 
 @pytest.mark.parametrize("which", ["stream2d", "stream3d"])
 def test_every_single_bit_flip_is_detected(which, request):
-    data = request.getfixturevalue(which)
-    for i in range(len(data)):
-        for bit in range(8):
-            bad = bytearray(data)
-            bad[i] ^= 1 << bit
-            with pytest.raises(StreamError):
-                decode_stream(bytes(bad))
+    assert_every_bit_flip_rejected(request.getfixturevalue(which), decode_stream)
 
 
 def _forge(data, **changes):

@@ -4,7 +4,6 @@ mesh, the fallback must take over where a precondition of the local removal fail
 
 import numpy as np
 import pytest
-from scipy import ndimage
 
 from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
 from hdmesh.codec.levels import (CDT2DDeriver, NotDerivable, get_deriver, level_paths, rebuild_only,
@@ -12,6 +11,7 @@ from hdmesh.codec.levels import (CDT2DDeriver, NotDerivable, get_deriver, level_
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 
 from ._codec_synth import sphere_shell as _sphere, synthetic_2d, synthetic_grid_2d
+from ._images import texture
 
 
 @pytest.fixture(autouse=True)
@@ -19,13 +19,6 @@ def _local_paths_on():
     """2D local paths are off by default (slower than the kernel at 10^6 nodes): test them on."""
     with level_paths(cdt2d=True, alpha3d=True, incremental3d=False):
         yield
-
-
-def _texture(h, w, seed=0):
-    rng = np.random.default_rng(seed)
-    img = ndimage.gaussian_filter(rng.random((h, w)), 3)
-    img = (img - img.min()) / (np.ptp(img) + 1e-12)
-    return (img * 255).astype(np.uint8)
 
 
 def _mask_components_and_holes():
@@ -63,7 +56,7 @@ def h2d():
     m = _mask_components_and_holes()
     from hdmesh.image2d.hierarchy import mesh2d
 
-    h = mesh2d(_texture(*m.shape, seed=4), mask=m, nodes=260)
+    h = mesh2d(texture(*m.shape, seed=4), mask=m, nodes=260)
     assert h.n_levels >= 4 and len(h.levels[0].loops) >= 4
     return h
 

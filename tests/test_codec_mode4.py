@@ -19,6 +19,7 @@ from hdmesh.errors import StreamCorruptError, StreamError
 
 from ._codec_synth import sphere_shell, synthetic_2d, synthetic_3d, synthetic_dense_3d
 from .test_codec_roundtrip import assert_same_hierarchy
+from ._codec_synth import assert_every_bit_flip_rejected
 
 
 def _modes(data):
@@ -198,12 +199,7 @@ def test_truncation_at_every_byte():
 
 
 def test_every_single_bit_flip_is_detected():
-    for i in range(len(_STREAM)):
-        for bit in range(8):
-            bad = bytearray(_STREAM)
-            bad[i] ^= 1 << bit
-            with pytest.raises(StreamError):
-                decode(bytes(bad))
+    assert_every_bit_flip_rejected(_STREAM, decode)
 
 
 @settings(max_examples=150, deadline=None)

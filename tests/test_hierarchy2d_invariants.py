@@ -10,13 +10,7 @@ from scipy import ndimage
 
 from hdmesh.image2d.hierarchy import mesh2d
 from tests.test_hierarchy2d_checks import check_hierarchy
-
-
-def _texture(h, w, seed=0):
-    rng = np.random.default_rng(seed)
-    img = ndimage.gaussian_filter(rng.random((h, w)), 3)
-    img = (img - img.min()) / (np.ptp(img) + 1e-12)
-    return (img * 255).astype(np.uint8)
+from ._images import texture
 
 
 def _masks():
@@ -41,7 +35,7 @@ def _masks():
 @pytest.mark.parametrize("name", sorted(_masks()))
 def test_synthetic_masks(name):
     m = _masks()[name]
-    h = mesh2d(_texture(*m.shape), mask=m, nodes=120)
+    h = mesh2d(texture(*m.shape), mask=m, nodes=120)
     check_hierarchy(h)
     assert h.n_levels >= 2
     # nodes strictly inside the object or on its contour: all of them on object pixels, except the
@@ -53,7 +47,7 @@ def test_synthetic_masks(name):
 @pytest.mark.parametrize("max_degree", [4, 6, 8])
 def test_degree_limit_and_explicit_dmax(max_degree):
     m = _masks()["holes"]
-    h = mesh2d(_texture(*m.shape, seed=3), mask=m, nodes=150, levels=4, dmax=[0.9, 1.6, 2.1],
+    h = mesh2d(texture(*m.shape, seed=3), mask=m, nodes=150, levels=4, dmax=[0.9, 1.6, 2.1],
                max_degree=max_degree)
     check_hierarchy(h, max_degree=max_degree)
     assert [lv.info.get("dmax") for lv in h.levels[1:]] == [0.9, 1.6, 2.1][:h.n_levels - 1]
@@ -70,7 +64,7 @@ def test_whole_frame_constant_image_no_nan():
 
 def test_16bit_and_rgba_match_8bit():
     m = _masks()["holes"]
-    g8 = _texture(*m.shape, seed=5)
+    g8 = texture(*m.shape, seed=5)
     h8 = mesh2d(g8, mask=m, nodes=100, levels=3)
     h16 = mesh2d(g8.astype(np.uint16) * 257, mask=m, nodes=100, levels=3)
     rgba = np.dstack([g8, g8, g8, np.full_like(g8, 7)])
@@ -83,7 +77,7 @@ def test_16bit_and_rgba_match_8bit():
 
 def test_deterministic_and_transpose_consistent_counts():
     m = _masks()["random_blobs_1"]
-    img = _texture(*m.shape, seed=9)
+    img = texture(*m.shape, seed=9)
     a = mesh2d(img, mask=m, nodes=120)
     b = mesh2d(img.copy(), mask=m.copy(), nodes=120)
     assert np.array_equal(a.points, b.points)
@@ -116,7 +110,7 @@ def test_dense_lattice_local_removal_equals_rebuild(spacing):
     # every object pixel a candidate: a lattice full of cocircular quadruples, where only the kernel's
     # symbolic perturbation decides, and a ragged mask with many reflex boundary nodes
     m = _masks()["random_blobs_2"][:40, :48]
-    img = _texture(*m.shape, seed=11)
+    img = texture(*m.shape, seed=11)
     local = mesh2d(img, mask=m, nodes=5000, spacing=spacing, levels=6)
     check_hierarchy(local)
     again = mesh2d(img, mask=m, nodes=5000, spacing=spacing, levels=6, rebuild=True)
@@ -133,5 +127,5 @@ def test_random_masks_every_level_exact(seed, spacing, nodes, dmax):
     m = ndimage.gaussian_filter(rng.random((36, 44)), 1.8) > 0.5
     if not ndimage.binary_erosion(m, np.ones((2, 2), bool)).any():
         return
-    h = mesh2d(_texture(36, 44, seed=seed % 7), mask=m, nodes=nodes, spacing=spacing, dmax=dmax)
+    h = mesh2d(texture(36, 44, seed=seed % 7), mask=m, nodes=nodes, spacing=spacing, dmax=dmax)
     check_hierarchy(h)

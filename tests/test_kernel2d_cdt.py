@@ -176,13 +176,7 @@ def test_cocircular_domain_canonical():
     segs = np.array(loop_segments(range(len(circ))))
     tri = constrained_delaunay2d(pts, segs)
     check_cdt(pts, segs, tri, [segs.tolist()])
-    ref = orc.triangle_set(pts, tri)
-    rng = np.random.default_rng(0)
-    for _ in range(5):
-        perm = rng.permutation(len(pts))
-        inv = np.empty_like(perm)
-        inv[perm] = np.arange(len(perm))
-        assert orc.triangle_set(pts[perm], constrained_delaunay2d(pts[perm], inv[segs][::-1])) == ref
+    _assert_row_order_free(pts, segs, tri, seed=0, reverse_segments=True)
 
 
 def test_convex_hull_loop_equals_delaunay():
@@ -289,10 +283,16 @@ def test_segment_passing_around_a_whole_star():
     segs = np.array(loop_segments([0, 1, 2]))
     tri = constrained_delaunay2d(pts, segs)
     check_cdt(pts, segs, tri, [segs.tolist()])
+    _assert_row_order_free(pts, segs, tri, seed=5)
+
+
+def _assert_row_order_free(pts, segs, tri, *, seed, reverse_segments=False):
+    """Five random row orders of the points (and the segments reversed) give the same triangles."""
     ref = orc.triangle_set(pts, tri)
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(seed)
     for _ in range(5):
         perm = rng.permutation(len(pts))
         inv = np.empty_like(perm)
         inv[perm] = np.arange(len(perm))
-        assert orc.triangle_set(pts[perm], constrained_delaunay2d(pts[perm], inv[segs])) == ref
+        s = inv[segs][::-1] if reverse_segments else inv[segs]
+        assert orc.triangle_set(pts[perm], constrained_delaunay2d(pts[perm], s)) == ref

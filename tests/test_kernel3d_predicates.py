@@ -319,12 +319,8 @@ def test_insphere_sos_equals_explicit_perturbation(name):
     S = _cospherical_sets()[name]
     P = np.array(S, np.int64)
     rng = random.Random(name)
-    combos = list(itertools.combinations(range(len(S)), 5))
-    rng.shuffle(combos)
     n = 0
-    for combo in combos[:400]:
-        c = list(combo)
-        rng.shuffle(c)
+    for c in _shuffled_combinations(len(S), 5, rng, 400):
         (a, b), o = positive(P, *c[:4])
         if o == 0:
             continue
@@ -387,12 +383,8 @@ def test_incircle_coplanar_sos_equals_explicit_perturbation(plane):
     P = np.array(S, np.int64)
     P -= P.min(axis=0)
     rng = random.Random(11)
-    combos = list(itertools.combinations(range(len(S)), 4))
-    rng.shuffle(combos)
     ties = 0
-    for combo in combos[:1500]:
-        ids = list(combo)
-        rng.shuffle(ids)
+    for ids in _shuffled_combinations(len(S), 4, rng, 1500):
         a, b, c, p = ids
         if not np.cross(P[b] - P[a], P[c] - P[a]).any():
             continue
@@ -420,3 +412,13 @@ def test_coplanar_rule_agrees_with_3d_rule():
         assert insphere_sos(P, a2, b2, c, d, p) == incircle_coplanar_sos(P, a, b, c, p)
         n += 1
     assert n > 1000
+
+
+def _shuffled_combinations(n, k, rng, limit):
+    """Up to ``limit`` of the k-subsets of range(n), in a random order, each as a list in random order."""
+    combos = list(itertools.combinations(range(n), k))
+    rng.shuffle(combos)
+    for combo in combos[:limit]:
+        c = list(combo)
+        rng.shuffle(c)
+        yield c

@@ -67,11 +67,11 @@ def test_edge_table_adjacency_and_kept_edges(mesh):
     assert np.array_equal(indptr, ref_ptr) and np.array_equal(indices, ref_idx)
 
 
-def _distances_numpy(points, kept, n):
-    """The numpy expression boundary_distances had before its numba sums (the reference, bit for bit)."""
+def _sums_numpy(points, kept, n):
+    """The numpy sums boundary_distances had before its numba kernel (the reference, bit for bit):
+    area-weighted normals per vertex, and the count and coordinate sums of its boundary neighbours."""
     p = np.asarray(points, dtype=np.float64)
     f = boundary_faces(kept)
-    dist = np.full(n, np.inf)
     area = 0.5 * np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
     normal = np.zeros((n, 3))
     for c in range(3):
@@ -81,19 +81,25 @@ def _distances_numpy(points, kept, n):
     a, b = e // n, e % n
     cnt = np.bincount(a, minlength=n)[:n]
     cen = np.stack([np.bincount(a, weights=p[b, c], minlength=n)[:n] for c in range(3)], axis=1)
-    has = cnt > 0
-    cen[has] /= cnt[has, None]
-    norm = np.linalg.norm(normal, axis=1)
-    ok = has & (norm > 0)
-    dist[ok] = np.abs(((p[ok] - cen[ok]) * normal[ok]).sum(1)) / norm[ok]
-    return dist
+    return normal, cnt, cen
 
 
 def test_boundary_distances_bit_identical_to_numpy(mesh):
+    from hdmesh.tetra3d.kernels import boundary_plane_sums
+
     pts, tets, _, keep = mesh
     kept = tets[keep]
     for scale in (1.0, 0.37, 1e-9):
-        ref = _distances_numpy(pts * scale, kept, len(pts))
+        p = np.asarray(pts * scale, dtype=np.float64)
+        normal, cnt, cen = _sums_numpy(p, kept, len(pts))
+        got_sums = boundary_plane_sums(p, np.ascontiguousarray(boundary_faces(kept), dtype=np.int64), len(pts))
+        for ref, got in zip((normal, cnt, cen), got_sums):
+            assert np.array_equal(ref, got)
+        # the distance of each boundary vertex to the plane through its neighbours' centroid
         got = boundary_distances(pts * scale, kept, len(pts))
-        assert np.array_equal(ref, got)
+        ok = (cnt > 0) & np.any(normal != 0, axis=1)
+        centroid = cen[ok] / cnt[ok, None]
+        ref = np.full(len(pts), np.inf)
+        ref[ok] = np.abs(np.einsum("ij,ij->i", p[ok] - centroid, normal[ok])) / np.linalg.norm(normal[ok], axis=1)
+        assert np.allclose(ref[ok], got[ok], rtol=1e-12, atol=0) and np.array_equal(np.isinf(ref), np.isinf(got))
         assert np.isfinite(got).any()

@@ -22,7 +22,6 @@ def install(command: str, *, show: bool, stream=None) -> None:
         return
     from numba.core import event
 
-    out = stream if stream is not None else sys.stderr
     estimate = ESTIMATE_S.get(command)
 
     class _Notice(event.Listener):
@@ -32,8 +31,11 @@ def install(command: str, *, show: bool, stream=None) -> None:
             if not self.done:
                 self.done = True
                 about = f", about {estimate} s" if estimate else ""
-                print(f"hdmesh: compiling kernels (first run only{about}; 'hdmesh warmup' does it ahead)",
-                      file=out, flush=True)
+                try:  # the stream of this moment (a test may have swapped sys.stderr); never break a compile
+                    print(f"hdmesh: compiling kernels (first run only{about}; 'hdmesh warmup' does it ahead)",
+                          file=stream if stream is not None else sys.stderr, flush=True)
+                except (OSError, ValueError):
+                    pass
 
         def on_end(self, ev):
             pass

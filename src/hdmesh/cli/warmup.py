@@ -33,15 +33,11 @@ PARTS = ("2d", "3d")
 def register(sub) -> None:
     import argparse
 
-    p = sub.add_parser(
-        "warmup",
-        help="compile the numba kernels into the on-disk cache now (first run in seconds later)",
-        description="Run every command once on small generated inputs so that numba compiles and caches "
-                    "its kernels now instead of on a user's first real run. The 2D and 3D halves run in "
-                    "two processes at once.",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = sub.add_parser("warmup", help="compile the numba kernels into the on-disk cache now (first runs in seconds)",
+                       description="Run every command once on small generated inputs so that numba compiles and "
+                                   "caches its kernels now instead of on a user's first real run; the 2D and 3D "
+                                   "halves run in two processes at once.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--part", choices=PARTS + ("all",), default="all", help="which half to compile (default: all)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)

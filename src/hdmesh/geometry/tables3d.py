@@ -136,43 +136,10 @@ def faces_where(tets, nb, mode):
 @njit(cache=True)
 def csr_from_edges(edges, n):
     """Symmetric adjacency (indptr, indices) of an edge list; each row's neighbours in ascending order."""
-    cnt = np.zeros(n + 1, np.int64)
-    for e in range(edges.shape[0]):
-        cnt[edges[e, 0] + 1] += 1
-        cnt[edges[e, 1] + 1] += 1
-    fill = counts_to_offsets(cnt)
-    idx = np.empty(cnt[n], np.int64)
-    for e in range(edges.shape[0]):
-        a, b = edges[e, 0], edges[e, 1]
-        idx[fill[a]] = b
-        fill[a] += 1
-        idx[fill[b]] = a
-        fill[b] += 1
+    cnt, idx = csr_from_sorted_edges(edges, n)
     for v in range(n):
         idx[cnt[v]:cnt[v + 1]] = np.sort(idx[cnt[v]:cnt[v + 1]])
     return cnt, idx
-
-
-@njit(cache=True)
-def is_canonical(s):
-    """True when rows of positively oriented tets are in hdmesh.mesh.canonical_simplices form already.
-
-    For a positively oriented tet exactly one of (a, b, c, d) and (a, b, d, c) with a < b < c, d is
-    positive, so the row shape and the row order settle it.
-    """
-    m = s.shape[0]
-    for t in range(m):
-        if not (s[t, 0] < s[t, 1] and s[t, 1] < s[t, 2] and s[t, 1] < s[t, 3] and s[t, 2] != s[t, 3]):
-            return False
-        if t > 0:
-            less = False
-            for j in range(4):
-                if s[t - 1, j] != s[t, j]:
-                    less = s[t - 1, j] < s[t, j]
-                    break
-            if not less:
-                return False
-    return True
 
 
 @njit(cache=True)

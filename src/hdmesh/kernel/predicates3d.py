@@ -88,15 +88,22 @@ _ICC_ERR = 8.0 * _U
 
 
 @njit(cache=True, inline="always")
-def collinear(P, a, b, c):
-    """Exact: whether points ``a``, ``b``, ``c`` of ``P`` lie on one line (``(b - a) x (c - a) == 0``)."""
+def _normal(P, a, b, c):
+    """Exact ``(b - a) x (c - a)`` of points of ``P`` (int64; extents < 2**20 keep it below 2**41)."""
     ux = P[b, 0] - P[a, 0]
     uy = P[b, 1] - P[a, 1]
     uz = P[b, 2] - P[a, 2]
     vx = P[c, 0] - P[a, 0]
     vy = P[c, 1] - P[a, 1]
     vz = P[c, 2] - P[a, 2]
-    return uy * vz - uz * vy == 0 and uz * vx - ux * vz == 0 and ux * vy - uy * vx == 0
+    return uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+
+
+@njit(cache=True, inline="always")
+def collinear(P, a, b, c):
+    """Exact: whether points ``a``, ``b``, ``c`` of ``P`` lie on one line (``(b - a) x (c - a) == 0``)."""
+    nx, ny, nz = _normal(P, a, b, c)
+    return nx == 0 and ny == 0 and nz == 0
 
 
 @njit(cache=True)
@@ -134,21 +141,11 @@ def lex_less(P, i, j):
     return False
 
 
-@njit(cache=True)
-def _insphere_wrapped(P, a, b, c, d, e):
-    # the same polynomial as the float path, in uint64 (exact modulo 2**64)
-    aex = np.uint64(P[a, 0] - P[e, 0])
-    aey = np.uint64(P[a, 1] - P[e, 1])
-    aez = np.uint64(P[a, 2] - P[e, 2])
-    bex = np.uint64(P[b, 0] - P[e, 0])
-    bey = np.uint64(P[b, 1] - P[e, 1])
-    bez = np.uint64(P[b, 2] - P[e, 2])
-    cex = np.uint64(P[c, 0] - P[e, 0])
-    cey = np.uint64(P[c, 1] - P[e, 1])
-    cez = np.uint64(P[c, 2] - P[e, 2])
-    dex = np.uint64(P[d, 0] - P[e, 0])
-    dey = np.uint64(P[d, 1] - P[e, 1])
-    dez = np.uint64(P[d, 2] - P[e, 2])
+@njit(cache=True, inline="always")
+def _lifted_det(aex, aey, aez, bex, bey, bez, cex, cey, cez, dex, dey, dez):
+    """The in-sphere determinant of the four points relative to ``e`` and their lifts, in the
+    arithmetic of the arguments (uint64: exact modulo 2**64; float64: the filter's value), one
+    expression order for both paths."""
     ab = aex * bey - bex * aey
     bc = bex * cey - cex * bey
     cd = cex * dey - dex * cey
@@ -164,6 +161,25 @@ def _insphere_wrapped(P, a, b, c, d, e):
     clift = cex * cex + cey * cey + cez * cez
     dlift = dex * dex + dey * dey + dez * dez
     det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd)
+    return det, alift, blift, clift, dlift
+
+
+@njit(cache=True)
+def _insphere_wrapped(P, a, b, c, d, e):
+    # the same polynomial as the float path, in uint64 (exact modulo 2**64)
+    aex = np.uint64(P[a, 0] - P[e, 0])
+    aey = np.uint64(P[a, 1] - P[e, 1])
+    aez = np.uint64(P[a, 2] - P[e, 2])
+    bex = np.uint64(P[b, 0] - P[e, 0])
+    bey = np.uint64(P[b, 1] - P[e, 1])
+    bez = np.uint64(P[b, 2] - P[e, 2])
+    cex = np.uint64(P[c, 0] - P[e, 0])
+    cey = np.uint64(P[c, 1] - P[e, 1])
+    cez = np.uint64(P[c, 2] - P[e, 2])
+    dex = np.uint64(P[d, 0] - P[e, 0])
+    dey = np.uint64(P[d, 1] - P[e, 1])
+    dez = np.uint64(P[d, 2] - P[e, 2])
+    det = _lifted_det(aex, aey, aez, bex, bey, bez, cex, cey, cez, dex, dey, dez)[0]
     return np.int64(det)
 
 
@@ -186,22 +202,8 @@ def insphere(P, a, b, c, d, e):
     dex = float(P[d, 0] - P[e, 0])
     dey = float(P[d, 1] - P[e, 1])
     dez = float(P[d, 2] - P[e, 2])
-    ab = aex * bey - bex * aey
-    bc = bex * cey - cex * bey
-    cd = cex * dey - dex * cey
-    da = dex * aey - aex * dey
-    ac = aex * cey - cex * aey
-    bd = bex * dey - dex * bey
-    abc = aez * bc - bez * ac + cez * ab
-    bcd = bez * cd - cez * bd + dez * bc
-    cda = cez * da + dez * ac + aez * cd
-    dab = dez * ab + aez * bd + bez * da
-    alift = aex * aex + aey * aey + aez * aez
-    blift = bex * bex + bey * bey + bez * bez
-    clift = cex * cex + cey * cey + cez * cez
-    dlift = dex * dex + dey * dey + dez * dez
     # Shewchuk's sign: positive = inside for his (opposite) orientation
-    det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd)
+    det, alift, blift, clift, dlift = _lifted_det(aex, aey, aez, bex, bey, bez, cex, cey, cez, dex, dey, dez)
 
     abp = abs(aex * bey) + abs(bex * aey)
     bcp = abs(bex * cey) + abs(cex * bey)
@@ -276,19 +278,11 @@ def insphere_sos(P, a, b, c, d, e):
 @njit(cache=True)
 def _normal_axis(P, a, b, c):
     # axis k with (b - a) x (c - a) having a nonzero k component; returns (k, n_k)
-    ux = P[b, 0] - P[a, 0]
-    uy = P[b, 1] - P[a, 1]
-    uz = P[b, 2] - P[a, 2]
-    vx = P[c, 0] - P[a, 0]
-    vy = P[c, 1] - P[a, 1]
-    vz = P[c, 2] - P[a, 2]
-    nz = ux * vy - uy * vx
+    nx, ny, nz = _normal(P, a, b, c)
     if nz != 0:
         return 2, nz
-    nx = uy * vz - uz * vy
     if nx != 0:
         return 0, nx
-    ny = uz * vx - ux * vz
     return 1, ny
 
 

@@ -33,6 +33,19 @@ ERR_NOT_MANIFOLD = 7  # info: a vertex whose star is not a fan
 ERR_NOT_CCW = 8  # info: the row of a triangle that is not counter-clockwise
 
 
+@njit(cache=True, inline="always")
+def _push(out, no, a, b, c):
+    """Append triangle (a, b, c) as row ``no`` of ``out``, doubling ``out`` when full."""
+    if no >= out.shape[0]:
+        grown = np.empty((2 * out.shape[0] + 8, 3), np.int64)
+        grown[:no] = out[:no]
+        out = grown
+    out[no, 0] = a
+    out[no, 1] = b
+    out[no, 2] = c
+    return out, no + 1
+
+
 @njit(cache=True)
 def _inside_polygon3(qx, qy, px, py, k):
     """Even-odd test of (qx, qy) against the closed polygon (px[:k], py[:k]); all coordinates pre-scaled."""
@@ -190,14 +203,7 @@ def remove_from_delaunay(xs, ys, simp, removed):
                             c = x
                 if c < 0:
                     return ERR_NOT_MANIFOLD, out[:0], v, a
-                if no >= out.shape[0]:
-                    grown = np.empty((2 * out.shape[0] + 8, 3), np.int64)
-                    grown[:no] = out[:no]
-                    out = grown
-                out[no, 0] = a
-                out[no, 1] = b
-                out[no, 2] = chain[c]
-                no += 1
+                out, no = _push(out, no, a, b, chain[c])
                 if c - ib >= 2:
                     st_ia[sp] = c
                     st_ib[sp] = ib
@@ -240,12 +246,5 @@ def remove_from_delaunay(xs, ys, simp, removed):
             qx = xs[a] + xs[b] + xs[c]
             qy = ys[a] + ys[b] + ys[c]
             if _inside_polygon3(qx, qy, px, py, npoly):
-                if no >= out.shape[0]:
-                    grown = np.empty((2 * out.shape[0] + 8, 3), np.int64)
-                    grown[:no] = out[:no]
-                    out = grown
-                out[no, 0] = a
-                out[no, 1] = b
-                out[no, 2] = c
-                no += 1
+                out, no = _push(out, no, a, b, c)
     return OK, out[:no].copy(), -1, -1

@@ -59,7 +59,7 @@ import numpy as np
 
 from hdmesh.errors import (DegenerateInputError, DuplicatePointsError, InputError, InvalidShapeError,
                            NonFiniteError, OptionError)
-from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
+from hdmesh.mesh import Frame, Hierarchy, Level
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
 from hdmesh.tetra3d.importance import importance
@@ -134,12 +134,9 @@ def _canonical(simplices: np.ndarray) -> np.ndarray:
     The kernel returns canonical rows and ``node_ids`` are ascending, so
     ``node_ids[kept]`` usually is canonical; the check is exact and cheap.
     """
-    from hdmesh.geometry.tables3d import is_canonical
+    from hdmesh.kernel.canonical import as_canonical
 
-    s = np.ascontiguousarray(simplices, dtype=np.int64)
-    if len(s) and is_canonical(s):
-        return s
-    return canonical_simplices(s)
+    return as_canonical(np.ascontiguousarray(simplices, dtype=np.int64))
 
 
 def _greedy_independent(order, indptr, indices, marked):
