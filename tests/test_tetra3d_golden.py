@@ -2,7 +2,10 @@
 flags, removed counts, alpha values or quality numbers changes a hash here.
 
 Written before the performance work on the hierarchy (tables per level, reuse across levels) so that the
-optimisations are checked to leave every result byte-identical.  Integers are hashed exactly; floats
+optimisations are checked to leave every result byte-identical.  Changed once on purpose: since the
+levels are built in the canonical (lexicographic) order of the quantized points, so that ties and float
+sums no longer follow the input's row order, the hashes of inputs whose rows were not already in that
+order changed (the grid's did not: its rows are lexicographic).  Integers are hashed exactly; floats
 (alpha values, quality means, dmax) as ``repr`` of the float64, i.e. exactly too.
 """
 
@@ -36,11 +39,11 @@ def _ball(n, seed):
 
 
 GOLDEN = {
-    ("uniform", "global", "delaunay"): "817223f45a189e0b",
-    ("uniform", "local", "delaunay"): "9fd25af330564ebe",
-    ("uniform", "global", "mesh"): "86bf884ec3236448",
-    ("ball", "global", "delaunay"): "74c0ef69207f30cd",
-    ("ball", "local", "delaunay"): "89bb3c3e3eb04951",
+    ("uniform", "global", "delaunay"): "9033f6307d4778f8",
+    ("uniform", "local", "delaunay"): "2a870269b8b66cd4",
+    ("uniform", "global", "mesh"): "2c9233736ad5f873",
+    ("ball", "global", "delaunay"): "876d7bc116e65292",
+    ("ball", "local", "delaunay"): "fbe9e3cc02ea15d3",
     ("grid", "global", "delaunay"): "79bf0b64713c7411",
 }
 
@@ -60,7 +63,7 @@ def test_pinned_hierarchy(kind, alpha, indep):
     assert _digest(h) == GOLDEN[(kind, alpha, indep)]
 
 
-CAT_GOLDEN = {"global": "07bcd0b5bac0f9ed", "local": "f814be423f754cbc"}
+CAT_GOLDEN = {"global": "f0f1c36eece92574", "local": "11c916d4071f4061"}
 
 
 @pytest.mark.shared_data
@@ -77,4 +80,4 @@ def test_pinned_alpha_variants():
     for name in ("global", "local"):
         m.update(np.ascontiguousarray(av[name]["simplices"], np.int64).tobytes())
         m.update(json.dumps({k: v for k, v in av[name].items() if k != "simplices"}, sort_keys=True).encode())
-    assert m.hexdigest()[:16] == "8fd5090d347396ab"
+    assert m.hexdigest()[:16] == "fca8cca02df91d34"

@@ -467,8 +467,13 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     if amin is not None and amax is not None and amax < amin:
         raise OptionError(f"alpha_max ({alpha_max:g}) is below alpha_min ({alpha_min:g})")
 
+    # every tie (removal order, equal costs) and every float sum (alpha) runs in the canonical order of
+    # the quantized points, so the levels are a function of the point set, not of the input's row order;
+    # the levels are mapped back to the input's rows at the end
+    order = lexicographic_order(q)
+    qc = q[order]
     ids = np.arange(len(q), dtype=np.int64)
-    cur = _LevelMesh(q, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
+    cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
     if len(cur.kept) == 0:
         raise InputError(_nothing_kept_message(alpha, cur, scale))
 
@@ -544,7 +549,19 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     meta = {"source": source, "input_points": int(len(pts_world)), "nodes": int(len(q)),
             "merged_duplicates": int(len(pts_world) - len(q)), "duplicate_pairs": pairs, "stopped": stopped,
             "dmax_schedule": [float(v) for v in (dmax_sched or [])]}
-    return Hierarchy("3d", q, tuple(out_levels), frame, params, meta)
+    return Hierarchy("3d", q, tuple(_to_input_rows(lv, order) for lv in out_levels), frame, params, meta)
+
+
+def lexicographic_order(q: np.ndarray) -> np.ndarray:
+    """The rows of integer points ``q`` (n, 3) in lexicographic (x, y, z) order: the canonical numbering."""
+    return np.lexsort((q[:, 2], q[:, 1], q[:, 0]))
+
+
+def _to_input_rows(lv: Level, order: np.ndarray) -> Level:
+    """A level built on canonical ids (ranks in :func:`lexicographic_order`) with the input's row ids."""
+    rows = order[lv.node_ids]
+    by_row = np.argsort(rows, kind="stable")
+    return Level(lv.level, rows[by_row], _canonical(order[lv.simplices]), lv.is_boundary[by_row], lv.loops, lv.info)
 
 
 def _nothing_kept_message(alpha, cur, scale):
@@ -568,6 +585,7 @@ def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, al
     scale = hierarchy.frame.scale
     q = hierarchy.points
     ids = hierarchy.levels[0].node_ids
+    ids = ids[lexicographic_order(q[ids])]  # canonical order: the same sums whatever the rows' order
     grid = region_grid(q[ids], int(regions))
     to_int = (lambda v: None if v is None else float(v) / scale)
     out = {}
