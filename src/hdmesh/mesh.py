@@ -53,7 +53,7 @@ from hdmesh._arrays import readonly
 from hdmesh.errors import InvalidShapeError, ReadError
 from hdmesh.kernel.canonical import canonical_simplices
 
-__all__ = ["Frame", "Level", "Hierarchy", "load", "canonical_simplices"]
+__all__ = ["Frame", "Level", "Hierarchy", "load", "canonical_simplices", "coarsest_levels"]
 
 NPZ_FORMAT = "hdmesh-hierarchy"
 NPZ_VERSION = 1
@@ -275,3 +275,22 @@ def load(path) -> Hierarchy:
         if isinstance(exc, ReadError):
             raise
         raise ReadError(f"{path}: not a readable hierarchy file ({exc})") from None
+
+
+def coarsest_levels(hierarchy: Hierarchy) -> np.ndarray:
+    """The coarsest level each node belongs to, (N,) int64: the paper's node *layers* (Figs. 1(a), 2(a)).
+
+    Levels are nested (a node of level k is in every finer level), so a node of layer j is in levels
+    0 .. j and leaves the hierarchy after level j; the base level's nodes have layer L - 1.
+
+    >>> import numpy as np
+    >>> lv0 = Level(0, np.arange(4), np.zeros((0, 3), np.int64), np.zeros(4, bool))
+    >>> lv1 = Level(1, np.array([1, 3]), np.zeros((0, 3), np.int64), np.zeros(2, bool))
+    >>> h = Hierarchy("2d", np.array([[0, 0], [1, 0], [0, 1], [1, 1]]), (lv0, lv1))
+    >>> coarsest_levels(h)
+    array([0, 1, 0, 1])
+    """
+    out = np.full(len(hierarchy.points), -1, dtype=np.int64)
+    for k, lv in enumerate(hierarchy.levels):
+        out[lv.node_ids] = k
+    return out

@@ -16,13 +16,16 @@ examples:
       one frame of a raw I420 file, the whole frame as the object
   hdmesh mesh2d frame.png --mask mask.png -o out/f --levels 5 --dmax 0.9,1.6,1.8,2.1
       Dmax of each step given (section 2.2), as in the paper's Table 1
+  hdmesh mesh2d frame.png --mask mask.png -o out/f --levels 5 --remove 0.15
+      each step removes 15% of its level's nodes (the paper's "certain percentage")
   hdmesh mesh2d frame.png -o out/f --json
       the summary as JSON on stdout instead of the table
 
 DIR gets summary.json, level_<k>.vtu (ParaView / meshio; point data node_id,
-is_boundary), hierarchy.npz (hdmesh.load) and levels.png (Figs. 1-2 style:
+is_boundary), hierarchy.npz (hdmesh.load), levels.png (Figs. 1-2 style:
 the nodes the next step removes as empty (boundary) and filled (interior)
-squares).  DIR is written atomically: on an error nothing is left behind.
+squares) and layers.png (Figs. 1(a)/2(a): every node marked by the coarsest
+level it belongs to).  DIR is written atomically: on an error nothing is left behind.
 """
 
 
@@ -47,27 +50,37 @@ def register(sub) -> None:
                         "25%% of the level-0 nodes are left)")
     p.add_argument("--dmax", default=None,
                    help="comma-separated Dmax per step, e.g. 0.9,1.6,1.8,2.1 (default: automatic schedule)")
+    p.add_argument("--remove", default=None, metavar="F[,F2,...]",
+                   help="fraction of a level's nodes each step removes, in (0, 1): one for every step or one "
+                        "per step (default: as many as the rules allow, about 25%%)")
     p.add_argument("--max-degree", type=int, default=6, help="largest degree of a removable interior node (6)")
     p.add_argument("--spacing", type=float, default=None,
                    help="minimum node spacing in pixels (default 0.8*sqrt(object area / nodes))")
     p.add_argument("--boundary-tolerance", type=float, default=None,
                    help="contour simplification tolerance in pixels (default: automatic)")
-    p.add_argument("--no-png", action="store_true", help="skip levels.png")
+    p.add_argument("--no-png", action="store_true", help="skip levels.png and layers.png")
     p.add_argument("--json", action="store_true", help="print the summary as JSON instead of the table")
     p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
     p.set_defaults(func=run)
 
 
-def _parse_dmax(text):
+def _parse_numbers(text, option: str):
     if text is None:
         return None
     try:
         vals = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise OptionError(f"--dmax must be comma-separated numbers, got {text!r}") from None
+        raise OptionError(f"{option} must be comma-separated numbers, got {text!r}") from None
     if not vals:
-        raise OptionError("--dmax is empty")
+        raise OptionError(f"{option} is empty")
     return vals
+
+
+def _parse_remove(text):
+    vals = _parse_numbers(text, "--remove")
+    if vals is not None and any(not 0 < v < 1 for v in vals):
+        raise OptionError(f"--remove fractions must be in (0, 1) (exclusive), got {text!r}")
+    return vals if vals is None or len(vals) > 1 else vals[0]
 
 
 def format_table(rows) -> str:
@@ -105,7 +118,8 @@ def run(args) -> int:
     from hdmesh.io.images import read_image
     from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files
 
-    dmax = _parse_dmax(args.dmax)
+    dmax = _parse_numbers(args.dmax, "--dmax")
+    remove = _parse_remove(args.remove)
     out = os.path.abspath(args.output)
     if os.path.exists(out) and not os.path.isdir(out):
         raise OptionError(f"-o {args.output}: exists and is not a folder")
@@ -121,7 +135,7 @@ def run(args) -> int:
 
     h = mesh2d(args.image, mask=args.mask, nodes=args.nodes, levels=args.levels, dmax=dmax,
                max_degree=args.max_degree, spacing=args.spacing, boundary_tolerance=args.boundary_tolerance,
-               size=size, frame=args.frame, progress=progress)
+               size=size, frame=args.frame, progress=progress, remove=remove)
     if show:
         print(file=sys.stderr)
     inp = {"image": os.path.basename(args.image), "mask": None if args.mask is None else os.path.basename(args.mask),
@@ -131,9 +145,11 @@ def run(args) -> int:
     with atomic_output_dir(out, protect=(args.image, args.mask)) as tmp:
         write_hierarchy_files(tmp, h, doc)
         if not args.no_png:
-            from hdmesh.viz.levels2d import levels_png
+            from hdmesh.viz.levels2d import layers_png, levels_png
 
-            levels_png(h, read_image(args.image, size=size, frame=args.frame), os.path.join(tmp, "levels.png"))
+            luma = read_image(args.image, size=size, frame=args.frame)
+            levels_png(h, luma, os.path.join(tmp, "levels.png"))
+            layers_png(h, luma, os.path.join(tmp, "layers.png"))
     if args.json:
         print(json.dumps(doc, indent=2, sort_keys=True))
     else:
@@ -141,5 +157,5 @@ def run(args) -> int:
               f"{h.n_levels} levels ({doc['stopped']})")
         print(format_table(doc["levels"]))
         print(f"wrote {args.output}/ (summary.json, level_0..{h.n_levels - 1}.vtu, hierarchy.npz"
-              f"{'' if args.no_png else ', levels.png'})")
+              f"{'' if args.no_png else ', levels.png, layers.png'})")
     return 0

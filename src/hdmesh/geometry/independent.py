@@ -12,15 +12,18 @@ from numba import njit
 
 
 @njit(cache=True)
-def greedy_independent(order, eligible, indptr, indices, marked):
+def greedy_independent(order, eligible, indptr, indices, marked, limit=-1):
     """Walk ``order``; take an ``eligible`` vertex that is not marked and mark it and its neighbours.
 
-    ``indptr``/``indices`` are the CSR adjacency, ``marked`` (n,) bool is updated in place.
+    ``indptr``/``indices`` are the CSR adjacency, ``marked`` (n,) bool is updated in place; ``limit``
+    >= 0 stops after that many (the paper's "a certain percentage"), -1 walks the whole order.
     Returns the taken ids in the order taken.
     """
     out = np.empty(order.shape[0], dtype=np.int64)
     k = 0
     for t in range(order.shape[0]):
+        if k == limit:
+            break
         v = order[t]
         if marked[v] or not eligible[v]:
             continue

@@ -204,11 +204,16 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     return points, is_boundary, loops, tol
 
 
-def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: int, grid_args, alive):
+def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: int, grid_args, alive,
+                  remove: float | None = None):
     """Choose the nodes removed going from ``level`` to the next one (sections 2.2-2.3).
 
     ``alive`` (N,) bool must be True exactly on ``level.node_ids`` (it is not
-    changed); ``cost_order`` is every node id sorted by (cost, id).  Returns
+    changed); ``cost_order`` is every node id sorted by (cost, id).  ``remove``
+    (a fraction in (0, 1), optional) caps the step at ``round(remove * n)``
+    nodes of the level's ``n``: the boundary nodes the chord test takes count
+    first, the interior greedy stops when the total is reached (or earlier,
+    when the independence and degree rules leave no candidate).  Returns
     ``(removed boundary ids, removed interior ids, new loops)``.
     """
     from hdmesh.geometry.chord import chord_removable
@@ -241,17 +246,25 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     eligible = np.zeros(n, dtype=np.bool_)
     interior = ids[~level.is_boundary]
     eligible[interior[deg[interior] <= max_degree]] = True
-    removed_i = greedy_independent(cost_order, eligible, indptr, indices, marked)
+    limit = -1 if remove is None else max(0, removal_target(level.n_nodes, remove) - len(removed_b))
+    removed_i = greedy_independent(cost_order, eligible, indptr, indices, marked, limit)
     return np.array(sorted(removed_b), dtype=np.int64), np.sort(removed_i), new_loops
 
 
+def removal_target(n_nodes: int, fraction: float) -> int:
+    """The number of nodes a step removes from a level of ``n_nodes`` under ``--remove fraction``
+    (half-way cases rounded up: ``floor(fraction * n + 1/2)``)."""
+    return int(math.floor(fraction * n_nodes + 0.5))
+
+
 def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_degree: int = 6,
-                    spacing: float = 4.0, base_fraction: float = 0.25, rebuild: bool = False, progress=None):
+                    spacing: float = 4.0, base_fraction: float = 0.25, rebuild: bool = False, progress=None,
+                    remove=None):
     """The coarser levels of a hierarchy from its level 0 (sections 2.1-2.3).
 
     ``cost`` (N,) float is the saliency C_n of every node (smallest removed
     first, ties by node id); ``levels``, ``dmax``, ``max_degree``,
-    ``base_fraction``, ``rebuild`` and ``progress`` mean what they mean in
+    ``base_fraction``, ``rebuild``, ``progress`` and ``remove`` mean what they mean in
     :func:`mesh2d`, ``spacing`` is the level-0 node spacing (it sizes the
     point grid).  Returns ``(levels, stopped)``: the list of :class:`Level`,
     level 0 first, and why the hierarchy stopped.  :func:`mesh2d` calls this;
@@ -272,6 +285,7 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
     is_boundary_global = np.zeros(n, dtype=bool)
     is_boundary_global[level0.node_ids[level0.is_boundary]] = True
     dlist = None if dmax is None else [float(v) for v in dmax]
+    rlist = None if remove is None else ([float(remove)] if np.ndim(remove) == 0 else [float(v) for v in remove])
     if levels is not None:
         n_levels = int(levels)
     elif dlist is not None:
@@ -294,8 +308,9 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
             d = max(float(np.median(dist)), DMAX_GROWTH * prev_d, DMAX_FLOOR)
             d = round(d, 4)  # four decimals, as in the paper's tables
         prev_d = d
+        frac = None if rlist is None else rlist[min(k - 1, len(rlist) - 1)]
         rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
-                                          grid_args=gargs, alive=alive)
+                                          grid_args=gargs, alive=alive, remove=frac)
         if len(rb) + len(ri) == 0:
             stopped = "nothing removable"
             break
@@ -318,6 +333,20 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
             stopped = "level limit reached"
 
     return out, stopped
+
+
+def _check_remove(remove, levels):
+    if remove is None:
+        return
+    vals = [remove] if np.ndim(remove) == 0 else list(remove)
+    try:
+        vals = [float(v) for v in vals]
+    except (TypeError, ValueError):
+        raise OptionError(f"remove must be a fraction in (0, 1) or one per step, got {remove!r}") from None
+    if not vals or any(not (0 < v < 1) for v in vals):
+        raise OptionError(f"remove fractions must be in (0, 1) (exclusive), got {remove!r}")
+    if np.ndim(remove) != 0 and levels is not None and len(vals) < levels - 1:
+        raise OptionError(f"remove gives {len(vals)} fraction(s) but {levels} levels need {levels - 1}")
 
 
 def _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction):
@@ -354,7 +383,7 @@ def _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance,
 def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dmax=None, max_degree: int = 6,
            spacing: float | None = None, boundary_tolerance: float | None = None, boundary_spacing: float | None = None,
            susan_t: float = 20.0, susan_geometric: float = 0.5, base_fraction: float = 0.25,
-           size=None, frame: int | None = None, progress=None, rebuild: bool = False) -> Hierarchy:
+           size=None, frame: int | None = None, progress=None, rebuild: bool = False, remove=None) -> Hierarchy:
     """Build the content-based 2D mesh of a video object plane and its Delaunay hierarchy.
 
     Parameters
@@ -389,6 +418,14 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     rebuild : bool
         Build every level from scratch with :func:`level_simplices` instead of
         re-triangulating the holes locally (same result, slower).
+    remove : float or sequence of float, optional
+        The paper's control, "a certain percentage of nodes": each step removes
+        ``round(remove * n)`` of its level's ``n`` nodes (one fraction for
+        every step, or one per step, the last repeated), boundary nodes by the
+        chord test first, then interior nodes lowest ``C_n`` first, always
+        within the independence and degree rules (a step may fall short where
+        they leave no candidate).  Default: no cap, every step removes all it
+        can (about 25% of the nodes).
 
     Returns
     -------
@@ -408,6 +445,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     from hdmesh.image2d.saliency import N_MAX, gradient, susan_response
 
     _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction)
+    _check_remove(remove, levels)
     luma = read_image(image, size=size, frame=frame)
     if mask is None:
         m = np.ones(luma.shape, dtype=bool)
@@ -434,7 +472,8 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         progress(0, lv)
 
     out, stopped = simplify_levels(points, lv, cost, levels=levels, dmax=dmax, max_degree=max_degree,
-                                   spacing=sp, base_fraction=base_fraction, rebuild=rebuild, progress=progress)
+                                   spacing=sp, base_fraction=base_fraction, rebuild=rebuild, progress=progress,
+                                   remove=remove)
     dlist = None if dmax is None else [float(v) for v in dmax]
 
     src = os.fspath(image) if isinstance(image, (str, os.PathLike)) else "array"
@@ -445,6 +484,8 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         "spacing": sp, "boundary_tolerance": tol, "boundary_spacing": bsp,
         "susan_t": float(susan_t), "susan_geometric": float(susan_geometric), "base_fraction": float(base_fraction),
     }
+    if remove is not None:  # only when given, so that earlier results keep their bytes
+        params["remove"] = float(remove) if np.ndim(remove) == 0 else [float(v) for v in remove]
     meta = {"image": src, "mask": msrc, "width": int(luma.shape[1]), "height": int(luma.shape[0]),
             "object_pixels": area, "stopped": stopped}
     if size is not None:

@@ -6,6 +6,10 @@ removes are marked as in the paper: boundary nodes as empty squares,
 interior nodes as filled squares.  Triangle edges are yellow, the constraint
 loops red.
 
+``layers_png`` is the *layer map* of Figs. 1(a) and 2(a): the finest mesh with every node marked by the
+coarsest level it belongs to (:func:`hdmesh.mesh.coarsest_levels`), one colour per layer, with a legend;
+layers alternate between empty and filled squares as in the paper.
+
 Drawn with Pillow (already needed to read images), not matplotlib: importing
 matplotlib and rendering six panels cost about 1 s here, more than the whole
 paper-sized ``mesh2d`` run, which must feel instant.  The PNG carries no
@@ -18,7 +22,7 @@ import math
 
 import numpy as np
 
-__all__ = ["levels_png", "render_levels"]
+__all__ = ["levels_png", "render_levels", "layers_png", "render_layer_map"]
 
 _EDGE = (255, 212, 0)
 _LOOP = (255, 48, 48)
@@ -99,3 +103,63 @@ def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: 
 def levels_png(hierarchy, image, path, **kwargs) -> None:
     """Write :func:`render_levels` of ``hierarchy`` over ``image`` (luma (H, W)) to ``path`` (PNG)."""
     render_levels(hierarchy, image, **kwargs).save(path, format="PNG", optimize=False)
+
+
+#: layer colours, finest first (Okabe-Ito, readable by colour-blind viewers); repeated past eight layers
+_LAYERS = [(0, 114, 178), (230, 159, 0), (0, 158, 115), (204, 121, 167), (86, 180, 233), (213, 94, 0),
+           (240, 228, 66), (0, 0, 0)]
+
+
+def render_layer_map(hierarchy, image, *, panel_width: int = 720, crop: bool = True):
+    """The layer map as a ``PIL.Image`` (RGB): level 0's mesh, each node by its layer (see the module
+    docstring); the legend lists each layer's node count."""
+    from PIL import Image, ImageDraw
+
+    from hdmesh.mesh import coarsest_levels
+
+    layer = coarsest_levels(hierarchy)
+    one = type(hierarchy)(hierarchy.kind, hierarchy.points, hierarchy.levels[:1], hierarchy.frame)
+    panel = render_levels(one, image, columns=1, panel_width=panel_width, crop=crop)
+    # reuse the level-0 panel's geometry: same crop and scale as render_levels
+    img = np.asarray(image, dtype=np.float64)
+    h, w = img.shape[:2]
+    pts = hierarchy.points
+    if crop:
+        pad = 6
+        x0, y0 = max(int(pts[:, 0].min()) - pad, 0), max(int(pts[:, 1].min()) - pad, 0)
+        x1 = min(int(pts[:, 0].max()) + pad, w - 1)
+    else:
+        x0, y0, x1 = 0, 0, w - 1
+    scale = panel_width / (x1 - x0 + 1)
+    gap, title_h = 6, 30
+    sx = gap + (pts[:, 0] - x0 + 0.5) * scale
+    sy = gap + title_h + (pts[:, 1] - y0 + 0.5) * scale
+    half = max(2, min(6, int(round(0.4 * panel_width / max(np.sqrt(len(pts)), 1)))))
+    nl = hierarchy.n_levels
+    legend_h = 16 * nl + 8
+    sheet = Image.new("RGB", (panel.width, panel.height + legend_h), "white")
+    sheet.paste(panel, (0, 0))
+    d = ImageDraw.Draw(sheet)
+    d.rectangle((gap, 2, panel.width - gap, title_h + 2), fill="white")
+    d.text((gap, 2 + 2), f"node layers: each node marked by the coarsest of the {nl} levels it belongs to",
+           fill=(0, 0, 0))
+    for j in range(nl):
+        col = _LAYERS[j % len(_LAYERS)]
+        ids = np.flatnonzero(layer == j)
+        for i in ids.tolist():
+            box = (sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half)
+            if j % 2:
+                d.rectangle(box, fill=col, outline=(0, 0, 0))
+            else:
+                d.rectangle(box, outline=col, width=2)
+        ly = panel.height + 4 + 16 * j
+        box = (gap, ly + 2, gap + 10, ly + 12)
+        d.rectangle(box, fill=col if j % 2 else None, outline=col if not j % 2 else (0, 0, 0), width=2 if not j % 2 else 1)
+        kind = "base level" if j == nl - 1 else f"leaves after level {j}"
+        d.text((gap + 18, ly + 1), f"layer {j}: {len(ids)} nodes ({kind})", fill=(0, 0, 0))
+    return sheet
+
+
+def layers_png(hierarchy, image, path, **kwargs) -> None:
+    """Write :func:`render_layer_map` of ``hierarchy`` over ``image`` (luma (H, W)) to ``path`` (PNG)."""
+    render_layer_map(hierarchy, image, **kwargs).save(path, format="PNG", optimize=False)
