@@ -93,3 +93,32 @@ def test_cli_remove_and_layer_map(tmp_path, capsys):
         err = capsys.readouterr().err
         assert rc == 2 and err.startswith("hdmesh: error: ") and len(err.strip().splitlines()) == 1
         assert not (tmp_path / "bad").exists()
+
+
+def test_contour_option_is_checked():
+    img, mask = _vop(4)
+    with pytest.raises(OptionError, match="contour"):
+        mesh2d(img, mask=mask, nodes=80, contour="smooth")
+    h = mesh2d(img, mask=mask, nodes=120, levels=3, contour="paper")
+    assert h.params["contour"] == "paper"
+    assert "contour" not in mesh2d(img, mask=mask, nodes=120, levels=2).params  # default bytes unchanged
+
+
+#: the paper's Table 1 (Bream, 165 nodes): removed boundary / interior nodes per level with these Dmax
+PAPER_TABLE1 = [(0.8997, 8, 18), (1.6246, 10, 14), (1.8342, 6, 11), (2.0613, 0, 7)]
+
+
+@pytest.mark.shared_data
+def test_table1_run_on_the_blackswan_frame(shared_data):
+    """The paper's Table 1 parameters on a comparable object (DAVIS blackswan, frame 0): its Dmax values,
+    its contour nodes (contour='paper'), 15% per step. Pinned, and within 2 of the paper's boundary counts."""
+    d = shared_data / "2d" / "davis_blackswan"
+    h = mesh2d(d / "images" / "00000.jpg", mask=d / "masks" / "00000.png", nodes=165, levels=5, contour="paper",
+               dmax=[row[0] for row in PAPER_TABLE1], remove=0.15)
+    got = [(lv.info["dmax"], lv.info["removed_boundary"], lv.info["removed_interior"]) for lv in h.levels[1:]]
+    assert got == [(0.8997, 10, 15), (1.6246, 8, 13), (1.8342, 5, 13), (2.0613, 1, 14)]
+    assert all(abs(g[1] - p[1]) <= 2 for g, p in zip(got, PAPER_TABLE1))
+    default = mesh2d(d / "images" / "00000.jpg", mask=d / "masks" / "00000.png", nodes=165, levels=5,
+                     dmax=[row[0] for row in PAPER_TABLE1], remove=0.15)
+    # the default contour is pre-simplified: the paper's small Dmax values remove almost no boundary node
+    assert sum(lv.info["removed_boundary"] for lv in default.levels[1:]) < sum(g[1] for g in got) / 2

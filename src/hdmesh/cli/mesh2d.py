@@ -18,6 +18,9 @@ examples:
       Dmax of each step given (section 2.2), as in the paper's Table 1
   hdmesh mesh2d frame.png --mask mask.png -o out/f --levels 5 --remove 0.15
       each step removes 15% of its level's nodes (the paper's "certain percentage")
+  hdmesh mesh2d frame.png --mask mask.png -o out/f --nodes 165 --levels 5 --contour paper
+         --dmax 0.8997,1.6246,1.8342,2.0613 --remove 0.15
+      the paper's Table 1 run: its Dmax values, its contour nodes, 15% per step
   hdmesh mesh2d frame.png -o out/f --json
       the summary as JSON on stdout instead of the table
 
@@ -53,6 +56,9 @@ def register(sub) -> None:
     p.add_argument("--remove", default=None, metavar="F[,F2,...]",
                    help="fraction of a level's nodes each step removes, in (0, 1): one for every step or one "
                         "per step (default: as many as the rules allow, about 25%%)")
+    p.add_argument("--contour", choices=("auto", "paper"), default="auto",
+                   help="level-0 boundary nodes: 'auto' (contour simplified until 40%% of the nodes are on it) or "
+                        "'paper' (its salient points, so the paper's Dmax values act as in its Table 1)")
     p.add_argument("--max-degree", type=int, default=6, help="largest degree of a removable interior node (6)")
     p.add_argument("--spacing", type=float, default=None,
                    help="minimum node spacing in pixels (default 0.8*sqrt(object area / nodes))")
@@ -135,7 +141,7 @@ def run(args) -> int:
 
     h = mesh2d(args.image, mask=args.mask, nodes=args.nodes, levels=args.levels, dmax=dmax,
                max_degree=args.max_degree, spacing=args.spacing, boundary_tolerance=args.boundary_tolerance,
-               size=size, frame=args.frame, progress=progress, remove=remove)
+               size=size, frame=args.frame, progress=progress, remove=remove, contour=args.contour)
     if show:
         print(file=sys.stderr)
     inp = {"image": os.path.basename(args.image), "mask": None if args.mask is None else os.path.basename(args.mask),

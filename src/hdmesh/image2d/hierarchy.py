@@ -62,6 +62,9 @@ DMAX_GROWTH = 1.1
 DMAX_FLOOR = 0.25
 BOUNDARY_SHARE = 0.4
 MAX_AUTO_LEVELS = 64
+#: contour="paper": a contour point is salient (kept at level 0) when it deviates this far from the chord
+PAPER_CONTOUR_TOLERANCE = 3.0
+CONTOURS = ("auto", "paper")
 
 
 def level_simplices(points, node_ids, loops) -> np.ndarray:
@@ -161,9 +164,17 @@ def auto_spacing(area: int, nodes: int) -> float:
     return max(1.0, 0.8 * math.sqrt(area / max(nodes, 1)))
 
 
-def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_spacing, corner_response, grad2):
+def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_spacing, corner_response, grad2,
+                  contour: str = "auto"):
     """Level-0 nodes: ``(points (N, 2) int64 in raster order, is_boundary (N,), loops of global ids,
-    the contour tolerance used)``."""
+    the contour tolerance used)``.
+
+    ``contour="auto"``: the contour simplified at the smallest tolerance (from 1 px) that leaves at most
+    ``BOUNDARY_SHARE`` of the nodes on it.  ``contour="paper"``: no simplification beyond the paper's
+    "salient points": every contour point deviating ``PAPER_CONTOUR_TOLERANCE`` px or more from the chord,
+    plus points at most ``perimeter / (BOUNDARY_SHARE * nodes)`` apart along the contour, so that the
+    boundary nodes keep the small chord distances that the paper's Dmax values act on.
+    """
     from hdmesh.image2d.contours import mask_loops
     from hdmesh.image2d.nodes import interior_nodes, simplify_loops
 
@@ -171,7 +182,11 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     if not raw:
         raise InputError("mask: the object has no 2x2 block of object pixels (1-pixel-wide or single-pixel "
                          "objects cannot be meshed)")
-    if boundary_tolerance is None:
+    if contour == "paper":
+        tol = float(boundary_tolerance) if boundary_tolerance is not None else PAPER_CONTOUR_TOLERANCE
+        cap = sum(len(lp) for lp in raw) / (BOUNDARY_SHARE * nodes)
+        loops_xy = simplify_loops(raw, tolerance=tol, max_length=cap)
+    elif boundary_tolerance is None:
         # auto: the smallest tolerance 1.0 * 1.25^i (<= 8 px) leaving at most BOUNDARY_SHARE of the nodes
         # (each round continues from the previous round's valid loops)
         tol = 1.0
@@ -383,7 +398,8 @@ def _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance,
 def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dmax=None, max_degree: int = 6,
            spacing: float | None = None, boundary_tolerance: float | None = None, boundary_spacing: float | None = None,
            susan_t: float = 20.0, susan_geometric: float = 0.5, base_fraction: float = 0.25,
-           size=None, frame: int | None = None, progress=None, rebuild: bool = False, remove=None) -> Hierarchy:
+           size=None, frame: int | None = None, progress=None, rebuild: bool = False, remove=None,
+           contour: str = "auto") -> Hierarchy:
     """Build the content-based 2D mesh of a video object plane and its Delaunay hierarchy.
 
     Parameters
@@ -418,6 +434,14 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     rebuild : bool
         Build every level from scratch with :func:`level_simplices` instead of
         re-triangulating the holes locally (same result, slower).
+    contour : 'auto' or 'paper'
+        Level-0 boundary nodes: 'auto' simplifies the contour at the smallest
+        tolerance (from 1 px) that leaves at most 40% of ``nodes`` on it (few,
+        well-spread boundary nodes); 'paper' keeps the contour's salient
+        points as the paper does (corners deviating 3 px or more, and points
+        every ``perimeter / (0.4 * nodes)`` along it), so that the paper's Dmax
+        values (0.90, 1.62, ...) remove boundary nodes as in its Table 1
+        (docs/results2d.md).  ``boundary_tolerance`` overrides the 3 px.
     remove : float or sequence of float, optional
         The paper's control, "a certain percentage of nodes": each step removes
         ``round(remove * n)`` of its level's ``n`` nodes (one fraction for
@@ -446,6 +470,8 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
 
     _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction)
     _check_remove(remove, levels)
+    if contour not in CONTOURS:
+        raise OptionError(f"contour must be one of {', '.join(CONTOURS)}, got {contour!r}")
     luma = read_image(image, size=size, frame=frame)
     if mask is None:
         m = np.ones(luma.shape, dtype=bool)
@@ -463,7 +489,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     cost_map = grad2 + r / (susan_geometric * N_MAX)
 
     points, is_b, loops, tol = initial_nodes(luma, m, nodes=int(nodes), spacing=sp, boundary_tolerance=boundary_tolerance,
-                                        boundary_spacing=bsp, corner_response=r, grad2=grad2)
+                                        boundary_spacing=bsp, corner_response=r, grad2=grad2, contour=contour)
     n = len(points)
     cost = cost_map[points[:, 1], points[:, 0]]
     ids0 = np.arange(n, dtype=np.int64)
@@ -486,6 +512,8 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     }
     if remove is not None:  # only when given, so that earlier results keep their bytes
         params["remove"] = float(remove) if np.ndim(remove) == 0 else [float(v) for v in remove]
+    if contour != "auto":
+        params["contour"] = contour
     meta = {"image": src, "mask": msrc, "width": int(luma.shape[1]), "height": int(luma.shape[0]),
             "object_pixels": area, "stopped": stopped}
     if size is not None:
