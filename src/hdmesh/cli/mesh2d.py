@@ -56,6 +56,9 @@ def register(sub) -> None:
     p.add_argument("--remove", default=None, metavar="F[,F2,...]",
                    help="fraction of a level's nodes each step removes, in (0, 1): one for every step or one "
                         "per step (default: as many as the rules allow, about 25%%)")
+    p.add_argument("--saliency", choices=("unit", "object"), default="unit",
+                   help="scales of the two terms of C_n: 'unit' (corner term in [0, 1], gradient as it is) or "
+                        "'object' (each scaled to [0, 1] over the object)")
     p.add_argument("--contour", choices=("auto", "paper"), default="auto",
                    help="level-0 boundary nodes: 'auto' (contour simplified until 40%% of the nodes are on it) or "
                         "'paper' (its salient points, so the paper's Dmax values act as in its Table 1)")
@@ -141,7 +144,8 @@ def run(args) -> int:
 
     h = mesh2d(args.image, mask=args.mask, nodes=args.nodes, levels=args.levels, dmax=dmax,
                max_degree=args.max_degree, spacing=args.spacing, boundary_tolerance=args.boundary_tolerance,
-               size=size, frame=args.frame, progress=progress, remove=remove, contour=args.contour)
+               size=size, frame=args.frame, progress=progress, remove=remove, contour=args.contour,
+               saliency=args.saliency)
     if show:
         print(file=sys.stderr)
     inp = {"image": os.path.basename(args.image), "mask": None if args.mask is None else os.path.basename(args.mask),

@@ -399,7 +399,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
            spacing: float | None = None, boundary_tolerance: float | None = None, boundary_spacing: float | None = None,
            susan_t: float = 20.0, susan_geometric: float = 0.5, base_fraction: float = 0.25,
            size=None, frame: int | None = None, progress=None, rebuild: bool = False, remove=None,
-           contour: str = "auto") -> Hierarchy:
+           contour: str = "auto", saliency: str = "unit") -> Hierarchy:
     """Build the content-based 2D mesh of a video object plane and its Delaunay hierarchy.
 
     Parameters
@@ -434,6 +434,10 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     rebuild : bool
         Build every level from scratch with :func:`level_simplices` instead of
         re-triangulating the holes locally (same result, slower).
+    saliency : 'unit' or 'object'
+        The scales of the two terms of ``C_n`` (:func:`hdmesh.image2d.saliency.node_cost`): 'unit' (the
+        gradient term as it is, the corner term in [0, 1]) or 'object' (each scaled to [0, 1] over the
+        object, so both matter).
     contour : 'auto' or 'paper'
         Level-0 boundary nodes: 'auto' simplifies the contour at the smallest
         tolerance (from 1 px) that leaves at most 40% of ``nodes`` on it (few,
@@ -466,12 +470,14 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     True
     """
     from hdmesh.io.images import read_image, read_mask
-    from hdmesh.image2d.saliency import N_MAX, gradient, susan_response
+    from hdmesh.image2d.saliency import SALIENCY_SCALES, cost_from_terms, gradient, susan_response
 
     _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction)
     _check_remove(remove, levels)
     if contour not in CONTOURS:
         raise OptionError(f"contour must be one of {', '.join(CONTOURS)}, got {contour!r}")
+    if saliency not in SALIENCY_SCALES:
+        raise OptionError(f"saliency must be one of {', '.join(SALIENCY_SCALES)}, got {saliency!r}")
     luma = read_image(image, size=size, frame=frame)
     if mask is None:
         m = np.ones(luma.shape, dtype=bool)
@@ -486,7 +492,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     r = susan_response(luma, t=susan_t, geometric=susan_geometric)
     gx, gy = gradient(luma)
     grad2 = gx * gx + gy * gy
-    cost_map = grad2 + r / (susan_geometric * N_MAX)
+    cost_map = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m)
 
     points, is_b, loops, tol = initial_nodes(luma, m, nodes=int(nodes), spacing=sp, boundary_tolerance=boundary_tolerance,
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2, contour=contour)
@@ -514,6 +520,8 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
         params["remove"] = float(remove) if np.ndim(remove) == 0 else [float(v) for v in remove]
     if contour != "auto":
         params["contour"] = contour
+    if saliency != "unit":
+        params["saliency"] = saliency
     meta = {"image": src, "mask": msrc, "width": int(luma.shape[1]), "height": int(luma.shape[0]),
             "object_pixels": area, "stopped": stopped}
     if size is not None:

@@ -29,7 +29,7 @@ import numpy as np
 from hdmesh.errors import OptionError
 from hdmesh.image2d.usan import usan_float, usan_lut
 
-__all__ = ["SUSAN_OFFSETS", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
+__all__ = ["SUSAN_OFFSETS", "SALIENCY_SCALES", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
 
 
 def _susan_offsets() -> np.ndarray:
@@ -140,14 +140,41 @@ def _window_extreme(a, d, fill, reduce):
     return out
 
 
-def node_cost(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
+SALIENCY_SCALES = ("unit", "object")
+
+
+def node_cost(image, *, t: float = 20.0, geometric: float = 0.5, scaling: str = "unit", mask=None) -> np.ndarray:
     """The saliency ``C = Ix^2 + Iy^2 + Gamma`` of eq. (1) at every pixel, float64 (H, W).
 
-    ``Ix, Iy`` from :func:`gradient` (intensities in [0, 1]) and
-    ``Gamma = R / g`` the SUSAN corner response normalised to [0, 1]: the
-    paper adds the two terms without saying their scales, so both are put on
-    a unit scale here.
+    ``Ix, Iy`` from :func:`gradient` (intensities in [0, 1]) and ``Gamma`` the SUSAN corner response.  The
+    paper adds the two terms without saying their scales:
+
+    * ``scaling="unit"``: ``Gamma = R / g`` (in [0, 1]) and the gradient term as it is (at most 2; about
+      0.002 on natural images, so in practice the corner term decides and the gradient breaks ties);
+    * ``scaling="object"``: each term divided by its largest value over the object's pixels (``mask``,
+      default the whole image), so both span [0, 1] there and both matter.
+
+    >>> img = np.zeros((9, 9)); img[4:, 4:] = 255.0
+    >>> c = node_cost(img, scaling="object")
+    >>> float(c.max()) <= 2.0 and c[0, 0] == 0.0
+    True
     """
     gx, gy = gradient(image)
-    g = geometric * N_MAX
-    return gx * gx + gy * gy + susan_response(image, t=t, geometric=geometric) / g
+    return cost_from_terms(gx * gx + gy * gy, susan_response(image, t=t, geometric=geometric), geometric,
+                           scaling=scaling, mask=mask)
+
+
+def cost_from_terms(grad2, response, geometric: float, *, scaling: str = "unit", mask=None) -> np.ndarray:
+    """:func:`node_cost` from its two terms already computed: ``grad2 = Ix^2 + Iy^2`` and the SUSAN
+    ``response`` R (inputs are not changed)."""
+    if scaling not in SALIENCY_SCALES:
+        raise OptionError(f"saliency scaling must be one of {', '.join(SALIENCY_SCALES)}, got {scaling!r}")
+    gamma = response / (geometric * N_MAX)
+    if scaling == "unit":
+        return grad2 + gamma
+    obj = np.ones(grad2.shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    terms = []
+    for term in (grad2, gamma):
+        top = float(term[obj].max()) if obj.any() else 0.0
+        terms.append(term / top if top > 0 else term)
+    return terms[0] + terms[1]

@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hdmesh.geometry.raster2d import tri_box, tri_weights
+
 __all__ = ["warp_mesh", "warp_affine", "fit_affine", "psnr", "coverage", "PSNR_CAP"]
 
 #: PSNR of an exact prediction (MSE 0) is reported as this many dB (JSON has no infinity).
@@ -60,49 +62,19 @@ def _extend(ref, src, dst, tris, tri_of, ys, xs, out):
         out[y, x] = _bilin(ref, sx, sy)
 
 
-@njit(cache=True, inline="always")
-def _tri_box(p, a, b, c, h, w):
-    """Twice the signed area of triangle (a, b, c) at points ``p`` and its pixel box clipped to (h, w)."""
-    ax, ay = p[a, 0], p[a, 1]
-    bx, by = p[b, 0], p[b, 1]
-    cx, cy = p[c, 0], p[c, 1]
-    det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-    x_lo = max(int(np.ceil(min(ax, bx, cx))), 0)
-    x_hi = min(int(np.floor(max(ax, bx, cx))), w - 1)
-    y_lo = max(int(np.ceil(min(ay, by, cy))), 0)
-    y_hi = min(int(np.floor(max(ay, by, cy))), h - 1)
-    return det, x_lo, x_hi, y_lo, y_hi
-
-
-@njit(cache=True, inline="always")
-def _tri_weights(p, a, b, c, det, x, y):
-    """Whether pixel centre (x, y) is in the triangle (edges included, a relative tolerance of 1e-9),
-    and its barycentric weights scaled by ``|det|``."""
-    ax, ay = p[a, 0], p[a, 1]
-    bx, by = p[b, 0], p[b, 1]
-    cx, cy = p[c, 0], p[c, 1]
-    tol = -1e-9 * abs(det)
-    wa = (bx - x) * (cy - y) - (by - y) * (cx - x)
-    wb = (cx - x) * (ay - y) - (cy - y) * (ax - x)
-    wc = (ax - x) * (by - y) - (ay - y) * (bx - x)
-    if det < 0.0:
-        wa, wb, wc = -wa, -wb, -wc
-    return wa >= tol and wb >= tol and wc >= tol, wa, wb, wc
-
-
 @njit(cache=True)
 def _warp_tris(ref, src, dst, tris, out, covered, owner):
     h, w = out.shape
     for t in range(tris.shape[0]):
         a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
-        det, x_lo, x_hi, y_lo, y_hi = _tri_box(dst, a, b, c, h, w)
+        det, x_lo, x_hi, y_lo, y_hi = tri_box(dst, a, b, c, h, w)
         if det == 0.0:
             continue
         for y in range(y_lo, y_hi + 1):
             for x in range(x_lo, x_hi + 1):
                 if covered[y, x]:
                     continue
-                inside, wa, wb, wc = _tri_weights(dst, a, b, c, det, x, y)
+                inside, wa, wb, wc = tri_weights(dst, a, b, c, det, x, y)
                 if not inside:
                     continue
                 s = wa + wb + wc
@@ -175,12 +147,12 @@ def _raster(pts, tris, covered):
     h, w = covered.shape
     for t in range(tris.shape[0]):
         a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
-        det, x_lo, x_hi, y_lo, y_hi = _tri_box(pts, a, b, c, h, w)
+        det, x_lo, x_hi, y_lo, y_hi = tri_box(pts, a, b, c, h, w)
         if det == 0.0:
             continue
         for y in range(y_lo, y_hi + 1):
             for x in range(x_lo, x_hi + 1):
-                if _tri_weights(pts, a, b, c, det, x, y)[0]:
+                if tri_weights(pts, a, b, c, det, x, y)[0]:
                     covered[y, x] = True
 
 
