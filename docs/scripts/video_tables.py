@@ -58,6 +58,7 @@ def plot(tr, title, path):
         ax.plot(x, tr.psnr[:, k], marker="o", ms=3, label=f"level {lv.level} ({lv.n_nodes} nodes)")
     ax.plot(x, tr.psnr_global_affine, "k--", label="global affine")
     ax.plot(x, tr.psnr_zero_motion, "k:", label="zero motion")
+    ax.plot(x, tr.psnr_block_matching, "r-.", label="block matching 16x16 half-pel")
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("frame")
     ax.set_ylabel("PSNR inside the object (dB)")
@@ -71,17 +72,19 @@ def plot(tr, title, path):
 def table(tr):
     h = tr.hierarchy
     head = "| frame | " + " | ".join(f"level {lv.level} ({lv.n_nodes} n.)" for lv in h.levels) + \
-        " | zero motion | global affine | bits L3..L0 | fold-overs |"
-    sep = "|" + "---:|" * (h.n_levels + 5)
+        " | zero motion | global affine | block matching | bits L3..L0 | block bits | fold-overs |"
+    sep = "|" + "---:|" * (h.n_levels + 7)
     rows = [head, sep]
     for i in range(tr.n_frames - 1):
         bits = " / ".join(f"{b:.0f}" for b in tr.bits[i, ::-1])
         rows.append(f"| {i + 1} | " + " | ".join(f"{v:.2f}" for v in tr.psnr[i]) +
-                    f" | {tr.psnr_zero_motion[i]:.2f} | {tr.psnr_global_affine[i]:.2f} | {bits} | "
-                    f"{tr.fold_overs[i]} |")
+                    f" | {tr.psnr_zero_motion[i]:.2f} | {tr.psnr_global_affine[i]:.2f} | "
+                    f"{tr.psnr_block_matching[i]:.2f} | {bits} | {tr.block_bits[i]} | {tr.fold_overs[i]} |")
     rows.append("| **mean** | " + " | ".join(f"**{v:.2f}**" for v in tr.psnr.mean(axis=0)) +
                 f" | **{tr.psnr_zero_motion.mean():.2f}** | **{tr.psnr_global_affine.mean():.2f}** | "
-                + " / ".join(f"{b:.0f}" for b in tr.bits.mean(axis=0)[::-1]) + f" | {tr.fold_overs.sum()} |")
+                f"**{tr.psnr_block_matching.mean():.2f}** | "
+                + " / ".join(f"{b:.0f}" for b in tr.bits.mean(axis=0)[::-1])
+                + f" | {tr.block_bits.mean():.0f} | {tr.fold_overs.sum()} |")
     return "\n".join(rows)
 
 
@@ -99,6 +102,9 @@ def main(argv=None) -> int:
           "PSNR in dB of the luma inside the object; bits = coded motion per frame for levels 3 (base) .. 0.", ""]
     ts_rows = ["| sequence | level | PSNR without | PSNR with temporal saliency | difference |",
                "|---|---:|---:|---:|---:|"]
+    bm_rows = ["| sequence | mesh level 0: PSNR / bits per frame | mesh base level: PSNR / bits | "
+               "block matching: PSNR / bits | mesh level 0 - block matching |",
+               "|---|---:|---:|---:|---:|"]
     for name, title, spec in SEQUENCES:
         if not (data / spec["path"]).exists():
             print(f"skip {name}: {data / spec['path']} not found", file=sys.stderr)
@@ -110,11 +116,22 @@ def main(argv=None) -> int:
         md += [f"### {title}", "", f"![PSNR per frame](img/video_{name}_psnr.png)", "", table(tr), "",
                f"Tracking: {tr.n_frames - 1} steps in {tr.timing['track']:.2f} s; whole run {dt:.1f} s; "
                f"motion payload {len(tr.payload)} bytes.", ""]
+        cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1]  # level k needs the chunks of levels L-1 .. k
+        bm_rows.append(f"| {name} | {tr.psnr[:, 0].mean():.2f} / {cum[:, 0].mean():.0f} | "
+                       f"{tr.psnr[:, -1].mean():.2f} / {cum[:, -1].mean():.0f} | "
+                       f"{tr.psnr_block_matching.mean():.2f} / {tr.block_bits.mean():.0f} | "
+                       f"{tr.psnr[:, 0].mean() - tr.psnr_block_matching.mean():+.2f} dB |")
         trs = run(data, spec, temporal_saliency=True)
         for k in range(1, tr.hierarchy.n_levels):
             a, b = tr.psnr[:, k].mean(), trs.psnr[:, k].mean()
             ts_rows.append(f"| {name} | {k} | {a:.2f} | {b:.2f} | {b - a:+.2f} |")
         print(f"{name}: done in {dt:.1f} s", file=sys.stderr)
+    md += ["### Mesh prediction against block matching", "",
+           "The video coders' baseline (hdmesh.video.blockmatch: 16x16 blocks, full search +-8, half-pel "
+           "refinement, vectors coded by median prediction and signed Exp-Golomb) predicting the same frames, "
+           "measured in the same region; its bits count the vectors of the blocks touching that region. "
+           "The mesh's bits for a level are those of all the chunks it needs (levels L-1 .. k).", "",
+           *bm_rows, ""]
     md += ["### Temporal saliency: mean PSNR of the coarser levels", "",
            "Same runs with `temporal_saliency=True` (motion activity over frames 0-4 added to C_n, weight 1).", "",
            *ts_rows, ""]

@@ -4,8 +4,10 @@ Writes into DIR (atomically: a failed run leaves nothing behind):
 
 * ``summary.json``: input, options, ``levels`` (the hierarchy's table), and
   ``frames``: one row per predicted frame with ``frame``, ``psnr`` (per level),
-  ``psnr_zero_motion``, ``psnr_global_affine``, ``bits`` (per level),
-  ``fold_overs``, ``corrected_nodes``; ``totals`` (means and sums);
+  ``psnr_zero_motion``, ``psnr_global_affine``, ``psnr_block_matching`` (the
+  16x16 half-pel block-matching baseline, :mod:`hdmesh.video.blockmatch`) and
+  its ``block_bits``, ``bits`` (per level), ``fold_overs``, ``corrected_nodes``;
+  ``totals`` (means and sums);
 * ``hierarchy.npz`` and ``level_<k>.vtu``: the hierarchy of the first frame;
 * ``meshes/frame_<t>_level_<k>.vtu``: every level at every frame, written from
   the *decoded* motion section (and checked against the tracker's meshes);
@@ -148,6 +150,7 @@ def _plots(folder, tr):
         ax.plot(x, tr.psnr[:, k], marker="o", label=f"level {lv.level} ({lv.n_nodes} nodes)")
     ax.plot(x, tr.psnr_global_affine, "k--", label="global affine")
     ax.plot(x, tr.psnr_zero_motion, "k:", label="zero motion")
+    ax.plot(x, tr.psnr_block_matching, "r-.", label="block matching 16x16, half-pel")
     ax.set_xlabel("frame")
     ax.set_ylabel("prediction PSNR inside the object (dB)")
     _save(fig, ax, os.path.join(folder, "psnr_frames.png"))
@@ -175,6 +178,8 @@ def summary_doc(tr, args_doc) -> dict:
         "mean_psnr": {labels[k]: round(float(np.mean(tr.psnr[:, k])), 4) for k in range(h.n_levels)},
         "mean_psnr_zero_motion": round(float(np.mean(tr.psnr_zero_motion)), 4),
         "mean_psnr_global_affine": round(float(np.mean(tr.psnr_global_affine)), 4),
+        "mean_psnr_block_matching": round(float(np.mean(tr.psnr_block_matching)), 4),
+        "block_bits": int(tr.block_bits.sum()),
         "fold_overs": int(tr.fold_overs.sum()),
         "corrected_nodes": int(tr.corrected_nodes.sum()),
     }
@@ -226,13 +231,14 @@ def run(args) -> int:
         print(json.dumps(doc, indent=2, sort_keys=True))
         return 0
     h = tr.hierarchy
-    head = "frame " + " ".join(f"L{lv.level:<2d} dB  " for lv in h.levels) + " zero dB  affine dB  bits  folds"
+    head = ("frame " + " ".join(f"L{lv.level:<2d} dB  " for lv in h.levels)
+            + " zero dB  affine dB  block dB  bits  block bits  folds")
     print(head)
     for r in doc["frames"]:
         cells = " ".join(f"{r['psnr'][str(lv.level)]:8.2f}" for lv in h.levels)
         bits = sum(r.get("bits", {}).values())
         print(f"{r['frame']:5d} {cells} {r['psnr_zero_motion']:8.2f} {r['psnr_global_affine']:9.2f} "
-              f"{bits:6.0f} {r['fold_overs']:6d}")
+              f"{r['psnr_block_matching']:9.2f} {bits:5.0f} {r['block_bits']:11d} {r['fold_overs']:6d}")
     t = tr.timing
     fps = (tr.n_frames - 1) / t["track"] if t.get("track") else float("nan")
     print(f"{len(h.points)} nodes, {h.n_levels} levels, {tr.n_frames} frames; tracking {fps:.1f} frames/s; "

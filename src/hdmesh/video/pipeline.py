@@ -59,6 +59,10 @@ class Track:
         Row ``t - 1``: PSNR (dB) of frame t predicted through level k's mesh (column k).
     psnr_zero_motion, psnr_global_affine : ndarray of shape (T - 1,), float64
         The baselines: frame t-1 as it is; one least-squares affine motion of the object.
+    psnr_block_matching, block_bits : ndarray of shape (T - 1,), float64 / int64, or None
+        The video coders' baseline (:mod:`hdmesh.video.blockmatch`: 16x16 full search +-8, half-pel) in
+        the same region, and the bits of the vectors of the blocks touching it (None for a Track made
+        without it).
     fold_overs : ndarray of shape (T - 1,), int64
         Triangles the raw motion estimate folded (corrected, so none remain).
     corrected_nodes : ndarray of shape (T - 1,), int64
@@ -87,10 +91,12 @@ class Track:
     params: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
     timing: dict = field(default_factory=dict)
+    psnr_block_matching: np.ndarray | None = None
+    block_bits: np.ndarray | None = None
 
     def __post_init__(self):
         for name in ("qpositions", "frame_numbers", "psnr", "psnr_zero_motion", "psnr_global_affine",
-                     "fold_overs", "corrected_nodes", "bits", "activity"):
+                     "fold_overs", "corrected_nodes", "bits", "activity", "psnr_block_matching", "block_bits"):
             v = getattr(self, name)
             if v is not None:
                 object.__setattr__(self, name, readonly(v))
@@ -125,6 +131,9 @@ class Track:
             }
             if self.bits is not None:
                 row["bits"] = {labels[k]: round(float(self.bits[i, k]), 3) for k in range(len(labels))}
+            if self.psnr_block_matching is not None:
+                row["psnr_block_matching"] = round(float(self.psnr_block_matching[i]), 4)
+                row["block_bits"] = int(self.block_bits[i])
             out.append(row)
         return out
 
@@ -319,6 +328,9 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     t0 = time.perf_counter()
     psnr, zero, glob = _measure(h, seq, q, per, mask0, reference=reference)
     timing["predict"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    psnr_bm, bits_bm = _block_baseline(seq, q, per, h.levels[0], reference=reference)
+    timing["block_matching"] = time.perf_counter() - t0
 
     bits = payload = None
     if code:
@@ -333,7 +345,28 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
               "saliency_weight": float(saliency_weight) if temporal_saliency else None,
               "psnr_region": "masks" if per is not None else "mesh"}
     return Track(h, q, np.arange(len(seq), dtype=np.int64) + int(start), psnr, zero, glob, folds, corrected,
-                 bits, payload, activity, params, info, timing)
+                 bits, payload, activity, params, info, timing, psnr_bm, bits_bm)
+
+
+def _region(h_lv0, seq, q, per, t):
+    """Where frame t's prediction is measured: its mask, else the finest mesh's area at frame t."""
+    if per is not None:
+        return per[t]
+    return _warp.coverage(q[t] / _tracking.QUARTER, h_lv0.simplices, seq.shape[1:])
+
+
+def _block_baseline(seq, q, per, lv0, *, reference):
+    """PSNR (T - 1,) and vector bits (T - 1,) of block-matching prediction in each frame's region."""
+    from hdmesh.video.blockmatch import block_motion
+
+    psnr = np.zeros(len(seq) - 1)
+    bits = np.zeros(len(seq) - 1, dtype=np.int64)
+    for t in range(1, len(seq)):
+        region = _region(lv0, seq, q, per, t)
+        bm = block_motion(seq[0 if reference == "first" else t - 1], seq[t], region=region)
+        psnr[t - 1] = _warp.psnr(bm.prediction, seq[t], region)
+        bits[t - 1] = bm.bits
+    return psnr, bits
 
 
 def _measure(h, seq, q, per, mask0, *, reference):
@@ -348,10 +381,7 @@ def _measure(h, seq, q, per, mask0, *, reference):
         ref = seq[r]
         src = q[r] / _tracking.QUARTER
         dst = q[t] / _tracking.QUARTER
-        if per is not None:
-            region = per[t]
-        else:
-            region = _warp.coverage(dst, lv0.simplices, seq.shape[1:])
+        region = _region(lv0, seq, q, per, t)
         for k, lv in enumerate(h.levels):
             pred, _ = _warp.warp_mesh(ref, src, dst, lv.simplices, extend=region)
             psnr[t - 1, k] = _warp.psnr(pred, seq[t], region)
