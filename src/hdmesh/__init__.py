@@ -11,7 +11,11 @@ Hierarchical Content-Based Meshes for Multimedia" (DGCI 2005):
   Delaunay hierarchy; :func:`mesh3d`: the 3D alpha-tetrahedral hierarchy.
 * :func:`encode` / :func:`decode`: the node-only progressive stream.
 * :func:`track`: the 2D mesh tracked through a video.
-* :class:`Hierarchy`, :class:`Level`, :func:`load`: the data model.
+* :class:`Hierarchy`, :class:`Level`, :func:`load`: the data model;
+  ``Hierarchy.mesh(k)`` (a :class:`LevelMesh`: scipy's ``points``, ``simplices``,
+  ``neighbors``), ``to_meshio(k)``, ``to_pyvista(k)``: one level for other libraries.
+* :func:`read`: a hierarchy from any hdmesh output (hierarchy.npz, a result
+  folder, an .hdm stream).
 
 Submodules are imported on first use so that ``import hdmesh`` stays cheap.
 """
@@ -34,7 +38,9 @@ _LAZY = {
     "Quantized": "hdmesh.kernel",
     "Hierarchy": "hdmesh.mesh",
     "Level": "hdmesh.mesh",
+    "LevelMesh": "hdmesh.mesh",
     "load": "hdmesh.mesh",
+    "read": "hdmesh.codec",
     "mesh2d": "hdmesh.image2d.hierarchy",
     "mesh3d": "hdmesh.tetra3d",
     "encode": "hdmesh.codec",

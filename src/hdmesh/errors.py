@@ -19,9 +19,11 @@ __all__ = [
     "CoordinateRangeError",
     "SegmentError",
     "ReadError",
+    "MissingDependencyError",
     "StreamError",
     "StreamTruncatedError",
     "StreamCorruptError",
+    "StreamSourceError",
     "OptionError",
 ]
 
@@ -77,6 +79,10 @@ class ReadError(HdmeshError, OSError):
     """A file is missing, unreadable, or of an unknown format."""
 
 
+class MissingDependencyError(HdmeshError, ImportError):
+    """An optional package that a function needs is not installed; the message says how to install it."""
+
+
 class StreamError(HdmeshError, ValueError):
     """An .hdm stream is malformed."""
 
@@ -94,3 +100,11 @@ class StreamTruncatedError(StreamError):
 
 class StreamCorruptError(StreamError):
     """A checksum does not match: the stream was damaged."""
+
+
+class StreamSourceError(StreamError, ReadError):
+    """``data`` given to a stream reader is neither bytes, a readable path nor a binary file object.
+
+    Both a :class:`StreamError` (the argument is bad) and a :class:`ReadError` (an ``OSError``: a path
+    names no readable file), as :class:`io.UnsupportedOperation` is both ``OSError`` and ``ValueError``.
+    """

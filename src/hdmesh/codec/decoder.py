@@ -26,7 +26,7 @@ from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdtrie import decode_kd_set
 from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
 from hdmesh.codec.coders.triangles import decode_in_triangles
-from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream
+from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
 from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
@@ -261,7 +261,9 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
 
     Parameters
     ----------
-    data : bytes
+    data : bytes, str, os.PathLike or binary file object
+        The stream itself, a path to an ``.hdm`` file, or an object whose
+        ``read()`` returns the stream's bytes (a file opened ``"rb"``).
     levels : int, optional
         Decode only the coarsest ``levels`` levels (at least 1; more than the
         stream has means all).
@@ -278,13 +280,14 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         A checksum or a decoded value is inconsistent.
     StreamError
         Not a stream, an unsupported version, impossible sizes, trailing bytes.
+    StreamSourceError
+        ``data`` is none of the above, or a path that cannot be read (also a
+        :class:`~hdmesh.errors.ReadError`, an ``OSError``).
     """
     if levels is not None:
         if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
             raise OptionError(f"levels must be a positive integer, got {levels!r}")
-    if not isinstance(data, (bytes, bytearray, memoryview)):
-        raise StreamError(f"data must be bytes, got {type(data).__name__}")
-    ps = parse_stream(data)
+    ps = parse_stream(stream_bytes(data))
     h = ps.header
     want = h.n_levels if levels is None else min(int(levels), h.n_levels)
     todo = min(want, len(ps.layers))
@@ -391,6 +394,9 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
 def decode(data, *, levels: int | None = None) -> Hierarchy:
     """Decode an ``.hdm`` stream to a :class:`~hdmesh.Hierarchy` (see :func:`decode_stream`).
 
+    ``data`` is the stream's bytes, a path to an ``.hdm`` file (str or
+    os.PathLike) or a binary file object (``read()`` gives the bytes).
+
     Examples
     --------
     >>> import numpy as np
@@ -404,6 +410,9 @@ def decode(data, *, levels: int | None = None) -> Hierarchy:
     >>> g = decode(encode(h), levels=1)   # the base level only
     >>> g.levels[0].node_ids.tolist(), g.points.tolist()
     ([0, 1, 2, 3], [[0, 0], [0, 4], [4, 0], [4, 4]])
+    >>> import io
+    >>> decode(io.BytesIO(encode(h))) == h   # a binary file object (or a path); == ignores numbering
+    True
     """
     return decode_stream(data, levels=levels).hierarchy
 
@@ -411,12 +420,14 @@ def decode(data, *, levels: int | None = None) -> Hierarchy:
 def read_info(data) -> dict:
     """Header, layers and sections of a stream, without decoding positions.
 
+    ``data``: bytes, a path or a binary file object, as for :func:`decode`.
+
     Returns a JSON-able dict: ``version``, ``kind``, ``levels`` (one row per
     level, finest first: ``level``, ``nodes``, ``new_nodes``, ``layer_bytes``,
     ``bits_per_new_node``, ``cumulative_bits_per_node``), ``header_bytes``,
     ``sections`` (tag -> bytes), ``total_bytes``, ``complete``.
     """
-    data = bytes(data)
+    data = bytes(stream_bytes(data))
     ps = parse_stream(data)
     h = ps.header
     numbers = [h.level_offset + h.n_levels - 1 - i for i in range(h.n_levels)]

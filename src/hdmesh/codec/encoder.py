@@ -33,17 +33,15 @@ from hdmesh.mesh import Hierarchy, Level
 
 __all__ = ["encode", "canonical_hierarchy"]
 
-def _lexorder(points: np.ndarray) -> np.ndarray:
-    return np.lexsort(tuple(points[:, a] for a in range(points.shape[1] - 1, -1, -1)))
-
-
 def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
     """``h`` with canonical node ids and loops (what :func:`hdmesh.decode` returns).
 
     Node ids: nodes of the base level first, then those first present in each
     finer level, each group in lexicographic order of position.  Simplices and
     ``is_boundary`` are relabelled, loops rotated to start at their smallest id
-    and sorted by it.  Levels, info, params and meta are unchanged.
+    and sorted by it.  Levels, info, params and meta are unchanged.  This is
+    :meth:`hdmesh.Hierarchy.canonical` after the checks the stream needs (level 0
+    holding every node, each coarser level a subset of the finer one).
     """
     if not isinstance(h, Hierarchy):
         raise InputError(f"encode needs an hdmesh.Hierarchy, got {type(h).__name__}")
@@ -63,23 +61,7 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
             raise InputError(f"hierarchy: level {lv.level} nodes are not a subset of level "
                              f"{h.levels[k - 1].level}'s")
         depth[ids] = k
-    order = np.lexsort(tuple(h.points[:, a] for a in range(h.dim - 1, -1, -1)) + (-depth,))
-    newid = np.empty(n, dtype=np.int64)
-    newid[order] = np.arange(n)
-    levels = []
-    for lv in h.levels:
-        ids = newid[lv.node_ids]
-        srt = np.argsort(ids)
-        loops = []
-        for lp in lv.loops:
-            lp = newid[np.asarray(lp, dtype=np.int64)]
-            if len(lp):
-                lp = np.roll(lp, -int(np.argmin(lp)))
-            loops.append(lp)
-        loops.sort(key=lambda a: int(a[0]) if len(a) else -1)
-        simp = canonical_simplices(newid[lv.simplices]) if len(lv.simplices) else lv.simplices
-        levels.append(Level(lv.level, ids[srt], simp, lv.is_boundary[srt], tuple(loops), lv.info))
-    return Hierarchy(h.kind, h.points[order], levels, h.frame, h.params, h.meta)
+    return h.canonical()
 
 
 def _check_loops(lv: Level, n_nodes: int):

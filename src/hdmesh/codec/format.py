@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -35,12 +36,38 @@ from hdmesh.codec.syntax import (
     NODES_PER_BYTE,
     VERSION,
 )
-from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
+from hdmesh.errors import StreamCorruptError, StreamError, StreamSourceError, StreamTruncatedError
 
-__all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json"]
+__all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json", "stream_bytes"]
 
 _PRE = struct.Struct("<BBI")  # major, minor, header_len
 _U32 = struct.Struct("<I")
+
+
+_BYTES = (bytes, bytearray, memoryview)
+
+
+def stream_bytes(data):
+    """The stream a reader was given: ``data`` itself (bytes-like), a file's bytes (a path: str or
+    os.PathLike) or ``data.read()`` (a binary file object); else :class:`StreamSourceError`."""
+    if isinstance(data, _BYTES):
+        return data
+    if isinstance(data, (str, os.PathLike)):
+        path = os.fspath(data)
+        try:
+            with open(path, "rb") as fh:
+                return fh.read()
+        except OSError as exc:
+            why = "no such file" if isinstance(exc, FileNotFoundError) else (exc.strerror or str(exc))
+            raise StreamSourceError(f"data must be bytes, a path or a binary file object: {path!r}: {why}") from None
+    read = getattr(data, "read", None)
+    if callable(read):
+        out = read()
+        if not isinstance(out, _BYTES):
+            raise StreamSourceError(f"data: the file object's read() gave {type(out).__name__}, not bytes "
+                                    f"(open the file in binary mode, 'rb')")
+        return out
+    raise StreamSourceError(f"data must be bytes, a path or a binary file object, got {type(data).__name__}")
 
 
 def dumps_json(doc) -> bytes:

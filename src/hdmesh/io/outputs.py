@@ -21,8 +21,10 @@ import tempfile
 import numpy as np
 
 from hdmesh.errors import OptionError
+from hdmesh.io.interop import meshio_mesh
 
-__all__ = ["atomic_output_dir", "write_file_atomic", "write_level_vtu", "write_json", "write_hierarchy_files"]
+__all__ = ["atomic_output_dir", "write_file_atomic", "write_level_vtu", "write_json", "json_default",
+           "same_json", "write_hierarchy_files"]
 
 
 @contextlib.contextmanager
@@ -134,34 +136,52 @@ def _checked_output_dir(path, protect=()) -> str:
 def write_json(path, doc) -> None:
     """Write ``doc`` as stable, sorted, indented JSON (byte-identical for equal input)."""
     with open(path, "w", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=2, sort_keys=True, default=_json_default)
+        json.dump(doc, fh, indent=2, sort_keys=True, default=json_default)
         fh.write("\n")
 
 
-def _json_default(o):
+def json_default(o):
+    """``json.dump``'s ``default`` for numpy scalars and arrays (int, float, bool, list)."""
     if isinstance(o, np.integer):
         return int(o)
     if isinstance(o, np.floating):
         return float(o)
+    if isinstance(o, np.bool_):
+        return bool(o)
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+def same_json(a, b) -> bool:
+    """Whether ``a`` and ``b`` are the same JSON document (as :func:`write_json` writes them: a tuple
+    is a list, a numpy scalar its Python value, NaN is NaN); Python's ``==`` for what JSON cannot hold.
+
+    >>> same_json({"a": (1, 2), "b": float("nan")}, {"b": float("nan"), "a": [1, 2]})
+    True
+    """
+    if a is b:
+        return True
+    try:
+        return (json.dumps(a, sort_keys=True, default=json_default)
+                == json.dumps(b, sort_keys=True, default=json_default))
+    except (TypeError, ValueError):
+        try:
+            return bool(a == b)
+        except (TypeError, ValueError):
+            return False
+
+
 def write_level_vtu(path, hierarchy, k: int) -> None:
-    """Write level ``k`` of ``hierarchy`` as a VTU file readable by meshio and ParaView."""
+    """Write level ``k`` of ``hierarchy`` as a VTU file readable by meshio and ParaView.
+
+    The conversion of :func:`hdmesh.io.interop.meshio_mesh` (as ``Hierarchy.to_meshio``), with
+    point data ``node_id`` and ``is_boundary`` only.
+    """
     import meshio
 
-    lv = hierarchy.levels[k]
-    pts = hierarchy.world_points()[lv.node_ids]
-    if pts.shape[1] == 2:
-        pts = np.column_stack([pts, np.zeros(len(pts))])
-    cell_type = "triangle" if lv.simplices.shape[1] == 3 else "tetra"
-    mesh = meshio.Mesh(
-        pts,
-        [(cell_type, lv.local_simplices().astype(np.int64))],
-        point_data={"node_id": lv.node_ids.astype(np.int64), "is_boundary": lv.is_boundary.astype(np.uint8)},
-    )
+    m = hierarchy.mesh(k)
+    mesh = meshio_mesh(m.points, m.simplices, {"node_id": m.node_ids, "is_boundary": m.is_boundary})
     # binary + zlib: compact, and deterministic (no timestamps), so reruns are byte-identical
     meshio.vtu.write(path, mesh, binary=True, compression="zlib")
 

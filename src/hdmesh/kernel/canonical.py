@@ -154,3 +154,34 @@ def is_canonical_array(s: np.ndarray) -> bool:
 def as_canonical(s: np.ndarray) -> np.ndarray:
     """``s`` itself when already in canonical form (an O(m) check), else :func:`canonical_simplices` of it."""
     return s if is_canonical_array(s) else canonical_simplices(s)
+
+
+def canonical_node_order(points: np.ndarray, level_ids) -> np.ndarray:
+    """The canonical numbering of a hierarchy's nodes: ``order[new_id]`` is the old id.
+
+    ``level_ids`` lists the node ids of each level, finest first.  Nodes are ordered by the
+    coarsest level that holds them (base nodes first; nodes of no level last), then by position
+    (x, then y, then z): the numbering :func:`hdmesh.decode` gives, whatever numbering went in.
+
+    >>> canonical_node_order(np.array([[5, 0], [1, 0], [3, 3]]), [[0, 1, 2], [1, 2]]).tolist()
+    [1, 2, 0]
+    """
+    pts = np.asarray(points, dtype=np.int64)
+    depth = np.full(len(pts), -1, dtype=np.int64)
+    for k, ids in enumerate(level_ids):
+        depth[np.asarray(ids, dtype=np.int64)] = k
+    return np.lexsort(tuple(pts[:, a] for a in range(pts.shape[1] - 1, -1, -1)) + (-depth,))
+
+
+def canonical_loops(loops) -> list:
+    """Loops (arrays of ids) each rotated to start at its smallest id, sorted by that id.
+
+    >>> [lp.tolist() for lp in canonical_loops([np.array([7, 5, 6]), np.array([3, 1, 2])])]
+    [[1, 2, 3], [5, 6, 7]]
+    """
+    out = []
+    for lp in loops:
+        lp = np.asarray(lp, dtype=np.int64)
+        out.append(np.roll(lp, -int(np.argmin(lp))) if len(lp) else lp)
+    out.sort(key=lambda a: int(a[0]) if len(a) else -1)
+    return out

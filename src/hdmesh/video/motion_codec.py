@@ -35,6 +35,7 @@ import struct
 import numpy as np
 
 from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
+from hdmesh.io.interop import meshio_mesh
 from hdmesh.video.tracking import QUARTER, new_nodes_per_level, point_rank, predict_from_coarser
 
 __all__ = ["FORMAT_VERSION", "TAG", "encode_motion", "decode_motion", "write_decoded_frames", "write_frame_vtu",
@@ -361,14 +362,10 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None) -> Mo
 
 def write_frame_vtu(path, positions, level) -> None:
     """Write one level of the mesh with nodes at ``positions`` (N, 2) (global ids) as VTU."""
-    import meshio
     import meshio.vtu
 
     pts = np.asarray(positions, dtype=np.float64)[level.node_ids]
-    pts = np.column_stack([pts, np.zeros(len(pts))])
-    mesh = meshio.Mesh(pts, [("triangle", level.local_simplices().astype(np.int64))],
-                       point_data={"node_id": level.node_ids.astype(np.int64),
-                                   "is_boundary": level.is_boundary.astype(np.uint8)})
+    mesh = meshio_mesh(pts, level.local_simplices(), {"node_id": level.node_ids, "is_boundary": level.is_boundary})
     # raw base64 binary: byte-stable and without meshio's warning about ASCII VTU
     meshio.vtu.write(path, mesh, binary=True, compression=None)
 
