@@ -68,3 +68,16 @@ def remove_vs_rebuild(points, build, remove, n: int, repeat: int, *, count_key: 
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return dict(method="remove", n=n, removed=int(len(rem)), time_s=t_local, rebuild_s=t_rebuild, same=same,
                 **{count_key: len(out)}, peak_rss_mb=peak, delta_rss_mb=peak - base, first_call_s=0.0)
+
+
+def kernel_bench_args(description: str, quick_help: str, epilog: str | None = None):
+    """The kernel benchmarks' common options: --quick, --repeat, --json and the hidden --child."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=epilog)
+    ap.add_argument("--quick", action="store_true", help=quick_help)
+    ap.add_argument("--repeat", type=int, default=None, help="timed calls per case (best is kept)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    return ap

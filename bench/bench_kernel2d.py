@@ -37,7 +37,7 @@ import sys
 import tempfile
 import time
 
-from _common import remove_vs_rebuild
+from _common import kernel_bench_args, remove_vs_rebuild
 from _common import random_points, rss_mb as _rss_mb
 
 
@@ -111,12 +111,7 @@ def _run_child(method: str, n: int, repeat: int, env=None) -> dict | None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="only 10^4 and 10^5 points (< 1 minute)")
-    ap.add_argument("--repeat", type=int, default=None, help="timed calls per case (best is kept)")
-    ap.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
+    args = kernel_bench_args(__doc__, "only 10^4 and 10^5 points (< 1 minute)").parse_args(argv)
     if args.child:
         method, n, repeat = args.child
         print(json.dumps(_child(method, int(n), int(repeat))))

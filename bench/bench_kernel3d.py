@@ -41,7 +41,7 @@ import sys
 import tempfile
 import time
 
-from _common import remove_vs_rebuild
+from _common import kernel_bench_args, remove_vs_rebuild
 from _common import random_points, rss_mb as _rss_mb
 
 
@@ -124,14 +124,8 @@ def _compile_time() -> float:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="example: .venv/bin/python bench/bench_kernel3d.py --quick")
-    ap.add_argument("--quick", action="store_true", help="10^4 and 10^5 only, one repeat (< 1 min)")
-    ap.add_argument("--repeat", type=int, default=None, help="timed calls per case (best is kept)")
-    ap.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
-    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
+    args = kernel_bench_args(__doc__.split("\n")[0], "10^4 and 10^5 only, one repeat (< 1 min)",
+                             "example: .venv/bin/python bench/bench_kernel3d.py --quick").parse_args(argv)
     if args.child:
         method, n, repeat = args.child[0], int(args.child[1]), int(args.child[2])
         print(json.dumps(_child(method, n, repeat)))

@@ -579,9 +579,8 @@ def coarsest_levels(hierarchy: Hierarchy) -> np.ndarray:
     >>> import numpy as np
     >>> lv0 = Level(0, np.arange(4), np.zeros((0, 3), np.int64), np.zeros(4, bool))
     >>> lv1 = Level(1, np.array([1, 3]), np.zeros((0, 3), np.int64), np.zeros(2, bool))
-    >>> h = Hierarchy("2d", np.array([[0, 0], [1, 0], [0, 1], [1, 1]]), (lv0, lv1))
+    >>> h = Hierarchy("2d", np.array([[0, 0], [1, 0], [0, 1], [1, 1]]), (lv0, lv1), Frame.identity(2))
     >>> coarsest_levels(h)
     array([0, 1, 0, 1])
     """
-    out = hierarchy._coarsest_number.copy()
-    return out
+    return hierarchy._coarsest_number.copy()

@@ -20,7 +20,6 @@ import os
 import sys
 import time
 
-import numpy as np
 
 from hdmesh.errors import HdmeshError
 
@@ -81,6 +80,8 @@ def _same_hierarchy(a, b) -> bool:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from PIL import Image
 
     from hdmesh.io import samples

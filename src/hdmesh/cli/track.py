@@ -25,7 +25,6 @@ import json
 import os
 import sys
 
-import numpy as np
 
 EPILOG = """\
 examples:
@@ -106,6 +105,8 @@ def _stream(h, payload, folder):
 
 
 def _gif(path, frames, tr, every=1):
+    import numpy as np
+
     from PIL import Image, ImageDraw
 
     h = tr.hierarchy
@@ -138,6 +139,8 @@ def _save(fig, ax, path) -> None:
 
 
 def _plots(folder, tr):
+    import numpy as np
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -172,6 +175,8 @@ def _plots(folder, tr):
 
 
 def summary_doc(tr, args_doc) -> dict:
+    import numpy as np
+
     h = tr.hierarchy
     labels = [str(lv.level) for lv in h.levels]
     totals = {
@@ -191,6 +196,8 @@ def summary_doc(tr, args_doc) -> dict:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from hdmesh.errors import HdmeshError
     from hdmesh.io.outputs import atomic_output_dir, write_json, write_level_vtu
     from hdmesh.video import read_frames, track

@@ -18,7 +18,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 
 EPILOG = """\
 examples:
@@ -82,6 +81,8 @@ def _call(argv) -> None:
 
 
 def _run_part(part: str) -> None:
+    import numpy as np
+
     from PIL import Image
 
     from hdmesh.io import samples

@@ -36,7 +36,13 @@ from hdmesh.codec.syntax import (
     NODES_PER_BYTE,
     VERSION,
 )
-from hdmesh.errors import StreamCorruptError, StreamError, StreamSourceError, StreamTruncatedError
+from hdmesh.errors import (
+    StreamCorruptError,
+    StreamError,
+    StreamSourceError,
+    StreamTruncatedError,
+)
+from hdmesh.io.outputs import json_default
 
 __all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json", "stream_bytes"]
 
@@ -72,21 +78,7 @@ def stream_bytes(data):
 
 def dumps_json(doc) -> bytes:
     """Canonical JSON bytes (sorted keys, no spaces) of a JSON-able document."""
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), default=_json_default).encode("utf-8")
-
-
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), default=json_default).encode("utf-8")
 
 
 @dataclass(frozen=True)

@@ -42,11 +42,15 @@ def tri_weights(p, a, b, c, det, x, y):
 
 
 @njit(cache=True)
-def interpolate_triangles(p, tris, values, out, covered):
-    """Draw the piecewise-linear function with ``values`` (n,) at the points ``p`` (n, 2) (x, y) over the
-    triangles ``tris`` (m, 3) into ``out`` (H, W) float64 at the covered pixel centres (``covered`` set);
-    a pixel on a shared edge takes the first triangle's value (both agree there)."""
-    h, w = out.shape
+def barycentric_fill(p, tris, values, out, covered, owner):
+    """Interpolate per-point ``values`` (n, c) linearly over triangles.
+
+    For each triangle of ``tris`` (m, 3) at the points ``p`` (n, 2) (x, y), in order, every pixel centre it
+    covers that ``covered`` (H, W) does not mark yet gets ``out[y, x, :]`` (H, W, c) = the barycentric
+    combination of its corners' values, ``covered`` set and ``owner[y, x] = t`` (a pixel on a shared edge
+    goes to the first triangle; both give the same value there).
+    """
+    h, w = covered.shape
     for t in range(tris.shape[0]):
         a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
         det, x_lo, x_hi, y_lo, y_hi = tri_box(p, a, b, c, h, w)
@@ -60,5 +64,8 @@ def interpolate_triangles(p, tris, values, out, covered):
                 if not inside:
                     continue
                 s = wa + wb + wc
-                out[y, x] = (wa * values[a] + wb * values[b] + wc * values[c]) / s
+                la, lb, lc = wa / s, wb / s, wc / s
+                for ch in range(values.shape[1]):
+                    out[y, x, ch] = la * values[a, ch] + lb * values[b, ch] + lc * values[c, ch]
                 covered[y, x] = True
+                owner[y, x] = t

@@ -21,15 +21,16 @@ def piecewise_linear(points, simplices, values, shape) -> tuple[np.ndarray, np.n
     >>> float(img[2, 1]), int(cov.sum())
     (5.0, 15)
     """
-    from hdmesh.geometry.raster2d import interpolate_triangles
+    from hdmesh.geometry.raster2d import barycentric_fill
 
-    out = np.zeros(shape, dtype=np.float64)
+    out = np.zeros(tuple(shape) + (1,), dtype=np.float64)
     covered = np.zeros(shape, dtype=np.bool_)
     tris = np.ascontiguousarray(simplices, dtype=np.int64).reshape(-1, 3)
     if len(tris):
-        interpolate_triangles(np.ascontiguousarray(points, dtype=np.float64), tris,
-                              np.ascontiguousarray(values, dtype=np.float64), out, covered)
-    return out, covered
+        barycentric_fill(np.ascontiguousarray(points, dtype=np.float64), tris,
+                         np.ascontiguousarray(values, dtype=np.float64).reshape(-1, 1), out, covered,
+                         np.zeros(shape, dtype=np.int64))
+    return out[..., 0], covered
 
 
 def level_psnr(hierarchy, image, mask=None) -> list[float]:

@@ -156,7 +156,7 @@ def node_cost(image, *, t: float = 20.0, geometric: float = 0.5, scaling: str = 
 
     >>> img = np.zeros((9, 9)); img[4:, 4:] = 255.0
     >>> c = node_cost(img, scaling="object")
-    >>> float(c.max()) <= 2.0 and c[0, 0] == 0.0
+    >>> bool(c.max() <= 2.0 and c[0, 0] == 0.0)
     True
     """
     gx, gy = gradient(image)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.geometry.raster2d import tri_box, tri_weights
+from hdmesh.geometry.raster2d import barycentric_fill, tri_box, tri_weights
 
 __all__ = ["warp_mesh", "warp_affine", "fit_affine", "psnr", "coverage", "PSNR_CAP"]
 
@@ -64,26 +64,15 @@ def _extend(ref, src, dst, tris, tri_of, ys, xs, out):
 
 @njit(cache=True)
 def _warp_tris(ref, src, dst, tris, out, covered, owner):
+    # where each newly covered pixel of the frame comes from in ``ref``, then the bilinear sample there
     h, w = out.shape
-    for t in range(tris.shape[0]):
-        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
-        det, x_lo, x_hi, y_lo, y_hi = tri_box(dst, a, b, c, h, w)
-        if det == 0.0:
-            continue
-        for y in range(y_lo, y_hi + 1):
-            for x in range(x_lo, x_hi + 1):
-                if covered[y, x]:
-                    continue
-                inside, wa, wb, wc = tri_weights(dst, a, b, c, det, x, y)
-                if not inside:
-                    continue
-                s = wa + wb + wc
-                la, lb, lc = wa / s, wb / s, wc / s
-                sx = la * src[a, 0] + lb * src[b, 0] + lc * src[c, 0]
-                sy = la * src[a, 1] + lb * src[b, 1] + lc * src[c, 1]
-                out[y, x] = _bilin(ref, sx, sy)
-                covered[y, x] = True
-                owner[y, x] = t
+    before = covered.copy()
+    coords = np.zeros((h, w, 2))
+    barycentric_fill(dst, tris, src, coords, covered, owner)
+    for y in range(h):
+        for x in range(w):
+            if covered[y, x] and not before[y, x]:
+                out[y, x] = _bilin(ref, coords[y, x, 0], coords[y, x, 1])
 
 
 def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
