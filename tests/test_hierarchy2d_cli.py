@@ -40,8 +40,8 @@ def test_outputs_agree(sample, tmp_path, capsys):
                            "--nodes", "120", "--levels", "4"], capsys)
     assert rc == 0
     assert "rem. boundary" in stdout and "rem. interior" in stdout
-    assert sorted(os.listdir(out)) == ["hierarchy.npz", "level_0.vtu", "level_1.vtu", "level_2.vtu", "level_3.vtu",
-                                       "levels.png", "summary.json"]
+    assert sorted(os.listdir(out)) == [".hdmesh-manifest.json", "hierarchy.npz", "level_0.vtu", "level_1.vtu",
+                                       "level_2.vtu", "level_3.vtu", "levels.png", "summary.json"]
     doc = json.loads((out / "summary.json").read_text())
     h = hdmesh.load(out)
     check_hierarchy(h)

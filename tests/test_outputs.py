@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hdmesh.mesh import Frame, Hierarchy, Level
+from hdmesh.io.manifest import MANIFEST_NAME, write_manifest
 from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files, write_json
 
 
@@ -20,24 +21,26 @@ def _tiny3d():
 def test_failure_leaves_nothing_and_keeps_old(tmp_path):
     target = tmp_path / "out"
     target.mkdir()
-    (target / "summary.json").write_text("{}")  # an earlier hdmesh result
+    (target / "summary.json").write_text("{}")  # an earlier hdmesh result (its manifest lists its files)
     (target / "old.txt").write_text("keep me")
+    write_manifest(target)
     with pytest.raises(RuntimeError):
         with atomic_output_dir(target) as tmp:
             (open(os.path.join(tmp, "half.txt"), "w")).close()
             raise RuntimeError("boom")
     assert sorted(os.listdir(tmp_path)) == ["out"]
-    assert sorted(os.listdir(target)) == ["old.txt", "summary.json"]
+    assert sorted(os.listdir(target)) == [MANIFEST_NAME, "old.txt", "summary.json"]
 
 
 def test_success_replaces_whole_folder(tmp_path):
     target = tmp_path / "out"
     target.mkdir()
-    (target / "summary.json").write_text("{}")  # an earlier hdmesh result
+    (target / "summary.json").write_text("{}")  # an earlier hdmesh result (its manifest lists its files)
     (target / "stale.txt").write_text("x")
+    write_manifest(target)
     with atomic_output_dir(target) as tmp:
         write_json(os.path.join(tmp, "summary.json"), {"b": np.int64(2), "a": np.float32(0.5)})
-    assert os.listdir(target) == ["summary.json"]
+    assert sorted(os.listdir(target)) == [MANIFEST_NAME, "summary.json"]
     assert json.loads((target / "summary.json").read_text()) == {"a": 0.5, "b": 2}
     assert sorted(os.listdir(tmp_path)) == ["out"]
 

@@ -19,6 +19,7 @@ __all__ = [
     "CoordinateRangeError",
     "SegmentError",
     "ReadError",
+    "WriteError",
     "StreamError",
     "StreamTruncatedError",
     "StreamCorruptError",
@@ -75,6 +76,20 @@ class OptionError(InputError):
 
 class ReadError(HdmeshError, OSError):
     """A file is missing, unreadable, or of an unknown format."""
+
+
+class WriteError(HdmeshError, OSError):
+    """A result cannot be written (no space left, no permission, ...).
+
+    Raised after the temporary file or folder has been removed: nothing half-written is left and an
+    existing result is as it was.  ``path`` is the file that failed (or None), ``reason`` the
+    operating system's words.
+    """
+
+    def __init__(self, message: str, path=None, reason=None):
+        super().__init__(message)
+        self.path = path
+        self.reason = reason
 
 
 class StreamError(HdmeshError, ValueError):

@@ -50,13 +50,31 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hdmesh._arrays import readonly
-from hdmesh.errors import InvalidShapeError, ReadError
+from hdmesh.errors import (HdmeshError, InputError, InvalidShapeError, NonFiniteError, NonIntegerError, ReadError,
+                           WriteError)
+from hdmesh.io.jsonsafe import json_default, loads_bounded
 from hdmesh.kernel.canonical import canonical_simplices
+from hdmesh.kernel.quantization import frame_problem
+from hdmesh.kernel.validate import _as_integer_points
 
 __all__ = ["Frame", "Level", "Hierarchy", "load", "canonical_simplices"]
 
 NPZ_FORMAT = "hdmesh-hierarchy"
 NPZ_VERSION = 1
+#: the npz's JSON document (params, meta, level info) is refused beyond this size
+MAX_JSON_BYTES = 64 * 2**20
+
+
+def _index_array(values, what: str, unit: str = "node ids") -> np.ndarray:
+    """``values`` as an integer array: floats only where they are whole numbers (never truncated)."""
+    a = np.asarray(values)
+    if a.dtype.kind == "f" and a.size:
+        if not np.isfinite(a).all():
+            raise NonFiniteError(f"{what} must be finite integer {unit}, got a NaN or infinity")
+        if not (a == np.floor(a)).all():
+            bad = a[a != np.floor(a)].ravel()[0]
+            raise NonIntegerError(f"{what} must be integer {unit}, got {float(bad)!r}")
+    return a
 
 
 @dataclass(frozen=True)
@@ -94,13 +112,15 @@ class Level:
     info: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        object.__setattr__(self, "node_ids", readonly(self.node_ids, np.int64))
-        simplices = np.asarray(self.simplices, dtype=np.int64)
+        where = f"level {self.level}"
+        object.__setattr__(self, "node_ids", readonly(_index_array(self.node_ids, f"{where}: node_ids"), np.int64))
+        simplices = np.asarray(_index_array(self.simplices, f"{where}: simplices"), dtype=np.int64)
         if simplices.ndim != 2 or simplices.shape[1] not in (3, 4):
             raise InvalidShapeError(f"level {self.level}: simplices must be (m, 3) or (m, 4), got {simplices.shape}")
         object.__setattr__(self, "simplices", readonly(simplices))
         object.__setattr__(self, "is_boundary", readonly(self.is_boundary, bool))
-        object.__setattr__(self, "loops", tuple(readonly(lp, np.int64) for lp in self.loops))
+        object.__setattr__(self, "loops", tuple(readonly(_index_array(lp, f"{where}: loops"), np.int64)
+                                                for lp in self.loops))
         if self.is_boundary.shape != self.node_ids.shape:
             raise InvalidShapeError(f"level {self.level}: is_boundary must align with node_ids")
 
@@ -142,10 +162,13 @@ class Hierarchy:
     def __post_init__(self):
         if self.kind not in ("2d", "3d"):
             raise InvalidShapeError(f"kind must be '2d' or '3d', got {self.kind!r}")
-        pts = np.asarray(self.points, dtype=np.int64)
         dim = 2 if self.kind == "2d" else 3
+        pts = np.asarray(self.points)
         if pts.ndim != 2 or pts.shape[1] != dim:
             raise InvalidShapeError(f"points must have shape (N, {dim}) for kind {self.kind!r}, got {pts.shape}")
+        if pts.dtype != np.int64:
+            # never truncated: fractional, NaN or infinite coordinates are refused, naming the row
+            pts = _as_integer_points(pts, dim, "points")
         object.__setattr__(self, "points", readonly(pts))
         object.__setattr__(self, "levels", tuple(self.levels))
 
@@ -191,11 +214,7 @@ class Hierarchy:
             "points": self.points,
             "frame_origin": self.frame.origin,
             "frame_scale": np.array(self.frame.scale),
-            "json": np.array(json.dumps({
-                "params": self.params,
-                "meta": self.meta,
-                "levels": [{"level": lv.level, "info": lv.info} for lv in self.levels],
-            }, sort_keys=True)),
+            "json": np.array(_dumps_doc(self)),
         }
         for k, lv in enumerate(self.levels):
             arrays[f"level_{k}_node_ids"] = lv.node_ids
@@ -207,8 +226,23 @@ class Hierarchy:
                                              else np.zeros(0, dtype=np.int64))
         path = os.fspath(path)
         tmp = path + ".tmp"
-        _write_npz_stable(tmp, arrays)
-        os.replace(tmp, path)
+        try:
+            _write_npz_stable(tmp, arrays)
+            os.replace(tmp, path)
+        except OSError as exc:
+            if os.path.lexists(tmp):
+                os.unlink(tmp)
+            reason = exc.strerror or str(exc)
+            raise WriteError(f"{path}: cannot write ({reason})", path, reason) from None
+
+
+def _dumps_doc(h: "Hierarchy") -> str:
+    doc = {"params": h.params, "meta": h.meta, "levels": [{"level": lv.level, "info": lv.info} for lv in h.levels]}
+    try:
+        return json.dumps(doc, sort_keys=True, default=json_default)
+    except (TypeError, ValueError, RecursionError) as exc:
+        what = "nested too deep" if isinstance(exc, RecursionError) else str(exc)
+        raise InputError(f"hierarchy params, meta and level info must be JSON-able ({what})") from None
 
 
 def _write_npz_stable(path, arrays: dict) -> None:
@@ -240,6 +274,33 @@ def _check_loaded(h: Hierarchy, path: str) -> None:
         if finer is not None and not np.isin(ids, finer).all():
             raise ReadError(f"{path}: level {lv.level}: its nodes must be a subset of the finer level's")
         finer = ids
+    if n:
+        problem = frame_problem(h.frame.origin, h.frame.scale, h.points.min(axis=0), h.points.max(axis=0))
+        if problem:
+            raise ReadError(f"{path}: {problem}")
+
+
+def _read_doc(z, path: str) -> dict:
+    """The npz's JSON document, parsed within bounds and checked for the shape ``save`` writes."""
+    if z.zip.getinfo("json.npy").file_size > 4 * MAX_JSON_BYTES:  # 4 bytes a character (numpy's U)
+        raise ReadError(f"{path}: its JSON document is larger than {MAX_JSON_BYTES} bytes")
+    try:
+        # not strict: save writes NaN where a hierarchy's info holds one (Python's json reads it back)
+        doc = loads_bounded(str(z["json"]), strict=False)
+    except ValueError as exc:
+        raise ReadError(f"{path}: its JSON document is unreadable ({exc})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("levels"), list):
+        raise ReadError(f"{path}: its JSON document must be an object with a 'levels' list")
+    for key in ("params", "meta"):
+        if not isinstance(doc.get(key), dict):
+            raise ReadError(f"{path}: its JSON document's {key!r} must be an object")
+    for k, lvdoc in enumerate(doc["levels"]):
+        if (not isinstance(lvdoc, dict) or not isinstance(lvdoc.get("info"), dict)
+                or not isinstance(lvdoc.get("level"), int) or isinstance(lvdoc.get("level"), bool)
+                or lvdoc["level"] < 0):
+            raise ReadError(f"{path}: level {k}: its JSON entry must hold an integer 'level' >= 0 and an 'info' "
+                            "object")
+    return doc
 
 
 def load(path) -> Hierarchy:
@@ -254,24 +315,29 @@ def load(path) -> Hierarchy:
                 raise ReadError(f"{path}: not an hdmesh hierarchy file")
             if int(z["version"]) > NPZ_VERSION:
                 raise ReadError(f"{path}: hierarchy file version {int(z['version'])} is newer than this hdmesh")
-            doc = json.loads(str(z["json"]))
+            doc = _read_doc(z, path)
             levels = []
             for k, lvdoc in enumerate(doc["levels"]):
-                lens = z[f"level_{k}_loop_lengths"]
-                ids = z[f"level_{k}_loop_ids"]
+                lens = _index_array(z[f"level_{k}_loop_lengths"], f"level {k}: loop lengths", "counts")
+                ids = _index_array(z[f"level_{k}_loop_ids"], f"level {k}: loops")
+                flags = z[f"level_{k}_is_boundary"]
+                if flags.dtype != bool and not np.isin(flags, (0, 1)).all():
+                    raise ReadError(f"{path}: level {k}: is_boundary must be 0 or 1 (true or false)")
                 if int(np.sum(lens)) != len(ids) or (len(lens) and int(np.min(lens)) < 3):
                     raise ReadError(f"{path}: level {k}: loop lengths {lens.tolist()[:8]} do not add up to its "
                                     f"{len(ids)} loop ids (or a loop has fewer than 3 nodes)")
                 loops = tuple(np.split(ids, np.cumsum(lens)[:-1])) if len(lens) else ()
                 levels.append(Level(lvdoc["level"], z[f"level_{k}_node_ids"], z[f"level_{k}_simplices"],
-                                    z[f"level_{k}_is_boundary"], loops, lvdoc["info"]))
+                                    flags, loops, lvdoc["info"]))
             h = Hierarchy(str(z["kind"]), z["points"], levels,
                           Frame(z["frame_origin"], float(z["frame_scale"])), doc["params"], doc["meta"])
         _check_loaded(h, path)
         return h
     except FileNotFoundError:
         raise ReadError(f"{path}: no such file") from None
-    except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
-        if isinstance(exc, ReadError):
-            raise
+    except ReadError:
+        raise
+    except HdmeshError as exc:  # the data model's own checks (non-integer or non-finite points, shapes)
+        raise ReadError(f"{path}: {exc}") from None
+    except (KeyError, ValueError, TypeError, OSError, zipfile.BadZipFile) as exc:
         raise ReadError(f"{path}: not a readable hierarchy file ({exc})") from None

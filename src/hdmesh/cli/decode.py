@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -24,11 +23,14 @@ is decoded into per-frame files by hdmesh.video.motion_codec when available.
 
 
 def register(sub) -> None:
+    from hdmesh.cli.options import add_force
+
     p = sub.add_parser("decode", help="decode an .hdm stream into level meshes (VTU) and hierarchy.npz",
                        description="Decode an .hdm stream: rebuild every level's mesh from the node positions.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="FILE.hdm")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
+    add_force(p)
     p.add_argument("--levels", type=int, default=None, metavar="K", help="decode only the coarsest K levels")
     p.add_argument("--partial", action="store_true",
                    help="accept a truncated stream: decode the complete layers it holds")
@@ -40,7 +42,7 @@ def run(args) -> int:
     from hdmesh.cli.info import read_stream_file
     from hdmesh.codec import decode_stream
     from hdmesh.errors import OptionError, StreamTruncatedError
-    from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files
+    from hdmesh.io.outputs import atomic_output_dir, json_text, write_hierarchy_files
 
     if args.levels is not None and args.levels < 1:
         raise OptionError(f"--levels must be >= 1, got {args.levels}")
@@ -64,7 +66,7 @@ def run(args) -> int:
                           "sections": {t.decode("ascii"): n for t, n in ds.section_bytes.items()}},
                "levels": h.level_table()}
     notes = []
-    with atomic_output_dir(args.output, protect=(args.input,)) as tmp:
+    with atomic_output_dir(args.output, protect=(args.input,), force=args.force) as tmp:
         if b"MOTN" in ds.sections:
             if not ds.complete or ds.levels_decoded < ds.n_levels:
                 notes.append("MOTN section skipped: it needs every level of the hierarchy")
@@ -81,7 +83,7 @@ def run(args) -> int:
         summary["notes"] = notes
         write_hierarchy_files(tmp, h, summary)
     if args.json:
-        print(json.dumps(summary, indent=2, sort_keys=True))
+        print(json_text(summary))
     else:
         print(f"decoded {args.input}: {h.kind}, {ds.levels_decoded} of {ds.n_levels} levels, "
               f"{len(h.points)} nodes -> {args.output}/")

@@ -26,6 +26,8 @@ from hdmesh.errors import HdmeshError
 
 
 def register(sub) -> None:
+    from hdmesh.cli.options import add_force
+
     p = sub.add_parser(
         "demo",
         help="run the whole pipeline on built-in sample data",
@@ -36,7 +38,9 @@ def register(sub) -> None:
                "  hdmesh demo --skip track,mesh3d  only the 2D hierarchy and its stream\n",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("-o", "--output", default="out", help="folder for all results (default: ./out)")
+    p.add_argument("-o", "--output", default="out", help="folder for all results (default: ./out), written "
+                                                           "atomically like every -o DIR")
+    add_force(p)
     p.add_argument("--skip", default="", help="comma-separated steps to skip: mesh2d,mesh3d,stream,track")
     p.set_defaults(func=run)
 
@@ -81,15 +85,30 @@ def _same_hierarchy(a, b) -> bool:
 
 
 def run(args) -> int:
+    from hdmesh.io.outputs import atomic_output_dir
+
+    out = os.path.abspath(args.output)
+    skip = {s.strip() for s in args.skip.split(",") if s.strip()}
+    # the whole folder is one result: built aside, its manifest written, renamed into place
+    with atomic_output_dir(args.output, force=args.force) as tmp:
+        here = os.getcwd()
+        os.chdir(tmp)  # each step's paths are relative to the results folder, as a user would type them
+        try:
+            _steps(out, skip)
+        finally:
+            os.chdir(here)
+    print(f"\nall results in {out}", file=sys.stdout)
+    return 0
+
+
+def _steps(out: str, skip: set) -> None:
+    """Every step, run in the (temporary) results folder; ``out`` is where it will be."""
     from PIL import Image
 
     from hdmesh.io import samples
     from hdmesh.mesh import load
 
-    out = os.path.abspath(args.output)
-    skip = {s.strip() for s in args.skip.split(",") if s.strip()}
-    os.makedirs(out, exist_ok=True)
-    sample_dir = os.path.join(out, "samples")
+    sample_dir = "samples"
     os.makedirs(sample_dir, exist_ok=True)
 
     t0 = _step("built-in samples (scikit-image's coins image; generated torus volume and sequence)")
@@ -106,35 +125,33 @@ def run(args) -> int:
     for t, (f, m) in enumerate(zip(frames, masks)):
         Image.fromarray(f).save(os.path.join(seq_dir, f"{t:05d}.png"))
         Image.fromarray((m * 255).astype(np.uint8)).save(os.path.join(seq_dir, "masks", f"{t:05d}.png"))
-    _done(t0, f"{sample_dir}")
+    _done(t0, os.path.join(out, sample_dir))
 
     made = []
     if "mesh2d" not in skip:
         t0 = _step("2D: content-based mesh of a video object plane and its Delaunay hierarchy")
-        _call(["mesh2d", img_path, "--mask", mask_path, "-o", os.path.join(out, "coins2d")])
+        _call(["mesh2d", img_path, "--mask", mask_path, "-o", "coins2d"])
         made.append("coins2d")
         _done(t0, os.path.join(out, "coins2d", "levels.png"))
     if "mesh3d" not in skip:
         t0 = _step("3D: alpha-tetrahedral hierarchy of a volume (nodes at salient voxels)")
-        _call(["mesh3d", torus_path, "-o", os.path.join(out, "torus3d"), "--alpha", "local", "--nodes", "600"])
+        _call(["mesh3d", torus_path, "-o", "torus3d", "--alpha", "local", "--nodes", "600"])
         made.append("torus3d")
         _done(t0, os.path.join(out, "torus3d"))
     if "stream" not in skip and _have("hdmesh.codec"):
         for name in made:
             t0 = _step(f"stream: {name} -> node-only progressive stream -> decoded meshes")
-            hdm = os.path.join(out, f"{name}.hdm")
-            _call(["encode", os.path.join(out, name), "-o", hdm])
+            hdm = f"{name}.hdm"
+            _call(["encode", name, "-o", hdm])
             _call(["info", hdm])
-            dec = os.path.join(out, f"{name}_decoded")
+            dec = f"{name}_decoded"
             _call(["decode", hdm, "-o", dec])
-            same = _same_hierarchy(load(os.path.join(out, name)), load(dec))
+            same = _same_hierarchy(load(name), load(dec))
             if not same:
                 raise HdmeshError(f"decoded {name} differs from the encoder's hierarchy")
             size = os.path.getsize(hdm)
-            _done(t0, f"{hdm}: {size} bytes; every decoded level equals the encoder's mesh")
+            _done(t0, f"{os.path.join(out, hdm)}: {size} bytes; every decoded level equals the encoder's mesh")
     if "track" not in skip and _have("hdmesh.video"):
         t0 = _step("video: the 2D mesh tracked through a sequence")
-        _call(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", os.path.join(out, "track")])
+        _call(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", "track"])
         _done(t0, os.path.join(out, "track"))
-    print(f"\nall results in {out}", file=sys.stdout)
-    return 0

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 
 EPILOG = """\
@@ -20,12 +20,15 @@ tetrahedra with the builders' own functions.  Format: docs/stream.md.
 
 
 def register(sub) -> None:
+    from hdmesh.cli.options import add_force
+
     p = sub.add_parser("encode", help="encode a hierarchy as a progressive node-only stream (.hdm)",
                        description="Encode a 2D or 3D hierarchy as a progressive stream: a base layer "
                                    "(the coarsest level) and one enhancement layer per finer level.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="DIR_OR_NPZ", help="mesh2d/mesh3d output folder, or a hierarchy.npz")
     p.add_argument("-o", "--output", required=True, metavar="FILE.hdm", help="stream to write (atomically)")
+    add_force(p, folder=False)
     p.add_argument("--verify", action="store_true",
                    help="rebuild every level before writing and check it gives the same simplices")
     p.add_argument("--no-metadata", action="store_true",
@@ -36,15 +39,18 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from hdmesh.codec import encode, read_info
-    from hdmesh.io.outputs import write_file_atomic
+    from hdmesh.codec.syntax import MAGIC
+    from hdmesh.io.outputs import checked_output_file, json_text, write_file_atomic
     from hdmesh.mesh import load
 
+    npz = os.path.join(args.input, "hierarchy.npz") if os.path.isdir(args.input) else args.input
+    checked_output_file(args.output, protect=(npz,))  # before the work: `encode h.npz -o h.npz` refused at once
     h = load(args.input)
     data = encode(h, verify=args.verify, metadata=not args.no_metadata)
-    write_file_atomic(args.output, data)
+    write_file_atomic(args.output, data, protect=(npz,), replaces=(MAGIC, "an .hdm stream"), force=args.force)
     info = read_info(data)
     if args.json:
-        print(json.dumps(info, indent=2, sort_keys=True))
+        print(json_text(info))
     else:
         print(f"wrote {args.output}: {info['kind']}, {info['nodes']} nodes, {info['n_levels']} levels, "
               f"{len(data)} bytes ({info['bits_per_node']:.2f} bits per node)", file=sys.stdout)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 EPILOG = """\
 examples:
@@ -61,7 +60,8 @@ def table(info) -> str:
 
 def run(args) -> int:
     from hdmesh.codec import read_info
+    from hdmesh.io.outputs import json_text
 
     info = read_info(read_stream_file(args.input))
-    print(json.dumps(info, indent=2, sort_keys=True) if args.json else table(info))
+    print(json_text(info) if args.json else table(info))
     return 0 if info["complete"] else 1

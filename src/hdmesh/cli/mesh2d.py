@@ -27,6 +27,8 @@ squares).  DIR is written atomically: on an error nothing is left behind.
 
 
 def register(sub) -> None:
+    from hdmesh.cli.options import add_force
+
     p = sub.add_parser(
         "mesh2d",
         help="2D content-based mesh of an image / video object plane and its Delaunay hierarchy",
@@ -41,6 +43,7 @@ def register(sub) -> None:
     p.add_argument("--size", help="WxH of a raw .yuv file (e.g. 352x288)")
     p.add_argument("--frame", type=int, default=None, help="frame index in a raw .yuv file (default 0)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
+    add_force(p)
     p.add_argument("--nodes", type=int, default=250, help="target number of level-0 nodes (default 250)")
     p.add_argument("--levels", type=int, default=None,
                    help="number of levels incl. level 0 (default: until nothing can be removed or "
@@ -99,11 +102,9 @@ def summary_doc(h, args_input) -> dict:
 
 
 def run(args) -> int:
-    import json
-
     from hdmesh.image2d.hierarchy import mesh2d
     from hdmesh.io.images import read_image
-    from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files
+    from hdmesh.io.outputs import atomic_output_dir, json_text, write_hierarchy_files
 
     dmax = _parse_dmax(args.dmax)
     out = os.path.abspath(args.output)
@@ -128,14 +129,14 @@ def run(args) -> int:
            "size": size, "frame": args.frame, "width": h.meta["width"], "height": h.meta["height"],
            "object_pixels": h.meta["object_pixels"]}
     doc = summary_doc(h, inp)
-    with atomic_output_dir(out, protect=(args.image, args.mask)) as tmp:
+    with atomic_output_dir(args.output, protect=(args.image, args.mask), force=args.force) as tmp:
         write_hierarchy_files(tmp, h, doc)
         if not args.no_png:
             from hdmesh.viz.levels2d import levels_png
 
             levels_png(h, read_image(args.image, size=size, frame=args.frame), os.path.join(tmp, "levels.png"))
     if args.json:
-        print(json.dumps(doc, indent=2, sort_keys=True))
+        print(json_text(doc))
     else:
         print(f"{args.image}: {h.meta['width']}x{h.meta['height']}, {h.meta['object_pixels']} object pixels, "
               f"{h.n_levels} levels ({doc['stopped']})")

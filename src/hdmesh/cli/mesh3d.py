@@ -49,6 +49,8 @@ def _dmax(text: str):
 
 
 def register(sub) -> None:
+    from hdmesh.cli.options import add_force
+
     p = sub.add_parser(
         "mesh3d",
         help="3D hierarchical alpha-tetrahedral Delaunay mesh of a model, point set or volume",
@@ -63,6 +65,7 @@ def register(sub) -> None:
                    help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, or a volume (.raw with --shape, .npy 3-D, "
                         "NIfTI .nii/.nii.gz with hdmesh[nifti]: nodes in world mm)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
+    add_force(p)
     p.add_argument("--bits", type=int, default=16, help="coordinate quantization bits, 1..20 (default 16)")
     p.add_argument("--levels", type=int, default=4, help="number of levels L, level 0 finest (default 4)")
     p.add_argument("--alpha", type=_alpha, default="global", metavar="global|local|VALUE",
@@ -130,9 +133,7 @@ def table(rows) -> str:
 
 
 def run(args) -> int:
-    import json
-
-    from hdmesh.io.outputs import atomic_output_dir, write_hierarchy_files
+    from hdmesh.io.outputs import atomic_output_dir, json_text, write_hierarchy_files
     from hdmesh.tetra3d import mesh3d
 
     show = args.progress or sys.stderr.isatty()
@@ -164,7 +165,7 @@ def run(args) -> int:
     variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
     summary["alpha_comparison"] = {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes", "alpha")}
                                    for name, v in variants.items()}
-    with atomic_output_dir(args.output, protect=(args.input,)) as tmp:
+    with atomic_output_dir(args.output, protect=(args.input,), force=args.force) as tmp:
         if not args.no_pictures:
             _pictures(h, variants, tmp)
             progress("pictures written")
@@ -175,7 +176,7 @@ def run(args) -> int:
     if h.meta.get("stopped"):
         print(f"hdmesh mesh3d: note: stopped early at {h.meta['stopped']}", file=sys.stderr)
     if args.json:
-        print(json.dumps(summary, indent=2, sort_keys=True, default=_default))
+        print(json_text(summary))
     else:
         print(f"{os.path.basename(args.input)}: {h.meta['nodes']} nodes, {h.n_levels} levels -> {args.output}")
         print(table(rows))
@@ -184,16 +185,6 @@ def run(args) -> int:
             print(f"level 0 components: global alpha {c['global']['components']}, "
                   f"local alpha {c['local']['components']}")
     return 0
-
-
-def _default(o):
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
 
 
 def _pictures(h, variants, folder) -> None:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import json
 import os
 import sys
 
@@ -39,10 +38,13 @@ beside no motion and one global affine motion. Motion is coded in 1/4 pixels.
 
 
 def register(sub) -> None:
+    from hdmesh.cli.options import add_force
+
     p = sub.add_parser("track", help="track a 2D hierarchical mesh through a video",
                        description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="INPUT", help="video file (MP4, .264, Y4M, ...), folder of frames, or .yuv")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced whole)")
+    add_force(p)
     p.add_argument("--size", metavar="WxH", help="frame size of a raw I420 .yuv input")
     p.add_argument("--frames", type=int, metavar="N", help="use N frames (default: all)")
     p.add_argument("--start", type=int, default=0, metavar="S", help="first frame to use (default 0)")
@@ -187,7 +189,7 @@ def summary_doc(tr, args_doc) -> dict:
 
 def run(args) -> int:
     from hdmesh.errors import HdmeshError
-    from hdmesh.io.outputs import atomic_output_dir, write_json, write_level_vtu
+    from hdmesh.io.outputs import atomic_output_dir, json_text, write_json, write_level_vtu
     from hdmesh.video import read_frames, track
     from hdmesh.video.motion_codec import write_decoded_frames
 
@@ -200,7 +202,7 @@ def run(args) -> int:
                 "temporal_saliency": args.temporal_saliency, "estimator": args.estimator,
                 "reference": args.reference}
     doc = summary_doc(tr, args_doc)
-    with atomic_output_dir(args.output, protect=(args.input, args.mask, args.masks)) as tmp:
+    with atomic_output_dir(args.output, protect=(args.input, args.mask, args.masks), force=args.force) as tmp:
         h = tr.hierarchy
         for k in range(h.n_levels):
             write_level_vtu(os.path.join(tmp, f"level_{h.levels[k].level}.vtu"), h, k)
@@ -223,7 +225,7 @@ def run(args) -> int:
         _plots(tmp, tr)
         write_json(os.path.join(tmp, "summary.json"), doc)
     if args.json:
-        print(json.dumps(doc, indent=2, sort_keys=True))
+        print(json_text(doc))
         return 0
     h = tr.hierarchy
     head = "frame " + " ".join(f"L{lv.level:<2d} dB  " for lv in h.levels) + " zero dB  affine dB  bits  folds"

@@ -21,6 +21,7 @@ duplicates, so when it is non-zero de-duplicate with :meth:`Quantized.unique`
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,7 @@ import numpy as np
 from hdmesh._arrays import readonly
 from hdmesh.errors import CoordinateRangeError, InvalidShapeError, NonFiniteError, OptionError
 
-__all__ = ["quantize", "Quantized"]
+__all__ = ["quantize", "Quantized", "frame_problem"]
 
 MAX_BITS = 62
 
@@ -181,3 +182,34 @@ def quantize(points, bits: int, *, origin=None, scale=None) -> Quantized:
         bits=bits,
         n_merged=int(len(qi) - n_unique),
     )
+
+
+def frame_problem(origin, scale, lo=None, hi=None) -> str | None:
+    """Why the frame ``world = origin + scale * q`` is unusable, or None where it is fine.
+
+    Unusable: an origin or scale that is not a finite number, a scale that is not positive, or
+    (given the integer box ``lo .. hi`` of the points, per axis) world coordinates that overflow
+    float64 — a finite but huge origin or scale.  Decided in Python floats, which overflow to
+    ``inf`` without a warning, before any array is computed.
+
+    >>> frame_problem([0.0, 1.0], 0.5, [0, 0], [10, 10]) is None
+    True
+    >>> frame_problem([1e308, 0.0], 1e308, [0, 0], [4, 4])
+    'frame origin [1e+308, 0.0] and scale 1e+308 give infinite world coordinates (axis 0, up to 4)'
+    """
+    try:
+        org = [float(v) for v in origin]
+        s = float(scale)
+    except (TypeError, ValueError):
+        return f"frame origin and scale must be numbers, got {origin!r} and {scale!r}"
+    if not all(math.isfinite(v) for v in org):
+        return f"frame origin must be finite numbers, got {org}"
+    if not (math.isfinite(s) and s > 0):
+        return f"frame scale must be a positive finite number, got {s}"
+    if lo is not None and hi is not None:
+        for axis, (o, a, b) in enumerate(zip(org, lo, hi)):
+            m = max(abs(int(a)), abs(int(b)))
+            if not math.isfinite(abs(o) + s * float(m)):
+                return (f"frame origin {org} and scale {s} give infinite world coordinates "
+                        f"(axis {axis}, up to {m})")
+    return None
