@@ -30,7 +30,7 @@ from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
 from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
-from hdmesh.codec.registry import get_rebuilder
+from hdmesh.codec.registry import get_rebuilder, info_problem
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
                                  MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON, MODE_NAMES, MODE_TRIANGLES,
                                  N_BIT_CTX, misc_model)
@@ -294,6 +294,10 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     if (not isinstance(infos, list) or len(infos) != h.n_levels or not all(isinstance(x, dict) for x in infos)
             or not isinstance(meta.get("params", {}), dict) or not isinstance(meta.get("meta", {}), dict)):
         raise StreamCorruptError("header metadata does not describe every level")
+    for i in range(todo):
+        problem = info_problem(h.rebuild, infos[i])
+        if problem:
+            raise StreamCorruptError(f"header metadata: level {numbers[i]}: {problem}")
     func = get_rebuilder(h.rebuild) if todo else None
     deriver = get_deriver(h.rebuild) if todo else None
     incremental = get_incremental(h.rebuild) if todo else None

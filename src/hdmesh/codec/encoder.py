@@ -18,7 +18,7 @@ from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode
 from hdmesh.codec.coders.kdtrie import encode_kd_set
 from hdmesh.codec.coders.points import box_bits, encode_point_set
 from hdmesh.codec.coders.triangles import TRI_RASTER_MAX, encode_in_triangles, triangle_mode_allowed
-from hdmesh.codec.format import StreamHeader, _varint, write_stream
+from hdmesh.codec.format import StreamHeader, _check_tag, _varint, pack_metadata, write_stream
 from hdmesh.codec.layers import base_loop_mesh_input, derived_boundary, loop_triangles
 from hdmesh.codec.levels import get_incremental
 from hdmesh.codec.rangecoder import BitModel, RangeEncoder
@@ -29,6 +29,7 @@ from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD
 from hdmesh.errors import HdmeshError, InputError
 from hdmesh.kernel.canonical import canonical_simplices
 from hdmesh.kernel.incremental2d import Unsupported
+from hdmesh.kernel.quantization import frame_problem
 from hdmesh.mesh import Hierarchy, Level
 
 __all__ = ["encode", "canonical_hierarchy"]
@@ -131,6 +132,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
             allowed = {names[m] for m in modes}
         except (KeyError, TypeError):
             raise InputError(f"modes must be a subset of {sorted(names)}, got {modes!r}") from None
+    sections = _checked_sections(extra_sections)
     c = canonical_hierarchy(h)
     dim = c.dim
     n = len(c.points)
@@ -143,6 +145,19 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     if np.any(span >= MAX_COORD_SPAN) or bits * dim > MAX_KEY_BITS:
         raise InputError(f"hierarchy: coordinates span {span.tolist()}, wider than the stream's "
                          f"{min(26, MAX_KEY_BITS // dim)} bits per axis")
+    if c.frame.origin.shape != (dim,):
+        raise InputError(f"hierarchy: frame origin must be {dim} numbers, got {c.frame.origin.tolist()}")
+    problem = frame_problem(c.frame.origin, c.frame.scale, bmin, bmin + span)
+    if problem:
+        raise InputError(f"hierarchy: {problem}")
+    cf = c.levels[::-1]  # coarsest first
+    meta = _metadata(c, cf, metadata, rebuild)
+    try:
+        pack_metadata(meta)  # what the header will hold: refused now, not after coding every layer
+    except ValueError as exc:
+        raise InputError(f"hierarchy metadata: {exc}"
+                         + ("; encode with metadata=False (--no-metadata) to leave params and meta out"
+                            if metadata else "")) from None
     if c.kind == "3d" and any(lv.loops for lv in c.levels):
         raise InputError("hierarchy: a 3D hierarchy has no loops")
     for lv in c.levels:
@@ -152,7 +167,6 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
         if lv.level != c.levels[0].level + k:
             raise InputError("hierarchy: level numbers must be consecutive, finest first")
     q = c.points - bmin
-    cf = c.levels[::-1]  # coarsest first
     func = get_rebuilder(rebuild) if dim == 2 else None
     func3 = get_rebuilder(rebuild) if dim == 3 and n_faces_candidates(c, allowed) else None
     layers = []
@@ -215,14 +229,40 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
         scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
         bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
-        meta=_metadata(c, cf, metadata, rebuild))
-    try:
-        data = write_stream(header, layers, list(extra_sections))
-    except ValueError as exc:
-        raise InputError(f"extra_sections: {exc}") from None
+        meta=meta)
+    data = write_stream(header, layers, sections)
     if verify:
         _verify(c, rebuild)
     return data
+
+
+def _checked_sections(extra_sections) -> list:
+    """``extra_sections`` as a list of ``(tag, payload)`` bytes pairs; InputError naming a bad one."""
+    try:
+        items = list(extra_sections)
+    except TypeError:
+        raise InputError(f"extra_sections must be a sequence of (tag, payload) pairs, got "
+                         f"{type(extra_sections).__name__}") from None
+    out, seen = [], set()
+    for i, item in enumerate(items):
+        if not isinstance(item, (tuple, list)) or len(item) != 2:
+            raise InputError(f"extra_sections[{i}] must be a (tag, payload) pair, got {type(item).__name__}")
+        tag, payload = item
+        try:
+            _check_tag(tag)
+        except ValueError as exc:
+            raise InputError(f"extra_sections[{i}]: {exc}") from None
+        if tag in seen:
+            raise InputError(f"extra_sections[{i}]: section {tag!r} given twice")
+        seen.add(tag)
+        if not isinstance(payload, (bytes, bytearray, memoryview)):
+            raise InputError(f"extra_sections[{i}]: the payload of section {tag!r} must be bytes, got "
+                             f"{type(payload).__name__}")
+        payload = bytes(payload)
+        if len(payload) > 2**32 - 1:
+            raise InputError(f"extra_sections[{i}]: the payload of section {tag!r} is larger than 4 GiB")
+        out.append((tag, payload))
+    return out
 
 
 def n_faces_candidates(c: Hierarchy, allowed) -> bool:

@@ -36,30 +36,44 @@ from hdmesh.codec.syntax import (
     VERSION,
 )
 from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
+from hdmesh.io.jsonsafe import check_strict, json_default, loads_bounded
+from hdmesh.kernel.quantization import frame_problem
 
-__all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json"]
+__all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json", "pack_metadata"]
 
 _PRE = struct.Struct("<BBI")  # major, minor, header_len
 _U32 = struct.Struct("<I")
 
 
 def dumps_json(doc) -> bytes:
-    """Canonical JSON bytes (sorted keys, no spaces) of a JSON-able document."""
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), default=_json_default).encode("utf-8")
+    """Canonical JSON bytes (sorted keys, no spaces) of a JSON-able document; strict JSON only
+    (``ValueError`` on NaN or infinity, which JSON does not have)."""
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), default=json_default,
+                      allow_nan=False).encode("utf-8")
 
 
-def _json_default(o):
-    import numpy as np
+def pack_metadata(meta: dict) -> bytes:
+    """The header's metadata field: zlib of :func:`dumps_json`, or nothing for ``{}``.
 
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+    ``ValueError`` where a decoder would refuse it: NaN or infinity, containers nested deeper than
+    :data:`hdmesh.io.jsonsafe.MAX_DEPTH`, or more text than it inflates (``min(MAX_META_BYTES,
+    256 x compressed + 1 MiB)``).
+    """
+    if not meta:
+        return b""
+    problem = check_strict(meta)
+    if problem:
+        raise ValueError(problem)
+    doc = dumps_json(meta)
+    packed = zlib.compress(doc, 9)
+    if len(doc) > _meta_cap(len(packed)):
+        raise ValueError(f"{len(doc)} bytes of JSON, more than a decoder inflates ({_meta_cap(len(packed))})")
+    return packed
+
+
+def _meta_cap(packed_len: int) -> int:
+    # inflate no more than the compressed size can honestly justify
+    return min(MAX_META_BYTES, 256 * packed_len + 2**20)
 
 
 @dataclass(frozen=True)
@@ -89,8 +103,7 @@ class StreamHeader:
 
     def pack(self) -> bytes:
         d = self.dim
-        doc = dumps_json(self.meta) if self.meta else b""
-        meta = zlib.compress(doc, 9) if doc else b""
+        meta = pack_metadata(self.meta)
         name = self.rebuild.encode("ascii")
         identity = all(v == 0.0 for v in self.origin) and self.scale == 1.0
         flags = self.flags | (FLAG_FRAME_IDENTITY if identity else 0)
@@ -132,6 +145,9 @@ class StreamHeader:
             if not w < MAX_COORD_SPAN or abs(a) >= 2**62:
                 raise StreamCorruptError(f"header: coordinate box [{a}, {a + w}] is wider than 2**26")
         bmax = tuple(a + w for a, w in zip(bmin, span))
+        problem = frame_problem(origin, scale, bmin, bmax)
+        if problem:  # finite but huge: world coordinates would overflow to infinity
+            raise StreamCorruptError(f"header: {problem}")
         if max(1, max(span).bit_length()) * dim > MAX_KEY_BITS:
             raise StreamCorruptError(f"header: coordinate box too wide for {dim}D Morton keys "
                                      f"(at most {MAX_KEY_BITS // dim} bits per axis)")
@@ -151,14 +167,15 @@ class StreamHeader:
         if raw:
             try:
                 d = zlib.decompressobj()
-                # inflate no more than the compressed size can honestly justify
-                cap = min(MAX_META_BYTES, 256 * len(raw) + 2**20)
+                cap = _meta_cap(len(raw))
                 text = d.decompress(raw, cap)
                 if d.unconsumed_tail or not d.eof or d.unused_data:
                     raise StreamCorruptError("header: metadata is not one complete zlib stream "
                                              f"(or inflates beyond {cap} bytes)")
-                meta = json.loads(text.decode("utf-8"))
-            except (zlib.error, UnicodeDecodeError, ValueError) as exc:
+                # strict and bounded: no NaN / Infinity, no nesting deeper than MAX_DEPTH (a deep
+                # document would otherwise end json.loads in a RecursionError)
+                meta = loads_bounded(text)
+            except (zlib.error, ValueError) as exc:
                 if isinstance(exc, StreamError):
                     raise
                 raise StreamCorruptError(f"header: metadata unreadable ({exc})") from None

@@ -18,7 +18,7 @@ import importlib
 
 from hdmesh.errors import StreamError
 
-__all__ = ["register_rebuilder", "get_rebuilder", "default_rebuild_name", "rebuild_info_keys"]
+__all__ = ["register_rebuilder", "get_rebuilder", "default_rebuild_name", "rebuild_info_keys", "info_problem"]
 
 # name -> (module, function, which level data the function takes besides points, node_ids,
 #          the level.info keys it reads)
@@ -51,6 +51,16 @@ def rebuild_info_keys(name: str):
         return _REGISTERED[name][1]
     if name in _BUILTIN:
         return _BUILTIN[name][3]
+    return None
+
+
+def info_problem(name: str, info: dict) -> str | None:
+    """What a built-in rebuild method cannot use in a level's ``info`` (read from a stream), or None:
+    a decoder checks each level's before rebuilding, so forged metadata is one clear error."""
+    if name == "alpha3d":
+        from hdmesh.tetra3d.alpha import alpha_description_problem
+
+        return alpha_description_problem(info.get("alpha")) if "alpha" in info else "no 'alpha' description"
     return None
 
 

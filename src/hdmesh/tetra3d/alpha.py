@@ -46,6 +46,7 @@ from hdmesh.errors import OptionError
 from hdmesh.geometry.topology3d import unique_edges
 
 __all__ = [
+    "alpha_description_problem",
     "global_alpha",
     "region_grid",
     "vertex_regions",
@@ -178,8 +179,53 @@ def circumradius_within(points, simplices, alpha) -> np.ndarray:
     return keep
 
 
+def _real(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+
+def _ints(v, n, lo, hi) -> bool:
+    return (isinstance(v, list) and len(v) == n
+            and all(isinstance(x, int) and not isinstance(x, bool) and lo <= x <= hi for x in v))
+
+
+def alpha_description_problem(desc) -> str | None:
+    """What is wrong with a level's alpha description (read from a stream or a file), or None.
+
+    >>> alpha_description_problem({"mode": "global", "value": 2.5}) is None
+    True
+    >>> alpha_description_problem({"mode": "local", "grid": 2})
+    "alpha: a 'local' description needs 'lo' and 'extent' (3 integers each) and 'values' (grid**3 numbers)"
+    """
+    if not isinstance(desc, dict):
+        return f"alpha must be an alpha description (an object), got {type(desc).__name__}"
+    mode = desc.get("mode")
+    if mode == "hull":
+        return None
+    if mode in ("global", "fixed"):
+        if not _real(desc.get("value")) or desc["value"] < 0:
+            return f"alpha: a {mode!r} description needs a finite 'value' >= 0, got {desc.get('value')!r}"
+        return None
+    if mode == "local":
+        g = desc.get("grid")
+        if not isinstance(g, int) or isinstance(g, bool) or not 1 <= g <= 256:
+            return f"alpha: a 'local' description needs an integer 'grid' in 1..256, got {g!r}"
+        values, counts = desc.get("values"), desc.get("counts")
+        if (not _ints(desc.get("lo"), 3, -2**32, 2**32) or not _ints(desc.get("extent"), 3, 1, 2**32)
+                or not isinstance(values, list) or len(values) != g**3
+                or not all(_real(v) and v >= 0 for v in values)):
+            return ("alpha: a 'local' description needs 'lo' and 'extent' (3 integers each) and 'values' "
+                    "(grid**3 numbers)")
+        if counts is not None and not _ints(counts, g**3, 0, 2**63 - 1):
+            return "alpha: a 'local' description's 'counts' must be grid**3 integers >= 0"
+        return None
+    return f"unknown alpha mode {mode!r} in the level's alpha description"
+
+
 def keep_mask(points, simplices, desc: dict) -> np.ndarray:
     """Which of ``simplices`` (Delaunay tets of integer ``points``) the alpha description keeps."""
+    problem = alpha_description_problem(desc)
+    if problem:
+        raise OptionError(problem)
     s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
     if desc.get("mode") == "hull":
         return np.ones(len(s), bool)
