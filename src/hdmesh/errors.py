@@ -20,6 +20,7 @@ __all__ = [
     "SegmentError",
     "ReadError",
     "MissingDependencyError",
+    "WriteError",
     "StreamError",
     "StreamTruncatedError",
     "StreamCorruptError",
@@ -81,6 +82,20 @@ class ReadError(HdmeshError, OSError):
 
 class MissingDependencyError(HdmeshError, ImportError):
     """An optional package that a function needs is not installed; the message says how to install it."""
+
+
+class WriteError(HdmeshError, OSError):
+    """A result cannot be written (no space left, no permission, ...).
+
+    Raised after the temporary file or folder has been removed: nothing half-written is left and an
+    existing result is as it was.  ``path`` is the file that failed (or None), ``reason`` the
+    operating system's words.
+    """
+
+    def __init__(self, message: str, path=None, reason=None):
+        super().__init__(message)
+        self.path = path
+        self.reason = reason
 
 
 class StreamError(HdmeshError, ValueError):

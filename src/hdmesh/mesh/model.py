@@ -1,81 +1,10 @@
-"""The data model: :class:`Level`, :class:`Hierarchy` and the one-level view :class:`LevelMesh`.
+"""The classes of the data model: :class:`Frame`, :class:`Level`, :class:`Hierarchy`, :class:`LevelMesh`.
 
-Index contract
---------------
-A hierarchy holds the nodes of its finest level once, and every level refers
-to them by *global node id* (a row of ``points``); a node keeps its id in every
-level it belongs to.
-
-``hierarchy.points`` : ndarray of shape (N, d), int64
-    Every node of level 0 in the integer frame the kernel works in (2D: pixel
-    column ``x`` and row ``y``; 3D: the quantized frame of
-    :func:`hdmesh.quantize`).  ``d`` is 2 or 3.
-``hierarchy.frame`` : :class:`Frame`
-    ``world = frame.origin + frame.scale * points`` (the identity for pixels).
-``hierarchy.levels[k]`` : :class:`Level`, ``k = 0`` (finest) .. ``L - 1`` (base)
-    as in the paper: level 0 is the original mesh M_0, level L-1 the base.
-``level.node_ids`` : ndarray of shape (n_k,), int64
-    Sorted ascending; ``levels[k + 1].node_ids`` is a subset of
-    ``levels[k].node_ids``.
-``level.simplices`` : ndarray of shape (m_k, d + 1), int64
-    Global node ids (index ``hierarchy.points`` with them directly).
-    Triangles are counter-clockwise (``det[b - a, c - a] > 0``), tetrahedra
-    positively oriented (``det[b - a, c - a, d - a] > 0``).  Rows are sorted
-    (lexicographically, after rotating each row so that its smallest id comes
-    first in 2D, or sorting ids in 3D with orientation restored), so equal
-    meshes are equal arrays.
-``level.is_boundary`` : ndarray of shape (n_k,), bool
-    Aligned with ``node_ids``.
-``level.loops`` : tuple of ndarray of int64 (2D only, else empty)
-    The constraint loops (object contours) of the level, each the global ids
-    of its boundary nodes in contour order; consecutive ids (and last-first)
-    are constraint segments.
-``level.info`` : dict
-    JSON-able per-level facts: ``dmax``, ``removed_boundary``,
-    ``removed_interior`` (k >= 1), ``alpha`` (3D), quality measures ...
-    Whatever a decoder needs to rebuild the simplices (3D: ``alpha``) lives
-    here and is carried by the stream.
-
-``level.segments`` (the loops as (k, 2) pairs) is derived on demand.  Arrays
-stored on these frozen objects are made read-only.
-
-One level as a standalone mesh (scipy's names)
-----------------------------------------------
-``hierarchy.mesh(k)`` returns a :class:`LevelMesh` of ``levels[k]`` (``k`` is a
-position in ``levels``, negative counting from the base; it is the level
-number unless the hierarchy is a :meth:`Hierarchy.coarsest` slice), whose
-arrays index each other the way :class:`scipy.spatial.Delaunay`'s do:
-
-``mesh.points`` : ndarray of shape (n_k, d), float64
-    The level's nodes in world units (``frame.to_world``), row ``i`` being node
-    ``node_ids[i]``.
-``mesh.simplices`` : ndarray of shape (m_k, d + 1), int64
-    Rows of ``mesh.points`` (``points[simplices[i, j]]``), in the order and
-    orientation of ``level.simplices``.
-``mesh.neighbors`` : ndarray of shape (m_k, d + 1), int64, computed on first use
-    ``neighbors[i, j]`` is the simplex across the face opposite vertex ``j``
-    of simplex ``i``, -1 on the boundary (cached, read-only).
-``mesh.node_ids``, ``mesh.is_boundary`` : ndarray of shape (n_k,)
-    The level's global ids and flags, aligned with ``mesh.points``.
-``mesh.coarsest_level`` : ndarray of shape (n_k,), int64
-    For each node the number of the coarsest level that holds it.
-
-:meth:`Hierarchy.to_meshio` and :meth:`Hierarchy.to_pyvista` build on it.
-
-Equality
---------
-``h1 == h2`` holds when the two hold the same hierarchy whatever their node
-numbering: the same kind, frame, ``params`` and ``meta``, the same point set, and
-level by level the same number, node set, boundary flags, simplices (as sets
-of points), loops and ``info`` (documents compared as canonical JSON, so a
-tuple equals a list and NaN equals NaN).  It compares the
-:meth:`Hierarchy.canonical` forms; ``hash`` uses only counts, so it agrees
-with ``==``.  ``Level == Level`` is the same test in the levels' own ids.
+The index contract is written in :mod:`hdmesh.mesh` (the package docstring).
 """
 
 from __future__ import annotations
 
-import json
 import os
 import zipfile
 from dataclasses import dataclass, field
@@ -84,16 +13,47 @@ from functools import cached_property
 import numpy as np
 
 from hdmesh._arrays import readonly
-from hdmesh.errors import InvalidShapeError, OptionError, ReadError
+from hdmesh.errors import (
+    HdmeshError,
+    InvalidShapeError,
+    NonFiniteError,
+    NonIntegerError,
+    OptionError,
+    ReadError,
+    WriteError,
+)
 from hdmesh.geometry.neighbors import simplex_neighbors
 from hdmesh.io.interop import meshio_mesh, pyvista_grid
 from hdmesh.io.outputs import same_json
-from hdmesh.kernel.canonical import as_canonical, canonical_loops, canonical_node_order, canonical_simplices
+from hdmesh.kernel.canonical import (
+    as_canonical,
+    canonical_loops,
+    canonical_node_order,
+    canonical_simplices,
+)
+from hdmesh.kernel.validate import _as_integer_points
+from hdmesh.mesh.npz import (
+    NPZ_FORMAT,
+    NPZ_VERSION,
+    _check_loaded,
+    _dumps_doc,
+    _read_doc,
+    _write_npz_stable,
+)
 
 __all__ = ["Frame", "Level", "LevelMesh", "Hierarchy", "load", "canonical_simplices", "coarsest_levels"]
 
-NPZ_FORMAT = "hdmesh-hierarchy"
-NPZ_VERSION = 1
+
+def _index_array(values, what: str, unit: str = "node ids") -> np.ndarray:
+    """``values`` as an integer array: floats only where they are whole numbers (never truncated)."""
+    a = np.asarray(values)
+    if a.dtype.kind == "f" and a.size:
+        if not np.isfinite(a).all():
+            raise NonFiniteError(f"{what} must be finite integer {unit}, got a NaN or infinity")
+        if not (a == np.floor(a)).all():
+            bad = a[a != np.floor(a)].ravel()[0]
+            raise NonIntegerError(f"{what} must be integer {unit}, got {float(bad)!r}")
+    return a
 
 
 @dataclass(frozen=True)
@@ -201,13 +161,15 @@ class Level:
     info: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        object.__setattr__(self, "node_ids", readonly(self.node_ids, np.int64))
-        simplices = np.asarray(self.simplices, dtype=np.int64)
+        where = f"level {self.level}"
+        object.__setattr__(self, "node_ids", readonly(_index_array(self.node_ids, f"{where}: node_ids"), np.int64))
+        simplices = np.asarray(_index_array(self.simplices, f"{where}: simplices"), dtype=np.int64)
         if simplices.ndim != 2 or simplices.shape[1] not in (3, 4):
             raise InvalidShapeError(f"level {self.level}: simplices must be (m, 3) or (m, 4), got {simplices.shape}")
         object.__setattr__(self, "simplices", readonly(simplices))
         object.__setattr__(self, "is_boundary", readonly(self.is_boundary, bool))
-        object.__setattr__(self, "loops", tuple(readonly(lp, np.int64) for lp in self.loops))
+        object.__setattr__(self, "loops", tuple(readonly(_index_array(lp, f"{where}: loops"), np.int64)
+                                                for lp in self.loops))
         if self.is_boundary.shape != self.node_ids.shape:
             raise InvalidShapeError(f"level {self.level}: is_boundary must align with node_ids")
 
@@ -284,10 +246,13 @@ class Hierarchy:
     def __post_init__(self):
         if self.kind not in ("2d", "3d"):
             raise InvalidShapeError(f"kind must be '2d' or '3d', got {self.kind!r}")
-        pts = np.asarray(self.points, dtype=np.int64)
         dim = 2 if self.kind == "2d" else 3
+        pts = np.asarray(self.points)
         if pts.ndim != 2 or pts.shape[1] != dim:
             raise InvalidShapeError(f"points must have shape (N, {dim}) for kind {self.kind!r}, got {pts.shape}")
+        if pts.dtype != np.int64:
+            # never truncated: fractional, NaN or infinite coordinates are refused, naming the row
+            pts = _as_integer_points(pts, dim, "points")
         object.__setattr__(self, "points", readonly(pts))
         object.__setattr__(self, "levels", tuple(self.levels))
 
@@ -484,11 +449,7 @@ class Hierarchy:
             "points": self.points,
             "frame_origin": self.frame.origin,
             "frame_scale": np.array(self.frame.scale),
-            "json": np.array(json.dumps({
-                "params": self.params,
-                "meta": self.meta,
-                "levels": [{"level": lv.level, "info": lv.info} for lv in self.levels],
-            }, sort_keys=True)),
+            "json": np.array(_dumps_doc(self)),
         }
         for k, lv in enumerate(self.levels):
             arrays[f"level_{k}_node_ids"] = lv.node_ids
@@ -500,39 +461,14 @@ class Hierarchy:
                                              else np.zeros(0, dtype=np.int64))
         path = os.fspath(path)
         tmp = path + ".tmp"
-        _write_npz_stable(tmp, arrays)
-        os.replace(tmp, path)
-
-
-def _write_npz_stable(path, arrays: dict) -> None:
-    """``np.savez_compressed`` with fixed zip timestamps, so equal data give equal bytes."""
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in arrays:
-            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            with zf.open(info, "w", force_zip64=True) as fh:
-                np.lib.format.write_array(fh, np.asanyarray(arrays[name]), allow_pickle=False)
-
-
-def _check_loaded(h: Hierarchy, path: str) -> None:
-    """The index contract of the module docstring, checked on a loaded file (ReadError naming the fault)."""
-    n = len(h.points)
-    if h.frame.origin.shape != (h.dim,) or not np.isfinite(h.frame.origin).all():
-        raise ReadError(f"{path}: frame origin must be {h.dim} finite numbers, got {h.frame.origin.tolist()}")
-    if not (np.isfinite(h.frame.scale) and h.frame.scale > 0):
-        raise ReadError(f"{path}: frame scale must be a positive finite number, got {h.frame.scale}")
-    finer = None
-    for lv in h.levels:
-        ids = lv.node_ids
-        if ids.ndim != 1 or (len(ids) and (ids[0] < 0 or ids[-1] >= n or np.any(np.diff(ids) <= 0))):
-            raise ReadError(f"{path}: level {lv.level}: node_ids must be sorted, unique and within 0..{n - 1}")
-        if lv.simplices.shape[1] != h.dim + 1 or not np.isin(lv.simplices, ids).all():
-            raise ReadError(f"{path}: level {lv.level}: simplices must be {h.dim + 1} node ids of the level each")
-        if lv.loops and not np.isin(np.concatenate(lv.loops), ids).all():
-            raise ReadError(f"{path}: level {lv.level}: loops name nodes that are not in the level")
-        if finer is not None and not np.isin(ids, finer).all():
-            raise ReadError(f"{path}: level {lv.level}: its nodes must be a subset of the finer level's")
-        finer = ids
+        try:
+            _write_npz_stable(tmp, arrays)
+            os.replace(tmp, path)
+        except OSError as exc:
+            if os.path.lexists(tmp):
+                os.unlink(tmp)
+            reason = exc.strerror or str(exc)
+            raise WriteError(f"{path}: cannot write ({reason})", path, reason) from None
 
 
 def load(path) -> Hierarchy:
@@ -547,26 +483,31 @@ def load(path) -> Hierarchy:
                 raise ReadError(f"{path}: not an hdmesh hierarchy file")
             if int(z["version"]) > NPZ_VERSION:
                 raise ReadError(f"{path}: hierarchy file version {int(z['version'])} is newer than this hdmesh")
-            doc = json.loads(str(z["json"]))
+            doc = _read_doc(z, path)
             levels = []
             for k, lvdoc in enumerate(doc["levels"]):
-                lens = z[f"level_{k}_loop_lengths"]
-                ids = z[f"level_{k}_loop_ids"]
+                lens = _index_array(z[f"level_{k}_loop_lengths"], f"level {k}: loop lengths", "counts")
+                ids = _index_array(z[f"level_{k}_loop_ids"], f"level {k}: loops")
+                flags = z[f"level_{k}_is_boundary"]
+                if flags.dtype != bool and not np.isin(flags, (0, 1)).all():
+                    raise ReadError(f"{path}: level {k}: is_boundary must be 0 or 1 (true or false)")
                 if int(np.sum(lens)) != len(ids) or (len(lens) and int(np.min(lens)) < 3):
                     raise ReadError(f"{path}: level {k}: loop lengths {lens.tolist()[:8]} do not add up to its "
                                     f"{len(ids)} loop ids (or a loop has fewer than 3 nodes)")
                 loops = tuple(np.split(ids, np.cumsum(lens)[:-1])) if len(lens) else ()
                 levels.append(Level(lvdoc["level"], z[f"level_{k}_node_ids"], z[f"level_{k}_simplices"],
-                                    z[f"level_{k}_is_boundary"], loops, lvdoc["info"]))
+                                    flags, loops, lvdoc["info"]))
             h = Hierarchy(str(z["kind"]), z["points"], levels,
                           Frame(z["frame_origin"], float(z["frame_scale"])), doc["params"], doc["meta"])
         _check_loaded(h, path)
         return h
     except FileNotFoundError:
         raise ReadError(f"{path}: no such file") from None
-    except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
-        if isinstance(exc, ReadError):
-            raise
+    except ReadError:
+        raise
+    except HdmeshError as exc:  # the data model's own checks (non-integer or non-finite points, shapes)
+        raise ReadError(f"{path}: {exc}") from None
+    except (KeyError, ValueError, TypeError, OSError, zipfile.BadZipFile) as exc:
         raise ReadError(f"{path}: not a readable hierarchy file ({exc})") from None
 
 
