@@ -18,26 +18,18 @@ from hdmesh.cli import main
 from hdmesh.errors import ReadError
 
 from ._codec_synth import synthetic_2d
+from ._files import hierarchy_arrays, save_changed_npz
 
 
 @pytest.fixture(scope="module")
 def arrays(tmp_path_factory):
     d = tmp_path_factory.mktemp("load")
     synthetic_2d(8, size=30, n_interior=30, n_levels=3).save(d / "hierarchy.npz")
-    with np.load(d / "hierarchy.npz") as z:
-        return {k: z[k] for k in z.files}
-
-
-def _save(tmp_path, arrays, **changes):
-    a = dict(arrays)
-    a.update(changes)
-    p = tmp_path / "h.npz"
-    np.savez(p, **a)
-    return p
+    return hierarchy_arrays(d / "hierarchy.npz")
 
 
 def test_good_file_loads(arrays, tmp_path):
-    h = hdmesh.load(_save(tmp_path, arrays))
+    h = hdmesh.load(save_changed_npz(tmp_path, arrays))
     assert h.n_levels == 3
 
 
@@ -63,11 +55,11 @@ def test_damaged_file_is_a_read_error_naming_the_fault(arrays, tmp_path, case):
     else:
         changed = change(arrays)
     with pytest.raises(ReadError, match=match):
-        hdmesh.load(_save(tmp_path, arrays, **changed))
+        hdmesh.load(save_changed_npz(tmp_path, arrays, **changed))
 
 
 def test_cli_encode_refuses_a_damaged_file(arrays, tmp_path, capsys):
-    p = _save(tmp_path, arrays, level_0_loop_ids=arrays["level_0_loop_ids"][:-1])
+    p = save_changed_npz(tmp_path, arrays, level_0_loop_ids=arrays["level_0_loop_ids"][:-1])
     rc = main(["encode", str(p), "-o", str(tmp_path / "x.hdm")])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("hdmesh: error: ") and "do not add up" in err and err.count("\n") == 1

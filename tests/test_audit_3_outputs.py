@@ -18,34 +18,20 @@ import pytest
 from PIL import Image
 
 from hdmesh.cli import main
-from hdmesh.codec import encode
 from hdmesh.errors import OptionError
 from hdmesh.io.outputs import atomic_output_dir
 
-from ._codec_synth import synthetic_2d
+from ._files import FOLDER_COMMANDS, user_folder
 
 
 @pytest.fixture()
 def work(tmp_path, monkeypatch):
     """A user's working folder (the current folder) holding inputs and unrelated files."""
-    rng = np.random.default_rng(9)
-    Image.fromarray((rng.random((40, 48)) * 255).astype(np.uint8)).save(tmp_path / "img.png")
-    np.savetxt(tmp_path / "pts.xyz", rng.random((40, 3)))
-    h = synthetic_2d(3, size=30, n_interior=20, n_levels=2)
-    (tmp_path / "s.hdm").write_bytes(encode(h))
-    (tmp_path / "notes.txt").write_text("precious")
-    fr = 32 * 24 * 3 // 2
-    (tmp_path / "v.yuv").write_bytes(rng.integers(0, 256, 2 * fr, dtype=np.uint8).tobytes())
     monkeypatch.chdir(tmp_path)
-    return tmp_path
+    return user_folder(tmp_path, 9)
 
 
-COMMANDS = {
-    "mesh2d": ["mesh2d", "img.png", "--nodes", "40", "--no-png"],
-    "mesh3d": ["mesh3d", "pts.xyz", "--no-pictures"],
-    "decode": ["decode", "s.hdm"],
-    "track": ["track", "v.yuv", "--size", "32x24", "--nodes", "20", "--levels", "1", "--no-gif"],
-}
+COMMANDS = FOLDER_COMMANDS
 
 
 def _listing(folder):

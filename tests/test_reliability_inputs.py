@@ -21,22 +21,14 @@ from hdmesh.errors import InputError, InvalidShapeError, NonFiniteError, NonInte
 from hdmesh.mesh import Frame, Hierarchy, Level
 
 from ._codec_synth import synthetic_2d, synthetic_3d
+from ._files import hierarchy_arrays, save_changed_npz
 
 
 @pytest.fixture(scope="module")
 def arrays(tmp_path_factory):
     d = tmp_path_factory.mktemp("inputs")
     synthetic_2d(6, size=30, n_interior=30, n_levels=3).save(d / "hierarchy.npz")
-    with np.load(d / "hierarchy.npz") as z:
-        return {k: z[k] for k in z.files}
-
-
-def _save(tmp_path, arrays, **changes):
-    a = dict(arrays)
-    a.update(changes)
-    p = tmp_path / "h.npz"
-    np.savez(p, **a)
-    return p
+    return hierarchy_arrays(d / "hierarchy.npz")
 
 
 def _float_points(arrays, row=3, value=None, frac=0.5):
@@ -91,13 +83,13 @@ CASES = {
 def test_bad_hierarchy_file_is_one_read_error(arrays, tmp_path, case):
     change, match = CASES[case]
     with pytest.raises(ReadError, match=match):
-        hdmesh.load(_save(tmp_path, arrays, **change(arrays)))
+        hdmesh.load(save_changed_npz(tmp_path, arrays, **change(arrays)))
 
 
 @pytest.mark.parametrize("case", ["fractional point", "NaN point", "huge finite frame", "level entry a number"])
 def test_cli_encode_refuses_it_in_one_line(arrays, tmp_path, capsys, case):
     change, match = CASES[case]
-    p = _save(tmp_path, arrays, **change(arrays))
+    p = save_changed_npz(tmp_path, arrays, **change(arrays))
     rc = main(["encode", str(p), "-o", str(tmp_path / "x.hdm")])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
@@ -106,9 +98,9 @@ def test_cli_encode_refuses_it_in_one_line(arrays, tmp_path, capsys, case):
 
 
 def test_whole_float_coordinates_still_load(arrays, tmp_path):
-    h = hdmesh.load(_save(tmp_path, arrays, points=arrays["points"].astype(np.float64)))
+    h = hdmesh.load(save_changed_npz(tmp_path, arrays, points=arrays["points"].astype(np.float64)))
     assert h.points.dtype == np.int64 and np.array_equal(h.points, arrays["points"])
-    assert hdmesh.encode(h) == hdmesh.encode(hdmesh.load(_save(tmp_path, arrays)))
+    assert hdmesh.encode(h) == hdmesh.encode(hdmesh.load(save_changed_npz(tmp_path, arrays)))
 
 
 def test_hierarchy_and_level_never_truncate():

@@ -21,13 +21,13 @@ import pytest
 import hdmesh
 import hdmesh.codec.encoder
 import hdmesh.codec.format
-from hdmesh.cli import main
 from hdmesh.errors import InputError, ReadError, StreamCorruptError
 from hdmesh.io.jsonsafe import MAX_DEPTH, loads_bounded
 from hdmesh.io.outputs import json_text, write_json
 from hdmesh.mesh import Hierarchy, Level
 
 from ._codec_synth import synthetic_2d, synthetic_3d
+from ._cli import assert_one_line_error, run_cli
 
 DEEP = 100_000  # far beyond Python's recursion limit
 
@@ -44,18 +44,9 @@ def _with_raw_metadata(monkeypatch, h, text: bytes, **kw) -> bytes:
     return data
 
 
-def _cli(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
 def _one_line(rc, err, *want):
-    assert rc == 2, err
-    assert err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err and "RecursionError" not in err
-    for w in want:
-        assert w in err, err
+    assert_one_line_error(rc, err, *want)
+    assert "RecursionError" not in err
 
 
 @pytest.fixture()
@@ -81,7 +72,7 @@ def test_forged_stream_metadata_is_one_stream_error(monkeypatch, capsys, tmp_pat
     f = tmp_path / "forged.hdm"
     f.write_bytes(data)
     for argv in (["decode", f, "-o", tmp_path / "out"], ["info", f], ["info", f, "--json"]):
-        rc, _, err = _cli(capsys, *argv)
+        rc, _, err = run_cli(capsys, *argv)
         _one_line(rc, err, "metadata", match)
     assert not (tmp_path / "out").exists()
 
@@ -105,7 +96,7 @@ def test_huge_finite_frame_in_a_stream_is_refused_before_writing(monkeypatch, ca
         hdmesh.decode(data)
     f = tmp_path / "huge.hdm"
     f.write_bytes(data)
-    rc, _, err = _cli(capsys, "decode", f, "-o", tmp_path / "out")  # no RuntimeWarning (warnings are errors)
+    rc, _, err = run_cli(capsys, "decode", f, "-o", tmp_path / "out")  # no RuntimeWarning (warnings are errors)
     _one_line(rc, err, "infinite world coordinates")
     assert not (tmp_path / "out").exists()
 
@@ -126,7 +117,7 @@ def test_deep_json_in_an_npz_is_one_read_error(arrays, tmp_path, capsys, doc):
     np.savez(p, **{**arrays, "json": np.array(doc)})
     with pytest.raises(ReadError, match="nested deeper than"):
         hdmesh.load(p)
-    rc, _, err = _cli(capsys, "encode", p, "-o", tmp_path / "x.hdm")
+    rc, _, err = run_cli(capsys, "encode", p, "-o", tmp_path / "x.hdm")
     _one_line(rc, err, "nested deeper than")
     assert not (tmp_path / "x.hdm").exists()
 
@@ -174,9 +165,9 @@ def test_encode_refuses_metadata_a_decoder_would_not_inflate(h2):
 def test_cli_encode_of_nan_params_names_no_metadata(h2, tmp_path, capsys):
     _with(h2, {"dmax": float("nan")}).save(tmp_path / "h.npz")  # the npz keeps what Python's json reads
     assert math.isnan(hdmesh.load(tmp_path / "h.npz").params["dmax"])
-    rc, _, err = _cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm")
     _one_line(rc, err, "params.dmax is nan", "--no-metadata")
-    rc, _, err = _cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm", "--no-metadata")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm", "--no-metadata")
     assert rc == 0, err
 
 
@@ -199,6 +190,6 @@ def test_decode_summary_holds_no_nan_from_a_stream(monkeypatch, tmp_path, capsys
     honest stream's summary parses as strict JSON."""
     f = tmp_path / "s.hdm"
     f.write_bytes(hdmesh.encode(h2))
-    rc, out, err = _cli(capsys, "decode", f, "-o", tmp_path / "d", "--json")
+    rc, out, err = run_cli(capsys, "decode", f, "-o", tmp_path / "d", "--json")
     assert rc == 0, err
     assert loads_bounded(out) == loads_bounded((tmp_path / "d" / "summary.json").read_text())

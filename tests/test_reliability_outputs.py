@@ -14,55 +14,24 @@ from __future__ import annotations
 import json
 import os
 
-import numpy as np
 import pytest
-from PIL import Image
 
-from hdmesh.cli import main
-from hdmesh.codec import encode
 from hdmesh.errors import OptionError
 from hdmesh.io.manifest import MANIFEST_NAME, ownership_problem, write_manifest
 from hdmesh.io.outputs import atomic_output_dir
 
-from ._codec_synth import synthetic_2d
+from ._files import FOLDER_COMMANDS, user_folder
+from ._cli import assert_one_line_error, run_cli
 
 
 @pytest.fixture()
 def work(tmp_path, monkeypatch):
     """A user's working folder (the current folder) holding inputs and unrelated files."""
-    rng = np.random.default_rng(12)
-    Image.fromarray((rng.random((40, 48)) * 255).astype(np.uint8)).save(tmp_path / "img.png")
-    np.savetxt(tmp_path / "pts.xyz", rng.random((40, 3)))
-    h = synthetic_2d(3, size=30, n_interior=20, n_levels=2)
-    (tmp_path / "s.hdm").write_bytes(encode(h))
-    h.save(tmp_path / "h.npz")
-    (tmp_path / "notes.txt").write_text("precious")
-    fr = 32 * 24 * 3 // 2
-    (tmp_path / "v.yuv").write_bytes(rng.integers(0, 256, 2 * fr, dtype=np.uint8).tobytes())
     monkeypatch.chdir(tmp_path)
-    return tmp_path
+    return user_folder(tmp_path, 12)
 
 
-COMMANDS = {
-    "mesh2d": ["mesh2d", "img.png", "--nodes", "40", "--no-png"],
-    "mesh3d": ["mesh3d", "pts.xyz", "--no-pictures"],
-    "decode": ["decode", "s.hdm"],
-    "track": ["track", "v.yuv", "--size", "32x24", "--nodes", "20", "--levels", "1", "--no-gif"],
-}
-
-
-def _run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def _one_line(rc, err, *want):
-    assert rc == 2, err
-    assert err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err
-    for w in want:
-        assert w in err, err
+COMMANDS = FOLDER_COMMANDS
 
 
 def _tree(folder) -> dict:
@@ -89,7 +58,7 @@ def _hidden_leftovers(folder) -> list:
 # ---------------------------------------------------------------------------------------- manifests
 @pytest.mark.parametrize("cmd", sorted(COMMANDS))
 def test_every_result_folder_has_a_manifest_and_is_replaced_on_rerun(work, capsys, cmd):
-    rc, _, err = _run(capsys, *COMMANDS[cmd], "-o", "res")
+    rc, _, err = run_cli(capsys, *COMMANDS[cmd], "-o", "res")
     assert rc == 0, err
     doc = json.loads((work / "res" / MANIFEST_NAME).read_text())
     listed = {p: n for p, n in doc["files"].items()}
@@ -99,7 +68,7 @@ def test_every_result_folder_has_a_manifest_and_is_replaced_on_rerun(work, capsy
     assert listed == on_disk and "summary.json" in listed
     assert ownership_problem(work / "res") is None
     first = _tree(work / "res")
-    rc, _, err = _run(capsys, *COMMANDS[cmd], "-o", "res")  # ours: replaced, byte for byte the same
+    rc, _, err = run_cli(capsys, *COMMANDS[cmd], "-o", "res")  # ours: replaced, byte for byte the same
     assert rc == 0, err
     assert _tree(work / "res") == first
     assert not _hidden_leftovers(work)
@@ -112,18 +81,18 @@ def test_folder_with_a_summary_json_is_no_longer_taken_for_ours(work, capsys):
     (project / "summary.json").write_text('{"mine": true}')
     (project / "thesis.tex").write_text("years of work")
     before = _tree(project)
-    rc, _, err = _run(capsys, *COMMANDS["mesh2d"], "-o", project)
-    _one_line(rc, err, "--force", "older hdmesh", MANIFEST_NAME)
+    rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", project)
+    assert_one_line_error(rc, err, "--force", "older hdmesh", MANIFEST_NAME)
     assert _tree(project) == before and not _hidden_leftovers(work)
     # an explicit --force still replaces it (the user said so)
-    rc, _, err = _run(capsys, *COMMANDS["mesh2d"], "-o", project, "--force")
+    rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", project, "--force")
     assert rc == 0, err
     assert not (project / "thesis.tex").exists() and (project / MANIFEST_NAME).is_file()
 
 
 @pytest.mark.parametrize("change", ["extra file", "edited file", "extra folder", "link inside", "bad manifest"])
 def test_a_result_the_user_added_to_is_refused(work, capsys, change):
-    assert _run(capsys, *COMMANDS["mesh2d"], "-o", "res")[0] == 0
+    assert run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")[0] == 0
     res = work / "res"
     if change == "extra file":
         (res / "my_notes.txt").write_text("mine")
@@ -142,15 +111,15 @@ def test_a_result_the_user_added_to_is_refused(work, capsys, change):
         (res / MANIFEST_NAME).write_text("[" * 10000 + "]" * 10000)  # unreadable, and deep
         want = "cannot read"
     before = _tree(res)
-    rc, _, err = _run(capsys, *COMMANDS["mesh2d"], "-o", "res")
-    _one_line(rc, err, want, "--force")
+    rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")
+    assert_one_line_error(rc, err, want, "--force")
     assert _tree(res) == before and not _hidden_leftovers(work)
 
 
 def test_missing_files_of_a_result_are_no_reason_to_refuse(work, capsys):
-    assert _run(capsys, *COMMANDS["mesh2d"], "-o", "res")[0] == 0
+    assert run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")[0] == 0
     os.unlink(work / "res" / "level_0.vtu")  # the user deleted a big file to save space
-    rc, _, err = _run(capsys, *COMMANDS["mesh2d"], "-o", "res")
+    rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")
     assert rc == 0, err
     assert (work / "res" / "level_0.vtu").is_file()
 
@@ -159,11 +128,11 @@ def test_force_never_overrides_inputs_or_the_current_folder(work, capsys):
     data = work / "data"
     data.mkdir()
     os.replace(work / "img.png", data / "img.png")
-    rc, _, err = _run(capsys, "mesh2d", data / "img.png", "--nodes", "40", "--no-png", "-o", data, "--force")
-    _one_line(rc, err, "holds the input")
+    rc, _, err = run_cli(capsys, "mesh2d", data / "img.png", "--nodes", "40", "--no-png", "-o", data, "--force")
+    assert_one_line_error(rc, err, "holds the input")
     assert (data / "img.png").is_file()
-    rc, _, err = _run(capsys, "mesh2d", data / "img.png", "--nodes", "40", "--no-png", "-o", ".", "--force")
-    _one_line(rc, err, "current folder")
+    rc, _, err = run_cli(capsys, "mesh2d", data / "img.png", "--nodes", "40", "--no-png", "-o", ".", "--force")
+    assert_one_line_error(rc, err, "current folder")
     assert (work / "notes.txt").read_text() == "precious"
 
 
@@ -202,13 +171,13 @@ def test_manifest_is_strict_about_its_own_shape(tmp_path):
 
 def test_demo_writes_one_result_folder(work, capsys):
     skip = "mesh2d,mesh3d,stream,track"  # the samples only: quick
-    rc, _, err = _run(capsys, "demo", "-o", "d", "--skip", skip)
+    rc, _, err = run_cli(capsys, "demo", "-o", "d", "--skip", skip)
     assert rc == 0, err
     assert (work / "d" / "samples" / "coins.png").is_file() and ownership_problem(work / "d") is None
-    assert _run(capsys, "demo", "-o", "d", "--skip", skip)[0] == 0  # ours: replaced
+    assert run_cli(capsys, "demo", "-o", "d", "--skip", skip)[0] == 0  # ours: replaced
     (work / "d" / "mine.txt").write_text("mine")
-    rc, _, err = _run(capsys, "demo", "-o", "d", "--skip", skip)
-    _one_line(rc, err, "mine.txt", "--force")
+    rc, _, err = run_cli(capsys, "demo", "-o", "d", "--skip", skip)
+    assert_one_line_error(rc, err, "mine.txt", "--force")
     assert (work / "d" / "mine.txt").read_text() == "mine"
 
 
@@ -216,9 +185,9 @@ def test_demo_writes_one_result_folder(work, capsys):
 def test_output_link_to_a_result_is_followed_and_kept(work, capsys):
     real = work / "results" / "r1"
     real.parent.mkdir()
-    assert _run(capsys, *COMMANDS["mesh2d"], "-o", real)[0] == 0
+    assert run_cli(capsys, *COMMANDS["mesh2d"], "-o", real)[0] == 0
     os.symlink(real, work / "latest")
-    rc, _, err = _run(capsys, *COMMANDS["decode"], "-o", "latest")
+    rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "latest")
     assert rc == 0, err
     assert os.path.islink(work / "latest") and os.readlink(work / "latest") == str(real)
     assert json.loads((real / "summary.json").read_text())["command"] == "decode"
@@ -230,26 +199,26 @@ def test_output_link_to_a_user_folder_is_refused(work, capsys):
     user.mkdir()
     (user / "a.txt").write_text("mine")
     os.symlink(user, work / "link")
-    rc, _, err = _run(capsys, *COMMANDS["decode"], "-o", "link")
-    _one_line(rc, err, "--force")
+    rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "link")
+    assert_one_line_error(rc, err, "--force")
     assert os.path.islink(work / "link") and (user / "a.txt").read_text() == "mine"
     assert not _hidden_leftovers(work)
 
 
 def test_dangling_output_link_is_refused(work, capsys):
     os.symlink(work / "nowhere", work / "link")
-    rc, _, err = _run(capsys, *COMMANDS["decode"], "-o", "link")
-    _one_line(rc, err, "symbolic link", "does not exist")
+    rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "link")
+    assert_one_line_error(rc, err, "symbolic link", "does not exist")
     assert os.path.islink(work / "link") and not (work / "nowhere").exists()
-    rc, _, err = _run(capsys, "encode", "h.npz", "-o", "link")
-    _one_line(rc, err, "symbolic link")
+    rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "link")
+    assert_one_line_error(rc, err, "symbolic link")
     assert os.path.islink(work / "link") and not (work / "nowhere").exists()
 
 
 def test_link_to_the_current_folder_is_refused(work, capsys):
     os.symlink(work, work / "here")
-    rc, _, err = _run(capsys, *COMMANDS["decode"], "-o", "here", "--force")
-    _one_line(rc, err, "current folder")
+    rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "here", "--force")
+    assert_one_line_error(rc, err, "current folder")
     assert (work / "notes.txt").read_text() == "precious"
 
 
@@ -257,47 +226,47 @@ def test_link_to_the_current_folder_is_refused(work, capsys):
 def test_encode_onto_its_own_input_is_refused(work, capsys):
     before = (work / "h.npz").read_bytes()
     for target in ("h.npz", "./sub/../h.npz"):
-        rc, _, err = _run(capsys, "encode", "h.npz", "-o", target, "--force")
-        _one_line(rc, err, "is the input")
+        rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", target, "--force")
+        assert_one_line_error(rc, err, "is the input")
     os.symlink(work / "h.npz", work / "h-link.hdm")
-    rc, _, err = _run(capsys, "encode", "h.npz", "-o", "h-link.hdm", "--force")
-    _one_line(rc, err, "is the input")
+    rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "h-link.hdm", "--force")
+    assert_one_line_error(rc, err, "is the input")
     os.link(work / "h.npz", work / "hard.hdm")
-    rc, _, err = _run(capsys, "encode", "h.npz", "-o", "hard.hdm", "--force")
-    _one_line(rc, err, "is the input")
+    rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "hard.hdm", "--force")
+    assert_one_line_error(rc, err, "is the input")
     # a result folder as input: its hierarchy.npz is the input
-    assert _run(capsys, "decode", "s.hdm", "-o", "dec")[0] == 0
-    rc, _, err = _run(capsys, "encode", "dec", "-o", "dec/hierarchy.npz", "--force")
-    _one_line(rc, err, "is the input")
+    assert run_cli(capsys, "decode", "s.hdm", "-o", "dec")[0] == 0
+    rc, _, err = run_cli(capsys, "encode", "dec", "-o", "dec/hierarchy.npz", "--force")
+    assert_one_line_error(rc, err, "is the input")
     assert (work / "h.npz").read_bytes() == before and os.path.islink(work / "h-link.hdm")
 
 
 def test_encode_never_replaces_a_file_that_is_not_a_stream(work, capsys):
-    rc, _, err = _run(capsys, "encode", "h.npz", "-o", "notes.txt")
-    _one_line(rc, err, "not an .hdm stream", "--force")
+    rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "notes.txt")
+    assert_one_line_error(rc, err, "not an .hdm stream", "--force")
     assert (work / "notes.txt").read_text() == "precious"
-    assert _run(capsys, "encode", "h.npz", "-o", "a.hdm")[0] == 0
-    assert _run(capsys, "encode", "h.npz", "-o", "a.hdm")[0] == 0  # an earlier stream: replaced
+    assert run_cli(capsys, "encode", "h.npz", "-o", "a.hdm")[0] == 0
+    assert run_cli(capsys, "encode", "h.npz", "-o", "a.hdm")[0] == 0  # an earlier stream: replaced
     (work / "empty.hdm").write_bytes(b"")
-    assert _run(capsys, "encode", "h.npz", "-o", "empty.hdm")[0] == 0
-    assert _run(capsys, "encode", "h.npz", "-o", "notes.txt", "--force")[0] == 0
+    assert run_cli(capsys, "encode", "h.npz", "-o", "empty.hdm")[0] == 0
+    assert run_cli(capsys, "encode", "h.npz", "-o", "notes.txt", "--force")[0] == 0
     assert (work / "notes.txt").read_bytes() == (work / "a.hdm").read_bytes()
 
 
 def test_decode_into_the_folder_of_its_stream_is_refused(work, capsys):
-    assert _run(capsys, *COMMANDS["decode"], "-o", "res")[0] == 0
+    assert run_cli(capsys, *COMMANDS["decode"], "-o", "res")[0] == 0
     os.replace(work / "s.hdm", work / "res" / "s.hdm")  # a result folder that now holds the stream
     write_manifest(work / "res")  # even one hdmesh would otherwise replace
     os.symlink(work / "res", work / "res-link")
     for out in ("res", "res-link", str(work / "res")):
-        rc, _, err = _run(capsys, "decode", "res/s.hdm", "-o", out, "--force")
-        _one_line(rc, err, "holds the input")
+        rc, _, err = run_cli(capsys, "decode", "res/s.hdm", "-o", out, "--force")
+        assert_one_line_error(rc, err, "holds the input")
         assert (work / "res" / "s.hdm").is_file()
     # the stream named through a link that lives in the folder: the link would be deleted with it
     os.symlink(work / "res" / "s.hdm", work / "s-link.hdm")
     os.replace(work / "s-link.hdm", work / "res" / "s-link.hdm")
-    rc, _, err = _run(capsys, "decode", "res-link/s-link.hdm", "-o", "res", "--force")
-    _one_line(rc, err, "holds the input")
+    rc, _, err = run_cli(capsys, "decode", "res-link/s-link.hdm", "-o", "res", "--force")
+    assert_one_line_error(rc, err, "holds the input")
 
 
 def test_mesh2d_into_the_folder_of_its_image_through_a_link_is_refused(work, capsys):
@@ -305,6 +274,6 @@ def test_mesh2d_into_the_folder_of_its_image_through_a_link_is_refused(work, cap
     data.mkdir()
     os.replace(work / "img.png", data / "img.png")
     os.symlink(data, work / "alias")
-    rc, _, err = _run(capsys, "mesh2d", "data/img.png", "--nodes", "40", "--no-png", "-o", "alias", "--force")
-    _one_line(rc, err, "holds the input")
+    rc, _, err = run_cli(capsys, "mesh2d", "data/img.png", "--nodes", "40", "--no-png", "-o", "alias", "--force")
+    assert_one_line_error(rc, err, "holds the input")
     assert os.listdir(data) == ["img.png"]

@@ -25,11 +25,11 @@ import pytest
 from PIL import Image
 
 import hdmesh
-from hdmesh.cli import main
 from hdmesh.errors import HdmeshError, WriteError
 from hdmesh.io.manifest import MANIFEST_NAME
 
 from ._codec_synth import synthetic_2d
+from ._cli import assert_one_line_error, run_cli
 
 ENOSPC = os.strerror(errno.ENOSPC)
 
@@ -45,20 +45,6 @@ def work(tmp_path, monkeypatch):
     (inputs / "s.hdm").write_bytes(hdmesh.encode(h))
     monkeypatch.chdir(tmp_path)
     return tmp_path
-
-
-def _run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def _one_line(rc, err, *want):
-    assert rc == 2, err
-    assert err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err
-    for w in want:
-        assert w in err, err
 
 
 def _leftovers(folder) -> list:
@@ -101,8 +87,8 @@ def test_read_only_folder_is_one_line(work, capsys, monkeypatch, cmd):
         argv = {"mesh2d": ["mesh2d", "in/img.png", "--nodes", "40", "--no-png", "-o", ro / "out"],
                 "decode": ["decode", "in/s.hdm", "-o", ro / "out"],
                 "encode": ["encode", "in/h.npz", "-o", ro / "out.hdm"]}[cmd]
-        rc, _, err = _run(capsys, *argv)
-        _one_line(rc, err, want, str(ro))
+        rc, _, err = run_cli(capsys, *argv)
+        assert_one_line_error(rc, err, want, str(ro))
         assert os.listdir(ro) == []  # no temporary folder or file left
     finally:
         os.chmod(ro, 0o700)
@@ -117,7 +103,7 @@ def test_disk_full_in_each_writer_names_the_file(work, capsys, monkeypatch, writ
     import hdmesh.viz.levels2d
 
     # an earlier result that must survive the failed run unchanged
-    assert _run(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", "res")[0] == 0
+    assert run_cli(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", "res")[0] == 0
     before = {p: (work / "res" / p).read_bytes() for p in os.listdir(work / "res")}
 
     def fail_open(path, *a, **k):
@@ -131,8 +117,8 @@ def test_disk_full_in_each_writer_names_the_file(work, capsys, monkeypatch, writ
         "manifest": ((hdmesh.io.outputs, "write_manifest"), "res"),
     }[writer]
     monkeypatch.setattr(*target, fail_open if writer in ("vtu", "npz") else _enospc)
-    rc, _, err = _run(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", "res")
-    _one_line(rc, err, ENOSPC, name, "nothing was written")
+    rc, _, err = run_cli(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", "res")
+    assert_one_line_error(rc, err, ENOSPC, name, "nothing was written")
     assert {p: (work / "res" / p).read_bytes() for p in os.listdir(work / "res")} == before
     assert _leftovers(work) == []
 
@@ -156,13 +142,13 @@ def test_save_removes_its_temporary_file(work, monkeypatch):
 
 
 def test_encode_disk_full_keeps_the_old_stream(work, capsys, monkeypatch):
-    assert _run(capsys, "encode", "in/h.npz", "-o", "a.hdm")[0] == 0
+    assert run_cli(capsys, "encode", "in/h.npz", "-o", "a.hdm")[0] == 0
     old = (work / "a.hdm").read_bytes()
     import hdmesh.io.outputs
 
     monkeypatch.setattr(hdmesh.io.outputs, "_write_fd", _enospc)
-    rc, _, err = _run(capsys, "encode", "in/h.npz", "-o", "a.hdm", "--no-metadata")
-    _one_line(rc, err, ENOSPC, "a.hdm")
+    rc, _, err = run_cli(capsys, "encode", "in/h.npz", "-o", "a.hdm", "--no-metadata")
+    assert_one_line_error(rc, err, ENOSPC, "a.hdm")
     assert (work / "a.hdm").read_bytes() == old and sorted(os.listdir(work)) == ["a.hdm", "in"]
 
 
@@ -186,16 +172,16 @@ def tiny_tmpfs(tmp_path):
 
 
 def test_a_really_full_file_system(work, capsys, tiny_tmpfs):
-    rc, _, err = _run(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", tiny_tmpfs / "out")
-    _one_line(rc, err, ENOSPC, str(tiny_tmpfs / "out"))
+    rc, _, err = run_cli(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", tiny_tmpfs / "out")
+    assert_one_line_error(rc, err, ENOSPC, str(tiny_tmpfs / "out"))
     assert os.listdir(tiny_tmpfs) == []
     # fill it, then a stream cannot be written either
     with open(tiny_tmpfs / "filler", "wb", buffering=0) as fh:
         with pytest.raises(OSError):
             while True:
                 fh.write(b"\0" * 4096)
-    rc, _, err = _run(capsys, "encode", "in/h.npz", "-o", tiny_tmpfs / "s.hdm")
-    _one_line(rc, err, ENOSPC, "s.hdm")
+    rc, _, err = run_cli(capsys, "encode", "in/h.npz", "-o", tiny_tmpfs / "s.hdm")
+    assert_one_line_error(rc, err, ENOSPC, "s.hdm")
     assert os.listdir(tiny_tmpfs) == ["filler"]
 
 
@@ -203,7 +189,7 @@ def test_result_folder_mode_and_manifest_after_a_normal_run(work, capsys):
     """The ordinary path still works after all this: mode follows the umask, manifest present."""
     old = os.umask(0o022)
     try:
-        assert _run(capsys, "decode", "in/s.hdm", "-o", "ok")[0] == 0
+        assert run_cli(capsys, "decode", "in/s.hdm", "-o", "ok")[0] == 0
     finally:
         os.umask(old)
     assert stat.S_IMODE(os.stat(work / "ok").st_mode) == 0o755

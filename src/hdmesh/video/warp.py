@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.geometry.raster2d import barycentric_fill, tri_box, tri_weights
+from hdmesh.geometry.raster2d import barycentric_fill
 
 __all__ = ["warp_mesh", "warp_affine", "fit_affine", "psnr", "coverage", "PSNR_CAP"]
 
@@ -131,20 +131,6 @@ def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
     return out, covered
 
 
-@njit(cache=True)
-def _raster(pts, tris, covered):
-    h, w = covered.shape
-    for t in range(tris.shape[0]):
-        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
-        det, x_lo, x_hi, y_lo, y_hi = tri_box(pts, a, b, c, h, w)
-        if det == 0.0:
-            continue
-        for y in range(y_lo, y_hi + 1):
-            for x in range(x_lo, x_hi + 1):
-                if tri_weights(pts, a, b, c, det, x, y)[0]:
-                    covered[y, x] = True
-
-
 def coverage(points, simplices, shape):
     """Boolean image (H, W) of the pixel centres covered by a triangle mesh at ``points``.
 
@@ -154,7 +140,9 @@ def coverage(points, simplices, shape):
     covered = np.zeros(shape, dtype=np.bool_)
     tris = np.ascontiguousarray(simplices, dtype=np.int64).reshape(-1, 3)
     if len(tris):
-        _raster(np.ascontiguousarray(points, dtype=np.float64), tris, covered)
+        p = np.ascontiguousarray(points, dtype=np.float64)
+        barycentric_fill(p, tris, np.zeros((len(p), 0)), np.zeros(tuple(shape) + (0,)), covered,
+                         np.zeros(shape, dtype=np.int64))
     return covered
 
 

@@ -30,6 +30,16 @@ _MARK = (0, 229, 255)
 _MARK_EDGE = (0, 48, 64)
 
 
+def _view_box(pts, shape, crop: bool):
+    """The image window drawn: the nodes' bounding box plus 6 pixels (``crop``), else the whole image."""
+    h, w = shape[:2]
+    if not crop:
+        return 0, 0, w - 1, h - 1
+    pad = 6
+    return (max(int(pts[:, 0].min()) - pad, 0), max(int(pts[:, 1].min()) - pad, 0),
+            min(int(pts[:, 0].max()) + pad, w - 1), min(int(pts[:, 1].max()) + pad, h - 1))
+
+
 def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: int = 480, crop: bool = True,
                   edge_limit: int = 50_000):
     """The levels picture as a ``PIL.Image`` (RGB); see the module docstring.
@@ -42,14 +52,8 @@ def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: 
     from PIL import Image, ImageDraw
 
     img = np.asarray(image, dtype=np.float64)
-    h, w = img.shape[:2]
     pts = hierarchy.points
-    if crop:
-        pad = 6
-        x0, y0 = max(int(pts[:, 0].min()) - pad, 0), max(int(pts[:, 1].min()) - pad, 0)
-        x1, y1 = min(int(pts[:, 0].max()) + pad, w - 1), min(int(pts[:, 1].max()) + pad, h - 1)
-    else:
-        x0, y0, x1, y1 = 0, 0, w - 1, h - 1
+    x0, y0, x1, y1 = _view_box(pts, img.shape, crop)
     cw, ch = x1 - x0 + 1, y1 - y0 + 1
     scale = panel_width / cw
     pw, ph = panel_width, max(1, int(round(ch * scale)))
@@ -121,15 +125,8 @@ def render_layer_map(hierarchy, image, *, panel_width: int = 720, crop: bool = T
     one = type(hierarchy)(hierarchy.kind, hierarchy.points, hierarchy.levels[:1], hierarchy.frame)
     panel = render_levels(one, image, columns=1, panel_width=panel_width, crop=crop)
     # reuse the level-0 panel's geometry: same crop and scale as render_levels
-    img = np.asarray(image, dtype=np.float64)
-    h, w = img.shape[:2]
     pts = hierarchy.points
-    if crop:
-        pad = 6
-        x0, y0 = max(int(pts[:, 0].min()) - pad, 0), max(int(pts[:, 1].min()) - pad, 0)
-        x1 = min(int(pts[:, 0].max()) + pad, w - 1)
-    else:
-        x0, y0, x1 = 0, 0, w - 1
+    x0, y0, x1, _ = _view_box(pts, np.shape(image), crop)
     scale = panel_width / (x1 - x0 + 1)
     gap, title_h = 6, 30
     sx = gap + (pts[:, 0] - x0 + 0.5) * scale
