@@ -101,6 +101,6 @@ def test_decode_is_deterministic_and_agrees_with_the_encoder(src, tmp_path, caps
     assert [(r["nodes"], r["triangles"]) for r in doc["levels"]] == [(lv.n_nodes, len(lv.simplices))
                                                                      for lv in h.levels]
     # and the re-encoded decoded hierarchy is the same stream
-    rc, _, err = run_cli(capsys, "encode", tmp_path / "a", "-o", tmp_path / "again.hdm")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "a", "-o", tmp_path / "again.hdm", "--metadata", "full")
     assert rc == 0, err
     assert (tmp_path / "again.hdm").read_bytes() == (src / "s.hdm").read_bytes()

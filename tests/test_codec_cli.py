@@ -138,3 +138,25 @@ def test_help_has_examples(capsys):
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
         assert "examples:" in capsys.readouterr().out
+
+
+def test_cli_default_stream_is_lean_with_provenance(npz, tmp_path, capsys):
+    """The command line's default carries what rebuilding needs and a provenance record; --metadata full
+    carries everything, --no-metadata nothing more."""
+    import hdmesh
+    from hdmesh._version import __version__
+
+    sizes = {}
+    for name, extra in (("lean", []), ("full", ["--metadata", "full"]), ("none", ["--no-metadata"])):
+        rc, _, err = run_cli(capsys, "encode", npz, "-o", tmp_path / f"{name}.hdm", *extra)
+        assert rc == 0, err
+        sizes[name] = (tmp_path / f"{name}.hdm").stat().st_size
+    assert sizes["none"] < sizes["lean"] < sizes["full"]
+    lean = hdmesh.decode(tmp_path / "lean.hdm")
+    assert lean.meta == {"encoder": f"hdmesh {__version__}"} and lean.params == {}
+    full = hdmesh.decode(tmp_path / "full.hdm")
+    assert full.params and np.array_equal(full.points, lean.points)  # same geometry, same canonical ids
+    assert all(np.array_equal(a.simplices, b.simplices) and np.array_equal(a.node_ids, b.node_ids)
+               for a, b in zip(full.levels, lean.levels))
+    with pytest.raises(hdmesh.InputError, match="metadata must be"):
+        hdmesh.encode(hdmesh.load(npz), metadata="some")

@@ -165,8 +165,10 @@ def test_encode_refuses_metadata_a_decoder_would_not_inflate(h2):
 def test_cli_encode_of_nan_params_names_no_metadata(h2, tmp_path, capsys):
     _with(h2, {"dmax": float("nan")}).save(tmp_path / "h.npz")  # the npz keeps what Python's json reads
     assert math.isnan(hdmesh.load(tmp_path / "h.npz").params["dmax"])
-    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm", "--metadata", "full")
     _one_line(rc, err, "params.dmax is nan", "--no-metadata")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm")  # lean: no params
+    assert rc == 0, err
     rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm", "--no-metadata")
     assert rc == 0, err
 

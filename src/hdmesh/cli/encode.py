@@ -11,6 +11,7 @@ examples:
   hdmesh encode out/frame -o frame.hdm             the folder hdmesh mesh2d / mesh3d wrote
   hdmesh encode out/model/hierarchy.npz -o m.hdm   a hierarchy.npz directly
   hdmesh encode out/frame -o frame.hdm --verify    rebuild every level first to check exactness
+  hdmesh encode out/frame -o f.hdm --metadata full params, provenance and every level's info too
   hdmesh encode out/frame -o f.hdm --no-metadata   smallest stream: geometry + what rebuilding needs
 
 The stream holds node positions only (lossless, integer frame) plus what a
@@ -31,8 +32,11 @@ def register(sub) -> None:
     add_force(p, folder=False)
     p.add_argument("--verify", action="store_true",
                    help="rebuild every level before writing and check it gives the same simplices")
-    p.add_argument("--no-metadata", action="store_true",
-                   help="leave out params, meta and level info (only what rebuilding needs, e.g. 3D alpha)")
+    p.add_argument("--metadata", choices=("lean", "full", "none"), default="lean",
+                   help="what the stream carries besides geometry: 'lean' (default: what rebuilding needs, e.g. "
+                        "3D alpha, and a small provenance record), 'full' (also params, meta and every level's "
+                        "info, so the decoded summary equals the encoded one) or 'none'")
+    p.add_argument("--no-metadata", action="store_true", help="the same as --metadata none")
     p.add_argument("--json", action="store_true", help="print the stream info as JSON")
     p.set_defaults(func=run)
 
@@ -46,7 +50,7 @@ def run(args) -> int:
     npz = os.path.join(args.input, "hierarchy.npz") if os.path.isdir(args.input) else args.input
     checked_output_file(args.output, protect=(npz,))  # before the work: `encode h.npz -o h.npz` refused at once
     h = load(args.input)
-    data = encode(h, verify=args.verify, metadata=not args.no_metadata)
+    data = encode(h, verify=args.verify, metadata="none" if args.no_metadata else args.metadata)
     write_file_atomic(args.output, data, protect=(npz,), replaces=(MAGIC, "an .hdm stream"), force=args.force)
     info = read_info(data)
     if args.json:

@@ -73,7 +73,10 @@ def _check_loops(lv: Level, n_nodes: int):
             raise InputError(f"hierarchy: level {lv.level} has a loop that repeats a node or leaves the level")
 
 
-def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: str | None = None,
+METADATA = ("full", "lean", "none")
+
+
+def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebuild: str | None = None,
            verify: bool = False, modes=None) -> bytes:
     """Encode a hierarchy as a progressive node-only stream.
 
@@ -85,11 +88,13 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     extra_sections : sequence of (bytes, bytes)
         Extension sections ``(tag, payload)``, 4-byte ASCII tags (``b"MOTN"``:
         the video engineer's node motion); decoders skip tags they do not know.
-    metadata : bool
-        Carry ``params``, ``meta`` and every level's ``info`` (True, the default:
-        the decoded hierarchy equals the canonical input).  False keeps only the
-        info keys the rebuild method reads (3D: ``alpha``): the smallest stream
-        that still rebuilds every mesh exactly.
+    metadata : bool or {"full", "lean", "none"}
+        ``"full"`` (or True, the default): carry ``params``, ``meta`` and every
+        level's ``info`` (the decoded hierarchy equals the canonical input).
+        ``"none"`` (or False): only the info keys the rebuild method reads (3D:
+        ``alpha``), the smallest stream that still rebuilds every mesh exactly.
+        ``"lean"`` (the command line's default): ``"none"`` plus a small
+        provenance record in ``meta`` (``{"encoder": "hdmesh X.Y.Z"}``).
     rebuild : str, optional
         Name of the mesh rebuild method (default ``"cdt2d"`` / ``"alpha3d"``,
         the builders' own ``level_simplices``); see :mod:`hdmesh.codec.registry`.
@@ -133,13 +138,20 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool = True, rebuild: s
     if problem:
         raise InputError(f"hierarchy: {problem}")
     cf = c.levels[::-1]  # coarsest first
-    meta = _metadata(c, cf, metadata, rebuild)
+    mode = {True: "full", False: "none"}.get(metadata, metadata) if isinstance(metadata, bool) else metadata
+    if mode not in METADATA:
+        raise InputError(f"metadata must be True, False or one of {', '.join(METADATA)}, got {metadata!r}")
+    meta = _metadata(c, cf, mode == "full", rebuild)
+    if mode == "lean":
+        from hdmesh._version import __version__
+
+        meta["meta"] = {"encoder": f"hdmesh {__version__}"}
     try:
         pack_metadata(meta)  # what the header will hold: refused now, not after coding every layer
     except ValueError as exc:
         raise InputError(f"hierarchy metadata: {exc}"
                          + ("; encode with metadata=False (--no-metadata) to leave params and meta out"
-                            if metadata else "")) from None
+                            if mode == "full" else "")) from None
     if c.kind == "3d" and any(lv.loops for lv in c.levels):
         raise InputError("hierarchy: a 3D hierarchy has no loops")
     for lv in c.levels:
