@@ -40,7 +40,7 @@ def test_encode_decode_info(npz, tmp_path, capsys):
     assert rc == 0
     names = sorted(os.listdir(tmp_path / "d"))
     assert names == [".hdmesh-manifest.json", "hierarchy.npz", "level_0.vtu", "level_1.vtu", "level_2.vtu",
-                     "summary.json"]
+                     "levels.pvd", "summary.json"]
     summary = json.loads((tmp_path / "d" / "summary.json").read_text())
     assert summary["stream"]["complete"] and summary["stream"]["levels_decoded"] == 3
     assert [r["nodes"] for r in summary["levels"]] == [lv.n_nodes for lv in load(npz).levels]
@@ -51,7 +51,7 @@ def test_encode_decode_info(npz, tmp_path, capsys):
 
     rc, _, _ = run_cli(capsys, "decode", hdm, "-o", tmp_path / "k", "--levels", "2")
     assert rc == 0 and sorted(os.listdir(tmp_path / "k")) == [".hdmesh-manifest.json", "hierarchy.npz", "level_1.vtu",
-                                                              "level_2.vtu", "summary.json"]
+                                                              "level_2.vtu", "levels.pvd", "summary.json"]
     import meshio
 
     m = meshio.read(tmp_path / "k" / "level_2.vtu")
@@ -69,7 +69,7 @@ def test_truncated_stream_needs_partial(npz, tmp_path, capsys):
     assert rc == 0 and "rebuilt 2 of 3 levels" in err
     assert json.loads(out)["stream"]["levels_decoded"] == 2
     assert sorted(os.listdir(tmp_path / "x")) == [".hdmesh-manifest.json", "hierarchy.npz", "level_1.vtu",
-                                                  "level_2.vtu", "summary.json"]
+                                                  "level_2.vtu", "levels.pvd", "summary.json"]
     rc, out, _ = run_cli(capsys, "info", cut)
     assert rc == 1 and "INCOMPLETE" in out
     # so short that not even the base layer is whole: an error even with --partial

@@ -41,7 +41,7 @@ def test_outputs_agree(sample, tmp_path, capsys):
     assert rc == 0
     assert "rem. boundary" in stdout and "rem. interior" in stdout
     assert sorted(os.listdir(out)) == [".hdmesh-manifest.json", "hierarchy.npz", "layers.png", "level_0.vtu",
-                                       "level_1.vtu", "level_2.vtu", "level_3.vtu", "levels.png", "summary.json"]
+                                       "level_1.vtu", "level_2.vtu", "level_3.vtu", "levels.png", "levels.pvd", "summary.json"]
     doc = json.loads((out / "summary.json").read_text())
     h = hdmesh.load(out)
     check_hierarchy(h)

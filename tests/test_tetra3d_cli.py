@@ -32,7 +32,7 @@ def test_outputs_and_summary_match_hierarchy(cat_run):
     _, out = cat_run
     names = sorted(p.name for p in out.iterdir())
     assert names == [".hdmesh-manifest.json", "alpha_global_vs_local.png", "hierarchy.npz", "level_0.png",
-                     "level_0.vtu", "level_1.png", "level_1.vtu", "level_2.png", "level_2.vtu", "summary.json"]
+                     "level_0.vtu", "level_1.png", "level_1.vtu", "level_2.png", "level_2.vtu", "levels.pvd", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     h = load(out)
     assert len(summary["levels"]) == h.n_levels == 3

@@ -175,7 +175,10 @@ def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
         pytest.skip("the stream codec does not take extension sections here")
     assert main(["decode", str(out / "track.hdm"), "-o", str(dec)]) == 0
     n = 0
-    for name in sorted(os.listdir(out / "meshes")):
+    pvds = sorted(p for p in os.listdir(out / "meshes") if p.endswith(".pvd"))
+    assert pvds == ["frames.pvd", "frames_level_0.pvd", "frames_level_1.pvd", "frames_level_2.pvd"]
+    assert all((out / "meshes" / p).read_bytes() == (dec / p).read_bytes() for p in pvds)
+    for name in sorted(p for p in os.listdir(out / "meshes") if p.endswith(".vtu")):
         a, b = meshio.read(out / "meshes" / name), meshio.read(dec / name)
         tri_a = {frozenset(map(tuple, a.points[c][:, :2].tolist())) for c in a.cells_dict["triangle"]}
         tri_b = {frozenset(map(tuple, b.points[c][:, :2].tolist())) for c in b.cells_dict["triangle"]}

@@ -201,7 +201,7 @@ def run(args) -> int:
     import numpy as np
 
     from hdmesh.errors import HdmeshError
-    from hdmesh.io.outputs import atomic_output_dir, json_text, write_json, write_level_vtu
+    from hdmesh.io.outputs import atomic_output_dir, json_text, write_json, write_level_vtu, write_pvd
     from hdmesh.video import read_frames, track
     from hdmesh.video.motion_codec import write_decoded_frames
 
@@ -218,6 +218,7 @@ def run(args) -> int:
         h = tr.hierarchy
         for k in range(h.n_levels):
             write_level_vtu(os.path.join(tmp, f"level_{h.levels[k].level}.vtu"), h, k)
+        write_pvd(os.path.join(tmp, "levels.pvd"), [(lv.level, f"level_{lv.level}.vtu") for lv in h.levels])
         h.save(os.path.join(tmp, "hierarchy.npz"))
         meshes = os.path.join(tmp, "meshes")
         os.makedirs(meshes)

@@ -38,7 +38,7 @@ from hdmesh.io.manifest import ownership_problem, write_manifest
 from hdmesh.kernel.quantization import frame_problem
 
 __all__ = ["atomic_output_dir", "write_file_atomic", "checked_output_file", "write_level_vtu", "write_json",
-           "json_text", "json_default", "same_json", "write_hierarchy_files"]
+           "json_text", "json_default", "same_json", "write_hierarchy_files", "write_pvd"]
 
 
 @contextlib.contextmanager
@@ -316,8 +316,22 @@ def write_level_vtu(path, hierarchy, k: int) -> None:
 
 
 def write_hierarchy_files(folder, hierarchy, summary: dict) -> None:
-    """Write ``level_<k>.vtu`` for every level, ``hierarchy.npz`` and ``summary.json`` into ``folder``."""
+    """Write ``level_<k>.vtu`` for every level, ``levels.pvd`` (the collection ParaView opens as one
+    series, a level per time step), ``hierarchy.npz`` and ``summary.json`` into ``folder``."""
+    names = []
     for k in range(hierarchy.n_levels):
-        write_level_vtu(os.path.join(folder, f"level_{hierarchy.levels[k].level}.vtu"), hierarchy, k)
+        names.append(f"level_{hierarchy.levels[k].level}.vtu")
+        write_level_vtu(os.path.join(folder, names[-1]), hierarchy, k)
+    write_pvd(os.path.join(folder, "levels.pvd"), [(lv.level, name) for lv, name in zip(hierarchy.levels, names)])
     hierarchy.save(os.path.join(folder, "hierarchy.npz"))
     write_json(os.path.join(folder, "summary.json"), summary)
+
+
+def write_pvd(path, steps) -> None:
+    """A ParaView collection file: ``steps`` is ``[(time step, relative file name), ...]``; ParaView (and
+    ``pyvista.read``) open it as one series, here the levels in order (level 0, the finest, first)."""
+    rows = "".join(f'    <DataSet timestep="{int(t)}" part="0" file="{name}"/>\n' for t, name in steps)
+    text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            f"  <Collection>\n{rows}  </Collection>\n</VTKFile>\n")
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)

@@ -371,7 +371,9 @@ def write_frame_vtu(path, positions, level) -> None:
 
 
 def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = None) -> list[dict]:
-    """Decode a ``MOTN`` payload and write ``frame_<t>_level_<k>.vtu`` for every frame and decoded level.
+    """Decode a ``MOTN`` payload and write ``frame_<t>_level_<k>.vtu`` for every frame and decoded level,
+    with ``frames_level_<k>.pvd`` per level and ``frames.pvd`` (the finest decoded level): ParaView
+    collections that play the frames as time steps.
 
     Returns one row per frame: ``frame`` (0-based index in the section),
     ``source_frame`` (the frame number in the input video) and ``bits`` (level
@@ -383,13 +385,21 @@ def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = Non
     want = hierarchy.n_levels if levels is None else max(1, min(int(levels), hierarchy.n_levels))
     decoded = range(hierarchy.n_levels - want, hierarchy.n_levels)
     pos = ms.positions
+    from hdmesh.io.outputs import write_pvd
+
     rows = []
+    steps = {k: [] for k in decoded}
     for t in range(n_frames):
         for k in decoded:
             lv = hierarchy.levels[k]
-            write_frame_vtu(os.path.join(folder, f"frame_{t:04d}_level_{lv.level}.vtu"), pos[t], lv)
+            name = f"frame_{t:04d}_level_{lv.level}.vtu"
+            write_frame_vtu(os.path.join(folder, name), pos[t], lv)
+            steps[k].append((t, name))
         row = {"frame": t, "source_frame": ms.first_frame + t}
         if t > 0:
             row["bits"] = {str(hierarchy.levels[k].level): round(float(ms.bits[t - 1, k]), 3) for k in decoded}
         rows.append(row)
+    for k in decoded:
+        write_pvd(os.path.join(folder, f"frames_level_{hierarchy.levels[k].level}.pvd"), steps[k])
+    write_pvd(os.path.join(folder, "frames.pvd"), steps[min(decoded)])
     return rows
