@@ -46,3 +46,13 @@ def test_broken_pipe_is_quiet(tmp_path):
     r = subprocess.run(f"{sys.executable} -c \"{script}\" | head -1", shell=True, capture_output=True, text=True)
     assert r.stdout == "line 0\n"
     assert "Traceback" not in r.stderr and "BrokenPipe" not in r.stderr
+
+
+def test_help_texts_have_no_markup(capsys):
+    import pytest
+
+    for cmd in ("track", "demo", "mesh2d", "mesh3d", "encode", "decode", "info", "warmup"):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        out = capsys.readouterr().out
+        assert "``" not in out and ":mod:" not in out and ":func:" not in out, cmd

@@ -33,6 +33,15 @@ Run 'hdmesh COMMAND --help' for the options of one command.
 """
 
 
+def plain(text: str) -> str:
+    """A docstring as ``--help`` shows it: reST markup (``code``, :mod:`name`, **bold**) made plain text."""
+    import re
+
+    text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", text)
+    text = text.replace("``", "").replace("**", "")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     from hdmesh._version import __version__
 

@@ -28,7 +28,7 @@ def register(sub) -> None:
     p = sub.add_parser("decode", help="decode an .hdm stream into level meshes (VTU) and hierarchy.npz",
                        description="Decode an .hdm stream: rebuild every level's mesh from the node positions.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("input", metavar="FILE.hdm")
+    p.add_argument("input", metavar="FILE.hdm", help="the stream; '-' reads standard input")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
     add_force(p)
     p.add_argument("--levels", type=int, default=None, metavar="K", help="decode only the coarsest K levels")
@@ -57,7 +57,7 @@ def run(args) -> int:
         raise StreamTruncatedError(f"{args.input}: {ds.problem}; not even the base layer is complete, "
                                    "nothing to decode", partial=ds)
     h = ds.hierarchy
-    summary = {"command": "decode", "input": os.path.basename(args.input), "kind": h.kind,
+    summary = {"command": "decode", "input": "-" if args.input == "-" else os.path.basename(args.input), "kind": h.kind,
                "params": h.params, "meta": h.meta,
                "frame": {"origin": h.frame.origin.tolist(), "scale": h.frame.scale},
                "stream": {"bytes": len(data), "complete": ds.complete, "levels_in_stream": ds.n_levels,
@@ -66,7 +66,8 @@ def run(args) -> int:
                           "sections": {t.decode("ascii"): n for t, n in ds.section_bytes.items()}},
                "levels": h.level_table()}
     notes = []
-    with atomic_output_dir(args.output, protect=(args.input,), force=args.force) as tmp:
+    protect = () if args.input == "-" else (args.input,)
+    with atomic_output_dir(args.output, protect=protect, force=args.force) as tmp:
         if b"MOTN" in ds.sections:
             if not ds.complete or ds.levels_decoded < ds.n_levels:
                 notes.append("MOTN section skipped: it needs every level of the hierarchy")

@@ -25,12 +25,14 @@ from hdmesh.errors import HdmeshError
 
 
 def register(sub) -> None:
+    from hdmesh.cli.command import plain
+
     from hdmesh.cli.options import add_force
 
     p = sub.add_parser(
         "demo",
         help="run the whole pipeline on built-in sample data",
-        description=__doc__,
+        description=plain(__doc__),
         epilog="examples:\n"
                "  hdmesh demo                      everything, results in ./out/\n"
                "  hdmesh demo -o /tmp/hd           results elsewhere\n"

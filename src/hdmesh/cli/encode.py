@@ -12,6 +12,7 @@ examples:
   hdmesh encode out/model/hierarchy.npz -o m.hdm   a hierarchy.npz directly
   hdmesh encode out/frame -o frame.hdm --verify    rebuild every level first to check exactness
   hdmesh encode out/frame -o f.hdm --metadata full params, provenance and every level's info too
+  hdmesh encode out/frame -o - | hdmesh decode - -o out/copy   through a pipe
   hdmesh encode out/frame -o f.hdm --no-metadata   smallest stream: geometry + what rebuilding needs
 
 The stream holds node positions only (lossless, integer frame) plus what a
@@ -28,7 +29,8 @@ def register(sub) -> None:
                                    "(the coarsest level) and one enhancement layer per finer level.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="DIR_OR_NPZ", help="mesh2d/mesh3d output folder, or a hierarchy.npz")
-    p.add_argument("-o", "--output", required=True, metavar="FILE.hdm", help="stream to write (atomically)")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.hdm",
+                   help="stream to write (atomically); '-' writes it to standard output")
     add_force(p, folder=False)
     p.add_argument("--verify", action="store_true",
                    help="rebuild every level before writing and check it gives the same simplices")
@@ -48,9 +50,18 @@ def run(args) -> int:
     from hdmesh.mesh import load
 
     npz = os.path.join(args.input, "hierarchy.npz") if os.path.isdir(args.input) else args.input
-    checked_output_file(args.output, protect=(npz,))  # before the work: `encode h.npz -o h.npz` refused at once
+    to_stdout = args.output == "-"
+    if not to_stdout:
+        checked_output_file(args.output, protect=(npz,))  # before the work: `encode h.npz -o h.npz` refused at once
     h = load(args.input)
     data = encode(h, verify=args.verify, metadata="none" if args.no_metadata else args.metadata)
+    if to_stdout:  # the stream on standard output, the report on standard error
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+        info = read_info(data)
+        print(f"encoded {info['kind']}, {info['nodes']} nodes, {info['n_levels']} levels, {len(data)} bytes "
+              f"({info['bits_per_node']:.2f} bits per node) to standard output", file=sys.stderr)
+        return 0
     write_file_atomic(args.output, data, protect=(npz,), replaces=(MAGIC, "an .hdm stream"), force=args.force)
     info = read_info(data)
     if args.json:

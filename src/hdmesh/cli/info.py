@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 EPILOG = """\
 examples:
@@ -19,14 +20,17 @@ def register(sub) -> None:
     p = sub.add_parser("info", help="describe an .hdm stream (header, layers, sections, bits per node)",
                        description="Describe an .hdm stream without decoding it.", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("input", metavar="FILE.hdm")
+    p.add_argument("input", metavar="FILE.hdm", help="the stream; '-' reads standard input")
     p.add_argument("--json", action="store_true", help="print JSON instead of the table")
     p.set_defaults(func=run)
 
 
 def read_stream_file(path) -> bytes:
+    """The bytes of the stream at ``path``; ``-`` reads standard input (``cat a.hdm | hdmesh info -``)."""
     from hdmesh.errors import ReadError
 
+    if path == "-":
+        return sys.stdin.buffer.read()
     try:
         with open(path, "rb") as fh:
             return fh.read()

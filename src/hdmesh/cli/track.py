@@ -39,10 +39,12 @@ beside no motion and one global affine motion. Motion is coded in 1/4 pixels.
 
 
 def register(sub) -> None:
+    from hdmesh.cli.command import plain
+
     from hdmesh.cli.options import add_force
 
     p = sub.add_parser("track", help="track a 2D hierarchical mesh through a video",
-                       description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=plain(__doc__), epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="INPUT", help="video file (MP4, .264, Y4M, ...), folder of frames, or .yuv")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced whole)")
     add_force(p)

@@ -236,6 +236,9 @@ def _checked_output_dir(path, protect=(), force: bool = False, *, real: str | No
     raw = os.fspath(path)
     if raw == "":
         raise OptionError("-o: the output folder is empty; name a folder")
+    if raw == "-":
+        raise OptionError("-o -: this command writes a folder of files; only a single stream goes to standard "
+                          "output (hdmesh encode DIR -o -)")
     given = os.path.abspath(raw)
     path = real or _followed(raw)
     try:
