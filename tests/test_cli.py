@@ -56,3 +56,19 @@ def test_help_texts_have_no_markup(capsys):
             main([cmd, "--help"])
         out = capsys.readouterr().out
         assert "``" not in out and ":mod:" not in out and ":func:" not in out, cmd
+
+
+def test_quiet_and_verbose(tmp_path, capsys):
+    from tests._codec_synth import synthetic_2d
+
+    synthetic_2d(2, size=30, n_interior=20, n_levels=2).save(tmp_path / "h.npz")
+    assert main(["-q", "encode", str(tmp_path / "h.npz"), "-o", str(tmp_path / "a.hdm")]) == 0
+    out, err = capsys.readouterr()
+    assert out == "" and err == "" and (tmp_path / "a.hdm").is_file()
+    assert main(["-v", "info", str(tmp_path / "a.hdm")]) == 0
+    out, err = capsys.readouterr()
+    assert "levels=2" in out and err.startswith("hdmesh info: done in ")
+    assert main(["-q", "info", str(tmp_path / "a.hdm"), "--json"]) == 0
+    assert '"n_levels": 2' in capsys.readouterr().out  # machine-read output is kept
+    assert main(["-q", "info", str(tmp_path / "missing.hdm")]) == 2
+    assert capsys.readouterr().err.startswith("hdmesh: error: ")  # errors are never silenced

@@ -27,6 +27,7 @@ examples:
   hdmesh info frame.hdm                                    layers, bytes, bits per node
   hdmesh track video.264 -o out/track --frames 10          mesh tracked through a sequence
   hdmesh demo -o out                                       everything, on built-in samples
+  hdmesh -q mesh2d frame.png -o out/frame                  the same, silent on success
   hdmesh warmup                                            compile the kernels now (first runs in seconds)
 
 Run 'hdmesh COMMAND --help' for the options of one command.
@@ -54,6 +55,11 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"hdmesh {__version__}")
+    noise = parser.add_mutually_exclusive_group()
+    noise.add_argument("-q", "--quiet", action="store_true",
+                       help="print nothing on success (errors still go to stderr; --json output is kept)")
+    noise.add_argument("-v", "--verbose", action="store_true",
+                       help="progress on stderr even when not a terminal, and the command's time at the end")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMANDS:
         try:
@@ -72,11 +78,14 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if args.verbose and hasattr(args, "progress"):
+        args.progress = True
     try:
         from hdmesh.cli import compile_notice
 
-        compile_notice.install(args.command, show=bool(getattr(args, "progress", False)) or sys.stderr.isatty())
-        return int(args.func(args) or 0)
+        compile_notice.install(args.command, show=not args.quiet and (bool(getattr(args, "progress", False))
+                                                                      or sys.stderr.isatty()))
+        return _run(args)
     except BrokenPipeError:
         # the reader went away (`hdmesh info f.hdm | head`): stop quietly, like other Unix tools
         _silence_stdout()
@@ -90,6 +99,23 @@ def main(argv=None) -> int:
     except MemoryError:
         print("hdmesh: error: out of memory", file=sys.stderr)
         return 2
+
+
+def _run(args) -> int:
+    """The subcommand, with -q (its report to stdout dropped, --json kept) and -v (its time on stderr)."""
+    import contextlib
+    import io
+    import time
+
+    t0 = time.perf_counter()
+    if args.quiet and not getattr(args, "json", False):
+        with contextlib.redirect_stdout(io.StringIO()):
+            rc = int(args.func(args) or 0)
+    else:
+        rc = int(args.func(args) or 0)
+    if args.verbose:
+        print(f"hdmesh {args.command}: done in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
+    return rc
 
 
 def _silence_stdout() -> None:
