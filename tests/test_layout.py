@@ -24,6 +24,7 @@ STAGES = [
     ["image2d", "tetra3d"],    # 2.2-2.3: 2D content-based hierarchy; 3.1: 3D alpha hierarchy
     ["codec"],                 # 1, 2.1: the node-only progressive stream
     ["video"],                 # 1: the mesh tracked through a sequence, motion coding
+    ["batch"],                 # many jobs at once on Dask (runs the command it is handed)
     ["viz"],                   # pictures
     ["cli"],                   # the command line
     ["__init__", "__main__"],  # the package face

@@ -23,6 +23,7 @@ __all__ = [
     "StreamTruncatedError",
     "StreamCorruptError",
     "OptionError",
+    "ManifestError",
 ]
 
 
@@ -71,6 +72,13 @@ class SegmentError(InputError):
 
 class OptionError(InputError):
     """Options contradict each other or are out of range."""
+
+
+class ManifestError(InputError):
+    """A batch manifest is malformed: a bad record, an unknown command, a missing input, a bad option.
+
+    The message names the manifest and the line (``jobs.jsonl:3: ...``).
+    """
 
 
 class ReadError(HdmeshError, OSError):

@@ -16,7 +16,7 @@ import sys
 from hdmesh.errors import HdmeshError
 
 # subcommands in the order --help lists them
-SUBCOMMANDS = ["mesh2d", "mesh3d", "encode", "decode", "info", "track", "demo", "warmup"]
+SUBCOMMANDS = ["mesh2d", "mesh3d", "encode", "decode", "info", "track", "batch", "demo", "warmup"]
 
 EPILOG = """\
 examples:
@@ -26,6 +26,7 @@ examples:
   hdmesh decode frame.hdm -o out/decoded --levels 2        rebuild the coarsest 2 levels
   hdmesh info frame.hdm                                    layers, bytes, bits per node
   hdmesh track video.264 -o out/track --frames 10          mesh tracked through a sequence
+  hdmesh batch frames/ -o out --workers 4                  many jobs at once on Dask (docs/batch.md)
   hdmesh demo -o out                                       everything, on built-in samples
   hdmesh warmup                                            compile the kernels now (first runs in seconds)
 

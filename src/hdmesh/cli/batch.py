@@ -1,0 +1,177 @@
+"""``hdmesh batch``: many mesh2d / mesh3d / encode / track jobs at once, on Dask (docs/batch.md).
+
+Each job runs the real subcommand (:func:`hdmesh.cli.main`) in a Dask worker process, so its
+result is byte-identical to running ``hdmesh ARGV`` alone; ``ROOT/batch.jsonl`` gets one record per
+job.  Exit status: 0 when every job finished (or was skipped by ``--resume``), 1 when a job failed
+(the summary line names them), 2 for a bad manifest, a missing input or a bad option (nothing runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import shlex
+import sys
+import time
+
+EPILOG = """\
+examples:
+  hdmesh batch frames/ -o out                 every image (mask NAME_mask.png beside it) -> mesh2d
+  hdmesh batch 'models/*.off' -o out --encode mesh3d of each model, then its stream out/NAME.hdm
+  hdmesh batch jobs.jsonl -o out --workers 4  one job a line: {"command": "mesh2d", "input": "f.png",
+                                              "mask": "m.png", "args": ["--nodes", "300"]}
+  hdmesh batch jobs.csv -o out --resume       skip the jobs whose results are complete, redo the rest
+  hdmesh batch frames/ -o out --mesh2d-args='--nodes 400 --no-png'   options for every mesh2d job
+  hdmesh batch jobs.jsonl -o out --scheduler tcp://10.0.0.5:8786     an existing Dask cluster
+  hdmesh batch frames/ -o out --dry-run       list the jobs and their command lines, run nothing
+
+MANIFEST: a folder, a glob (quoted), files, a CSV or a JSON-lines job list (docs/batch.md has the
+rules and the record format).  Results: ROOT/NAME/ (mesh2d, mesh3d, track) or ROOT/NAME.hdm
+(encode), written atomically; the log ROOT/batch.jsonl (status ok / failed / skipped, error line,
+seconds, peak memory, nodes per level, bits per node).  Needs dask: pip install 'hdmesh[batch]'.
+"""
+
+
+def register(sub) -> None:
+    from hdmesh.batch.manifest import COMMANDS
+
+    p = sub.add_parser("batch", help="run many mesh2d / mesh3d / encode / track jobs on Dask workers",
+                       description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("manifest", nargs="+", metavar="MANIFEST",
+                   help="folder, glob, files, or a CSV / JSON-lines job list (.csv, .jsonl, .json)")
+    p.add_argument("-o", "--output", required=True, metavar="ROOT", help="folder for the results and batch.jsonl")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes of the local cluster (default: the CPU count); with --scheduler: "
+                        "wait for N workers")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster (tcp://host:port)")
+    p.add_argument("--memory-limit", metavar="SIZE",
+                   help="memory limit of each local worker (e.g. 2GiB; default 'auto': the RAM shared out)")
+    p.add_argument("--resume", action="store_true",
+                   help="skip jobs whose results are complete and valid (and unchanged), redo the rest")
+    p.add_argument("--encode", action="store_true", help="also encode every mesh2d / mesh3d result (ROOT/NAME.hdm)")
+    for cmd in COMMANDS:
+        p.add_argument(f"--{cmd}-args", metavar="ARGS", default=None, dest=f"{cmd}_args",
+                       help=f"options put before every {cmd} job's own (one string: --{cmd}-args='--a 1 --b')")
+    p.add_argument("--dry-run", action="store_true", help="list the jobs and their command lines; run nothing")
+    p.add_argument("--json", action="store_true", help="print the log records (JSON lines) instead of the summary")
+    p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
+    p.set_defaults(func=run)
+
+
+def checker():
+    """``check(argv)``: the parser's verdict on one job's command line, as a one-line OptionError."""
+    from hdmesh.cli.command import build_parser
+    from hdmesh.errors import OptionError
+
+    parser = build_parser()
+
+    def check(argv):
+        if argv and argv[0] == "batch":
+            raise OptionError("a batch job cannot be a batch")
+        err = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                parser.parse_args(list(argv))
+        except SystemExit as exc:
+            lines = [ln for ln in err.getvalue().splitlines() if ": error: " in ln]
+            if lines:
+                raise OptionError(lines[-1].split(": error: ", 1)[1]) from None
+            raise OptionError("-h/--help is not a job option" if exc.code == 0 else "bad options") from None
+
+    return check
+
+
+class _Display:
+    """done / failed / ETA on stderr: a tqdm bar when tqdm is installed, else one rewritten line."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.bar = None
+        self.line = False
+
+    def __call__(self, ev) -> None:
+        if ev.record is None:
+            if ev.dashboard:
+                print(f"hdmesh batch: dashboard {ev.dashboard}", file=sys.stderr, flush=True)
+            if self.enabled:
+                try:
+                    from tqdm import tqdm
+                except ImportError:
+                    tqdm = None
+                if tqdm is not None:
+                    self.bar = tqdm(total=ev.total, unit="job", file=sys.stderr, desc="hdmesh batch")
+            return
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.set_postfix(ok=ev.ok, failed=ev.failed, skipped=ev.skipped, refresh=False)
+            self.bar.update(1)
+            if ev.done >= ev.total:
+                self.bar.close()
+            return
+        eta = "-" if ev.eta_s is None else time.strftime("%H:%M:%S", time.gmtime(ev.eta_s))
+        sys.stderr.write(f"\rhdmesh batch: {ev.done}/{ev.total} done, {ev.failed} failed, {ev.skipped} skipped, "
+                         f"ETA {eta} ")
+        if ev.done >= ev.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _options(args) -> dict:
+    from hdmesh.batch.manifest import COMMANDS
+    from hdmesh.errors import OptionError
+
+    out = {}
+    for cmd in COMMANDS:
+        text = getattr(args, f"{cmd}_args")
+        if text is None:
+            continue
+        try:
+            out[cmd] = shlex.split(text)
+        except ValueError as exc:
+            raise OptionError(f"--{cmd}-args {text!r}: {exc}") from None
+    return out
+
+
+def run(args) -> int:
+    from hdmesh.batch import plan, read_manifest, run_batch
+    from hdmesh.cli.command import main
+    from hdmesh.errors import ManifestError, OptionError
+
+    jobs = read_manifest(args.manifest, options=_options(args), encode=args.encode)
+    check = checker()
+    if args.dry_run:
+        import os
+
+        root = os.path.abspath(args.output)
+        for job in jobs:
+            try:
+                check(job.argv(root))
+            except OptionError as exc:
+                raise ManifestError(f"{job.source}: {job.command}: {exc}") from None
+        _, skipped = plan(jobs, root, resume=args.resume)
+        for job in jobs:
+            mark = "skip" if job.name in skipped else "run "
+            print(f"{mark} {job.name}\thdmesh {shlex.join(job.argv(root))}")
+        print(f"hdmesh batch: {len(jobs)} jobs, {len(jobs) - len(skipped)} to run, {len(skipped)} to skip "
+              f"(--dry-run: nothing ran)")
+        return 0
+    show = args.progress or sys.stderr.isatty()
+    result = run_batch(jobs, args.output, main=main, check=check, workers=args.workers, scheduler=args.scheduler,
+                       memory_limit=args.memory_limit, resume=args.resume, progress=_Display(show))
+    for rec in result.records:
+        if rec["status"] == "failed":
+            print(f"hdmesh batch: failed: {rec['name']}: {rec['error']}", file=sys.stderr)
+    if args.json:
+        for rec in result.records:
+            print(json.dumps(rec, sort_keys=True))
+    failed = result.failed
+    line = (f"hdmesh batch: {len(result.records)} jobs: {len(result.ok)} ok, {len(failed)} failed, "
+            f"{len(result.skipped)} skipped in {result.seconds:.1f} s on {result.workers} worker"
+            f"{'s' if result.workers != 1 else ''} -> {result.root} (log {result.log})")
+    if failed:
+        line += f"; failed: {', '.join(failed[:10])}{', ...' if len(failed) > 10 else ''}"
+    print(line, file=sys.stderr if args.json else sys.stdout)
+    return result.exit_code
