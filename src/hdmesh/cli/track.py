@@ -11,7 +11,8 @@ Writes into DIR (atomically: a failed run leaves nothing behind):
   the *decoded* motion section (and checked against the tracker's meshes);
 * ``track.hdm``: the stream with its ``MOTN`` motion section (or ``motion.motn``
   alone when the stream codec is not installed);
-* ``track.gif`` (the finest and the base mesh over the video),
+* ``track.gif`` (the finest and the base mesh over the video; every k-th frame of one longer
+  than 300 frames),
   ``psnr_frames.png`` (PSNR against frame), ``psnr_bits.png`` (PSNR against bits).
 """
 
@@ -71,6 +72,10 @@ class _Progress:
     def __call__(self, phase, done, total):
         if not self.enabled:
             return
+        if total is None:  # a video of a length known only at its end
+            sys.stderr.write(f"\r{phase}: {done} frames")
+            sys.stderr.flush()
+            return
         width = 30
         fill = int(width * done / max(total, 1))
         sys.stderr.write(f"\r{phase}: [{'#' * fill}{'.' * (width - fill)}] {done}/{total}")
@@ -103,17 +108,28 @@ def _stream(h, payload, folder):
     return name, len(data), note
 
 
-def _gif(path, frames, tr, every=1):
+#: the animated GIF shows at most this many frames (every k-th of a longer sequence): Pillow holds a
+#: GIF's frames until it writes the file, so this bounds the memory of a long video's preview
+GIF_MAX_FRAMES = 300
+
+
+def _gif(path, frames, tr, every=None):
+    """The preview GIF: ``frames`` an iterable of the sequence's frames, read one at a time."""
     from PIL import Image, ImageDraw
 
     h = tr.hierarchy
+    if every is None:
+        every = -(-tr.n_frames // GIF_MAX_FRAMES)
+    positions = tr.positions
     pics = []
     fine, base = h.levels[0], h.levels[-1]
-    for t in range(0, len(frames), every):
-        grey = np.clip(np.rint(frames[t]), 0, 255).astype(np.uint8)
+    for t, frame in enumerate(frames):
+        if t % every or t >= tr.n_frames:
+            continue
+        grey = np.clip(np.rint(frame), 0, 255).astype(np.uint8)
         im = Image.fromarray(grey).convert("RGB")
         draw = ImageDraw.Draw(im)
-        pos = tr.positions[t]
+        pos = positions[t]
         for lv, colour, width in ((fine, (255, 210, 0), 1), (base, (255, 40, 40), 2)):
             edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
             edges = np.unique(np.sort(edges, axis=1), axis=0)
@@ -188,7 +204,8 @@ def summary_doc(tr, args_doc) -> dict:
 def run(args) -> int:
     from hdmesh.errors import HdmeshError
     from hdmesh.io.outputs import atomic_output_dir, write_json, write_level_vtu
-    from hdmesh.video import read_frames, track
+    from hdmesh.io.video import open_frames
+    from hdmesh.video import track
     from hdmesh.video.motion_codec import write_decoded_frames
 
     prog = _Progress(args.progress or sys.stderr.isatty())
@@ -218,7 +235,7 @@ def run(args) -> int:
         if note:
             doc["stream"]["note"] = note
         if not args.no_gif:
-            frames, _ = read_frames(args.input, size=args.size, frames=args.frames, start=args.start)
+            frames = open_frames(args.input, size=args.size, frames=args.frames, start=args.start)
             _gif(os.path.join(tmp, "track.gif"), frames, tr)
         _plots(tmp, tr)
         write_json(os.path.join(tmp, "summary.json"), doc)

@@ -4,8 +4,8 @@
 (T, H, W), float32 luma 0..255, ``info`` a JSON-able dict (source, kind, size,
 first frame number).  Accepted sources:
 
-* an ndarray (T, H, W) (grey) or (T, H, W, 3|4) (RGB[A]), or a list of 2D /
-  RGB arrays or of image paths;
+* an ndarray (T, H, W) (grey) or (T, H, W, 3|4) (RGB[A]), or a list (any
+  sequence: read item by item) of 2D / RGB arrays or of image paths;
 * a folder of images (PNG, JPEG, BMP, TIFF, PGM/PPM; sorted by name);
 * raw I420 ``.yuv`` with ``size=(W, H)`` (the file must hold whole frames);
 * anything PyAV opens (MP4, MKV, AVI, H.264/HEVC elementary streams ``.264``
@@ -17,6 +17,11 @@ Luma: YUV sources give their Y plane unchanged; RGB images give BT.601
 
 :func:`read_masks` reads one mask (for the first frame) or a folder of masks
 (one per frame, sorted by name, the same ``start`` applied): nonzero = object.
+
+:func:`open_frames` and :func:`open_masks` read the same frames and masks one
+at a time (a folder one file at a time, a .yuv one frame at a time, a video
+through PyAV's decoder as an iterator), so that :func:`hdmesh.track` holds a
+few frames in memory whatever the length of the sequence.
 Every problem is a one-line :class:`hdmesh.ReadError` / :class:`hdmesh.InputError`.
 """
 
@@ -28,7 +33,8 @@ import numpy as np
 
 from hdmesh.errors import InputError, InvalidShapeError, OptionError, ReadError
 
-__all__ = ["read_frames", "read_masks", "parse_size", "IMAGE_EXTENSIONS"]
+__all__ = ["read_frames", "read_masks", "open_frames", "open_masks", "FrameSequence", "MaskSequence", "parse_size",
+           "IMAGE_EXTENSIONS"]
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pnm", ".gif", ".webp")
 
@@ -105,7 +111,8 @@ def _select(n_total, start, frames, what):
     return start, stop
 
 
-def _read_yuv(path, size, start, frames):
+def _yuv_frames(path, size, start, frames):
+    """``(count, make_iter)`` of a raw I420 file: the Y plane of each frame, read one frame at a time."""
     if size is None:
         raise OptionError(f"{path}: raw .yuv needs its frame size (size=(W, H), --size WxH)")
     w, h = parse_size(size)
@@ -116,13 +123,28 @@ def _read_yuv(path, size, start, frames):
     if nbytes % fsize:
         raise InputError(f"{path}: {nbytes} bytes is not a whole number of {w}x{h} I420 frames "
                          f"({fsize} bytes each); check --size")
-    n_total = nbytes // fsize
-    s, e = _select(n_total, start, frames, path)
-    data = np.fromfile(path, dtype=np.uint8, count=(e - s) * fsize, offset=s * fsize)
-    return data.reshape(e - s, fsize)[:, : w * h].reshape(e - s, h, w).astype(np.float32), "yuv-i420"
+    s, e = _select(nbytes // fsize, start, frames, path)
+
+    def frames_():
+        for t in range(s, e):
+            y = np.fromfile(path, dtype=np.uint8, count=w * h, offset=t * fsize)
+            yield y.reshape(h, w).astype(np.float32)
+
+    return e - s, frames_
 
 
-def _read_av(path, start, frames):
+def _av_luma(frame) -> np.ndarray:
+    if frame.format.name in ("yuv420p", "yuvj420p", "yuv422p", "yuv444p", "gray"):
+        y = frame.to_ndarray()[: frame.height] if frame.format.name != "gray" else frame.to_ndarray()
+        if frame.format.name in ("yuv422p", "yuv444p"):
+            y = frame.reformat(format="gray").to_ndarray()
+    else:
+        y = frame.reformat(format="gray").to_ndarray()
+    return np.asarray(y, dtype=np.float32)
+
+
+def _av_frames(path, start, frames):
+    """``make_iter`` of anything PyAV opens: PyAV's decoder as an iterator, one frame in memory at a time."""
     try:
         import av
     except ImportError:
@@ -132,46 +154,133 @@ def _read_av(path, start, frames):
         raise OptionError(f"start must be >= 0, got {start}")
     if frames is not None and int(frames) < 1:
         raise OptionError(f"frames must be >= 1, got {frames}")
-    out = []
-    try:
-        with av.open(path) as container:
+    errors = (av.error.FFmpegError, OSError, ValueError)
+
+    def frames_():
+        try:
+            container = av.open(path)
+        except errors as exc:
+            raise ReadError(f"{path}: not a readable video ({exc})") from None
+        n = 0
+        try:
             if not container.streams.video:
                 raise ReadError(f"{path}: no video stream")
-            for i, frame in enumerate(container.decode(video=0)):
-                if i < start:
-                    continue
-                if frames is not None and len(out) >= int(frames):
-                    break
-                if frame.format.name in ("yuv420p", "yuvj420p", "yuv422p", "yuv444p", "gray"):
-                    y = frame.to_ndarray()[: frame.height] if frame.format.name != "gray" else frame.to_ndarray()
-                    if frame.format.name in ("yuv422p", "yuv444p"):
-                        y = frame.reformat(format="gray").to_ndarray()
-                else:
-                    y = frame.reformat(format="gray").to_ndarray()
-                out.append(np.asarray(y, dtype=np.float32))
-    except ReadError:
-        raise
-    except (av.error.FFmpegError, OSError, ValueError) as exc:
-        raise ReadError(f"{path}: not a readable video ({exc})") from None
-    if not out:
-        raise ReadError(f"{path}: no frames could be decoded" + (f" from frame {start} on" if start else ""))
-    return out, "video"
+            decoder = container.decode(video=0)
+            i = 0
+            while frames is None or n < int(frames):
+                try:
+                    frame = next(decoder, None)
+                    if frame is None:
+                        break
+                    i += 1
+                    if i <= start:
+                        continue
+                    y = _av_luma(frame)
+                except errors as exc:
+                    raise ReadError(f"{path}: not a readable video ({exc})") from None
+                n += 1
+                yield y
+        finally:
+            container.close()
+        if not n:
+            raise ReadError(f"{path}: no frames could be decoded" + (f" from frame {start} on" if start else ""))
+
+    return frames_
 
 
-def read_frames(source, *, size=None, frames=None, start: int = 0):
-    """Read a sequence as luma frames (see the module docstring).
+class FrameSequence:
+    """The frames of a sequence, read one at a time (:func:`open_frames`).
 
-    Returns ``(frames, info)``: ndarray of shape (T, H, W), float32, and a dict.
+    Iterating yields each frame as an ndarray of shape (H, W), float32 luma 0..255, reading it from
+    the source only then (a folder one file at a time, a .yuv one frame at a time, a video through
+    PyAV's decoder), so memory holds a frame or two, whatever the length; every iteration reads the
+    source again.  The first two frames are read before the first is given out, so a sequence too
+    short, too small or of mixed sizes fails before any work is done on it.
 
-    >>> f, info = read_frames(np.zeros((3, 8, 10), np.uint8), frames=2, start=1)
-    >>> f.shape, info["first_frame"]
-    ((2, 8, 10), 1)
+    Attributes
+    ----------
+    name, kind : str
+        The source as given and its kind (``folder``, ``yuv-i420``, ``video``, ``array``, ``list``).
+    first_frame : int
+        The input frame number of the first frame (``start``).
+    count : int or None
+        The number of frames where known before reading (folders, .yuv, arrays), else None (a video:
+        known after a full pass, as ``info["frames"]``).
     """
-    kind = "array"
-    name = "frames"
+
+    def __init__(self, name, kind, first_frame, count, make_iter):
+        self.name, self.kind, self.first_frame, self.count = name, kind, int(first_frame), count
+        self._make_iter = make_iter
+        self._shape = None
+        self._n = count
+
+    @property
+    def shape(self):
+        """(H, W) of the frames (known once iteration has started)."""
+        return self._shape
+
+    @property
+    def info(self) -> dict:
+        """The JSON-able description of :func:`read_frames` (``frames``: None until a full pass of a video)."""
+        h, w = self._shape if self._shape is not None else (None, None)
+        return {"source": str(self.name) if self.kind != "array" else "array", "kind": self.kind,
+                "width": None if w is None else int(w), "height": None if h is None else int(h),
+                "frames": None if self._n is None else int(self._n), "first_frame": self.first_frame}
+
+    def _checked(self, a, i, shape):
+        if a.shape != shape:
+            raise InvalidShapeError(f"{self.name}: frames have different sizes: frame {self.first_frame} is "
+                                    f"{shape[1]}x{shape[0]}, frame {self.first_frame + i} is "
+                                    f"{a.shape[1]}x{a.shape[0]}")
+        return a
+
+    def __iter__(self):
+        it = self._make_iter()
+        try:
+            head = [np.ascontiguousarray(a, dtype=np.float32) for a in _take(it, 2)]
+            if len(head) < 2:
+                raise InputError(f"{self.name}: tracking needs at least 2 frames, got {len(head)}")
+            shape = head[0].shape
+            self._checked(head[1], 1, shape)
+            h, w = shape
+            if h < 8 or w < 8:
+                raise InvalidShapeError(f"{self.name}: frames of {w}x{h} are too small (at least 8x8)")
+            self._shape = shape
+            yield head[0]
+            yield head[1]
+            del head
+            n = 2
+            for a in it:
+                yield self._checked(np.ascontiguousarray(a, dtype=np.float32), n, shape)
+                n += 1
+            self._n = n
+        finally:
+            close = getattr(it, "close", None)
+            if close is not None:
+                close()
+
+
+def _take(it, k):
+    out = []
+    for a in it:
+        out.append(a)
+        if len(out) == k:
+            break
+    return out
+
+
+def open_frames(source, *, size=None, frames=None, start: int = 0) -> FrameSequence:
+    """The frames of a sequence, to be read one at a time (see the module docstring).
+
+    The source is checked now (it exists, a folder holds images, ``start`` is inside it); the
+    frames are read as the :class:`FrameSequence` is iterated.
+
+    >>> seq = open_frames(np.zeros((3, 8, 10), np.uint8), start=1)
+    >>> [f.shape for f in seq], seq.count, seq.info["first_frame"]
+    ([(8, 10), (8, 10)], 2, 1)
+    """
     if isinstance(source, (str, os.PathLike)):
         path = os.fspath(source)
-        name = path
         if not os.path.exists(path):
             raise ReadError(f"{path}: no such file or folder")
         if os.path.isdir(path):
@@ -179,51 +288,54 @@ def read_frames(source, *, size=None, frames=None, start: int = 0):
             if not paths:
                 raise ReadError(f"{path}: folder holds no images ({', '.join(IMAGE_EXTENSIONS[:4])}, ...)")
             s, e = _select(len(paths), start, frames, path)
-            items = [_luma(_read_image(p), p) for p in paths[s:e]]
-            kind = "folder"
-        elif path.lower().endswith(".yuv"):
-            arr, kind = _read_yuv(path, size, start, frames)
-            items = list(arr)
-        elif path.lower().endswith(IMAGE_EXTENSIONS):
+            chosen = paths[s:e]
+            return FrameSequence(path, "folder", start, len(chosen),
+                                 lambda: (_luma(_read_image(p), p) for p in chosen))
+        if path.lower().endswith(".yuv"):
+            count, make = _yuv_frames(path, size, start, frames)
+            return FrameSequence(path, "yuv-i420", start, count, make)
+        if path.lower().endswith(IMAGE_EXTENSIONS):
             raise InputError(f"{path}: a single image is not a sequence (give a folder, a list or a video)")
-        else:
-            if os.path.getsize(path) == 0:
-                raise ReadError(f"{path}: empty file")
-            items, kind = _read_av(path, start, frames)
-        first = int(start)
-    else:
-        seq = list(source) if not isinstance(source, np.ndarray) else source
-        if isinstance(seq, np.ndarray) and seq.ndim in (2,):
-            raise InputError("frames: a single 2D image is not a sequence")
-        if len(seq) == 0:
-            raise InputError("frames: the sequence is empty")
-        s, e = _select(len(seq), start, frames, "frames")
-        items = []
+        if os.path.getsize(path) == 0:
+            raise ReadError(f"{path}: empty file")
+        return FrameSequence(path, "video", start, None, _av_frames(path, start, frames))
+    # a sequence (ndarray, list, or any object with len and indexing) is read item by item; another
+    # iterable is listed first
+    seq = source if hasattr(source, "__len__") and hasattr(source, "__getitem__") else list(source)
+    if isinstance(seq, np.ndarray) and seq.ndim in (2,):
+        raise InputError("frames: a single 2D image is not a sequence")
+    if len(seq) == 0:
+        raise InputError("frames: the sequence is empty")
+    s, e = _select(len(seq), start, frames, "frames")
+    listed = isinstance(seq, (list, tuple, np.ndarray))  # its items exist already: look at them now
+    kind = "list" if listed and any(isinstance(seq[i], (str, os.PathLike)) for i in range(s, e)) else "array"
+
+    def frames_():
         for i in range(s, e):
             it = seq[i]
             if isinstance(it, (str, os.PathLike)):
-                items.append(_luma(_read_image(os.fspath(it)), os.fspath(it)))
-                kind = "list"
+                out.kind = "list"
+                yield _luma(_read_image(os.fspath(it)), os.fspath(it))
             else:
-                items.append(_luma(it, f"frame {i}"))
-        first = int(start)
-    shapes = {tuple(np.shape(a)) for a in items}
-    if len(shapes) > 1:
-        first_shape = np.shape(items[0])
-        for i, a in enumerate(items):
-            if np.shape(a) != first_shape:
-                raise InvalidShapeError(f"{name}: frames have different sizes: frame {first} is "
-                                        f"{first_shape[1]}x{first_shape[0]}, frame {first + i} is "
-                                        f"{np.shape(a)[1]}x{np.shape(a)[0]}")
-    if len(items) < 2:
-        raise InputError(f"{name}: tracking needs at least 2 frames, got {len(items)}")
-    arr = np.ascontiguousarray(np.stack(items), dtype=np.float32)
-    h, w = arr.shape[1:]
-    if h < 8 or w < 8:
-        raise InvalidShapeError(f"{name}: frames of {w}x{h} are too small (at least 8x8)")
-    info = {"source": str(name) if kind != "array" else "array", "kind": kind, "width": int(w), "height": int(h),
-            "frames": int(len(arr)), "first_frame": first}
-    return arr, info
+                yield _luma(it, f"frame {i}")
+
+    out = FrameSequence("frames", kind, start, e - s, frames_)
+    return out
+
+
+def read_frames(source, *, size=None, frames=None, start: int = 0):
+    """Read a sequence as luma frames (see the module docstring), all at once.
+
+    Returns ``(frames, info)``: ndarray of shape (T, H, W), float32, and a dict.
+    :func:`open_frames` reads the same frames one at a time.
+
+    >>> f, info = read_frames(np.zeros((3, 8, 10), np.uint8), frames=2, start=1)
+    >>> f.shape, info["first_frame"]
+    ((2, 8, 10), 1)
+    """
+    seq = open_frames(source, size=size, frames=frames, start=start)
+    arr = np.ascontiguousarray(np.stack(list(seq)), dtype=np.float32)
+    return arr, seq.info
 
 
 def _mask_array(m, shape, name) -> np.ndarray:
@@ -242,13 +354,36 @@ def _mask_array(m, shape, name) -> np.ndarray:
     return out
 
 
-def read_masks(*, mask=None, masks=None, shape, n_frames: int, start: int = 0):
-    """Read the object mask(s): returns ``(mask0, per_frame)``.
+class MaskSequence:
+    """One object mask per frame, each read (and checked) when asked for: ``masks[t]``, ndarray (H, W) bool.
 
-    ``mask0`` : ndarray (H, W) bool or None (no mask: the whole frame);
-    ``per_frame`` : ndarray (T, H, W) bool or None.  ``masks`` is a folder (or
-    a list / array) of one mask per input frame; ``start`` skips the same
-    masks as the frames.
+    ``t`` counts from the first frame used (input frame ``start``).  Built by :func:`open_masks`.
+    """
+
+    def __init__(self, items, name, shape, start):
+        self._items, self.name, self.shape, self.start = items, name, tuple(shape), int(start)
+
+    def __len__(self) -> int:
+        return max(0, len(self._items) - self.start)
+
+    def __getitem__(self, t: int) -> np.ndarray:
+        if not 0 <= t < len(self):
+            raise IndexError(t)
+        m = self._items[self.start + t]
+        where = os.fspath(m) if isinstance(m, (str, os.PathLike)) else f"{self.name}[{self.start + t}]"
+        return _mask_array(m, self.shape, where)
+
+    def too_few(self, n_frames: int) -> InputError:
+        """The error for ``n_frames`` frames and too few masks."""
+        return InputError(f"{self.name}: {len(self._items)} masks, but frames {self.start}..{self.start + n_frames - 1} "
+                          f"need {self.start + n_frames}")
+
+
+def open_masks(*, mask=None, masks=None, shape, start: int = 0, n_frames=None):
+    """The object mask(s), per-frame ones read lazily: returns ``(mask0, per_frame)``.
+
+    ``mask0`` : ndarray (H, W) bool or None (no mask: the whole frame); ``per_frame`` : a
+    :class:`MaskSequence` or None.  ``n_frames``, where known, is checked against the masks now.
     """
     if mask is not None and masks is not None:
         raise OptionError("give either mask (first frame) or masks (one per frame), not both")
@@ -261,15 +396,27 @@ def read_masks(*, mask=None, masks=None, shape, n_frames: int, start: int = 0):
         folder = os.fspath(masks)
         if not os.path.isdir(folder):
             raise ReadError(f"{folder}: masks must be a folder of images, one per frame")
-        items = _list_images(folder)
-        name = folder
+        items, name = _list_images(folder), folder
     else:
-        items = list(masks)
-        name = "masks"
-    if len(items) < start + n_frames:
-        raise InputError(f"{name}: {len(items)} masks, but frames {start}..{start + n_frames - 1} need "
-                         f"{start + n_frames}")
-    sel = items[start:start + n_frames]
-    per = np.stack([_mask_array(m, shape, f"{name}[{start + i}]" if not isinstance(m, (str, os.PathLike)) else
-                                os.fspath(m)) for i, m in enumerate(sel)])
+        items, name = list(masks), "masks"
+    per = MaskSequence(items, name, shape, start)
+    if n_frames is not None and len(per) < n_frames:
+        raise per.too_few(n_frames)
+    if len(per) == 0:
+        raise per.too_few(1 if n_frames is None else n_frames)
     return per[0], per
+
+
+def read_masks(*, mask=None, masks=None, shape, n_frames: int, start: int = 0):
+    """Read the object mask(s): returns ``(mask0, per_frame)``, all at once.
+
+    ``mask0`` : ndarray (H, W) bool or None (no mask: the whole frame);
+    ``per_frame`` : ndarray (T, H, W) bool or None.  ``masks`` is a folder (or
+    a list / array) of one mask per input frame; ``start`` skips the same
+    masks as the frames.  :func:`open_masks` reads them one at a time.
+    """
+    mask0, per = open_masks(mask=mask, masks=masks, shape=shape, start=start, n_frames=n_frames)
+    if per is None:
+        return mask0, None
+    out = np.stack([per[t] for t in range(n_frames)])
+    return out[0], out

@@ -5,7 +5,9 @@ object plane of a video object sequence, and subsequently tracked by motion
 estimation techniques"; the hierarchy improves tracking and lets the motion be
 sent progressively.  :func:`track` does all of it:
 
-1. reads the sequence and masks (:mod:`hdmesh.io.video`);
+1. reads the sequence and masks (:mod:`hdmesh.io.video`) one frame at a time,
+   as it goes: memory holds a few frames whatever the length (steps 3 and 4
+   run frame by frame in one pass);
 2. designs the hierarchy on the first frame (:func:`hdmesh.mesh2d`), optionally
    with *temporal saliency* (section 2.3: nodes with locally important motion
    activity are kept to coarser levels);
@@ -26,6 +28,7 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -36,7 +39,7 @@ from hdmesh.errors import InputError, OptionError
 from hdmesh.video import motion as _motion
 from hdmesh.video import tracking as _tracking
 from hdmesh.video import warp as _warp
-from hdmesh.io.video import read_frames, read_masks
+from hdmesh.io.video import open_frames, open_masks, read_frames, read_masks
 
 __all__ = ["Track", "track", "motion_activity", "read_frames", "read_masks"]
 
@@ -165,31 +168,83 @@ def _level_tris(h):
 
 
 def _track_positions(h, seq, *, estimator, progress=None, phase="track", object_support=True):
-    """Quarter-pixel positions (T, N, 2) and per-frame fold-over counts, motion only."""
-    n_frames = len(seq)
+    """Quarter-pixel positions (T, N, 2) and per-frame fold-over counts, motion only (``seq``: (T, H, W))."""
+    out = _run(h, iter(seq), estimator=estimator, progress=progress, phase=phase, object_support=object_support,
+               total=len(seq))
+    return out["q"], out["folds"], out["corrected"]
+
+
+def _run(h, frames, *, estimator, progress=None, phase="track", object_support=True, total=None, measure=False,
+         per=None, reference="previous"):
+    """Track ``h`` through ``frames`` (an iterator of (H, W) frames, frame 0 first), one frame at a time.
+
+    Holds frame t-1 and t (and frame 0 for ``reference="first"``) and their pyramids, nothing more.
+    With ``measure``: frame t is predicted through every level's mesh as soon as it is tracked
+    (``per``: a per-frame mask sequence or None).  Returns a dict of ``q`` (T, N, 2) int64, ``folds``,
+    ``corrected`` (T - 1,) int64, with ``measure`` also ``psnr`` (T - 1, L), ``zero``, ``glob``
+    (T - 1,), and the seconds spent ``read``, ``track``, ``predict``.
+    """
+    clock = time.perf_counter
+    t0 = clock()
+    f0 = next(frames)
+    spent = {"read": clock() - t0, "track": 0.0, "predict": 0.0}
+    shape = f0.shape
     n = len(h.points)
-    q = np.zeros((n_frames, n, 2), dtype=np.int64)
-    q[0] = _tracking.QUARTER * h.points
+    q0 = np.zeros((n, 2), dtype=np.int64)
+    q0[...] = _tracking.QUARTER * h.points
+    qs, folds, corrected, rows = [q0], [], [], []
     new_ids = _tracking.new_nodes_per_level(h)
     tris = _level_tris(h)
-    folds = np.zeros(n_frames - 1, dtype=np.int64)
-    corrected = np.zeros(n_frames - 1, dtype=np.int64)
     dprev = np.zeros((n, 2), dtype=np.int64)
     fprev = h.points.astype(np.float64)
-    pyr_prev = _motion.Pyramid(seq[0])
-    for t in range(1, n_frames):
-        pyr_cur = _motion.Pyramid(seq[t], levels=pyr_prev.levels)
-        support = (_motion.Support(_warp.coverage(q[t - 1] / _tracking.QUARTER, h.levels[0].simplices,
-                                                  seq.shape[1:]), pyr_prev) if object_support else None)
-        disp, fprev, folds[t - 1], corrected[t - 1] = _tracking.track_step(
-            h, new_ids, tris, q[t - 1], dprev, pyr_prev, pyr_cur, seq.shape[1:], estimator=estimator,
+    t0 = clock()
+    pyr_prev = _motion.Pyramid(f0)
+    spent["track"] += clock() - t0
+    prev = f0
+    t = 0
+    while True:
+        t0 = clock()
+        cur = next(frames, None)
+        spent["read"] += clock() - t0
+        if cur is None:
+            break
+        t += 1
+        t0 = clock()
+        pyr_cur = _motion.Pyramid(cur, levels=pyr_prev.levels)
+        support = (_motion.Support(_warp.coverage(qs[-1] / _tracking.QUARTER, h.levels[0].simplices, shape),
+                                   pyr_prev) if object_support else None)
+        disp, fprev, fo, co = _tracking.track_step(
+            h, new_ids, tris, qs[-1], dprev, pyr_prev, pyr_cur, shape, estimator=estimator,
             support=support, fprev=fprev)
-        q[t] = q[t - 1] + disp
+        qt = np.zeros((n, 2), dtype=np.int64)
+        qt[...] = qs[-1] + disp
+        qs.append(qt)
+        folds.append(fo)
+        corrected.append(co)
         dprev = disp
         pyr_prev = pyr_cur
+        spent["track"] += clock() - t0
+        if measure:
+            t0 = clock()
+            region = None
+            if per is not None:
+                if t >= len(per):
+                    n_all = t + 1 + sum(1 for _ in frames)  # count the rest for the message
+                    raise per.too_few(n_all)
+                region = per[t]
+            r = 0 if reference == "first" else t - 1
+            rows.append(_predict(h, f0 if reference == "first" else prev, cur, qs[r], qt, region))
+            spent["predict"] += clock() - t0
+        prev = cur
         if progress is not None:
-            progress(phase, t, n_frames - 1)
-    return q, folds, corrected
+            progress(phase, t, None if total is None else total - 1)
+    out = {"q": np.stack(qs), "folds": np.asarray(folds, dtype=np.int64).reshape(-1),
+           "corrected": np.asarray(corrected, dtype=np.int64).reshape(-1), "shape": shape, **spent}
+    if measure:
+        out["psnr"] = np.array([r[0] for r in rows], dtype=np.float64).reshape(t, h.n_levels)
+        out["zero"] = np.array([r[1] for r in rows], dtype=np.float64).reshape(t)
+        out["glob"] = np.array([r[2] for r in rows], dtype=np.float64).reshape(t)
+    return out
 
 
 def motion_activity(hierarchy, seq, *, estimator="lk", model: str = "affine") -> np.ndarray:
@@ -272,7 +327,8 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     code : bool
         Code the motion (``bits``, ``payload``).
     progress : callable(phase, done, total), optional
-        Called after each frame (the CLI draws a progress bar with it).
+        Called after each frame (the CLI draws a progress bar with it); ``total`` is None for a
+        video whose length is known only once it is read.
 
     Returns
     -------
@@ -290,35 +346,42 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
         raise OptionError(f"saliency_frames must be >= 2, got {saliency_frames}")
     timing = {}
     t0 = time.perf_counter()
-    seq, info = read_frames(frames_or_path, size=size, frames=frames, start=start)
-    mask0, per = read_masks(mask=mask, masks=masks, shape=seq.shape[1:], n_frames=len(seq), start=int(start))
+    source = open_frames(frames_or_path, size=size, frames=frames, start=start)
+    stream = iter(source)
+    first = next(stream)
+    shape = source.shape
+    mask0, per = open_masks(mask=mask, masks=masks, shape=shape, start=int(start), n_frames=source.count)
     timing["read"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     activity = None
+    head = [first]
     if hierarchy is None:
-        h = _design(seq[0], mask0, nodes=nodes, levels=levels, mesh_options=mesh_options)
+        h = _design(first, mask0, nodes=nodes, levels=levels, mesh_options=mesh_options)
         if temporal_saliency:
             from hdmesh.video.saliency import rebuild_with_cost
 
-            activity = motion_activity(h, seq[: int(saliency_frames)], estimator=estimator,
-                                       model=saliency_model)
-            h, _ = rebuild_with_cost(h, np.clip(np.rint(seq[0]), 0, 255).astype(np.uint8), activity,
+            head += list(itertools.islice(stream, int(saliency_frames) - 1))
+            activity = motion_activity(h, np.stack(head), estimator=estimator, model=saliency_model)
+            h, _ = rebuild_with_cost(h, np.clip(np.rint(first), 0, 255).astype(np.uint8), activity,
                                      weight=saliency_weight)
     else:
         h = hierarchy
-        _check_hierarchy(h, seq.shape[1:])
+        _check_hierarchy(h, shape)
         if temporal_saliency:
             raise OptionError("temporal_saliency redesigns the hierarchy: it cannot be combined with hierarchy=")
     timing["design"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    q, folds, corrected = _track_positions(h, seq, estimator=estimator, progress=progress)
-    timing["track"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    psnr, zero, glob = _measure(h, seq, q, per, mask0, reference=reference)
-    timing["predict"] = time.perf_counter() - t0
+    frames_iter = itertools.chain(head, stream)
+    del head, first
+    run = _run(h, frames_iter, estimator=estimator, progress=progress, total=source.count, measure=True, per=per,
+               reference=reference)
+    q, folds, corrected = run["q"], run["folds"], run["corrected"]
+    psnr, zero, glob = run["psnr"], run["zero"], run["glob"]
+    timing["read"] += run["read"]
+    timing["track"] = run["track"]
+    timing["predict"] = run["predict"]
+    info = source.info
 
     bits = payload = None
     if code:
@@ -332,31 +395,26 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
               "saliency_frames": int(saliency_frames) if temporal_saliency else None,
               "saliency_weight": float(saliency_weight) if temporal_saliency else None,
               "psnr_region": "masks" if per is not None else "mesh"}
-    return Track(h, q, np.arange(len(seq), dtype=np.int64) + int(start), psnr, zero, glob, folds, corrected,
+    return Track(h, q, np.arange(len(q), dtype=np.int64) + int(start), psnr, zero, glob, folds, corrected,
                  bits, payload, activity, params, info, timing)
 
 
-def _measure(h, seq, q, per, mask0, *, reference):
-    n_frames = len(seq)
-    n_levels = h.n_levels
-    psnr = np.zeros((n_frames - 1, n_levels))
-    zero = np.zeros(n_frames - 1)
-    glob = np.zeros(n_frames - 1)
+def _predict(h, ref, cur, q_ref, q_cur, region):
+    """Frame ``cur`` predicted from ``ref`` through every level's mesh: (PSNR per level, zero motion, affine).
+
+    ``region``: the frame's object mask, or None: the area of the finest mesh at ``q_cur``.
+    """
+    src = q_ref / _tracking.QUARTER
+    dst = q_cur / _tracking.QUARTER
     lv0 = h.levels[0]
-    for t in range(1, n_frames):
-        r = 0 if reference == "first" else t - 1
-        ref = seq[r]
-        src = q[r] / _tracking.QUARTER
-        dst = q[t] / _tracking.QUARTER
-        if per is not None:
-            region = per[t]
-        else:
-            region = _warp.coverage(dst, lv0.simplices, seq.shape[1:])
-        for k, lv in enumerate(h.levels):
-            pred, _ = _warp.warp_mesh(ref, src, dst, lv.simplices, extend=region)
-            psnr[t - 1, k] = _warp.psnr(pred, seq[t], region)
-        zero[t - 1] = _warp.psnr(ref, seq[t], region)
-        ids = lv0.node_ids
-        affine = _warp.fit_affine(src[ids], dst[ids])
-        glob[t - 1] = _warp.psnr(_warp.warp_affine(ref, affine), seq[t], region)
+    if region is None:
+        region = _warp.coverage(dst, lv0.simplices, cur.shape)
+    psnr = []
+    for lv in h.levels:
+        pred, _ = _warp.warp_mesh(ref, src, dst, lv.simplices, extend=region)
+        psnr.append(_warp.psnr(pred, cur, region))
+    zero = _warp.psnr(ref, cur, region)
+    ids = lv0.node_ids
+    affine = _warp.fit_affine(src[ids], dst[ids])
+    glob = _warp.psnr(_warp.warp_affine(ref, affine), cur, region)
     return psnr, zero, glob
