@@ -210,3 +210,14 @@ def test_shared_data_folders(shared_data, cluster, tmp_path, capsys):
     assert main(argv) == 0
     capsys.readouterr()
     assert folder_bytes(tmp_path / "serial") == folder_bytes(rec["output"])
+
+
+def test_memory_limit_fails_only_the_job_over_it(tmp_path):
+    big = texture(1500, 1500, seed=3)
+    Image.fromarray(big).save(tmp_path / "huge.png")  # ~500 MB to mesh with 20000 nodes
+    Image.fromarray(big[:48, :56]).save(tmp_path / "small.png")
+    jobs = read_manifest(tmp_path, options={"mesh2d": ["--nodes", "20000", "--no-png"]})
+    res = run_batch(jobs, tmp_path / "root", main=main, workers=1, memory_limit="400MB")
+    recs = {r["name"]: r for r in res.records}
+    assert res.failed == ["huge"] and res.ok == ["small"]
+    assert "the worker running it died" in recs["huge"]["error"] and not (tmp_path / "root" / "huge").exists()

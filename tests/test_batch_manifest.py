@@ -205,3 +205,23 @@ def test_cli_dry_run_lists_jobs_and_runs_nothing(tmp_path, capsys):
     assert lines[1] == f"run  c\thdmesh mesh3d {tmp_path / 'in' / 'c.off'} --levels 3 -o {tmp_path / 'out' / 'c'}"
     assert lines[-1] == "hdmesh batch: 4 jobs, 4 to run, 0 to skip (--dry-run: nothing ran)"
     assert not (tmp_path / "out").exists()
+
+
+def test_progress_line_without_tqdm(capsys, monkeypatch):
+    import builtins
+
+    from hdmesh.batch import Progress
+    from hdmesh.cli.batch import _Display
+
+    real_import = builtins.__import__
+    monkeypatch.setattr(builtins, "__import__",
+                        lambda name, *a, **k: (_ for _ in ()).throw(ImportError(name)) if name == "tqdm"
+                        else real_import(name, *a, **k))
+    show = _Display(True)
+    show(Progress(3, 0, 0, 0, 0.0, None, 2, "http://127.0.0.1:8787/status"))
+    show(Progress(3, 1, 0, 0, 2.0, 4.0, 2, None, {"name": "a", "status": "ok"}))
+    show(Progress(3, 1, 1, 1, 3.0, 0.0, 2, None, {"name": "b", "status": "failed"}))
+    err = capsys.readouterr().err
+    assert err.startswith("hdmesh batch: dashboard http://127.0.0.1:8787/status\n")
+    assert "\rhdmesh batch: 1/3 done, 0 failed, 0 skipped, ETA 00:00:04 " in err
+    assert err.endswith("\rhdmesh batch: 3/3 done, 1 failed, 1 skipped, ETA 00:00:00 \n")

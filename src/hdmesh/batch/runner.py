@@ -222,32 +222,73 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
 
 
 def _run(client, distributed, jobs, root, main, skipped):
-    """Submit ``jobs`` (a job after the jobs it reads) and yield each one's record as it finishes."""
+    """Run ``jobs`` on the cluster, a job after the jobs it reads; yield each record as it finishes.
+
+    At most as many jobs are submitted as the cluster has worker threads, the next as one finishes
+    (Dask's ``as_completed(...).add``): a job is then on a worker only while it runs, so a worker
+    that dies (over its memory limit, a crash) takes no queued job with it, and a job goes to the
+    first worker free.  Dask places and runs each one.
+    """
     if not jobs:
         return
     token = uuid.uuid4().hex[:8]
-    futures, owner = {}, {}
-    n = len(jobs)
-    rank = {j.name: n - i for i, j in enumerate(jobs)}  # dask runs higher priorities first: manifest order
-    for job in sorted(jobs, key=lambda j: bool(j.after)):  # a job's inputs are submitted before it
-        deps = [futures[d] if d in futures else skipped[d] for d in job.after]
-        fut = client.submit(run_job, _spec(job, root), main, *deps, key=f"hdmesh-{job.name}-{token}",
-                            pure=False, priority=rank[job.name], retries=0)
-        futures[job.name] = fut
-        owner[fut.key] = job
+    finished = dict(skipped)
+    waiting = list(jobs)  # manifest order
+    running = {}
+    done = distributed.as_completed(loop=client.loop)
+
+    def ready():
+        """The jobs whose inputs are finished, in order; those whose input job failed fail unrun."""
+        out = []
+        for job in list(waiting):
+            if all(d in finished for d in job.after):
+                waiting.remove(job)
+                bad = [d for d in job.after if finished[d]["status"] == "failed"]
+                if bad:
+                    rec = _spec(job, root)
+                    rec.update(status="failed", seconds=0.0, peak_rss_mb=None, figures={},
+                               error=f"input job {bad[0]} failed: not run")
+                    out.append(rec)
+                else:
+                    out.append(job)
+        return out
+
+    def submit(queue):
+        slots = max(1, sum(client.nthreads().values())) - len(running)
+        while queue and slots > 0:
+            job = queue.pop(0)
+            fut = client.submit(run_job, _spec(job, root), main, key=f"hdmesh-{job.name}-{token}", pure=False,
+                                retries=0)
+            running[fut.key] = (job, fut)
+            done.add(fut)
+            slots -= 1
+
+    queue = []
     try:
-        for fut in distributed.as_completed(list(futures.values())):
-            job = owner[fut.key]
+        while waiting or queue or running:
+            for item in ready():
+                if isinstance(item, dict):
+                    finished[item["name"]] = item
+                    yield item
+                else:
+                    queue.append(item)
+            submit(queue)
+            if not running:
+                if waiting and not queue:
+                    raise HdmeshError(f"internal: jobs wait for inputs no job makes: {waiting[0].name} (please report)")
+                continue
+            fut = next(done)
+            job, _ = running.pop(fut.key)
             try:
                 rec = fut.result()
             except Exception as exc:  # noqa: BLE001 - the worker died (memory limit, crash) or was lost
                 rec = _spec(job, root)
-                rec.update(status="failed", seconds=None, peak_rss_mb=None, figures={},
-                           error=_lost(exc))
+                rec.update(status="failed", seconds=None, peak_rss_mb=None, figures={}, error=_lost(exc))
             fut.release()
+            finished[job.name] = rec
             yield rec
     finally:
-        pending = [f for f in futures.values() if not f.done()]
+        pending = [f for _, f in running.values() if not f.done()]
         if pending:
             client.cancel(pending)
 
@@ -269,7 +310,11 @@ def _client(stack, distributed, scheduler, workers, memory_limit, main):
         kw = {} if memory_limit is None else {"memory_limit": memory_limit}
         import logging
 
-        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        # a job holds no Dask data: nothing to spill, and a paused worker (memory above 80 %, which a
+        # finished job's freed heap can keep it) would never run the next job; past 95 % the nanny
+        # restarts it and its job fails (retried once)
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.memory.target": False,
+                              "distributed.worker.memory.spill": False, "distributed.worker.memory.pause": False}):
             cluster = stack.enter_context(distributed.LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                 dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL, **kw))

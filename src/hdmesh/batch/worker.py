@@ -74,11 +74,10 @@ def _error_line(err: str) -> str | None:
     return lines[-1] if lines else None
 
 
-def run_job(spec: dict, main, *after) -> dict:
+def run_job(spec: dict, main) -> dict:
     """Run one job in this process: ``main(spec["argv"])``; returns its log record (never raises).
 
-    ``spec`` is the record so far (name, command, argv, output, ...); ``after`` are the records of
-    the jobs whose outputs this one reads: if one of them did not finish, this job fails unrun.
+    ``spec`` is the record so far (name, command, argv, output, ...).
     """
     from hdmesh.batch.records import figures
     from hdmesh._version import __version__
@@ -93,11 +92,6 @@ def run_job(spec: dict, main, *after) -> dict:
         rec["worker"] = get_worker().address
     except (ImportError, ValueError):
         rec["worker"] = None
-    for dep in after:
-        if not isinstance(dep, dict) or dep.get("status") not in ("ok", "skipped"):
-            name = dep.get("name") if isinstance(dep, dict) else "?"
-            rec["error"] = f"input job {name} did not finish ({dep.get('status') if isinstance(dep, dict) else dep})"
-            return rec
     _STATE["jobs"] += 1
     scope = "job" if peak_rss_reset() else "process"
     out, err = io.StringIO(), io.StringIO()
