@@ -15,6 +15,7 @@ import json
 import logging
 import os
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +222,41 @@ def test_memory_limit_fails_only_the_job_over_it(tmp_path):
     recs = {r["name"]: r for r in res.records}
     assert res.failed == ["huge"] and res.ok == ["small"]
     assert "the worker running it died" in recs["huge"]["error"] and not (tmp_path / "root" / "huge").exists()
+
+
+@pytest.mark.slow
+def test_killed_batch_resumes_losing_and_duplicating_nothing(inputs, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    psutil = pytest.importorskip("psutil")
+    manifest = inputs / "sound.jsonl"  # the batch without the damaged image
+    manifest.write_text("".join(ln + "\n" for ln in (inputs / "jobs.jsonl").read_text().splitlines()
+                                if "broken" not in ln))
+    root = tmp_path / "root"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).resolve().parents[1] / "src"),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-m", "hdmesh", "batch", str(manifest), "-o", str(root),
+                             "--workers", "2"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = root / "batch.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (log.exists() and log.read_text().count("\n") >= 2):
+        time.sleep(0.1)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    proc.send_signal(signal.SIGKILL)  # no clean-up of any kind
+    proc.wait()
+    psutil.wait_procs(children, timeout=60)
+    finished = [json.loads(x)["name"] for x in log.read_text().splitlines() if x.strip()]
+    assert 2 <= len(finished) < 7
+    res = run_batch(read_manifest(manifest), root, main=main, workers=2, resume=True)
+    recs = _records(root)
+    assert res.exit_code == 0 and len(recs) == 7 and len({r["name"] for r in recs}) == 7
+    assert sorted(res.skipped) == sorted(finished) and len(res.ok) == 7 - len(finished)
+    assert not [n for n in os.listdir(root) if ".tmp-" in n or ".old-" in n]
+    for r in recs:  # every result whole and byte-identical to the command run alone
+        argv = r["argv"][:-1] + [str(tmp_path / "serial" / r["name"])]
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(argv) == 0
+        assert _output_bytes(argv[-1]) == _output_bytes(r["output"]), r["name"]
