@@ -225,3 +225,18 @@ def test_progress_line_without_tqdm(capsys, monkeypatch):
     assert err.startswith("hdmesh batch: dashboard http://127.0.0.1:8787/status\n")
     assert "\rhdmesh batch: 1/3 done, 0 failed, 0 skipped, ETA 00:00:04 " in err
     assert err.endswith("\rhdmesh batch: 3/3 done, 1 failed, 1 skipped, ETA 00:00:00 \n")
+
+
+def test_hand_made_jobs_are_checked(tmp_path):
+    from hdmesh.batch import run_batch
+    from hdmesh.cli import main
+
+    a = Job("mesh3d", str(tmp_path / "c.off"), "c")
+    for jobs, match in (([a, a], "two jobs write c"), ([Job("encode", "@x", "x.hdm")], "no job of this batch"),
+                        ([Job("decode", "f", "f")], "command must be one of"),
+                        ([Job("mesh3d", "f", "../f")], "must be one file name")):
+        with pytest.raises(ManifestError, match=match):
+            run_batch(jobs, tmp_path / "out", main=main)
+    assert not (tmp_path / "out").exists()
+    touch(tmp_path / "_odd name!.off")
+    assert [j.name for j in read_manifest(tmp_path / "_odd name!.off")] == ["odd_name_"]

@@ -43,7 +43,7 @@ from hdmesh.errors import ManifestError
 from hdmesh.io.models import POINT_FORMATS, VOLUME_FORMATS
 from hdmesh.io.video import IMAGE_EXTENSIONS
 
-__all__ = ["Job", "read_manifest", "COMMANDS", "FIELDS", "LOG_NAME", "MANIFEST_EXTENSIONS"]
+__all__ = ["Job", "read_manifest", "check_jobs", "COMMANDS", "FIELDS", "LOG_NAME", "MANIFEST_EXTENSIONS"]
 
 #: command -> the mask options it takes; ``encode`` writes a file, the others a folder
 COMMANDS = {"mesh2d": ("mask",), "mesh3d": (), "encode": (), "track": ("mask", "masks")}
@@ -437,7 +437,7 @@ def _auto_name(cmd, inp) -> str:
         stem = inp[1:]
     else:
         stem = os.path.basename(os.path.dirname(inp)) if os.path.basename(inp) == "hierarchy.npz" else _stem(inp)
-    stem = re.sub(r"[^A-Za-z0-9._+-]", "_", stem).lstrip(".-") or "job"
+    stem = re.sub(r"[^A-Za-z0-9._+-]", "_", stem).lstrip("._+-") or "job"
     return stem
 
 
@@ -466,6 +466,20 @@ def _named(drafts) -> tuple:
     for k, j in enumerate(jobs):
         out.append(j if j.name else Job(j.command, j.input, names[k], j.mask, j.masks, j.args, j.source))
     return _unique(tuple(out))
+
+
+def check_jobs(jobs) -> tuple:
+    """``jobs`` (a sequence of :class:`Job` made by hand) checked as :func:`read_manifest` checks its own:
+    known commands, unique valid names, every ``@NAME`` naming a job of the sequence."""
+    jobs = tuple(jobs)
+    for j in jobs:
+        if j.command not in COMMANDS:
+            raise ManifestError(f"{j.source or j.name}: command must be one of {', '.join(COMMANDS)}, got {j.command!r}")
+        _check_name(j.name, j.source or j.name)
+        _check_args(j.args, j.source or j.name)
+    jobs = _unique(jobs)
+    _check_references(jobs)
+    return jobs
 
 
 def _unique(jobs) -> tuple:

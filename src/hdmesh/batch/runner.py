@@ -18,7 +18,7 @@ import uuid
 from dataclasses import dataclass, field
 
 from hdmesh.batch import records as _records
-from hdmesh.batch.manifest import Job, read_manifest
+from hdmesh.batch.manifest import Job, check_jobs, read_manifest
 from hdmesh.batch.worker import run_job
 from hdmesh.errors import HdmeshError, ManifestError, OptionError
 
@@ -152,10 +152,17 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
     -------
     :class:`BatchResult`; ``exit_code`` is 1 when a job failed.  Bad manifests and options raise
     :class:`hdmesh.ManifestError` / :class:`hdmesh.OptionError` before any job runs.
+
+    Examples
+    --------
+    >>> from hdmesh.cli import main
+    >>> res = run_batch("frames/", "out", main=main, workers=2, resume=True)  # doctest: +SKIP
+    >>> res.exit_code, res.failed, res.records[0]["figures"]["nodes"]  # doctest: +SKIP
+    (0, [], [250, 186, 139, 104, 78, 62])
     """
     t_start = time.perf_counter()
     if isinstance(manifest, (list, tuple)) and manifest and all(isinstance(j, Job) for j in manifest):
-        jobs = tuple(manifest)
+        jobs = check_jobs(manifest)
     else:
         jobs = read_manifest(manifest, options=options, encode=encode)
     if not callable(main):
