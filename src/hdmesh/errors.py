@@ -26,6 +26,7 @@ __all__ = [
     "StreamCorruptError",
     "StreamSourceError",
     "OptionError",
+    "ManifestError",
 ]
 
 
@@ -74,6 +75,13 @@ class SegmentError(InputError):
 
 class OptionError(InputError):
     """Options contradict each other or are out of range."""
+
+
+class ManifestError(InputError):
+    """A batch manifest is malformed: a bad record, an unknown command, a missing input, a bad option.
+
+    The message names the manifest and the line (``jobs.jsonl:3: ...``).
+    """
 
 
 class ReadError(HdmeshError, OSError):
