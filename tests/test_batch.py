@@ -253,7 +253,10 @@ def test_killed_batch_resumes_losing_and_duplicating_nothing(inputs, tmp_path):
     res = run_batch(read_manifest(manifest), root, main=main, workers=2, resume=True)
     recs = _records(root)
     assert res.exit_code == 0 and len(recs) == 7 and len({r["name"] for r in recs}) == 7
-    assert sorted(res.skipped) == sorted(finished) and len(res.ok) == 7 - len(finished)
+    # every job logged before the kill is skipped; a worker may still finish (atomically) a job after the
+    # kill, before its log line: that result is complete, so it is skipped too; none is done twice
+    assert set(finished) <= set(res.skipped) and not set(res.skipped) & set(res.ok)
+    assert len(res.ok) + len(res.skipped) == 7
     assert not [n for n in os.listdir(root) if ".tmp-" in n or ".old-" in n]
     for r in recs:  # every result whole and byte-identical to the command run alone
         argv = r["argv"][:-1] + [str(tmp_path / "serial" / r["name"])]
