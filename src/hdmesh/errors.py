@@ -25,6 +25,7 @@ __all__ = [
     "StreamTruncatedError",
     "StreamCorruptError",
     "StreamSourceError",
+    "StreamLimitError",
     "OptionError",
 ]
 
@@ -123,3 +124,16 @@ class StreamSourceError(StreamError, ReadError):
     Both a :class:`StreamError` (the argument is bad) and a :class:`ReadError` (an ``OSError``: a path
     names no readable file), as :class:`io.UnsupportedOperation` is both ``OSError`` and ``ValueError``.
     """
+
+
+class StreamLimitError(StreamError):
+    """The stream asks for more than a stated decoding limit (``max_nodes``, ``max_levels``,
+    ``max_loops``, ``max_frames``, ``max_mesh_nodes``; docs/stream.md 3.1) or than the memory there is.
+
+    The stream may be valid: decode it with a larger limit (the message names the option), fewer
+    ``levels``, or on a machine with more memory.  ``limit`` names the option (None: memory).
+    """
+
+    def __init__(self, message: str, limit=None):
+        super().__init__(message)
+        self.limit = limit

@@ -29,12 +29,15 @@ from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
 from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
+from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder, info_problem
-from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
-                                 MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON, MODE_NAMES, MODE_TRIANGLES,
+from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
+                                 FLAG_BOUNDARY_STORED, MAX_LEVELS, MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON,
+                                 MODE_NAMES, MODE_TRIANGLES,
                                  N_BIT_CTX, misc_model)
-from hdmesh.errors import HdmeshError, OptionError, StreamCorruptError, StreamError, StreamTruncatedError
+from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
+                           StreamTruncatedError)
 from hdmesh.kernel.canonical import as_canonical
 from hdmesh.kernel.incremental2d import Unsupported
 from hdmesh.mesh import Frame, Hierarchy, Level
@@ -84,8 +87,9 @@ def _lexorder(q, bits=None):
 class _State:
     """The decoder's running state: positions (offsets) of the nodes so far, loops, flags."""
 
-    def __init__(self, header: StreamHeader):
+    def __init__(self, header: StreamHeader, max_loops: int):
         self.h = header
+        self.max_loops = max_loops
         self.d = header.dim
         self.span = np.asarray(header.bbox_max, dtype=np.int64) - np.asarray(header.bbox_min, dtype=np.int64)
         self.bits = box_bits(self.span)
@@ -97,6 +101,8 @@ class _State:
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
+        if n_new == 0 and not len(new_q):  # a layer that adds no node: nothing to merge (O(1), not O(n))
+            return np.zeros(0, dtype=np.int64)
         keys = morton_keys(new_q, self.bits)
         ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
         if len(ukeys) != n_new:
@@ -122,6 +128,9 @@ class _State:
             (n_loops,) = dec.decode_uints(misc, [0])
             if n_loops > n_new // 3:
                 raise StreamCorruptError(f"base layer claims {n_loops} loops for {n_new} nodes")
+            if n_loops > self.max_loops:
+                raise StreamLimitError(f"base layer has {n_loops} loops, more than max_loops={self.max_loops}",
+                                       "max_loops")
             lens = dec.decode_uints(misc, np.ones(int(n_loops), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() > n_new):
                 raise StreamCorruptError("base layer loop lengths do not fit its node count")
@@ -151,13 +160,15 @@ class _State:
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
 
-    def enhancement(self, dec, n_new, mode, tri):
+    def enhancement(self, dec, n_new, mode, tri, stored):
         nc = len(self.q)
         self.located = None  # triangle mode: the coarse triangle of each new node (-1: none / loop node)
         nf = nc + n_new
-        old_flags = self.flags.astype(np.int64)
-        ctx_bits = np.empty(nf, dtype=np.int64)
-        ctx_bits[:nc] = CTX_OLD + old_flags
+        ctx_bits = old_flags = None  # the flags' contexts: only where they are stored (else O(n) a layer)
+        if stored:
+            old_flags = self.flags.astype(np.int64)
+            ctx_bits = np.empty(nf, dtype=np.int64)
+            ctx_bits[:nc] = CTX_OLD + old_flags
         parts = []
         loop_info = None
         if self.d == 2:
@@ -166,6 +177,9 @@ class _State:
             (n_nl,) = dec.decode_uints(misc, [0])
             if n_nl > n_new // 3:
                 raise StreamCorruptError(f"layer claims {n_nl} new loops for {n_new} new nodes")
+            if n_nl + len(self.loops) > self.max_loops:
+                raise StreamLimitError(f"level has {n_nl + len(self.loops)} loops, more than "
+                                       f"max_loops={self.max_loops}", "max_loops")
             lens = dec.decode_uints(misc, np.ones(int(n_nl), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() + len(ins_q) > n_new):
                 raise StreamCorruptError("layer's new loops do not fit its node count")
@@ -193,15 +207,18 @@ class _State:
             raise StreamCorruptError(f"unknown layer coding mode {mode}")
         ids = self._add_nodes(np.concatenate([loop_q, child_q]), n_new)
         loop_ids, child_ids = ids[:len(loop_q)], ids[len(loop_q):]
-        ctx_bits[loop_ids] = CTX_LOOP
-        if mode == MODE_CHILDREN:
-            ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
-        elif mode == MODE_TRIANGLES:
+        if mode == MODE_TRIANGLES:
             self.located = np.full(n_new, -1, dtype=np.int64)
             self.located[child_ids - nc] = t_of
-            ctx_bits[child_ids] = np.where(t_of >= 0, CTX_CHILD + old_flags[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
-        else:
-            ctx_bits[child_ids] = CTX_NEW
+        if ctx_bits is not None:
+            ctx_bits[loop_ids] = CTX_LOOP
+            if mode == MODE_CHILDREN:
+                ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
+            elif mode == MODE_TRIANGLES:
+                ctx_bits[child_ids] = np.where(t_of >= 0, CTX_CHILD + old_flags[tri[np.maximum(t_of, 0), 0]],
+                                               CTX_NEW)
+            else:
+                ctx_bits[child_ids] = CTX_NEW
         if loop_info is not None:
             counts, nl_lens = loop_info
             ins_ids = loop_ids[:int(counts.sum())]
@@ -228,10 +245,12 @@ class _State:
             self.loops = new_loops
         return ctx_bits
 
-    def boundary(self, dec, ctx_bits, stored):
+    def boundary(self, dec, ctx_bits, stored, added):
         n = len(self.q)
         if stored:
             self.flags = dec.decode_bits(BitModel(N_BIT_CTX), ctx_bits).astype(bool)
+        elif not added and len(self.flags) == n:
+            pass  # no node added, so the loops are the coarser level's: so are the flags
         else:  # 2D: the loops' nodes; 3D: replaced once the level's tetrahedra are rebuilt
             self.flags = np.zeros(n, dtype=bool)
             if self.loops:
@@ -256,7 +275,9 @@ def _build_level(func, deriver, points, n, loops, info, number):
                                  f"({type(exc).__name__}: {exc})") from None
 
 
-def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> DecodedStream:
+def decode_stream(data, *, levels: int | None = None, partial: bool = False, max_nodes: int | None = None,
+                  max_levels: int = MAX_LEVELS, max_loops: int = DEFAULT_MAX_LOOPS,
+                  max_mesh_nodes: int | None = None) -> DecodedStream:
     """Decode an ``.hdm`` stream.
 
     Parameters
@@ -270,6 +291,13 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     partial : bool
         Accept a truncated stream: decode the complete layers it holds and
         return ``complete=False`` instead of raising :class:`StreamTruncatedError`.
+    max_nodes, max_levels, max_loops, max_mesh_nodes : int, optional
+        Decoding limits (docs/stream.md 3.1), checked before anything is allocated
+        for what they bound: nodes of the decoded levels (default 2**24 in 2D, 2**22
+        in 3D), levels of the stream (4096), loops of a 2D level (2**20), and the node
+        counts of the levels whose mesh is built, summed (a level that adds no node
+        and keeps its info repeats the coarser mesh and is not counted; default 16x
+        the finest decoded level's nodes, at least 2**20).
 
     Raises
     ------
@@ -278,6 +306,8 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         the :class:`DecodedStream` of its complete layers.
     StreamCorruptError
         A checksum or a decoded value is inconsistent.
+    StreamLimitError
+        The stream asks for more than a limit above, or more memory than there is.
     StreamError
         Not a stream, an unsupported version, impossible sizes, trailing bytes.
     StreamSourceError
@@ -287,7 +317,16 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     if levels is not None:
         if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
             raise OptionError(f"levels must be a positive integer, got {levels!r}")
-    ps = parse_stream(stream_bytes(data))
+    limits = DecodeLimits(max_nodes, max_levels, max_loops, max_mesh_nodes)
+    try:
+        return _decode(stream_bytes(data), levels, partial, limits)
+    except MemoryError:
+        raise StreamLimitError("not enough memory to decode this stream (decode fewer levels, lower the "
+                               "limits or use a machine with more memory)") from None
+
+
+def _decode(data, levels, partial, limits) -> DecodedStream:
+    ps = parse_stream(data)
     h = ps.header
     want = h.n_levels if levels is None else min(int(levels), h.n_levels)
     todo = min(want, len(ps.layers))
@@ -297,6 +336,10 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     if (not isinstance(infos, list) or len(infos) != h.n_levels or not all(isinstance(x, dict) for x in infos)
             or not isinstance(meta.get("params", {}), dict) or not isinstance(meta.get("meta", {}), dict)):
         raise StreamCorruptError("header metadata does not describe every level")
+    modes = [ps.layers[i][0] if ps.layers[i] else -1 for i in range(todo)]
+    # same[i]: level i's mesh is level i-1's (no node added, same info): reused, not rebuilt
+    same = repeated_levels(h, infos, todo)
+    check_stream(h, todo, same, modes, limits)
     for i in range(todo):
         problem = info_problem(h.rebuild, infos[i])
         if problem:
@@ -304,16 +347,16 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
     func = get_rebuilder(h.rebuild) if todo else None
     deriver = get_deriver(h.rebuild) if todo else None
     incremental = get_incremental(h.rebuild) if todo else None
-    st = _State(h)
+    st = _State(h, limits.max_loops)
     stored = bool(h.flags & FLAG_BOUNDARY_STORED)
     new_counts = h.new_counts
-    modes = [ps.layers[i][0] if ps.layers[i] else -1 for i in range(todo)]
     # a level is built while decoding only where the next layer predicts from its triangles (2D
     # mode 1) or where no local derivation exists; the others come from the next finer level by
     # local removal once every layer is decoded (module levels.py), finest built once
     simps, states, loops_of, flags_of = [None] * todo, [None] * todo, [None] * todo, [None] * todo
     sources = ["built"] * todo
     tri = None
+    bmin = np.asarray(h.bbox_min, dtype=np.int64)
     for i in range(todo):
         payload = ps.layers[i]
         if not payload:
@@ -331,16 +374,22 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
             if i == 0:
                 ctx_bits = st.base(dec, new_counts[i], mode, func, infos[0])
             else:
-                ctx_bits = st.enhancement(dec, new_counts[i], mode, tri)
-            st.boundary(dec, ctx_bits, stored)
+                ctx_bits = st.enhancement(dec, new_counts[i], mode, tri, stored)
+            st.boundary(dec, ctx_bits, stored, i == 0 or new_counts[i] > 0)
+        except StreamLimitError as exc:
+            raise StreamLimitError(f"layer {i}: {exc}", exc.limit) from None
         except StreamError as exc:
             raise StreamCorruptError(f"layer {i}: {exc}") from None
-        except (ValueError, IndexError, OverflowError, MemoryError) as exc:
+        except (ValueError, IndexError, OverflowError) as exc:
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
         loops_of[i] = tuple(lp.copy() for lp in st.loops)
-        flags_of[i] = st.flags.copy()
+        flags_of[i] = flags_of[i - 1] if same[i] and not stored else st.flags.copy()
         needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
-        points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+        if same[i] and simps[i - 1] is not None:
+            simps[i], states[i], sources[i] = simps[i - 1], states[i - 1], "reused"
+            tri = simps[i] if needed else None
+            continue
+        points = st.q + bmin
         if i > 0 and deriver is not None and st.located is not None and simps[i - 1] is not None:
             # 2D triangle mode: insert the new nodes into the coarser level's triangles
             try:
@@ -362,10 +411,12 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         if simps[i] is not None and h.dim == 3:
             simps[i].flags.writeable = False  # final; lets predict.boundary_faces reuse its faces
         tri = simps[i] if needed else None
-    points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
+    points = st.q + bmin
     counts = h.counts
     for i in range(todo - 2, -1, -1):  # coarser levels from finer ones, by local removal
-        if simps[i] is None:
+        if simps[i] is None and same[i + 1]:
+            simps[i], states[i], sources[i] = simps[i + 1], states[i + 1], "reused"
+        elif simps[i] is None:
             sources[i] = "derived"
             try:
                 simps[i], states[i] = deriver.derive(points, int(counts[i]), int(counts[i + 1]), states[i + 1],
@@ -378,13 +429,17 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False) -> 
         states[i + 1] = None
     lv_out = []
     for i in range(todo):
+        if same[i]:  # the coarser level's arrays, shared (read-only, not copied): O(1) a repeated level
+            prev = lv_out[i - 1]
+            flags = prev.is_boundary if not stored else flags_of[i]
+            lv_out.append(Level(int(numbers[i]), prev.node_ids, prev.simplices, flags, prev.loops, infos[i]))
+            continue
         ids = np.arange(int(counts[i]))
         if not stored and h.dim == 3:
             flags_of[i] = tets_boundary(ids, simps[i])  # its boundary faces are shared with mode 4
         lv_out.append(Level(int(numbers[i]), ids, simps[i], flags_of[i], loops_of[i], infos[i]))
     hier = None
     if todo:
-        points = st.q + np.asarray(h.bbox_min, dtype=np.int64)
         hier = Hierarchy("2d" if h.dim == 2 else "3d", points, lv_out[::-1], Frame(np.asarray(h.origin), h.scale),
                          meta.get("params", {}), meta.get("meta", {}))
     out = DecodedStream(hier, dict(ps.sections), ps.complete, todo, h.n_levels, h, ps.header_bytes,

@@ -39,3 +39,13 @@ MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTO
 def misc_model() -> UIntModel:
     """The base layer's model of small counts: context 0 the number of loops, 1 the loop lengths."""
     return UIntModel(4)
+
+# decoding limits (docs/stream.md 3.1): keyword options of decode / decode_stream, these the defaults
+#: nodes of the decoded levels, by dimension (decoding takes about 0.3 KB a node in 2D, 1 KB in 3D)
+DEFAULT_MAX_NODES = {2: 2**24, 3: 2**22}
+#: loops of one 2D level
+DEFAULT_MAX_LOOPS = 2**20
+#: levels whose mesh is built (a layer that adds no node and keeps the info repeats the coarser mesh):
+#: their node counts summed may be at most this multiple of the finest decoded level's nodes (or the floor)
+MESH_WORK_FACTOR = 16
+MESH_WORK_FLOOR = 2**20

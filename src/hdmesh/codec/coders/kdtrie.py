@@ -208,6 +208,8 @@ def encode_kd_set(enc, q, ref_q, bits) -> None:
 def decode_kd_set(dec, n, ref_q, d, bits, span) -> np.ndarray:
     from hdmesh.codec.rangecoder import BitModel
 
+    if n == 0:  # nothing is coded: skip the O(len(ref_q)) sort (a layer adding no node costs O(1))
+        return np.zeros((0, d), dtype=np.int64)
     ref = np.ascontiguousarray(np.sort(morton_keys(ref_q, bits))) if len(ref_q) else np.zeros(0, dtype=np.int64)
     keys = np.zeros(n, dtype=np.int64)
     if not _kd_decode(dec._st, dec._data, n, ref, d * bits, d, BitModel(KD_BIT_CTX).probs,
