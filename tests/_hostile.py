@@ -46,3 +46,33 @@ def huge_motion(data: bytes, n_frames: int = 2**31 - 1) -> bytes:
     chunks = b"".join(struct.pack("<I", 8) + bytes(8) for _ in range(h.n_levels))
     sections = [(t, p) for t, p in ps.sections.items() if t != b"MOTN"] + [(b"MOTN", head + chunks)]
     return write_stream(h, list(ps.layers), sections)
+
+
+def dense_base(dim: int, n: int, *, rebuild: str | None = None, info=None) -> bytes:
+    """A one-level stream of ``n`` nodes, the first ``n`` Morton keys of a cube (a valid stream:
+    ``n / 64`` bytes, padded as encoders pad): small to send, large to decode."""
+    import numpy as np
+
+    from hdmesh.codec.format import _varint
+    from hdmesh.codec.rangecoder import RangeEncoder, UIntModel
+
+    bits = max(1, -(-(n - 1).bit_length() // dim))
+    span = (1 << bits) - 1
+    enc = RangeEncoder()
+    z = np.zeros(n, dtype=np.int64)
+    enc.encode_uints(UIntModel(1), z, z)
+    coded = enc.finish()
+    if dim == 2:  # no loop: the base layer starts with n_loops = 0 (coded in the same range coder)
+        enc = RangeEncoder()
+        enc.encode_uints(UIntModel(4), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        enc.encode_uints(UIntModel(1), z, z)
+        coded = enc.finish()
+    payload = bytes([MODE_MORTON]) + _varint(n) + coded
+    payload += b"\x00" * max(0, -(-n // 64) - len(payload))
+    if rebuild is None:
+        rebuild = "cdt2d" if dim == 2 else "alpha3d"
+    if info is None:
+        info = {} if dim == 2 else {"alpha": {"mode": "hull"}}
+    meta = {"levels_info": [info]} if info else {}
+    h = StreamHeader(dim, 0, 0, (n,), (0.0,) * dim, 1.0, (0,) * dim, (span,) * dim, rebuild, meta)
+    return write_stream(h, [payload])

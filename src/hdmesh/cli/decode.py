@@ -34,6 +34,12 @@ def register(sub) -> None:
     p.add_argument("--levels", type=int, default=None, metavar="K", help="decode only the coarsest K levels")
     p.add_argument("--partial", action="store_true",
                    help="accept a truncated stream: decode the complete layers it holds")
+    p.add_argument("--max-nodes", type=int, default=None, metavar="N",
+                   help="refuse a stream of more nodes (default 2**23 in 2D, 2**20 in 3D; docs/stream.md 3.1)")
+    p.add_argument("--max-levels", type=int, default=None, metavar="L", help="refuse a stream of more levels "
+                   "(default 4096)")
+    p.add_argument("--max-frames", type=int, default=None, metavar="T", help="refuse a MOTN section of more "
+                   "frames (default 65536)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.set_defaults(func=run)
 
@@ -46,9 +52,15 @@ def run(args) -> int:
 
     if args.levels is not None and args.levels < 1:
         raise OptionError(f"--levels must be >= 1, got {args.levels}")
+    for name in ("max_nodes", "max_levels", "max_frames"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise OptionError(f"--{name.replace('_', '-')} must be >= 1, got {v}")
+    limits = {k: getattr(args, k) for k in ("max_nodes", "max_levels") if getattr(args, k) is not None}
+    motion_limits = {} if args.max_frames is None else {"max_frames": args.max_frames}
     data = read_stream_file(args.input)
     try:
-        ds = decode_stream(data, levels=args.levels, partial=args.partial)
+        ds = decode_stream(data, levels=args.levels, partial=args.partial, **limits)
     except StreamTruncatedError as exc:
         got = exc.partial.levels_decoded if exc.partial is not None else 0
         raise StreamTruncatedError(f"{args.input}: {exc} [{got} level(s) could be rebuilt]",
@@ -76,7 +88,7 @@ def run(args) -> int:
                 except ImportError:
                     notes.append("MOTN section skipped: hdmesh.video.motion_codec is not available")
                 else:
-                    summary["frames"] = write_decoded_frames(tmp, h, ds.sections[b"MOTN"])
+                    summary["frames"] = write_decoded_frames(tmp, h, ds.sections[b"MOTN"], **motion_limits)
         others = sorted(t.decode("ascii") for t in ds.sections if t != b"MOTN")
         if others:
             notes.append(f"unknown section(s) skipped: {', '.join(others)}")

@@ -8,7 +8,7 @@ The format is specified in ``docs/stream.md``.
 
 * :func:`encode` ``(h, *, extra_sections=()) -> bytes``
 * :func:`decode` ``(data, *, levels=None) -> Hierarchy`` (``data``: bytes, a path or a binary file)
-* :func:`decode_stream` ``(data, *, levels=None, partial=False) -> DecodedStream``
+* :func:`decode_stream` ``(data, *, levels=None, partial=False, max_nodes=None, ...) -> DecodedStream``
 * :func:`read_info` ``(data) -> dict``
 * :func:`read` ``(path) -> Hierarchy``: a hierarchy.npz, a result folder or an .hdm stream
 * :func:`canonical_hierarchy`: the node numbering a decoded hierarchy has.

@@ -293,11 +293,11 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
         return ``complete=False`` instead of raising :class:`StreamTruncatedError`.
     max_nodes, max_levels, max_loops, max_mesh_nodes : int, optional
         Decoding limits (docs/stream.md 3.1), checked before anything is allocated
-        for what they bound: nodes of the decoded levels (default 2**24 in 2D, 2**22
+        for what they bound: nodes of the decoded levels (default 2**23 in 2D, 2**20
         in 3D), levels of the stream (4096), loops of a 2D level (2**20), and the node
         counts of the levels whose mesh is built, summed (a level that adds no node
         and keeps its info repeats the coarser mesh and is not counted; default 16x
-        the finest decoded level's nodes, at least 2**20).
+        the finest decoded level's nodes, at least 2**16).
 
     Raises
     ------
@@ -450,11 +450,13 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
     return out
 
 
-def decode(data, *, levels: int | None = None) -> Hierarchy:
+def decode(data, *, levels: int | None = None, max_nodes: int | None = None, max_levels: int = MAX_LEVELS,
+           max_loops: int = DEFAULT_MAX_LOOPS, max_mesh_nodes: int | None = None) -> Hierarchy:
     """Decode an ``.hdm`` stream to a :class:`~hdmesh.Hierarchy` (see :func:`decode_stream`).
 
     ``data`` is the stream's bytes, a path to an ``.hdm`` file (str or
-    os.PathLike) or a binary file object (``read()`` gives the bytes).
+    os.PathLike) or a binary file object (``read()`` gives the bytes); the
+    ``max_*`` limits are :func:`decode_stream`'s (docs/stream.md 3.1).
 
     Examples
     --------
@@ -473,7 +475,8 @@ def decode(data, *, levels: int | None = None) -> Hierarchy:
     >>> decode(io.BytesIO(encode(h))) == h   # a binary file object (or a path); == ignores numbering
     True
     """
-    return decode_stream(data, levels=levels).hierarchy
+    return decode_stream(data, levels=levels, max_nodes=max_nodes, max_levels=max_levels, max_loops=max_loops,
+                         max_mesh_nodes=max_mesh_nodes).hierarchy
 
 
 def read_info(data) -> dict:

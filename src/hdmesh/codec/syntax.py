@@ -41,11 +41,12 @@ def misc_model() -> UIntModel:
     return UIntModel(4)
 
 # decoding limits (docs/stream.md 3.1): keyword options of decode / decode_stream, these the defaults
-#: nodes of the decoded levels, by dimension (decoding takes about 0.3 KB a node in 2D, 1 KB in 3D)
-DEFAULT_MAX_NODES = {2: 2**24, 3: 2**22}
+#: nodes of the decoded levels, by dimension (decoding takes about 0.3 KB a node in 2D, 1 KB in 3D:
+#: a 3D stream of 2**21 nodes fits in 32 KiB, 64 nodes a byte, and would need 2 GiB)
+DEFAULT_MAX_NODES = {2: 2**23, 3: 2**20}
 #: loops of one 2D level
 DEFAULT_MAX_LOOPS = 2**20
 #: levels whose mesh is built (a layer that adds no node and keeps the info repeats the coarser mesh):
 #: their node counts summed may be at most this multiple of the finest decoded level's nodes (or the floor)
 MESH_WORK_FACTOR = 16
-MESH_WORK_FLOOR = 2**20
+MESH_WORK_FLOOR = 2**16

@@ -34,7 +34,7 @@ import struct
 
 import numpy as np
 
-from hdmesh.errors import StreamCorruptError, StreamError, StreamTruncatedError
+from hdmesh.errors import StreamCorruptError, StreamError, StreamLimitError, StreamTruncatedError
 from hdmesh.io.interop import meshio_mesh
 from hdmesh.video.tracking import QUARTER, new_nodes_per_level, point_rank, predict_from_coarser
 
@@ -51,6 +51,12 @@ _PROB_ONE = 1 << _PROB_BITS
 _MOVE = 5
 _TOP = 1 << 24
 _N_PREFIX = 20
+#: an adaptive decision costs at least -log2(2017/2048) = 0.022 bits (shift 5): a chunk of ``size``
+#: bytes holds at most about 364 x size of them; 512 x (size + 8) is the bound a decoder checks
+DECISIONS_PER_BYTE = 512
+#: decoding limits (keyword options of decode_motion): frames, and frames x nodes (16 bytes each)
+DEFAULT_MAX_FRAMES = 2**16
+DEFAULT_MAX_FRAME_NODES = 2**26
 
 
 class _Models:
@@ -292,7 +298,23 @@ def encode_motion(track_or_positions, hierarchy=None, *, first_frame: int = 0):
     return head + body, bits
 
 
-def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None) -> MotionStream:
+def _chunk_sizes(data, n_levels, want):
+    """(offset, size) of the chunks of the coarsest ``want`` levels, coarsest first."""
+    pos, out = _HEADER.size, []
+    for k in range(n_levels - 1, n_levels - 1 - want, -1):
+        if pos + 4 > len(data):
+            raise StreamTruncatedError(f"motion section ends before level {k}")
+        (size,) = struct.unpack_from("<I", data, pos)
+        pos += 4
+        if pos + size > len(data):
+            raise StreamTruncatedError(f"motion section: level {k} chunk is cut short")
+        out.append((pos, size))
+        pos += size
+    return out
+
+
+def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None, max_frames: int = DEFAULT_MAX_FRAMES,
+                  max_frame_nodes: int = DEFAULT_MAX_FRAME_NODES) -> MotionStream:
     """Rebuild every frame's node positions from a ``MOTN`` payload.
 
     Parameters
@@ -303,6 +325,12 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None) -> Mo
     levels : int, optional
         Decode only the coarsest ``levels`` levels (default: all); positions of
         nodes of finer levels are then -1 in ``qpositions`` (NaN in ``positions``).
+    max_frames, max_frame_nodes : int
+        Limits (docs/stream.md 3.1): frames (2**16), frames x nodes (2**26, 1 GiB of
+        positions): :class:`~hdmesh.errors.StreamLimitError` beyond them.  Each decoded
+        level's chunk must also be large enough for its frames x nodes decisions
+        (``DECISIONS_PER_BYTE``), else :class:`~hdmesh.errors.StreamCorruptError`;
+        both are checked before the positions are allocated.
 
     Returns
     -------
@@ -323,22 +351,30 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None) -> Mo
         raise StreamError(f"motion section is for {n_nodes} nodes in {n_levels} levels, the hierarchy has "
                           f"{len(hierarchy.points)} nodes in {hierarchy.n_levels} levels")
     want = n_levels if levels is None else max(1, min(int(levels), n_levels))
+    if n_frames < 1:
+        raise StreamCorruptError("motion section: no frame (frame 0 is the hierarchy's)")
+    if n_frames > max_frames:
+        raise StreamLimitError(f"motion section has {n_frames} frames, more than max_frames={max_frames}",
+                               "max_frames")
+    if n_frames * n_nodes > max_frame_nodes:
+        raise StreamLimitError(f"motion section has {n_frames} frames of {n_nodes} nodes, more than "
+                               f"max_frame_nodes={max_frame_nodes}", "max_frame_nodes")
     new_ids = new_nodes_per_level(hierarchy)
+    chunks = _chunk_sizes(data, n_levels, want)
+    for j, (_, size) in enumerate(chunks):
+        k = n_levels - 1 - j
+        need = max(n_frames - 1, 0) * (1 + 2 * len(new_ids[k]))  # a mode a frame, a zero flag a component
+        if need > DECISIONS_PER_BYTE * (size + 8):
+            raise StreamCorruptError(f"motion section: level {k} chunk of {size} bytes cannot hold {n_frames} "
+                                     f"frames of {len(new_ids[k])} nodes")
     rank = point_rank(hierarchy.points)
     q = np.full((n_frames, n_nodes, 2), -1, dtype=np.int64)
     q[0] = QUARTER * hierarchy.points
     bits = np.zeros((max(n_frames - 1, 0), n_levels))
-    pos = _HEADER.size
     sizes = []
-    for k in range(n_levels - 1, n_levels - 1 - want, -1):
-        if pos + 4 > len(data):
-            raise StreamTruncatedError(f"motion section ends before level {k}")
-        (size,) = struct.unpack_from("<I", data, pos)
-        pos += 4
+    for j, (pos, size) in enumerate(chunks):
+        k = n_levels - 1 - j
         chunk = data[pos:pos + size]
-        if len(chunk) < size:
-            raise StreamTruncatedError(f"motion section: level {k} chunk is cut short")
-        pos += size
         sizes.append(size)
         dec, models = _Decoder(chunk), _Models()
         ids = new_ids[k]
@@ -370,7 +406,7 @@ def write_frame_vtu(path, positions, level) -> None:
     meshio.vtu.write(path, mesh, binary=True, compression=None)
 
 
-def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = None) -> list[dict]:
+def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = None, **limits) -> list[dict]:
     """Decode a ``MOTN`` payload and write ``frame_<t>_level_<k>.vtu`` for every frame and decoded level.
 
     Returns one row per frame: ``frame`` (0-based index in the section),
@@ -378,7 +414,7 @@ def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = Non
     -> bits of that frame's motion at that level; frame 0 is the geometry and
     has none).
     """
-    ms = decode_motion(payload, hierarchy, levels=levels)
+    ms = decode_motion(payload, hierarchy, levels=levels, **limits)
     n_frames = ms.qpositions.shape[0]
     want = hierarchy.n_levels if levels is None else max(1, min(int(levels), hierarchy.n_levels))
     decoded = range(hierarchy.n_levels - want, hierarchy.n_levels)
