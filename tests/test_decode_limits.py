@@ -200,3 +200,23 @@ def test_hostile_streams_under_rlimit_as(tmp_path, real2d, real3d, track):
     assert got == {"empty2d.hdm": "ok", "empty3d.hdm": "ok", "dense3d.hdm": "StreamLimitError",
                    "dense2d.hdm": "StreamLimitError", "motion.hdm": "StreamLimitError",
                    "claims.hdm": "StreamError"}, r.stdout
+
+
+def test_cli_limits(tmp_path, capsys, real2d, track):
+    from ._cli import assert_one_line_error, run_cli
+
+    hdm = tmp_path / "a.hdm"
+    hdm.write_bytes(real2d)
+    rc, _, err = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d", "--max-nodes", "10")
+    assert_one_line_error(rc, err, "more than max_nodes=10")
+    rc, _, err = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d", "--max-levels", "2")
+    assert_one_line_error(rc, err, "max_levels=2")
+    rc, _, err = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d", "--max-nodes", "0")
+    assert_one_line_error(rc, err, "--max-nodes must be >= 1")
+    mot = tmp_path / "m.hdm"
+    mot.write_bytes(track[1])
+    rc, _, err = run_cli(capsys, "decode", mot, "-o", tmp_path / "m", "--max-frames", "2")
+    assert_one_line_error(rc, err, "4 frames, more than max_frames=2")
+    assert not (tmp_path / "m").exists()
+    rc, _, err = run_cli(capsys, "decode", mot, "-o", tmp_path / "m2")
+    assert rc == 0, err

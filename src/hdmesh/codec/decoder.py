@@ -67,8 +67,9 @@ class DecodedStream:
     #: how each decoded level's mesh was made, coarsest first: "built" (the rebuild method from
     #: scratch), "incremental" (2D: the coarser level's triangulation continued by insertion),
     #: "inserted" (2D, opt-in: Lawson-flip insertion into the coarser CDT), "derived" (local
-    #: removal from the next finer level, module levels.py) or "rebuilt" (a precondition of the
-    #: local path failed: built from scratch instead)
+    #: removal from the next finer level, module levels.py), "rebuilt" (a precondition of the
+    #: local path failed: built from scratch instead) or "reused" (the layer added no node and the
+    #: level's info is its neighbour's: the same mesh, its arrays shared)
     level_sources: tuple = ()
 
 
