@@ -144,3 +144,17 @@ def test_golden_payload_v1():
     payload, _ = encode_motion(q, h)
     assert payload.hex() == GOLDEN_V1
     assert np.array_equal(decode_motion(bytes.fromhex(GOLDEN_V1), h).qpositions, q)
+
+
+
+def test_negative_positions_round_trip():
+    """A node tracked past the frame's top or left edge has a negative position; the decoder must not
+    take it for the -1 of "level not decoded" (it did: 10 of 496 positions came back wrong here)."""
+    from hdmesh.codec import decode, encode
+    from tests._codec_synth import synthetic_2d
+
+    h = decode(encode(synthetic_2d(5, size=32, n_interior=30, n_levels=3)))
+    q = _random_motion(h, 4, 1)
+    assert q.min() < 0
+    payload, _ = encode_motion(q, h)
+    assert np.array_equal(decode_motion(payload, h).qpositions, q)

@@ -372,6 +372,9 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None, max_f
     q[0] = QUARTER * hierarchy.points
     bits = np.zeros((max(n_frames - 1, 0), n_levels))
     sizes = []
+    # the nodes of the levels decoded so far (a mask, not q >= 0: a node tracked out of the frame's top
+    # or left edge has a negative position, which the -1 of "not decoded" must not hide)
+    known = np.zeros((n_nodes, 1), dtype=bool)
     for j, (pos, size) in enumerate(chunks):
         k = n_levels - 1 - j
         chunk = data[pos:pos + size]
@@ -381,7 +384,7 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None, max_f
         dprev = np.zeros((n_nodes, 2), dtype=np.int64)
         for t in range(1, n_frames):
             # displacements of coarser nodes are known (decoded before); ours are filled in below
-            disp = np.where(q[t] >= 0, q[t] - q[t - 1], 0)
+            disp = np.where(known, q[t] - q[t - 1], 0)
             before = dec.bits
             mode = _get_mode(dec, models)
             cands = _predictions(hierarchy, k, ids, q[t - 1], disp, dprev, rank)
@@ -393,6 +396,7 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None, max_f
             q[t, ids] = q[t - 1, ids] + disp[ids]
             bits[t - 1, k] = dec.bits - before
             dprev = disp
+        known[ids] = True
     return MotionStream(q, bits, first, sizes)
 
 
