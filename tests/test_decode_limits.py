@@ -102,6 +102,9 @@ def test_empty_layers_reuse_the_mesh(real2d):
     assert all(x.simplices is lv[-1].simplices for x in lv)  # one mesh held once: memory O(n), not O(L n)
     assert lv[0] == lv[-1].__class__(lv[0].level, lv[-1].node_ids, lv[-1].simplices, lv[-1].is_boundary,
                                      lv[-1].loops, lv[-1].info)
+    # info keys the rebuild does not read (cdt2d reads none) may differ: still the same mesh
+    notes = dict(ds.header.meta, levels_info=[{"note": f"level {i}"} for i in range(4096)])
+    assert decode_stream(rewrite(bad, meta=notes)).level_sources.count("reused") == 4095
     h = ds.header
     same = repeated_levels(h, h.meta.get("levels_info", [{}] * h.n_levels), h.n_levels)
     assert mesh_work(h, h.n_levels, same, [p[0] for p in parse_stream(bad).layers]) == h.counts[0]

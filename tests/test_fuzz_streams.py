@@ -3,7 +3,7 @@ holes, a MOTN motion section) mutated field by field with every CRC recomputed (
 
 Every case must end in a successful decode or a documented :class:`hdmesh.StreamError` (or subclass),
 with the work bound of docs/stream.md 3.1; anything else fails the test with the case's seed and
-mutations, which replay it.  ``HDMESH_FUZZ_CASES`` (default 1500) and ``HDMESH_FUZZ_SEED`` (default 0)
+mutations, which replay it.  ``HDMESH_FUZZ_CASES`` (default 3000) and ``HDMESH_FUZZ_SEED`` (default 0)
 set the run: ``HDMESH_FUZZ_CASES=100000 pytest tests/test_fuzz_streams.py`` is the long one.
 """
 
@@ -22,7 +22,7 @@ from hdmesh.video.motion_codec import decode_motion, encode_motion
 from ._codec_synth import synthetic_2d, synthetic_3d
 from ._fuzz import assemble, mutate, split, sync_counts
 
-CASES = int(os.environ.get("HDMESH_FUZZ_CASES", "1500"))
+CASES = int(os.environ.get("HDMESH_FUZZ_CASES", "3000"))
 SEED = int(os.environ.get("HDMESH_FUZZ_SEED", "0"))
 
 
@@ -53,10 +53,10 @@ def corpus():
     return out
 
 
-def _check(data, partial):
+def _check(data, partial, levels=None):
     """Decode (and the motion, where there is one); a StreamError is a documented outcome."""
     try:
-        ds = decode_stream(data, partial=partial)
+        ds = decode_stream(data, partial=partial, levels=levels)
     except StreamError:
         return "refused"
     if ds.levels_decoded:
@@ -94,7 +94,7 @@ def test_fuzz_streams(corpus):
             outcomes["unpackable"] = outcomes.get("unpackable", 0) + 1
             continue
         try:
-            out = _check(data, bool(rng.random() < 0.5))
+            out = _check(data, bool(rng.random() < 0.5), None if rng.random() < 0.8 else int(rng.integers(1, 4)))
         except Exception as exc:  # noqa: BLE001  (anything but a StreamError is the bug we look for)
             failures.append(f"seed {SEED} case {case} ({name}: {'; '.join(what)}): {type(exc).__name__}: {exc}")
             if len(failures) >= 10:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement
+from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement, loop_segments
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdtrie import decode_kd_set
@@ -99,6 +99,7 @@ class _State:
         self.flags = np.zeros(0, dtype=bool)
         self.keys = np.zeros(0, dtype=np.int64)  # sorted Morton keys of all nodes so far
         self.located = None
+        self.segments = None  # loop_segments of self.loops, kept while they do not change
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
@@ -173,7 +174,9 @@ class _State:
         parts = []
         loop_info = None
         if self.d == 2:
-            counts, ins_q = decode_loop_refinement(dec, [self.q[lp] for lp in self.loops], n_new, self.span)
+            if self.segments is None:
+                self.segments = loop_segments([self.q[lp] for lp in self.loops])
+            counts, ins_q = decode_loop_refinement(dec, None, n_new, self.span, self.segments)
             misc = misc_model()
             (n_nl,) = dec.decode_uints(misc, [0])
             if n_nl > n_new // 3:
@@ -220,7 +223,8 @@ class _State:
                                                CTX_NEW)
             else:
                 ctx_bits[child_ids] = CTX_NEW
-        if loop_info is not None:
+        if loop_info is not None and (len(ins_q) or loop_info[1]):  # else the loops are the coarser level's
+            self.segments = None
             counts, nl_lens = loop_info
             ins_ids = loop_ids[:int(counts.sum())]
             new_loops, s, t = [], 0, 0
@@ -295,7 +299,7 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
     max_nodes, max_levels, max_loops, max_mesh_nodes : int, optional
         Decoding limits (docs/stream.md 3.1), checked before anything is allocated
         for what they bound: nodes of the decoded levels (default 2**23 in 2D, 2**20
-        in 3D), levels of the stream (4096), loops of a 2D level (2**20), and the node
+        in 3D), levels of the stream (4096), loops of a 2D level (2**16), and the node
         counts of the levels whose mesh is built, summed (a level that adds no node
         and keeps its info repeats the coarser mesh and is not counted; default 16x
         the finest decoded level's nodes, at least 2**16).
@@ -383,7 +387,7 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
             raise StreamCorruptError(f"layer {i}: {exc}") from None
         except (ValueError, IndexError, OverflowError) as exc:
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
-        loops_of[i] = tuple(lp.copy() for lp in st.loops)
+        loops_of[i] = loops_of[i - 1] if same[i] else tuple(lp.copy() for lp in st.loops)
         flags_of[i] = flags_of[i - 1] if same[i] and not stored else st.flags.copy()
         needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
         if same[i] and simps[i - 1] is not None:

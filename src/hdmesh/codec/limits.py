@@ -42,9 +42,17 @@ class DecodeLimits:
 
 def repeated_levels(header, infos, todo: int) -> list:
     """``same[i]``: level i's mesh is level i-1's (its layer adds no node, so its loops are the same,
-    and its info equals the coarser level's): the rebuild's inputs are identical."""
+    and the info keys the rebuild method reads are the coarser level's): the rebuild's inputs are
+    identical.  (A method registered without ``info_keys`` may read any key: the whole info.)"""
+    from hdmesh.codec.registry import rebuild_info_keys
+
+    keys = rebuild_info_keys(header.rebuild)
     new = header.new_counts
-    return [i > 0 and new[i] == 0 and same_json(infos[i], infos[i - 1]) for i in range(todo)]
+
+    def read(info):
+        return info if keys is None else {k: info[k] for k in keys if k in info}
+
+    return [i > 0 and new[i] == 0 and same_json(read(infos[i]), read(infos[i - 1])) for i in range(todo)]
 
 
 def mesh_work(header, todo: int, same: list, modes: list) -> int:

@@ -45,7 +45,7 @@ def misc_model() -> UIntModel:
 #: a 3D stream of 2**21 nodes fits in 32 KiB, 64 nodes a byte, and would need 2 GiB)
 DEFAULT_MAX_NODES = {2: 2**23, 3: 2**20}
 #: loops of one 2D level
-DEFAULT_MAX_LOOPS = 2**20
+DEFAULT_MAX_LOOPS = 2**16
 #: levels whose mesh is built (a layer that adds no node and keeps the info repeats the coarser mesh):
 #: their node counts summed may be at most this multiple of the finest decoded level's nodes (or the floor)
 MESH_WORK_FACTOR = 16

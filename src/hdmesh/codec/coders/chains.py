@@ -81,9 +81,16 @@ def encode_loop_refinement(enc, coarse_loops_q, counts, inserted_q) -> None:
         enc.encode_sints(UIntModel(2 * N_CLASSES), _residual_ctx(a, b, cls, seg, 2), res.reshape(-1))
 
 
-def decode_loop_refinement(dec, coarse_loops_q, max_new: int, span):
-    """Return ``(counts, inserted_q)``."""
-    a, b, cls = _segment_classes(coarse_loops_q)
+def loop_segments(coarse_loops_q):
+    """``(a, b, class)`` of every coarse loop segment, for :func:`decode_loop_refinement` (a decoder
+    keeps them while the loops do not change: a layer that adds no node costs O(1) Python, not a
+    pass over the loops)."""
+    return _segment_classes(coarse_loops_q)
+
+
+def decode_loop_refinement(dec, coarse_loops_q, max_new: int, span, segments=None):
+    """Return ``(counts, inserted_q)`` (``segments``: :func:`loop_segments` of ``coarse_loops_q``)."""
+    a, b, cls = _segment_classes(coarse_loops_q) if segments is None else segments
     counts = dec.decode_uints(UIntModel(N_CLASSES), cls)
     total = int(counts.sum()) if len(counts) else 0
     if len(counts) and (counts.max() > max_new or total > max_new):
