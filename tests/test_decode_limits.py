@@ -168,8 +168,14 @@ _CHILD = textwrap.dedent("""
     from hdmesh.codec import decode, decode_stream
     from hdmesh.video.motion_codec import decode_motion
     limit = int(sys.argv[1])
+    paths = sys.argv[2:]
+    for path in paths:  # compile the numba kernels before the limit (a fresh cache compiles them here)
+        if path.rsplit("/", 1)[-1].startswith("warm"):
+            decode_stream(open(path, "rb").read())
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    for path in sys.argv[2:]:
+    for path in paths:
+        if path.rsplit("/", 1)[-1].startswith("warm"):
+            continue
         data = open(path, "rb").read()
         try:
             ds = decode_stream(data)
@@ -187,7 +193,7 @@ _CHILD = textwrap.dedent("""
 def test_hostile_streams_under_rlimit_as(tmp_path, real2d, real3d, track):
     """Under a 1.5 GiB address-space limit (the imports take about 0.9 GiB of address space here, most
     of it numba/LLVM's), each hostile stream ends in success or a documented StreamError."""
-    files = {"empty2d.hdm": empty_layers(real2d), "empty3d.hdm": empty_layers(real3d),
+    files = {"warm2d.hdm": real2d, "warm3d.hdm": real3d, "empty2d.hdm": empty_layers(real2d), "empty3d.hdm": empty_layers(real3d),
              "dense3d.hdm": dense_base(3, 2**21), "dense2d.hdm": dense_base(2, 2**24),
              "motion.hdm": huge_motion(track[1]),
              "claims.hdm": rewrite(real2d, counts=parse_stream(real2d).header.counts[:-1] + (2**31,))}

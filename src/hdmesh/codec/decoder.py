@@ -34,8 +34,7 @@ from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder, info_problem
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
                                  FLAG_BOUNDARY_STORED, MAX_LEVELS, MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON,
-                                 MODE_NAMES, MODE_TRIANGLES,
-                                 N_BIT_CTX, misc_model)
+                                 MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
 from hdmesh.kernel.canonical import as_canonical
