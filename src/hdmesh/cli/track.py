@@ -52,6 +52,10 @@ def register(sub) -> None:
     p.add_argument("--size", metavar="WxH", help="frame size of a raw I420 .yuv input")
     p.add_argument("--frames", type=int, metavar="N", help="use N frames (default: all)")
     p.add_argument("--start", type=int, default=0, metavar="S", help="first frame to use (default 0)")
+    p.add_argument("--segment", type=int, metavar="N",
+                   help="track in independent segments of N frames, each re-meshed from its own first frame: "
+                        "DIR/segment_<k>/ each as --start/--frames of it alone, DIR/summary.json combined, "
+                        "DIR/track.hdm the segments' streams back to back")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--mask", metavar="M", help="object mask of the first frame (nonzero = object)")
     g.add_argument("--masks", metavar="DIR", help="folder of masks, one per input frame (sorted by name)")
@@ -215,47 +219,62 @@ def summary_doc(tr, args_doc) -> dict:
             "levels": h.level_table(), "frames": tr.rows(), "totals": totals}
 
 
-def run(args) -> int:
+def _track(args, start, frames, prog):
+    from hdmesh.video import track
+
+    return track(args.input, mask=args.mask, masks=args.masks, frames=frames, start=start,
+                 size=args.size, levels=args.levels, nodes=args.nodes, temporal_saliency=args.temporal_saliency,
+                 estimator=args.estimator, reference=args.reference, progress=prog)
+
+
+def _args_doc(args, start, frames) -> dict:
+    return {"input": args.input, "size": args.size, "frames": frames, "start": start,
+            "mask": args.mask, "masks": args.masks, "levels": args.levels, "nodes": args.nodes,
+            "temporal_saliency": args.temporal_saliency, "estimator": args.estimator,
+            "reference": args.reference}
+
+
+def _write(folder, tr, doc, args, start, frames) -> None:
+    """Everything of one tracked run into ``folder`` (a fresh temporary folder)."""
     import numpy as np
 
     from hdmesh.errors import HdmeshError
-    from hdmesh.io.outputs import atomic_output_dir, json_text, write_json, write_level_vtu, write_pvd
+    from hdmesh.io.outputs import write_json, write_level_vtu, write_pvd
     from hdmesh.io.video import open_frames
-    from hdmesh.video import track
-    from hdmesh.video.motion_codec import write_decoded_frames
+    from hdmesh.video.motion_codec import decode_motion, write_decoded_frames
+
+    h = tr.hierarchy
+    for k in range(h.n_levels):
+        write_level_vtu(os.path.join(folder, f"level_{h.levels[k].level}.vtu"), h, k)
+    write_pvd(os.path.join(folder, "levels.pvd"), [(lv.level, f"level_{lv.level}.vtu") for lv in h.levels])
+    h.save(os.path.join(folder, "hierarchy.npz"))
+    meshes = os.path.join(folder, "meshes")
+    os.makedirs(meshes)
+    rows = write_decoded_frames(meshes, h, tr.payload)
+    if not np.array_equal(decode_motion(tr.payload, h).qpositions, tr.qpositions):
+        raise HdmeshError("internal: decoded motion differs from the tracker's (please report)")
+    name, size, note = _stream(h, tr.payload, folder)
+    doc["stream"] = {"file": name, "bytes": size, "motion_payload_bytes": len(tr.payload),
+                     "decoded_frames": len(rows)}
+    if note:
+        doc["stream"]["note"] = note
+    if not args.no_gif:
+        frames_in = open_frames(args.input, size=args.size, frames=frames, start=start)
+        _gif(os.path.join(folder, "track.gif"), frames_in, tr)
+    _plots(folder, tr)
+    write_json(os.path.join(folder, "summary.json"), doc)
+
+
+def run(args) -> int:
+    from hdmesh.io.outputs import atomic_output_dir, json_text
 
     prog = _Progress(args.progress or sys.stderr.isatty())
-    tr = track(args.input, mask=args.mask, masks=args.masks, frames=args.frames, start=args.start,
-               size=args.size, levels=args.levels, nodes=args.nodes, temporal_saliency=args.temporal_saliency,
-               estimator=args.estimator, reference=args.reference, progress=prog)
-    args_doc = {"input": args.input, "size": args.size, "frames": args.frames, "start": args.start,
-                "mask": args.mask, "masks": args.masks, "levels": args.levels, "nodes": args.nodes,
-                "temporal_saliency": args.temporal_saliency, "estimator": args.estimator,
-                "reference": args.reference}
-    doc = summary_doc(tr, args_doc)
+    if args.segment is not None:
+        return _run_segments(args, prog)
+    tr = _track(args, args.start, args.frames, prog)
+    doc = summary_doc(tr, _args_doc(args, args.start, args.frames))
     with atomic_output_dir(args.output, protect=(args.input, args.mask, args.masks), force=args.force) as tmp:
-        h = tr.hierarchy
-        for k in range(h.n_levels):
-            write_level_vtu(os.path.join(tmp, f"level_{h.levels[k].level}.vtu"), h, k)
-        write_pvd(os.path.join(tmp, "levels.pvd"), [(lv.level, f"level_{lv.level}.vtu") for lv in h.levels])
-        h.save(os.path.join(tmp, "hierarchy.npz"))
-        meshes = os.path.join(tmp, "meshes")
-        os.makedirs(meshes)
-        rows = write_decoded_frames(meshes, h, tr.payload)
-        from hdmesh.video.motion_codec import decode_motion
-
-        if not np.array_equal(decode_motion(tr.payload, h).qpositions, tr.qpositions):
-            raise HdmeshError("internal: decoded motion differs from the tracker's (please report)")
-        name, size, note = _stream(h, tr.payload, tmp)
-        doc["stream"] = {"file": name, "bytes": size, "motion_payload_bytes": len(tr.payload),
-                         "decoded_frames": len(rows)}
-        if note:
-            doc["stream"]["note"] = note
-        if not args.no_gif:
-            frames = open_frames(args.input, size=args.size, frames=args.frames, start=args.start)
-            _gif(os.path.join(tmp, "track.gif"), frames, tr)
-        _plots(tmp, tr)
-        write_json(os.path.join(tmp, "summary.json"), doc)
+        _write(tmp, tr, doc, args, args.start, args.frames)
     if args.json:
         print(json_text(doc))
         return 0
@@ -274,4 +293,35 @@ def run(args) -> int:
           f"-> {os.path.abspath(args.output)}")
     if doc["stream"].get("note"):
         print("note: " + doc["stream"]["note"])
+    return 0
+
+
+def _run_segments(args, prog) -> int:
+    """``--segment N``: every segment tracked as ``--start S --frames n`` alone, into DIR/segment_<k>/."""
+    from hdmesh.io.manifest import write_manifest
+    from hdmesh.io.outputs import atomic_output_dir, json_text
+    from hdmesh.video.segments import SEGMENT_FOLDER, check_segment, combine_segments, count_frames, segment_ranges
+
+    check_segment(args.segment)
+    count = count_frames(args.input, size=args.size, frames=args.frames, start=args.start)
+    ranges = segment_ranges(count, args.segment, start=args.start)
+    with atomic_output_dir(args.output, protect=(args.input, args.mask, args.masks), force=args.force) as tmp:
+        for k, (s, n) in enumerate(ranges):
+            tr = _track(args, s, n, prog)
+            sub = os.path.join(tmp, SEGMENT_FOLDER.format(k=k))
+            os.makedirs(sub)
+            _write(sub, tr, summary_doc(tr, _args_doc(args, s, n)), args, s, n)
+            write_manifest(sub)  # what atomic_output_dir gives the folder of a one-segment run
+        doc = combine_segments(tmp, len(ranges), segment_length=args.segment)
+    if args.json:
+        print(json_text(doc))
+        return 0
+    print("segment  frames       nodes  levels  mean dB (finest)  bits")
+    for sg in doc["segments"]:
+        t = sg["totals"]
+        fine = t["mean_psnr"][min(t["mean_psnr"], key=int)]
+        print(f"{sg['segment']:7d}  {sg['first_frame']:5d}-{sg['first_frame'] + sg['frames'] - 1:<5d} "
+              f"{sg['nodes'] or 0:5d}  {sg['levels']:6d}  {fine:16.2f}  {sum(t.get('bits', {}).values()):6.0f}")
+    print(f"{len(ranges)} segments of up to {args.segment} frames, {doc['totals']['frames']} frames; "
+          f"-> {os.path.abspath(args.output)}")
     return 0

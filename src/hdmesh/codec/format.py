@@ -41,7 +41,7 @@ from hdmesh.io.jsonsafe import check_strict, json_default, loads_bounded
 from hdmesh.kernel.quantization import frame_problem
 
 __all__ = ["StreamHeader", "ParsedStream", "write_stream", "parse_stream", "dumps_json", "pack_metadata",
-           "stream_bytes"]
+           "stream_bytes", "stated_length"]
 
 _PRE = struct.Struct("<BBI")  # major, minor, header_len
 _U32 = struct.Struct("<I")
@@ -335,6 +335,32 @@ def _peek_varint(data, pos, n):
             return v, i + 1
         shift += 7
     return -1, 0
+
+
+def stated_length(data, offset: int = 0) -> int:
+    """The total length that the stream starting at ``data[offset]`` states in its header (magic to trailer).
+
+    Reads the magic, the container's pre-header and the header (CRC checked), nothing more: a reader of
+    streams written back to back splits them with it.  Raises :class:`StreamError` (truncated:
+    :class:`StreamTruncatedError`) where no valid header starts at ``offset``.
+    """
+    data = memoryview(bytes(data) if not isinstance(data, (bytes, bytearray)) else data)
+    n = len(data)
+    pos = offset + len(MAGIC)
+    if n - offset < len(MAGIC) + _PRE.size:
+        raise StreamTruncatedError(f"stream at byte {offset}: truncated in its header", partial=None)
+    if bytes(data[offset:pos]) != MAGIC:
+        raise StreamError(f"stream at byte {offset}: not an hdmesh stream (bad magic bytes)")
+    major, minor, hlen = _PRE.unpack_from(data, pos)
+    if major != VERSION[0]:
+        raise StreamError(f"stream at byte {offset}: unsupported stream format version {major}.{minor}")
+    end = pos + _PRE.size + hlen
+    if n < end + 4:
+        raise StreamTruncatedError(f"stream at byte {offset}: truncated in its header", partial=None)
+    pre, hp = bytes(data[pos:pos + _PRE.size]), bytes(data[pos + _PRE.size:end])
+    if _U32.unpack_from(data, end)[0] != _crc(pre, hp):
+        raise StreamCorruptError(f"stream at byte {offset}: header CRC-32 mismatch: the stream is damaged")
+    return StreamHeader.unpack(hp).stream_length
 
 
 def _check_tag(tag):
