@@ -78,6 +78,9 @@ class Job:
         The command's other options, as on its command line (no ``-o``: the batch sets it).
     source : str
         Where the job came from (``jobs.jsonl:3``, ``frames/``), for messages.
+    segment : tuple
+        ``(group, k, segments, length)`` for segment k of a ``track --segment LENGTH`` job named ``group``
+        (its name is ``group/segment_<k>``; :mod:`hdmesh.batch.segments`), else ``()``.
     """
 
     command: str
@@ -87,6 +90,7 @@ class Job:
     masks: str | None = None
     args: tuple = ()
     source: str = ""
+    segment: tuple = ()
 
     @property
     def after(self) -> tuple:
@@ -167,7 +171,7 @@ def read_manifest(sources, *, options=None, encode: bool = False) -> tuple:
                  for j in jobs if j.command in ("mesh2d", "mesh3d") and "@" + j.name not in have]
         jobs = _unique(jobs + tuple(extra))
     _check_references(jobs)
-    return jobs
+    return _segmented(jobs)
 
 
 # ---------------------------------------------------------------------------------------------- sources
@@ -426,6 +430,9 @@ def _resolve(p, base) -> str:
 
 
 def _check_name(name, where):
+    group, sep, tail = name.partition("/")
+    if sep and re.fullmatch(r"segment_[0-9]+", tail):  # segment k of a track --segment job
+        name = group
     if not _NAME_OK.fullmatch(name) or name == LOG_NAME or name in (".", ".."):
         raise ManifestError(f"{where}: name {name!r} must be one file name of letters, digits and . _ + - "
                             f"(not starting with . or -, not {LOG_NAME})")
@@ -479,7 +486,14 @@ def check_jobs(jobs) -> tuple:
         _check_args(j.args, j.source or j.name)
     jobs = _unique(jobs)
     _check_references(jobs)
-    return jobs
+    return _segmented(jobs)
+
+
+def _segmented(jobs) -> tuple:
+    """``track --segment N`` jobs expanded into one job a segment (:mod:`hdmesh.batch.segments`)."""
+    from hdmesh.batch.segments import expand_segments
+
+    return _unique(expand_segments(jobs))
 
 
 def _unique(jobs) -> tuple:

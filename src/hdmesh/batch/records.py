@@ -85,8 +85,16 @@ def clean_stale(root, names) -> list:
     import shutil
 
     root = os.fspath(root)
-    wanted = {"." + n + ".tmp-" for n in names} | {"." + n + ".old-" for n in names} | {"." + LOG_NAME + ".tmp-"}
     removed = []
+    inner = {}
+    for n in names:  # a segment job NAME/segment_<k> writes inside ROOT/NAME/
+        if "/" in n:
+            group, _, tail = n.rpartition("/")
+            inner.setdefault(group, []).append(tail)
+    for group, tails in inner.items():
+        removed += clean_stale(os.path.join(root, group), tails + ["summary.json", "track.hdm"])
+    names = [n for n in names if "/" not in n]
+    wanted = {"." + n + ".tmp-" for n in names} | {"." + n + ".old-" for n in names} | {"." + LOG_NAME + ".tmp-"}
     try:
         entries = os.listdir(root)
     except FileNotFoundError:

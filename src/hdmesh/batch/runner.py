@@ -18,6 +18,7 @@ import uuid
 from dataclasses import dataclass, field
 
 from hdmesh.batch import records as _records
+from hdmesh.batch import segments as _segments
 from hdmesh.batch.manifest import Job, check_jobs, read_manifest
 from hdmesh.batch.worker import run_job
 from hdmesh.errors import HdmeshError, ManifestError, OptionError
@@ -59,6 +60,8 @@ class BatchResult:
     dashboard: str | None = None
     startup_s: float = 0.0
     removed_stale: tuple = field(default=())
+    #: ``{group: error line or None}``: the ``track --segment`` jobs combined (:mod:`hdmesh.batch.segments`)
+    combined: dict = field(default_factory=dict)
 
     def names(self, status: str) -> list:
         return [r["name"] for r in self.records if r["status"] == status]
@@ -81,8 +84,8 @@ class BatchResult:
 
     @property
     def exit_code(self) -> int:
-        """0 when no job failed, else 1 (the batch's exit status)."""
-        return 1 if self.failed else 0
+        """0 when no job failed (and every segmented job was combined), else 1 (the batch's exit status)."""
+        return 1 if self.failed or any(self.combined.values()) else 0
 
 
 def _spec(job: Job, root) -> dict:
@@ -218,6 +221,7 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
                 done[rec["name"]] = rec
                 _records.append_record(root, rec)
                 emit(rec)
+            combined = _segments.combine(root, jobs, done)
         finally:
             ordered = [done[j.name] if j.name in done else previous[j.name] for j in jobs
                        if j.name in done or j.name in previous]
@@ -225,7 +229,7 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
             _records.write_log(root, ordered + [r for n, r in previous.items() if n not in names])
     recs = tuple(done[j.name] for j in jobs)
     return BatchResult(root, recs, time.perf_counter() - t_start, n_workers, address, dashboard, startup,
-                       tuple(removed))
+                       tuple(removed), combined)
 
 
 def _run(client, distributed, jobs, root, main, skipped):
