@@ -164,6 +164,9 @@ def run(args) -> int:
     for rec in result.records:
         if rec["status"] == "failed":
             print(f"hdmesh batch: failed: {rec['name']}: {rec['error']}", file=sys.stderr)
+    for name, why in result.combined.items():
+        if why:
+            print(f"hdmesh batch: {name}: {why}", file=sys.stderr)
     if args.json:
         for rec in result.records:
             print(json.dumps(rec, sort_keys=True))

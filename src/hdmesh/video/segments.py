@@ -151,6 +151,12 @@ def _write_atomic(path, data: bytes) -> None:
         raise
 
 
+def _mean(values):
+    """The mean of the numbers among ``values`` (a PSNR over an empty region is null), rounded; None if none."""
+    vals = [v for v in values if isinstance(v, (int, float))]
+    return round(sum(vals) / len(vals), 4) if vals else None
+
+
 def combine_segments(folder, n_segments: int, *, segment_length: int) -> dict:
     """Write ``folder/summary.json`` and ``folder/track.hdm`` from ``folder/segment_<k>/``, k < ``n_segments``.
 
@@ -194,9 +200,8 @@ def combine_segments(folder, n_segments: int, *, segment_length: int) -> dict:
         "segments": n_segments,
         "frames": sum(s["frames"] for s in segs),
         "predicted_frames": len(rows),
-        "mean_psnr": {lab: round(sum(r["psnr"][lab] for r in rows if lab in r["psnr"])
-                                 / max(1, sum(1 for r in rows if lab in r["psnr"])), 4) for lab in labels},
-        "mean_psnr_zero_motion": round(sum(r["psnr_zero_motion"] for r in rows) / max(1, len(rows)), 4),
+        "mean_psnr": {lab: _mean(r["psnr"].get(lab) for r in rows) for lab in labels},
+        "mean_psnr_zero_motion": _mean(r["psnr_zero_motion"] for r in rows),
         "bits": round(sum(sum(r.get("bits", {}).values()) for r in rows), 3),
         "payload_bytes": sum(d["totals"].get("payload_bytes", 0) for d in docs),
     }
