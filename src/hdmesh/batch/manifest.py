@@ -39,6 +39,7 @@ import re
 import shlex
 from dataclasses import dataclass
 
+from hdmesh.batch.remote import check_url, is_url
 from hdmesh.errors import ManifestError
 from hdmesh.io.models import POINT_FORMATS, VOLUME_FORMATS
 from hdmesh.io.video import IMAGE_EXTENSIONS
@@ -397,6 +398,9 @@ def _draft_from_record(rec, base, where):
     for label, p, kind in (("input", inp, None), ("mask", mask, "file"), ("masks", masks, "folder")):
         if p is None or p.startswith("@"):
             continue
+        if is_url(p):  # fsspec: copied to the worker (hdmesh.batch.remote)
+            check_url(p, label, kind, where)
+            continue
         if not os.path.exists(p):
             raise ManifestError(f"{where}: {label} {p}: no such file or folder")
         if kind == "file" and not os.path.isfile(p) or kind == "folder" and not os.path.isdir(p):
@@ -425,6 +429,8 @@ def _check_args(args, where):
 
 
 def _resolve(p, base) -> str:
+    if is_url(p.strip()):
+        return p.strip()
     p = os.path.expanduser(p.strip())
     return os.path.normpath(p if os.path.isabs(p) else os.path.join(base, p))
 

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from hdmesh.batch import records as _records
 from hdmesh.batch import segments as _segments
 from hdmesh.batch.manifest import Job, check_jobs, read_manifest
-from hdmesh.batch.worker import run_job
+from hdmesh.batch.remote import needs_staging
+from hdmesh.batch.worker import run_job, run_staged
 from hdmesh.errors import HdmeshError, ManifestError, OptionError
 
 __all__ = ["run_batch", "BatchResult", "Progress", "plan"]
@@ -268,8 +269,9 @@ def _run(client, distributed, jobs, root, main, skipped):
         slots = max(1, sum(client.nthreads().values())) - len(running)
         while queue and slots > 0:
             job = queue.pop(0)
-            fut = client.submit(run_job, _spec(job, root), main, key=f"hdmesh-{job.name}-{token}", pure=False,
-                                retries=0)
+            spec = _spec(job, root)
+            run = run_staged if needs_staging(spec) else run_job  # URL inputs: copied to the worker first
+            fut = client.submit(run, spec, main, key=f"hdmesh-{job.name}-{token}", pure=False, retries=0)
             running[fut.key] = (job, fut)
             done.add(fut)
             slots -= 1

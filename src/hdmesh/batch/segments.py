@@ -13,6 +13,7 @@ and the folder's manifest: ``ROOT/NAME/`` is then byte-identical to ``hdmesh tra
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 from hdmesh.errors import HdmeshError, ManifestError
@@ -49,7 +50,6 @@ def _int(value, option, where):
 
 def expand_segments(jobs) -> tuple:
     """``jobs`` with every ``track --segment N`` job replaced by its segment jobs (the module docstring)."""
-    from hdmesh.batch.manifest import Job
     from hdmesh.video.segments import SEGMENT_FOLDER, check_segment, count_frames, segment_ranges
 
     out = []
@@ -77,9 +77,9 @@ def expand_segments(jobs) -> tuple:
             raise ManifestError(f"{where}: its segments write {job.name}/, which job {clash[0]} writes into too")
         size = ["--size", found["--size"]] if "--size" in found else []
         for k, (s, n) in enumerate(ranges):
-            out.append(Job("track", job.input, f"{job.name}/{SEGMENT_FOLDER.format(k=k)}", job.mask, job.masks,
-                           tuple(rest + size + ["--start", str(s), "--frames", str(n)]),
-                           f"{where} (segment {k})", (job.name, k, len(ranges), length)))
+            out.append(dataclasses.replace(job, name=f"{job.name}/{SEGMENT_FOLDER.format(k=k)}",
+                                           args=tuple(rest + size + ["--start", str(s), "--frames", str(n)]),
+                                           source=f"{where} (segment {k})", segment=(job.name, k, len(ranges), length)))
     return tuple(out)
 
 

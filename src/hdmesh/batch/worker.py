@@ -24,7 +24,7 @@ import resource
 import sys
 import time
 
-__all__ = ["run_job", "preload", "peak_rss_reset", "peak_rss_mb", "STAGES"]
+__all__ = ["run_job", "run_staged", "preload", "peak_rss_reset", "peak_rss_mb", "STAGES"]
 
 #: the modules a worker imports once, before its first job
 STAGES = ("hdmesh.image2d.hierarchy", "hdmesh.tetra3d", "hdmesh.codec", "hdmesh.video", "hdmesh.io.outputs",
@@ -118,3 +118,41 @@ def run_job(spec: dict, main) -> dict:
     elif rec["error"] is None:
         rec["error"] = _error_line(err.getvalue()) or f"exit code {code}"
     return rec
+
+
+def run_staged(spec: dict, main) -> dict:
+    """:func:`run_job` on worker-local copies of the job's URL inputs."""
+    import re
+    import shutil
+    import tempfile
+
+    from hdmesh.batch.remote import fetch, is_url
+
+    safe = re.sub(r"[^A-Za-z0-9._+-]", "_", spec["name"])
+    stage = os.path.join(tempfile.gettempdir(), "hdmesh-stage", f"{spec['key']}-{safe}")
+    shutil.rmtree(stage, ignore_errors=True)  # a dead worker's copies of this job
+    local = dict(spec)
+    try:
+        argv = list(spec["argv"])
+        inputs = {}
+        for label, p in spec["inputs"].items():
+            if not is_url(p):
+                inputs[label] = p
+                continue
+            dest = os.path.join(stage, label)
+            os.makedirs(dest)
+            try:
+                inputs[label] = fetch(p, dest)
+            except Exception as exc:  # noqa: BLE001 - the job fails, the batch goes on
+                rec = dict(spec)
+                rec.update(status="failed", error=f"{label} {p}: cannot copy it ({type(exc).__name__}: {exc})",
+                           seconds=0.0, peak_rss_mb=None, figures={})
+                return rec
+            argv = [inputs[label] if a == p else a for a in argv]
+        local.update(argv=argv)
+        rec = run_job(local, main)
+        rec["inputs"] = spec["inputs"]
+        rec["staged_inputs"] = inputs
+        return rec
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
