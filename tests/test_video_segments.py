@@ -107,3 +107,14 @@ def test_bad_segment_values(seq, tmp_path, capsys, value):
     rc, _, err = run_cli(capsys, "track", seq, "-o", out, "--segment", value, *ARGS)
     assert_one_line_error(rc, err, "--segment must be a whole number of frames >= 2")
     assert not out.exists() and not [p for p in os.listdir(tmp_path) if p.startswith(".out")]
+
+
+def test_segments_of_a_start_and_frames_range(seq, tmp_path):
+    out = tmp_path / "range"
+    assert main(["track", seq, "-o", str(out), "--start", "1", "--frames", "5", "--segment", "2", *ARGS]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert [(s["first_frame"], s["frames"]) for s in doc["segments"]] == [(1, 2), (3, 3)]  # 5 = 2 + 3 (rest of 1)
+    assert [r["frame"] for r in doc["frames"]] == [2, 4, 5]
+    assert [s.frame_numbers for s in read_segments(out / "track.hdm")] == [[1, 2], [3, 4, 5]]
+    sub = json.loads((out / "segment_1" / "summary.json").read_text())
+    assert (sub["options"]["start"], sub["options"]["frames"]) == (3, 3)

@@ -16,6 +16,11 @@ Writes into DIR (atomically: a failed run leaves nothing behind):
 * ``track.gif`` (the finest and the base mesh over the video; every k-th frame of one longer
   than 300 frames),
   ``psnr_frames.png`` (PSNR against frame), ``psnr_bits.png`` (PSNR against bits).
+
+With ``--segment N``: the frames in segments of N, each re-meshed from its own first frame;
+``DIR/segment_<k>/`` holds the files above (exactly the run of ``--start``/``--frames`` of that
+segment alone), ``DIR/summary.json`` the segments and every frame in the input's numbering,
+``DIR/track.hdm`` the segments' streams back to back (docs/video.md, docs/stream_motion.md).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ examples:
   hdmesh track foreman.yuv --size 176x144 -o out/foreman
   hdmesh track davis/images --masks davis/masks -o out/swan --levels 4
   hdmesh track frames/ --mask first_mask.png -o out/obj --temporal-saliency --json
+  hdmesh track long.mp4 -o out/long --segment 100     independent segments of 100 frames
 
 PSNR is luma inside the object (the per-frame masks, else the area of the tracked
 finest mesh), frame t predicted from frame t-1 through each level's mesh,
