@@ -39,6 +39,7 @@ import re
 import shlex
 from dataclasses import dataclass
 
+from hdmesh.batch.remote import check_url, is_url
 from hdmesh.errors import ManifestError
 from hdmesh.io.models import POINT_FORMATS, VOLUME_FORMATS
 from hdmesh.io.video import IMAGE_EXTENSIONS
@@ -78,6 +79,9 @@ class Job:
         The command's other options, as on its command line (no ``-o``: the batch sets it).
     source : str
         Where the job came from (``jobs.jsonl:3``, ``frames/``), for messages.
+    segment : tuple
+        ``(group, k, segments, length)`` for segment k of a ``track --segment LENGTH`` job named ``group``
+        (its name is ``group/segment_<k>``; :mod:`hdmesh.batch.segments`), else ``()``.
     """
 
     command: str
@@ -87,6 +91,7 @@ class Job:
     masks: str | None = None
     args: tuple = ()
     source: str = ""
+    segment: tuple = ()
 
     @property
     def after(self) -> tuple:
@@ -167,7 +172,7 @@ def read_manifest(sources, *, options=None, encode: bool = False) -> tuple:
                  for j in jobs if j.command in ("mesh2d", "mesh3d") and "@" + j.name not in have]
         jobs = _unique(jobs + tuple(extra))
     _check_references(jobs)
-    return jobs
+    return _segmented(jobs)
 
 
 # ---------------------------------------------------------------------------------------------- sources
@@ -393,6 +398,9 @@ def _draft_from_record(rec, base, where):
     for label, p, kind in (("input", inp, None), ("mask", mask, "file"), ("masks", masks, "folder")):
         if p is None or p.startswith("@"):
             continue
+        if is_url(p):  # fsspec: copied to the worker (hdmesh.batch.remote)
+            check_url(p, label, kind, where)
+            continue
         if not os.path.exists(p):
             raise ManifestError(f"{where}: {label} {p}: no such file or folder")
         if kind == "file" and not os.path.isfile(p) or kind == "folder" and not os.path.isdir(p):
@@ -421,11 +429,16 @@ def _check_args(args, where):
 
 
 def _resolve(p, base) -> str:
+    if is_url(p.strip()):
+        return p.strip()
     p = os.path.expanduser(p.strip())
     return os.path.normpath(p if os.path.isabs(p) else os.path.join(base, p))
 
 
 def _check_name(name, where):
+    group, sep, tail = name.partition("/")
+    if sep and re.fullmatch(r"segment_[0-9]+", tail):  # segment k of a track --segment job
+        name = group
     if not _NAME_OK.fullmatch(name) or name == LOG_NAME or name in (".", ".."):
         raise ManifestError(f"{where}: name {name!r} must be one file name of letters, digits and . _ + - "
                             f"(not starting with . or -, not {LOG_NAME})")
@@ -479,7 +492,14 @@ def check_jobs(jobs) -> tuple:
         _check_args(j.args, j.source or j.name)
     jobs = _unique(jobs)
     _check_references(jobs)
-    return jobs
+    return _segmented(jobs)
+
+
+def _segmented(jobs) -> tuple:
+    """``track --segment N`` jobs expanded into one job a segment (:mod:`hdmesh.batch.segments`)."""
+    from hdmesh.batch.segments import expand_segments
+
+    return _unique(expand_segments(jobs))
 
 
 def _unique(jobs) -> tuple:
