@@ -229,3 +229,18 @@ def test_cli_limits(tmp_path, capsys, real2d, track):
     assert not (tmp_path / "m").exists()
     rc, _, err = run_cli(capsys, "decode", mot, "-o", tmp_path / "m2")
     assert rc == 0, err
+
+
+def test_a_deep_legitimate_hierarchy_decodes_under_the_default_limits():
+    """mesh2d with a small --remove fraction makes many levels (up to its 64): their node counts summed stay
+    below the default mesh-work cap, so the default limits never refuse what hdmesh itself writes."""
+    import numpy as np
+
+    import hdmesh
+
+    yy, xx = np.mgrid[0:70, 0:90]
+    img = (128 + 60 * np.sin(xx / 6.0) * np.cos(yy / 5.0)).astype(np.uint8)
+    h = hdmesh.mesh2d(img, nodes=300, remove=0.02)
+    sizes = [lv.n_nodes for lv in h.levels]
+    assert len(sizes) > 30 and sum(sizes) > 16 * sizes[0]  # deeper than the earlier 16x default allowed
+    assert hdmesh.decode(hdmesh.encode(h)) == h

@@ -48,5 +48,5 @@ DEFAULT_MAX_NODES = {2: 2**23, 3: 2**20}
 DEFAULT_MAX_LOOPS = 2**16
 #: levels whose mesh is built (a layer that adds no node and keeps the info repeats the coarser mesh):
 #: their node counts summed may be at most this multiple of the finest decoded level's nodes (or the floor)
-MESH_WORK_FACTOR = 16
+MESH_WORK_FACTOR = 64  # the builders make at most 64 levels (mesh2d MAX_AUTO_LEVELS): a legitimate sum stays below
 MESH_WORK_FLOOR = 2**16
