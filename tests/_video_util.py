@@ -63,3 +63,18 @@ def rotation_affines(n, width, height, *, deg=0.8, scale=0.005, shift=(1.2, -0.7
         b = np.array([cx, cy]) + np.array(shift) * t - a @ np.array([cx, cy])
         out.append(np.column_stack([a, b]))
     return np.stack(out)
+
+
+def write_mp4(path, luma) -> None:
+    """Encode grey frames (uint8 (H, W) each) as an MPEG-4 video (PyAV, which the test must have)."""
+    import av
+
+    h, w = luma[0].shape
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("mpeg4", rate=25)
+        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
+        for y in luma:
+            for p in s.encode(av.VideoFrame.from_ndarray(np.stack([y] * 3, -1), format="rgb24")):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)

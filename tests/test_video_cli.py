@@ -15,6 +15,7 @@ from hdmesh.video import read_frames, read_masks, track
 from tests._video_util import affine_frames, rotation_affines, textured
 
 from ._files import folder_bytes
+from ._video_util import write_mp4
 
 
 def _write_seq(folder, frames, masks=None):
@@ -188,7 +189,7 @@ def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
 
 
 def test_read_y4m_and_mp4(tmp_path):
-    av = pytest.importorskip("av")
+    pytest.importorskip("av")
     w, h = 32, 24
     rng = np.random.default_rng(0)
     luma = [rng.integers(0, 255, (h, w), dtype=np.uint8) for _ in range(3)]
@@ -200,13 +201,6 @@ def test_read_y4m_and_mp4(tmp_path):
     a, info = read_frames(str(y4m), start=1)
     assert info["kind"] == "video" and np.array_equal(a, np.stack(luma[1:]))  # the Y plane, unchanged
     mp4 = tmp_path / "v.mp4"
-    with av.open(str(mp4), "w") as c:
-        s = c.add_stream("mpeg4", rate=25)
-        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
-        for y in luma:
-            for p in s.encode(av.VideoFrame.from_ndarray(np.stack([y] * 3, -1), format="rgb24")):
-                c.mux(p)
-        for p in s.encode():
-            c.mux(p)
+    write_mp4(mp4, luma)
     b, _ = read_frames(str(mp4), frames=2)
     assert b.shape == (2, h, w)

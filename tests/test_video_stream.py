@@ -15,6 +15,7 @@ import hdmesh.io.video as vio
 from hdmesh.errors import InputError
 from hdmesh.video import track
 from tests._video_util import textured
+from ._video_util import write_mp4
 
 
 def _frames(n, w=48, h=40):
@@ -80,18 +81,11 @@ def test_temporal_saliency_and_reference_first_streamed():
 
 
 def test_video_decoded_as_an_iterator(tmp_path):
-    av = pytest.importorskip("av")
+    pytest.importorskip("av")
     w, h = 48, 32
     frames = [np.clip(f, 0, 255).astype(np.uint8) for f in _frames(7, w, h)]
     mp4 = tmp_path / "v.mp4"
-    with av.open(str(mp4), "w") as c:
-        s = c.add_stream("mpeg4", rate=25)
-        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
-        for y in frames:
-            for p in s.encode(av.VideoFrame.from_ndarray(np.stack([y] * 3, -1), format="rgb24")):
-                c.mux(p)
-        for p in s.encode():
-            c.mux(p)
+    write_mp4(mp4, frames)
     seq = vio.open_frames(str(mp4), start=1, frames=4)
     assert seq.count is None and seq.info["frames"] is None
     got = list(seq)
