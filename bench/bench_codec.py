@@ -4,7 +4,8 @@
     .venv/bin/python bench/bench_codec.py --quick    2 + 2 samples and a smaller speed test (< 1 min)
 
 Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node:
-* hdm: the whole progressive stream (all levels), lean (``metadata=False``) and full;
+* hdm: the whole progressive stream (all levels), lean (``metadata=False``), full, and the command line's
+  default (``metadata="lean"``: lean plus a provenance record);
   per layer: bits per new node;
 * raw: fixed-length coordinates (2D ceil(log2 W) + ceil(log2 H), 3D 3 x quantization bits);
 * draco-pc: DracoPy point cloud of the finest level's nodes, lossless (quantization range set to
@@ -154,12 +155,14 @@ def stream_numbers(h):
     lean = encode(h, metadata=False)
     t_enc = time.perf_counter() - t
     full = encode(h)
+    cli = encode(h, metadata="lean")  # what `hdmesh encode` writes by default
     t = time.perf_counter()
     decode(lean)
     t_dec = time.perf_counter() - t
     info = read_info(lean)
     n = len(h.points)
     return {"hdm_lean": round(8 * len(lean) / n, 3), "hdm_full": round(8 * len(full) / n, 3),
+            "hdm_cli_default": round(8 * len(cli) / n, 3),
             "hdm_layers_only": round(8 * sum(r["layer_bytes"] for r in info["layers"]) / n, 3),
             "layers_bits_per_new_node": [r["bits_per_new_node"] for r in info["layers"]],
             "layer_modes": _modes(lean), "bytes": len(lean), "encode_s": round(t_enc, 3),
@@ -352,7 +355,8 @@ def main(argv=None) -> int:
         rs = [r for r in ok if r["kind"] == kind]
         if rs:
             tot = lambda key: sum(r[key] * r["nodes"] for r in rs) / sum(r["nodes"] for r in rs)  # noqa: E731
-            print(f"{kind} node-weighted means: hdm {tot('hdm_lean'):.2f}, draco-pc {tot('draco_pc'):.2f}, "
+            print(f"{kind} node-weighted means: hdm {tot('hdm_lean'):.2f} (CLI default {tot('hdm_cli_default'):.2f}), "
+                  f"draco-pc {tot('draco_pc'):.2f}, "
                   f"lzma+connectivity (finest) {tot('lzma_conn_finest'):.2f}, raw {tot('raw'):.2f}; "
                   f"hdm < draco-pc on {sum(r['hdm_lean'] < r['draco_pc'] for r in rs)}/{len(rs)}")
     if not args.no_speed:
