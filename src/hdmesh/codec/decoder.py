@@ -37,7 +37,7 @@ from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD
                                  MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
-from hdmesh.kernel.canonical import as_canonical
+from hdmesh.kernel.canonical import as_canonical, lexicographic_order
 from hdmesh.kernel.incremental2d import Unsupported
 from hdmesh.mesh import Frame, Hierarchy, Level
 
@@ -81,7 +81,7 @@ def _lexorder(q, bits=None):
         for a in range(1, d):
             key = (key << bits) | q[:, a]
         return np.argsort(key, kind="stable")
-    return np.lexsort(tuple(q[:, a] for a in range(d - 1, -1, -1)))
+    return lexicographic_order(q)
 
 
 class _State:

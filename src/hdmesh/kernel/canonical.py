@@ -156,6 +156,17 @@ def as_canonical(s: np.ndarray) -> np.ndarray:
     return s if is_canonical_array(s) else canonical_simplices(s)
 
 
+def lexicographic_order(points) -> np.ndarray:
+    """The rows of ``points`` (n, d) in lexicographic order (x, then y, then z): the kernel's own order,
+    so a numbering by it depends on the point set only, never on the rows' order.
+
+    >>> lexicographic_order(np.array([[2, 0], [1, 5], [1, 2]])).tolist()
+    [2, 1, 0]
+    """
+    p = np.asarray(points)
+    return np.lexsort(tuple(p[:, a] for a in range(p.shape[1] - 1, -1, -1)))
+
+
 def canonical_node_order(points: np.ndarray, level_ids) -> np.ndarray:
     """The canonical numbering of a hierarchy's nodes: ``order[new_id]`` is the old id.
 

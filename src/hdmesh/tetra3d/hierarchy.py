@@ -59,6 +59,7 @@ import numpy as np
 
 from hdmesh.errors import (DegenerateInputError, DuplicatePointsError, InputError, InvalidShapeError,
                            NonFiniteError, OptionError)
+from hdmesh.kernel.canonical import lexicographic_order
 from hdmesh.mesh import Frame, Hierarchy, Level
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
@@ -552,13 +553,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     return Hierarchy("3d", q, tuple(_to_input_rows(lv, order) for lv in out_levels), frame, params, meta)
 
 
-def lexicographic_order(q: np.ndarray) -> np.ndarray:
-    """The rows of integer points ``q`` (n, 3) in lexicographic (x, y, z) order: the canonical numbering."""
-    return np.lexsort((q[:, 2], q[:, 1], q[:, 0]))
-
-
 def _to_input_rows(lv: Level, order: np.ndarray) -> Level:
-    """A level built on canonical ids (ranks in :func:`lexicographic_order`) with the input's row ids."""
+    """A level built on canonical ids (ranks in :func:`hdmesh.kernel.canonical.lexicographic_order`) with the
+    input's row ids."""
     rows = order[lv.node_ids]
     by_row = np.argsort(rows, kind="stable")
     return Level(lv.level, rows[by_row], _canonical(order[lv.simplices]), lv.is_boundary[by_row], lv.loops, lv.info)

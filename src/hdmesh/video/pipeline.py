@@ -190,8 +190,9 @@ def _run(h, frames, *, estimator, progress=None, phase="track", object_support=T
     Holds frame t-1 and t (and frame 0 for ``reference="first"``) and their pyramids, nothing more.
     With ``measure``: frame t is predicted through every level's mesh as soon as it is tracked
     (``per``: a per-frame mask sequence or None).  Returns a dict of ``q`` (T, N, 2) int64, ``folds``,
-    ``corrected`` (T - 1,) int64, with ``measure`` also ``psnr`` (T - 1, L), ``zero``, ``glob``
-    (T - 1,), and the seconds spent ``read``, ``track``, ``predict``.
+    ``corrected`` (T - 1,) int64, with ``measure`` also ``psnr`` (T - 1, L), ``zero``, ``glob``,
+    ``block_psnr`` (T - 1,) float64 and ``block_bits`` (T - 1,) int64 (the block-matching baseline), and the
+    seconds spent ``read``, ``track``, ``predict``.
     """
     clock = time.perf_counter
     t0 = clock()
