@@ -25,6 +25,14 @@ needs besides the level's nodes; :func:`keep_mask` applies it:
     vertices: tetrahedra across a region boundary are judged by the more
     generous side, so the regions' meshes join without a crack (Fig. 3).
     Region assignment uses integers only, so it is the same on every machine.
+``{"mode": "mask", "keep": k}``
+    The kept set decided by something the nodes do not carry (a surface's
+    winding number, a volume's iso-surface): ``k`` is one flag per
+    tetrahedron of the level's full Delaunay tetrahedralization, in the order
+    of :func:`mask_order` (by the tetrahedra's vertex coordinates, so it does
+    not depend on node numbering or on the order the kernel returns them).
+    ``k`` is a bool ndarray (or a list of 0/1); the stream codes it in binary
+    (format 1.2).
 
 The test ``R <= alpha`` is exact: with ``b, c, d`` the integer edge vectors
 of the tetrahedron from its first vertex, ``D = det[b, c, d]`` and
@@ -56,6 +64,7 @@ __all__ = [
     "keep_mask",
     "describe_alpha",
     "alpha_values_world",
+    "mask_order",
 ]
 
 def global_alpha(points, simplices, *, edges=None) -> float:
@@ -188,6 +197,35 @@ def _ints(v, n, lo, hi) -> bool:
             and all(isinstance(x, int) and not isinstance(x, bool) and lo <= x <= hi for x in v))
 
 
+def mask_order(points, simplices) -> np.ndarray:
+    """The order in which a ``mask`` description lists ``simplices``: ``order[j]`` is the row of the
+    j-th tetrahedron.  Each tetrahedron is keyed by its four vertices' coordinates, sorted
+    lexicographically (x, then y, then z), and the tetrahedra are sorted by those keys; the key
+    depends on positions only, so every numbering of the same nodes gives the same order.
+
+    >>> p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]])
+    >>> mask_order(p, np.array([[1, 2, 3, 4], [0, 1, 2, 3]])).tolist()
+    [1, 0]
+    """
+    from hdmesh.kernel.canonical import lexicographic_order
+
+    p = np.asarray(points, dtype=np.int64)
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    rank = np.empty(len(p), np.int64)
+    rank[lexicographic_order(p)] = np.arange(len(p))
+    # a vertex's rank in the lexicographic order of the points is a position-only key
+    key = np.sort(rank[s], axis=1)
+    return np.lexsort((key[:, 3], key[:, 2], key[:, 1], key[:, 0]))
+
+
+def _mask_flags(keep):
+    if isinstance(keep, np.ndarray):
+        return keep if keep.dtype == bool and keep.ndim == 1 else None
+    if isinstance(keep, list) and all(x in (0, 1) and not isinstance(x, float) for x in keep):
+        return np.asarray(keep, dtype=bool)
+    return None
+
+
 def alpha_description_problem(desc) -> str | None:
     """What is wrong with a level's alpha description (read from a stream or a file), or None.
 
@@ -218,6 +256,10 @@ def alpha_description_problem(desc) -> str | None:
         if counts is not None and not _ints(counts, g**3, 0, 2**63 - 1):
             return "alpha: a 'local' description's 'counts' must be grid**3 integers >= 0"
         return None
+    if mode == "mask":
+        if _mask_flags(desc.get("keep")) is None:
+            return "alpha: a 'mask' description needs 'keep', one 0/1 flag per tetrahedron"
+        return None
     return f"unknown alpha mode {mode!r} in the level's alpha description"
 
 
@@ -229,6 +271,13 @@ def keep_mask(points, simplices, desc: dict) -> np.ndarray:
     s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
     if desc.get("mode") == "hull":
         return np.ones(len(s), bool)
+    if desc.get("mode") == "mask":
+        flags = _mask_flags(desc["keep"])
+        if len(flags) != len(s):
+            raise OptionError(f"alpha: the level's mask has {len(flags)} flags for {len(s)} tetrahedra")
+        out = np.empty(len(s), bool)
+        out[mask_order(points, s)] = flags
+        return out
     return circumradius_within(points, s, tet_alpha(points, s, desc))
 
 
@@ -266,9 +315,9 @@ def describe_alpha(points, simplices, alpha, *, grid: dict | None = None, alpha_
 
 def alpha_values_world(desc: dict, scale: float):
     """The alpha of a description in world units: a float, ``None`` for the hull, or the list of the
-    non-empty regions' values (region order) in ``local`` mode."""
+    non-empty regions' values (region order) in ``local`` mode; ``None`` for a mask, which has no radius."""
     mode = desc.get("mode")
-    if mode == "hull":
+    if mode in ("hull", "mask"):
         return None
     if mode == "local":
         counts = desc.get("counts") or [1] * len(desc["values"])
