@@ -17,6 +17,7 @@ import pytest
 from hdmesh.codec import canonical_hierarchy, decode, encode, read_info
 
 from ._codec_synth import synthetic_2d, synthetic_3d, synthetic_grid_2d
+from ._mask_synth import alpha_modes_hierarchy, ball_mask_hierarchy
 from .test_codec_roundtrip import assert_same_hierarchy
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
@@ -37,7 +38,29 @@ CASES = {
     "grid2d-base-triangles": (lambda: synthetic_grid_2d(45, g=9, n_levels=2), "test-cdt2d", {"modes": ["triangles"]}),
     # format 1.1: layer mode 4 (faces), forced (the 1.0 files above stay as they were)
     "cube3d-faces-1.1": (lambda: synthetic_3d(46, n=90, size=24, n_levels=3), "test-alpha3d", {"modes": ["faces"]}),
+    # format 1.2: the builders' "alpha3d" streams carry each level's alpha description in its layer,
+    # every kind of description once, and kept sets given by a mask (a solid no alpha gives)
+    "alpha3d-modes-1.2": (lambda: alpha_modes_hierarchy(47), "alpha3d", {"metadata": False}),
+    "ball3d-mask-1.2": (lambda: ball_mask_hierarchy(48, n=160, size=24), "alpha3d", {}),
 }
+
+
+#: streams an earlier encoder wrote (decoded, never regenerated): builder "alpha3d" streams of formats 1.0
+#: and 1.1 carried the alpha descriptions in their JSON metadata (written by commit 77954ce)
+LEGACY = {
+    "alpha3d-json-1.0": lambda: alpha_modes_hierarchy(47),
+    "alpha3d-json-1.1": lambda: alpha_modes_hierarchy(47),
+}
+
+
+@pytest.mark.parametrize("name", sorted(LEGACY))
+def test_legacy_streams_still_decode(name):
+    data = (GOLDEN / f"{name}.hdm").read_bytes()
+    assert read_info(data)["version"] == name[-3:]
+    c = canonical_hierarchy(LEGACY[name]())
+    assert_same_hierarchy(decode(data), c)
+    g = decode(data, metadata=False)  # its meshes need the metadata: read anyway
+    assert all(np.array_equal(a.simplices, b.simplices) for a, b in zip(g.levels, c.levels))
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -60,18 +83,22 @@ def test_golden_stream_decodes(name):
     c = canonical_hierarchy(h)
     if opts.get("metadata") is False:
         assert g.params == {} and g.meta == {}
+        # 1.2: the critical keys of each alpha description only (the binary fields)
+        keys = ("mode", "value", "grid", "lo", "extent", "values", "keep") if rebuild == "alpha3d" else None
         c = type(c)(c.kind, c.points, [type(lv)(lv.level, lv.node_ids, lv.simplices, lv.is_boundary, lv.loops,
-                                                {"alpha": lv.info["alpha"]}) for lv in c.levels], c.frame)
+                                                {"alpha": lv.info["alpha"] if keys is None else
+                                                 {k: v for k, v in lv.info["alpha"].items() if k in keys}})
+                                       for lv in c.levels], c.frame)
     assert_same_hierarchy(g, c)
 
 
 def test_golden_files_are_small_and_listed():
     files = sorted(p.name for p in GOLDEN.glob("*.hdm"))
-    assert files == sorted(f"{n}.hdm" for n in CASES)
+    assert files == sorted(f"{n}.hdm" for n in list(CASES) + list(LEGACY))
     for p in GOLDEN.glob("*.hdm"):
         assert p.stat().st_size < 4096
         info = read_info(p.read_bytes())
-        assert info["complete"] and info["version"] == ("1.1" if p.stem.endswith("-1.1") else "1.0")
+        assert info["complete"] and info["version"] == ("1." + p.stem[-1] if p.stem[-4:-1] == "-1." else "1.0")
     assert read_info((GOLDEN / "hole2d.hdm").read_bytes())["sections"] == {"MOTN": 20, "XTRA": 31}
 
 

@@ -94,7 +94,9 @@ def test_builder_sphere_every_path(sphere_h):
     best = encode(sphere_h, metadata=False)
     old = encode(sphere_h, metadata=False, modes=["children", "morton", "kd"])
     assert 4 in _modes(best) and len(best) < len(old)
-    assert read_info(old)["version"] == "1.0" and old[9] == 0 and best[9] == 1
+    # a builder's 3D stream ("alpha3d") carries its alpha descriptions in the layers: format 1.2 whatever
+    # the modes (the 1.0 / 1.1 minor by mode still holds for other rebuild methods: the golden files)
+    assert read_info(old)["version"] == read_info(best)["version"] == "1.2" and old[9] == best[9] == 2
     assert encode(decode(best), metadata=False) == best
 
 

@@ -10,6 +10,9 @@ from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 from ._codec_synth import synthetic_2d, synthetic_3d
 
 
+from hdmesh.io.outputs import same_json  # noqa: E402
+
+
 def assert_same_hierarchy(a: Hierarchy, b: Hierarchy):
     assert a.kind == b.kind and a.n_levels == b.n_levels
     assert np.array_equal(a.points, b.points) and a.points.dtype == b.points.dtype
@@ -21,7 +24,7 @@ def assert_same_hierarchy(a: Hierarchy, b: Hierarchy):
         assert np.array_equal(x.is_boundary, y.is_boundary)
         assert [lp.tolist() for lp in x.loops] == [lp.tolist() for lp in y.loops]
         assert np.array_equal(canonical_simplices(x.simplices), canonical_simplices(y.simplices))
-        assert x.info == y.info
+        assert same_json(x.info, y.info)  # a mask's flags are an array
 
 
 CASES = {

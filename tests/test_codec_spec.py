@@ -328,6 +328,69 @@ def faces4(rc, n, P, T, bits):
 
 
 # ---------------------------------------------------------------- sections 4 and 5
+# ---------------------------------------------------------------- section 6.11 (format 1.2)
+def circumradius_within(P, t, a):
+    """Section 7: R <= a, exact (Python integers and fractions)."""
+    from fractions import Fraction
+
+    o = P[t[0]]
+    b, c, d = ([P[t[k]][x] - o[x] for x in range(3)] for k in (1, 2, 3))
+
+    def cross(u, v):
+        return [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+
+    def dot(u, v):
+        return sum(x * y for x, y in zip(u, v))
+
+    D = dot(b, cross(c, d))
+    cd, db, bc = cross(c, d), cross(d, b), cross(b, c)
+    n = [dot(b, b) * cd[x] + dot(c, c) * db[x] + dot(d, d) * bc[x] for x in range(3)]
+    f = Fraction(a)
+    return f.denominator ** 2 * dot(n, n) <= 4 * f.numerator ** 2 * D * D
+
+
+def mask_flags(block, P, full):
+    """6.11: the flags of a mask over the full tetrahedra ``full`` of points ``P`` (tuples)."""
+    ref = struct.unpack("<d", block[:8])[0]
+    rank = {p: r for r, p in enumerate(sorted(P))}
+    tets = sorted(full, key=lambda t: sorted(rank[P[v]] for v in t))
+    owner = {}
+    for j, t in enumerate(tets):
+        for k in range(4):
+            owner.setdefault(tuple(sorted(t[:k] + t[k + 1:])), []).append(j)
+    rc, probs, flags = RC(block[8:]), [1024] * 48, []
+    for j, t in enumerate(tets):
+        near = [o for k in range(4) for o in owner[tuple(sorted(t[:k] + t[k + 1:]))] if o != j]
+        hull = int(any(len(owner[tuple(sorted(t[:k] + t[k + 1:]))]) == 1 for k in range(4)))
+        cls = next((c for c, r in ((0, ref / 2), (1, ref), (2, 2 * ref)) if circumradius_within(P, t, r)), 3)
+        kept = sum(flags[o] for o in near if o < j)
+        dropped = sum(1 - flags[o] for o in near if o < j)
+        flags.append(rc.bit(probs, ((cls * 2 + hull) * 3 + min(kept, 2)) * 2 + (dropped > 0)))
+    assert rc.pos - len(block[8:]) <= 8  # 6.11: at most 8 zero bytes past the end
+    return {tuple(sorted(P[v] for v in t)) for t, f in zip(tets, flags) if f}
+
+
+def alpha_block(block, P):
+    """6.11: the alpha description of a layer's params block (a mask as its set of kept tetrahedra,
+    each a sorted tuple of points; the full tetrahedra come from the kernel, like the meshes)."""
+    kind = block[0]
+    r = Bytes(block, 1)
+    if kind == 0:
+        return {"mode": "hull"}
+    if kind in (1, 2):
+        return {"mode": "global" if kind == 1 else "fixed", "value": r.f64()}
+    if kind == 3:
+        g = r.varint()
+        lo = [unzz(r.varint()) for _ in range(3)]
+        extent = [r.varint() for _ in range(3)]
+        return {"mode": "local", "grid": g, "lo": lo, "extent": extent, "values": [r.f64() for _ in range(g ** 3)]}
+    assert kind == 4
+    from hdmesh.kernel import delaunay3d
+
+    full = [tuple(t) for t in delaunay3d(np.array(P)).tolist()]
+    return {"mode": "mask", "kept": mask_flags(block[1:], P, full)}
+
+
 def read_stream(data, meshes):
     c = read_container(data)
     d, bits = c["dim"], max(1, max(c["span"]).bit_length())
@@ -338,6 +401,7 @@ def read_stream(data, meshes):
         r = Bytes(payload, 1)
         n_new = r.varint()
         assert n_new == c["counts"][i] - (c["counts"][i - 1] if i else 0)
+        block = r.take(r.varint()) if c["flags"] & 4 else None
         rc = RC(payload[r.pos:])
         nc = len(q)
         ctx = [1 + f for f in flags]  # section 6.7: a node of the coarser level
@@ -433,7 +497,10 @@ def read_stream(data, meshes):
             flags = [int(j in on) for j in range(len(q))]
         else:
             flags = tets_flags(meshes[i], len(q))
-        levels.append((len(q), [list(lp) for lp in loops], list(flags)))
+        alpha = None
+        if block is not None:
+            alpha = alpha_block(block, [tuple(int(x) for x in np.add(p, c["bmin"])) for p in q])
+        levels.append((len(q), [list(lp) for lp in loops], list(flags), alpha))
     pts = np.array(q) + np.array(c["bmin"])
     return pts, levels, c
 
@@ -458,11 +525,21 @@ def test_spec_reader_matches_the_codec(path):
     meshes = [lv.simplices.tolist() for lv in cf]  # the rebuild method's output (section 7)
     pts, levels, c = read_stream(data, meshes)
     assert np.array_equal(pts, g.points)
-    for (n, loops, flags), lv in zip(levels, cf):
+    for (n, loops, flags, alpha), lv in zip(levels, cf):
         assert n == lv.n_nodes
         assert loops == [lp.tolist() for lp in lv.loops]
         assert flags == lv.is_boundary.astype(int).tolist()
-    assert c["meta"].get("levels_info", [{}] * c["L"]) == [lv.info for lv in cf]
+        if alpha is not None and alpha["mode"] == "mask":  # 6.11: the kept set is the level's mesh
+            assert alpha["kept"] == {tuple(sorted(map(tuple, g.points[t].tolist()))) for t in lv.simplices}
+        elif alpha is not None:
+            assert alpha == {k: v for k, v in lv.info["alpha"].items() if k in alpha}
+    if c["flags"] & 4:  # 1.2: the metadata's alpha holds only the informative keys
+        infos = [{**lv.info, "alpha": {k: v for k, v in lv.info["alpha"].items()
+                                       if k in ("counts", "alpha_min", "alpha_max", "global")}} for lv in cf]
+        infos = [{k: v for k, v in x.items() if k != "alpha" or v} for x in infos]
+        assert c["meta"].get("levels_info", [{}] * c["L"]) == (infos if any(infos) else [{}] * c["L"])
+    else:
+        assert c["meta"].get("levels_info", [{}] * c["L"]) == [lv.info for lv in cf]
     assert c["meta"].get("params", {}) == g.params and c["meta"].get("meta", {}) == g.meta
     assert c["sections"] == decode_stream(data).sections
     assert [c["offset"] + c["L"] - 1 - i for i in range(c["L"])] == [lv.level for lv in cf]

@@ -26,6 +26,9 @@ CASES = int(os.environ.get("HDMESH_FUZZ_CASES", "3000"))
 SEED = int(os.environ.get("HDMESH_FUZZ_SEED", "0"))
 
 
+from ._mask_synth import alpha_modes_hierarchy, ball_mask_hierarchy  # noqa: E402
+
+
 def _track_stream():
     h = decode(encode(synthetic_2d(5, size=32, n_interior=30, n_levels=3)))
     rng = np.random.default_rng(1)
@@ -49,6 +52,9 @@ def corpus():
     for modes in (["faces", "kd"], ["children", "morton"], ["kd"]):
         out[f"3d-{'+'.join(modes)}"] = encode(h3, rebuild="test-alpha3d", modes=modes)
     out["3d-stored-flags"] = encode(h3s, rebuild="test-alpha3d")
+    # format 1.2: the builders' "alpha3d" with every alpha kind and a mask in the layers' params blocks
+    out["3d-alpha-kinds-1.2"] = encode(alpha_modes_hierarchy(14, n=80, size=20), metadata="none")
+    out["3d-mask-1.2"] = encode(ball_mask_hierarchy(15, n=90, size=20), metadata="lean")
     out["2d-track-motn"] = _track_stream()
     return out
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hdmesh.codec.coders.alpha_params import CodedMask, unpack_alpha
 from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement, loop_segments
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
@@ -31,8 +32,8 @@ from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_bound
 from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
-from hdmesh.codec.registry import get_rebuilder, info_problem
-from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
+from hdmesh.codec.registry import get_rebuilder, info_problem, rebuild_info_keys
+from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
                                  FLAG_BOUNDARY_STORED, MAX_LEVELS, MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON,
                                  MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
@@ -281,7 +282,7 @@ def _build_level(func, deriver, points, n, loops, info, number):
 
 def decode_stream(data, *, levels: int | None = None, partial: bool = False, max_nodes: int | None = None,
                   max_levels: int = MAX_LEVELS, max_loops: int = DEFAULT_MAX_LOOPS,
-                  max_mesh_nodes: int | None = None) -> DecodedStream:
+                  max_mesh_nodes: int | None = None, metadata: bool = True) -> DecodedStream:
     """Decode an ``.hdm`` stream.
 
     Parameters
@@ -300,8 +301,13 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
         for what they bound: nodes of the decoded levels (default 2**23 in 2D, 2**20
         in 3D), levels of the stream (4096), loops of a 2D level (2**16), and the node
         counts of the levels whose mesh is built, summed (a level that adds no node
-        and keeps its info repeats the coarser mesh and is not counted; default 16x
+        and keeps its info repeats the coarser mesh and is not counted; default 64x
         the finest decoded level's nodes, at least 2**16).
+    metadata : bool
+        Read the header's JSON metadata (``params``, ``meta``, each level's
+        informative ``info``).  ``False`` leaves it unread: a format 1.2 stream
+        rebuilds every mesh from its binary fields alone (older 3D streams
+        carry their alpha values in the metadata, which is then read anyway).
 
     Raises
     ------
@@ -323,15 +329,36 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
             raise OptionError(f"levels must be a positive integer, got {levels!r}")
     limits = DecodeLimits(max_nodes, max_levels, max_loops, max_mesh_nodes)
     try:
-        return _decode(stream_bytes(data), levels, partial, limits)
+        return _decode(stream_bytes(data), levels, partial, limits, bool(metadata))
     except MemoryError:
         raise StreamLimitError("not enough memory to decode this stream (decode fewer levels, lower the "
                                "limits or use a machine with more memory)") from None
 
 
-def _decode(data, levels, partial, limits) -> DecodedStream:
-    ps = parse_stream(data)
+def _layer_alpha(ps, infos, todo):
+    """Format 1.2: each layer's alpha description from its binary block (every field checked), the
+    informative keys of the metadata's (if read) beside it."""
+    out = [dict(x) for x in infos]
+    for i in range(todo):
+        r = _Reader(ps.layers[i], f"layer {i}")
+        r.take(1)
+        r.varint()
+        desc = unpack_alpha(r.take(r.varint()), f"layer {i}")
+        extra = out[i].get("alpha")
+        out[i]["alpha"] = {**(extra if isinstance(extra, dict) else {}), **desc}
+    return out
+
+
+def _decode(data, levels, partial, limits, metadata=True) -> DecodedStream:
+    ps = parse_stream(data, metadata)
     h = ps.header
+    binary = bool(h.flags & FLAG_LAYER_PARAMS)
+    if binary and not (h.dim == 3 and h.rebuild == "alpha3d"):
+        raise StreamCorruptError(f"header: layer parameters are defined for 3D 'alpha3d' streams only, not "
+                                 f"{h.dim}D {h.rebuild!r}")
+    if not metadata and not binary and rebuild_info_keys(h.rebuild) != ():
+        ps = parse_stream(data, True)  # a 1.0/1.1 stream whose meshes need values of its metadata
+        h = ps.header
     want = h.n_levels if levels is None else min(int(levels), h.n_levels)
     todo = min(want, len(ps.layers))
     meta = ps.header.meta
@@ -340,6 +367,8 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
     if (not isinstance(infos, list) or len(infos) != h.n_levels or not all(isinstance(x, dict) for x in infos)
             or not isinstance(meta.get("params", {}), dict) or not isinstance(meta.get("meta", {}), dict)):
         raise StreamCorruptError("header metadata does not describe every level")
+    if binary:
+        infos = _layer_alpha(ps, infos, todo)
     modes = [ps.layers[i][0] if ps.layers[i] else -1 for i in range(todo)]
     # same[i]: level i's mesh is level i-1's (no node added, same info): reused, not rebuilt
     same = repeated_levels(h, infos, todo)
@@ -373,6 +402,8 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
         r.take(1)
         if r.varint() != new_counts[i]:
             raise StreamCorruptError(f"layer {i}: its node count disagrees with the header's")
+        if binary:
+            r.take(r.varint())  # the alpha parameters, read above
         dec = RangeDecoder(payload[r.pos:])
         try:
             if i == 0:
@@ -435,6 +466,8 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
     for i in range(todo):
         if same[i]:  # the coarser level's arrays, shared (read-only, not copied): O(1) a repeated level
             prev = lv_out[i - 1]
+            if binary and isinstance(infos[i]["alpha"].get("keep"), CodedMask):  # the same flags
+                infos[i]["alpha"]["keep"] = infos[i - 1]["alpha"]["keep"]
             flags = prev.is_boundary if not stored else flags_of[i]
             lv_out.append(Level(int(numbers[i]), prev.node_ids, prev.simplices, flags, prev.loops, infos[i]))
             continue
@@ -455,12 +488,13 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
 
 
 def decode(data, *, levels: int | None = None, max_nodes: int | None = None, max_levels: int = MAX_LEVELS,
-           max_loops: int = DEFAULT_MAX_LOOPS, max_mesh_nodes: int | None = None) -> Hierarchy:
+           max_loops: int = DEFAULT_MAX_LOOPS, max_mesh_nodes: int | None = None,
+           metadata: bool = True) -> Hierarchy:
     """Decode an ``.hdm`` stream to a :class:`~hdmesh.Hierarchy` (see :func:`decode_stream`).
 
     ``data`` is the stream's bytes, a path to an ``.hdm`` file (str or
     os.PathLike) or a binary file object (``read()`` gives the bytes); the
-    ``max_*`` limits are :func:`decode_stream`'s (docs/stream.md 3.1).
+    ``max_*`` limits and ``metadata`` are :func:`decode_stream`'s (docs/stream.md 3.1).
 
     Examples
     --------
@@ -480,7 +514,7 @@ def decode(data, *, levels: int | None = None, max_nodes: int | None = None, max
     True
     """
     return decode_stream(data, levels=levels, max_nodes=max_nodes, max_levels=max_levels, max_loops=max_loops,
-                         max_mesh_nodes=max_mesh_nodes).hierarchy
+                         max_mesh_nodes=max_mesh_nodes, metadata=metadata).hierarchy
 
 
 def read_info(data) -> dict:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
@@ -24,7 +25,7 @@ from hdmesh.codec.levels import get_incremental
 from hdmesh.codec.rangecoder import BitModel, RangeEncoder
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
-                                 MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
+                                 FLAG_LAYER_PARAMS, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
                                  MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE, misc_model)
 from hdmesh.errors import HdmeshError, InputError
 from hdmesh.kernel.canonical import canonical_simplices
@@ -141,7 +142,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     mode = {True: "full", False: "none"}.get(metadata, metadata) if isinstance(metadata, bool) else metadata
     if mode not in METADATA:
         raise InputError(f"metadata must be True, False or one of {', '.join(METADATA)}, got {metadata!r}")
-    meta = _metadata(c, cf, mode == "full", rebuild)
+    binary = c.kind == "3d" and rebuild == "alpha3d"  # format 1.2: alpha descriptions in the layers
+    params = _layer_params(c, cf) if binary else None
+    meta = _metadata(c, cf, mode == "full", rebuild, binary)
     if mode == "lean":
         from hdmesh._version import __version__
 
@@ -199,7 +202,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                     continue
             if stored:
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
-            payload = bytes([mode]) + _varint(n_new) + enc.finish()
+            block = b"" if params is None else _varint(len(params[i])) + params[i]
+            payload = bytes([mode]) + _varint(n_new) + block + enc.finish()
             if best is None or len(payload) < len(best):
                 best = payload
         need = -(-n_new // NODES_PER_BYTE)
@@ -219,7 +223,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                 tri = canonical_simplices(np.asarray(rebuild_func(c.points, lv.node_ids, lv.loops, lv.info),
                                                      dtype=np.int64))
     header = StreamHeader(
-        dim=dim, flags=FLAG_BOUNDARY_STORED if stored else 0, level_offset=int(c.levels[0].level),
+        dim=dim, flags=(FLAG_BOUNDARY_STORED if stored else 0) | (FLAG_LAYER_PARAMS if binary else 0), level_offset=int(c.levels[0].level),
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
         scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
         bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
@@ -264,7 +268,41 @@ def n_faces_candidates(c: Hierarchy, allowed) -> bool:
     return c.n_levels > 1 and (allowed is None or MODE_FACES in allowed)
 
 
-def _metadata(c, cf, full: bool, rebuild: str) -> dict:
+def _layer_params(c: Hierarchy, cf) -> list:
+    """Each level's alpha description as the binary block its layer carries (coarsest first)."""
+    from hdmesh.kernel.api import delaunay3d
+    from hdmesh.tetra3d.alpha import alpha_description_problem, global_alpha
+
+    out = []
+    for lv in cf:
+        desc = lv.info.get("alpha") if isinstance(lv.info, dict) else None
+        problem = "no 'alpha' description" if desc is None else alpha_description_problem(desc)
+        if problem:
+            raise InputError(f"hierarchy: level {lv.level}: {problem} (an 'alpha3d' stream rebuilds from it)")
+        if desc["mode"] != "mask":
+            out.append(pack_alpha(desc))
+            continue
+        pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
+        full = np.asarray(delaunay3d(pts), dtype=np.int64)
+        ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
+        try:
+            out.append(pack_alpha(desc, pts, full, ref if ref > 0 else 1.0))
+        except ValueError as exc:
+            raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
+    return out
+
+
+def _metadata(c, cf, full: bool, rebuild: str, binary: bool = False) -> dict:
+    if full and binary:  # the alpha descriptions travel in the layers; their informative keys here
+        infos = []
+        for lv in cf:
+            info = {k: v for k, v in lv.info.items() if k != "alpha"}
+            extra = informative_part(lv.info["alpha"])
+            infos.append({**info, "alpha": extra} if extra else info)
+        doc = {"params": c.params, "meta": c.meta, "levels_info": infos}
+        return {k: v for k, v in doc.items() if v and (k != "levels_info" or any(infos))}
+    if binary:
+        return {}
     if full:
         infos = [lv.info for lv in cf]
         doc = {"params": c.params, "meta": c.meta, "levels_info": infos}

@@ -25,7 +25,9 @@ from dataclasses import dataclass, field
 from hdmesh.codec.syntax import (
     END_TAG,
     FLAG_FRAME_IDENTITY,
+    FLAG_LAYER_PARAMS,
     KNOWN_FLAGS,
+    LAYER_PARAMS_MINOR,
     MAGIC,
     MAX_COORD_SPAN,
     MAX_KEY_BITS,
@@ -146,7 +148,9 @@ class StreamHeader:
         return b"".join(parts)
 
     @classmethod
-    def unpack(cls, buf: bytes) -> "StreamHeader":
+    def unpack(cls, buf: bytes, metadata: bool = True) -> "StreamHeader":
+        """The header of ``buf``; with ``metadata=False`` the JSON metadata is skipped unread
+        (``meta`` is then ``{}``): nothing a 1.2 stream's meshes need is in it."""
         r = _Reader(buf, "header")
         dim, flags = r.struct(struct.Struct("<BB"))
         if dim not in (2, 3):
@@ -192,7 +196,7 @@ class StreamHeader:
         raw = r.take(r.varint())
         r.end()
         meta = {}
-        if raw:
+        if raw and metadata:
             try:
                 d = zlib.decompressobj()
                 cap = _meta_cap(len(raw))
@@ -313,7 +317,8 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
         if new_total == total:
             break
         total = new_total
-    minor = max([0] + [MINOR_BY_MODE.get(p[0], 0) for p in layers if p])
+    minor = max([0] + [MINOR_BY_MODE.get(p[0], 0) for p in layers if p]
+                + [LAYER_PARAMS_MINOR if header.flags & FLAG_LAYER_PARAMS else 0])
     pre = _PRE.pack(VERSION[0], minor, len(hp))
     head = MAGIC + pre + hp + _U32.pack(_crc(pre, hp))
     out = head + body
@@ -370,7 +375,7 @@ def _check_tag(tag):
         raise ValueError(f"section tag {END_TAG!r} is reserved")
 
 
-def parse_stream(data) -> ParsedStream:
+def parse_stream(data, metadata: bool = True) -> ParsedStream:
     """Read the container; raise :class:`StreamError` on anything but a clean truncation.
 
     A stream cut short returns ``complete=False`` with the complete layers it
@@ -401,7 +406,10 @@ def parse_stream(data) -> ParsedStream:
     pos += 4
     if hcrc != _crc(pre, hp):
         raise StreamCorruptError("header CRC-32 mismatch: the stream is damaged")
-    header = StreamHeader.unpack(hp)
+    header = StreamHeader.unpack(hp, metadata)
+    if header.flags & FLAG_LAYER_PARAMS and minor < LAYER_PARAMS_MINOR:
+        raise StreamCorruptError(f"header: the layer-parameters flag needs format 1.{LAYER_PARAMS_MINOR}, "
+                                 f"the stream says 1.{minor}")
     header_bytes = pos
     total = header.stream_length
     if total < pos + 5 * header.n_levels + 8:

@@ -360,9 +360,13 @@ class Alpha3DDeriver:
 
     @staticmethod
     def _filter(pts, tets, info):
+        from hdmesh.codec.coders.alpha_params import CodedMask
         from hdmesh.tetra3d.alpha import keep_mask
 
-        return as_canonical(tets[keep_mask(pts, tets, info["alpha"])])
+        desc = info["alpha"]
+        if isinstance(desc.get("keep"), CodedMask):  # format 1.2: decoded once the full tetrahedra are known
+            desc["keep"] = desc["keep"].flags(pts, tets)
+        return as_canonical(tets[keep_mask(pts, tets, desc)])
 
     def build(self, points, n, loops, info):
         from hdmesh.kernel.api import delaunay3d

@@ -58,8 +58,12 @@ def info_problem(name: str, info: dict) -> str | None:
     """What a built-in rebuild method cannot use in a level's ``info`` (read from a stream), or None:
     a decoder checks each level's before rebuilding, so forged metadata is one clear error."""
     if name == "alpha3d":
+        from hdmesh.codec.coders.alpha_params import CodedMask
         from hdmesh.tetra3d.alpha import alpha_description_problem
 
+        desc = info.get("alpha")
+        if isinstance(desc, dict) and desc.get("mode") == "mask" and isinstance(desc.get("keep"), CodedMask):
+            return None  # checked field by field when the stream was read; decoded with the mesh
         return alpha_description_problem(info.get("alpha")) if "alpha" in info else "no 'alpha' description"
     return None
 

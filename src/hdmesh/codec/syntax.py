@@ -10,7 +10,7 @@ from __future__ import annotations
 from hdmesh.codec.rangecoder import UIntModel
 
 MAGIC = b"\x89HDM\r\n\x1a\n"
-VERSION = (1, 1)
+VERSION = (1, 2)
 #: layer mode 4 (3D "faces") is format 1.1; a stream without it is written as 1.0 (readable by 1.0 decoders)
 MINOR_BY_MODE = {4: 1}
 END_TAG = b"HEND"
@@ -18,7 +18,12 @@ END_TAG = b"HEND"
 FLAG_BOUNDARY_STORED = 1
 #: flag bit 1: the frame is the identity (origin 0, scale 1) and is not written
 FLAG_FRAME_IDENTITY = 2
-KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY
+#: flag bit 2 (format 1.2): each layer carries its level's rebuild parameters in binary (3D "alpha3d":
+#: the alpha description, :mod:`hdmesh.codec.coders.alpha_params`), so no mesh needs the JSON metadata
+FLAG_LAYER_PARAMS = 4
+#: the least minor version a stream with FLAG_LAYER_PARAMS is written as
+LAYER_PARAMS_MINOR = 2
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS
 #: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
 NODES_PER_BYTE = 64
 MAX_NODES = 2**32 - 1

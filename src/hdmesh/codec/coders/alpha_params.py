@@ -1,0 +1,179 @@
+"""A 3D level's alpha description in binary (format 1.2, docs/stream.md section 6.11).
+
+With ``FLAG_LAYER_PARAMS`` every layer of an ``"alpha3d"`` stream carries its level's alpha
+description (:mod:`hdmesh.tetra3d.alpha`) as a length-prefixed block, coded and validated field by
+field, so that rebuilding a mesh never reads the JSON metadata:
+
+```
+kind   u8     0 hull | 1 global | 2 fixed | 3 local | 4 mask
+1, 2:  value  f64     finite, >= 0
+3:     grid   varint  1..256;  lo 3 x varint(zigzag), |lo| <= 2^32;  extent 3 x varint, 1..2^32;
+       values grid^3 x f64, finite, >= 0
+4:     ref    f64     finite, > 0: the reference radius of the flags' contexts;
+       flags  the rest: range-coded, one per tetrahedron of the level's full Delaunay
+              tetrahedralization in mask order (:mod:`hdmesh.codec.coders.masks`)
+```
+
+The description's other keys (``counts``, ``alpha_min``, ``alpha_max``, ``global``) are
+informative only and stay in the metadata (full metadata) or are dropped.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from hdmesh.codec.rangecoder import RangeDecoder, RangeEncoder
+from hdmesh.errors import StreamCorruptError
+
+__all__ = ["CRITICAL_KEYS", "CodedMask", "pack_alpha", "unpack_alpha", "informative_part"]
+
+KIND_HULL, KIND_GLOBAL, KIND_FIXED, KIND_LOCAL, KIND_MASK = range(5)
+_KINDS = {"hull": KIND_HULL, "global": KIND_GLOBAL, "fixed": KIND_FIXED, "local": KIND_LOCAL, "mask": KIND_MASK}
+#: the keys of an alpha description the binary block carries (the rest is informative)
+CRITICAL_KEYS = ("mode", "value", "grid", "lo", "extent", "values", "keep")
+_F64 = struct.Struct("<d")
+
+
+def _varint(v: int) -> bytes:
+    """LEB128, as the container's (docs/stream.md section 1)."""
+    out = bytearray()
+    while True:
+        b = v & 0x7F
+        v >>= 7
+        out.append(b | (0x80 if v else 0))
+        if not v:
+            return bytes(out)
+
+
+def _zz(v: int) -> int:
+    return 2 * v if v >= 0 else -2 * v - 1
+
+
+@dataclass(frozen=True)
+class CodedMask:
+    """A level's keep flags as the stream holds them, decoded once the level's full Delaunay
+    tetrahedra are known (:meth:`flags`)."""
+
+    coded: bytes
+    ref: float
+
+    def flags(self, points, full_tets) -> np.ndarray:
+        from hdmesh.codec.coders.masks import decode_mask
+        from hdmesh.tetra3d.alpha import mask_order
+
+        t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
+        return decode_mask(RangeDecoder(self.coded), points, t[mask_order(points, t)], self.ref)
+
+
+def informative_part(desc: dict) -> dict:
+    """The keys of ``desc`` the binary block does not carry."""
+    return {k: v for k, v in desc.items() if k not in CRITICAL_KEYS}
+
+
+def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None) -> bytes:
+    """The binary block of ``desc``; a mask needs the level's integer ``points``, its full Delaunay
+    tetrahedra (any order) and a reference radius ``ref`` > 0 (the encoder's choice)."""
+    mode = desc["mode"]
+    out = bytearray([_KINDS[mode]])
+    if mode in ("global", "fixed"):
+        out += _F64.pack(float(desc["value"]))
+    elif mode == "local":
+        out += _varint(int(desc["grid"]))
+        for v in desc["lo"]:
+            out += _varint(_zz(int(v)))
+        for v in desc["extent"]:
+            out += _varint(int(v))
+        out += np.asarray(desc["values"], dtype="<f8").tobytes()
+    elif mode == "mask":
+        from hdmesh.codec.coders.masks import encode_mask
+        from hdmesh.tetra3d.alpha import mask_order
+
+        if not (ref is not None and math.isfinite(ref) and ref > 0):
+            raise ValueError(f"a mask needs a finite reference radius > 0, got {ref!r}")
+        t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
+        order = mask_order(points, t)
+        keep = np.asarray(desc["keep"], dtype=bool)
+        if len(keep) != len(t):
+            raise ValueError(f"the level's mask has {len(keep)} flags for {len(t)} tetrahedra")
+        enc = RangeEncoder()
+        encode_mask(enc, points, t[order], keep, ref)
+        out += _F64.pack(float(ref)) + enc.finish()
+    return bytes(out)
+
+
+class _Block:
+    def __init__(self, data: bytes, what: str):
+        self.data, self.pos, self.what = data, 0, what
+
+    def need(self, n: int):
+        if self.pos + n > len(self.data):
+            raise StreamCorruptError(f"{self.what}: the alpha parameters end early")
+
+    def u8(self) -> int:
+        self.need(1)
+        self.pos += 1
+        return self.data[self.pos - 1]
+
+    def f64(self, name: str, positive=False) -> float:
+        self.need(8)
+        (v,) = _F64.unpack_from(self.data, self.pos)
+        self.pos += 8
+        if not math.isfinite(v) or v < 0 or (positive and v == 0):
+            raise StreamCorruptError(f"{self.what}: alpha {name} must be finite and {'>' if positive else '>='} 0, "
+                                     f"got {v!r}")
+        return v
+
+    def varint(self, name: str, lo: int, hi: int) -> int:
+        v, shift = 0, 0
+        while True:
+            b = self.u8()
+            v |= (b & 0x7F) << shift
+            if not b & 0x80:
+                break
+            shift += 7
+            if shift > 63:
+                raise StreamCorruptError(f"{self.what}: alpha {name}: a varint longer than 64 bits")
+        if not lo <= v <= hi:
+            raise StreamCorruptError(f"{self.what}: alpha {name} = {v} outside {lo}..{hi}")
+        return v
+
+    def end(self):
+        if self.pos != len(self.data):
+            raise StreamCorruptError(f"{self.what}: {len(self.data) - self.pos} unexplained bytes after the alpha "
+                                     f"parameters")
+
+
+def unpack_alpha(data: bytes, what: str) -> dict:
+    """The alpha description of a binary block, every field checked; a mask's flags stay coded
+    (a :class:`CodedMask` under ``"keep"``)."""
+    b = _Block(bytes(data), what)
+    kind = b.u8()
+    if kind == KIND_HULL:
+        b.end()
+        return {"mode": "hull"}
+    if kind in (KIND_GLOBAL, KIND_FIXED):
+        v = b.f64("value")
+        b.end()
+        return {"mode": "global" if kind == KIND_GLOBAL else "fixed", "value": v}
+    if kind == KIND_LOCAL:
+        g = b.varint("grid", 1, 256)
+        lo = []
+        for _ in range(3):
+            u = b.varint("lo", 0, 2**33)
+            lo.append(u // 2 if u % 2 == 0 else -(u + 1) // 2)
+        extent = [b.varint("extent", 1, 2**32) for _ in range(3)]
+        b.need(8 * g**3)  # before allocating: the values must be there
+        vals = np.frombuffer(b.data, dtype="<f8", count=g**3, offset=b.pos)
+        b.pos += 8 * g**3
+        if not (np.isfinite(vals).all() and (vals >= 0).all()):
+            raise StreamCorruptError(f"{what}: alpha values must be finite and >= 0")
+        b.end()
+        return {"mode": "local", "grid": g, "lo": lo, "extent": extent, "values": [float(v) for v in vals]}
+    if kind == KIND_MASK:
+        ref = b.f64("reference radius", positive=True)
+        return {"mode": "mask", "keep": CodedMask(b.data[b.pos:], ref)}
+    raise StreamCorruptError(f"{what}: unknown alpha kind {kind}")
