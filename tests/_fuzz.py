@@ -202,7 +202,7 @@ def mutate(rng, p: Parts) -> str:
         return f"layer {i} length {d:+d}"
     if kind == 9:  # truncation anywhere
         n = len(assemble(p))
-        p.cut = int(rng.integers(0, n))
+        p.cut = int(rng.integers(0, n)) if n else 0  # an earlier cut may have left nothing
         return f"cut at {p.cut} of {n}"
     if kind == 10:  # a section's tag (may be non-ASCII, the end tag, or a duplicate)
         tag = bytes(rng.choice([b"HEND", b"MOTN", b"\x00\x01AB", b"ab c", bytes(_bytes(rng, 4))]))

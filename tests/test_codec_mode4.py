@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
-from hdmesh.codec.coders.faces import _face_slots, boundary_faces, face_geometry, face_prediction
+from hdmesh.codec.coders.faces import boundary_faces, face_geometry, face_prediction
+from hdmesh.codec.coders.lattice import _tri_slots
 from hdmesh.codec.coders.lattice import _tri_counts
 from hdmesh.codec.format import parse_stream, write_stream
 from hdmesh.codec.levels import level_paths, rebuild_only
@@ -119,7 +120,7 @@ def test_face_slots_equal_column_counts():
             a = np.zeros(len(tri), np.int64)
             b = np.zeros(len(tri), np.int64)
             _tri_counts(pts, tri, r2, a)
-            _face_slots(pts, tri, r2, b)
+            _tri_slots(pts, tri, r2, b)
             assert np.array_equal(a, b)
 
 

@@ -14,13 +14,10 @@ from hdmesh.codec.coders.chains import _check_box
 from hdmesh.codec.coders.children import decode_children, encode_children
 from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
 from hdmesh.codec.coders.lattice import (
-    _col_allowed,
-    _col_range,
-    _gcd,
-    _isqrt,
     _point_in_tri_fast,
     _rank_in_tri_fast,
     _tri_box,
+    _tri_slots,
 )
 from hdmesh.codec.coders.points import (
     _BOUNDARY_FACES_RECENT,
@@ -188,44 +185,9 @@ def _face_slots_of(P2, tri2, r2min, which):
     slots = np.zeros(len(tri2), dtype=np.int64)
     if len(which):
         sub = np.zeros(len(which), dtype=np.int64)
-        _face_slots(P2, np.ascontiguousarray(tri2[which]), r2min, sub)
+        _tri_slots(P2, np.ascontiguousarray(tri2[which]), r2min, sub)
         slots[which] = sub
     return slots
-
-
-@njit(cache=True, parallel=True)
-def _face_slots(P, tri, r2min, out):
-    """``_tri_counts`` by Pick's theorem: the closed triangle's lattice points ``(2A + B) / 2 + 1``
-    (2A = |orient|, B = lattice points on the edges), minus the excluded points near the corners,
-    counted only on the columns within ``sqrt(r2min)`` of a corner: O(sqrt(r2min)) a triangle."""
-    h = _isqrt(r2min - 1) if r2min >= 1 else -1
-    for t in prange(tri.shape[0]):
-        t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
-        ax_, ay_ = P[t0, 0], P[t0, 1]
-        a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
-        if a2 < 0:
-            a2 = -a2
-        if a2 == 0:  # a degenerate face holds no node
-            out[t] = 0
-            continue
-        b = (_gcd(abs(P[t1, 0] - P[t0, 0]), abs(P[t1, 1] - P[t0, 1]))
-             + _gcd(abs(P[t2, 0] - P[t1, 0]), abs(P[t2, 1] - P[t1, 1]))
-             + _gcd(abs(P[t0, 0] - P[t2, 0]), abs(P[t0, 1] - P[t2, 1])))
-        n = (a2 + b) // 2 + 1
-        if h >= 0:
-            xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
-            # the union of the corners' column windows, in x order
-            w0, w1, w2 = sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
-            x = max(xmin, w0 - h)
-            for wc in (w0, w1, w2):
-                x = max(x, max(xmin, wc - h))
-                end = min(xmax, wc + h)
-                while x <= end:
-                    lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-                    if hi >= lo:
-                        n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
-                    x += 1
-        out[t] = n
 
 
 @njit(cache=True, parallel=True)
@@ -385,9 +347,32 @@ def _faces_assign(Q, faces, N, ax, keep, P2, tri2, new_q):
     return best, boff, uv_all, d2
 
 
-def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all, r2min, rest_coder, cache=None):
+def _pick_slots(P2, tri2, which, r2min):
+    """An estimate of the faces' slots (6.10 step 4) in O(1) a face: the closed projected triangle's
+    lattice points by Pick's theorem, less the corners and about pi r2min / 2 points near them (the
+    corners' disks cut by angles that sum to pi); exact for ``r2min = 1``."""
+    t = tri2[which]
+    a, b, c = P2[t[:, 0]], P2[t[:, 1]], P2[t[:, 2]]
+    a2 = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    edge = sum(np.gcd(np.abs(v[:, 0] - u[:, 0]), np.abs(v[:, 1] - u[:, 1])) for u, v in ((a, b), (b, c), (c, a)))
+    pick = (a2 + edge) // 2 + 1
+    return np.where(a2 > 0, np.maximum(pick - 3 - (np.pi / 2) * max(r2min - 1, 0), 1), 0)
+
+
+def _rank_bits(slots, counts):
+    """Bits of the ranks (6.10 step 5) estimated: log2 C(slots, count) a face."""
+    from scipy.special import gammaln
+
+    s = np.maximum(slots.astype(np.float64), counts)
+    return float(np.sum(gammaln(s + 1) - gammaln(counts + 1) - gammaln(s - counts + 1)) / np.log(2))
+
+
+def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all, r2min, rest_coder, cache=None,
+                 estimate=False):
     """Write mode 4's coded part: the nodes with ``face >= 0`` on their faces, the others by
-    ``rest_coder`` (0 kd, 1 children).  False if the decoder's work bound would be exceeded."""
+    ``rest_coder`` (0 kd, 1 children).  False if the decoder's work bound would be exceeded.
+    ``estimate``: code all but the ranks, and return the ranks' estimated bits instead (their exact
+    slot counts cost O(sqrt(r2min)) a face, the rest O(1))."""
     nf, m = len(faces), len(new_q)
     on = face >= 0
     enc.encode_uints(UIntModel(2), [0, 1], [r2min, rest_coder])
@@ -401,23 +386,28 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
     assert not np.any(counts[~live])
     if int(np.sum(counts * (ext[:, 0] + ext[:, 1]))) > FACE_WORK_BASE + FACE_WORK_PER_NODE * (len(Q) + m):
         return False
-    slots = _face_slots_of(P2, tri2, r2min, np.flatnonzero(counts))
     enc.encode_uints(UIntModel(N_CLASSES), cls[live], counts[live])
+    if estimate:
+        which = np.flatnonzero(counts)
+        rank_bits = _rank_bits(_pick_slots(P2, tri2, which, r2min), counts[which])
+    else:
+        slots = _face_slots_of(P2, tri2, r2min, np.flatnonzero(counts))
     idx = np.flatnonzero(on)
     idx = idx[np.lexsort((uv_all[idx, 1], uv_all[idx, 0], face[idx]))]
     seq_tri = np.ascontiguousarray(face[idx])
     seq_pt = np.ascontiguousarray(uv_all[idx])
-    gap = UIntModel(N_CLASSES)
-    ranks = np.zeros(len(seq_tri), dtype=np.int64)
-    _face_ranks(P2, tri2, r2min, seq_tri, seq_pt, ranks)
-    if np.any(ranks < 0):
-        raise AssertionError("a new node is not an allowed point of its face")
-    k = 0
-    while True:
-        k = _encode_face_ranks(enc._st, enc._out, slots, counts, gap.probs, seq_tri, ranks, k)
-        if k == len(seq_tri):
-            break
-        enc._grow()
+    if not estimate:
+        gap = UIntModel(N_CLASSES)
+        ranks = np.zeros(len(seq_tri), dtype=np.int64)
+        _face_ranks(P2, tri2, r2min, seq_tri, seq_pt, ranks)
+        if np.any(ranks < 0):
+            raise AssertionError("a new node is not an allowed point of its face")
+        k = 0
+        while True:
+            k = _encode_face_ranks(enc._st, enc._out, slots, counts, gap.probs, seq_tri, ranks, k)
+            if k == len(seq_tri):
+                break
+            enc._grow()
     if len(idx):
         res = new_q[idx, ax[seq_tri]] - face_prediction(Q, faces, N, ax, keep, seq_tri, seq_pt)
         res = res * np.sign(N[seq_tri, ax[seq_tri]])  # positive: out of the coarse mesh
@@ -428,13 +418,15 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
         encode_children(enc, Q, new_q[~on], cache["spacing"])
     else:
         encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits)
-    return True
+    return rank_bits if estimate else True
 
 
 #: the encoder's trials (its choice, not the format's): nodes farther than ``L * median + 1`` from
 #: their face's plane (L None: no limit), or closer than the ``R``-th quantile of the corner
 #: distances, are coded with the rest
 FACE_OFF_LIMITS = (None, 4, 2, 1)
+#: the least share of a layer's estimated bytes an exclusion radius r2min > 1 must save to be used
+FACE_R2_GAIN = 0.01
 
 
 def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
@@ -464,25 +456,33 @@ def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
     cache = {}
 
     def size(face, r2, rc):
+        # an estimate (everything coded but the ranks, whose bits are estimated): each trial O(1) a
+        # face; only the choice is coded in full
         e = RangeEncoder()
-        return len(e.finish()) if _faces_write(e, Q, faces, *geo, new_q, bits, face, uv_all, r2, rc, cache) else None
+        rank_bits = _faces_write(e, Q, faces, *geo, new_q, bits, face, uv_all, r2, rc, cache, estimate=True)
+        return None if rank_bits is False else len(e.finish()) + rank_bits / 8
 
     trials = {}
     for lim in FACE_OFF_LIMITS:  # the nodes on faces, then the rest coder, then the exclusion radius
         for rc in (0, 1):
-            face, r2 = choice(lim, 0.0)
-            trials[(lim, 0.0, rc)] = size(face, r2, rc)
+            face, _ = choice(lim, 0.0)
+            trials[(lim, None, rc)] = size(face, 1, rc)
     valid = {k: v for k, v in trials.items() if v is not None}
     if not valid:
         raise NotApplicable("faces too large for the decoder's work bound")
     lim, _, rc = min(valid, key=lambda k: (valid[k], list(trials).index(k)))
-    for rq in FACE_R2_QUANTILES[1:]:
+    plain = valid[(lim, None, rc)]
+    for rq in FACE_R2_QUANTILES:
         face, r2 = choice(lim, rq)
-        trials[(lim, rq, rc)] = size(face, r2, rc)
+        est = size(face, r2, rc)
+        # an exclusion radius costs the decoder O(sqrt(r2min)) a face: taken only where it saves
+        # FACE_R2_GAIN of the layer (the encoder's choice; r2min = 1 excludes the corners alone)
+        if est is not None and est < plain * (1 - FACE_R2_GAIN):
+            trials[(lim, rq, rc)] = est
     valid = {k: v for k, v in trials.items() if v is not None}
     lim, rq, rc = min(valid, key=lambda k: (valid[k], list(trials).index(k)))
-    face, r2 = choice(lim, rq)
-    _faces_write(enc, Q, faces, *geo, new_q, bits, face, uv_all, r2, rc, cache)
+    face, r2 = choice(lim, 0.0 if rq is None else rq)
+    _faces_write(enc, Q, faces, *geo, new_q, bits, face, uv_all, 1 if rq is None else r2, rc, cache)
     return face
 
 

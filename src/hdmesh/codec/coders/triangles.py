@@ -10,11 +10,11 @@ import numpy as np
 from numba import njit
 
 from hdmesh.codec.coders.lattice import (
-    _point_in_tri,
-    _rank_in_tri,
+    _point_in_tri_fast,
+    _rank_in_tri_fast,
     _rasterize,
     _tri_box,
-    _tri_counts,
+    _tri_slots,
 )
 from hdmesh.codec.coders.points import (
     N_CLASSES,
@@ -40,11 +40,11 @@ def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt
     prev_r = -1
     if start > 0:
         prev_t = seq_tri[start - 1]
-        prev_r = _rank_in_tri(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
+        prev_r = _rank_in_tri_fast(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
                               seq_pt[start - 1, 0], seq_pt[start - 1, 1])
     for k in range(start, seq_tri.shape[0]):
         t = seq_tri[k]
-        r = _rank_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+        r = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
         if r < 0:
             return -1 - k
         base = prev_r + 1 if t == prev_t else 0
@@ -71,7 +71,7 @@ def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_p
         r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
         if r < 0:
             return False
-        if not _point_in_tri(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
+        if not _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
             return False
         out_pts[k, 0] = pt[0]
         out_pts[k, 1] = pt[1]
@@ -130,7 +130,7 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits) -> np.ndarray:
     r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
     enc.encode_uints(UIntModel(1), [0], [r2min])
     slots = np.zeros(len(tri), dtype=np.int64)
-    _tri_counts(coarse_q, tri, r2min, slots)
+    _tri_slots(coarse_q, tri, r2min, slots)
     lo = coarse_q.min(axis=0)
     ext = coarse_q.max(axis=0) - lo + 1
     owner = np.full((int(ext[0]), int(ext[1])), -1, dtype=np.int32)
@@ -171,7 +171,7 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
     if r2min < 1 or r2min > (1 << 54):
         raise StreamCorruptError(f"exclusion radius {r2min} out of range")
     slots = np.zeros(len(tri), dtype=np.int64)
-    _tri_counts(coarse_q, tri, int(r2min), slots)
+    _tri_slots(coarse_q, tri, int(r2min), slots)
     live = np.flatnonzero(slots > 0)
     counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
     if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
