@@ -3,7 +3,7 @@
 Public functions
 ----------------
 :func:`delaunay2d` (points) -> simplices (m, 3)
-:func:`constrained_delaunay2d` (points, segments) -> simplices (m, 3)
+:func:`constrained_delaunay2d` (points, segments, *, holes, regions, convex_hull, rule) -> simplices (m, 3)
 :func:`delaunay3d` (points) -> simplices (m, 4)
 :func:`unique_points` (points) -> (unique, inverse)
 :func:`remove_vertices` (points, simplices, removed) -> simplices (local removal)
@@ -45,6 +45,7 @@ from hdmesh.errors import (
     DegenerateInputError,
     HdmeshError,
     InputError,
+    OptionError,
     SegmentError,
 )
 from hdmesh.kernel import predicates2d as predicates
@@ -114,38 +115,75 @@ def delaunay2d(points) -> np.ndarray:
     return k2.real_triangles(tv, ntri)
 
 
-def constrained_delaunay2d(points, segments) -> np.ndarray:
-    """Constrained Delaunay triangulation of a domain bounded by closed loops.
+RULES = ("even-odd", "pslg")
+
+
+def constrained_delaunay2d(points, segments, *, holes=None, regions=None, convex_hull: bool = False, rule=None):
+    """Constrained Delaunay triangulation of closed loops (even-odd) or of a general PSLG (Triangle's rule).
 
     Parameters
     ----------
     points : array_like of shape (n, 2)
-        As for :func:`delaunay2d`.  Points off the loops are kept as interior
+        As for :func:`delaunay2d`.  Points off the segments are kept as interior
         (or exterior) nodes.
     segments : array_like of shape (k, 2), int
-        Pairs of rows of ``points``; together they form one or more closed
-        loops (outer boundaries, holes, several components): every point that
-        is an end of a segment is an end of exactly two.  Segments may not
-        cross, repeat (in either direction) or pass through another point.
+        Pairs of rows of ``points``.  Segments may not cross, repeat (in either
+        direction) or pass through another point (refused, not split).  Under
+        the even-odd rule they form closed loops (every end point is an end of
+        exactly two); under ``rule="pslg"`` they are any planar straight-line
+        graph: dangling segments, end points of any degree, regions sharing a
+        boundary, or none at all.
+    holes : array_like of shape (h, 2), float, optional
+        Hole seeds ``(x, y)`` in the coordinates of ``points`` (any floats,
+        located exactly): the part of the domain around each seed, up to the
+        segments, is removed.  Implies ``rule="pslg"``.
+    regions : array_like of shape (r, 3), float, optional
+        Rows ``(x, y, attribute)`` as in Triangle's ``-A``: the part around each
+        point, up to the segments, gets ``attribute``; the rest gets 0.0.
+        Implies ``rule="pslg"`` and changes the return value (below).
+    convex_hull : bool, default False
+        Keep every triangle of the convex hull except those of hole seeds
+        (Triangle's ``-c``); by default concavities are eaten from the hull
+        inward.  Implies ``rule="pslg"``.
+    rule : {None, "even-odd", "pslg"}
+        How the domain is chosen from the constrained triangulation of the
+        convex hull.  ``"even-odd"``: a triangle is inside when a path from it
+        to infinity crosses an odd number of segments (nested loops alternate
+        domain and hole).  ``"pslg"``: Triangle's ``-p`` rule, triangles are
+        removed from the convex hull inward through hull edges that are not
+        segments and from each hole seed outward, never crossing a segment;
+        everything else is kept.  ``None`` (default): ``"pslg"`` when
+        ``holes``, ``regions`` or ``convex_hull`` is given, else
+        ``"even-odd"``, so closed-loop callers get exactly what they always
+        got, and open segments without seeds ask for ``rule="pslg"``.
 
     Returns
     -------
     simplices : ndarray of shape (m, 3), int64
-        Counter-clockwise triangles inside the domain by the even-odd rule
-        (a triangle is inside when a path from it to infinity crosses an odd
-        number of segments).  Every segment is an edge of the result.  The
-        triangulation is the constrained Delaunay triangulation of (point
-        set, segment set) with the same canonical tie-break as
-        :func:`delaunay2d`.
+        Counter-clockwise triangles of the domain (possibly none under
+        ``"pslg"``).  Every segment with a kept triangle on one side is an edge
+        of the result.  The triangulation is the constrained Delaunay
+        triangulation of (point set, segment set) with the same canonical
+        tie-break as :func:`delaunay2d`, and the domain depends on the input
+        sets only (not on row order).
+    attributes : ndarray of shape (m,), float64
+        Only when ``regions`` is given (as ``np.unique`` returns extra arrays
+        only when asked): the region attribute of each triangle.
 
     Raises
     ------
     SegmentError
-        Bad, crossing, repeated or open segments, or a point in a segment's
-        interior, naming the rows.
+        Bad, crossing, repeated segments, or a point in a segment's interior,
+        naming the rows; under ``"even-odd"`` also segments that are not closed loops.
+    InputError
+        A hole seed or region point outside (or on the boundary of) the convex
+        hull, exactly on a point or on a segment; a region point in a removed
+        part; two region points of one region with different attributes.
+    OptionError
+        An unknown ``rule``, or ``holes`` / ``regions`` / ``convex_hull`` with ``rule="even-odd"``.
     InvalidShapeError, NonFiniteError, NonIntegerError, DuplicatePointsError,
     DegenerateInputError, CoordinateRangeError
-        Bad points, as for :func:`delaunay2d`.
+        Bad points, seeds of the wrong shape or not finite, as for :func:`delaunay2d`.
 
     Examples
     --------
@@ -159,14 +197,36 @@ def constrained_delaunay2d(points, segments) -> np.ndarray:
     8
     >>> [4, 5, 6] in canonical_simplices(tri).tolist()
     False
+
+    The same outline with a dangling segment 4-5 inside (a PSLG), and as two
+    regions: the inner square kept and given attribute 2.
+
+    >>> len(constrained_delaunay2d(pts, loops[:5], rule="pslg"))
+    10
+    >>> tri, attr = constrained_delaunay2d(pts, loops, regions=[[2, 1.5, 2.0], [0.5, 2, 1.0]])
+    >>> len(tri), sorted(attr.tolist()).count(2.0)
+    (10, 2)
     """
     from hdmesh.kernel import cdt as _cdt
     from hdmesh.kernel import triangulate2d as k2
 
+    if rule is not None and rule not in RULES:
+        raise OptionError(f"rule must be one of {', '.join(map(repr, RULES))} or None, got {rule!r}")
+    seeded = holes is not None or regions is not None or bool(convex_hull)
+    if rule is None:
+        rule = "pslg" if seeded else "even-odd"
+    elif rule == "even-odd" and seeded:
+        raise OptionError("holes, regions and convex_hull belong to rule='pslg' (Triangle's rule); the even-odd "
+                          "rule takes its holes from the nesting of the loops")
     # duplicates are found by the kernel at no cost (a point landing on a vertex)
-    local = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False)
+    local, origin = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False, origin=True)
     _check_not_collinear(local)
-    segs = _as_segments(segments, len(local))
+    segs = _as_segments(segments, len(local), closed=rule == "even-odd")
+    if rule == "pslg":
+        from hdmesh.kernel.pslg import as_seeds
+
+        hole_rows = as_seeds([] if holes is None else holes, "holes", 2)
+        region_rows = as_seeds([] if regions is None else regions, "regions", 3)
     status, tv, tn, ntri, i0, i1 = k2.delaunay_local(local)
     if status != k2.OK:
         _raise_kernel(status, i0, i1, local)
@@ -188,7 +248,12 @@ def constrained_delaunay2d(points, segments) -> np.ndarray:
         )
     if status != _cdt.OK:
         raise HdmeshError(f"internal error in the constrained Delaunay kernel (status {status}); please report it")
-    return _cdt.inside_triangles(tv, tn, tc, ntri)
+    if rule == "even-odd":
+        return _cdt.inside_triangles(tv, tn, tc, ntri)
+    from hdmesh.kernel.pslg import pslg_domain
+
+    tri, attr = pslg_domain(local, origin, tv, tn, tc, ntri, hole_rows, region_rows, bool(convex_hull))
+    return (tri, attr) if regions is not None else tri
 
 
 def delaunay3d(points) -> np.ndarray:

@@ -124,18 +124,20 @@ def _check_duplicates(local: np.ndarray, bits: int, name: str = "points") -> Non
     )
 
 
-def _prepare(points, dim: int, bits: int, name: str = "points", *, duplicates: bool = True) -> np.ndarray:
+def _prepare(points, dim: int, bits: int, name: str = "points", *, duplicates: bool = True, origin: bool = False):
+    """Validated points in the local frame; with ``origin=True`` also the integer translation ``lo``
+    (local = points - lo), which the seeds of a PSLG need to be located exactly."""
     a = _as_integer_points(points, dim, name)
     n = len(a)
     if n < dim + 1:
         raise DegenerateInputError(f"{name}: a {dim}D triangulation needs at least {dim + 1} points, got {n}")
     if n >= 2**30:
         raise InvalidShapeError(f"{name}: at most 2**30 - 1 points are supported, got {n}")
-    local, _ = _local_frame(a, bits, name)
+    local, lo = _local_frame(a, bits, name)
     local = np.ascontiguousarray(local)
     if duplicates:
         _check_duplicates(local, bits, name)
-    return local
+    return (local, lo) if origin else local
 
 
 def _check_not_collinear(local: np.ndarray, name: str = "points") -> None:
@@ -227,12 +229,16 @@ def _raise_kernel(status: int, i0: int, i1: int, local: np.ndarray) -> None:
     raise HdmeshError(f"internal error in the 2D Delaunay kernel (status {status}, {i0}, {i1}); please report it")
 
 
-def _as_segments(segments, n: int) -> np.ndarray:
+def _as_segments(segments, n: int, *, closed: bool = True) -> np.ndarray:
+    """``segments`` as (k, 2) int64, checked; ``closed`` (the even-odd rule) also requires every end
+    point to be an end of exactly two segments and at least one segment, a general PSLG neither."""
     try:
         s = np.asarray(segments)
     except (ValueError, TypeError) as exc:
         raise SegmentError(f"segments could not be read as an array: {exc}") from None
     if s.size == 0:
+        if not closed:
+            return np.zeros((0, 2), np.int64)
         raise SegmentError("segments is empty: give the closed loops (outer boundary, holes) that bound the domain")
     if s.ndim != 2 or s.shape[1] != 2:
         raise SegmentError(f"segments must have shape (k, 2) (pairs of point indices), got shape {s.shape}")
@@ -258,13 +264,15 @@ def _as_segments(segments, n: int) -> np.ndarray:
     if len(same):
         i, j = sorted((int(order[same[0]]), int(order[same[0] + 1])))
         raise SegmentError(f"segments rows {i} and {j} repeat the segment {s[i].tolist()} (in either direction)")
+    if not closed:
+        return s
     deg = np.bincount(s.ravel(), minlength=n)
     bad = np.flatnonzero((deg != 0) & (deg != 2))
     if len(bad):
         v = int(bad[0])
         raise SegmentError(
             f"segments do not form closed loops: point {v} is an end of {int(deg[v])} segment(s), "
-            f"every point on a loop must be an end of exactly 2"
+            f"every point on a loop must be an end of exactly 2 (for a general PSLG pass rule='pslg')"
         )
     return s
 
