@@ -23,6 +23,9 @@ examples:
       the paper's Table 1 run: its Dmax values, its contour nodes, 15% per step
   hdmesh mesh2d frame.png -o out/f --json
       the summary as JSON on stdout instead of the table
+  hdmesh mesh2d --poly face.poly -o out/face
+      the constrained Delaunay mesh of a Triangle .poly PSLG (Triangle's -p rule, holes,
+      regional attributes); DIR gets mesh.vtu and summary.json (docs/kernel.md)
 
 DIR gets summary.json, level_<k>.vtu (ParaView / meshio; point data node_id,
 is_boundary), hierarchy.npz (hdmesh.load), levels.png (Figs. 1-2 style:
@@ -44,7 +47,8 @@ def register(sub) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("image", help="frame: PNG/JPEG/TIFF (8/16-bit, grey/RGB/RGBA) or raw I420 .yuv")
+    p.add_argument("image", nargs="?", default=None,
+                   help="frame: PNG/JPEG/TIFF (8/16-bit, grey/RGB/RGBA) or raw I420 .yuv (or --poly FILE.poly)")
     p.add_argument("--mask", help="object mask image (nonzero = object); default: the whole frame")
     p.add_argument("--size", help="WxH of a raw .yuv file (e.g. 352x288)")
     p.add_argument("--frame", type=int, default=None, help="frame index in a raw .yuv file (default 0)")
@@ -73,6 +77,9 @@ def register(sub) -> None:
     p.add_argument("--no-png", action="store_true", help="skip levels.png and layers.png")
     p.add_argument("--json", action="store_true", help="print the summary as JSON instead of the table")
     p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
+    from hdmesh.cli.poly2d import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -124,6 +131,12 @@ def summary_doc(h, args_input) -> dict:
 
 
 def run(args) -> int:
+    if args.poly is not None:
+        from hdmesh.cli.poly2d import run_poly
+
+        return run_poly(args)
+    if args.image is None:
+        raise OptionError("mesh2d needs an image (or --poly FILE.poly for a PSLG)")
     from hdmesh.image2d.hierarchy import mesh2d
     from hdmesh.io.images import read_image
     from hdmesh.io.outputs import atomic_output_dir, json_text, write_hierarchy_files
