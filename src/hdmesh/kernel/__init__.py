@@ -12,7 +12,8 @@ every later stage decides topology through these functions.
 * :func:`canonical_simplices`: the one canonical row order of a simplex array
 
 Modules: ``predicates2d`` / ``predicates3d`` (exact predicates), ``triangulate2d``
-(2D Bowyer-Watson), ``cdt`` (constrained 2D), ``tetrahedralize`` (3D
+(2D Bowyer-Watson), ``cdt`` (constrained 2D), ``pslg`` (Triangle's domain rule,
+hole seeds, regions), ``tetrahedralize`` (3D
 Bowyer-Watson), ``removal2d`` / ``removal3d`` / ``cdt_removal`` (local
 removal), ``incremental2d`` / ``incremental3d`` (resumable insertion for the
 decoder), ``validate`` (input checks), ``api`` (the public functions).
