@@ -219,6 +219,13 @@ def test_seed_coordinates_exact_far_from_the_origin():
     assert len(tri) == 8
     with pytest.raises(InputError, match="on the segment 4-5"):
         constrained_delaunay2d(pts, segs, holes=[[base + 4.0, base + 2.0]])
+    # integer seeds are taken as given, also where float64 cannot hold them (2**62 + 4 is not a float)
+    base = 2**62
+    pts = pts - 2**52 + base
+    tri, attr = constrained_delaunay2d(pts, segs, regions=[[base + 4, base + 3, 5], [base + 1, base + 4, 6]])
+    assert len(tri) == 10 and sorted(attr.tolist()) == [5.0] * 2 + [6.0] * 8
+    with pytest.raises(InputError, match=r"holes row 0 \(4611686018427387908, 4611686018427387906\) lies exactly on"):
+        constrained_delaunay2d(pts, segs, holes=np.array([[base + 4, base + 2]], np.uint64))
 
 
 @pytest.mark.parametrize("holes, match", [

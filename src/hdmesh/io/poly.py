@@ -65,6 +65,8 @@ class Poly:
         0 or 1: the numbering of the file.
     node_file : str or None
         The ``.node`` file the vertices came from (vertex count 0), else None.
+    source : str or None
+        The ``.poly`` file read (errors of :meth:`triangulate` name it).
     """
 
     vertices: np.ndarray
@@ -77,6 +79,7 @@ class Poly:
     region_areas: np.ndarray
     first_number: int
     node_file: str | None = None
+    source: str | None = None
 
     def triangulate(self, *, convex_hull: bool = False) -> PolyMesh:
         """The constrained Delaunay mesh of the PSLG by Triangle's ``-p`` rule (``-pA`` with regions).
@@ -114,7 +117,7 @@ class PolyMesh:
 
 def triangulate_poly(poly: Poly, *, convex_hull: bool = False) -> PolyMesh:
     """:meth:`Poly.triangulate` as a function."""
-    from hdmesh.errors import DuplicatePointsError
+    from hdmesh.errors import DuplicatePointsError, HdmeshError
     from hdmesh.kernel import constrained_delaunay2d, quantize
     from hdmesh.kernel.predicates2d import MAX_EXTENT_BITS
 
@@ -131,8 +134,11 @@ def triangulate_poly(poly: Poly, *, convex_hull: bool = False) -> PolyMesh:
     holes = (np.asarray(poly.holes) - origin) / scale
     regions = np.asarray(poly.regions, np.float64).copy()
     regions[:, :2] = (regions[:, :2] - origin) / scale
-    out = constrained_delaunay2d(pts, poly.segments, holes=holes, regions=regions if len(regions) else None,
-                                 convex_hull=convex_hull, rule="pslg")
+    try:
+        out = constrained_delaunay2d(pts, poly.segments, holes=holes, regions=regions if len(regions) else None,
+                                     convex_hull=convex_hull, rule="pslg")
+    except HdmeshError as exc:
+        raise _in_file_terms(exc, poly) from None
     tri, attr = out if len(regions) else (out, None)
     return PolyMesh(readonly(xy), readonly(tri), None if attr is None else readonly(attr), float(scale))
 
@@ -342,4 +348,17 @@ def read_poly(path) -> Poly:
         raise lines.error(line, f"unexpected data after the last section: {' '.join(f)[:40]!r}")
     return Poly(readonly(xy), readonly(attrs), None if vmarks is None else readonly(vmarks), readonly(segs),
                 None if smarks is None else readonly(smarks), readonly(holes), readonly(regions), readonly(areas),
-                first, node_file)
+                first, node_file, path)
+
+
+def _in_file_terms(exc, poly: Poly):
+    """The kernel's error, naming the file; its ``point`` / ``segments row`` numbers are 0-based rows, so
+    with a 1-based file say so (the kernel's message cannot know the file's numbering)."""
+    name = os.path.basename(poly.source) if poly.source else "the .poly file"
+    note = ""
+    if poly.first_number == 1 and any(w in str(exc) for w in ("point", "row")):
+        note = " (0-based rows: the file's vertex and segment numbers are one more)"
+    try:
+        return type(exc)(f"{name}: {exc}{note}")
+    except TypeError:  # an exception class with other constructor arguments
+        return exc

@@ -51,11 +51,22 @@ _FILTER = 2.0**-45
 
 
 def as_seeds(seeds, name: str, columns: int) -> np.ndarray:
-    """``seeds`` as a float64 (k, columns) array, or a one-line typed error naming the row."""
+    """``seeds`` as a (k, columns) array, or a one-line typed error naming the row.
+
+    Integer input stays int64 (a seed near ``2**62`` given as an integer is located as given, not
+    rounded to a float first); anything else becomes float64.
+    """
     try:
+        raw = np.asarray(seeds)
+        if raw.dtype.kind == "i" or (raw.dtype.kind == "u" and raw.size and int(raw.max()) < 2**63):
+            return _checked(raw.astype(np.int64), name, columns)
         a = np.asarray(seeds, dtype=np.float64)
     except (ValueError, TypeError) as exc:
         raise InvalidShapeError(f"{name} could not be read as a numeric array: {exc}") from None
+    return _checked(a, name, columns)
+
+
+def _checked(a, name: str, columns: int) -> np.ndarray:
     if a.size == 0:
         return np.zeros((0, columns), np.float64)
     if a.ndim != 2 or a.shape[1] != columns:
@@ -195,11 +206,12 @@ def locate(local, tv, tn, tc, ntri, exact, what: str) -> int:
 
 
 def _exact_local(row, origin) -> tuple:
-    return (Fraction(float(row[0])) - int(origin[0]), Fraction(float(row[1])) - int(origin[1]))
+    # Fraction of a float or an int is exact: the seed as given, in the local frame
+    return (Fraction(row[0].item()) - int(origin[0]), Fraction(row[1].item()) - int(origin[1]))
 
 
 def _seed_name(name: str, i: int, row) -> str:
-    return f"{name} row {i} ({float(row[0])!r}, {float(row[1])!r})"
+    return f"{name} row {i} ({row[0].item()!r}, {row[1].item()!r})"
 
 
 def pslg_domain(local, origin, tv, tn, tc, ntri, holes, regions, convex_hull: bool):
@@ -226,12 +238,12 @@ def pslg_domain(local, origin, tv, tn, tc, ntri, holes, regions, convex_hull: bo
         c = comp[t]
         if removed[c]:
             raise InputError(f"{what} lies in a hole or outside the domain (a removed part)")
-        if owner[c] >= 0 and attr[c] != row[2]:
+        if owner[c] >= 0 and attr[c] != float(row[2]):
             j = int(owner[c])
             raise InputError(f"regions rows {j} and {i} lie in the same region with different attributes "
                              f"({attr[c]!r} and {float(row[2])!r})")
         owner[c] = i
-        attr[c] = row[2]
+        attr[c] = float(row[2])
     return _kept(tv, comp, removed, attr, ntri)
 
 
