@@ -99,8 +99,8 @@ def test_convex_hull_and_node_file(tmp_path, capsys):
     (lambda t: t.replace("2 12 5 9.0 0.5", "2 15 5 9.0"), "regions row 1 (15.0, 5.0) lies in a hole"),
     (lambda t: t.replace("8 7 8", "8 1 7"), "crosses segments row"),
     (lambda t: t.replace("10 2 0 1", "11 2 0 1").replace("10 14 6 2", "10 14 6 2\n11 15 0 0"),
-     "two.poly: point 10 lies in the interior of segments row 1 = [1, 2]; split the segment at that point "
-     "(0-based rows: the file's vertex and segment numbers are one more)"),
+     ("two.poly: point 10 lies in the interior of segments row 1 = [1, 2]; split the segment at that point "
+      "(0-based rows: the file's vertex and segment numbers are one more)")),
 ])
 def test_bad_files_one_line_nothing_written(poly_file, tmp_path, capsys, edit, want):
     poly_file.write_text(edit(TWO_REGIONS))

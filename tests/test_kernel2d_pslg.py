@@ -13,7 +13,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hdmesh.errors import InputError, InvalidShapeError, NonFiniteError, OptionError, SegmentError
+from hdmesh.errors import (
+    InputError,
+    InvalidShapeError,
+    NonFiniteError,
+    OptionError,
+    SegmentError,
+)
 from hdmesh.kernel.api import constrained_delaunay2d, delaunay2d
 
 from . import _kernel2d_oracle as orc
@@ -249,18 +255,18 @@ def test_seed_on_the_hull_boundary_that_is_not_a_segment():
 
 
 @pytest.mark.parametrize("kw, err, match", [
-    (dict(holes=[[np.nan, 1.0]]), NonFiniteError, "holes row 0 is not finite"),
-    (dict(holes=[[1.0, 2.0], [np.inf, 1.0]]), NonFiniteError, "holes row 1 is not finite"),
-    (dict(regions=[[1.0, 2.0, np.nan]]), NonFiniteError, "regions row 0 is not finite"),
-    (dict(holes=[[1.0, 2.0, 3.0]]), InvalidShapeError, r"holes must have shape \(k, 2\)"),
-    (dict(holes=[1.0, 2.0]), InvalidShapeError, r"holes must have shape \(k, 2\)"),
-    (dict(regions=[[1.0, 2.0]]), InvalidShapeError, r"regions must have shape \(k, 3\)"),
-    (dict(regions=[[1.0, 2.0, 3.0, 0.5]]), InvalidShapeError, "maximum area"),
-    (dict(regions=[["a", "b", "c"]]), InvalidShapeError, "regions could not be read"),
-    (dict(holes=[[5.0, 5.0]], rule="even-odd"), OptionError, "rule='pslg'"),
-    (dict(rule="nonzero"), OptionError, "rule must be one of"),
-    (dict(regions=[[1.0, 1.0, 1.0], [9.0, 9.0, 2.0]]), InputError, "rows 0 and 1 lie in the same region"),
-    (dict(regions=[[5.0, 5.5, 1.0]], holes=[[5.0, 4.5]]), InputError, "regions row 0 .* in a hole"),
+    ({"holes": [[np.nan, 1.0]]}, NonFiniteError, "holes row 0 is not finite"),
+    ({"holes": [[1.0, 2.0], [np.inf, 1.0]]}, NonFiniteError, "holes row 1 is not finite"),
+    ({"regions": [[1.0, 2.0, np.nan]]}, NonFiniteError, "regions row 0 is not finite"),
+    ({"holes": [[1.0, 2.0, 3.0]]}, InvalidShapeError, r"holes must have shape \(k, 2\)"),
+    ({"holes": [1.0, 2.0]}, InvalidShapeError, r"holes must have shape \(k, 2\)"),
+    ({"regions": [[1.0, 2.0]]}, InvalidShapeError, r"regions must have shape \(k, 3\)"),
+    ({"regions": [[1.0, 2.0, 3.0, 0.5]]}, InvalidShapeError, "maximum area"),
+    ({"regions": [["a", "b", "c"]]}, InvalidShapeError, "regions could not be read"),
+    ({"holes": [[5.0, 5.0]], "rule": "even-odd"}, OptionError, "rule='pslg'"),
+    ({"rule": "nonzero"}, OptionError, "rule must be one of"),
+    ({"regions": [[1.0, 1.0, 1.0], [9.0, 9.0, 2.0]]}, InputError, "rows 0 and 1 lie in the same region"),
+    ({"regions": [[5.0, 5.5, 1.0]], "holes": [[5.0, 4.5]]}, InputError, "regions row 0 .* in a hole"),
 ])
 def test_bad_seed_arguments(kw, err, match):
     with pytest.raises(err, match=match):
@@ -268,7 +274,7 @@ def test_bad_seed_arguments(kw, err, match):
 
 
 def test_same_attribute_twice_in_one_region_is_fine():
-    tri, attr = constrained_delaunay2d(SQUARE, ring([0, 1, 2, 3]), regions=[[1, 1, 4.0], [9, 9, 4.0]])
+    _tri, attr = constrained_delaunay2d(SQUARE, ring([0, 1, 2, 3]), regions=[[1, 1, 4.0], [9, 9, 4.0]])
     assert attr.tolist() == [4.0, 4.0]
 
 
@@ -323,7 +329,7 @@ def test_property_random_pslgs_match_the_flood_fill(case):
     picks = rng.permutation(len(cents))
     holes = [cents[k] for k in picks[:nholes]]
     regions = [(*cents[k], float(j + 1)) for j, k in enumerate(picks[nholes:nholes + nregions])]
-    kw = dict(holes=holes or None, regions=regions or None, convex_hull=convex)
+    kw = {"holes": holes or None, "regions": regions or None, "convex_hull": convex}
     try:
         out = constrained_delaunay2d(P, segs, rule="pslg", **kw)
     except InputError as exc:
@@ -356,9 +362,9 @@ def test_against_triangle_on_random_pslgs(seed):
     picks = rng.permutation(len(full))
     holes = [P[t].mean(axis=0) for t in full[picks[:2]]]
     regions = [[*P[t].mean(axis=0), float(k + 1)] for k, t in enumerate(full[picks[2:6]])]
-    for switches, kw in (("p", {}), ("pc", dict(convex_hull=True)), ("p", dict(holes=holes)),
-                         ("pA", dict(regions=regions)), ("pcA", dict(regions=regions, holes=holes, convex_hull=True))):
-        data = dict(vertices=P.astype(float), segments=segs)
+    for switches, kw in (("p", {}), ("pc", {"convex_hull": True}), ("p", {"holes": holes}),
+                         ("pA", {"regions": regions}), ("pcA", {"regions": regions, "holes": holes, "convex_hull": True})):
+        data = {"vertices": P.astype(float), "segments": segs}
         if "holes" in kw:
             data["holes"] = np.array(kw["holes"])
         if "regions" in kw:

@@ -45,13 +45,13 @@ def summary(poly, mesh, args) -> dict:
         "hdmesh_version": __version__,
         "input": {"poly": os.path.basename(args.poly),
                   "node": None if poly.node_file is None else os.path.basename(poly.node_file),
-                  "vertices": int(len(poly.vertices)), "segments": int(len(poly.segments)),
-                  "holes": int(len(poly.holes)), "regions": int(len(poly.regions)),
+                  "vertices": len(poly.vertices), "segments": len(poly.segments),
+                  "holes": len(poly.holes), "regions": len(poly.regions),
                   "first_number": poly.first_number},
         "parameters": {"rule": "pslg", "convex_hull": bool(args.convex_hull),
                        "coordinates": "integer" if mesh.scale == 1.0 else "quantized", "grid_step": mesh.scale},
-        "triangles": int(len(tri)),
-        "vertices_used": int(len(np.unique(tri))),
+        "triangles": len(tri),
+        "vertices_used": len(np.unique(tri)),
         "area": float(area.sum()),
     }
     if mesh.attributes is not None:

@@ -6,7 +6,7 @@ command's first run would otherwise pay the compilation (tens of seconds each, a
 for everything on a 2-core machine); ``make install`` runs this once so that the first real run
 starts in about a second.  The work: every command of the pipeline on small generated inputs
 through the real command line (so the same kernels and signatures compile as in a user's run),
-the 2D half (mesh2d, encode, decode, track) and the 3D half (mesh3d of a volume and of a point
+the 2D half (mesh2d, mesh2d --poly, encode, decode, track) and the 3D half (mesh3d of a volume and of a point
 cloud, encode, decode) in two processes side by side.
 """
 
@@ -101,6 +101,12 @@ def _run_part(part: str) -> None:
             _call(["decode", os.path.join(tmp, "m2.hdm"), "-o", os.path.join(tmp, "d2")])
             _call(["info", os.path.join(tmp, "m2.hdm")])
             _call(["track", seq, "--masks", os.path.join(seq, "masks"), "-o", os.path.join(tmp, "tr")])
+            # the PSLG path (mesh2d --poly): a square with a hole and a region, so its kernels compile too
+            poly = os.path.join(tmp, "sq.poly")
+            with open(poly, "w") as f:
+                f.write("8 2 0 0\n1 0 0\n2 8 0\n3 8 8\n4 0 8\n5 2 2\n6 6 2\n7 6 6\n8 2 6\n8 0\n"
+                        "1 1 2\n2 2 3\n3 3 4\n4 4 1\n5 5 6\n6 6 7\n7 7 8\n8 8 5\n1\n1 4 3\n1\n1 1 4 1.0\n")
+            _call(["mesh2d", "--poly", poly, "-o", os.path.join(tmp, "p2")])
         else:
             vol = os.path.join(tmp, "torus.npy")
             np.save(vol, samples.bumpy_torus_volume(size=32))
