@@ -221,7 +221,7 @@ def constrained_delaunay2d(points, segments, *, holes=None, regions=None, convex
     # duplicates are found by the kernel at no cost (a point landing on a vertex)
     local, origin = _prepare(points, 2, predicates.MAX_EXTENT_BITS, duplicates=False, origin=True)
     _check_not_collinear(local)
-    segs = _as_segments(segments, len(local), closed=rule == "even-odd")
+    segs = _as_segments(segments, len(local), closed=rule == "even-odd", pslg_hint=True)
     if rule == "pslg":
         from hdmesh.kernel.pslg import as_seeds
 

@@ -229,9 +229,10 @@ def _raise_kernel(status: int, i0: int, i1: int, local: np.ndarray) -> None:
     raise HdmeshError(f"internal error in the 2D Delaunay kernel (status {status}, {i0}, {i1}); please report it")
 
 
-def _as_segments(segments, n: int, *, closed: bool = True) -> np.ndarray:
+def _as_segments(segments, n: int, *, closed: bool = True, pslg_hint: bool = False) -> np.ndarray:
     """``segments`` as (k, 2) int64, checked; ``closed`` (the even-odd rule) also requires every end
-    point to be an end of exactly two segments and at least one segment, a general PSLG neither."""
+    point to be an end of exactly two segments and at least one segment, a general PSLG neither.
+    ``pslg_hint``: the open-loop message points to ``rule='pslg'`` (where the caller has that keyword)."""
     try:
         s = np.asarray(segments)
     except (ValueError, TypeError) as exc:
@@ -272,7 +273,8 @@ def _as_segments(segments, n: int, *, closed: bool = True) -> np.ndarray:
         v = int(bad[0])
         raise SegmentError(
             f"segments do not form closed loops: point {v} is an end of {int(deg[v])} segment(s), "
-            f"every point on a loop must be an end of exactly 2 (for a general PSLG pass rule='pslg')"
+            f"every point on a loop must be an end of exactly 2"
+            + (" (for a general PSLG pass rule='pslg')" if pslg_hint else "")
         )
     return s
 
