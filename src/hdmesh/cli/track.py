@@ -71,6 +71,9 @@ def register(sub) -> None:
                    help="keep nodes with locally important motion to coarser levels (section 2.3)")
     p.add_argument("--estimator", default="lk", choices=["lk", "ilk", "tvl1", "block"],
                    help="motion estimator (default lk: pyramidal Lucas-Kanade at the nodes)")
+    p.add_argument("--motion", default="coarse-to-fine", choices=["coarse-to-fine", "single"],
+                   help="node motion estimation: each finer level predicted by the coarser one and refined "
+                        "(default), or every node on its own (single level)")
     p.add_argument("--reference", default="previous", choices=["previous", "first"],
                    help="predict frame t from frame t-1 (default) or from the first frame")
     p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
@@ -230,14 +233,14 @@ def _track(args, start, frames, prog):
 
     return track(args.input, mask=args.mask, masks=args.masks, frames=frames, start=start,
                  size=args.size, levels=args.levels, nodes=args.nodes, temporal_saliency=args.temporal_saliency,
-                 estimator=args.estimator, reference=args.reference, progress=prog)
+                 estimator=args.estimator, reference=args.reference, motion=args.motion, progress=prog)
 
 
 def _args_doc(args, start, frames) -> dict:
     return {"input": args.input, "size": args.size, "frames": frames, "start": start,
             "mask": args.mask, "masks": args.masks, "levels": args.levels, "nodes": args.nodes,
             "temporal_saliency": args.temporal_saliency, "estimator": args.estimator,
-            "reference": args.reference}
+            "reference": args.reference, "motion": args.motion}
 
 
 def _write(folder, tr, doc, args, start, frames) -> None:

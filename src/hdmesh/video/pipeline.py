@@ -184,7 +184,7 @@ def _track_positions(h, seq, *, estimator, progress=None, phase="track", object_
 
 
 def _run(h, frames, *, estimator, progress=None, phase="track", object_support=True, total=None, measure=False,
-         per=None, reference="previous"):
+         per=None, reference="previous", motion="coarse-to-fine"):
     """Track ``h`` through ``frames`` (an iterator of (H, W) frames, frame 0 first), one frame at a time.
 
     Holds frame t-1 and t (and frame 0 for ``reference="first"``) and their pyramids, nothing more.
@@ -225,7 +225,7 @@ def _run(h, frames, *, estimator, progress=None, phase="track", object_support=T
                                    pyr_prev) if object_support else None)
         disp, fprev, fo, co = _tracking.track_step(
             h, new_ids, tris, qs[-1], dprev, pyr_prev, pyr_cur, shape, estimator=estimator,
-            support=support, fprev=fprev)
+            support=support, fprev=fprev, motion=motion)
         qt = np.zeros((n, 2), dtype=np.int64)
         qt[...] = qs[-1] + disp
         qs.append(qt)
@@ -307,7 +307,7 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
           nodes=None, hierarchy=None, temporal_saliency: bool = False, saliency_frames: int = 5,
           saliency_weight: float = 1.0, saliency_model: str = "affine",
           estimator: str = "lk", reference: str = "previous", code: bool = True, mesh_options=None,
-          progress=None) -> Track:
+          progress=None, motion: str = "coarse-to-fine") -> Track:
     """Design a 2D hierarchy on the first frame and track it through the sequence.
 
     Parameters
@@ -336,6 +336,10 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
         Motion estimator (:mod:`hdmesh.video.motion`); "lk" is the measured choice.
     reference : {"previous", "first"}
         Predict frame t from frame t-1 or from frame 0 (mesh at frame 0 -> frame t).
+    motion : {"coarse-to-fine", "single"}
+        How node motion is estimated (:func:`hdmesh.video.tracking.track_step`): each finer level predicted
+        by the coarser level's motion and refined locally (default, chosen by measurement: docs/video.md),
+        or every node on its own (the single-level reference).  The coded motion is the same format either way.
     code : bool
         Code the motion (``bits``, ``payload``).
     progress : callable(phase, done, total), optional
@@ -348,6 +352,8 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     """
     if estimator not in _motion.ESTIMATORS:
         raise OptionError(f"estimator must be one of {', '.join(_motion.ESTIMATORS)}, got {estimator!r}")
+    if motion not in _tracking.MOTIONS:
+        raise OptionError(f"motion must be one of {', '.join(_tracking.MOTIONS)}, got {motion!r}")
     if reference not in ("previous", "first"):
         raise OptionError(f"reference must be 'previous' or 'first', got {reference!r}")
     if nodes is not None and int(nodes) < 3:
@@ -387,7 +393,7 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     frames_iter = itertools.chain(head, stream)
     del head, first
     run = _run(h, frames_iter, estimator=estimator, progress=progress, total=source.count, measure=True, per=per,
-               reference=reference)
+               reference=reference, motion=motion)
     q, folds, corrected = run["q"], run["folds"], run["corrected"]
     psnr, zero, glob = run["psnr"], run["zero"], run["glob"]
     timing["read"] += run["read"]
@@ -402,7 +408,7 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
         t0 = time.perf_counter()
         payload, bits = encode_motion(q, h, first_frame=int(start))
         timing["code"] = time.perf_counter() - t0
-    params = {"estimator": estimator, "reference": reference, "precision": "1/4 pixel",
+    params = {"estimator": estimator, "motion": motion, "reference": reference, "precision": "1/4 pixel",
               "temporal_saliency": bool(temporal_saliency), "nodes": nodes, "levels": levels,
               "saliency_frames": int(saliency_frames) if temporal_saliency else None,
               "saliency_weight": float(saliency_weight) if temporal_saliency else None,

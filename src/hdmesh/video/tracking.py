@@ -52,7 +52,7 @@ from numba import njit
 from hdmesh.video import motion as _motion
 
 __all__ = ["QUARTER", "new_nodes_per_level", "point_rank", "predict_from_coarser", "orientations", "correct_fold_overs",
-           "track_step"]
+           "track_step", "MOTIONS"]
 
 #: positions are integers in units of 1 / QUARTER pixel
 QUARTER = 4
@@ -351,8 +351,36 @@ def _affine_fallback(points, flow, ok):
     return np.zeros_like(flow)
 
 
+#: how node motion is estimated: each finer level predicted by the coarser one, or every node on its own
+MOTIONS = ("coarse-to-fine", "single")
+
+
+def _estimate_nodes(ids, pred, *, base, refine, fprev, qprev, pyr_prev, pyr_cur, shape, estimator, support):
+    """Estimate, check and quantize the motion of the nodes ``ids`` from their predicted displacements
+    ``pred`` (quarter pixels): steps 2 of the module docstring.  Returns (target positions in pixels,
+    quantized displacements)."""
+    h, w = shape
+    pts = fprev[ids]
+    init = pred / QUARTER
+    flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=refine, support=support)
+    bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
+    if np.any(bad):
+        if base:
+            flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
+        else:
+            flow[bad] = init[bad]
+    # keep the estimate only where it matches better than the prediction and than no motion
+    cands = np.stack([np.zeros_like(flow), init, flow], axis=1)
+    ssd = _motion.window_ssd(pyr_prev, pyr_cur, pts, cands, support=support)
+    flow = cands[np.arange(len(ids)), np.argmin(ssd, axis=1)]
+    target = pts + flow
+    target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
+    target[:, 1] = np.clip(target[:, 1], 0.0, h - 1.0)
+    return target, np.rint(target * QUARTER).astype(np.int64) - qprev[ids]
+
+
 def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, shape, *, estimator="lk",
-               support=None, fprev=None):
+               support=None, fprev=None, motion="coarse-to-fine"):
     """Move every node from frame t-1 to frame t (see the module docstring).
 
     Parameters
@@ -374,6 +402,13 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
         not accumulate from frame to frame (a uniform motion of 1.2 px/frame
         would otherwise drift by 0.05 px every frame); what is measured, coded
         and decoded is ``qprev + disp`` alone.
+    motion : {"coarse-to-fine", "single"}
+        ``"coarse-to-fine"`` (the module docstring): level by level from the base, each finer level's new
+        nodes predicted by the coarser level's motion and refined with the estimator's short range.
+        ``"single"``: every node at once as if the hierarchy were its finest level alone (predicted by its
+        own previous displacement, the estimator's full range, the base's affine fallback), then one
+        fold-over correction over every level's triangles: the like-for-like reference the hierarchy is
+        measured against (docs/video.md).
 
     Returns
     -------
@@ -388,9 +423,12 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     corrected : int
         Nodes whose displacement was damped.
     """
+    if motion not in MOTIONS:
+        from hdmesh.errors import OptionError
+
+        raise OptionError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
     n_levels = hierarchy.n_levels
     n = len(qprev)
-    h, w = shape
     rank = point_rank(hierarchy.points)
     if fprev is None:
         fprev = qprev / QUARTER
@@ -398,33 +436,22 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     fnew = np.array(fprev, dtype=np.float64, copy=True)
     fold_overs = 0
     corrected = np.zeros(n, dtype=bool)
-    for k in range(n_levels - 1, -1, -1):
-        ids = new_ids[k]
+    common_kw = dict(fprev=fprev, qprev=qprev, pyr_prev=pyr_prev, pyr_cur=pyr_cur, shape=shape,
+                     estimator=estimator, support=support)
+    if motion == "single":
+        # one batch: every node, in the codec's level-then-rank order (the order changes no result: each node
+        # is estimated alone and the fold-over correction breaks ties by rank)
+        batches = [(np.concatenate(new_ids[::-1]), 0, True)]
+    else:
+        batches = [(new_ids[k], k, k == n_levels - 1) for k in range(n_levels - 1, -1, -1)]
+    for ids, k, base in batches:
         if len(ids) == 0:
             continue
-        if k == n_levels - 1:
+        if base:
             pred = dprev[ids]
         else:
             pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids, rank)
-        pts = fprev[ids]
-        init = pred / QUARTER
-        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=k < n_levels - 1,
-                                    support=support)
-        bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
-        if np.any(bad):
-            if k == n_levels - 1:
-                flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
-            else:
-                flow[bad] = init[bad]
-        # keep the estimate only where it matches better than the prediction and than no motion
-        cands = np.stack([np.zeros_like(flow), init, flow], axis=1)
-        ssd = _motion.window_ssd(pyr_prev, pyr_cur, pts, cands, support=support)
-        flow = cands[np.arange(len(ids)), np.argmin(ssd, axis=1)]
-        target = pts + flow
-        target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
-        target[:, 1] = np.clip(target[:, 1], 0.0, h - 1.0)
-        fnew[ids] = target
-        disp[ids] = np.rint(target * QUARTER).astype(np.int64) - qprev[ids]
+        fnew[ids], disp[ids] = _estimate_nodes(ids, pred, base=base, refine=not base, **common_kw)
         is_new = np.zeros(n, dtype=bool)
         is_new[ids] = True
         known = np.concatenate([new_ids[j] for j in range(k, n_levels)])

@@ -1,0 +1,109 @@
+"""Coarse-to-fine against single-level motion estimation (``motion=`` of hdmesh.track, issue 15 item 5).
+
+A synthetic pair with a known global translation and a different local translation of one square: every node
+whose LK window lies wholly on one side of the square's edge has a determined displacement, and the tracker must
+find it exactly in quarter pixels.  The coded motion must decode to the tracked positions (encoder = decoder), and
+bad options are one-line errors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hdmesh.errors import OptionError
+from hdmesh.video import track
+from hdmesh.video.motion_codec import decode_motion
+from hdmesh.video.tracking import MOTIONS, orientations
+from tests._video_util import kernel_hierarchy, textured
+
+W, H = 160, 128
+GLOBAL = (2, -1)  # pixels, frame 0 -> 1, everywhere but the square
+LOCAL = (-1, 1)  # pixels, the square's content
+SQUARE = (56, 104, 40, 88)  # x0, x1, y0, y1 (frame-1 coordinates, half-open)
+MARGIN = 12  # a node this far from the square's edge (and the frame's) sees one motion only
+
+
+def _shift(img, dx, dy):
+    """``img`` moved by whole pixels (dx, dy): out[y, x] = img[y - dy, x - dx] (edges repeated)."""
+    ys = np.clip(np.arange(img.shape[0]) - dy, 0, img.shape[0] - 1)
+    xs = np.clip(np.arange(img.shape[1]) - dx, 0, img.shape[1] - 1)
+    return img[np.ix_(ys, xs)]
+
+
+@pytest.fixture(scope="module")
+def case():
+    f0 = textured(W, H, seed=3)
+    f1 = _shift(f0, *GLOBAL)
+    x0, x1, y0, y1 = SQUARE
+    f1[y0:y1, x0:x1] = _shift(f0, *LOCAL)[y0:y1, x0:x1]
+    h = kernel_hierarchy(W, H, step=10, margin=14, levels=3, seed=2)
+    runs = {m: track(np.stack([f0, f1]), hierarchy=h, motion=m) for m in MOTIONS}
+    return h, runs
+
+
+def _in_square(p, grow):
+    x0, x1, y0, y1 = SQUARE
+    return ((p[:, 0] >= x0 - grow) & (p[:, 0] < x1 + grow) & (p[:, 1] >= y0 - grow) & (p[:, 1] < y1 + grow))
+
+
+def _determined(points):
+    """Per node (frame-0 position): 0 its displacement must be GLOBAL, 1 LOCAL, -1 not determined.
+
+    Frame 1 shows the frame-0 content at ``p`` at ``p + LOCAL`` inside the square, at ``p + GLOBAL`` outside.
+    Local: ``p + LOCAL`` at least MARGIN inside the square.  Global: neither ``p + GLOBAL`` nor ``p + LOCAL``
+    within MARGIN of the square, and ``p`` at least MARGIN inside the frame.
+    """
+    p = points.astype(np.int64)
+    out = np.full(len(p), -1)
+    inframe = (p[:, 0] >= MARGIN) & (p[:, 0] < W - MARGIN) & (p[:, 1] >= MARGIN) & (p[:, 1] < H - MARGIN)
+    out[inframe & ~_in_square(p + GLOBAL, MARGIN) & ~_in_square(p + LOCAL, MARGIN)] = 0
+    out[_in_square(p + LOCAL, -MARGIN)] = 1
+    return out
+
+
+def test_coarse_to_fine_recovers_global_and_local_motion_exactly(case):
+    h, runs = case
+    tr = runs["coarse-to-fine"]
+    d = tr.qpositions[1] - tr.qpositions[0]
+    which = _determined(h.points)
+    glob, loc = which == 0, which == 1
+    assert glob.sum() >= 20 and loc.sum() >= 4, (glob.sum(), loc.sum())
+    assert np.array_equal(d[glob], np.tile(4 * np.array(GLOBAL), (glob.sum(), 1))), d[glob]
+    assert np.array_equal(d[loc], np.tile(4 * np.array(LOCAL), (loc.sum(), 1))), d[loc]
+    # the local nodes include finer-level nodes, which got there from the coarser level's prediction
+    new0 = ~np.isin(np.arange(len(h.points)), h.levels[1].node_ids)
+    assert np.any(loc & new0) and np.any(glob & new0)
+    for lv in h.levels:
+        assert np.all(orientations(tr.qpositions[1], lv.simplices) > 0)
+
+
+def test_single_level_recovers_the_same_determined_motion(case):
+    h, runs = case
+    d = runs["single"].qpositions[1] - runs["single"].qpositions[0]
+    which = _determined(h.points)
+    glob, loc = which == 0, which == 1
+    assert np.array_equal(d[glob], np.tile(4 * np.array(GLOBAL), (glob.sum(), 1)))
+    assert np.array_equal(d[loc], np.tile(4 * np.array(LOCAL), (loc.sum(), 1)))
+    for lv in h.levels:
+        assert np.all(orientations(runs["single"].qpositions[1], lv.simplices) > 0)
+
+
+@pytest.mark.parametrize("motion", MOTIONS)
+def test_coded_motion_decodes_to_the_tracked_positions(case, motion):
+    h, runs = case
+    tr = runs[motion]
+    assert tr.params["motion"] == motion
+    dec = decode_motion(tr.payload, h)
+    assert np.array_equal(dec.qpositions, tr.qpositions)
+    assert np.allclose(dec.bits, tr.bits)
+
+
+def test_bad_motion_option_is_one_line_error():
+    f = textured(48, 40, seed=0)
+    with pytest.raises(OptionError, match=r"^motion must be one of coarse-to-fine, single, got 'fine'$"):
+        track(np.stack([f, f]), motion="fine")
+    with pytest.raises(OptionError, match="motion must be one of"):
+        from hdmesh.video import tracking
+
+        tracking.track_step(None, [], [], np.zeros((0, 2), np.int64), None, None, None, (4, 4), motion="x")
