@@ -7,7 +7,8 @@ DAVIS blackswan and car-shadow with their masks): the hierarchy of
 hdmesh.mesh2d on the first frame (200 nodes, 4 levels), tracked through the
 frames, with and without temporal saliency.  Writes ``docs/video_results.md``
 (tables) and ``docs/img/video_<name>_psnr.png`` (PSNR against frame per level,
-with the two baselines).
+with the two baselines); the coarse-to-fine against single-level table of
+docs/scripts/video_hierarchy.py in that file is kept.
 """
 
 from __future__ import annotations
@@ -135,7 +136,13 @@ def main(argv=None) -> int:
     md += ["### Temporal saliency: mean PSNR of the coarser levels", "",
            "Same runs with `temporal_saliency=True` (motion activity over frames 0-4 added to C_n, weight 1).", "",
            *ts_rows, ""]
-    (out / "video_results.md").write_text("\n".join(md))
+    path = out / "video_results.md"
+    text = "\n".join(md)
+    old = path.read_text() if path.exists() else ""
+    begin, end = "<!-- begin video_hierarchy.py -->", "<!-- end video_hierarchy.py -->"
+    if begin in old and end in old:  # docs/scripts/video_hierarchy.py's table: kept as it is
+        text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+    path.write_text(text)
     print(f"wrote {out / 'video_results.md'}", file=sys.stderr)
     return 0
 

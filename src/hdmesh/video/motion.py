@@ -419,15 +419,17 @@ def block_match(prev, cur, points, init=None, *, block: int = 15, search: int = 
     return out, np.ones(len(pts), dtype=bool)
 
 
-def estimate(prev, cur, points, init=None, *, method: str = "lk", refine: bool = False, support=None):
+def estimate(prev, cur, points, init=None, *, method: str = "lk", refine: bool = False, support=None,
+             radius: int = 7):
     """Dispatch to one of :data:`ESTIMATORS` (``"lk"``, ``"ilk"``, ``"tvl1"``, ``"block"``).
 
     ``refine``: ``init`` is a good prediction (from a coarser mesh), so LK
     uses only the two finest pyramid levels and block matching a +/- 3 pixel search.
-    ``support`` (LK only): see :func:`lucas_kanade`.
+    ``support``, ``radius`` (LK only): see :func:`lucas_kanade`.
     """
     if method == "lk":
-        return lucas_kanade(prev, cur, points, init, levels=2 if refine else None, support=support)
+        return lucas_kanade(prev, cur, points, init, levels=2 if refine else None, support=support,
+                            radius=radius)
     if method in ("ilk", "tvl1"):
         return dense_flow_at(prev, cur, points, init, method=method)
     if method == "block":

@@ -355,23 +355,48 @@ def _affine_fallback(points, flow, ok):
 MOTIONS = ("coarse-to-fine", "single")
 
 
-def _estimate_nodes(ids, pred, *, base, refine, fprev, qprev, pyr_prev, pyr_cur, shape, estimator, support):
+#: coarse-to-fine settings, chosen by measurement (docs/video.md, docs/scripts/video_hierarchy.py):
+#: ``radius_frac`` -- each level's LK window half-size is this fraction of the level's node spacing
+#: (``sqrt(area / nodes)`` at frame 0), clipped to 7 .. ``max_radius`` pixels: a coarse node stands for a
+#: larger patch, so it is estimated on a larger patch; ``lam`` -- a finer node takes the candidate of smallest
+#: ``SSD + lam * bits``, the bits being those of its residual against the coarse prediction (what the motion
+#: codec codes), so that it departs from the coarser mesh's motion only where that pays for itself.
+#: 0 / 7 / 0 give the plain coarse-to-fine tracker (fixed 15 x 15 windows, smallest SSD).
+_C2F = {"radius_frac": 0.5, "max_radius": 10, "lam": 80.0}
+
+
+def _residual_bits(r):
+    """Approximate coded bits (n,) of quarter-pixel residuals ``r`` (n, 2) (docs/stream_motion.md: a zero flag,
+    then a sign, and Exp-Golomb of |r| >= 1: 2 e + 1 bits, e = floor(log2 |r|))."""
+    a = np.abs(np.asarray(r, dtype=np.int64))
+    e = np.floor(np.log2(np.maximum(a, 1))).astype(np.int64)
+    return np.where(a == 0, 1, 3 + 2 * e).sum(axis=-1)
+
+
+def _estimate_nodes(ids, pred, *, base, refine, fprev, qprev, pyr_prev, pyr_cur, shape, estimator, support,
+                    radius=7, lam=0.0):
     """Estimate, check and quantize the motion of the nodes ``ids`` from their predicted displacements
-    ``pred`` (quarter pixels): steps 2 of the module docstring.  Returns (target positions in pixels,
+    ``pred`` (quarter pixels): step 2 of the module docstring, with an LK window of half-size ``radius`` and
+    the rate weight ``lam`` of the candidate choice (0: smallest SSD).  Returns (target positions in pixels,
     quantized displacements)."""
     h, w = shape
     pts = fprev[ids]
     init = pred / QUARTER
-    flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=refine, support=support)
+    flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=refine, support=support,
+                                radius=radius)
     bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
     if np.any(bad):
         if base:
             flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
         else:
             flow[bad] = init[bad]
-    # keep the estimate only where it matches better than the prediction and than no motion
+    # keep the estimate only where it matches better than the prediction and than no motion (with ``lam``:
+    # better by more than its extra bits cost; ties go to the earlier candidate)
     cands = np.stack([np.zeros_like(flow), init, flow], axis=1)
     ssd = _motion.window_ssd(pyr_prev, pyr_cur, pts, cands, support=support)
+    if lam > 0:
+        qc = np.rint((pts[:, None, :] + cands) * QUARTER).astype(np.int64) - qprev[ids][:, None, :]
+        ssd = ssd + lam * _residual_bits(qc - pred[:, None, :])
     flow = cands[np.arange(len(ids)), np.argmin(ssd, axis=1)]
     target = pts + flow
     target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
@@ -438,9 +463,11 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     corrected = np.zeros(n, dtype=bool)
     common_kw = dict(fprev=fprev, qprev=qprev, pyr_prev=pyr_prev, pyr_cur=pyr_cur, shape=shape,
                      estimator=estimator, support=support)
+    spacing = [float(np.sqrt(np.abs(orientations(hierarchy.points, lv.simplices)).sum() / 2.0 / max(lv.n_nodes, 1)))
+               for lv in hierarchy.levels]
     if motion == "single":
-        # one batch: every node, in the codec's level-then-rank order (the order changes no result: each node
-        # is estimated alone and the fold-over correction breaks ties by rank)
+        # one batch of every node, in a fixed order (the codec's: levels from the base, then rank); each node
+        # is estimated alone, the fold-over correction breaks ties by rank
         batches = [(np.concatenate(new_ids[::-1]), 0, True)]
     else:
         batches = [(new_ids[k], k, k == n_levels - 1) for k in range(n_levels - 1, -1, -1)]
@@ -451,7 +478,12 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
             pred = dprev[ids]
         else:
             pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids, rank)
-        fnew[ids], disp[ids] = _estimate_nodes(ids, pred, base=base, refine=not base, **common_kw)
+        kw = {}
+        if motion == "coarse-to-fine":
+            kw["radius"] = int(min(max(7, round(_C2F["radius_frac"] * spacing[k])), _C2F["max_radius"]))
+            if not base:
+                kw["lam"] = float(_C2F["lam"])
+        fnew[ids], disp[ids] = _estimate_nodes(ids, pred, base=base, refine=not base, **kw, **common_kw)
         is_new = np.zeros(n, dtype=bool)
         is_new[ids] = True
         known = np.concatenate([new_ids[j] for j in range(k, n_levels)])
