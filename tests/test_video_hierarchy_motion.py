@@ -107,3 +107,37 @@ def test_bad_motion_option_is_one_line_error():
         from hdmesh.video import tracking
 
         tracking.track_step(None, [], [], np.zeros((0, 2), np.int64), None, None, None, (4, 4), motion="x")
+
+
+def test_cli_motion_option(tmp_path, capsys):
+    import json
+    import os
+
+    from PIL import Image
+
+    from hdmesh.cli import main
+
+    pytest.importorskip("hdmesh.image2d.hierarchy")
+    d = tmp_path / "seq"
+    d.mkdir()
+    f0 = textured(64, 48, seed=5)
+    for t in range(3):
+        Image.fromarray(np.clip(np.rint(_shift(f0, t, 0)), 0, 255).astype(np.uint8)).save(d / f"{t}.png")
+    out = tmp_path / "bad"
+    assert main(["track", str(d), "-o", str(out), "--motion", "fine"]) == 2
+    err = capsys.readouterr().err
+    assert err == "hdmesh: error: motion must be one of coarse-to-fine, single, got 'fine'\n", err
+    assert not out.exists()
+    assert main(["track", str(d), "-o", str(tmp_path / "ok"), "--motion", "single", "--nodes", "30",
+                 "--levels", "2", "--json", "--no-gif"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["options"]["motion"] == doc["params"]["motion"] == "single"
+    assert os.path.exists(tmp_path / "ok" / "summary.json")
+
+
+def test_residual_bits_model():
+    from hdmesh.video.tracking import _residual_bits
+
+    # per component: a zero flag; else flag + sign + Exp-Golomb of |r| (2 floor(log2 |r|) + 1)
+    r = np.array([[0, 0], [1, -1], [2, 3], [-4, 7], [8, 0]])
+    assert _residual_bits(r).tolist() == [2, 6, 10, 14, 10]

@@ -71,9 +71,10 @@ def register(sub) -> None:
                    help="keep nodes with locally important motion to coarser levels (section 2.3)")
     p.add_argument("--estimator", default="lk", choices=["lk", "ilk", "tvl1", "block"],
                    help="motion estimator (default lk: pyramidal Lucas-Kanade at the nodes)")
-    p.add_argument("--motion", default="coarse-to-fine", choices=["coarse-to-fine", "single"],
+    # not argparse choices: a bad value is then the library's one-line OptionError (exit 2), not a usage dump
+    p.add_argument("--motion", default="coarse-to-fine", metavar="{coarse-to-fine,single}",
                    help="node motion estimation: each finer level predicted by the coarser one and refined "
-                        "(default), or every node on its own (single level)")
+                        "(default coarse-to-fine), or every node on its own (single)")
     p.add_argument("--reference", default="previous", choices=["previous", "first"],
                    help="predict frame t from frame t-1 (default) or from the first frame")
     p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
