@@ -7,8 +7,9 @@ DAVIS blackswan and car-shadow with their masks): the hierarchy of
 hdmesh.mesh2d on the first frame (200 nodes, 4 levels), tracked through the
 frames, with and without temporal saliency.  Writes ``docs/video_results.md``
 (tables) and ``docs/img/video_<name>_psnr.png`` (PSNR against frame per level,
-with the two baselines); the coarse-to-fine against single-level table of
-docs/scripts/video_hierarchy.py in that file is kept.
+with the two baselines); the tables of docs/scripts/video_hierarchy.py
+(coarse-to-fine against single level) and docs/scripts/video_blocks.py
+(variable block sizes) in that file are kept.
 """
 
 from __future__ import annotations
@@ -139,9 +140,10 @@ def main(argv=None) -> int:
     path = out / "video_results.md"
     text = "\n".join(md)
     old = path.read_text() if path.exists() else ""
-    begin, end = "<!-- begin video_hierarchy.py -->", "<!-- end video_hierarchy.py -->"
-    if begin in old and end in old:  # docs/scripts/video_hierarchy.py's table: kept as it is
-        text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+    for script in ("video_hierarchy.py", "video_blocks.py"):  # their tables: kept as they are
+        begin, end = f"<!-- begin {script} -->", f"<!-- end {script} -->"
+        if begin in old and end in old:
+            text = text.rstrip("\n") + "\n\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
     path.write_text(text)
     print(f"wrote {out / 'video_results.md'}", file=sys.stderr)
     return 0

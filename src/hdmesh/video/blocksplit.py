@@ -27,8 +27,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from hdmesh.video.blockmatch import _se_bits, block_motion
+from hdmesh.video.blockmatch import block_motion
 
 __all__ = ["SplitBlockMotion", "split_block_motion"]
 
@@ -60,19 +61,71 @@ def _block_sums(a, block, ny, nx):
     return pad.reshape(ny, block, nx, block).sum(axis=(1, 3))
 
 
-def _prediction(cells, coded, cy, cx, wc):
-    """Median predictor (2,) of a partition with top-left cell (cy, cx), ``wc`` cells wide (module docstring)."""
-    ny, nx = coded.shape
-    zero = np.zeros(2, dtype=np.int64)
-    a = cells[cy, cx - 1] if cx > 0 else zero
+@njit(cache=True, inline="always")
+def _med3(a, b, c):
+    return max(min(a, b), min(max(a, b), c))
+
+
+@njit(cache=True, inline="always")
+def _se_len(v):
+    # the length of H.264's se(v) code: 2 floor(log2(code + 1)) + 1 with code = 2v - 1 (v > 0) or -2v
+    code = 2 * v - 1 if v > 0 else -2 * v
+    n = 0
+    code += 1
+    while code > 1:
+        code >>= 1
+        n += 1
+    return 2 * n + 1
+
+
+@njit(cache=True)
+def _partition_bits(cells, coded, cy, cx, wc, vy, vx):
+    """Bits of vector (vy, vx) for a partition with top-left cell (cy, cx), ``wc`` cells wide: its difference
+    from the median of A, B, C (module docstring)."""
+    nx = coded.shape[1]
+    ay = cells[cy, cx - 1, 0] if cx > 0 else 0
+    ax = cells[cy, cx - 1, 1] if cx > 0 else 0
     if cy == 0:
-        return a
-    b = cells[cy - 1, cx]
+        return _se_len(vy - ay) + _se_len(vx - ax)
+    by_, bx_ = cells[cy - 1, cx, 0], cells[cy - 1, cx, 1]
+    cy_, cx_ = 0, 0
     if cx + wc < nx:
-        c = cells[cy - 1, cx + wc] if coded[cy - 1, cx + wc] else (cells[cy - 1, cx - 1] if cx > 0 else zero)
-    else:
-        c = zero
-    return np.median(np.stack([a, b, c]), axis=0).astype(np.int64)
+        if coded[cy - 1, cx + wc]:
+            cy_, cx_ = cells[cy - 1, cx + wc, 0], cells[cy - 1, cx + wc, 1]
+        elif cx > 0:
+            cy_, cx_ = cells[cy - 1, cx - 1, 0], cells[cy - 1, cx - 1, 1]
+    return _se_len(vy - _med3(ay, by_, cy_)) + _se_len(vx - _med3(ax, bx_, cx_))
+
+
+@njit(cache=True)
+def _decide(v16, v8, sad16, sad8, h, w, lam, cells, coded, split, mb_bits):
+    by_n, bx_n = v16.shape[0], v16.shape[1]
+    for by in range(by_n):
+        for bx in range(bx_n):
+            cy, cx = 2 * by, 2 * bx
+            whole = 16 * (by + 1) <= h and 16 * (bx + 1) <= w
+            bits16 = _partition_bits(cells, coded, cy, cx, 2, v16[by, bx, 0], v16[by, bx, 1]) + (1 if whole else 0)
+            choice = False
+            bits8 = 1
+            if whole:
+                for q in range(4):  # the 8x8 blocks in coding (z) order, each coded before the next is priced
+                    y, x = cy + q // 2, cx + q % 2
+                    bits8 += _partition_bits(cells, coded, y, x, 1, v8[y, x, 0], v8[y, x, 1])
+                    cells[y, x, 0] = v8[y, x, 0]
+                    cells[y, x, 1] = v8[y, x, 1]
+                    coded[y, x] = True
+                cost8 = sad8[cy, cx] + sad8[cy, cx + 1] + sad8[cy + 1, cx] + sad8[cy + 1, cx + 1] + lam * bits8
+                choice = cost8 < sad16[by, bx] + lam * bits16
+            if choice:
+                mb_bits[by, bx] = bits8
+            else:
+                for q in range(4):
+                    y, x = cy + q // 2, cx + q % 2
+                    cells[y, x, 0] = v16[by, bx, 0]
+                    cells[y, x, 1] = v16[by, bx, 1]
+                    coded[y, x] = True
+                mb_bits[by, bx] = bits16
+            split[by, bx] = choice
 
 
 def split_block_motion(prev, cur, *, search: int = 8, half_pel: bool = True, lam: float = 4.0,
@@ -103,35 +156,12 @@ def split_block_motion(prev, cur, *, search: int = 8, half_pel: bool = True, lam
     sad16 = _block_sums(np.abs(frame - b16.prediction), 16, by_n, bx_n)
     sad8 = _block_sums(np.abs(frame - b8.prediction), 8, 2 * by_n, 2 * bx_n)
     cells = np.zeros((2 * by_n, 2 * bx_n, 2), dtype=np.int64)
-    coded = np.zeros((2 * by_n, 2 * bx_n), dtype=bool)
-    split = np.zeros((by_n, bx_n), dtype=bool)
+    coded = np.zeros((2 * by_n, 2 * bx_n), dtype=np.bool_)
+    split = np.zeros((by_n, bx_n), dtype=np.bool_)
     mb_bits = np.zeros((by_n, bx_n), dtype=np.int64)
-    for by in range(by_n):
-        for bx in range(bx_n):
-            cy, cx = 2 * by, 2 * bx
-            whole = 16 * (by + 1) <= h and 16 * (bx + 1) <= w
-            v16 = b16.vectors[by, bx]
-            bits16 = int(_se_bits(v16 - _prediction(cells, coded, cy, cx, 2)).sum()) + int(whole)
-            choice = False
-            if whole:
-                saved = cells[cy:cy + 2, cx:cx + 2].copy(), coded[cy:cy + 2, cx:cx + 2].copy()
-                bits8 = 1
-                for dy, dx in ((0, 0), (0, 1), (1, 0), (1, 1)):  # the 8x8 blocks in coding (z) order
-                    v8 = b8.vectors[cy + dy, cx + dx]
-                    bits8 += int(_se_bits(v8 - _prediction(cells, coded, cy + dy, cx + dx, 1)).sum())
-                    cells[cy + dy, cx + dx] = v8
-                    coded[cy + dy, cx + dx] = True
-                cost8 = sad8[cy:cy + 2, cx:cx + 2].sum() + lam * bits8
-                choice = bool(cost8 < sad16[by, bx] + lam * bits16)
-                if not choice:
-                    cells[cy:cy + 2, cx:cx + 2], coded[cy:cy + 2, cx:cx + 2] = saved
-            if choice:
-                mb_bits[by, bx] = bits8
-            else:
-                cells[cy:cy + 2, cx:cx + 2] = v16
-                coded[cy:cy + 2, cx:cx + 2] = True
-                mb_bits[by, bx] = bits16
-            split[by, bx] = choice
+    v8 = np.zeros((2 * by_n, 2 * bx_n, 2), dtype=np.int64)  # the 8x8 grid padded to whole macroblocks
+    v8[: b8.vectors.shape[0], : b8.vectors.shape[1]] = b8.vectors
+    _decide(np.ascontiguousarray(b16.vectors), v8, sad16, sad8, h, w, float(lam), cells, coded, split, mb_bits)
     pred = b16.prediction.copy()
     for by, bx in zip(*np.nonzero(split)):
         pred[16 * by:16 * by + 16, 16 * bx:16 * bx + 16] = b8.prediction[16 * by:16 * by + 16, 16 * bx:16 * bx + 16]
