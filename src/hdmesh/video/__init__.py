@@ -6,9 +6,10 @@
 * :func:`motion_activity`: the temporal saliency of section 2.3.
 * :func:`read_frames`, :func:`read_masks`: the sequence readers (:mod:`hdmesh.io.video`).
 
-Modules: ``motion`` (dense motion estimators), ``tracking`` (coarse-to-fine node tracking without
-fold-over), ``warp`` (mesh-based motion-compensated prediction), ``saliency`` (motion activity as
-node cost), ``motion_codec`` (the ``MOTN`` section).
+Modules: ``motion`` (dense motion estimators), ``tracking`` (coarse-to-fine or single-level node
+tracking without fold-over, ``track(motion=...)``), ``warp`` (mesh-based motion-compensated
+prediction), ``saliency`` (motion activity as node cost), ``motion_codec`` (the ``MOTN`` section),
+``blockmatch`` and ``blocksplit`` (the block-matching baselines: 16x16, and 16x16 split to 8x8).
 """
 
 from hdmesh.io.video import read_frames, read_masks

@@ -29,7 +29,11 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
    to no motion, then to the prediction): on a static background the
    estimator's small noise would otherwise make the mesh predict worse than
    no motion at all.  Positions are rounded to quarter pixels and
-   clipped to the frame.
+   clipped to the frame.  Two settings (``_C2F``, measured in docs/video.md)
+   make the hierarchy pay: each level's LK window is scaled to its node
+   spacing (a coarse node stands for a larger patch), and a finer node's
+   choice adds ``lam`` times the bits of its residual against the prediction
+   to the SSD (it leaves the coarser mesh's motion only where that pays).
 3. **No fold-over** (:func:`correct_fold_overs`): every triangle of this and
    the coarser levels must keep a strictly positive orientation (exact
    integer determinant).  While some triangle is not, the displacement of its
@@ -42,6 +46,10 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
    are counted (``fold_overs``).
 
 The topology (every level's simplices) never changes over time.
+
+``motion="single"`` (:func:`track_step`) is the reference without the
+hierarchy: every node estimated on its own from its previous displacement,
+15 x 15 windows, then one fold-over correction over every level.
 """
 
 from __future__ import annotations
