@@ -1,8 +1,8 @@
 """Coarse-to-fine against single-level motion estimation (``motion=`` of hdmesh.track, issue 15 item 5).
 
-A synthetic pair with a known global translation and a different local translation of one square: every node
-whose LK window lies wholly on one side of the square's edge has a determined displacement, and the tracker must
-find it exactly in quarter pixels.  The coded motion must decode to the tracked positions (encoder = decoder), and
+A synthetic pair with a known global translation and a different local translation of one square (whole pixels on
+a random texture; half pixels on a smooth analytic one): every node whose LK window lies wholly on one side of the
+square's edge has a determined displacement, and the tracker must find it exactly in quarter pixels.  The coded motion must decode to the tracked positions (encoder = decoder), and
 bad options are one-line errors.
 """
 
@@ -18,8 +18,8 @@ from hdmesh.video.tracking import MOTIONS, orientations
 from tests._video_util import kernel_hierarchy, textured
 
 W, H = 160, 128
-GLOBAL = (2, -1)  # pixels, frame 0 -> 1, everywhere but the square
-LOCAL = (-1, 1)  # pixels, the square's content
+#: (global, local) translations in pixels, frame 0 -> 1: the frame but the square, the square's content
+CASES = {"integer": ((2, -1), (-1, 1)), "half-pel": ((1.5, -0.5), (-0.5, 1.0))}
 SQUARE = (56, 104, 40, 88)  # x0, x1, y0, y1 (frame-1 coordinates, half-open)
 MARGIN = 12  # a node this far from the square's edge (and the frame's) sees one motion only
 
@@ -31,15 +31,28 @@ def _shift(img, dx, dy):
     return img[np.ix_(ys, xs)]
 
 
-@pytest.fixture(scope="module")
-def case():
-    f0 = textured(W, H, seed=3)
-    f1 = _shift(f0, *GLOBAL)
+def _smooth(x, y):
+    """A smooth analytic texture: a sub-pixel translation of it is exact, not interpolated."""
+    return (128 + 40 * np.sin(x / 4.1 + 0.3) * np.cos(y / 5.3) + 30 * np.sin((x + y) / 6.7 + 1.0)
+            + 25 * np.cos((x - 2 * y) / 7.9) + 20 * np.sin(y / 3.7 - 0.5))
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request):
+    glob, loc = CASES[request.param]
     x0, x1, y0, y1 = SQUARE
-    f1[y0:y1, x0:x1] = _shift(f0, *LOCAL)[y0:y1, x0:x1]
+    if request.param == "integer":  # a random texture moved by whole pixels
+        f0 = textured(W, H, seed=3)
+        f1 = _shift(f0, *glob)
+        f1[y0:y1, x0:x1] = _shift(f0, *loc)[y0:y1, x0:x1]
+    else:
+        yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
+        f0 = _smooth(xx, yy)
+        f1 = _smooth(xx - glob[0], yy - glob[1])
+        f1[y0:y1, x0:x1] = _smooth(xx - loc[0], yy - loc[1])[y0:y1, x0:x1]
     h = kernel_hierarchy(W, H, step=10, margin=14, levels=3, seed=2)
     runs = {m: track(np.stack([f0, f1]), hierarchy=h, motion=m) for m in MOTIONS}
-    return h, runs
+    return h, runs, glob, loc
 
 
 def _in_square(p, grow):
@@ -47,30 +60,37 @@ def _in_square(p, grow):
     return ((p[:, 0] >= x0 - grow) & (p[:, 0] < x1 + grow) & (p[:, 1] >= y0 - grow) & (p[:, 1] < y1 + grow))
 
 
-def _determined(points):
-    """Per node (frame-0 position): 0 its displacement must be GLOBAL, 1 LOCAL, -1 not determined.
+def _determined(points, glob, loc):
+    """Per node (frame-0 position): 0 its displacement must be ``glob``, 1 ``loc``, -1 not determined.
 
-    Frame 1 shows the frame-0 content at ``p`` at ``p + LOCAL`` inside the square, at ``p + GLOBAL`` outside.
-    Local: ``p + LOCAL`` at least MARGIN inside the square.  Global: neither ``p + GLOBAL`` nor ``p + LOCAL``
+    Frame 1 shows the frame-0 content at ``p`` at ``p + loc`` inside the square, at ``p + glob`` outside.
+    Local: ``p + loc`` at least MARGIN inside the square.  Global: neither ``p + glob`` nor ``p + loc``
     within MARGIN of the square, and ``p`` at least MARGIN inside the frame.
     """
-    p = points.astype(np.int64)
+    p = points.astype(np.float64)
+    g, lo = np.asarray(glob, dtype=np.float64), np.asarray(loc, dtype=np.float64)
     out = np.full(len(p), -1)
     inframe = (p[:, 0] >= MARGIN) & (p[:, 0] < W - MARGIN) & (p[:, 1] >= MARGIN) & (p[:, 1] < H - MARGIN)
-    out[inframe & ~_in_square(p + GLOBAL, MARGIN) & ~_in_square(p + LOCAL, MARGIN)] = 0
-    out[_in_square(p + LOCAL, -MARGIN)] = 1
+    out[inframe & ~_in_square(p + g, MARGIN) & ~_in_square(p + lo, MARGIN)] = 0
+    out[_in_square(p + lo, -MARGIN)] = 1
     return out
 
 
-def test_coarse_to_fine_recovers_global_and_local_motion_exactly(case):
-    h, runs = case
-    tr = runs["coarse-to-fine"]
-    d = tr.qpositions[1] - tr.qpositions[0]
-    which = _determined(h.points)
+def _expect(d, which, g, lo):
+    """The determined nodes' displacements are exactly 4 * the translation (quarter pixels; all are whole
+    quarter pixels here)."""
     glob, loc = which == 0, which == 1
     assert glob.sum() >= 20 and loc.sum() >= 4, (glob.sum(), loc.sum())
-    assert np.array_equal(d[glob], np.tile(4 * np.array(GLOBAL), (glob.sum(), 1))), d[glob]
-    assert np.array_equal(d[loc], np.tile(4 * np.array(LOCAL), (loc.sum(), 1))), d[loc]
+    assert np.array_equal(d[glob], np.tile(np.rint(4 * np.array(g)).astype(np.int64), (glob.sum(), 1))), d[glob]
+    assert np.array_equal(d[loc], np.tile(np.rint(4 * np.array(lo)).astype(np.int64), (loc.sum(), 1))), d[loc]
+    return glob, loc
+
+
+def test_coarse_to_fine_recovers_global_and_local_motion_exactly(case):
+    h, runs, g, lo = case
+    tr = runs["coarse-to-fine"]
+    d = tr.qpositions[1] - tr.qpositions[0]
+    glob, loc = _expect(d, _determined(h.points, g, lo), g, lo)
     # the local nodes include finer-level nodes, which got there from the coarser level's prediction
     new0 = ~np.isin(np.arange(len(h.points)), h.levels[1].node_ids)
     assert np.any(loc & new0) and np.any(glob & new0)
@@ -79,19 +99,16 @@ def test_coarse_to_fine_recovers_global_and_local_motion_exactly(case):
 
 
 def test_single_level_recovers_the_same_determined_motion(case):
-    h, runs = case
+    h, runs, g, lo = case
     d = runs["single"].qpositions[1] - runs["single"].qpositions[0]
-    which = _determined(h.points)
-    glob, loc = which == 0, which == 1
-    assert np.array_equal(d[glob], np.tile(4 * np.array(GLOBAL), (glob.sum(), 1)))
-    assert np.array_equal(d[loc], np.tile(4 * np.array(LOCAL), (loc.sum(), 1)))
+    _expect(d, _determined(h.points, g, lo), g, lo)
     for lv in h.levels:
         assert np.all(orientations(runs["single"].qpositions[1], lv.simplices) > 0)
 
 
 @pytest.mark.parametrize("motion", MOTIONS)
 def test_coded_motion_decodes_to_the_tracked_positions(case, motion):
-    h, runs = case
+    h, runs, _, _ = case
     tr = runs[motion]
     assert tr.params["motion"] == motion
     dec = decode_motion(tr.payload, h)
