@@ -3,10 +3,11 @@
     .venv/bin/python docs/scripts/video_hierarchy.py [--data ../shared/data] [--out docs] [--print]
 
 For each sequence of ../shared/data/2d (the same runs as docs/scripts/video_tables.py: hdmesh.mesh2d on frame 0,
-200 nodes, 4 levels, frame t predicted from frame t-1), the hierarchy is tracked three times with every other option
+200 nodes, 4 levels, frame t predicted from frame t-1), the hierarchy is tracked four times with every other option
 equal: ``motion="coarse-to-fine"`` (each finer level's new nodes predicted by the coarser level's motion, then
-refined with the estimator's short range), the same without its two measured settings (``PLAIN``: the ablation)
-and ``motion="single"`` (every node on its own, as the finest level alone).  For each level: the mean PSNR of the motion-compensated prediction through that level's mesh and the mean
+refined with the estimator's short range), the same without its two measured settings (``PLAIN``: the ablation),
+``motion="single"`` (every node on its own, as the finest level alone) and single with each node's window scaled as
+coarse-to-fine scales its level's (the ablation that separates the windows from the prediction).  For each level: the mean PSNR of the motion-compensated prediction through that level's mesh and the mean
 coded motion bits per frame that decoding that level needs (the chunks of levels L-1 .. k of the MOTN section).
 
 The table replaces the block between ``<!-- begin video_hierarchy.py -->`` and ``<!-- end video_hierarchy.py -->``
@@ -29,7 +30,7 @@ from video_tables import SEQUENCES  # noqa: E402  (the same sequences and option
 
 BEGIN = "<!-- begin video_hierarchy.py -->"
 END = "<!-- end video_hierarchy.py -->"
-MODES = ("coarse-to-fine", "plain", "single")
+MODES = ("coarse-to-fine", "plain", "single", "single-scaled")
 #: the ablation: coarse-to-fine without its two measured settings (fixed 15 x 15 windows, smallest SSD)
 PLAIN = {"radius_frac": 0.0, "max_radius": 7, "lam": 0.0}
 
@@ -42,31 +43,34 @@ def run(data, spec, mode):
         kw["masks"] = str(data / spec["masks"])
     saved = dict(tracking._C2F)
     try:
+        # private settings: this script is their measurement
         if mode == "plain":
-            tracking._C2F.update(PLAIN)  # a private setting: this script is its measurement
+            tracking._C2F.update(PLAIN)
+        tracking._SINGLE["scaled_windows"] = mode == "single-scaled"
         return track(str(data / spec["path"]), nodes=200, levels=4,
-                     motion="single" if mode == "single" else "coarse-to-fine", **kw)
+                     motion="single" if mode.startswith("single") else "coarse-to-fine", **kw)
     finally:
         tracking._C2F.clear()
         tracking._C2F.update(saved)
+        tracking._SINGLE["scaled_windows"] = False
 
 
 def rows_for(name, runs):
     """One row per level: PSNR / bits of each mode, and the differences."""
-    a, p, b = runs["coarse-to-fine"], runs["plain"], runs["single"]
+    a, p, b, bs = runs["coarse-to-fine"], runs["plain"], runs["single"], runs["single-scaled"]
 
     def cum(tr):  # level k needs the chunks L-1 .. k
         return np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1].mean(axis=0)
 
-    ca, cp, cb = cum(a), cum(p), cum(b)
-    pa, pp, pb = a.psnr.mean(axis=0), p.psnr.mean(axis=0), b.psnr.mean(axis=0)
+    ca, cp, cb, cs = cum(a), cum(p), cum(b), cum(bs)
+    pa, pp, pb, ps = (tr.psnr.mean(axis=0) for tr in (a, p, b, bs))
     out = []
     for k, lv in enumerate(a.hierarchy.levels):
         out.append(f"| {name} | {lv.level} ({lv.n_nodes} n.) | {pa[k]:.2f} / {ca[k]:.0f} | {pp[k]:.2f} / {cp[k]:.0f} | "
-                   f"{pb[k]:.2f} / {cb[k]:.0f} | {pa[k] - pb[k]:+.2f} | {100.0 * (ca[k] / cb[k] - 1):+.0f} % |")
-    out.append(f"| {name} | fold-overs, damped nodes | {a.fold_overs.sum()}, {a.corrected_nodes.sum()} | "
-               f"{p.fold_overs.sum()}, {p.corrected_nodes.sum()} | {b.fold_overs.sum()}, {b.corrected_nodes.sum()} "
-               f"| | |")
+                   f"{pb[k]:.2f} / {cb[k]:.0f} | {ps[k]:.2f} / {cs[k]:.0f} | {pa[k] - pb[k]:+.2f} | "
+                   f"{100.0 * (ca[k] / cb[k] - 1):+.0f} % |")
+    out.append(f"| {name} | fold-overs, damped nodes | " + " | ".join(
+        f"{tr.fold_overs.sum()}, {tr.corrected_nodes.sum()}" for tr in (a, p, b, bs)) + " | | |")
     return out
 
 
@@ -83,15 +87,16 @@ def block(rows):
         "`motion=\"coarse-to-fine\"` (the default: each finer level's new nodes predicted by the coarser level's "
         "motion and refined with the estimator's short range, each level's LK window scaled to its node spacing, "
         "a finer node departing from the prediction only where its SSD gain pays for its residual's bits), "
-        "*plain* coarse-to-fine (the same without the last two: 15 x 15 windows everywhere, smallest SSD) and "
-        "`motion=\"single\"` (every node estimated on its own, as the finest level alone, 15 x 15 windows). "
+        "*plain* coarse-to-fine (the same without the last two: 15 x 15 windows everywhere, smallest SSD), "
+        "`motion=\"single\"` (every node estimated on its own, as the finest level alone, 15 x 15 windows) and "
+        "*single, scaled windows* (the same, each node's window that of the coarsest level it belongs to). "
         "Per level: mean PSNR (dB) of the prediction through that level's mesh / mean coded motion bits per frame "
         "that decoding the level needs (chunks L-1 .. k); the last two columns: coarse-to-fine minus single "
         "(dB) and its bits relative to single's.",
         "",
-        "| sequence | level | coarse-to-fine: dB / bits | plain coarse-to-fine | single: dB / bits | dB difference "
-        "| bits difference |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| sequence | level | coarse-to-fine: dB / bits | plain coarse-to-fine | single: dB / bits "
+        "| single, scaled windows | dB difference | bits difference |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
         *rows, "", END])
 
 

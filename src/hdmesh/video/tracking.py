@@ -372,6 +372,11 @@ MOTIONS = ("coarse-to-fine", "single")
 #: 0 / 7 / 0 give the plain coarse-to-fine tracker (fixed 15 x 15 windows, smallest SSD).
 _C2F = {"radius_frac": 0.5, "max_radius": 10, "lam": 80.0}
 
+#: single level's windows: False (15 x 15 for every node, the reference) or True (each node's window that of the
+#: coarsest level it belongs to, by ``_C2F``'s rule): the ablation that separates the scaled windows from the
+#: coarse prediction (docs/scripts/video_hierarchy.py)
+_SINGLE = {"scaled_windows": False}
+
 
 def _residual_bits(r):
     """Approximate coded bits (n,) of quarter-pixel residuals ``r`` (n, 2) (docs/stream_motion.md: a zero flag,
@@ -384,14 +389,19 @@ def _residual_bits(r):
 def _estimate_nodes(ids, pred, *, base, refine, fprev, qprev, pyr_prev, pyr_cur, shape, estimator, support,
                     radius=7, lam=0.0):
     """Estimate, check and quantize the motion of the nodes ``ids`` from their predicted displacements
-    ``pred`` (quarter pixels): step 2 of the module docstring, with an LK window of half-size ``radius`` and
-    the rate weight ``lam`` of the candidate choice (0: smallest SSD).  Returns (target positions in pixels,
-    quantized displacements)."""
+    ``pred`` (quarter pixels): step 2 of the module docstring, with an LK window of half-size ``radius`` (an
+    int, or one per node) and the rate weight ``lam`` of the candidate choice (0: smallest SSD).  Returns
+    (target positions in pixels, quantized displacements)."""
     h, w = shape
     pts = fprev[ids]
     init = pred / QUARTER
-    flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=refine, support=support,
-                                radius=radius)
+    radii = np.broadcast_to(np.asarray(radius, dtype=np.int64), (len(ids),))
+    flow = np.zeros_like(pts)
+    ok = np.zeros(len(ids), dtype=bool)
+    for r in np.unique(radii):  # one estimator call per window size (each node is estimated alone)
+        sel = radii == r
+        flow[sel], ok[sel] = _motion.estimate(pyr_prev, pyr_cur, pts[sel], init[sel], method=estimator,
+                                              refine=refine, support=support, radius=int(r))
     bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
     if np.any(bad):
         if base:
@@ -473,6 +483,7 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
                      estimator=estimator, support=support)
     spacing = [float(np.sqrt(np.abs(orientations(hierarchy.points, lv.simplices)).sum() / 2.0 / max(lv.n_nodes, 1)))
                for lv in hierarchy.levels]
+    radius = [int(min(max(7, round(_C2F["radius_frac"] * sp)), _C2F["max_radius"])) for sp in spacing]
     if motion == "single":
         # one batch of every node, in a fixed order (the codec's: levels from the base, then rank); each node
         # is estimated alone, the fold-over correction breaks ties by rank
@@ -488,9 +499,11 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
             pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids, rank)
         kw = {}
         if motion == "coarse-to-fine":
-            kw["radius"] = int(min(max(7, round(_C2F["radius_frac"] * spacing[k])), _C2F["max_radius"]))
+            kw["radius"] = radius[k]
             if not base:
                 kw["lam"] = float(_C2F["lam"])
+        elif _SINGLE["scaled_windows"]:
+            kw["radius"] = np.concatenate([np.full(len(new_ids[j]), radius[j]) for j in range(n_levels - 1, -1, -1)])
         fnew[ids], disp[ids] = _estimate_nodes(ids, pred, base=base, refine=not base, **kw, **common_kw)
         is_new = np.zeros(n, dtype=bool)
         is_new[ids] = True
