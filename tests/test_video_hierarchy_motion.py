@@ -2,8 +2,8 @@
 
 A synthetic pair with a known global translation and a different local translation of one square (whole pixels on
 a random texture; half pixels on a smooth analytic one): every node whose LK window lies wholly on one side of the
-square's edge has a determined displacement, and the tracker must find it exactly in quarter pixels.  The coded motion must decode to the tracked positions (encoder = decoder), and
-bad options are one-line errors.
+square's edge has a determined displacement, and the tracker must find it exactly in quarter pixels.  The coded
+motion must decode to the tracked positions (encoder = decoder), and bad options are one-line errors.
 """
 
 from __future__ import annotations

@@ -65,7 +65,8 @@ def measure(data, spec):
 
 
 def block(lines):
-    head = ("| sequence | 16x16: dB / bits | " + " | ".join(f"16x16 + 8x8, lam {lam:g}: dB / bits (split)" for lam in LAMS)
+    head = ("| sequence | 16x16: dB / bits | "
+            + " | ".join(f"16x16 + 8x8, lam {lam:g}: dB / bits (split)" for lam in LAMS)
             + " | mesh level 0 | mesh base |")
     return "\n".join([
         BEGIN, "",

@@ -7,8 +7,9 @@ For each sequence of ../shared/data/2d (the same runs as docs/scripts/video_tabl
 equal: ``motion="coarse-to-fine"`` (each finer level's new nodes predicted by the coarser level's motion, then
 refined with the estimator's short range), the same without its two measured settings (``PLAIN``: the ablation),
 ``motion="single"`` (every node on its own, as the finest level alone) and single with each node's window scaled as
-coarse-to-fine scales its level's (the ablation that separates the windows from the prediction).  For each level: the mean PSNR of the motion-compensated prediction through that level's mesh and the mean
-coded motion bits per frame that decoding that level needs (the chunks of levels L-1 .. k of the MOTN section).
+coarse-to-fine scales its level's (the ablation that separates the windows from the prediction).  For each
+level: the mean PSNR of the motion-compensated prediction through that level's mesh and the mean coded motion bits
+per frame that decoding that level needs (the chunks of levels L-1 .. k of the MOTN section).
 
 The table replaces the block between ``<!-- begin video_hierarchy.py -->`` and ``<!-- end video_hierarchy.py -->``
 in docs/video_results.md (appended when absent); docs/scripts/video_tables.py keeps that block when it regenerates
