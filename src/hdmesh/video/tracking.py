@@ -29,7 +29,11 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
    to no motion, then to the prediction): on a static background the
    estimator's small noise would otherwise make the mesh predict worse than
    no motion at all.  Positions are rounded to quarter pixels and
-   clipped to the frame.
+   clipped to the frame.  Two settings (``_C2F``, measured in docs/video.md)
+   make the hierarchy pay: each level's LK window is scaled to its node
+   spacing (a coarse node stands for a larger patch), and a finer node's
+   choice adds ``lam`` times the bits of its residual against the prediction
+   to the SSD (it leaves the coarser mesh's motion only where that pays).
 3. **No fold-over** (:func:`correct_fold_overs`): every triangle of this and
    the coarser levels must keep a strictly positive orientation (exact
    integer determinant).  While some triangle is not, the displacement of its
@@ -42,6 +46,10 @@ level adds to the coarser one (its *new* nodes; every node of the base) move:
    are counted (``fold_overs``).
 
 The topology (every level's simplices) never changes over time.
+
+``motion="single"`` (:func:`track_step`) is the reference without the
+hierarchy: every node estimated on its own from its previous displacement,
+15 x 15 windows, then one fold-over correction over every level.
 """
 
 from __future__ import annotations
@@ -52,7 +60,7 @@ from numba import njit
 from hdmesh.video import motion as _motion
 
 __all__ = ["QUARTER", "new_nodes_per_level", "point_rank", "predict_from_coarser", "orientations", "correct_fold_overs",
-           "track_step"]
+           "track_step", "MOTIONS"]
 
 #: positions are integers in units of 1 / QUARTER pixel
 QUARTER = 4
@@ -351,8 +359,71 @@ def _affine_fallback(points, flow, ok):
     return np.zeros_like(flow)
 
 
+#: how node motion is estimated: each finer level predicted by the coarser one, or every node on its own
+MOTIONS = ("coarse-to-fine", "single")
+
+
+#: coarse-to-fine settings, chosen by measurement (docs/video.md, docs/scripts/video_hierarchy.py):
+#: ``radius_frac`` -- each level's LK window half-size is this fraction of the level's node spacing
+#: (``sqrt(area / nodes)`` at frame 0), clipped to 7 .. ``max_radius`` pixels: a coarse node stands for a
+#: larger patch, so it is estimated on a larger patch; ``lam`` -- a finer node takes the candidate of smallest
+#: ``SSD + lam * bits``, the bits being those of its residual against the coarse prediction (what the motion
+#: codec codes), so that it departs from the coarser mesh's motion only where that pays for itself.
+#: 0 / 7 / 0 give the plain coarse-to-fine tracker (fixed 15 x 15 windows, smallest SSD).
+_C2F = {"radius_frac": 0.5, "max_radius": 10, "lam": 80.0}
+
+#: single level's windows: False (15 x 15 for every node, the reference) or True (each node's window that of the
+#: coarsest level it belongs to, by ``_C2F``'s rule): the ablation that separates the scaled windows from the
+#: coarse prediction (docs/scripts/video_hierarchy.py)
+_SINGLE = {"scaled_windows": False}
+
+
+def _residual_bits(r):
+    """Approximate coded bits (n,) of quarter-pixel residuals ``r`` (n, 2) (docs/stream_motion.md: a zero flag,
+    then a sign, and Exp-Golomb of |r| >= 1: 2 e + 1 bits, e = floor(log2 |r|))."""
+    a = np.abs(np.asarray(r, dtype=np.int64))
+    e = np.floor(np.log2(np.maximum(a, 1))).astype(np.int64)
+    return np.where(a == 0, 1, 3 + 2 * e).sum(axis=-1)
+
+
+def _estimate_nodes(ids, pred, *, base, refine, fprev, qprev, pyr_prev, pyr_cur, shape, estimator, support,
+                    radius=7, lam=0.0):
+    """Estimate, check and quantize the motion of the nodes ``ids`` from their predicted displacements
+    ``pred`` (quarter pixels): step 2 of the module docstring, with an LK window of half-size ``radius`` (an
+    int, or one per node) and the rate weight ``lam`` of the candidate choice (0: smallest SSD).  Returns
+    (target positions in pixels, quantized displacements)."""
+    h, w = shape
+    pts = fprev[ids]
+    init = pred / QUARTER
+    radii = np.broadcast_to(np.asarray(radius, dtype=np.int64), (len(ids),))
+    flow = np.zeros_like(pts)
+    ok = np.zeros(len(ids), dtype=bool)
+    for r in np.unique(radii):  # one estimator call per window size (each node is estimated alone)
+        sel = radii == r
+        flow[sel], ok[sel] = _motion.estimate(pyr_prev, pyr_cur, pts[sel], init[sel], method=estimator,
+                                              refine=refine, support=support, radius=int(r))
+    bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
+    if np.any(bad):
+        if base:
+            flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
+        else:
+            flow[bad] = init[bad]
+    # keep the estimate only where it matches better than the prediction and than no motion (with ``lam``:
+    # better by more than its extra bits cost; ties go to the earlier candidate)
+    cands = np.stack([np.zeros_like(flow), init, flow], axis=1)
+    ssd = _motion.window_ssd(pyr_prev, pyr_cur, pts, cands, support=support)
+    if lam > 0:
+        qc = np.rint((pts[:, None, :] + cands) * QUARTER).astype(np.int64) - qprev[ids][:, None, :]
+        ssd = ssd + lam * _residual_bits(qc - pred[:, None, :])
+    flow = cands[np.arange(len(ids)), np.argmin(ssd, axis=1)]
+    target = pts + flow
+    target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
+    target[:, 1] = np.clip(target[:, 1], 0.0, h - 1.0)
+    return target, np.rint(target * QUARTER).astype(np.int64) - qprev[ids]
+
+
 def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, shape, *, estimator="lk",
-               support=None, fprev=None):
+               support=None, fprev=None, motion="coarse-to-fine"):
     """Move every node from frame t-1 to frame t (see the module docstring).
 
     Parameters
@@ -374,6 +445,13 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
         not accumulate from frame to frame (a uniform motion of 1.2 px/frame
         would otherwise drift by 0.05 px every frame); what is measured, coded
         and decoded is ``qprev + disp`` alone.
+    motion : {"coarse-to-fine", "single"}
+        ``"coarse-to-fine"`` (the module docstring): level by level from the base, each finer level's new
+        nodes predicted by the coarser level's motion and refined with the estimator's short range.
+        ``"single"``: every node at once as if the hierarchy were its finest level alone (predicted by its
+        own previous displacement, the estimator's full range, the base's affine fallback), then one
+        fold-over correction over every level's triangles: the like-for-like reference the hierarchy is
+        measured against (docs/video.md).
 
     Returns
     -------
@@ -388,9 +466,12 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     corrected : int
         Nodes whose displacement was damped.
     """
+    if motion not in MOTIONS:
+        from hdmesh.errors import OptionError
+
+        raise OptionError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
     n_levels = hierarchy.n_levels
     n = len(qprev)
-    h, w = shape
     rank = point_rank(hierarchy.points)
     if fprev is None:
         fprev = qprev / QUARTER
@@ -398,33 +479,32 @@ def track_step(hierarchy, new_ids, level_tris, qprev, dprev, pyr_prev, pyr_cur, 
     fnew = np.array(fprev, dtype=np.float64, copy=True)
     fold_overs = 0
     corrected = np.zeros(n, dtype=bool)
-    for k in range(n_levels - 1, -1, -1):
-        ids = new_ids[k]
+    common_kw = dict(fprev=fprev, qprev=qprev, pyr_prev=pyr_prev, pyr_cur=pyr_cur, shape=shape,
+                     estimator=estimator, support=support)
+    spacing = [float(np.sqrt(np.abs(orientations(hierarchy.points, lv.simplices)).sum() / 2.0 / max(lv.n_nodes, 1)))
+               for lv in hierarchy.levels]
+    radius = [int(min(max(7, round(_C2F["radius_frac"] * sp)), _C2F["max_radius"])) for sp in spacing]
+    if motion == "single":
+        # one batch of every node, in a fixed order (the codec's: levels from the base, then rank); each node
+        # is estimated alone, the fold-over correction breaks ties by rank
+        batches = [(np.concatenate(new_ids[::-1]), 0, True)]
+    else:
+        batches = [(new_ids[k], k, k == n_levels - 1) for k in range(n_levels - 1, -1, -1)]
+    for ids, k, base in batches:
         if len(ids) == 0:
             continue
-        if k == n_levels - 1:
+        if base:
             pred = dprev[ids]
         else:
             pred = predict_from_coarser(qprev, disp, hierarchy.levels[k + 1], ids, rank)
-        pts = fprev[ids]
-        init = pred / QUARTER
-        flow, ok = _motion.estimate(pyr_prev, pyr_cur, pts, init, method=estimator, refine=k < n_levels - 1,
-                                    support=support)
-        bad = ~ok | ~np.all(np.isfinite(flow), axis=1)
-        if np.any(bad):
-            if k == n_levels - 1:
-                flow[bad] = _affine_fallback(pts, flow, ~bad)[bad]
-            else:
-                flow[bad] = init[bad]
-        # keep the estimate only where it matches better than the prediction and than no motion
-        cands = np.stack([np.zeros_like(flow), init, flow], axis=1)
-        ssd = _motion.window_ssd(pyr_prev, pyr_cur, pts, cands, support=support)
-        flow = cands[np.arange(len(ids)), np.argmin(ssd, axis=1)]
-        target = pts + flow
-        target[:, 0] = np.clip(target[:, 0], 0.0, w - 1.0)
-        target[:, 1] = np.clip(target[:, 1], 0.0, h - 1.0)
-        fnew[ids] = target
-        disp[ids] = np.rint(target * QUARTER).astype(np.int64) - qprev[ids]
+        kw = {}
+        if motion == "coarse-to-fine":
+            kw["radius"] = radius[k]
+            if not base:
+                kw["lam"] = float(_C2F["lam"])
+        elif _SINGLE["scaled_windows"]:
+            kw["radius"] = np.concatenate([np.full(len(new_ids[j]), radius[j]) for j in range(n_levels - 1, -1, -1)])
+        fnew[ids], disp[ids] = _estimate_nodes(ids, pred, base=base, refine=not base, **kw, **common_kw)
         is_new = np.zeros(n, dtype=bool)
         is_new[ids] = True
         known = np.concatenate([new_ids[j] for j in range(k, n_levels)])
