@@ -262,6 +262,41 @@ def speed_3d(n_target):
     return _time_codec(h, t_build, encode, decode, lambda: level_simplices(p, lv0.node_ids, info))
 
 
+def speed_small():
+    """The issue's "2,000-node object" rows: the demo's own samples (a 2D object plane with 2,000
+    nodes, a 3D volume of about 2,000), the command line's stream; build = one level_simplices of the
+    finest level, timed in the same run (best of 5: these take milliseconds)."""
+    import hdmesh
+    from hdmesh.codec import decode, encode
+    from hdmesh.image2d.hierarchy import level_simplices as ls2
+    from hdmesh.io.samples import bumpy_torus_volume, coins_vop
+    from hdmesh.tetra3d import level_simplices as ls3
+
+    def best(fn, k):
+        out = float("inf")
+        for _ in range(k):
+            t = time.perf_counter()
+            fn()
+            out = min(out, time.perf_counter() - t)
+        return out
+
+    img, mask = coins_vop()
+    rows = {}
+    for name, h, build in (
+            ("2d", hdmesh.mesh2d(img, mask=mask, nodes=2000), lambda h: ls2(h.points, h.levels[0].node_ids,
+                                                                            h.levels[0].loops)),
+            ("3d", hdmesh.mesh3d(bumpy_torus_volume(), volume_target=2000),
+             lambda h: ls3(h.points, h.levels[0].node_ids, h.levels[0].info))):
+        data = encode(h, metadata="lean")
+        t_build = best(lambda: build(h), 5)
+        t_dec = best(lambda: decode(data), 5)
+        t_enc = best(lambda: encode(h, metadata="lean"), 2)
+        rows[name] = {"nodes": len(h.points), "levels": h.n_levels, "bytes": len(data),
+                      "build_finest_s": round(t_build, 4), "decode_s": round(t_dec, 4), "encode_s": round(t_enc, 3),
+                      "decode_over_build": round(t_dec / t_build, 1), "encode_over_build": round(t_enc / t_build, 1)}
+    return rows
+
+
 def _time_codec(h, t_build, encode, decode, rebuild_finest=None):
     from hdmesh.codec import canonical_hierarchy, decode_stream
     from hdmesh.codec.levels import rebuild_only
@@ -371,6 +406,12 @@ def main(argv=None) -> int:
                   f"-> decode/build {r['decode_over_build']}x (goal 2x, must 5x); rebuilding every level instead: "
                   f"{r['decode_rebuild_every_level_s']} s = {r['rebuild_decode_over_build']}x; levels "
                   f"{r['level_sources_coarsest_first']}", flush=True)
+        small = speed_small()
+        results["speed"]["small_objects"] = small
+        for name, r in small.items():
+            print(f"{name} object ({r['nodes']} nodes, {r['levels']} levels, CLI stream {r['bytes']} bytes): "
+                  f"build finest {r['build_finest_s']} s, decode {r['decode_s']} s = {r['decode_over_build']}x "
+                  f"(must 3x, goal 1.5x), encode {r['encode_s']} s = {r['encode_over_build']}x (must 4x)", flush=True)
     out = ROOT / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     name = "codec_quick.json" if args.quick else ("codec_part.json" if args.only else "codec.json")
