@@ -11,6 +11,11 @@
   i.e. the surface a renderer draws).  :func:`angle_deviation` gives the
   per-angle values.
 
+Per cell, as the level files carry them (:func:`cell_quality`): :func:`triangle_radius_ratio`
+(``2 r / R``), :func:`min_angle` (the smallest angle of each triangle), :func:`radius_ratio`
+(``3 r / R``) and :func:`min_dihedral_angle` (the smallest dihedral angle of each tetrahedron),
+from :mod:`hdmesh.geometry.cellquality`.
+
 Also the minimum / maximum and fixed-bin histograms that TetGen and VTK users
 expect.  The per-simplex loops are numba kernels (:mod:`hdmesh.geometry.measures3d`):
 ``3 r / R`` from the edge vectors, angles by the law of cosines (clamped);
@@ -39,6 +44,10 @@ __all__ = [
     "volume_test",
     "angle_test",
     "quality_summary",
+    "cell_quality",
+    "triangle_radius_ratio",
+    "min_angle",
+    "min_dihedral_angle",
     "VOLUME_BINS",
     "ANGLE_BINS",
 ]
@@ -182,3 +191,51 @@ def quality_summary(points, simplices, *, neighbors=None) -> dict:
         "angle_histogram": a["histogram"],
         "histogram_bins": {"volume": v["bins"], "angle": a["bins"]},
     }
+
+
+def triangle_radius_ratio(points, triangles) -> np.ndarray:
+    """``2 r / R`` per triangle, (t,) float64 in [0, 1]: 1 equilateral, 0 flat.
+
+    >>> float(triangle_radius_ratio([[0, 0], [1, 0], [0.5, 3 ** 0.5 / 2]], [[0, 1, 2]])[0]) > 1 - 1e-12
+    True
+    """
+    from hdmesh.geometry.cellquality import triangle_radius_ratio as measure
+
+    return measure(points, triangles)
+
+
+def min_angle(points, triangles) -> np.ndarray:
+    """The smallest interior angle (degrees) of each triangle, (t,) float64 (the minimum of
+    :func:`triangle_angles`).
+
+    >>> min_angle([[0, 0], [4, 0], [0, 4]], [[0, 1, 2]]).round(9).tolist()
+    [45.0]
+    """
+    from hdmesh.geometry.cellquality import triangle_min_angle
+
+    return triangle_min_angle(points, triangles)
+
+
+def min_dihedral_angle(points, simplices) -> np.ndarray:
+    """The smallest dihedral angle (degrees) of each tetrahedron, (m,) float64: 70.53 regular, 0 sliver.
+
+    >>> min_dihedral_angle([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2, 3]]).round(6).tolist()
+    [54.73561]
+    """
+    from hdmesh.geometry.cellquality import tetra_min_dihedral
+
+    return tetra_min_dihedral(points, simplices)
+
+
+def cell_quality(points, simplices) -> dict:
+    """The per-cell arrays of the level files, name -> (m,) float64.
+
+    Triangles: ``radius_ratio`` (2r/R) and ``min_angle``; tetrahedra: ``radius_ratio`` (3r/R, as
+    :func:`radius_ratio`) and ``min_dihedral_angle``, in degrees.
+
+    >>> sorted(cell_quality([[0, 0], [4, 0], [0, 4]], [[0, 1, 2]]))
+    ['min_angle', 'radius_ratio']
+    """
+    from hdmesh.geometry.cellquality import cell_quality as measures
+
+    return measures(points, simplices)

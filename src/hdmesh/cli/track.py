@@ -245,14 +245,12 @@ def _write(folder, tr, doc, args, start, frames) -> None:
     import numpy as np
 
     from hdmesh.errors import HdmeshError
-    from hdmesh.io.outputs import write_json, write_level_vtu, write_pvd
+    from hdmesh.io.outputs import write_json, write_level_files
     from hdmesh.io.video import open_frames
     from hdmesh.video.motion_codec import decode_motion, write_decoded_frames
 
     h = tr.hierarchy
-    for k in range(h.n_levels):
-        write_level_vtu(os.path.join(folder, f"level_{h.levels[k].level}.vtu"), h, k)
-    write_pvd(os.path.join(folder, "levels.pvd"), [(lv.level, f"level_{lv.level}.vtu") for lv in h.levels])
+    write_level_files(folder, h)
     h.save(os.path.join(folder, "hierarchy.npz"))
     meshes = os.path.join(folder, "meshes")
     os.makedirs(meshes)

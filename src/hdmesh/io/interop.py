@@ -67,7 +67,7 @@ def _point_arrays(point_data) -> dict:
     return out
 
 
-def meshio_mesh(points, simplices, point_data=None, *, info=None):
+def meshio_mesh(points, simplices, point_data=None, *, cell_data=None, info=None):
     """A :class:`meshio.Mesh` of one simplex block (new, writable arrays).
 
     Parameters
@@ -78,6 +78,8 @@ def meshio_mesh(points, simplices, point_data=None, *, info=None):
         Indices into ``points``: ``"triangle"`` or ``"tetra"`` cells.
     point_data : dict of str to array_like of shape (n,), optional
         Point arrays, written in this order (boolean ones as uint8).
+    cell_data : dict of str to array_like of shape (m,), optional
+        Per-simplex arrays (meshio's ``cell_data[name] = [array]`` of the one block).
     info : optional
         Stored as ``mesh.info`` (meshio keeps it in memory; no writer stores it).
 
@@ -89,14 +91,16 @@ def meshio_mesh(points, simplices, point_data=None, *, info=None):
     """
     import meshio
 
-    return meshio.Mesh(world_xyz(points), [_cells(simplices)], point_data=_point_arrays(point_data), info=info)
+    cells = {name: [a] for name, a in _point_arrays(cell_data).items()}
+    return meshio.Mesh(world_xyz(points), [_cells(simplices)], point_data=_point_arrays(point_data),
+                       cell_data=cells, info=info)
 
 
-def pyvista_grid(points, simplices, point_data=None, field_data=None):
+def pyvista_grid(points, simplices, point_data=None, field_data=None, *, cell_data=None):
     """A :class:`pyvista.UnstructuredGrid` of one simplex block (needs pyvista: ``pip install 'hdmesh[pyvista]'``).
 
-    The same conventions as :func:`meshio_mesh`; ``field_data`` (name -> array) goes into the grid's
-    field data, which VTK keeps in its files.
+    The same conventions as :func:`meshio_mesh`; ``cell_data`` (name -> (m,) array) goes into the
+    grid's cell data, ``field_data`` (name -> array) into its field data, which VTK keeps in its files.
 
     Examples
     --------
@@ -110,6 +114,8 @@ def pyvista_grid(points, simplices, point_data=None, field_data=None):
     grid = pv.UnstructuredGrid({cell_type: cells}, world_xyz(points))
     for name, a in _point_arrays(point_data).items():
         grid.point_data[name] = a
+    for name, a in _point_arrays(cell_data).items():
+        grid.cell_data[name] = a
     for name, a in (field_data or {}).items():
         grid.field_data[name] = np.asarray(a)
     return grid

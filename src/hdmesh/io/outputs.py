@@ -14,8 +14,10 @@ leaves a half-written ``DIR`` (docs/outputs.md).  The rules, checked before anyt
 
 The common files:
 
-* ``level_<k>.vtu``: the level's simplices (meshio), point data ``node_id``
-  (global id) and ``is_boundary`` (0/1), coordinates in world units;
+* ``level_<k>.vtu`` (``k`` zero-padded: ``level_00.vtu``, :mod:`hdmesh.io.vtkfiles`) and
+  ``levels.pvd``: the level's simplices (meshio), coordinates in world units (2D: ``x = column,
+  y = -row``), point data ``node_id``, ``is_boundary``, ``coarsest_level``, cell quality, field
+  data (:mod:`hdmesh.mesh.levelfile`);
 * ``summary.json``: whatever the command puts in it, ``levels`` included (valid JSON: a measure
   that is NaN or infinite is written as ``null``);
 * ``hierarchy.npz``: :meth:`hdmesh.Hierarchy.save`;
@@ -32,13 +34,14 @@ import tempfile
 
 
 from hdmesh.errors import HdmeshError, InputError, OptionError, WriteError
-from hdmesh.io.interop import meshio_mesh
 from hdmesh.io.jsonsafe import finite_or_null, json_default
 from hdmesh.io.manifest import ownership_problem, write_manifest
+from hdmesh.io.vtkfiles import level_file_name, level_name_width, write_vtu
 from hdmesh.kernel.quantization import frame_problem
 
 __all__ = ["atomic_output_dir", "write_file_atomic", "checked_output_file", "write_level_vtu", "write_json",
-           "json_text", "json_default", "same_json", "write_hierarchy_files", "write_pvd"]
+           "json_text", "json_default", "same_json", "write_hierarchy_files", "write_pvd", "write_level_files",
+           "level_file_names"]
 
 
 @contextlib.contextmanager
@@ -107,7 +110,7 @@ def _remove_tree(path) -> None:
 
 
 def _write_error(exc, tmp: str, raw: str) -> WriteError:
-    """One line naming the file (as the user will know it: ``DIR/level_0.vtu``) and the OS reason."""
+    """One line naming the file (as the user will know it: ``DIR/level_00.vtu``) and the OS reason."""
     if isinstance(exc, WriteError):
         name, reason = exc.path, exc.reason or str(exc)
     else:
@@ -302,30 +305,42 @@ def same_json(a, b) -> bool:
 def write_level_vtu(path, hierarchy, k: int) -> None:
     """Write level ``k`` of ``hierarchy`` as a VTU file readable by meshio and ParaView.
 
-    The conversion of :func:`hdmesh.io.interop.meshio_mesh` (as ``Hierarchy.to_meshio``), with
-    point data ``node_id`` and ``is_boundary`` only.
+    ``hierarchy.to_meshio(k, y_up=True)`` (:mod:`hdmesh.mesh.levelfile`): points in world units, 2D in
+    the viewers' frame ``x = column, y = -row``; point data ``node_id``, ``is_boundary``,
+    ``coarsest_level``; cell data ``radius_ratio`` and ``min_angle`` / ``min_dihedral_angle``; and its
+    ``info["field_data"]`` as the file's VTK field data (:func:`hdmesh.io.vtkfiles.write_vtu`).
     """
-    import meshio
-
     if len(hierarchy.points):
         problem = frame_problem(hierarchy.frame.origin, hierarchy.frame.scale, hierarchy.points.min(axis=0),
                                 hierarchy.points.max(axis=0))
         if problem:
             raise InputError(f"{os.path.basename(os.fspath(path))}: {problem}")
-    m = hierarchy.mesh(k)
-    mesh = meshio_mesh(m.points, m.simplices, {"node_id": m.node_ids, "is_boundary": m.is_boundary})
+    mesh = hierarchy.to_meshio(k, y_up=True)
     # binary + zlib: compact, and deterministic (no timestamps), so reruns are byte-identical
-    meshio.vtu.write(path, mesh, binary=True, compression="zlib")
+    write_vtu(path, mesh, mesh.info["field_data"], compression="zlib")
+
+
+def level_file_names(hierarchy, ext: str = "vtu") -> list:
+    """The level files' names, finest first: ``level_00.vtu`` ... (:func:`hdmesh.io.vtkfiles.level_file_name`)."""
+    width = level_name_width(lv.level for lv in hierarchy.levels)
+    return [level_file_name(lv.level, width, ext) for lv in hierarchy.levels]
+
+
+def write_level_files(folder, hierarchy) -> list:
+    """Write every level's VTU (:func:`write_level_vtu`) and ``levels.pvd`` (the collection ParaView
+    opens as one series, a level per time step, level 0 the finest first) into ``folder``; returns the
+    VTU names."""
+    names = level_file_names(hierarchy)
+    for k, name in enumerate(names):
+        write_level_vtu(os.path.join(folder, name), hierarchy, k)
+    write_pvd(os.path.join(folder, "levels.pvd"), [(lv.level, name) for lv, name in zip(hierarchy.levels, names)])
+    return names
 
 
 def write_hierarchy_files(folder, hierarchy, summary: dict) -> None:
-    """Write ``level_<k>.vtu`` for every level, ``levels.pvd`` (the collection ParaView opens as one
-    series, a level per time step), ``hierarchy.npz`` and ``summary.json`` into ``folder``."""
-    names = []
-    for k in range(hierarchy.n_levels):
-        names.append(f"level_{hierarchy.levels[k].level}.vtu")
-        write_level_vtu(os.path.join(folder, names[-1]), hierarchy, k)
-    write_pvd(os.path.join(folder, "levels.pvd"), [(lv.level, name) for lv, name in zip(hierarchy.levels, names)])
+    """Write the level files (:func:`write_level_files`: ``level_<k>.vtu``, ``levels.pvd``),
+    ``hierarchy.npz`` and ``summary.json`` into ``folder``."""
+    write_level_files(folder, hierarchy)
     hierarchy.save(os.path.join(folder, "hierarchy.npz"))
     write_json(os.path.join(folder, "summary.json"), summary)
 

@@ -32,6 +32,7 @@ from hdmesh.kernel.canonical import (
     canonical_simplices,
 )
 from hdmesh.kernel.validate import _as_integer_points
+from hdmesh.mesh.levelfile import level_arrays
 from hdmesh.mesh.npz import (
     NPZ_FORMAT,
     NPZ_VERSION,
@@ -336,21 +337,32 @@ class Hierarchy:
                                  lv.is_boundary, self._coarsest_number[lv.node_ids])
         return views[k]
 
-    def to_meshio(self, k: int = 0):
-        """Level ``levels[k]`` as a :class:`meshio.Mesh`.
+    def to_meshio(self, k: int = 0, *, y_up: bool = False):
+        """Level ``levels[k]`` as a :class:`meshio.Mesh`: what ``level_<k>.vtu`` holds.
 
-        The conventions of ``level_<k>.vtu`` (:mod:`hdmesh.io.interop`): points
-        float64 in world units with three columns (2D at ``z = 0``), one cell
-        block ``"triangle"`` or ``"tetra"``, point data ``node_id`` (int64, the
-        global id), ``is_boundary`` (uint8 0/1) and ``coarsest_level`` (int64:
-        the number of the coarsest level holding the node).  The level number
-        is in ``mesh.info["level"]``: meshio's ``field_data`` means gmsh
-        physical groups (``[tag, dim]``) and its VTU writer does not store it.
+        The conventions of the level files (:mod:`hdmesh.mesh.levelfile`,
+        :mod:`hdmesh.io.interop`): points float64 in world units with three
+        columns (2D at ``z = 0``), one cell block ``"triangle"`` or
+        ``"tetra"``, point data ``node_id`` (int64, the global id),
+        ``is_boundary`` (uint8 0/1) and ``coarsest_level`` (int64: the number
+        of the coarsest level holding the node), cell data ``radius_ratio``
+        (2r/R, 3r/R) and ``min_angle`` (2D) or ``min_dihedral_angle`` (3D) in
+        degrees.  ``mesh.info`` holds ``level``, ``kind`` and ``field_data``
+        (the VTK field data the file holds: level, nodes, dmax, alpha in world
+        units, ...); meshio's own ``field_data`` means gmsh physical groups
+        (``[tag, dim]``), so it stays empty and the mesh writes to any format.
 
         Parameters
         ----------
         k : int
             Position in ``levels``: 0 the finest, -1 the base.
+        y_up : bool, keyword-only
+            2D only.  False (the default): image coordinates, ``x`` the column
+            and ``y`` the row (as scipy and scikit-image index images, and as
+            :meth:`mesh` gives them).  True: the frame of the VTU files,
+            ``x = column, y = -row`` with each triangle's last two corners
+            swapped (still counter-clockwise), so a viewer shows the image
+            upright.
 
         Examples
         --------
@@ -358,22 +370,25 @@ class Hierarchy:
         >>> pts = np.array([[0, 0], [4, 0], [0, 4], [4, 4], [1, 2]])
         >>> l0 = Level(0, np.arange(5), [[0, 1, 4], [1, 3, 4], [3, 2, 4], [2, 0, 4]], [1, 1, 1, 1, 0])
         >>> l1 = Level(1, np.arange(4), [[0, 1, 3], [0, 3, 2]], [1, 1, 1, 1])
-        >>> m = Hierarchy("2d", pts, [l0, l1], Frame.identity(2)).to_meshio(0)
+        >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+        >>> m = h.to_meshio(0)
         >>> m.points.shape, m.cells[0].type, m.point_data["coarsest_level"].tolist(), m.info["level"]
         ((5, 3), 'triangle', [1, 1, 1, 1, 0], 0)
+        >>> h.to_meshio(1, y_up=True).points[:, 1].tolist()
+        [-0.0, -0.0, -4.0, -4.0]
         """
-        m = self.mesh(k)
-        return meshio_mesh(m.points, m.simplices, {"node_id": m.node_ids, "is_boundary": m.is_boundary,
-                                                   "coarsest_level": m.coarsest_level},
-                           info={"level": m.level, "kind": self.kind})
+        points, simplices, pdata, cdata, fdata = level_arrays(self, self._index(k), y_up=y_up)
+        return meshio_mesh(points, simplices, pdata, cell_data=cdata,
+                           info={"level": int(fdata["level"][0]), "kind": self.kind, "field_data": fdata})
 
-    def to_pyvista(self, k: int = 0):
+    def to_pyvista(self, k: int = 0, *, y_up: bool = False):
         """Level ``levels[k]`` as a :class:`pyvista.UnstructuredGrid` (needs ``pip install 'hdmesh[pyvista]'``).
 
-        The points, cells and point data of :meth:`to_meshio`, and the level
-        number as field data ``level`` (VTK keeps field data in its files).
-        Without pyvista it raises :class:`~hdmesh.errors.MissingDependencyError`
-        (an ``ImportError``) that says how to install it.
+        The points, cells, point and cell data of :meth:`to_meshio` (``y_up``
+        as there), and ``info["field_data"]`` as the grid's field data (VTK
+        keeps field data in its files).  Without pyvista it raises
+        :class:`~hdmesh.errors.MissingDependencyError` (an ``ImportError``)
+        that says how to install it.
 
         Examples
         --------
@@ -384,10 +399,8 @@ class Hierarchy:
         >>> grid.n_points, grid.n_cells, grid.field_data["level"].tolist()  # doctest: +SKIP
         (4, 2, [0])
         """
-        m = self.mesh(k)
-        return pyvista_grid(m.points, m.simplices, {"node_id": m.node_ids, "is_boundary": m.is_boundary,
-                                                    "coarsest_level": m.coarsest_level},
-                            field_data={"level": np.array([m.level], dtype=np.int64)})
+        points, simplices, pdata, cdata, fdata = level_arrays(self, self._index(k), y_up=y_up)
+        return pyvista_grid(points, simplices, pdata, field_data=fdata, cell_data=cdata)
 
     # ------------------------------------------------------------- equality
     def canonical(self) -> "Hierarchy":

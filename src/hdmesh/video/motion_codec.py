@@ -400,19 +400,25 @@ def decode_motion(payload: bytes, hierarchy, *, levels: int | None = None, max_f
     return MotionStream(q, bits, first, sizes)
 
 
-def write_frame_vtu(path, positions, level) -> None:
-    """Write one level of the mesh with nodes at ``positions`` (N, 2) (global ids) as VTU."""
-    import meshio.vtu
+def write_frame_vtu(path, positions, level, *, frame: int | None = None) -> None:
+    """Write one level of the mesh with nodes at ``positions`` (N, 2) (global ids, image coordinates) as
+    VTU, in the viewers' frame of the level files (:func:`hdmesh.io.vtkfiles.y_up`: ``x = column,
+    y = -row``), with field data ``level``, ``y_up`` and ``frame`` (when given)."""
+    from hdmesh.io.vtkfiles import write_vtu, y_up
 
-    pts = np.asarray(positions, dtype=np.float64)[level.node_ids]
-    mesh = meshio_mesh(pts, level.local_simplices(), {"node_id": level.node_ids, "is_boundary": level.is_boundary})
+    pts, tris = y_up(np.asarray(positions, dtype=np.float64)[level.node_ids], level.local_simplices())
+    mesh = meshio_mesh(pts, tris, {"node_id": level.node_ids, "is_boundary": level.is_boundary})
+    field = {"level": np.array([level.level]), "y_up": np.array([1])}
+    if frame is not None:
+        field["frame"] = np.array([int(frame)])
     # raw base64 binary: byte-stable and without meshio's warning about ASCII VTU
-    meshio.vtu.write(path, mesh, binary=True, compression=None)
+    write_vtu(path, mesh, field, compression=None)
 
 
 def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = None, **limits) -> list[dict]:
-    """Decode a ``MOTN`` payload and write ``frame_<t>_level_<k>.vtu`` for every frame and decoded level,
-    with ``frames_level_<k>.pvd`` per level and ``frames.pvd`` (the finest decoded level): ParaView
+    """Decode a ``MOTN`` payload and write ``frame_<t>_level_<k>.vtu`` (``t`` four digits, ``k`` as the level
+    files pad it: ``frame_0003_level_02.vtu``) for every frame and decoded level, with ``frames_level_<k>.pvd``
+    per level and ``frames.pvd`` (the finest decoded level): ParaView
     collections that play the frames as time steps.
 
     Returns one row per frame: ``frame`` (0-based index in the section),
@@ -426,20 +432,22 @@ def write_decoded_frames(folder, hierarchy, payload, *, levels: int | None = Non
     decoded = range(hierarchy.n_levels - want, hierarchy.n_levels)
     pos = ms.positions
     from hdmesh.io.outputs import write_pvd
+    from hdmesh.io.vtkfiles import level_name_width
 
+    width = level_name_width(lv.level for lv in hierarchy.levels)
     rows = []
     steps = {k: [] for k in decoded}
     for t in range(n_frames):
         for k in decoded:
             lv = hierarchy.levels[k]
-            name = f"frame_{t:04d}_level_{lv.level}.vtu"
-            write_frame_vtu(os.path.join(folder, name), pos[t], lv)
+            name = f"frame_{t:04d}_level_{lv.level:0{width}d}.vtu"
+            write_frame_vtu(os.path.join(folder, name), pos[t], lv, frame=t)
             steps[k].append((t, name))
         row = {"frame": t, "source_frame": ms.first_frame + t}
         if t > 0:
             row["bits"] = {str(hierarchy.levels[k].level): round(float(ms.bits[t - 1, k]), 3) for k in decoded}
         rows.append(row)
     for k in decoded:
-        write_pvd(os.path.join(folder, f"frames_level_{hierarchy.levels[k].level}.pvd"), steps[k])
+        write_pvd(os.path.join(folder, f"frames_level_{hierarchy.levels[k].level:0{width}d}.pvd"), steps[k])
     write_pvd(os.path.join(folder, "frames.pvd"), steps[min(decoded)])
     return rows
