@@ -62,7 +62,7 @@ def test_url_inputs_copied_to_the_worker(inputs, tmp_path, capsys):
                        ("seq", ["track", str(inputs / "seq"), "--nodes", "30", "--levels", "2", "--no-gif"])):
         local = tmp_path / f"local_{name}"
         assert main(argv + ["-o", str(local)]) == 0
-        assert (root / name / "level_0.vtu").read_bytes() == (local / "level_0.vtu").read_bytes(), name
+        assert (root / name / "level_00.vtu").read_bytes() == (local / "level_00.vtu").read_bytes(), name
         a, b = (json.loads((p / "summary.json").read_text()) for p in (root / name, local))
         assert a["levels"] == b["levels"], name
     capsys.readouterr()

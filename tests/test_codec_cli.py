@@ -39,7 +39,7 @@ def test_encode_decode_info(npz, tmp_path, capsys):
     rc, out, _ = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d")
     assert rc == 0
     names = sorted(os.listdir(tmp_path / "d"))
-    assert names == [".hdmesh-manifest.json", "hierarchy.npz", "level_0.vtu", "level_1.vtu", "level_2.vtu",
+    assert names == [".hdmesh-manifest.json", "hierarchy.npz", "level_00.vtu", "level_01.vtu", "level_02.vtu",
                      "levels.pvd", "summary.json"]
     summary = json.loads((tmp_path / "d" / "summary.json").read_text())
     assert summary["stream"]["complete"] and summary["stream"]["levels_decoded"] == 3
@@ -50,11 +50,11 @@ def test_encode_decode_info(npz, tmp_path, capsys):
     assert all(np.array_equal(a.simplices, b.simplices) for a, b in zip(g.levels, c.levels))
 
     rc, _, _ = run_cli(capsys, "decode", hdm, "-o", tmp_path / "k", "--levels", "2")
-    assert rc == 0 and sorted(os.listdir(tmp_path / "k")) == [".hdmesh-manifest.json", "hierarchy.npz", "level_1.vtu",
-                                                              "level_2.vtu", "levels.pvd", "summary.json"]
+    assert rc == 0 and sorted(os.listdir(tmp_path / "k")) == [".hdmesh-manifest.json", "hierarchy.npz", "level_01.vtu",
+                                                              "level_02.vtu", "levels.pvd", "summary.json"]
     import meshio
 
-    m = meshio.read(tmp_path / "k" / "level_2.vtu")
+    m = meshio.read(tmp_path / "k" / "level_02.vtu")
     assert len(m.points) == c.levels[2].n_nodes
 
 
@@ -68,8 +68,8 @@ def test_truncated_stream_needs_partial(npz, tmp_path, capsys):
     rc, out, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "x", "--partial", "--json")
     assert rc == 0 and "rebuilt 2 of 3 levels" in err
     assert json.loads(out)["stream"]["levels_decoded"] == 2
-    assert sorted(os.listdir(tmp_path / "x")) == [".hdmesh-manifest.json", "hierarchy.npz", "level_1.vtu",
-                                                  "level_2.vtu", "levels.pvd", "summary.json"]
+    assert sorted(os.listdir(tmp_path / "x")) == [".hdmesh-manifest.json", "hierarchy.npz", "level_01.vtu",
+                                                  "level_02.vtu", "levels.pvd", "summary.json"]
     rc, out, _ = run_cli(capsys, "info", cut)
     assert rc == 1 and "INCOMPLETE" in out
     # so short that not even the base layer is whole: an error even with --partial

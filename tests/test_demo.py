@@ -14,7 +14,7 @@ def test_demo_runs_every_step(tmp_path, capsys):
         summary = json.loads((out / name / "summary.json").read_text())
         assert len(summary["levels"]) >= 2
         assert (out / f"{name}.hdm").stat().st_size > 0
-        assert (out / f"{name}_decoded" / "level_0.vtu").is_file()
+        assert (out / f"{name}_decoded" / "level_00.vtu").is_file()
     assert (out / "coins2d" / "levels.png").is_file()
     assert (out / "track" / "summary.json").is_file()
     # the demo never reads ../shared: its inputs are the generated samples

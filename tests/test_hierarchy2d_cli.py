@@ -40,8 +40,8 @@ def test_outputs_agree(sample, tmp_path, capsys):
                            "--nodes", "120", "--levels", "4"], capsys)
     assert rc == 0
     assert "rem. boundary" in stdout and "rem. interior" in stdout
-    assert sorted(os.listdir(out)) == [".hdmesh-manifest.json", "hierarchy.npz", "layers.png", "level_0.vtu",
-                                       "level_1.vtu", "level_2.vtu", "level_3.vtu", "levels.png", "levels.pvd", "summary.json"]
+    assert sorted(os.listdir(out)) == [".hdmesh-manifest.json", "hierarchy.npz", "layers.png", "level_00.vtu",
+                                       "level_01.vtu", "level_02.vtu", "level_03.vtu", "levels.png", "levels.pvd", "summary.json"]
     doc = json.loads((out / "summary.json").read_text())
     h = hdmesh.load(out)
     check_hierarchy(h)
@@ -59,12 +59,12 @@ def test_outputs_agree(sample, tmp_path, capsys):
     assert "dmax" not in rows[0]
     # node_id: one global id per node, the same in every level
     for k, lv in enumerate(h.levels):
-        m = meshio.read(out / f"level_{k}.vtu")
+        m = meshio.read(out / f"level_{k:02d}.vtu")
         ids = m.point_data["node_id"]
         np.testing.assert_array_equal(ids, lv.node_ids)
-        np.testing.assert_array_equal(m.points[:, :2], h.points[ids])
+        np.testing.assert_array_equal(m.points[:, :2], h.points[ids] * [1, -1])  # y up: x = column, y = -row
         np.testing.assert_array_equal(m.point_data["is_boundary"].astype(bool), lv.is_boundary)
-        np.testing.assert_array_equal(ids[m.cells_dict["triangle"]], lv.simplices)
+        np.testing.assert_array_equal(ids[m.cells_dict["triangle"]], lv.simplices[:, [0, 2, 1]])
 
 
 def test_byte_identical_reruns_and_json(sample, tmp_path, capsys):

@@ -48,14 +48,14 @@ def test_success_replaces_whole_folder(tmp_path):
 def test_vtu_has_world_coordinates_and_point_data(tmp_path):
     h = _tiny3d()
     write_hierarchy_files(tmp_path, h, {"levels": h.level_table()})
-    m = meshio.read(tmp_path / "level_0.vtu")
+    m = meshio.read(tmp_path / "level_00.vtu")
     assert np.allclose(m.points, h.frame.to_world(h.points))
     assert m.point_data["node_id"].tolist() == [0, 1, 2, 3, 4]
     assert m.point_data["is_boundary"].tolist() == [1, 1, 1, 1, 0]
     assert m.cells_dict["tetra"].tolist() == [[0, 1, 2, 3]]
-    first = (tmp_path / "level_0.vtu").read_bytes()
+    first = (tmp_path / "level_00.vtu").read_bytes()
     write_hierarchy_files(tmp_path, h, {"levels": h.level_table()})
-    assert (tmp_path / "level_0.vtu").read_bytes() == first
+    assert (tmp_path / "level_00.vtu").read_bytes() == first
 
 
 def test_folder_with_other_files_is_refused(tmp_path):

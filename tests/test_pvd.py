@@ -25,7 +25,7 @@ def test_levels_pvd_lists_every_level_and_opens_in_pyvista(tmp_path):
     assert main(["mesh2d", str(tmp_path / "f.png"), "-o", str(tmp_path / "o"), "--nodes", "60", "--levels", "3",
                  "--no-png"]) == 0
     steps = _steps(tmp_path / "o" / "levels.pvd")
-    assert steps == [(0, "level_0.vtu"), (1, "level_1.vtu"), (2, "level_2.vtu")]
+    assert steps == [(0, "level_00.vtu"), (1, "level_01.vtu"), (2, "level_02.vtu")]
     assert all((tmp_path / "o" / f).is_file() for _, f in steps)
     pv = pytest.importorskip("pyvista")
     import meshio

@@ -118,10 +118,10 @@ def test_a_result_the_user_added_to_is_refused(work, capsys, change):
 
 def test_missing_files_of_a_result_are_no_reason_to_refuse(work, capsys):
     assert run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")[0] == 0
-    os.unlink(work / "res" / "level_0.vtu")  # the user deleted a big file to save space
+    os.unlink(work / "res" / "level_00.vtu")  # the user deleted a big file to save space
     rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")
     assert rc == 0, err
-    assert (work / "res" / "level_0.vtu").is_file()
+    assert (work / "res" / "level_00.vtu").is_file()
 
 
 def test_force_never_overrides_inputs_or_the_current_folder(work, capsys):

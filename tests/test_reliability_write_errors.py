@@ -110,7 +110,7 @@ def test_disk_full_in_each_writer_names_the_file(work, capsys, monkeypatch, writ
         raise OSError(errno.ENOSPC, ENOSPC, path)
 
     target, name = {
-        "vtu": ((meshio.vtu, "write"), "level_0.vtu"),
+        "vtu": ((meshio.vtu, "write"), "level_00.vtu"),
         "npz": ((hdmesh.mesh.model, "_write_npz_stable"), "hierarchy.npz"),
         "json": ((hdmesh.io.outputs, "write_json"), "res"),
         "png": ((hdmesh.viz.levels2d, "levels_png"), "res"),

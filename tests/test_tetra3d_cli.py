@@ -31,8 +31,9 @@ def test_outputs_and_summary_match_hierarchy(cat_run):
 
     _, out = cat_run
     names = sorted(p.name for p in out.iterdir())
-    assert names == [".hdmesh-manifest.json", "alpha_global_vs_local.png", "hierarchy.npz", "level_0.png",
-                     "level_0.vtu", "level_1.png", "level_1.vtu", "level_2.png", "level_2.vtu", "levels.pvd", "summary.json"]
+    assert names == [".hdmesh-manifest.json", "alpha_global_vs_local.png", "hierarchy.npz", "level_00.png",
+                     "level_00.vtu", "level_01.png", "level_01.vtu", "level_02.png", "level_02.vtu", "levels.png",
+                     "levels.pvd", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     h = load(out)
     assert len(summary["levels"]) == h.n_levels == 3
@@ -45,7 +46,7 @@ def test_outputs_and_summary_match_hierarchy(cat_run):
             prev = summary["levels"][row["level"] - 1]
             assert prev["nodes"] - row["nodes"] == row["removed_boundary"] + row["removed_interior"]
             assert row["dmax"] > 0
-        m = meshio.read(out / f"level_{lv.level}.vtu")
+        m = meshio.read(out / f"level_{lv.level:02d}.vtu")
         assert len(m.points) == lv.n_nodes and len(m.cells_dict["tetra"]) == len(lv.simplices)
         np.testing.assert_array_equal(m.point_data["node_id"], lv.node_ids)
         np.testing.assert_array_equal(m.point_data["is_boundary"].astype(bool), lv.is_boundary)

@@ -90,7 +90,7 @@ def test_cli(tmp_path, capsys, vol):
     p = _write(tmp_path / "v.nii.gz", vol)
     out = tmp_path / "o"
     assert main(["mesh3d", str(p), "-o", str(out), "--nodes", "300", "--levels", "2", "--no-pictures"]) == 0
-    assert (out / "summary.json").exists() and (out / "level_1.vtu").exists()
+    assert (out / "summary.json").exists() and (out / "level_01.vtu").exists()
     bad = tmp_path / "bad.nii"
     bad.write_bytes(b"\0" * 400)
     rc = main(["mesh3d", str(bad), "-o", str(tmp_path / "o2"), "--no-pictures"])

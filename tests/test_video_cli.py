@@ -50,8 +50,8 @@ def test_track_cli_outputs_and_determinism(seq_dir, tmp_path, capsys):
         outs.append(folder_bytes(str(out)))
     assert outs[0] == outs[1]  # byte-identical
     files = outs[0]
-    for f in ("summary.json", "hierarchy.npz", "level_0.vtu", "track.gif", "psnr_frames.png", "psnr_bits.png",
-              "meshes/frame_0003_level_2.vtu"):
+    for f in ("summary.json", "hierarchy.npz", "level_00.vtu", "track.gif", "psnr_frames.png", "psnr_bits.png",
+              "meshes/frame_0003_level_02.vtu"):
         assert f in files, f
     assert "track.hdm" in files or "motion.motn" in files
     doc = json.loads(files["summary.json"])
@@ -177,7 +177,7 @@ def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
     assert main(["decode", str(out / "track.hdm"), "-o", str(dec)]) == 0
     n = 0
     pvds = sorted(p for p in os.listdir(out / "meshes") if p.endswith(".pvd"))
-    assert pvds == ["frames.pvd", "frames_level_0.pvd", "frames_level_1.pvd", "frames_level_2.pvd"]
+    assert pvds == ["frames.pvd", "frames_level_00.pvd", "frames_level_01.pvd", "frames_level_02.pvd"]
     assert all((out / "meshes" / p).read_bytes() == (dec / p).read_bytes() for p in pvds)
     for name in sorted(p for p in os.listdir(out / "meshes") if p.endswith(".vtu")):
         a, b = meshio.read(out / "meshes" / name), meshio.read(dec / name)

@@ -81,10 +81,12 @@ def test_write_decoded_frames_keeps_topology(tmp_path):
     assert rows[1]["bits"] == {str(lv.level): pytest.approx(bits[0, k], abs=1e-3) for k, lv in enumerate(h.levels)}
     for t in range(3):
         for lv in h.levels:
-            m = meshio.read(os.path.join(tmp_path, f"frame_{t:04d}_level_{lv.level}.vtu"))
-            assert np.array_equal(m.cells_dict["triangle"], lv.local_simplices())
+            m = meshio.read(os.path.join(tmp_path, f"frame_{t:04d}_level_{lv.level:02d}.vtu"))
+            # the level files' y-up frame: x = column, y = -row, triangles' last two corners swapped
+            assert np.array_equal(m.cells_dict["triangle"], lv.local_simplices()[:, [0, 2, 1]])
             assert np.array_equal(m.point_data["node_id"], lv.node_ids)
-            assert np.array_equal(m.points[:, :2], q[t][lv.node_ids] / 4.0)
+            assert np.array_equal(m.points[:, :2], q[t][lv.node_ids] / 4.0 * [1, -1])
+            assert m.field_data["frame"].tolist() == [t] and m.field_data["y_up"].tolist() == [1]
 
 
 def test_each_node_is_coded_once_per_frame():

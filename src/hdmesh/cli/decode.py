@@ -1,4 +1,4 @@
-"""``hdmesh decode``: .hdm stream -> level_<k>.vtu, hierarchy.npz, summary.json."""
+"""``hdmesh decode``: .hdm stream -> levels.pvd, level_<k>.vtu, hierarchy.npz, summary.json."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ examples:
   hdmesh decode frame.hdm -o out/coarse --levels 2    the coarsest 2 levels only
   hdmesh decode cut.hdm -o out/part --partial         a truncated stream: keep its complete layers
 
-DIR gets the same files as hdmesh mesh2d / mesh3d: level_<k>.vtu (meshio /
-ParaView; point data node_id, is_boundary), hierarchy.npz and summary.json.
+DIR gets the same files as hdmesh mesh2d / mesh3d: levels.pvd and level_<k>.vtu
+(level_00.vtu ...; meshio / ParaView; point data node_id, is_boundary,
+coarsest_level; cell quality; field data), hierarchy.npz and summary.json.
 Node ids are the stream's canonical ones (base nodes first, then each finer
 level's new nodes, each group in lexicographic order of position).
 A truncated stream is an error (exit 2) unless --partial is given; a damaged

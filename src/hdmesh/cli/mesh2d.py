@@ -24,8 +24,9 @@ examples:
   hdmesh mesh2d frame.png -o out/f --json
       the summary as JSON on stdout instead of the table
 
-DIR gets summary.json, level_<k>.vtu (ParaView / meshio; point data node_id,
-is_boundary), hierarchy.npz (hdmesh.load), levels.png (Figs. 1-2 style:
+DIR gets summary.json, levels.pvd and level_<k>.vtu (k zero-padded: level_00.vtu;
+ParaView / meshio; y up: x = column, y = -row; point data node_id, is_boundary,
+coarsest_level; cell quality radius_ratio, min_angle; field data), hierarchy.npz (hdmesh.load), levels.png (Figs. 1-2 style:
 the nodes the next step removes as empty (boundary) and filled (interior)
 squares) and layers.png (Figs. 1(a)/2(a): every node marked by the coarsest
 level it belongs to).  DIR is written atomically: on an error nothing is left behind.
@@ -167,6 +168,6 @@ def run(args) -> int:
         print(f"{args.image}: {h.meta['width']}x{h.meta['height']}, {h.meta['object_pixels']} object pixels, "
               f"{h.n_levels} levels ({doc['stopped']})")
         print(format_table(doc["levels"]))
-        print(f"wrote {args.output}/ (summary.json, level_0..{h.n_levels - 1}.vtu, hierarchy.npz"
+        print(f"wrote {args.output}/ (summary.json, levels.pvd, level_00..{h.levels[-1].level:02d}.vtu, hierarchy.npz"
               f"{'' if args.no_png else ', levels.png, layers.png'})")
     return 0

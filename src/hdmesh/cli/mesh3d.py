@@ -21,8 +21,11 @@ examples:
 
 outputs in DIR: summary.json (one row per level: nodes, boundary_nodes, tetrahedra,
 volume_test, angle_test, alpha, components, removed_boundary/interior, dmax),
-level_<k>.vtu (ParaView; point data node_id, is_boundary), hierarchy.npz,
-level_<k>.png (boundary surfaces) and alpha_global_vs_local.png (Fig. 3).
+levels.pvd and level_<k>.vtu (k zero-padded: level_00.vtu; ParaView; point data
+node_id, is_boundary, coarsest_level; cell quality radius_ratio, min_dihedral_angle;
+field data level, dmax, alpha), hierarchy.npz, level_<k>.png (boundary surfaces),
+levels.png (the levels side by side, removed nodes marked) and
+alpha_global_vs_local.png (Fig. 3).
 Alpha is a circumradius bound in world units (VTK and Open3D use a radius too;
 CGAL uses the squared radius).
 """
@@ -62,7 +65,7 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("input", metavar="INPUT",
-                   help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, or a volume (.raw with --shape, .npy 3-D, "
+                   help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, a meshio format (VTU, VTK, MSH, ...: its points), or a volume (.raw with --shape, .npy 3-D, "
                         "NIfTI .nii/.nii.gz with hdmesh[nifti]: nodes in world mm)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
     add_force(p)
@@ -190,8 +193,10 @@ def run(args) -> int:
 def _pictures(h, variants, folder) -> None:
     """Level pictures and the global-vs-local comparison of level 0 (Fig. 3)."""
     from hdmesh.viz.levels3d import render_alpha_comparison, save_level_pictures
+    from hdmesh.viz.nodes3d import levels3d_png
 
     save_level_pictures(h, folder)
+    levels3d_png(h, os.path.join(folder, "levels.png"))
     panels = [(f"{name} alpha: {v['tetrahedra']} tets, {v['components']} components", v["simplices"])
               for name, v in variants.items()]
     render_alpha_comparison(h.world_points(), panels, os.path.join(folder, "alpha_global_vs_local.png"))

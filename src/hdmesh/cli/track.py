@@ -8,8 +8,10 @@ Writes into DIR (atomically: a failed run leaves nothing behind):
   16x16 half-pel block-matching baseline, :mod:`hdmesh.video.blockmatch`) and
   its ``block_bits``, ``bits`` (per level), ``fold_overs``, ``corrected_nodes``;
   ``totals`` (means and sums);
-* ``hierarchy.npz`` and ``level_<k>.vtu``: the hierarchy of the first frame;
-* ``meshes/frame_<t>_level_<k>.vtu``: every level at every frame, written from
+* ``hierarchy.npz``, ``levels.pvd`` and ``level_<k>.vtu`` (``level_00.vtu`` ...): the hierarchy of the
+  first frame;
+* ``meshes/frame_<t>_level_<k>.vtu`` (``frame_0003_level_02.vtu``, y up as the level files): every level
+  at every frame, written from
   the *decoded* motion section (and checked against the tracker's meshes);
 * ``track.hdm``: the stream with its ``MOTN`` motion section (or ``motion.motn``
   alone when the stream codec is not installed);
@@ -175,15 +177,21 @@ def _plots(folder, tr):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    from hdmesh.viz.palette import level_colour_hex
 
     h = tr.hierarchy
     x = np.arange(1, tr.n_frames)
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for k, lv in enumerate(h.levels):
-        ax.plot(x, tr.psnr[:, k], marker="o", label=f"level {lv.level} ({lv.n_nodes} nodes)")
+    for k, lv in enumerate(h.levels):  # the level colours of every hdmesh picture
+        ax.plot(x, tr.psnr[:, k], marker="o", color=level_colour_hex(lv.level),
+                label=f"level {lv.level} ({lv.n_nodes} nodes)")
     ax.plot(x, tr.psnr_global_affine, "k--", label="global affine")
     ax.plot(x, tr.psnr_zero_motion, "k:", label="zero motion")
     ax.plot(x, tr.psnr_block_matching, "r-.", label="block matching 16x16, half-pel")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # frames are whole numbers
+    ax.set_title("prediction of each frame from the previous one, per mesh level", fontsize=9)
     ax.set_xlabel("frame")
     ax.set_ylabel("prediction PSNR inside the object (dB)")
     _save(fig, ax, os.path.join(folder, "psnr_frames.png"))
@@ -193,12 +201,12 @@ def _plots(folder, tr):
     # decoding level k needs the chunks of levels L-1 .. k: cumulative bits
     cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1]
     for k, lv in enumerate(h.levels):
-        ax.scatter(cum[:, k], tr.psnr[:, k], s=12, alpha=0.35)
+        ax.scatter(cum[:, k], tr.psnr[:, k], s=12, alpha=0.35, color=level_colour_hex(lv.level))
     mb, mp = cum.mean(axis=0), tr.psnr.mean(axis=0)
     ax.plot(mb, mp, "k-o", label="mean over frames (base at left)")
     for k, lv in enumerate(h.levels):
         ax.annotate(f"level {lv.level}", (mb[k], mp[k]), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    ax.set_title("dots: one per frame and level", fontsize=8)
+    ax.set_title("prediction PSNR against motion bits; dots: one per frame and level", fontsize=9)
     ax.set_xlabel("motion bits per frame (levels L-1 .. k)")
     ax.set_ylabel("prediction PSNR (dB)")
     _save(fig, ax, os.path.join(folder, "psnr_bits.png"))

@@ -14,6 +14,10 @@ are not used):
 ``.txt``, ``.pts``        (comma or white space separated, ``#`` comments,
                           one header line allowed)
 ``.npy``                  (n, >=3) array: points; 3-D array: a volume
+any other meshio format   ``.vtu``, ``.vtk``, ``.msh``, ``.mesh``, ``.xdmf``,
+                          ``.med``, ``.inp``, ... through meshio
+                          (:mod:`hdmesh.io.meshmodels`; hdmesh's own
+                          ``level_00.vtu`` included)
 ========================  ===================================================
 
 Volumes: ``.raw`` / ``.bin`` / ``.vol`` headerless voxels, with
@@ -37,6 +41,7 @@ import re
 import numpy as np
 
 from hdmesh.errors import ReadError
+from hdmesh.io.meshmodels import meshio_suffix, read_meshio_model
 
 __all__ = ["read_input", "read_points", "read_volume", "read_nifti", "is_nifti", "POINT_FORMATS",
            "VOLUME_FORMATS"]
@@ -131,9 +136,11 @@ def read_points(path) -> np.ndarray:
             pts = _read_text(path)
         elif ext == ".npy":
             pts = _points_from_array(_load_npy(path), path)
+        elif meshio_suffix(path):
+            pts = read_meshio_model(path)[0]
         else:
             raise ReadError(f"{path}: unknown format {ext or '(no extension)'!r}; known: "
-                            f"{', '.join(POINT_FORMATS + VOLUME_FORMATS[:-1])}")
+                            f"{', '.join(POINT_FORMATS + VOLUME_FORMATS[:-1])} and meshio's (.vtu, .vtk, .msh, ...)")
     except ReadError:
         raise
     except (ValueError, OSError, UnicodeDecodeError, IndexError, KeyError) as exc:

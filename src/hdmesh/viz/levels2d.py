@@ -3,11 +3,13 @@
 ``levels_png`` draws every level of a hierarchy over the image, one panel per
 level; on each level (except the base) the nodes that the *next* step
 removes are marked as in the paper: boundary nodes as empty squares,
-interior nodes as filled squares.  Triangle edges are yellow, the constraint
+interior nodes as filled squares, in the level's colour (:mod:`hdmesh.viz.palette`: the colour the
+layer map gives the nodes whose coarsest level that is).  Triangle edges are yellow, the constraint
 loops red.
 
 ``layers_png`` is the *layer map* of Figs. 1(a) and 2(a): the finest mesh with every node marked by the
-coarsest level it belongs to (:func:`hdmesh.mesh.coarsest_levels`), one colour per layer, with a legend;
+coarsest level it belongs to (:func:`hdmesh.mesh.coarsest_levels`), one colour per layer (the palette
+every hdmesh picture shares, :mod:`hdmesh.viz.palette`), with a legend;
 layers alternate between empty and filled squares as in the paper.
 
 Drawn with Pillow (already needed to read images), not matplotlib: importing
@@ -22,12 +24,13 @@ import math
 
 import numpy as np
 
+from hdmesh.viz.palette import draw_level_legend, level_colour
+
 __all__ = ["levels_png", "render_levels", "layers_png", "render_layer_map"]
 
 _EDGE = (255, 212, 0)
 _LOOP = (255, 48, 48)
-_MARK = (0, 229, 255)
-_MARK_EDGE = (0, 48, 64)
+_MARK_EDGE = (0, 0, 0)
 
 
 def _view_box(pts, shape, crop: bool):
@@ -90,11 +93,13 @@ def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: 
             nxt = hierarchy.levels[k + 1]
             gone = np.setdiff1d(lv.node_ids, nxt.node_ids, assume_unique=True)
             isb = np.isin(gone, lv.node_ids[lv.is_boundary])
+            mark = level_colour(lv.level)  # a removed node's coarsest level is this one
             for i in gone[isb].tolist():
-                d.rectangle((sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half), outline=_MARK, width=2)
+                d.rectangle((sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half), outline=mark, width=2)
             for i in gone[~isb].tolist():
-                d.rectangle((sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half), fill=_MARK, outline=_MARK_EDGE)
-            sub = f"next step removes {int(isb.sum())} boundary (empty squares), {int((~isb).sum())} interior (filled)"
+                d.rectangle((sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half), fill=mark, outline=_MARK_EDGE)
+            sub = (f"next step removes {int(isb.sum())} boundary (empty squares), {int((~isb).sum())} interior "
+                   f"(filled)")
         else:
             sub = "base level"
         sheet.paste(panel, (ox, oy + title_h))
@@ -107,11 +112,6 @@ def render_levels(hierarchy, image, *, columns: int | None = None, panel_width: 
 def levels_png(hierarchy, image, path, **kwargs) -> None:
     """Write :func:`render_levels` of ``hierarchy`` over ``image`` (luma (H, W)) to ``path`` (PNG)."""
     render_levels(hierarchy, image, **kwargs).save(path, format="PNG", optimize=False)
-
-
-#: layer colours, finest first (Okabe-Ito, readable by colour-blind viewers); repeated past eight layers
-_LAYERS = [(0, 114, 178), (230, 159, 0), (0, 158, 115), (204, 121, 167), (86, 180, 233), (213, 94, 0),
-           (240, 228, 66), (0, 0, 0)]
 
 
 def render_layer_map(hierarchy, image, *, panel_width: int = 720, crop: bool = True):
@@ -133,15 +133,16 @@ def render_layer_map(hierarchy, image, *, panel_width: int = 720, crop: bool = T
     sy = gap + title_h + (pts[:, 1] - y0 + 0.5) * scale
     half = max(2, min(6, int(round(0.4 * panel_width / max(np.sqrt(len(pts)), 1)))))
     nl = hierarchy.n_levels
-    legend_h = 16 * nl + 8
+    legend_h = 16 * nl + 8  # palette.LEGEND_ROW a layer
     sheet = Image.new("RGB", (panel.width, panel.height + legend_h), "white")
     sheet.paste(panel, (0, 0))
     d = ImageDraw.Draw(sheet)
     d.rectangle((gap, 2, panel.width - gap, title_h + 2), fill="white")
     d.text((gap, 2 + 2), f"node layers: each node marked by the coarsest of the {nl} levels it belongs to",
            fill=(0, 0, 0))
+    rows = []
     for j in range(nl):
-        col = _LAYERS[j % len(_LAYERS)]
+        col = level_colour(j)
         ids = np.flatnonzero(layer == j)
         for i in ids.tolist():
             box = (sx[i] - half, sy[i] - half, sx[i] + half, sy[i] + half)
@@ -149,11 +150,9 @@ def render_layer_map(hierarchy, image, *, panel_width: int = 720, crop: bool = T
                 d.rectangle(box, fill=col, outline=(0, 0, 0))
             else:
                 d.rectangle(box, outline=col, width=2)
-        ly = panel.height + 4 + 16 * j
-        box = (gap, ly + 2, gap + 10, ly + 12)
-        d.rectangle(box, fill=col if j % 2 else None, outline=col if not j % 2 else (0, 0, 0), width=2 if not j % 2 else 1)
         kind = "base level" if j == nl - 1 else f"leaves after level {j}"
-        d.text((gap + 18, ly + 1), f"layer {j}: {len(ids)} nodes ({kind})", fill=(0, 0, 0))
+        rows.append((j, f"layer {j}: {len(ids)} nodes ({kind})", bool(j % 2)))
+    draw_level_legend(d, gap, panel.height + 4, rows)
     return sheet
 
 

@@ -2,7 +2,8 @@
 
 * :func:`render_surface`: the boundary surface (the faces held by one kept
   tetrahedron) of one mesh, flat-shaded, to a PNG.
-* :func:`save_level_pictures`: ``level_<k>.png`` for every level, one camera.
+* :func:`save_level_pictures`: ``level_<k>.png`` (``level_00.png`` ..., padded as the VTU files) for
+  every level, one camera.
 * :func:`render_alpha_comparison`: global against local alpha side by side
   (Fig. 3), one panel per mesh.
 
@@ -94,12 +95,16 @@ def render_surface(world_points, simplices, path, *, title: str = "", elev: floa
 
 def save_level_pictures(hierarchy, folder, *, elev: float = 20, azim: float = -60, size: int = SIZE) -> list[str]:
     """``level_<k>.png`` for every level of a 3D hierarchy (one camera for all); returns the file names."""
+    from hdmesh.io.vtkfiles import level_file_name, level_name_width
+
+    width = level_name_width(lv.level for lv in hierarchy.levels)
     world = hierarchy.world_points()
     xyz, s, off = _frame(world, elev, azim, size)
     names = []
     for lv in hierarchy.levels:
-        title = f"level {lv.level}: {lv.n_nodes} vertices, {lv.n_boundary} boundary, {len(lv.simplices)} tets"
-        name = f"level_{lv.level}.png"
+        title = (f"level {lv.level} boundary surface: {lv.n_nodes} nodes ({lv.n_boundary} boundary), "
+                 f"{len(lv.simplices)} tetrahedra")
+        name = level_file_name(lv.level, width, "png")
         _save(_panel(world, lv.simplices, title, xyz, s, off, size), os.path.join(folder, name))
         names.append(name)
     return names
