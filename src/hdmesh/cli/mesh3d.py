@@ -65,7 +65,8 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("input", metavar="INPUT",
-                   help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, a meshio format (VTU, VTK, MSH, ...: its points), or a volume (.raw with --shape, .npy 3-D, "
+                   help="OFF/NOFF, PLY, OBJ, STL, XYZ/CSV, .npy points, a meshio format (VTU, VTK, MSH, ...: its "
+                        "points), or a volume (.raw with --shape, .npy 3-D, "
                         "NIfTI .nii/.nii.gz with hdmesh[nifti]: nodes in world mm)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (replaced atomically)")
     add_force(p)
