@@ -65,7 +65,7 @@ def test_read_refuses_other_paths_in_one_line(tmp_path, files):
     (tmp_path / "nothing").write_bytes(b"")
     cases = {tmp_path / "missing.hdm": "no such file", tmp_path / "empty": "a folder without hierarchy.npz",
              tmp_path / "a.vtu": "not an hdmesh file", tmp_path / "nothing": "not an hdmesh file",
-             folder / "level_0.vtu": "not an hdmesh file"}
+             folder / "level_00.vtu": "not an hdmesh file"}
     for path, why in cases.items():
         with pytest.raises(ReadError, match=why) as info:
             hdmesh.read(path)

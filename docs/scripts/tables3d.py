@@ -38,9 +38,9 @@ RUNS = [
      "-"),
 ]
 LIMIT_S = 120
-FIGURES = {"Cat": ["alpha_global_vs_local.png", "level_0.png", "level_2.png"],
-           "Casting (Engine stand-in)": ["alpha_global_vs_local.png", "level_0.png", "level_5.png"],
-           "Mannequin": ["alpha_global_vs_local.png"], "Tooth volume": ["level_0.png"]}
+FIGURES = {"Cat": ["alpha_global_vs_local.png", "level_00.png", "level_02.png"],
+           "Casting (Engine stand-in)": ["alpha_global_vs_local.png", "level_00.png", "level_05.png"],
+           "Mannequin": ["alpha_global_vs_local.png"], "Tooth volume": ["level_00.png"]}
 
 
 def _slug(label):
