@@ -65,7 +65,7 @@ def test_vtu_round_trip(hier, tmp_path):
         for name, a in m.point_data.items():
             assert np.array_equal(r.point_data[name], a) and r.point_data[name].dtype == a.dtype, name
         for name, a in m.cell_data.items():
-            assert np.allclose(r.cell_data[name][0], a[0], rtol=0, atol=1e-12), name
+            assert np.array_equal(r.cell_data[name][0], a[0]) and r.cell_data[name][0].dtype == np.float32, name
 
 
 def test_the_vtu_writer_uses_the_same_conversion(hier, tmp_path):
@@ -90,7 +90,7 @@ def _expected_vtu_bytes(path, hierarchy, k):
     Changed on purpose (issue 13, item 3): the file was the level's world points, the simplices and point
     data node_id / is_boundary only (the writer kept verbatim here before).  It now holds 2D points in
     the y-up frame (x = column, y = -row, triangles' last two corners swapped), point data
-    coarsest_level, cell data radius_ratio and min_angle / min_dihedral_angle, and a <FieldData> block
+    coarsest_level, cell data radius_ratio and min_angle / min_dihedral_angle (float32), and a <FieldData> block
     (ASCII, repr'd numbers) right after <UnstructuredGrid>.
     """
     from hdmesh.mesh import coarsest_levels
@@ -108,7 +108,7 @@ def _expected_vtu_bytes(path, hierarchy, k):
                        point_data={"node_id": lv.node_ids.astype(np.int64),
                                    "is_boundary": lv.is_boundary.astype(np.uint8),
                                    "coarsest_level": coarsest_levels(hierarchy)[lv.node_ids]},
-                       cell_data={name: [a] for name, a in quality.items()})
+                       cell_data={name: [a.astype(np.float32)] for name, a in quality.items()})
     meshio.vtu.write(path, mesh, binary=True, compression="zlib")
     field = [("level", [lv.level]), ("levels", [hierarchy.n_levels]), ("dimension", [hierarchy.dim]),
              ("nodes", [lv.n_nodes]), ("boundary_nodes", [int(lv.is_boundary.sum())]),

@@ -68,8 +68,8 @@ def test_every_level_file_round_trips(hier, folder):
             assert np.array_equal(r.point_data[name], a) and r.point_data[name].dtype == a.dtype, name
         assert np.array_equal(r.point_data["coarsest_level"], hier.mesh(k).coarsest_level)
         for name, a in m.cell_data.items():
-            assert r.cell_data[name][0].dtype == np.float64
-            assert np.allclose(r.cell_data[name][0], a[0], rtol=0, atol=1e-12), name
+            assert r.cell_data[name][0].dtype == np.float32
+            assert np.array_equal(r.cell_data[name][0], a[0]), name
         fd = r.field_data
         assert set(fd) == set(m.info["field_data"])
         for name, a in m.info["field_data"].items():
@@ -120,24 +120,29 @@ def _brute_dihedral(p, t):
 def test_cell_quality_against_independent_formulas(hier):
     from hdmesh.quality import radius_ratio, triangle_angles
 
+    from hdmesh.quality import cell_quality
+
     m = hier.to_meshio(0)
     p, s = m.points, m.cells[0].data
-    rr = m.cell_data["radius_ratio"][0]
+    q = cell_quality(p, s)
+    for name, a in q.items():  # the files hold the float64 measures rounded to float32
+        assert a.dtype == np.float64 and np.array_equal(m.cell_data[name][0], a.astype(np.float32)), name
+    rr = q["radius_ratio"]
     assert rr.shape == (len(s),) and (rr > 0).all() and (rr <= 1).all()
     if hier.dim == 2:
         a, b, c = (np.linalg.norm(p[s[:, (j + 1) % 3]] - p[s[:, (j + 2) % 3]], axis=1) for j in range(3))
         area = 0.5 * np.abs(np.cross(p[s[:, 1]] - p[s[:, 0]], p[s[:, 2]] - p[s[:, 0]])[:, 2])
         inr, circ = 2 * area / (a + b + c), a * b * c / (4 * area)
         assert np.allclose(rr, 2 * inr / circ, rtol=1e-12)
-        assert np.allclose(m.cell_data["min_angle"][0], triangle_angles(p, s).min(axis=1), rtol=1e-12)
+        assert np.allclose(q["min_angle"], triangle_angles(p, s).min(axis=1), rtol=1e-12)
     else:
         assert np.allclose(rr, radius_ratio(p, s), rtol=1e-12)
         brute = [_brute_dihedral(p, t) for t in s[:200]]
-        assert np.allclose(m.cell_data["min_dihedral_angle"][0][:200], brute, rtol=1e-9, atol=1e-9)
+        assert np.allclose(q["min_dihedral_angle"][:200], brute, rtol=1e-9, atol=1e-9)
     # the reflection of y_up changes no shape
     up = hier.to_meshio(0, y_up=True)
     for name, a in m.cell_data.items():
-        assert np.allclose(up.cell_data[name][0], a[0], rtol=1e-12, atol=1e-12), name
+        assert np.allclose(up.cell_data[name][0], a[0], rtol=1e-6, atol=1e-6), name
 
 
 def test_quality_of_named_shapes():

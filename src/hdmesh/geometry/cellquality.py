@@ -5,8 +5,9 @@
   measure) and the smallest dihedral angle (degrees; 70.53 for a regular tetrahedron, 0 for a
   sliver or a flat one).
 
-Plain numpy on float64 (no numba compile on the 2D path, which must stay instant); they never
-decide topology.  :mod:`hdmesh.quality` exports them as public functions; the data model's level
+Float64 on world points; they never decide topology.  The 2D measures are plain numpy (no numba
+compile on the 2D path, which must stay instant), the 3D ones numba loops (cached on disk like the
+other kernels; ``hdmesh warmup`` compiles them, as it runs ``mesh3d``).  :mod:`hdmesh.quality` exports them as public functions; the data model's level
 files (:meth:`hdmesh.Hierarchy.to_meshio`) use them from here because the layout keeps
 :mod:`hdmesh.quality` above the data model.
 
@@ -21,7 +22,10 @@ files (:meth:`hdmesh.Hierarchy.to_meshio`) use them from here because the layout
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from hdmesh.errors import InvalidShapeError
 
@@ -70,24 +74,47 @@ def tetra_radius_ratio(points, tetrahedra) -> np.ndarray:
     return radius_ratio(p, s) if len(s) else np.zeros(0)
 
 
+@njit(cache=True)
+def _min_dihedral(pts, tets):
+    """Numba loop of :func:`tetra_min_dihedral` (numpy's row-wise cross products cost ~20x more)."""
+    m = tets.shape[0]
+    out = np.empty(m)
+    nrm = np.empty((4, 3))
+    for t in range(m):
+        for i in range(4):
+            a, b, c = tets[t, (i + 1) % 4], tets[t, (i + 2) % 4], tets[t, (i + 3) % 4]
+            u0, u1, u2 = pts[b, 0] - pts[a, 0], pts[b, 1] - pts[a, 1], pts[b, 2] - pts[a, 2]
+            v0, v1, v2 = pts[c, 0] - pts[a, 0], pts[c, 1] - pts[a, 1], pts[c, 2] - pts[a, 2]
+            n0, n1, n2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+            o = tets[t, i]
+            side = n0 * (pts[o, 0] - pts[a, 0]) + n1 * (pts[o, 1] - pts[a, 1]) + n2 * (pts[o, 2] - pts[a, 2])
+            length = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            f = 0.0 if length == 0 else (-1.0 if side > 0 else 1.0) / length  # outward unit normal
+            nrm[i, 0], nrm[i, 1], nrm[i, 2] = n0 * f, n1 * f, n2 * f
+        best = 180.0
+        for i in range(4):
+            for j in range(i + 1, 4):
+                d0, d1, d2 = nrm[i, 0] - nrm[j, 0], nrm[i, 1] - nrm[j, 1], nrm[i, 2] - nrm[j, 2]
+                s0, s1, s2 = nrm[i, 0] + nrm[j, 0], nrm[i, 1] + nrm[j, 1], nrm[i, 2] + nrm[j, 2]
+                # angle between unit normals: 2 atan2(|u - v|, |u + v|), accurate near 0 and 180
+                between = 2.0 * math.atan2(math.sqrt(d0 * d0 + d1 * d1 + d2 * d2),
+                                           math.sqrt(s0 * s0 + s1 * s1 + s2 * s2))
+                best = min(best, 180.0 - math.degrees(between))
+        out[t] = best
+    return out
+
+
 def tetra_min_dihedral(points, tetrahedra) -> np.ndarray:
     """The smallest of the six dihedral angles of each tetrahedron in degrees, (m,) float64.
 
     The dihedral angle at the edge shared by the faces opposite corners ``i`` and ``j`` is 180
-    degrees minus the angle between their outward normals.
+    degrees minus the angle between their outward unit normals (0 for a flat tetrahedron).
     """
-    v = _corners(points, tetrahedra, 4)
-    normals = []
-    for i in range(4):
-        a, b, c = (v[j] for j in range(4) if j != i)
-        n = np.cross(b - a, c - a)
-        inward = (n * (v[i] - a)).sum(1) > 0  # flip the normals that point at the opposite corner
-        normals.append(np.where(inward[:, None], -n, n))
-    out = np.full(len(v[0]), 180.0)
-    for i in range(4):
-        for j in range(i + 1, 4):
-            out = np.minimum(out, 180.0 - _angle(normals[i], normals[j]))
-    return out
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise InvalidShapeError(f"points must have shape (n, 3), got {p.shape}")
+    s = np.ascontiguousarray(np.asarray(tetrahedra, dtype=np.int64).reshape(-1, 4))
+    return _min_dihedral(p, s) if len(s) else np.zeros(0)
 
 
 def cell_quality(points, simplices) -> dict:

@@ -6,8 +6,8 @@ One composition, so the files, the meshio object and the pyvista grid never disa
   (``x`` column, ``y`` row) or, with ``y_up``, in the viewers' frame of
   :func:`hdmesh.io.vtkfiles.y_up` (``x = column, y = -row``, triangles kept counter-clockwise);
 * point data ``node_id`` (int64), ``is_boundary`` (uint8 0/1), ``coarsest_level`` (int64);
-* cell data (:func:`hdmesh.geometry.cellquality.cell_quality`): ``radius_ratio`` (2r/R for
-  triangles, 3r/R for tetrahedra) and ``min_angle`` (2D) or ``min_dihedral_angle`` (3D), degrees;
+* cell data (:func:`hdmesh.geometry.cellquality.cell_quality`, as float32): ``radius_ratio`` (2r/R
+  for triangles, 3r/R for tetrahedra) and ``min_angle`` (2D) or ``min_dihedral_angle`` (3D), degrees;
 * field data (:func:`level_field_data`).
 """
 
@@ -80,5 +80,7 @@ def level_arrays(hierarchy, k: int, *, y_up: bool = False):
     if y_up and hierarchy.dim == 2:
         points, simplices = _y_up(points, simplices)
     point_data = {"node_id": m.node_ids, "is_boundary": m.is_boundary, "coarsest_level": m.coarsest_level}
-    cells = cell_quality(points, simplices)
+    # float32 in the files: 7 digits are plenty to colour and histogram by, and per-cell float64 (which
+    # compresses badly) more than doubled a 3D level file
+    cells = {name: a.astype(np.float32) for name, a in cell_quality(points, simplices).items()}
     return points, simplices, point_data, cells, level_field_data(hierarchy, k, y_up=y_up)
