@@ -191,7 +191,7 @@ def _plots(folder, tr):
     ax.plot(x, tr.psnr_zero_motion, "k:", label="zero motion")
     ax.plot(x, tr.psnr_block_matching, "r-.", label="block matching 16x16, half-pel")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # frames are whole numbers
-    ax.set_title("prediction of each frame from the previous one, per mesh level", fontsize=9)
+    ax.set_title("prediction of each frame by the tracked mesh, per level, against three baselines", fontsize=9)
     ax.set_xlabel("frame")
     ax.set_ylabel("prediction PSNR inside the object (dB)")
     _save(fig, ax, os.path.join(folder, "psnr_frames.png"))

@@ -66,7 +66,7 @@ def render_levels3d(hierarchy, *, elev: float = 20, azim: float = -60, panel: in
     numbers = [lv.level for lv in hierarchy.levels]
     legend = [(j, f"level {j}: coarsest level of {int((coarsest == j).sum())} nodes"
                   + (" (the base)" if j == numbers[-1] else ""), True) for j in numbers]
-    legend_h = 20 + LEGEND_ROW * len(legend)
+    legend_h = 34 + LEGEND_ROW * len(legend)
     width = cols * panel + (cols + 1) * gap
     sheet = Image.new("RGB", (width, rows * (panel + _TITLE_H + gap) + gap + legend_h), "white")
     half = max(2, min(4, int(round(0.3 * panel / max(math.sqrt(len(world)), 1)))))
@@ -113,7 +113,9 @@ def render_levels3d(hierarchy, *, elev: float = 20, azim: float = -60, panel: in
     ly = rows * (panel + _TITLE_H + gap) + gap
     td.text((gap, ly), "dots: each node in the colour of the coarsest level that holds it; grey: boundary edges",
             fill=(0, 0, 0))
-    draw_level_legend(td, gap, ly + 18, legend)
+    td.text((gap, ly + 14), "squares: the nodes the next step removes (empty: boundary, filled: interior)",
+            fill=(0, 0, 0))
+    draw_level_legend(td, gap, ly + 32, legend)
     return sheet
 
 
