@@ -60,7 +60,10 @@ arrays index each other the way :class:`scipy.spatial.Delaunay`'s do:
 ``mesh.coarsest_level`` : ndarray of shape (n_k,), int64
     For each node the number of the coarsest level that holds it.
 
-:meth:`Hierarchy.to_meshio` and :meth:`Hierarchy.to_pyvista` build on it.
+:meth:`Hierarchy.to_meshio` and :meth:`Hierarchy.to_pyvista` build on it (with
+:mod:`hdmesh.mesh.levelfile`: cell quality, field data); they keep image
+coordinates for 2D unless given ``y_up=True``, the frame of the level files
+(``x = column, y = -row``).
 
 Equality
 --------
