@@ -100,7 +100,8 @@ def test_alpha_world_is_tetra3d_s_rule():
                  {"mode": "local", "grid": 1, "values": [4]}):
         want = alpha_values_world(desc, 0.125)
         assert alpha_world(desc, 0.125) == (want if isinstance(want, list) else [want])
-    assert alpha_values_world({"mode": "hull"}, 2.0) is None and alpha_world({"mode": "hull"}, 2.0) == []
+    for desc in ({"mode": "hull"}, {"mode": "mask", "keep": "x"}):
+        assert alpha_values_world(desc, 2.0) is None and alpha_world(desc, 2.0) == []
 
 
 def _brute_dihedral(p, t):
@@ -218,3 +219,13 @@ def test_pyvista_reads_the_level_files(hier, folder):
         assert set(grid.field_data.keys()) == set(m.info["field_data"])
     summary = json.loads((folder / "summary.json").read_text())
     assert len(summary["levels"]) == hier.n_levels
+
+
+def test_field_data_of_a_mask_alpha_level():
+    from hdmesh.mesh import Hierarchy, Level
+
+    h = small_mesh3d()
+    lv = h.levels[0]
+    masked = Level(lv.level, lv.node_ids, lv.simplices, lv.is_boundary, (), {"alpha": {"mode": "mask", "keep": "-"}})
+    fd = Hierarchy(h.kind, h.points, [masked], h.frame).to_meshio(0).info["field_data"]
+    assert fd["alpha_mode"].tolist() == [ALPHA_MODES["mask"]] and "alpha" not in fd and "dmax" not in fd

@@ -21,12 +21,13 @@ from hdmesh.io.vtkfiles import y_up as _y_up
 __all__ = ["level_arrays", "level_field_data", "alpha_world", "ALPHA_MODES"]
 
 #: ``alpha_mode`` field data codes (VTU field data holds numbers only)
-ALPHA_MODES = {"hull": 0, "global": 1, "fixed": 2, "local": 3}
+ALPHA_MODES = {"hull": 0, "global": 1, "fixed": 2, "local": 3, "mask": 4}
 
 
 def alpha_world(desc, scale: float):
     """The alpha of a level in world units: a list of floats (one value, or one per non-empty region in
-    ``local`` mode), empty for the convex hull (``hull``: no radius bound).
+    ``local`` mode), empty for the convex hull (``hull``: no radius bound) and for a ``mask`` (kept
+    tetrahedra listed one by one, no radius).
 
     The rule of :func:`hdmesh.tetra3d.alpha.alpha_values_world`, which the layout keeps above the data
     model; ``tests/test_levelfile.py`` checks that the two agree.
@@ -35,7 +36,7 @@ def alpha_world(desc, scale: float):
     ([1.0], [])
     """
     mode = desc.get("mode")
-    if mode == "hull":
+    if mode in ("hull", "mask"):
         return []
     if mode == "local":
         counts = desc.get("counts") or [1] * len(desc["values"])
@@ -48,8 +49,8 @@ def level_field_data(hierarchy, k: int, *, y_up: bool = False) -> dict:
 
     ``level`` (the level number), ``levels`` (how many the hierarchy has), ``dimension`` (2 or 3: the
     hierarchy's kind), ``nodes``, ``boundary_nodes``, ``simplices`` (triangles or tetrahedra),
-    ``dmax`` (world units; levels made by a removal step), 3D: ``alpha`` (world units; empty for the
-    hull, one value per region for local alpha) and ``alpha_mode`` (:data:`ALPHA_MODES`), 2D:
+    ``dmax`` (world units; levels made by a removal step), 3D: ``alpha`` (world units; absent for the
+    hull and a mask, one value per region for local alpha) and ``alpha_mode`` (:data:`ALPHA_MODES`), 2D:
     ``y_up`` (1 where the points are in the viewers' frame ``x = column, y = -row``, 0 in image
     coordinates).
     """
