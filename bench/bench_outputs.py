@@ -59,7 +59,8 @@ def main(argv=None) -> int:
     cases = {"2d": hdmesh.mesh2d(image, mask=(xx - side / 2) ** 2 + (yy - side / 2) ** 2 < (0.45 * side) ** 2,
                                  nodes=nodes, levels=4),
              "3d": hdmesh.mesh3d(np.random.default_rng(1).random((n3, 3)), levels=4, quality=False)}
-    print(f"{'case':5} {'simplices@0':>12} {'bare s':>8} {'new s':>8} {'ratio':>6} {'bare MB':>8} {'new MB':>8} {'ratio':>6}")
+    print(f"{'case':5} {'simplices@0':>12} {'bare s':>8} {'new s':>8} {'ratio':>6} {'bare MB':>8} {'new MB':>8} "
+          f"{'ratio':>6}")
     for name, h in cases.items():
         _timed(write_level_files, h, 1)  # compile / warm up the quality kernels
         tb, sb = _timed(_bare, h, args.repeat)

@@ -125,7 +125,8 @@ def _expected_vtu_bytes(path, hierarchy, k):
     for name, values in field:
         kind = "Float64" if isinstance(values[0], float) else "Int64"
         text = " ".join(repr(v) for v in values)
-        block += f'<DataArray type="{kind}" Name="{name}" NumberOfTuples="{len(values)}" format="ascii">\n{text}\n</DataArray>\n'
+        block += (f'<DataArray type="{kind}" Name="{name}" NumberOfTuples="{len(values)}" format="ascii">\n'
+                  f'{text}\n</DataArray>\n')
     block += "</FieldData>\n"
     data = path.read_bytes()
     at = data.index(b"<UnstructuredGrid>\n") + len(b"<UnstructuredGrid>\n")

@@ -26,10 +26,10 @@ examples:
 
 DIR gets summary.json, levels.pvd and level_<k>.vtu (k zero-padded: level_00.vtu;
 ParaView / meshio; y up: x = column, y = -row; point data node_id, is_boundary,
-coarsest_level; cell quality radius_ratio, min_angle; field data), hierarchy.npz (hdmesh.load), levels.png (Figs. 1-2 style:
-the nodes the next step removes as empty (boundary) and filled (interior)
-squares) and layers.png (Figs. 1(a)/2(a): every node marked by the coarsest
-level it belongs to).  DIR is written atomically: on an error nothing is left behind.
+coarsest_level; cell quality radius_ratio, min_angle; field data), hierarchy.npz
+(hdmesh.load), levels.png (Figs. 1-2 style: the nodes the next step removes as
+empty (boundary) and filled (interior) squares) and layers.png (Figs. 1(a)/2(a):
+every node marked by the coarsest level it belongs to).  DIR is written atomically: on an error nothing is left behind.
 """
 
 

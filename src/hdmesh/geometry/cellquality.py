@@ -7,14 +7,16 @@
 
 Float64 on world points; they never decide topology.  The 2D measures are plain numpy (no numba
 compile on the 2D path, which must stay instant), the 3D ones numba loops (cached on disk like the
-other kernels; ``hdmesh warmup`` compiles them, as it runs ``mesh3d``).  :mod:`hdmesh.quality` exports them as public functions; the data model's level
-files (:meth:`hdmesh.Hierarchy.to_meshio`) use them from here because the layout keeps
-:mod:`hdmesh.quality` above the data model.
+other kernels; ``hdmesh warmup`` compiles them, as it runs ``mesh3d``).  :mod:`hdmesh.quality`
+exports them as public functions; the data model's level files (:meth:`hdmesh.Hierarchy.to_meshio`)
+use them from here because the layout keeps :mod:`hdmesh.quality` above the data model.
 
 >>> import numpy as np
 >>> tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 3 ** 0.5 / 2]])
->>> round(float(triangle_radius_ratio(tri, [[0, 1, 2]])[0]), 12), round(float(triangle_min_angle(tri, [[0, 1, 2]])[0]), 9)
-(1.0, 60.0)
+>>> round(float(triangle_radius_ratio(tri, [[0, 1, 2]])[0]), 12)
+1.0
+>>> round(float(triangle_min_angle(tri, [[0, 1, 2]])[0]), 9)
+60.0
 >>> tet = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]])
 >>> round(float(tetra_min_dihedral(tet, [[0, 1, 2, 3]])[0]), 4)
 70.5288
