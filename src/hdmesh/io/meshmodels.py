@@ -50,7 +50,7 @@ def _boundary_faces(tets: np.ndarray) -> np.ndarray:
     """Faces held by one tetrahedron, each as it appears in it (sorted rows, for a stable order)."""
     faces = np.concatenate([tets[:, [1, 2, 3]], tets[:, [0, 3, 2]], tets[:, [0, 1, 3]], tets[:, [0, 2, 1]]])
     keys = np.sort(faces, axis=1)
-    uniq, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     once = counts[inverse.ravel()] == 1
     out = faces[once]
     return out[np.lexsort(np.sort(out, axis=1).T[::-1])]

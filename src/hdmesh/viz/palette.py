@@ -33,7 +33,8 @@ def level_colour_hex(level: int) -> str:
     >>> level_colour_hex(1)
     '#e69f00'
     """
-    return "#%02x%02x%02x" % level_colour(level)
+    r, g, b = level_colour(level)
+    return f"#{r:02x}{g:02x}{b:02x}"
 
 
 def draw_level_legend(draw, x: int, y: int, rows) -> int:
