@@ -18,6 +18,7 @@ __all__ = [
     "DegenerateInputError",
     "CoordinateRangeError",
     "SegmentError",
+    "SparseCloudError",
     "ReadError",
     "MissingDependencyError",
     "WriteError",
@@ -72,6 +73,15 @@ class CoordinateRangeError(InputError):
 
 class SegmentError(InputError):
     """Constraint segments cross, repeat, or do not close into loops."""
+
+
+class SparseCloudError(InputError):
+    """A point cloud so sparse that no alpha within [alpha_min, alpha_max] makes it one solid using every
+    point; ``needed`` is the alpha it would need (the optimal single alpha, in the message's units)."""
+
+    def __init__(self, message: str, needed=None):
+        super().__init__(message)
+        self.needed = needed
 
 
 class OptionError(InputError):

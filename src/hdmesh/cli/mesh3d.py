@@ -13,6 +13,8 @@ EPILOG = """\
 examples:
   hdmesh mesh3d cat.off -o out/cat                          global alpha (the paper), 4 levels
   hdmesh mesh3d cat.off -o out/cat --alpha local --dmax 2   local alpha, Dmax 2, 3, 4.5 (world units)
+  hdmesh mesh3d cat.off -o out/cat --alpha density --dmax 2 --dmax-growth 1 --remove 0.1
+      the paper's local alpha (one solid, every node used) and Cat run (Dmax 2.0), 10% of the nodes per step
   hdmesh mesh3d casting.off -o out/cast --levels 6 --dmax 0.002,0.004,0.006,0.008,0.01
   hdmesh mesh3d bunny.obj -o out/bunny --alpha 0            no filtering: the convex hull
   hdmesh mesh3d tooth.raw -o out/tooth --shape 161x94x103 --dtype uint8 --nodes 1500
@@ -29,13 +31,26 @@ CGAL uses the squared radius).
 
 
 def _alpha(text: str):
-    if text in ("global", "local"):
+    if text in ("global", "local", "density"):
         return text
     try:
         v = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected 'global', 'local' or a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected 'global', 'local', 'density' or a number, got {text!r}") from None
     return v
+
+
+def _remove(text: str | None):
+    """``--remove F`` or ``F1,F2,...``: fractions in (0, 1); a bad value is a one-line OptionError."""
+    if text is None:
+        return None
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise OptionError(f"--remove must be comma-separated numbers, got {text!r}") from None
+    if not vals or any(not 0 < v < 1 for v in vals):
+        raise OptionError(f"--remove fractions must be in (0, 1) (exclusive), got {text!r}")
+    return vals[0] if len(vals) == 1 else vals
 
 
 def _dmax(text: str):
@@ -68,16 +83,23 @@ def register(sub) -> None:
     add_force(p)
     p.add_argument("--bits", type=int, default=16, help="coordinate quantization bits, 1..20 (default 16)")
     p.add_argument("--levels", type=int, default=4, help="number of levels L, level 0 finest (default 4)")
-    p.add_argument("--alpha", type=_alpha, default="global", metavar="global|local|VALUE",
-                   help="global: mean Delaunay edge length per level (default); local: per region from the "
-                        "vertex density; 0: convex hull; VALUE: fixed radius (world units)")
-    p.add_argument("--alpha-min", type=float, default=None, help="local alpha lower clamp (default: global alpha)")
-    p.add_argument("--alpha-max", type=float, default=None, help="local alpha upper clamp (default: 2x global)")
+    p.add_argument("--alpha", type=_alpha, default="global", metavar="global|density|local|VALUE",
+                   help="global: mean Delaunay edge length per level (default); density: the paper's local "
+                        "alpha, per octree region of the vertex density, one solid using every node, never "
+                        "more volume than the optimal single alpha; local: per cell of a fixed grid; "
+                        "0: convex hull; VALUE: fixed radius (world units)")
+    p.add_argument("--alpha-min", type=float, default=None,
+                   help="local / density alpha lower bound, world units (default: 1x / 0.5x global)")
+    p.add_argument("--alpha-max", type=float, default=None,
+                   help="local / density alpha upper bound, world units (default: 2x / 8x global)")
     p.add_argument("--regions", type=int, default=2, help="local alpha regions per axis (default 2: 8 regions)")
     p.add_argument("--dmax", type=_dmax, default=None, metavar="D|D1,D2,...",
                    help="boundary distance bound of level 1 (grows by --dmax-growth), or one per level; "
                         "world units (default 0.1 x mean boundary edge length)")
     p.add_argument("--dmax-growth", type=float, default=1.5, help="Dmax factor per level (default 1.5)")
+    p.add_argument("--remove", default=None, metavar="F[,F2,...]",
+                   help="fraction of a level's nodes each step removes, in (0, 1): one for every step or one "
+                        "per step (the paper's 'certain percentage'; default: every independent candidate)")
     p.add_argument("--independent-in", choices=("delaunay", "mesh"), default="delaunay",
                    help="removed nodes share no edge of the level's full Delaunay tetrahedralization (default; "
                         "removed locally by the kernel) or only of its alpha mesh (a few more per level, rebuilt)")
@@ -151,10 +173,11 @@ def run(args) -> int:
         shape = None
     if args.levels < 1:
         raise OptionError(f"--levels must be >= 1, got {args.levels}")
+    remove = _remove(args.remove)
     h = mesh3d(args.input, bits=args.bits, levels=args.levels, alpha=args.alpha, alpha_min=args.alpha_min,
                alpha_max=args.alpha_max, regions=args.regions, dmax=args.dmax, dmax_growth=args.dmax_growth,
                duplicates=args.on_duplicates, shape=shape, dtype=args.dtype, volume_target=args.nodes,
-               iso=args.iso, independent_in=args.independent_in, progress=progress)
+               iso=args.iso, independent_in=args.independent_in, remove=remove, progress=progress)
     rows = [_row(lv, h.frame.scale) for lv in h.levels]
     summary = {"command": "mesh3d", "input": os.path.basename(args.input), "kind": "3d",
                "params": h.params, "meta": h.meta, "frame": {"origin": h.frame.origin.tolist(),
@@ -162,7 +185,9 @@ def run(args) -> int:
                "levels": rows}
     from hdmesh.tetra3d.hierarchy import alpha_variants
 
-    variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
+    names = ("global", "density") if args.alpha == "density" else ("global", "local")
+    variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max,
+                              names=names)
     summary["alpha_comparison"] = {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes", "alpha")}
                                    for name, v in variants.items()}
     with atomic_output_dir(args.output, protect=(args.input,), force=args.force) as tmp:
@@ -182,8 +207,9 @@ def run(args) -> int:
         print(table(rows))
         if "alpha_comparison" in summary:
             c = summary["alpha_comparison"]
+            other = "density" if "density" in c else "local"
             print(f"level 0 components: global alpha {c['global']['components']}, "
-                  f"local alpha {c['local']['components']}")
+                  f"{other} alpha {c[other]['components']}")
     return 0
 
 

@@ -25,6 +25,13 @@ needs besides the level's nodes; :func:`keep_mask` applies it:
     vertices: tetrahedra across a region boundary are judged by the more
     generous side, so the regions' meshes join without a crack (Fig. 3).
     Region assignment uses integers only, so it is the same on every machine.
+``{"mode": "density", "lo": [x, y, z], "size": s, "splits": [...], "values": [...], ...}``
+    The paper's local alpha: regions are the leaves of an octree over level 0's integer cube, refined
+    where the level's nodes are dense (``splits``, preorder; :mod:`hdmesh.tetra3d.octree`), one alpha
+    per leaf, chosen so that the mesh is one solid using every node and never exceeds the optimal
+    single alpha (:mod:`hdmesh.tetra3d.density`).  A tetrahedron's alpha is the largest of its four
+    vertices' leaves, as in ``local`` mode.  Also ``counts``, ``alpha_min``, ``alpha_max``,
+    ``optimal`` and ``global`` (informative; the decoder reads ``lo``, ``size``, ``splits``, ``values``).
 ``{"mode": "mask", "keep": k}``
     The kept set decided by something the nodes do not carry (a surface's
     winding number, a volume's iso-surface): ``k`` is one flag per
@@ -130,10 +137,15 @@ def tet_alpha(points, simplices, desc: dict):
         return np.inf
     if mode in ("global", "fixed"):
         return float(desc["value"])
-    if mode == "local":
+    if mode in ("local", "density"):
         s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
         vals = np.asarray(desc["values"], dtype=np.float64)
-        reg = vertex_regions(points, desc)
+        if mode == "local":
+            reg = vertex_regions(points, desc)
+        else:
+            from hdmesh.tetra3d.octree import density_regions
+
+            reg = density_regions(points, desc)
         return vals[reg[s]].max(axis=1)
     raise OptionError(f"unknown alpha mode {mode!r} in the level's alpha description")
 
@@ -256,6 +268,10 @@ def alpha_description_problem(desc) -> str | None:
         if counts is not None and not _ints(counts, g**3, 0, 2**63 - 1):
             return "alpha: a 'local' description's 'counts' must be grid**3 integers >= 0"
         return None
+    if mode == "density":
+        from hdmesh.tetra3d.octree import density_description_problem
+
+        return density_description_problem(desc)
     if mode == "mask":
         if _mask_flags(desc.get("keep")) is None:
             return "alpha: a 'mask' description needs 'keep', one 0/1 flag per tetrahedron"
@@ -285,10 +301,11 @@ def describe_alpha(points, simplices, alpha, *, grid: dict | None = None, alpha_
                    edges=None) -> dict:
     """Build a level's alpha description (integer-frame units) from the option value.
 
-    ``alpha``: ``'global'``, ``'local'``, ``0`` (hull) or a positive float (fixed, integer-frame units).
-    For ``'local'``, ``grid`` (:func:`region_grid` of level 0) and the clamp
+    ``alpha``: ``'global'``, ``'local'``, ``0`` (hull) or a positive float (fixed,
+    integer-frame units).  For ``'local'``, ``grid`` (:func:`region_grid` of level 0) and the clamp
     ``alpha_min`` / ``alpha_max`` (integer-frame units; default 1x and 2x the
-    level's global alpha) are used.
+    level's global alpha) are used.  ``'density'`` descriptions are built by
+    :func:`hdmesh.tetra3d.density.density_description` (which needs the face neighbours too).
     """
     if isinstance(alpha, str):
         if alpha == "global":
@@ -304,7 +321,7 @@ def describe_alpha(points, simplices, alpha, *, grid: dict | None = None, alpha_
             values, counts = local_alpha_values(points, simplices, grid, lo, hi, edges=edges)
             return {"mode": "local", **grid, "values": [float(v) for v in values],
                     "counts": [int(c) for c in counts], "alpha_min": lo, "alpha_max": hi, "global": ga}
-        raise OptionError(f"alpha must be 'global', 'local' or a number >= 0, got {alpha!r}")
+        raise OptionError(f"alpha must be 'global', 'local', 'density' or a number >= 0, got {alpha!r}")
     a = float(alpha)
     if not np.isfinite(a) or a < 0:
         raise OptionError(f"alpha must be 'global', 'local' or a finite number >= 0, got {alpha!r}")
@@ -319,7 +336,7 @@ def alpha_values_world(desc: dict, scale: float):
     mode = desc.get("mode")
     if mode in ("hull", "mask"):
         return None
-    if mode == "local":
+    if mode in ("local", "density"):
         counts = desc.get("counts") or [1] * len(desc["values"])
         return [float(v) * scale for v, c in zip(desc["values"], counts) if c > 0]
     return float(desc["value"]) * scale

@@ -14,7 +14,7 @@ Contract (stable: the codec relies on it)
   ``level_simplices(hierarchy.points, level.node_ids, level.info)``: the
   canonical Delaunay tetrahedralization of the level's nodes, filtered by the
   alpha description ``level.info["alpha"]`` (see :mod:`hdmesh.tetra3d.alpha`
-  for its keys: ``mode`` in ``hull`` / ``global`` / ``fixed`` / ``local``,
+  for its keys: ``mode`` in ``hull`` / ``global`` / ``fixed`` / ``local`` / ``density``,
   ``value`` or ``grid`` + ``lo`` + ``extent`` + ``values``, integer-frame units).
   The decision is exact integer arithmetic, so it is the same on any machine.
 * ``level.is_boundary``: solid-angle sum below 4 pi, decided exactly
@@ -58,12 +58,15 @@ import os
 import numpy as np
 
 from hdmesh.errors import (DegenerateInputError, DuplicatePointsError, InputError, InvalidShapeError,
-                           NonFiniteError, OptionError)
+                           NonFiniteError, OptionError, SparseCloudError)
 from hdmesh.kernel.canonical import lexicographic_order
 from hdmesh.mesh import Frame, Hierarchy, Level
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
 from hdmesh.tetra3d.importance import importance
+from hdmesh.tetra3d.simplify3d import (DEFAULT_DMAX_FRACTION, DEFAULT_DMAX_GROWTH, boundary_distances,  # noqa: F401
+                                       choose_removed, dmax_schedule, greedy_independent_3d as _greedy_independent,
+                                       remove_schedule)
 from hdmesh.geometry.topology3d import boundary_faces, face_components, face_neighbors
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
@@ -72,9 +75,6 @@ __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
 #: exact predicate of the kernel stays on its fast small-integer path.
 DEFAULT_BITS = 16
 DEFAULT_LEVELS = 4
-#: default Dmax of level 1, as a fraction of the mean boundary edge length of level 0
-DEFAULT_DMAX_FRACTION = 0.1
-DEFAULT_DMAX_GROWTH = 1.5
 
 
 def _delaunay3d(points):
@@ -138,37 +138,6 @@ def _canonical(simplices: np.ndarray) -> np.ndarray:
     from hdmesh.kernel.canonical import as_canonical
 
     return as_canonical(np.ascontiguousarray(simplices, dtype=np.int64))
-
-
-def _greedy_independent(order, indptr, indices, marked):
-    """Take vertices in ``order`` unless marked; each taken one marks itself and its neighbours."""
-    from hdmesh.geometry.independent import greedy_independent
-
-    eligible = np.ones(len(marked), dtype=np.bool_)
-    return greedy_independent(np.ascontiguousarray(order, np.int64), eligible, indptr, indices, marked)
-
-
-def boundary_distances(points, kept, n: int, *, neighbors=None) -> np.ndarray:
-    """Distance of each boundary vertex to the average plane of its boundary neighbours (eq. of step 1).
-
-    (n,) float64 in the units of ``points``; ``inf`` for non-boundary vertices
-    and where the plane is undefined (zero normal).
-    """
-    p = np.asarray(points, dtype=np.float64)
-    f = boundary_faces(kept, neighbors=neighbors)
-    dist = np.full(n, np.inf)
-    if len(f) == 0:
-        return dist
-    from hdmesh.tetra3d.kernels import boundary_plane_sums
-
-    # area-weighted normal sums and the boundary neighbours' count and coordinate sums, per vertex
-    normal, cnt, cen = boundary_plane_sums(np.ascontiguousarray(p), np.ascontiguousarray(f, dtype=np.int64), n)
-    has = cnt > 0
-    cen[has] /= cnt[has, None]
-    norm = np.linalg.norm(normal, axis=1)
-    ok = has & (norm > 0)
-    dist[ok] = np.abs(((p[ok] - cen[ok]) * normal[ok]).sum(1)) / norm[ok]
-    return dist
 
 
 def _remove_locally(cur, removed, left):
@@ -273,23 +242,6 @@ def _check_not_flat_within_step(p: np.ndarray, bits: int):
             "of one plane); a tetrahedral mesh needs 3-D extent")
 
 
-def _dmax_schedule(dmax, growth, levels, base_length):
-    if dmax is None:
-        d1 = DEFAULT_DMAX_FRACTION * base_length
-        return [d1 * growth ** (j - 1) for j in range(1, levels)]
-    if np.ndim(dmax) == 0:
-        d1 = float(dmax)
-        if not np.isfinite(d1) or d1 < 0:
-            raise OptionError(f"dmax must be a finite number >= 0, got {dmax!r}")
-        return [d1 * growth ** (j - 1) for j in range(1, levels)]
-    vals = [float(v) for v in dmax]
-    if any(not np.isfinite(v) or v < 0 for v in vals):
-        raise OptionError(f"dmax values must be finite and >= 0, got {dmax!r}")
-    if len(vals) < levels - 1:
-        vals = vals + [vals[-1]] * (levels - 1 - len(vals)) if vals else [0.0] * (levels - 1)
-    return vals[: levels - 1]
-
-
 class _LevelMesh:
     """One level's geometry while building (local ids 0..n-1 into ``pts``).
 
@@ -319,8 +271,16 @@ class _LevelMesh:
         self.indptr = self.indices = self.edges = None
         if step_tables:
             self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
-        self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
-                                    edges=full_edges)
+        if alpha_opt == "density":
+            from hdmesh.tetra3d.density import density_description
+
+            nb = face_neighbors(tets) if full_nb is None else full_nb
+            self.alpha = density_description(pts, tets, nb, full_edges, lo=grid["lo"], size=grid["size"],
+                                             cap=grid["cap"], alpha_min=alpha_min, alpha_max=alpha_max)
+            full_nb = nb
+        else:
+            self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
+                                        edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
         self.keep = keep
         self.kept = np.ascontiguousarray(tets[keep])
@@ -364,7 +324,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
            alpha_min: float | None = None, alpha_max: float | None = None, regions: int = 2, dmax=None,
            dmax_growth: float = DEFAULT_DMAX_GROWTH, duplicates: str = "merge", shape=None, dtype=None,
            volume_target: int = 2000, iso: float | None = None, quality: bool = True,
-           independent_in: str = "delaunay", progress=None) -> Hierarchy:
+           independent_in: str = "delaunay", remove=None, progress=None) -> Hierarchy:
     """Build the 3D hierarchy of alpha-filtered Delaunay tetrahedral meshes.
 
     Parameters
@@ -378,16 +338,23 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         Quantization of the coordinates (:func:`hdmesh.quantize`); default 16.
     levels : int >= 1
         Number of levels L (level 0 finest); fewer if the simplification stops.
-    alpha : 'global', 'local', 0 or float
+    alpha : 'global', 'density', 'local', 0 or float
         'global': the mean Delaunay edge length of each level (the paper);
-        'local': per-region values from the vertex density, clamped to
+        'density': the paper's local alpha, one value per region of an
+        octree refined by vertex density, chosen so the level is one solid
+        using every node and never more volume than the optimal single
+        alpha (:mod:`hdmesh.tetra3d.density`); 'local': per cell of a fixed
+        ``regions**3`` grid from the vertex spacing, clamped to
         [alpha_min, alpha_max]; 0: the convex hull; a float: a fixed radius
         in world units.
     alpha_min, alpha_max : float, optional
-        Clamp of the local alpha, world units; default 1x and 2x the level's
-        global alpha (so the local mesh never has a gap the global one fills).
+        Clamp of the local / density alpha, world units; default 1x and 2x
+        ('local'), 0.5x and 8x ('density') the level's global alpha.
+        'density' raises :class:`hdmesh.errors.SparseCloudError` on level 0
+        when the optimal single alpha exceeds alpha_max.
     regions : int
-        Local alpha regions per axis (``regions ** 3`` in all).
+        Local alpha regions per axis (``regions ** 3`` in all; 'density':
+        the octree's node cap is ``ceil(n_0 / regions**3)``).
     dmax : float or sequence of float, optional
         Dmax of level 1 (world units; grows by ``dmax_growth`` per level), or
         one value per level 1..L-1.  Default: 0.1 x the mean boundary edge
@@ -405,6 +372,11 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         the alpha-filtered mesh (removes a few more vertices per level, every
         level rebuilt from scratch).  Both give levels equal to
         :func:`level_simplices`.
+    remove : float or sequence of float, optional
+        The fraction of a level's nodes each step removes (the paper's "a
+        certain percentage"), each in (0, 1): one for all steps or one per
+        step (the last repeated).  Default None: every independent candidate
+        (:mod:`hdmesh.tetra3d.simplify3d`).
     progress : callable(str), optional
         Called with a short message after each level (the library never prints).
 
@@ -436,15 +408,16 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         try:
             alpha_world = float(alpha)
         except (TypeError, ValueError):
-            raise OptionError(f"alpha must be 'global', 'local' or a number >= 0, got {alpha!r}") from None
+            raise OptionError(f"alpha must be 'global', 'local', 'density' or a number >= 0, got {alpha!r}") from None
         if not np.isfinite(alpha_world) or alpha_world < 0:
             raise OptionError(f"alpha must be 'global', 'local' or a finite number >= 0, got {alpha!r}")
-    elif alpha not in ("global", "local"):
-        raise OptionError(f"alpha must be 'global', 'local' or a number >= 0, got {alpha!r}")
+    elif alpha not in ("global", "local", "density"):
+        raise OptionError(f"alpha must be 'global', 'local', 'density' or a number >= 0, got {alpha!r}")
     for name, val in (("alpha_min", alpha_min), ("alpha_max", alpha_max)):
         if val is not None and (not np.isfinite(val) or val < 0):
             raise OptionError(f"{name} must be a finite number >= 0, got {val!r}")
 
+    remove_sched = remove_schedule(remove, levels)
     raw, source = _as_points(points_or_path, shape, dtype, volume_target, iso)
     pts_world = _validate_points(raw)
     quant = _quantize(pts_world, bits)
@@ -463,7 +436,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
 
     to_int = (lambda v: None if v is None else float(v) / scale)
     alpha_opt = alpha if isinstance(alpha, str) else float(alpha) / scale
-    grid = region_grid(q, int(regions)) if alpha == "local" else None
+    grid = _grid(q, alpha, regions)
     amin, amax = to_int(alpha_min), to_int(alpha_max)
     if amin is not None and amax is not None and amax < amin:
         raise OptionError(f"alpha_max ({alpha_max:g}) is below alpha_min ({alpha_min:g})")
@@ -474,7 +447,10 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     order = lexicographic_order(q)
     qc = q[order]
     ids = np.arange(len(q), dtype=np.int64)
-    cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
+    try:
+        cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
+    except SparseCloudError as exc:
+        raise _sparse_world(exc, scale) from None
     if len(cur.kept) == 0:
         raise InputError(_nothing_kept_message(alpha, cur, scale))
 
@@ -503,21 +479,15 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             bf = boundary_faces(cur.kept, neighbors=cur.nb)
             be = np.concatenate([bf[:, [0, 1]], bf[:, [1, 2]], bf[:, [2, 0]]])
             blen = float(np.linalg.norm(cur.pts[be[:, 0]] - cur.pts[be[:, 1]].astype(np.float64), axis=1).mean())
-            dmax_sched = _dmax_schedule(dmax, dmax_growth, levels, blen * scale)
+            dmax_sched = dmax_schedule(dmax, dmax_growth, levels, blen * scale)
         dmax_k = dmax_sched[k]
         if independent_in == "delaunay":
             indptr, indices = cur.indptr, cur.indices
         else:
             indptr, indices = _csr(edges, n)
-        marked = np.zeros(n, bool)
-        dist = boundary_distances(cur.pts, cur.kept, n, neighbors=cur.nb) * scale
-        cand = np.flatnonzero(is_b & ~isolated & (dist < dmax_k))
-        cand = cand[np.lexsort((cur.ids[cand], dist[cand]))]
-        rem_b = _greedy_independent(cand, indptr, indices, marked)
         ip = importance(cur.pts, cur.kept, n, edges=edges)
-        inner = np.flatnonzero(~is_b & ~marked)
-        inner = inner[np.lexsort((cur.ids[inner], ip[inner]))]
-        rem_i = _greedy_independent(inner, indptr, indices, marked)
+        frac = None if remove_sched is None else remove_sched[k]
+        rem_b, rem_i = choose_removed(cur, is_b, isolated, dmax_k, scale, indptr, indices, ip, frac)
         removed = np.concatenate([rem_b, rem_i])
         if len(removed) == 0:
             stopped = f"level {k + 1}: no removable vertex (raise dmax?)"
@@ -535,6 +505,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         except DegenerateInputError as exc:
             stopped = f"level {k + 1}: {exc}"
             break
+        except SparseCloudError as exc:
+            stopped = f"level {k + 1}: {_sparse_world(exc, scale)}"
+            break
         if len(nxt.kept) == 0:
             stopped = f"level {k + 1}: the alpha keeps no tetrahedron"
             break
@@ -546,7 +519,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     params = {"bits": bits, "levels": levels, "alpha": alpha if isinstance(alpha, str) else float(alpha),
               "alpha_min": alpha_min, "alpha_max": alpha_max, "regions": int(regions),
               "dmax": dmax if dmax is None or np.ndim(dmax) == 0 else [float(v) for v in dmax],
-              "dmax_growth": float(dmax_growth), "duplicates": duplicates, "independent_in": independent_in}
+              "dmax_growth": float(dmax_growth), "duplicates": duplicates, "independent_in": independent_in,
+              "remove": None if remove is None else (float(remove) if np.ndim(remove) == 0
+                                                     else [float(v) for v in remove])}
     meta = {"source": source, "input_points": int(len(pts_world)), "nodes": int(len(q)),
             "merged_duplicates": int(len(pts_world) - len(q)), "duplicate_pairs": pairs, "stopped": stopped,
             "dmax_schedule": [float(v) for v in (dmax_sched or [])]}
@@ -561,6 +536,25 @@ def _to_input_rows(lv: Level, order: np.ndarray) -> Level:
     return Level(lv.level, rows[by_row], _canonical(order[lv.simplices]), lv.is_boundary[by_row], lv.loops, lv.info)
 
 
+def _grid(q, alpha, regions):
+    """Level 0's region layout: the fixed grid ('local') or the octree's cube and node cap ('density')."""
+    if alpha == "local":
+        return region_grid(q, int(regions))
+    if alpha == "density":
+        from hdmesh.tetra3d.density import density_grid
+
+        return density_grid(q, int(regions))
+    return None
+
+
+def _sparse_world(exc, scale):
+    """The :class:`SparseCloudError` of the density alpha in world units."""
+    need = float(exc.needed) * scale
+    return SparseCloudError(f"points: too sparse for one solid within the alpha bounds: it needs alpha >= "
+                            f"{need:.6g} world units (the optimal single alpha); raise --alpha-max to at least "
+                            "that, or use --alpha global", need)
+
+
 def _nothing_kept_message(alpha, cur, scale):
     from hdmesh.quality import circumradius
 
@@ -570,10 +564,11 @@ def _nothing_kept_message(alpha, cur, scale):
             f"use a larger --alpha, or --alpha global / local")
 
 
-def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, alpha_max=None) -> dict:
+def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, alpha_max=None,
+                   names=("global", "local")) -> dict:
     """Level 0 of ``hierarchy`` under global and under local alpha (Fig. 3 and the component counts).
 
-    Returns ``{"global": {...}, "local": {...}}``, each with ``simplices``
+    Returns ``{"global": {...}, "local": {...}}`` (the modes in ``names``), each with ``simplices``
     (global ids), ``tetrahedra``, ``components``, ``boundary_nodes`` and
     ``alpha`` (world units: a value, or the non-empty regions' values).
     """
@@ -583,13 +578,12 @@ def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, al
     q = hierarchy.points
     ids = hierarchy.levels[0].node_ids
     ids = ids[lexicographic_order(q[ids])]  # canonical order: the same sums whatever the rows' order
-    grid = region_grid(q[ids], int(regions))
     to_int = (lambda v: None if v is None else float(v) / scale)
     out = {}
     pts = q[ids]
     tets, nb = _delaunay3d_with_neighbors(pts)
-    for name in ("global", "local"):
-        lm = _LevelMesh(pts, ids, name, grid, to_int(alpha_min), to_int(alpha_max), 0, tets, nb, step_tables=False)
+    for name in names:
+        lm = _LevelMesh(pts, ids, name, _grid(pts, name, regions), to_int(alpha_min), to_int(alpha_max), 0, tets, nb, step_tables=False)
         is_b, _ = boundary_vertices(lm.pts, lm.kept, len(ids), neighbors=lm.nb)
         out[name] = {"simplices": _canonical(ids[lm.kept]), "tetrahedra": int(len(lm.kept)),
                      "components": int(face_components(lm.kept, neighbors=lm.nb)[0]),
