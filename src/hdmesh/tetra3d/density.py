@@ -21,11 +21,15 @@ with ``top = min(alpha_max, a*)`` and ``a*`` the optimal single alpha of the lev
 (:func:`hdmesh.tetra3d.optimal.optimal_alpha`, CGAL's ``find_optimal_alpha(1)``): so no region exceeds
 ``a*`` and the mesh never holds more volume than the best single alpha's (a tetrahedron is judged, as in
 ``local`` mode, by the largest alpha among its four vertices' regions, and every such alpha is at most
-``a*``).  ``t`` is the smallest factor (bisection, 40 steps) at which the kept tetrahedra are one
+``a*``).  ``t`` is the smallest factor (bisection, 24 steps) at which the kept tetrahedra are one
 face-connected solid with every node in a tetrahedron; at ``t`` large every region is at ``a*``, which
 satisfies both, so a solution always exists when ``a* <= alpha_max``.  Then each region in turn (largest
 value first) is lowered by factors of ``2**(-1/4)`` while the mesh stays one solid covering every
-node: the detail kept where the density allows it.  When ``a* > alpha_max`` no alpha within the bounds
+node: the detail kept where the density allows it.  The trials of the search compare float circumradii
+(only the tetrahedra whose exact fate is open, between ``alpha_min`` and ``top``); the chosen values are
+then checked with the exact test, and should rounding have misled the search (a radius within rounding
+of a chosen value), every region falls back to ``top``, one solid by construction.  The guarantee (one
+solid using every node, no more volume than ``a*``) holds whenever ``alpha_min <= a* <= alpha_max``.  When ``a* > alpha_max`` no alpha within the bounds
 connects the cloud: :class:`SparseCloudError` says so, with ``a*``.  When the user's ``alpha_min`` is
 above ``a*``, ``alpha_min`` wins (every region at ``alpha_min``): a user bound is never overridden.
 """
@@ -42,7 +46,7 @@ from hdmesh.tetra3d.octree import density_regions, leaf_count, octree_splits
 __all__ = ["density_description", "density_grid"]
 
 _LOWER_STEP = 2.0 ** -0.25
-_BISECTION_STEPS = 40
+_BISECTION_STEPS = 24
 
 
 def density_grid(points, regions: int) -> dict:
@@ -83,7 +87,7 @@ def density_description(points, tets, neighbors, edges, *, lo, size, cap, alpha_
     the optimal single alpha exceeds ``alpha_max``.
     """
     from hdmesh.tetra3d.alpha import circumradius_within, global_alpha
-    from hdmesh.tetra3d.optimal import optimal_alpha, solid_check
+    from hdmesh.tetra3d.optimal import circumradii, optimal_alpha, solid_check
 
     pts = np.ascontiguousarray(points, dtype=np.int64)
     s = np.ascontiguousarray(tets, dtype=np.int64)
@@ -107,16 +111,18 @@ def density_description(points, tets, neighbors, edges, *, lo, size, cap, alpha_
         return np.clip(t * base, amin, top)
 
     # every region's alpha is in [amin, top]: tetrahedra within amin are kept and those beyond top dropped
-    # whatever the values, so each trial tests only the ones in between (exactly, as the decoder will)
+    # whatever the values (decided exactly), so a trial looks only at the ones in between; trials compare
+    # float radii (the search only), and the chosen values are then checked with the exact test
     always = circumradius_within(pts, s, amin)
     open_ = np.flatnonzero(~always & circumradius_within(pts, s, top))
-    s_open, reg_open = s[open_], tet_reg[open_]
+    r_open = circumradii(pts, s[open_])
+    ro = [np.ascontiguousarray(tet_reg[open_, j]) for j in range(4)]
 
-    def solid(vals):
+    def solid(vals, exact=False):
         keep = always.copy()
-        keep[open_] = circumradius_within(pts, s_open, vals[reg_open].max(axis=1))
-        comps, isolated = solid_check(s, neighbors, keep, n)
-        return comps == 1 and isolated == 0
+        a = np.maximum(np.maximum(vals[ro[0]], vals[ro[1]]), np.maximum(vals[ro[2]], vals[ro[3]]))
+        keep[open_] = circumradius_within(pts, s[open_], a) if exact else r_open <= a
+        return solid_check(s, neighbors, keep, n) == (1, 0)
 
     live = base[count > 0]
     hi_t = top / live.min() if live.size and live.min() > 0 else 1.0
@@ -144,6 +150,10 @@ def density_description(points, tets, neighbors, edges, *, lo, size, cap, alpha_
                     break
                 vals = trial
     vals = np.where(count > 0, vals, amin)
+    if not solid(vals, exact=True):
+        # a float radius within rounding of a chosen value misled the search: the optimal single alpha
+        # everywhere is one solid by construction (optimal_alpha checked it exactly)
+        vals = np.where(count > 0, top, amin)
     desc.update(values=[float(v) for v in vals], counts=[int(c) for c in count], alpha_min=float(amin),
                 alpha_max=float(amax), optimal=float(star))
     desc["global"] = float(ga)
