@@ -100,6 +100,18 @@ def _section(results) -> list[str]:
                       f"{_g(o['volume'])} | {r['regions']} | {_g(d['alpha'][0])}..{_g(d['alpha'][1])} | "
                       f"{d['pieces']} | {d['isolated']} | {_g(d['volume'])} | {d['volume'] / o['volume']:.3f} |")
         md += ["", f"Hierarchy time (density alpha, {len(rows)} levels): {seconds:.2f} s.", ""]
+    ratios = [r["density"]["volume"] / r["optimal"]["volume"] for rows, _, _ in results.values() for r in rows]
+    solid = all((r["density"]["pieces"], r["density"]["isolated"]) == (1, 0) for rows, _, _ in results.values()
+                for r in rows)
+    split = sum((r["global"]["pieces"], r["global"]["isolated"]) != (1, 0) for rows, _, _ in results.values()
+                for r in rows)
+    md += ["**Reading.**  Density alpha gives " + ("one piece with no isolated node on every level of every model"
+           if solid else "NOT one solid everywhere (see the rows above)")
+           + f"; its volume is {min(ratios):.3f}-{max(ratios):.3f} of the optimal single alpha's (never more: "
+           "every region's alpha is at most that level's optimal alpha).  Global alpha leaves "
+           f"{split} of the {len(ratios)} levels in pieces or with isolated nodes (the gaps of the paper's Fig. 3).  "
+           "Where the optimal alpha is below the global one (casting: a CAD model sampled evenly), the upper "
+           "bound `a*` binds and density alpha stays close to it.", ""]
     if "cat" in results:
         rows = results["cat"][0]
         md += ["### Table 5 beside ours: density alpha per region, cat (world units)", "",
