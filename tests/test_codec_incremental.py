@@ -167,7 +167,7 @@ def test_paths():
 # ---------------------------------------------------------------- 3D
 
 
-@pytest.mark.parametrize("alpha", ["global", "local", 150.0, 0])
+@pytest.mark.parametrize("alpha", ["global", "local", "density", 150.0, 0])
 def test_3d_alpha_modes(alpha):
     from hdmesh.tetra3d import mesh3d
 

@@ -209,7 +209,7 @@ def test_default_paths_and_rebuild_only_give_the_same_hierarchy(h2d):
 # ---------------------------------------------------------------- 3D
 
 
-@pytest.mark.parametrize("alpha", ["global", "local", 150.0, 0])
+@pytest.mark.parametrize("alpha", ["global", "local", "density", 150.0, 0])
 def test_3d_alpha_modes_derived(alpha):
     from hdmesh.tetra3d import mesh3d
 

@@ -32,7 +32,7 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("alpha", ["global", "local"])
+@pytest.mark.parametrize("alpha", ["global", "local", "density"])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_permuted_rows_give_the_same_levels_and_stream(case, alpha):
     p = CASES[case]()
