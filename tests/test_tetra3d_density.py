@@ -227,6 +227,8 @@ def test_cli_remove_and_sparse_errors_are_one_line(tmp_path, capsys):
                  "--levels", "2", "--no-pictures", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["levels"][0]["components"] == 1 and doc["levels"][0]["isolated_nodes"] == 0
+    assert doc["levels"][0]["alpha_mode"] == "density"
+    assert max(doc["levels"][0]["alpha"]) <= doc["levels"][0]["alpha_optimal"]
     assert set(doc["alpha_comparison"]) == {"global", "density"}
 
 

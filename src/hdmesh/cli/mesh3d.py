@@ -125,6 +125,8 @@ def _row(lv, scale):
            "angle_test_boundary": i.get("angle_test_boundary"), "alpha": alpha_values_world(i["alpha"], scale),
            "alpha_mode": i["alpha"]["mode"], "components": i["components"], "isolated_nodes": i["isolated_nodes"],
            "volume_histogram": i.get("volume_histogram"), "angle_histogram": i.get("angle_histogram")}
+    if i["alpha"]["mode"] == "density":
+        row["alpha_optimal"] = float(i["alpha"]["optimal"]) * scale  # the single alpha it is bounded by
     if lv.level >= 1:
         row.update(removed_boundary=i["removed_boundary"], removed_interior=i["removed_interior"], dmax=i["dmax"])
     return row

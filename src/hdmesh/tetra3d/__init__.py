@@ -9,7 +9,10 @@ for the method.
 
 Modules: :mod:`~hdmesh.io.models` (readers), :mod:`~hdmesh.tetra3d.volume`
 (nodes of a volume), :mod:`~hdmesh.tetra3d.alpha` (global / local / fixed
-alpha, exact circumradius test), :mod:`~hdmesh.tetra3d.boundary` (solid
+alpha, exact circumradius test), :mod:`~hdmesh.tetra3d.density` with
+:mod:`~hdmesh.tetra3d.octree` and :mod:`~hdmesh.tetra3d.optimal` (the paper's
+local alpha by vertex density, the optimal single alpha),
+:mod:`~hdmesh.tetra3d.simplify3d` (which vertices a step removes, ``remove``), :mod:`~hdmesh.tetra3d.boundary` (solid
 angles, exact boundary vertices), :mod:`~hdmesh.tetra3d.importance` (IP,
 eq. 4), :mod:`~hdmesh.geometry.topology3d` (faces, edges, components).
 """

@@ -93,7 +93,15 @@ def leaf_count(splits) -> int:
 def density_regions(points, desc: dict) -> np.ndarray:
     """Leaf (region) number of each point under the octree of ``desc``, (n,) int64, integers only.
 
-    Points outside the cube are clamped onto it (a level's nodes never are: they are level 0's)."""
+    Points outside the cube are clamped onto it (a level's nodes never are: they are level 0's).
+
+    >>> p = np.array([[0, 0, 0], [1, 0, 0], [3, 3, 3], [3, 0, 0]])
+    >>> lo, size, splits = octree_splits(p, 2)     # 4 points > cap 2: the root is cut into octants
+    >>> size, splits
+    (4, [1, 0, 0, 0, 0, 0, 0, 0, 0])
+    >>> density_regions(p, {"lo": lo, "size": size, "splits": splits}).tolist()
+    [0, 0, 7, 1]
+    """
     p = np.asarray(points, dtype=np.int64).reshape(-1, 3)
     lo = np.asarray(desc["lo"], dtype=np.int64)
     size = int(desc["size"])

@@ -86,7 +86,11 @@ def dmax_schedule(dmax, growth, levels, base_length):
 
 def removal_target(n_nodes: int, fraction: float) -> int:
     """Nodes a step removes from a level of ``n_nodes`` under ``--remove fraction`` (half-way cases
-    rounded up, as in 2D: ``floor(fraction * n + 1/2)``)."""
+    rounded up, as in 2D: ``floor(fraction * n + 1/2)``).
+
+    >>> removal_target(366, 0.1), removal_target(5, 0.5)
+    (37, 3)
+    """
     return int(math.floor(fraction * n_nodes + 0.5))
 
 
