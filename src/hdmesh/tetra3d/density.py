@@ -40,8 +40,8 @@ import math
 
 import numpy as np
 
-from hdmesh.errors import SparseCloudError
-from hdmesh.tetra3d.octree import density_regions, leaf_count, octree_splits
+from hdmesh.errors import OptionError, SparseCloudError
+from hdmesh.tetra3d.octree import DENSITY_MAX_CELLS, density_regions, leaf_count, octree_splits
 
 __all__ = ["density_description", "density_grid"]
 
@@ -93,13 +93,18 @@ def density_description(points, tets, neighbors, edges, *, lo, size, cap, alpha_
     s = np.ascontiguousarray(tets, dtype=np.int64)
     n = len(pts)
     ga = global_alpha(pts, s, edges=edges) if global_value is None else float(global_value)
-    amin = 0.5 * ga if alpha_min is None else float(alpha_min)
-    amax = 8.0 * ga if alpha_max is None else float(alpha_max)
+    # a default bound never crosses the user's other one (alpha_max alone below 0.5x global, say)
+    amin = float(alpha_min) if alpha_min is not None else (
+        0.5 * ga if alpha_max is None else min(0.5 * ga, float(alpha_max)))
+    amax = float(alpha_max) if alpha_max is not None else max(8.0 * ga, amin)
     star = optimal_alpha(pts, s, neighbors=neighbors) if optimal is None else float(optimal)
     if star > amax:
         raise SparseCloudError(f"no alpha up to alpha_max={amax:.6g} makes the points one solid using every "
                                f"point: that needs alpha >= {star:.6g}", star)
     lo, size, splits = octree_splits(pts, cap, lo=lo, size=size)
+    if len(splits) > DENSITY_MAX_CELLS:
+        raise OptionError(f"density alpha: the octree of {n} nodes with at most {cap} a region needs "
+                          f"{len(splits)} cells (at most {DENSITY_MAX_CELLS}); use fewer regions")
     desc = {"mode": "density", "lo": lo, "size": size, "splits": splits}
     reg = density_regions(pts, desc)
     nreg = leaf_count(splits)

@@ -43,6 +43,8 @@ k's kept tetrahedra:
    :mod:`hdmesh.tetra3d.importance`) smallest first, ties by node id, each
    taken one marking its neighbours, until none is left unmarked.
 
+With ``remove`` (a fraction per step) the two passes together stop at
+``floor(fraction * n + 1/2)`` vertices (:mod:`hdmesh.tetra3d.simplify3d`).
 So the removed set is independent in level k's edge graph.  The next level is
 the canonical Delaunay tetrahedralization of the remaining nodes with the
 alpha filter applied again (global alpha is recomputed per level; local alpha

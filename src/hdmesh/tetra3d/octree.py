@@ -16,9 +16,9 @@ import numpy as np
 
 __all__ = ["octree_splits", "density_regions", "leaf_count", "density_description_problem", "DENSITY_MAX_CELLS"]
 
-#: the most cells a description may code (an octree over a 2**20 cube refined to single nodes of a
-#: 10**6-node level stays far below this); bounds what a decoder accepts from a stream
-DENSITY_MAX_CELLS = 1 << 22
+#: the most cells a description may code: bounds what a decoder accepts from a stream (its tables take
+#: 72 bytes a cell).  A 10**6-node level with ``regions=16`` (cap 245) codes about 5 000 cells.
+DENSITY_MAX_CELLS = 1 << 16
 
 
 def _cube(points):
