@@ -242,3 +242,13 @@ def test_density_alpha_on_real_point_clouds(shared_data):
             tets, _ = _delaunay3d_with_neighbors(pts)
             keep = keep_mask(pts, tets, lv.info["alpha"])
             assert _volume(pts, tets[keep]) <= _volume(pts, tets[circumradius_within(pts, tets, _bisection_alpha(pts, tets))])
+
+
+@pytest.mark.parametrize("start", [1e-3, 1.0, 3 ** 0.5, 3.0, 1e6])
+def test_the_critical_alpha_is_the_smallest_float_at_or_above_the_exact_radius(start):
+    from hdmesh.tetra3d.optimal import _smallest_float_within
+
+    p = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 2]])   # R = sqrt(3), irrational
+    a = _smallest_float_within(p, [0, 1, 2, 3], start)          # from a float radius far off, too
+    assert circumradius_within(p, [[0, 1, 2, 3]], a).tolist() == [True]
+    assert circumradius_within(p, [[0, 1, 2, 3]], float(np.nextafter(a, 0))).tolist() == [False]

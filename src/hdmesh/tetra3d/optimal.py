@@ -108,16 +108,33 @@ def circumradii(points, simplices) -> np.ndarray:
 
 
 def _smallest_float_within(points, tet, r: float) -> float:
-    """The smallest float ``a`` with ``R(tet) <= a`` exactly, searched from the float radius ``r``."""
+    """The smallest float ``a`` with ``R(tet) <= a`` exactly, searched from the float radius ``r``.
+
+    On the bit patterns of positive floats (ordered like the values): a doubling search from ``r``
+    brackets the answer, a bisection closes it, so a float radius off by many ulps (a sliver's
+    cancellation) costs a few dozen exact tests, not one per ulp."""
     from hdmesh.tetra3d.alpha import circumradius_within
 
     one = np.asarray(tet, dtype=np.int64).reshape(1, 4)
-    a = float(r)
-    while not circumradius_within(points, one, a)[0]:
-        a = float(np.nextafter(a, np.inf))
-    while a > 0 and circumradius_within(points, one, float(np.nextafter(a, 0.0)))[0]:
-        a = float(np.nextafter(a, 0.0))
-    return a
+
+    def ok(bits):
+        return bool(circumradius_within(points, one, float(np.int64(bits).view(np.float64)))[0])
+
+    top = int(np.float64(np.finfo(np.float64).max).view(np.int64))
+    b = int(np.float64(max(float(r), 0.0)).view(np.int64))
+    d = 1
+    if ok(b):
+        while b - d > 0 and ok(b - d):
+            d *= 2
+        lo, hi = max(b - d, 0), b - d // 2
+    else:
+        while b + d < top and not ok(b + d):
+            d *= 2
+        lo, hi = b + d // 2, min(b + d, top)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+    return float(np.int64(hi).view(np.float64))
 
 
 def optimal_alpha(points, simplices, *, neighbors=None) -> float:
