@@ -43,10 +43,18 @@ import numpy as np
 from hdmesh.errors import OptionError, SparseCloudError
 from hdmesh.tetra3d.octree import DENSITY_MAX_CELLS, density_regions, leaf_count, octree_splits
 
-__all__ = ["density_description", "density_grid"]
+__all__ = ["density_description", "density_grid", "sparse_in_world_units"]
 
 _LOWER_STEP = 2.0 ** -0.25
 _BISECTION_STEPS = 24
+
+
+def sparse_in_world_units(exc: SparseCloudError, scale: float) -> SparseCloudError:
+    """The error of :func:`density_description` (integer-frame units) restated in world units."""
+    need = float(exc.needed) * scale
+    return SparseCloudError(f"points: too sparse for one solid within the alpha bounds: it needs alpha >= "
+                            f"{need:.6g} world units (the optimal single alpha); raise --alpha-max to at least "
+                            "that, or use --alpha global", need)
 
 
 def density_grid(points, regions: int) -> dict:

@@ -65,6 +65,7 @@ from hdmesh.kernel.canonical import lexicographic_order
 from hdmesh.mesh import Frame, Hierarchy, Level
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
+from hdmesh.tetra3d.density import sparse_in_world_units
 from hdmesh.tetra3d.importance import importance
 from hdmesh.tetra3d.simplify3d import (DEFAULT_DMAX_FRACTION, DEFAULT_DMAX_GROWTH, boundary_distances,  # noqa: F401
                                        choose_removed, dmax_schedule, greedy_independent_3d as _greedy_independent,
@@ -452,7 +453,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     try:
         cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
     except SparseCloudError as exc:
-        raise _sparse_world(exc, scale) from None
+        raise sparse_in_world_units(exc, scale) from None
     if len(cur.kept) == 0:
         raise InputError(_nothing_kept_message(alpha, cur, scale))
 
@@ -508,7 +509,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             stopped = f"level {k + 1}: {exc}"
             break
         except SparseCloudError as exc:
-            stopped = f"level {k + 1}: {_sparse_world(exc, scale)}"
+            stopped = f"level {k + 1}: {sparse_in_world_units(exc, scale)}"
             break
         if len(nxt.kept) == 0:
             stopped = f"level {k + 1}: the alpha keeps no tetrahedron"
@@ -549,14 +550,6 @@ def _grid(q, alpha, regions):
     return None
 
 
-def _sparse_world(exc, scale):
-    """The :class:`SparseCloudError` of the density alpha in world units."""
-    need = float(exc.needed) * scale
-    return SparseCloudError(f"points: too sparse for one solid within the alpha bounds: it needs alpha >= "
-                            f"{need:.6g} world units (the optimal single alpha); raise --alpha-max to at least "
-                            "that, or use --alpha global", need)
-
-
 def _nothing_kept_message(alpha, cur, scale):
     from hdmesh.quality import circumradius
 
@@ -584,7 +577,16 @@ def alpha_variants(hierarchy: Hierarchy, *, regions: int = 2, alpha_min=None, al
     out = {}
     pts = q[ids]
     tets, nb = _delaunay3d_with_neighbors(pts)
+    p = hierarchy.params
+    same = (p.get("regions") == int(regions) and p.get("alpha_min") == alpha_min and p.get("alpha_max") == alpha_max)
     for name in names:
+        lv0 = hierarchy.levels[0]
+        if same and p.get("alpha") == name and name == "density":
+            # the hierarchy's own level 0 (the density search is the costly one: not run twice)
+            out[name] = {"simplices": lv0.simplices, "tetrahedra": int(len(lv0.simplices)),
+                         "components": int(lv0.info["components"]), "boundary_nodes": int(lv0.n_boundary),
+                         "alpha": alpha_values_world(lv0.info["alpha"], scale)}
+            continue
         lm = _LevelMesh(pts, ids, name, _grid(pts, name, regions), to_int(alpha_min), to_int(alpha_max), 0, tets, nb, step_tables=False)
         is_b, _ = boundary_vertices(lm.pts, lm.kept, len(ids), neighbors=lm.nb)
         out[name] = {"simplices": _canonical(ids[lm.kept]), "tetrahedra": int(len(lm.kept)),
