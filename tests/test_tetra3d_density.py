@@ -252,3 +252,19 @@ def test_the_critical_alpha_is_the_smallest_float_at_or_above_the_exact_radius(s
     a = _smallest_float_within(p, [0, 1, 2, 3], start)          # from a float radius far off, too
     assert circumradius_within(p, [[0, 1, 2, 3]], a).tolist() == [True]
     assert circumradius_within(p, [[0, 1, 2, 3]], float(np.nextafter(a, 0))).tolist() == [False]
+
+
+@pytest.mark.parametrize("bad", [{"splits": [1, 0, 0]}, {"size": 3}, {"values": [-1.0]},
+                                 {"splits": [1] * 70000}])
+def test_a_stream_with_a_broken_density_description_is_refused_in_one_line(cloud_h, bad):
+    from hdmesh.errors import StreamCorruptError
+
+    from ._fuzz import _hdr, assemble, split
+
+    p = split(hdmesh.encode(cloud_h, metadata="lean"))
+    meta = json.loads(json.dumps(p.header.meta))
+    meta["levels_info"][0]["alpha"].update(bad)
+    _hdr(p, meta=meta)
+    with pytest.raises(StreamCorruptError, match="'density' description") as exc:
+        hdmesh.decode(assemble(p))
+    assert "\n" not in str(exc.value)

@@ -92,7 +92,9 @@ def register(sub) -> None:
                    help="local / density alpha lower bound, world units (default: 1x / 0.5x global)")
     p.add_argument("--alpha-max", type=float, default=None,
                    help="local / density alpha upper bound, world units (default: 2x / 8x global)")
-    p.add_argument("--regions", type=int, default=2, help="local alpha regions per axis (default 2: 8 regions)")
+    p.add_argument("--regions", type=int, default=2,
+                   help="local alpha regions per axis (default 2: 8 regions); density: an octree leaf holds at "
+                        "most n0 / regions^3 of the level-0 nodes")
     p.add_argument("--dmax", type=_dmax, default=None, metavar="D|D1,D2,...",
                    help="boundary distance bound of level 1 (grows by --dmax-growth), or one per level; "
                         "world units (default 0.1 x mean boundary edge length)")
