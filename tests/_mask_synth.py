@@ -51,3 +51,24 @@ def alpha_modes_hierarchy(seed=0, n=150, size=24):
         levels.append(Level(k, ids.copy(), level_simplices(pts, ids, info), np.zeros(len(ids), bool), [], info))
         ids = np.sort(ids[rng.random(len(ids)) < 0.7])
     return Hierarchy("3d", pts, levels, Frame.identity(3))
+
+
+def density_hierarchy(seed=0, n=150, size=24):
+    """Three levels with density alpha descriptions (octrees of 1, 15 and 8 leaves: a cut inside a cut,
+    a plain cut, none), each level's simplices rebuilt by tetra3d's own ``level_simplices``."""
+    from hdmesh.tetra3d import level_simplices
+
+    rng = np.random.default_rng(seed)
+    pts = np.unique(rng.integers(0, size, (n, 3)), axis=0)
+    cube = {"mode": "density", "lo": [0, 0, 0], "size": 32}
+    descs = [{**cube, "splits": [1, 1] + [0] * 15, "values": [2.5 + 0.25 * j for j in range(15)]},
+             {**cube, "splits": [1] + [0] * 8, "values": [4.0, 6.5, 5.0, 7.25, 4.5, 8.0, 5.5, 6.0]},
+             {**cube, "splits": [0], "values": [9.0]}]
+    ids = np.arange(len(pts))
+    levels = []
+    for k, desc in enumerate(descs):
+        info = {"alpha": desc}
+        levels.append(Level(k, ids.copy(), level_simplices(pts, ids, info), np.zeros(len(ids), bool), [], info))
+        ids = np.sort(ids[rng.random(len(ids)) < 0.7])
+    return Hierarchy("3d", pts, levels, Frame.identity(3))
+

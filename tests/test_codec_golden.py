@@ -17,7 +17,7 @@ import pytest
 from hdmesh.codec import canonical_hierarchy, decode, encode, read_info
 
 from ._codec_synth import synthetic_2d, synthetic_3d, synthetic_grid_2d
-from ._mask_synth import alpha_modes_hierarchy, ball_mask_hierarchy
+from ._mask_synth import alpha_modes_hierarchy, ball_mask_hierarchy, density_hierarchy
 from .test_codec_roundtrip import assert_same_hierarchy
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
@@ -42,6 +42,8 @@ CASES = {
     # every kind of description once, and kept sets given by a mask (a solid no alpha gives)
     "alpha3d-modes-1.2": (lambda: alpha_modes_hierarchy(47), "alpha3d", {"metadata": False}),
     "ball3d-mask-1.2": (lambda: ball_mask_hierarchy(48, n=160, size=24), "alpha3d", {}),
+    # density alpha (kind 5 of 6.11: octree regions), written by the h9alpha branch
+    "density3d-1.2": (lambda: density_hierarchy(49), "alpha3d", {"metadata": False}),
 }
 
 
@@ -84,7 +86,9 @@ def test_golden_stream_decodes(name):
     if opts.get("metadata") is False:
         assert g.params == {} and g.meta == {}
         # 1.2: the critical keys of each alpha description only (the binary fields)
-        keys = ("mode", "value", "grid", "lo", "extent", "values", "keep") if rebuild == "alpha3d" else None
+        from hdmesh.codec.coders.alpha_params import CRITICAL_KEYS
+
+        keys = CRITICAL_KEYS if rebuild == "alpha3d" else None
         c = type(c)(c.kind, c.points, [type(lv)(lv.level, lv.node_ids, lv.simplices, lv.is_boundary, lv.loops,
                                                 {"alpha": lv.info["alpha"] if keys is None else
                                                  {k: v for k, v in lv.info["alpha"].items() if k in keys}})

@@ -384,6 +384,13 @@ def alpha_block(block, P):
         lo = [unzz(r.varint()) for _ in range(3)]
         extent = [r.varint() for _ in range(3)]
         return {"mode": "local", "grid": g, "lo": lo, "extent": extent, "values": [r.f64() for _ in range(g ** 3)]}
+    if kind == 5:
+        lo = [unzz(r.varint()) for _ in range(3)]
+        size, cells = r.varint(), r.varint()
+        raw = r.take((cells + 7) // 8)
+        splits = [(raw[j // 8] >> (j % 8)) & 1 for j in range(cells)]
+        return {"mode": "density", "lo": lo, "size": size, "splits": splits,
+                "values": [r.f64() for _ in range(7 * sum(splits) + 1)]}
     assert kind == 4
     from hdmesh.kernel import delaunay3d
 
@@ -535,7 +542,7 @@ def test_spec_reader_matches_the_codec(path):
             assert alpha == {k: v for k, v in lv.info["alpha"].items() if k in alpha}
     if c["flags"] & 4:  # 1.2: the metadata's alpha holds only the informative keys
         infos = [{**lv.info, "alpha": {k: v for k, v in lv.info["alpha"].items()
-                                       if k in ("counts", "alpha_min", "alpha_max", "global")}} for lv in cf]
+                                       if k in ("counts", "alpha_min", "alpha_max", "global", "optimal")}} for lv in cf]
         infos = [{k: v for k, v in x.items() if k != "alpha" or v} for x in infos]
         assert c["meta"].get("levels_info", [{}] * c["L"]) == (infos if any(infos) else [{}] * c["L"])
     else:

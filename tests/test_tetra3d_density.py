@@ -146,7 +146,11 @@ def test_density_hierarchy_round_trips_through_the_stream(cloud_h, metadata):
     if metadata == "full":
         assert back == cloud_h
     for a, b in zip(cloud_h.levels, back.levels):
-        assert b.info["alpha"] == a.info["alpha"]
+        # lean metadata: the binary block (format 1.2) carries what the rebuild reads
+        carried = ("mode", "lo", "size", "splits", "values")
+        assert {k: b.info["alpha"][k] for k in carried} == {k: a.info["alpha"][k] for k in carried}
+        if metadata == "full":
+            assert b.info["alpha"] == a.info["alpha"]
         assert _world_tets(cloud_h, a) == _world_tets(back, b)
 
 
@@ -254,17 +258,33 @@ def test_the_critical_alpha_is_the_smallest_float_at_or_above_the_exact_radius(s
     assert circumradius_within(p, [[0, 1, 2, 3]], float(np.nextafter(a, 0))).tolist() == [False]
 
 
-@pytest.mark.parametrize("bad", [{"splits": [1, 0, 0]}, {"size": 3}, {"values": [-1.0]},
-                                 {"splits": [1] * 70000}])
-def test_a_stream_with_a_broken_density_description_is_refused_in_one_line(cloud_h, bad):
+@pytest.mark.parametrize("bad, what", [({"splits": [1, 0, 0], "values": [1.0] * 8}, "complete octree"),
+                                       ({"size": 3}, "power of two"), ({"values": "negative"}, "finite"),
+                                       ({"splits": [1] + [0] * 8, "values": []}, "end early"),
+                                       ({"size": 1, "splits": [1] + [0] * 8, "values": [1.0] * 8}, "deeper")])
+def test_a_stream_with_a_broken_density_block_is_refused_in_one_line(cloud_h, bad, what):
+    from hdmesh.codec.coders.alpha_params import pack_alpha
+    from hdmesh.codec.format import _varint
     from hdmesh.errors import StreamCorruptError
 
-    from ._fuzz import _hdr, assemble, split
+    from ._fuzz import assemble, split
 
     p = split(hdmesh.encode(cloud_h, metadata="lean"))
-    meta = json.loads(json.dumps(p.header.meta))
-    meta["levels_info"][0]["alpha"].update(bad)
-    _hdr(p, meta=meta)
-    with pytest.raises(StreamCorruptError, match="'density' description") as exc:
+    base = p.layers[0]  # the coarsest level's layer: mode, n_new, the alpha block, the nodes
+    pos = 1
+    for _ in range(2):  # n_new, then the block's length
+        start = pos
+        while base[pos] & 0x80:
+            pos += 1
+        pos += 1
+    n = 0
+    for k, byte in enumerate(base[start:pos]):
+        n |= (byte & 0x7F) << (7 * k)
+    desc = {**cloud_h.levels[-1].info["alpha"], **bad}
+    if desc["values"] == "negative":
+        desc["values"] = [-1.0] * len(cloud_h.levels[-1].info["alpha"]["values"])
+    block = pack_alpha(desc)
+    p.layers[0] = base[:start] + _varint(len(block)) + block + base[pos + n:]
+    with pytest.raises(StreamCorruptError, match=what) as exc:
         hdmesh.decode(assemble(p))
     assert "\n" not in str(exc.value)

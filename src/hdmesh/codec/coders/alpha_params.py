@@ -5,16 +5,20 @@ description (:mod:`hdmesh.tetra3d.alpha`) as a length-prefixed block, coded and 
 field, so that rebuilding a mesh never reads the JSON metadata:
 
 ```
-kind   u8     0 hull | 1 global | 2 fixed | 3 local | 4 mask
+kind   u8     0 hull | 1 global | 2 fixed | 3 local | 4 mask | 5 density
 1, 2:  value  f64     finite, >= 0
 3:     grid   varint  1..256;  lo 3 x varint(zigzag), |lo| <= 2^32;  extent 3 x varint, 1..2^32;
        values grid^3 x f64, finite, >= 0
 4:     ref    f64     finite, > 0: the reference radius of the flags' contexts;
        flags  the rest: range-coded, one per tetrahedron of the level's full Delaunay
               tetrahedralization in mask order (:mod:`hdmesh.codec.coders.masks`)
+5:     lo     3 x varint(zigzag), |lo| <= 2^32;  size  varint, a power of two in 1..2^32;
+       cells  varint 1..65536;  splits  ceil(cells / 8) bytes, cell j's 0/1 flag in bit j % 8 of byte
+              j // 8 (unused high bits 0), a complete octree in preorder no deeper than log2(size);
+       values (7 x (number of 1 flags) + 1) x f64, one per leaf, finite, >= 0
 ```
 
-The description's other keys (``counts``, ``alpha_min``, ``alpha_max``, ``global``) are
+The description's other keys (``counts``, ``alpha_min``, ``alpha_max``, ``global``, ``optimal``) are
 informative only and stay in the metadata (full metadata) or are dropped.
 """
 
@@ -31,10 +35,11 @@ from hdmesh.errors import StreamCorruptError
 
 __all__ = ["CRITICAL_KEYS", "CodedMask", "pack_alpha", "unpack_alpha", "informative_part"]
 
-KIND_HULL, KIND_GLOBAL, KIND_FIXED, KIND_LOCAL, KIND_MASK = range(5)
-_KINDS = {"hull": KIND_HULL, "global": KIND_GLOBAL, "fixed": KIND_FIXED, "local": KIND_LOCAL, "mask": KIND_MASK}
+KIND_HULL, KIND_GLOBAL, KIND_FIXED, KIND_LOCAL, KIND_MASK, KIND_DENSITY = range(6)
+_KINDS = {"hull": KIND_HULL, "global": KIND_GLOBAL, "fixed": KIND_FIXED, "local": KIND_LOCAL, "mask": KIND_MASK,
+          "density": KIND_DENSITY}
 #: the keys of an alpha description the binary block carries (the rest is informative)
-CRITICAL_KEYS = ("mode", "value", "grid", "lo", "extent", "values", "keep")
+CRITICAL_KEYS = ("mode", "value", "grid", "lo", "extent", "values", "keep", "size", "splits")
 _F64 = struct.Struct("<d")
 
 
@@ -88,6 +93,15 @@ def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None
         for v in desc["extent"]:
             out += _varint(int(v))
         out += np.asarray(desc["values"], dtype="<f8").tobytes()
+    elif mode == "density":
+        for v in desc["lo"]:
+            out += _varint(_zz(int(v)))
+        splits = [int(v) for v in desc["splits"]]
+        out += _varint(int(desc["size"])) + _varint(len(splits))
+        packed = bytearray((len(splits) + 7) // 8)
+        for j, f in enumerate(splits):
+            packed[j // 8] |= f << (j % 8)
+        out += bytes(packed) + np.asarray(desc["values"], dtype="<f8").tobytes()
     elif mode == "mask":
         from hdmesh.codec.coders.masks import encode_mask
         from hdmesh.tetra3d.alpha import mask_order
@@ -173,7 +187,41 @@ def unpack_alpha(data: bytes, what: str) -> dict:
             raise StreamCorruptError(f"{what}: alpha values must be finite and >= 0")
         b.end()
         return {"mode": "local", "grid": g, "lo": lo, "extent": extent, "values": [float(v) for v in vals]}
+    if kind == KIND_DENSITY:
+        return _unpack_density(b, what)
     if kind == KIND_MASK:
         ref = b.f64("reference radius", positive=True)
         return {"mode": "mask", "keep": CodedMask(b.data[b.pos:], ref)}
     raise StreamCorruptError(f"{what}: unknown alpha kind {kind}")
+
+
+def _unpack_density(b: _Block, what: str) -> dict:
+    """Kind 5: the octree regions of density alpha (:mod:`hdmesh.tetra3d.octree`), every field checked
+    before the values are read."""
+    from hdmesh.tetra3d.octree import DENSITY_MAX_CELLS, density_description_problem, leaf_count
+
+    lo = []
+    for _ in range(3):
+        u = b.varint("lo", 0, 2**33)
+        lo.append(u // 2 if u % 2 == 0 else -(u + 1) // 2)
+    size = b.varint("size", 1, 2**32)
+    if size & (size - 1):
+        raise StreamCorruptError(f"{what}: alpha size = {size} is not a power of two")
+    cells = b.varint("cells", 1, DENSITY_MAX_CELLS)
+    nbytes = (cells + 7) // 8
+    b.need(nbytes)
+    bits = np.unpackbits(np.frombuffer(b.data, dtype=np.uint8, count=nbytes, offset=b.pos), bitorder="little")
+    b.pos += nbytes
+    if bits[cells:].any():
+        raise StreamCorruptError(f"{what}: alpha splits: bits set past the last cell")
+    splits = [int(v) for v in bits[:cells]]
+    nleaf = leaf_count(splits)
+    b.need(8 * nleaf)
+    vals = np.frombuffer(b.data, dtype="<f8", count=nleaf, offset=b.pos)
+    b.pos += 8 * nleaf
+    b.end()
+    desc = {"mode": "density", "lo": lo, "size": size, "splits": splits, "values": [float(v) for v in vals]}
+    problem = density_description_problem(desc)
+    if problem:
+        raise StreamCorruptError(f"{what}: {problem}")
+    return desc
