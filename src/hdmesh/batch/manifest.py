@@ -105,12 +105,12 @@ class Job:
         return hashlib.sha256(doc.encode("utf-8")).hexdigest()[:16]
 
     def output(self, root) -> str:
-        """The absolute path of the job's result under ``root``."""
-        return os.path.join(os.path.abspath(os.fspath(root)), self.name)
+        """The absolute path of the job's result under ``root`` (``ROOT/NAME`` where ROOT is a URL)."""
+        return _under(root, self.name)
 
     def input_path(self, root) -> str:
         """The absolute input path (an ``@NAME`` input resolved to that job's output under ``root``)."""
-        return os.path.join(os.path.abspath(os.fspath(root)), self.input[1:]) if self.after else self.input
+        return _under(root, self.input[1:]) if self.after else self.input
 
     def argv(self, root) -> list:
         """The command line of the job: ``hdmesh ARGV`` run alone gives the same result."""
@@ -129,6 +129,13 @@ class Job:
         if self.masks is not None:
             out["masks"] = self.masks
         return out
+
+
+def _under(root, name) -> str:
+    root = os.fspath(root)
+    if is_url(root):  # an fsspec ROOT (hdmesh.batch.store): "/"-joined, never made absolute
+        return root.rstrip("/") + "/" + name
+    return os.path.join(os.path.abspath(root), name)
 
 
 def read_manifest(sources, *, options=None, encode: bool = False) -> tuple:

@@ -21,26 +21,37 @@ import tempfile
 
 from hdmesh.batch.manifest import LOG_NAME
 
-__all__ = ["read_log", "append_record", "write_log", "output_state", "figures", "LOG_NAME", "clean_stale"]
+__all__ = ["read_log", "append_record", "write_log", "output_state", "figures", "LOG_NAME", "clean_stale",
+           "summary_problem", "figures_of", "parse_log", "log_text"]
 
 
 def read_log(root) -> dict:
     """``{name: last record}`` of ``ROOT/batch.jsonl`` (empty when there is none); bad lines are skipped."""
     path = os.path.join(os.fspath(root), LOG_NAME)
-    out = {}
     try:
         with open(path, encoding="utf-8") as fh:
-            for line in fh:
-                try:
-                    rec = json.loads(line)
-                except json.JSONDecodeError:
-                    continue  # the torn last line of a killed run
-                if isinstance(rec, dict) and isinstance(rec.get("name"), str):
-                    out.pop(rec["name"], None)
-                    out[rec["name"]] = rec
+            return parse_log(fh)
     except FileNotFoundError:
-        pass
+        return {}
+
+
+def parse_log(lines) -> dict:
+    """``{name: last record}`` of the log's ``lines`` (a torn or foreign line is skipped)."""
+    out = {}
+    for line in lines:
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # the torn last line of a killed run
+        if isinstance(rec, dict) and isinstance(rec.get("name"), str):
+            out.pop(rec["name"], None)
+            out[rec["name"]] = rec
     return out
+
+
+def log_text(records) -> str:
+    """The log holding ``records``, one line each (sorted keys)."""
+    return "".join(_line(rec) for rec in records)
 
 
 def _line(rec) -> str:
@@ -138,11 +149,16 @@ def output_state(command: str, path) -> str | None:
     doc = _summary(path)
     if isinstance(doc, str):
         return doc
+    return summary_problem(doc, command, os.path.isfile(os.path.join(path, "hierarchy.npz")))
+
+
+def summary_problem(doc: dict, command: str, has_hierarchy: bool) -> str | None:
+    """None when a result folder's ``summary.json`` (``doc``) is that of a finished ``command``, else why not."""
     if doc.get("command") != command:
         return f"summary.json is of {doc.get('command')!r}, not {command}"
     if not isinstance(doc.get("levels"), list) or not doc["levels"]:
         return "summary.json has no levels"
-    if not os.path.isfile(os.path.join(path, "hierarchy.npz")):
+    if not has_hierarchy:
         return "no hierarchy.npz"
     return None
 
@@ -167,22 +183,30 @@ def figures(command: str, path) -> dict:
     level), ``bytes``, ``bits_per_node`` and ``cumulative_bits_per_node`` (per level).
     """
     path = os.fspath(path)
+    try:
+        if command == "encode":
+            with open(path, "rb") as fh:
+                return figures_of(command, fh.read())
+    except OSError:
+        return {}
+    doc = _summary(path)
+    return {} if isinstance(doc, str) else figures_of(command, doc)
+
+
+def figures_of(command: str, source) -> dict:
+    """:func:`figures` from what was read: the stream's bytes (``encode``) or the ``summary.json`` object."""
     if command == "encode":
         from hdmesh.codec import read_info
 
         try:
-            with open(path, "rb") as fh:
-                data = fh.read()
-            info = read_info(data)
+            info = read_info(source)
         except Exception:  # noqa: BLE001 - figures are a courtesy: the status says what happened
             return {}
         layers = info.get("layers", [])
-        return {"levels": info.get("n_levels"), "nodes": [r["nodes"] for r in layers], "bytes": len(data),
+        return {"levels": info.get("n_levels"), "nodes": [r["nodes"] for r in layers], "bytes": len(source),
                 "bits_per_node": info.get("bits_per_node"),
                 "cumulative_bits_per_node": [r["cumulative_bits_per_node"] for r in layers]}
-    doc = _summary(path)
-    if isinstance(doc, str):
-        return {}
+    doc = source
     rows = [r for r in doc.get("levels", []) if isinstance(r, dict)]
     out = {"levels": len(rows), "nodes": [r.get("nodes") for r in rows],
            "boundary_nodes": [r.get("boundary_nodes") for r in rows]}

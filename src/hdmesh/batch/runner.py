@@ -6,7 +6,8 @@ with one thread each, bound to 127.0.0.1 (its dashboard on a free loopback port)
 cluster (``scheduler=ADDRESS``).  A worker plugin imports the stages once per worker
 (:class:`hdmesh.batch.plugin.Preload`).  Results land under ``root`` (one folder or stream per
 job, written atomically by the commands themselves), with the log ``root/batch.jsonl``
-(:mod:`hdmesh.batch.records`).
+(:mod:`hdmesh.batch.records`); ``root`` may be an fsspec URL, each result then uploaded from the
+worker that made it (:mod:`hdmesh.batch.store`, :mod:`hdmesh.batch.upload`).
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ import uuid
 from dataclasses import dataclass, field
 
 from hdmesh.batch import records as _records
-from hdmesh.batch import segments as _segments
 from hdmesh.batch.manifest import Job, check_jobs, read_manifest
-from hdmesh.batch.remote import needs_staging
+from hdmesh.batch.remote import is_url, needs_staging
+from hdmesh.batch.store import open_store, root_of
+from hdmesh.batch.upload import run_published
 from hdmesh.batch.worker import run_job, run_staged
 from hdmesh.errors import HdmeshError, ManifestError, OptionError
 
@@ -81,7 +83,7 @@ class BatchResult:
 
     @property
     def log(self) -> str:
-        return os.path.join(self.root, _records.LOG_NAME)
+        return f"{self.root}/{_records.LOG_NAME}" if is_url(self.root) else os.path.join(self.root, _records.LOG_NAME)
 
     @property
     def exit_code(self) -> int:
@@ -101,12 +103,13 @@ def plan(jobs, root, *, resume: bool = False):
     and the log's last record of its name, if any, is of the same job (``key``) and finished; a job
     that reads a job being run is run too.
     """
-    root = os.path.abspath(os.fspath(root))
-    previous = _records.read_log(root) if resume else {}
+    store = root if hasattr(root, "output_state") else open_store(root)
+    root = store.root
+    previous = store.read_log() if resume else {}
     skipped = {}
     for job in sorted(jobs, key=lambda j: bool(j.after)):  # a job after the jobs it reads
         prev = previous.get(job.name)
-        why = _records.output_state(job.command, job.output(root)) if resume else "no --resume"
+        why = store.output_state(job.command, job.output(root)) if resume else "no --resume"
         if why is None and prev is not None and (prev.get("key") != job.key or prev.get("status") == "failed"):
             why = "options changed" if prev.get("key") != job.key else "failed last time"
         if why is None and any(dep not in skipped for dep in job.after):
@@ -114,7 +117,7 @@ def plan(jobs, root, *, resume: bool = False):
         if why is None:
             rec = _spec(job, root)
             rec.update(status="skipped", error=None, seconds=0.0, peak_rss_mb=None,
-                       figures=_records.figures(job.command, job.output(root)),
+                       figures=store.figures(job.command, job.output(root)),
                        note="outputs complete and valid (--resume)")
             skipped[job.name] = rec
     return [j for j in jobs if j.name not in skipped], skipped
@@ -129,8 +132,11 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
     ----------
     manifest : path, glob, sequence of them, or sequence of :class:`hdmesh.batch.Job`
         See :func:`hdmesh.batch.read_manifest` and ``docs/batch.md``.
-    root : path
+    root : path or fsspec URL
         The folder for the results (created); one folder or ``.hdm`` stream per job, named by the job.
+        A URL (``s3://bucket/run``, ``file:///shared/run``): each job writes into a worker-local folder
+        and uploads its result there (:mod:`hdmesh.batch.upload`), the log is kept at ``ROOT/batch.jsonl``
+        (:mod:`hdmesh.batch.store`).
     main : callable ``(argv) -> int``
         The command that runs a job: :func:`hdmesh.cli.main` (the batch stage ranks below the
         command line, so it is handed in; it reaches the workers by reference, as ``module.name``).
@@ -174,7 +180,7 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
     workers = _check_workers(workers, scheduler)
     memory_limit = _check_memory(memory_limit, scheduler)
     if check is not None:
-        where = os.path.abspath(os.fspath(root))
+        where = root_of(root)
         for job in jobs:
             try:
                 check(job.argv(where))
@@ -184,13 +190,15 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
         import distributed
     except ImportError:
         raise OptionError(_INSTALL) from None
-    root = _checked_root(root)
+    store = open_store(root)
+    store.check()
+    root = store.root
     with contextlib.ExitStack() as stack:
-        _lock(stack, root)
-        removed = _records.clean_stale(root, [j.name for j in jobs])
-        to_run, skipped = plan(jobs, root, resume=resume)
-        previous = _records.read_log(root)
-        _records.write_log(root, previous.values())  # drop a killed run's torn last line before appending
+        store.lock(stack)
+        removed = store.clean_stale([j.name for j in jobs])
+        to_run, skipped = plan(jobs, store, resume=resume)
+        previous = store.read_log()
+        store.write_log(previous.values())  # drop a killed run's torn last line before appending
         done = dict(skipped)
         if to_run:
             client, n_workers, dashboard, address = _client(stack, distributed, scheduler, workers, memory_limit,
@@ -216,24 +224,24 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
         try:
             emit(None)
             for rec in skipped.values():
-                _records.append_record(root, rec)
+                store.append(rec)
                 emit(rec)
-            for rec in _run(client, distributed, to_run, root, main, skipped):
+            for rec in _run(client, distributed, to_run, root, main, skipped, store.remote):
                 done[rec["name"]] = rec
-                _records.append_record(root, rec)
+                store.append(rec)
                 emit(rec)
-            combined = _segments.combine(root, jobs, done)
+            combined = store.combine(jobs, done)
         finally:
             ordered = [done[j.name] if j.name in done else previous[j.name] for j in jobs
                        if j.name in done or j.name in previous]
             names = {j.name for j in jobs}
-            _records.write_log(root, ordered + [r for n, r in previous.items() if n not in names])
+            store.write_log(ordered + [r for n, r in previous.items() if n not in names])
     recs = tuple(done[j.name] for j in jobs)
     return BatchResult(root, recs, time.perf_counter() - t_start, n_workers, address, dashboard, startup,
                        tuple(removed), combined)
 
 
-def _run(client, distributed, jobs, root, main, skipped):
+def _run(client, distributed, jobs, root, main, skipped, remote=False):
     """Run ``jobs`` on the cluster, a job after the jobs it reads; yield each record as it finishes.
 
     At most as many jobs are submitted as the cluster has worker threads, the next as one finishes
@@ -270,7 +278,8 @@ def _run(client, distributed, jobs, root, main, skipped):
         while queue and slots > 0:
             job = queue.pop(0)
             spec = _spec(job, root)
-            run = run_staged if needs_staging(spec) else run_job  # URL inputs: copied to the worker first
+            # a URL ROOT: written in the worker, then uploaded; URL inputs: copied to the worker first
+            run = run_published if remote else run_staged if needs_staging(spec) else run_job
             fut = client.submit(run, spec, main, key=f"hdmesh-{job.name}-{token}", pure=False, retries=0)
             running[fut.key] = (job, fut)
             done.add(fut)
@@ -399,32 +408,3 @@ def _check_memory(limit, scheduler):
     elif not isinstance(limit, str) and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit < 0):
         raise OptionError(f"--memory-limit must be a size like 2GiB, 'auto' or 0, got {limit!r}")
     return limit
-
-
-def _checked_root(root) -> str:
-    raw = os.fspath(root)
-    if raw == "":
-        raise OptionError("-o: the batch's output folder is empty; name a folder")
-    path = os.path.abspath(raw)
-    if os.path.lexists(path) and not os.path.isdir(path):
-        raise OptionError(f"-o {raw}: exists and is not a folder")
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError as exc:
-        raise OptionError(f"-o {raw}: cannot create it ({exc.strerror or exc})") from None
-    if not os.access(path, os.W_OK):
-        raise OptionError(f"-o {raw}: cannot write there")
-    return path
-
-
-def _lock(stack, root) -> None:
-    """Hold ``root/.batch.lock`` for the run: two batches writing one folder would undo each other."""
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no lock
-        return
-    fh = stack.enter_context(open(os.path.join(root, ".batch.lock"), "a"))
-    try:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        raise OptionError(f"-o {root}: another batch is writing there now") from None

@@ -41,7 +41,8 @@ def register(sub) -> None:
                        description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("manifest", nargs="+", metavar="MANIFEST",
                    help="folder, glob, files, or a CSV / JSON-lines job list (.csv, .jsonl, .json)")
-    p.add_argument("-o", "--output", required=True, metavar="ROOT", help="folder for the results and batch.jsonl")
+    p.add_argument("-o", "--output", required=True, metavar="ROOT",
+                   help="folder for the results and batch.jsonl, or an fsspec URL (s3://bucket/run, file:///shared/run)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes of the local cluster (default: the CPU count); with --scheduler: "
                         "wait for N workers")
@@ -55,7 +56,8 @@ def register(sub) -> None:
         p.add_argument(f"--{cmd}-args", metavar="ARGS", default=None, dest=f"{cmd}_args",
                        help=f"options put before every {cmd} job's own (one string: --{cmd}-args='--a 1 --b')")
     p.add_argument("--dry-run", action="store_true", help="list the jobs and their command lines; run nothing")
-    p.add_argument("--json", action="store_true", help="print the log records (JSON lines) instead of the summary")
+    p.add_argument("--json", action="store_true",
+                   help="print the log records (JSON lines), then the summary as one JSON line {\"batch\": {...}}")
     p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
     p.set_defaults(func=run)
 
@@ -86,15 +88,16 @@ def checker():
 class _Display:
     """done / failed / ETA on stderr: a tqdm bar when tqdm is installed, else one rewritten line."""
 
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
+    def __init__(self, enabled: bool, quiet: bool = False):
+        self.enabled = enabled and not quiet
+        self.quiet = quiet
         self.bar = None
         self.line = False
 
     def __call__(self, ev) -> None:
         if ev.record is None:
-            if ev.dashboard:
-                print(f"hdmesh batch: dashboard {ev.dashboard}", file=sys.stderr, flush=True)
+            if ev.dashboard and not self.quiet:  # where to watch the workers, as soon as they are up
+                print(f"hdmesh batch: dashboard: {ev.dashboard}", file=sys.stderr, flush=True)
             if self.enabled:
                 try:
                     from tqdm import tqdm
@@ -143,15 +146,16 @@ def run(args) -> int:
     jobs = read_manifest(args.manifest, options=_options(args), encode=args.encode)
     check = checker()
     if args.dry_run:
-        import os
+        from hdmesh.batch.store import open_store
 
-        root = os.path.abspath(args.output)
+        store = open_store(args.output)
+        root = store.root
         for job in jobs:
             try:
                 check(job.argv(root))
             except OptionError as exc:
                 raise ManifestError(f"{job.source}: {job.command}: {exc}") from None
-        _, skipped = plan(jobs, root, resume=args.resume)
+        _, skipped = plan(jobs, store, resume=args.resume)
         for job in jobs:
             mark = "skip" if job.name in skipped else "run "
             print(f"{mark} {job.name}\thdmesh {shlex.join(job.argv(root))}")
@@ -160,17 +164,24 @@ def run(args) -> int:
         return 0
     show = args.progress or sys.stderr.isatty()
     result = run_batch(jobs, args.output, main=main, check=check, workers=args.workers, scheduler=args.scheduler,
-                       memory_limit=args.memory_limit, resume=args.resume, progress=_Display(show))
+                       memory_limit=args.memory_limit, resume=args.resume,
+                       progress=_Display(show, quiet=bool(getattr(args, "quiet", False))))
     for rec in result.records:
         if rec["status"] == "failed":
             print(f"hdmesh batch: failed: {rec['name']}: {rec['error']}", file=sys.stderr)
     for name, why in result.combined.items():
         if why:
             print(f"hdmesh batch: {name}: {why}", file=sys.stderr)
+    failed = result.failed
     if args.json:
         for rec in result.records:
             print(json.dumps(rec, sort_keys=True))
-    failed = result.failed
+        # the last line: the batch's summary (no "name" key, so a reader of job records tells it apart)
+        print(json.dumps({"batch": {"jobs": len(result.records), "ok": len(result.ok), "failed": len(failed),
+                                    "skipped": len(result.skipped), "seconds": round(result.seconds, 3),
+                                    "workers": result.workers, "root": result.root, "log": result.log,
+                                    "scheduler": result.scheduler, "dashboard": result.dashboard,
+                                    "exit_code": result.exit_code}}, sort_keys=True))
     line = (f"hdmesh batch: {len(result.records)} jobs: {len(result.ok)} ok, {len(failed)} failed, "
             f"{len(result.skipped)} skipped in {result.seconds:.1f} s on {result.workers} worker"
             f"{'s' if result.workers != 1 else ''} -> {result.root} (log {result.log})")
