@@ -157,6 +157,10 @@ class _Recording(MemoryFileSystem):
     protocol = ("hdmrec",)
     events: list = []
 
+    @classmethod
+    def _strip_protocol(cls, path):
+        return super()._strip_protocol("memory://" + path[len("hdmrec://"):] if path.startswith("hdmrec://") else path)
+
     def put_file(self, lpath, rpath, *a, **kw):
         self.events.append(("put", rpath))
         return super().put_file(lpath, rpath, *a, **kw)
