@@ -126,7 +126,7 @@ def test_memory_root_manifest_last_and_resume_after_cut_upload(inputs, local_roo
     fs = fsspec.filesystem("memory")
     fs.rm("/hdmesh-rroot", recursive=True) if fs.exists("/hdmesh-rroot") else None
     url = "memory://hdmesh-rroot/run"
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp://",
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
                                   host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL) as c:
         rc, out, _ = run_cli(capsys, "batch", inputs / "jobs.jsonl", "-o", url, "--scheduler", c.scheduler_address)
         assert rc == 1 and "6 ok, 1 failed" in out, out

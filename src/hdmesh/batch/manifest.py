@@ -39,10 +39,14 @@ import re
 import shlex
 from dataclasses import dataclass
 
+from hdmesh.batch.kinds import MASK_SUFFIXES as _MASK_SUFFIXES
+from hdmesh.batch.kinds import (IMAGE_EXTENSIONS, LOG_NAME, MANIFEST_EXTENSIONS, MODEL_EXTENSIONS,
+                                STREAM_SUFFIX, VIDEO_EXTENSIONS)
+from hdmesh.batch.kinds import ignored as _ignored
+from hdmesh.batch.kinds import is_mask as _is_mask
+from hdmesh.batch.kinds import stem as _stem
 from hdmesh.batch.remote import check_url, is_url
 from hdmesh.errors import ManifestError
-from hdmesh.io.models import POINT_FORMATS, VOLUME_FORMATS
-from hdmesh.io.video import IMAGE_EXTENSIONS
 
 __all__ = ["Job", "read_manifest", "check_jobs", "COMMANDS", "FIELDS", "LOG_NAME", "MANIFEST_EXTENSIONS"]
 
@@ -50,16 +54,7 @@ __all__ = ["Job", "read_manifest", "check_jobs", "COMMANDS", "FIELDS", "LOG_NAME
 COMMANDS = {"mesh2d": ("mask",), "mesh3d": (), "encode": (), "track": ("mask", "masks")}
 #: the fields of a CSV / JSON-lines record
 FIELDS = ("command", "input", "mask", "masks", "args", "name")
-MANIFEST_EXTENSIONS = (".csv", ".jsonl", ".ndjson", ".json")
-VIDEO_EXTENSIONS = (".mp4", ".m4v", ".mkv", ".avi", ".mov", ".webm", ".264", ".h264", ".265", ".h265", ".hevc",
-                    ".y4m", ".mpg", ".mpeg", ".ts")
-MODEL_EXTENSIONS = tuple(dict.fromkeys(POINT_FORMATS + VOLUME_FORMATS))
-#: the batch's own log under ROOT, never a job's name
-LOG_NAME = "batch.jsonl"
-STREAM_SUFFIX = ".hdm"
-_MASK_SUFFIXES = ("_mask", "-mask", ".mask")
 _NAME_OK = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
-_IGNORED_PREFIXES = ("readme", "license", "licence", "copying")
 
 
 @dataclass(frozen=True)
@@ -184,6 +179,13 @@ def read_manifest(sources, *, options=None, encode: bool = False) -> tuple:
 
 # ---------------------------------------------------------------------------------------------- sources
 def _source_drafts(src):
+    if is_url(src):  # a job list, folder or glob on an fsspec filesystem (hdmesh.batch.urlsource)
+        from hdmesh.batch.urlsource import url_source
+
+        found = url_source(src)
+        if found[0] == "list":
+            return _text_drafts(src, found[1], found[2])
+        return _check_masks(found[1], src)
     path = os.path.expanduser(src)
     if os.path.isdir(path):
         return _folder_drafts(path)
@@ -224,6 +226,10 @@ def _group_drafts(paths, src):
         d = _file_draft(p, src) if os.path.isfile(p) else _dir_draft(p, src)
         if d is not None:
             drafts.append(d)
+    return _check_masks(drafts, src)
+
+
+def _check_masks(drafts, src):
     images = [d for d in drafts if d[0] == "mesh2d"]
     bare = [d[1] for d in images if d[2] is None]
     if bare and len(bare) < len(images):
@@ -231,11 +237,6 @@ def _group_drafts(paths, src):
                             "found as NAME_mask.png beside NAME.png or as masks/NAME.png: give every image one, or "
                             "none (whole frames)")
     return drafts
-
-
-def _ignored(name: str) -> bool:
-    low = name.lower()
-    return name.startswith(".") or low.startswith(_IGNORED_PREFIXES) or low == LOG_NAME
 
 
 def _file_draft(path, src):
@@ -262,20 +263,6 @@ def _dir_draft(path, src):
     if _ignored(os.path.basename(path)) or not os.path.isfile(os.path.join(path, "hierarchy.npz")):
         return None
     return ("encode", os.path.abspath(path), None, None, (), None, os.path.abspath(path))
-
-
-def _stem(path) -> str:
-    name = os.path.basename(os.path.normpath(path))
-    low = name.lower()
-    for ext in (".nii.gz",) + MODEL_EXTENSIONS + IMAGE_EXTENSIONS + VIDEO_EXTENSIONS + (STREAM_SUFFIX, ".yuv"):
-        if low.endswith(ext) and len(name) > len(ext):
-            return name[: -len(ext)]
-    return os.path.splitext(name)[0] or name
-
-
-def _is_mask(path) -> bool:
-    stem = _stem(path).lower()
-    return stem.endswith(_MASK_SUFFIXES) or os.path.basename(os.path.dirname(path)) == "masks"
 
 
 def _beside(path, stem, suffixes):
@@ -316,6 +303,11 @@ def _list_drafts(path):
             text = fh.read()
     except (OSError, UnicodeDecodeError) as exc:
         raise ManifestError(f"{path}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
+    return _text_drafts(path, text, base)
+
+
+def _text_drafts(path, text, base):
+    """The drafts of a job list's ``text`` (its paths relative to ``base``, a folder or a URL)."""
     records = _csv_records(path, text) if path.lower().endswith(".csv") else _json_records(path, text)
     return [_draft_from_record(rec, base, where) for where, rec in records]
 
@@ -438,6 +430,11 @@ def _check_args(args, where):
 def _resolve(p, base) -> str:
     if is_url(p.strip()):
         return p.strip()
+    if is_url(base) and not os.path.isabs(p.strip()):  # a job list on a URL: its relative paths too
+        import posixpath
+
+        proto, rest = base.split("://", 1)
+        return f"{proto}://{posixpath.normpath(rest + '/' + p.strip())}"
     p = os.path.expanduser(p.strip())
     return os.path.normpath(p if os.path.isabs(p) else os.path.join(base, p))
 
