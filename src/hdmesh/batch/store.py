@@ -11,8 +11,9 @@ record, rewrite), what a killed run left (:meth:`clean_stale`), whether a job's 
   ``ROOT/batch.jsonl`` at most every ``FLUSH_S`` seconds and at the end (an object store cannot
   append).  A killed batch so loses at most the last seconds of log records, never a result:
   ``--resume`` judges results by what is on ROOT (each folder's ``.hdmesh-manifest.json`` and the files
-  it lists), so those jobs are skipped.  No lock: object stores have none, so two batches must not
-  write one URL ROOT at the same time (the user's rule, not enforced).
+  it lists), so those jobs are skipped.  A ``file://`` ROOT is locked as a local one; other URLs have
+  no lock (object stores have none), so two batches must not write one such ROOT at the same time
+  (the user's rule, not enforced).
 """
 
 from __future__ import annotations
@@ -134,7 +135,12 @@ class RemoteStore:
             raise OptionError(f"-o {self.raw}: cannot create it ({type(exc).__name__}: {exc})") from None
 
     def lock(self, stack) -> None:
-        """No lock on a URL (module docstring)."""
+        """A ``file://`` ROOT is locked as a local one; other URLs have no lock (module docstring)."""
+        from fsspec.implementations.local import LocalFileSystem
+
+        fs, path = self._fs()
+        if isinstance(fs, LocalFileSystem):
+            LocalStore(path).lock(stack)
 
     def read_log(self) -> dict:
         fs, path = self._fs()

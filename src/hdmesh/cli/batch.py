@@ -26,10 +26,12 @@ examples:
   hdmesh batch frames/ -o out --mesh2d-args='--nodes 400 --no-png'   options for every mesh2d job
   hdmesh batch jobs.jsonl -o out --scheduler tcp://10.0.0.5:8786     an existing Dask cluster
   hdmesh batch frames/ -o out --dry-run       list the jobs and their command lines, run nothing
+  hdmesh batch s3://b/davis/ -o s3://b/run --scheduler tcp://10.0.0.5:8786   manifest and ROOT on fsspec URLs
 
-MANIFEST: a folder, a glob (quoted), files, a CSV or a JSON-lines job list (docs/batch.md has the
-rules and the record format).  Results: ROOT/NAME/ (mesh2d, mesh3d, track) or ROOT/NAME.hdm
-(encode), written atomically; the log ROOT/batch.jsonl (status ok / failed / skipped, error line,
+MANIFEST: a folder, a glob (quoted), files, a CSV or a JSON-lines job list, each local or on an fsspec
+URL (docs/batch.md has the rules and the record format).  Results: ROOT/NAME/ (mesh2d, mesh3d, track)
+or ROOT/NAME.hdm (encode), written atomically (ROOT a folder or an fsspec URL: each result written on
+its worker, then uploaded); the log ROOT/batch.jsonl (status ok / failed / skipped, error line,
 seconds, peak memory, nodes per level, bits per node).  Needs dask: pip install 'hdmesh[batch]'.
 """
 
