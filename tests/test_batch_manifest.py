@@ -222,9 +222,13 @@ def test_progress_line_without_tqdm(capsys, monkeypatch):
     show(Progress(3, 1, 0, 0, 2.0, 4.0, 2, None, {"name": "a", "status": "ok"}))
     show(Progress(3, 1, 1, 1, 3.0, 0.0, 2, None, {"name": "b", "status": "failed"}))
     err = capsys.readouterr().err
-    assert err.startswith("hdmesh batch: dashboard http://127.0.0.1:8787/status\n")
+    assert err.startswith("hdmesh batch: dashboard: http://127.0.0.1:8787/status\n")
     assert "\rhdmesh batch: 1/3 done, 0 failed, 0 skipped, ETA 00:00:04 " in err
     assert err.endswith("\rhdmesh batch: 3/3 done, 1 failed, 1 skipped, ETA 00:00:00 \n")
+    quiet = _Display(True, quiet=True)  # -q: neither the link nor the progress line
+    quiet(Progress(3, 0, 0, 0, 0.0, None, 2, "http://127.0.0.1:8787/status"))
+    quiet(Progress(3, 1, 0, 0, 2.0, 4.0, 2, None, {"name": "a", "status": "ok"}))
+    assert capsys.readouterr().err == ""
 
 
 def test_hand_made_jobs_are_checked(tmp_path):

@@ -140,6 +140,7 @@ def read_manifest(sources, *, options=None, encode: bool = False) -> tuple:
     ----------
     sources : path or glob, or a sequence of them
         Folders, globs, files (classified by extension), CSV or JSON-lines job lists; their jobs in order.
+        Each may be an fsspec URL (``s3://bucket/davis/``, ``memory://x/jobs.jsonl``: :mod:`hdmesh.batch.urlsource`).
     options : dict, optional
         ``{command: [option, ...]}``: options put before every job's own ``args`` for that command
         (the job's own win where argparse keeps the last value).

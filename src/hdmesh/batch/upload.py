@@ -204,9 +204,10 @@ def remote_output_state(command, url, summary_problem) -> str | None:
         return "no result folder" if not fs.exists(path) else f"no {MANIFEST_NAME} (an upload that did not finish)"
     try:
         doc = json.loads(raw)
-        listed = doc["files"]
-        assert isinstance(listed, dict) and doc.get("format") == "hdmesh-output"
-    except (ValueError, KeyError, TypeError, AssertionError):
+    except ValueError:
+        doc = None
+    listed = doc.get("files") if isinstance(doc, dict) and doc.get("format") == "hdmesh-output" else None
+    if not isinstance(listed, dict):
         return f"{MANIFEST_NAME} does not parse"
     have = {posixpath.relpath(p, path): (info.get("size") if isinstance(info, dict) else None)
             for p, info in fs.find(path, detail=True).items()}
