@@ -206,3 +206,34 @@ def test_dashboard_link_printed_and_in_json(inputs, tmp_path, capsys, monkeypatc
         assert [json.loads(line)["name"] for line in out.splitlines()[:-1]] == ["cloud0"]
         rc, out, err = run_cli(capsys, "-q", "batch", one, "-o", tmp_path / "r2", "--scheduler", c.scheduler_address)
         assert rc == 0 and "dashboard" not in err and out == ""
+
+
+def test_which_filesystems_rename():
+    from fsspec.implementations.dirfs import DirFileSystem
+    from fsspec.implementations.local import LocalFileSystem
+
+    from hdmesh.batch.upload import renames
+
+    assert renames(LocalFileSystem()) and renames(DirFileSystem(path="/tmp", fs=LocalFileSystem()))
+    assert not renames(MemoryFileSystem()) and not renames(DirFileSystem(path="/x", fs=MemoryFileSystem()))
+
+
+def test_url_log_is_written_whole_at_most_every_flush_interval(monkeypatch):
+    from hdmesh.batch import store as store_mod
+
+    clock = [100.0]
+    monkeypatch.setattr(store_mod.time, "monotonic", lambda: clock[0])
+    fs = fsspec.filesystem("memory")
+    st = store_mod.open_store("memory://hdmesh-logtest/run")
+    st.check()
+    st.append({"name": "a", "status": "ok"})  # the first record: written at once
+    lines = lambda: fs.cat_file("/hdmesh-logtest/run/batch.jsonl").decode().splitlines()  # noqa: E731
+    assert [json.loads(x)["name"] for x in lines()] == ["a"]
+    clock[0] += store_mod.FLUSH_S / 2
+    st.append({"name": "b", "status": "ok"})  # within the interval: kept here
+    assert len(lines()) == 1
+    clock[0] += store_mod.FLUSH_S
+    st.append({"name": "c", "status": "ok"})
+    assert [json.loads(x)["name"] for x in lines()] == ["a", "b", "c"]
+    assert list(st.read_log()) == ["a", "b", "c"]
+    fs.rm("/hdmesh-logtest", recursive=True)
