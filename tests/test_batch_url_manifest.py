@@ -117,3 +117,14 @@ def test_batch_from_a_url_folder_into_a_url_root(tree, tmp_path, capsys):
     assert vtus and all(tree.cat_file(f"/hdmesh-urlm-out/run/f1/{n}") == (tmp_path / "serial" / n).read_bytes()
                         for n in vtus)
     tree.rm("/hdmesh-urlm-out", recursive=True)
+
+
+def test_unknown_protocols_are_one_line_errors(tmp_path, capsys):
+    rc, _, err = run_cli(capsys, "batch", "nosuchproto://x/jobs.jsonl", "-o", tmp_path / "out", "--dry-run")
+    assert_one_line_error(rc, err, "nosuchproto://x/jobs.jsonl: fsspec cannot open it")
+    f = tmp_path / "f.xyz"
+    f.write_text("0 0 0\n1 0 0\n0 1 0\n0 0 1\n")
+    rc, _, err = run_cli(capsys, "batch", f, "-o", "nosuchproto://x/run")
+    assert_one_line_error(rc, err, "-o nosuchproto://x/run: fsspec cannot open it")
+    rc, _, err = run_cli(capsys, "batch", f, "-o", f.as_uri())
+    assert_one_line_error(rc, err, f"-o {f.as_uri()}: exists and is not a folder")

@@ -54,11 +54,11 @@ class _Tree:
 def _fs(url, where):
     try:
         import fsspec
-
-        return fsspec.core.url_to_fs(url)
     except ImportError:
         raise ManifestError(f"{where}: a URL manifest needs fsspec (pip install fsspec)") from None
-    except (ValueError, OSError) as exc:
+    try:
+        return fsspec.core.url_to_fs(url)
+    except (ValueError, OSError, ImportError) as exc:  # ImportError: the protocol's package (s3fs, gcsfs)
         raise ManifestError(f"{where}: fsspec cannot open it ({exc})") from None
 
 
