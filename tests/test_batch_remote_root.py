@@ -127,7 +127,8 @@ def test_memory_root_manifest_last_and_resume_after_cut_upload(inputs, local_roo
     fs.rm("/hdmesh-rroot", recursive=True) if fs.exists("/hdmesh-rroot") else None
     url = "memory://hdmesh-rroot/run"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
-                                  host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL) as c:
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                  silence_logs=logging.CRITICAL) as c:
         rc, out, _ = run_cli(capsys, "batch", inputs / "jobs.jsonl", "-o", url, "--scheduler", c.scheduler_address)
         assert rc == 1 and "6 ok, 1 failed" in out, out
         tree = _memory_tree(fs, "/hdmesh-rroot/run")
@@ -197,7 +198,8 @@ def test_dashboard_link_printed_and_in_json(inputs, tmp_path, capsys, monkeypatc
     one.write_text((inputs / "jobs.jsonl").read_text().splitlines()[2].replace("cloud0.xyz", str(inputs / "cloud0.xyz"))
                    + "\n")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
-                                  host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL) as c:
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                  silence_logs=logging.CRITICAL) as c:
         rc, out, err = run_cli(capsys, "batch", one, "-o", tmp_path / "r1", "--scheduler", c.scheduler_address,
                                "--json")
         assert rc == 0 and f"hdmesh batch: dashboard: {link}\n" in err, err

@@ -99,8 +99,8 @@ def test_batch_from_a_url_folder_into_a_url_root(tree, tmp_path, capsys):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
                                   host="127.0.0.1", dashboard_address="127.0.0.1:0",
                                   silence_logs=logging.CRITICAL) as c:
-        rc, out, err = run_cli(capsys, "batch", f"memory:/{BASE}/frames", "-o", root, "--mesh2d-args=--nodes 40 --no-png",
-                               "--scheduler", c.scheduler_address)
+        rc, out, err = run_cli(capsys, "batch", f"memory:/{BASE}/frames", "-o", root,
+                               "--mesh2d-args=--nodes 40 --no-png", "--scheduler", c.scheduler_address)
     assert rc == 0 and "2 jobs: 2 ok" in out, out + err
     recs = [json.loads(x) for x in tree.cat_file("/hdmesh-urlm-out/run/batch.jsonl").decode().splitlines()]
     assert [(r["name"], r["inputs"]["input"], r["output"]) for r in recs] == \

@@ -124,7 +124,7 @@ def _glob_drafts(src):
 
 
 def _draft(tree, url, path, kind, src):
-    """The job draft of the entry at ``path`` (named ``url``), or None: ``(cmd, input, mask, masks, args, name, where)``."""
+    """The job draft ``(cmd, input, mask, masks, args, name, where)`` of the entry ``path`` (its URL ``url``)."""
     name = posixpath.basename(path.rstrip("/"))
     if ignored(name):
         return None

@@ -44,7 +44,8 @@ def register(sub) -> None:
     p.add_argument("manifest", nargs="+", metavar="MANIFEST",
                    help="folder, glob, files, or a CSV / JSON-lines job list (.csv, .jsonl, .json)")
     p.add_argument("-o", "--output", required=True, metavar="ROOT",
-                   help="folder for the results and batch.jsonl, or an fsspec URL (s3://bucket/run, file:///shared/run)")
+                   help="folder for the results and batch.jsonl, or an fsspec URL (s3://bucket/run, "
+                        "file:///shared/run)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes of the local cluster (default: the CPU count); with --scheduler: "
                         "wait for N workers")
