@@ -128,3 +128,13 @@ def test_unknown_protocols_are_one_line_errors(tmp_path, capsys):
     assert_one_line_error(rc, err, "-o nosuchproto://x/run: fsspec cannot open it")
     rc, _, err = run_cli(capsys, "batch", f, "-o", f.as_uri())
     assert_one_line_error(rc, err, f"-o {f.as_uri()}: exists and is not a folder")
+
+
+@pytest.mark.shared_data
+def test_a_file_url_folder_gives_the_local_folders_jobs(shared_data):
+    folder = shared_data / "2d" / "davis_blackswan"
+    local = read_manifest(folder)
+    url = read_manifest(folder.as_uri())
+    assert len(url) == len(local) == 10
+    for a, b in zip(local, url):
+        assert (b.name, b.command, b.input, b.mask) == (a.name, a.command, "file://" + a.input, "file://" + a.mask)

@@ -3,9 +3,9 @@
 A CSV / JSON-lines record may name its input files or folders by any URL that `fsspec
 <https://filesystem-spec.readthedocs.io>`_ opens and the workers can reach (``file://``, ``s3://``,
 ``gcs://``, ``memory://`` for an in-process cluster, ...).  The manifest checks each exists (and is a
-file or a folder, as the field needs) before anything runs.  In the worker, :func:`hdmesh.batch.worker.run_staged` copies
-them into a worker-local folder (``TMPDIR/hdmesh-stage/<job key>-<name>/``, removed after the job), runs
-the job on the copies and records the URLs as its ``inputs`` (its ``argv`` is the local command line
+file or a folder, as the field needs) before anything runs.  In the worker,
+:func:`hdmesh.batch.worker.run_staged` copies them into a worker-local folder
+(``TMPDIR/hdmesh-stage/<job key>-<output digest>-<name>/``, removed after the job), runs the job on the copies and records the URLs as its ``inputs`` (its ``argv`` is the local command line
 that ran).  ROOT may be a URL too (:mod:`hdmesh.batch.store`), and so may the manifest itself
 (:mod:`hdmesh.batch.urlsource`).  Needs ``fsspec``
 (``pip install fsspec``; dask installs it).

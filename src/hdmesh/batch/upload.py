@@ -1,7 +1,7 @@
 """Results on an fsspec ROOT (``-o s3://bucket/run``, ``-o file:///shared/run``): publishing a job's result.
 
 A job of a batch whose ROOT is a URL writes its result into a worker-local folder
-(``TMPDIR/hdmesh-out/<key>-<name>/``, atomically, as every command does), then :func:`publish`
+(``TMPDIR/hdmesh-out/<key>-<root digest>-<name>/``, atomically, as every command does), then :func:`publish`
 copies it to ``ROOT/NAME``, and :func:`run_published` removes the local copy.  How the copy
 becomes visible depends on what the filesystem can do:
 
@@ -248,6 +248,7 @@ def run_published(spec: dict, main) -> dict:
     The record's ``output`` stays the URL; ``argv`` is the command line that ran (its ``-o`` the local
     folder, ``staged_output``, removed afterwards).  A failed upload fails the job (its error line).
     """
+    import hashlib
     import re
     import shutil
     import tempfile
@@ -257,7 +258,9 @@ def run_published(spec: dict, main) -> dict:
 
     url = spec["output"]
     safe = re.sub(r"[^A-Za-z0-9._+-]", "_", spec["name"])
-    work = os.path.join(tempfile.gettempdir(), "hdmesh-out", f"{spec['key']}-{safe}")
+    # named by the job and its ROOT: the same job of two batches into two ROOTs on one machine never meet
+    where = hashlib.sha256(url.encode("utf-8")).hexdigest()[:8]
+    work = os.path.join(tempfile.gettempdir(), "hdmesh-out", f"{spec['key']}-{where}-{safe}")
     shutil.rmtree(work, ignore_errors=True)  # a dead worker's copy of this job
     local = os.path.join(work, posixpath.basename(spec["name"]))
     argv = list(spec["argv"])

@@ -122,6 +122,7 @@ def run_job(spec: dict, main) -> dict:
 
 def run_staged(spec: dict, main) -> dict:
     """:func:`run_job` on worker-local copies of the job's URL inputs."""
+    import hashlib
     import re
     import shutil
     import tempfile
@@ -129,7 +130,8 @@ def run_staged(spec: dict, main) -> dict:
     from hdmesh.batch.remote import fetch, is_url
 
     safe = re.sub(r"[^A-Za-z0-9._+-]", "_", spec["name"])
-    stage = os.path.join(tempfile.gettempdir(), "hdmesh-stage", f"{spec['key']}-{safe}")
+    where = hashlib.sha256(spec["output"].encode("utf-8")).hexdigest()[:8]  # two ROOTs' same job never meet
+    stage = os.path.join(tempfile.gettempdir(), "hdmesh-stage", f"{spec['key']}-{where}-{safe}")
     shutil.rmtree(stage, ignore_errors=True)  # a dead worker's copies of this job
     local = dict(spec)
     try:
