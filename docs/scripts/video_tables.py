@@ -6,8 +6,9 @@ For each sequence of ../shared/data/2d (Akiyo CIF .264, Foreman QCIF .yuv,
 DAVIS blackswan and car-shadow with their masks): the hierarchy of
 hdmesh.mesh2d on the first frame (200 nodes, 4 levels), tracked through the
 frames, with and without temporal saliency.  Writes ``docs/video_results.md``
-(tables) and ``docs/img/video_<name>_psnr.png`` (PSNR against frame per level,
-with the two baselines); the tables of docs/scripts/video_hierarchy.py
+(tables), ``docs/img/video_<name>_psnr.png`` (PSNR against frame per level,
+with the two baselines) and ``docs/img/video_<name>_rate.png`` (mean PSNR against motion bits: the
+levels as a curve, block matching and zero motion as points); the tables of docs/scripts/video_hierarchy.py
 (coarse-to-fine against single level) and docs/scripts/video_blocks.py
 (variable block sizes) in that file are kept.
 """
@@ -71,6 +72,32 @@ def plot(tr, title, path):
     plt.close(fig)
 
 
+def rate_plot(tr, title, path):
+    """PSNR against motion bits: the mesh's levels as one curve (each level's mean PSNR at the bits of
+    every chunk it needs, base to finest), the block matcher as a point (its vectors' bits)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1].mean(axis=0)  # level k needs levels L-1 .. k
+    psnr = tr.psnr.mean(axis=0)
+    fig, ax = plt.subplots(figsize=(5.0, 3.4))
+    ax.plot(cum[::-1], psnr[::-1], "o-", label="mesh, base .. finest level")
+    for k, lv in enumerate(tr.hierarchy.levels):
+        ax.annotate(f"L{lv.level}", (cum[k], psnr[k]), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.plot([tr.block_bits.mean()], [tr.psnr_block_matching.mean()], "rs", label="block matching 16x16 half-pel")
+    ax.plot([0], [tr.psnr_zero_motion.mean()], "k^", label="zero motion")
+    ax.set_title(title, fontsize=8)
+    ax.set_xlabel("motion bits per frame")
+    ax.set_ylabel("mean PSNR inside the object (dB)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+
+
 def table(tr):
     h = tr.hierarchy
     head = "| frame | " + " | ".join(f"level {lv.level} ({lv.n_nodes} n.)" for lv in h.levels) + \
@@ -115,7 +142,9 @@ def main(argv=None) -> int:
         tr = run(data, spec, temporal_saliency=False)
         dt = time.perf_counter() - t0
         plot(tr, title, out / "img" / f"video_{name}_psnr.png")
-        md += [f"### {title}", "", f"![PSNR per frame](img/video_{name}_psnr.png)", "", table(tr), "",
+        rate_plot(tr, title, out / "img" / f"video_{name}_rate.png")
+        md += [f"### {title}", "", f"![PSNR per frame](img/video_{name}_psnr.png)",
+               f"![PSNR against motion bits, per level](img/video_{name}_rate.png)", "", table(tr), "",
                f"Tracking: {tr.n_frames - 1} steps in {tr.timing['track']:.2f} s; whole run {dt:.1f} s; "
                f"motion payload {len(tr.payload)} bytes.", ""]
         cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1]  # level k needs the chunks of levels L-1 .. k
