@@ -1,7 +1,7 @@
 """Reading the inputs of :func:`hdmesh.mesh3d`: point sets, surface meshes, volumes.
 
-Point sets and models (the vertices of a surface mesh are its nodes; faces
-are not used):
+Point sets and models (the vertices of a surface mesh are its nodes; its
+faces, read by :func:`read_faces`, bound the solid :func:`hdmesh.mesh3d` meshes):
 
 ========================  ===================================================
 ``.off``                  OFF, NOFF (with normals), COFF, CNOFF: own parser
@@ -38,10 +38,12 @@ import numpy as np
 
 from hdmesh.errors import ReadError
 
-__all__ = ["read_input", "read_points", "read_volume", "read_nifti", "is_nifti", "POINT_FORMATS",
+__all__ = ["read_input", "read_points", "read_faces", "FACE_FORMATS", "read_volume", "read_nifti", "is_nifti", "POINT_FORMATS",
            "VOLUME_FORMATS"]
 
 POINT_FORMATS = (".off", ".ply", ".stl", ".obj", ".xyz", ".csv", ".txt", ".pts", ".npy")
+#: formats whose faces :func:`read_faces` reads
+FACE_FORMATS = (".off", ".ply", ".stl", ".obj")
 VOLUME_FORMATS = (".raw", ".bin", ".vol", ".npy", ".nii", ".nii.gz")
 
 
@@ -141,6 +143,110 @@ def read_points(path) -> np.ndarray:
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
         raise ReadError(f"{path}: no points found")
     return pts
+
+
+def read_faces(path, n_vertices: int) -> np.ndarray:
+    """The triangles of a surface file, (m, 3) int64 vertex rows (0-based), m = 0 for a point set.
+
+    Polygons are split into fans from their first corner (the corner order and so the orientation are
+    kept); OBJ ``v/vt/vn`` corners and negative (relative) indices are understood.  A face that names a
+    vertex outside ``0 .. n_vertices - 1``, or an index that is not an integer (NaN, 1.5), is a
+    :class:`~hdmesh.errors.ReadError` naming the face.  Formats other than :data:`FACE_FORMATS` have none.
+    """
+    path = os.fspath(path)
+    ext = _ext(path)
+    if ext not in FACE_FORMATS:
+        return np.zeros((0, 3), np.int64)
+    try:
+        if ext == ".off":
+            polys = _off_faces(path)
+        elif ext == ".obj":
+            polys = _obj_faces(path, n_vertices)
+        else:
+            polys = _meshio_faces(path)
+    except ReadError:
+        raise
+    except (ValueError, OSError, UnicodeDecodeError, IndexError, KeyError) as exc:
+        raise ReadError(f"{path}: its faces are not readable ({exc})") from None
+    tris = []
+    for k, poly in enumerate(polys):
+        if len(poly) < 3:
+            raise ReadError(f"{path}: face {k} has {len(poly)} corners (a face needs 3 or more)")
+        bad = [v for v in poly if not 0 <= v < n_vertices]
+        if bad:
+            raise ReadError(f"{path}: face {k} names vertex {bad[0]}, but the file has {n_vertices} vertices "
+                            f"(0..{n_vertices - 1})")
+        tris.extend((poly[0], poly[i], poly[i + 1]) for i in range(1, len(poly) - 1))
+    return np.array(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def _index(token: str, path: str, k: int) -> int:
+    try:
+        v = float(token)
+    except ValueError:
+        raise ReadError(f"{path}: face {k} has a vertex index {token!r} that is not a number") from None
+    if not np.isfinite(v) or v != int(v):
+        raise ReadError(f"{path}: face {k} has a vertex index {token!r} that is not an integer")
+    return int(v)
+
+
+def _off_faces(path):
+    it = _lines(path)
+    tokens = next(it).split()
+    counts = tokens[1:] or next(it, "").split()
+    nv = int(counts[0])
+    nf = int(counts[1]) if len(counts) > 1 else 0
+    for _ in range(nv):
+        next(it)
+    polys = []
+    for k in range(nf):
+        line = next(it, None)
+        if line is None:
+            raise ReadError(f"{path}: header says {nf} faces, file ends after {k}")
+        parts = line.split()
+        n = _index(parts[0], path, k)
+        if len(parts) < n + 1:
+            raise ReadError(f"{path}: face {k} says {n} corners but lists {len(parts) - 1}")
+        polys.append([_index(t, path, k) for t in parts[1:n + 1]])
+    return polys
+
+
+def _obj_faces(path, n_vertices):
+    polys = []
+    for line in _lines(path):
+        if line.startswith("f ") or line.startswith("f\t"):
+            k = len(polys)
+            idx = [_index(t.split("/")[0], path, k) for t in line.split()[1:]]
+            # OBJ is 1-based; negative indices count back from the end (the vertices read so far; the
+            # files here list every vertex first)
+            polys.append([v - 1 if v > 0 else (n_vertices + v if v < 0 else -1) for v in idx])
+    return polys
+
+
+def _meshio_faces(path):
+    import contextlib
+    import io as _io
+    import warnings
+
+    import meshio
+
+    with warnings.catch_warnings(), contextlib.redirect_stderr(_io.StringIO()), \
+            contextlib.redirect_stdout(_io.StringIO()):
+        warnings.simplefilter("ignore")
+        try:
+            mesh = meshio.read(path)
+        except SystemExit:
+            raise ReadError(f"{path}: meshio cannot read it") from None
+        except Exception as exc:  # noqa: BLE001 - meshio raises many types
+            raise ReadError(f"{path}: meshio cannot read it ({type(exc).__name__}: {exc})") from None
+    polys = []
+    for block in mesh.cells:
+        if block.type in ("triangle", "quad") or block.type.startswith("polygon"):
+            data = np.asarray(block.data)
+            if np.issubdtype(data.dtype, np.floating) and not np.isfinite(data).all():
+                raise ReadError(f"{path}: a face has a NaN vertex index")
+            polys.extend([[int(v) for v in row] for row in data.tolist()])
+    return polys
 
 
 def _lines(path):

@@ -57,14 +57,16 @@ import os
 
 import numpy as np
 
-from hdmesh.errors import (DegenerateInputError, DuplicatePointsError, InputError, InvalidShapeError,
-                           NonFiniteError, OptionError)
+from hdmesh.errors import DegenerateInputError, InputError, OptionError
 from hdmesh.kernel.canonical import lexicographic_order
 from hdmesh.mesh import Frame, Hierarchy, Level
 from hdmesh.tetra3d.alpha import describe_alpha, keep_mask, region_grid
 from hdmesh.tetra3d.boundary import boundary_vertices
 from hdmesh.tetra3d.importance import importance
 from hdmesh.geometry.topology3d import boundary_faces, face_components, face_neighbors
+from hdmesh.tetra3d.checks import _check_not_coplanar, _check_not_flat_within_step, _dedup, _validate_points
+from hdmesh.tetra3d.inputs import read_object, solid_for
+from hdmesh.tetra3d.solid import Solid, mask_description, mesh_volume
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
 
@@ -186,91 +188,10 @@ def _remove_locally(cur, removed, left):
     return rank[np.asarray(tets, dtype=np.int64)]
 
 
-def _validate_points(pts) -> np.ndarray:
-    arr = np.asarray(pts)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidShapeError(f"points must have shape (n, 3), got {arr.shape}")
-    if not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.complexfloating):
-        raise InvalidShapeError(f"points must be real numbers, got dtype {arr.dtype}")
-    arr = arr.astype(np.float64)
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        raise NonFiniteError(f"points: row {int(np.flatnonzero(bad)[0])} has a NaN or infinite coordinate "
-                             f"({int(bad.sum())} such rows)")
-    if len(arr) < 4:
-        raise DegenerateInputError(f"points: a tetrahedral mesh needs at least 4 points, got {len(arr)}")
-    return arr
-
-
 def _quantize(pts, bits):
     from hdmesh.kernel.quantization import quantize
 
     return quantize(pts, bits)
-
-
-def _dedup(q: np.ndarray, policy: str, bits: int):
-    """Merge equal rows (first occurrence kept, input order otherwise). Returns (unique, kept_rows, pairs)."""
-    _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    if len(first) == len(q):
-        return q, np.arange(len(q)), []
-    dup_rows = np.setdiff1d(np.arange(len(q)), first)
-    pairs = [[int(first[inverse[r]]), int(r)] for r in dup_rows[:10]]
-    if policy == "error":
-        raise DuplicatePointsError(
-            f"points: {len(dup_rows)} rows coincide with earlier ones after quantization to {bits} bits "
-            f"(e.g. rows {pairs[0][0]} and {pairs[0][1]}); raise bits or allow merging", pairs)
-    keep = np.sort(first)
-    return q[keep], keep, pairs
-
-
-def _check_not_coplanar(p: np.ndarray):
-    """Exact test that the integer points (coordinates in [0, 2**20]) span 3-D.
-
-    int64 is exact here: differences < 2**20, the normal's entries < 2**41, each product < 2**61.
-    """
-    d = p - p[0]
-    nz = np.flatnonzero(np.any(d != 0, axis=1))
-    if len(nz) == 0:
-        raise DegenerateInputError("points: all points coincide")
-    u = d[nz[0]]
-    cr = np.cross(d, u)
-    cand = np.flatnonzero(np.any(cr != 0, axis=1))
-    if len(cand) == 0:
-        raise DegenerateInputError("points: all points are collinear (a tetrahedral mesh needs 3-D extent)")
-    if not np.any(d @ cr[cand[0]] != 0):
-        raise DegenerateInputError("points: all points are coplanar (a tetrahedral mesh needs 3-D extent)")
-
-
-# Rounding moves each point by at most half a step per axis, so points that were on one plane (line) in the
-# world lie within sqrt(3) steps of a plane (line) after quantization: more than that is real 3-D extent.
-_FLAT_WIDTH_STEPS = 2.0
-
-
-def _check_not_flat_within_step(p: np.ndarray, bits: int):
-    """Reject points whose 3-D extent is no more than quantization rounding.
-
-    The exact test (:func:`_check_not_coplanar`) sees the rounded points, and rounding lifts a collinear or
-    coplanar input off its line or plane by up to half a step per axis: the kernel would then tetrahedralize
-    that rounding noise into slivers.  The widths are measured along the principal axes of the points (a float
-    measure used only to refuse an input, never to decide topology); a set flatter than ``_FLAT_WIDTH_STEPS``
-    grid steps has no shape at this resolution.
-    """
-    x = p.astype(np.float64)
-    x -= x.mean(axis=0)
-    _, vecs = np.linalg.eigh(x.T @ x)          # ascending eigenvalues: column 0 is the thinnest direction
-    proj = x @ vecs
-    width = proj.max(axis=0) - proj.min(axis=0)
-    if width[1] <= _FLAT_WIDTH_STEPS:
-        radial = np.sqrt(proj[:, 0] ** 2 + proj[:, 1] ** 2).max()
-        if radial <= _FLAT_WIDTH_STEPS:
-            raise DegenerateInputError(
-                f"points: all points are collinear at the {bits}-bit quantization (within {radial:.2g} grid steps "
-                "of one line); a tetrahedral mesh needs 3-D extent")
-    if width[0] <= _FLAT_WIDTH_STEPS:
-        raise DegenerateInputError(
-            f"points: all points are coplanar at the {bits}-bit quantization (within {width[0]:.2g} grid steps "
-            "of one plane); a tetrahedral mesh needs 3-D extent")
 
 
 def _dmax_schedule(dmax, growth, levels, base_length):
@@ -319,8 +240,11 @@ class _LevelMesh:
         self.indptr = self.indices = self.edges = None
         if step_tables:
             self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
-        self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
-                                    edges=full_edges)
+        if isinstance(alpha_opt, Solid):
+            self.alpha = mask_description(pts, tets, alpha_opt)
+        else:
+            self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min,
+                                        alpha_max=alpha_max, edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
         self.keep = keep
         self.kept = np.ascontiguousarray(tets[keep])
@@ -332,39 +256,18 @@ class _LevelMesh:
             # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
             self.edges = full_edges[kept_edge_mask(edge_src, edge_id, keep, len(full_edges))]
 
-
-def _as_points(points_or_path, shape, dtype, volume_target, iso):
-    source = {}
-    affine = None
-    if isinstance(points_or_path, (str, os.PathLike)):
-        from hdmesh.io.models import is_nifti, read_input, read_nifti
-
-        if is_nifti(points_or_path):
-            kind, (data, affine) = "volume", read_nifti(points_or_path)
-        else:
-            kind, data = read_input(points_or_path, shape=shape, dtype=dtype)
-        source["input"] = os.path.basename(os.fspath(points_or_path))
-    else:
-        data = np.asarray(points_or_path)
-        kind = "volume" if data.ndim == 3 else "points"
-    if kind == "volume":
-        from hdmesh.tetra3d.volume import volume_nodes
-
-        data, vinfo = volume_nodes(data, target=volume_target, iso=iso)
-        if affine is not None:
-            # voxel (x, y, z) -> the scanner's world coordinates (NIfTI affine; anisotropic voxels)
-            data = data @ affine[:3, :3].T + affine[:3, 3]
-            vinfo["affine"] = affine.tolist()
-        source["volume"] = vinfo
-    source["kind"] = kind
-    return data, source
+    def unused(self) -> np.ndarray:
+        """Local ids of the nodes in no kept tetrahedron."""
+        used = np.zeros(len(self.pts), bool)
+        used[self.kept.ravel()] = True
+        return np.flatnonzero(~used)
 
 
 def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LEVELS, alpha="global",
            alpha_min: float | None = None, alpha_max: float | None = None, regions: int = 2, dmax=None,
            dmax_growth: float = DEFAULT_DMAX_GROWTH, duplicates: str = "merge", shape=None, dtype=None,
            volume_target: int = 2000, iso: float | None = None, quality: bool = True,
-           independent_in: str = "delaunay", progress=None) -> Hierarchy:
+           independent_in: str = "delaunay", solid="auto", progress=None) -> Hierarchy:
     """Build the 3D hierarchy of alpha-filtered Delaunay tetrahedral meshes.
 
     Parameters
@@ -405,6 +308,12 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         the alpha-filtered mesh (removes a few more vertices per level, every
         level rebuilt from scratch).  Both give levels equal to
         :func:`level_simplices`.
+    solid : 'auto', True or False
+        'auto' (default): a surface with faces and a volume are meshed as the solid they bound
+        (:mod:`hdmesh.tetra3d.solid`: interior lattice nodes added, the tetrahedra inside kept, each
+        level's ``info["alpha"]`` a ``mask``; ``alpha`` and its options are then not used), a point set
+        by its alpha complex.  False: the alpha complex of the nodes whatever the input
+        (``--points-only``).  True: as 'auto', but a file without faces is an error.
     progress : callable(str), optional
         Called with a short message after each level (the library never prints).
 
@@ -445,14 +354,28 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         if val is not None and (not np.isfinite(val) or val < 0):
             raise OptionError(f"{name} must be a finite number >= 0, got {val!r}")
 
-    raw, source = _as_points(points_or_path, shape, dtype, volume_target, iso)
+    if solid not in ("auto", True, False):
+        raise OptionError(f"solid must be 'auto', True or False, got {solid!r}")
+    raw, source, prep = read_object(points_or_path, shape, dtype, volume_target, iso, solid)
     pts_world = _validate_points(raw)
     quant = _quantize(pts_world, bits)
     q = np.asarray(quant.points, dtype=np.int64)
-    if getattr(quant, "n_merged", 1):
+    obj = None
+    if prep is not None:
+        # the solid is decided on the quantized input (so on the nodes themselves); its interior lattice
+        # nodes are appended after the input's rows, already in the integer frame
+        obj, lattice = solid_for(prep, q, np.asarray(quant.origin, np.float64).reshape(3),
+                                 float(np.asarray(quant.scale, dtype=np.float64).reshape(-1)[0]))
+        q = np.concatenate([q, lattice])
+    on_surface = np.zeros(len(q), bool)
+    on_surface[:len(pts_world)] = obj is not None and obj.kind == "surface"
+    n_rows = len(q)
+    if getattr(quant, "n_merged", 1) or obj is not None:
         q, kept_rows, pairs = _dedup(q, duplicates, bits)
+        on_surface = on_surface[kept_rows]
     else:
         pairs = []
+    n_distinct = len(q)
     if len(q) < 4:
         raise DegenerateInputError(f"points: only {len(q)} distinct points after quantization to {bits} bits; "
                                    "a tetrahedral mesh needs 4")
@@ -463,6 +386,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
 
     to_int = (lambda v: None if v is None else float(v) / scale)
     alpha_opt = alpha if isinstance(alpha, str) else float(alpha) / scale
+    if obj is not None:
+        alpha_opt = obj
+        alpha = "mask"
     grid = region_grid(q, int(regions)) if alpha == "local" else None
     amin, amax = to_int(alpha_min), to_int(alpha_max)
     if amin is not None and amax is not None and amax < amin:
@@ -471,12 +397,29 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     # every tie (removal order, equal costs) and every float sum (alpha) runs in the canonical order of
     # the quantized points, so the levels are a function of the point set, not of the input's row order;
     # the levels are mapped back to the input's rows at the end
-    order = lexicographic_order(q)
-    qc = q[order]
-    ids = np.arange(len(q), dtype=np.int64)
-    cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
-    if len(cur.kept) == 0:
-        raise InputError(_nothing_kept_message(alpha, cur, scale))
+    dropped = 0
+    while True:
+        order = lexicographic_order(q)
+        qc = q[order]
+        ids = np.arange(len(q), dtype=np.int64)
+        cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
+        if len(cur.kept) == 0:
+            raise InputError(_nothing_kept_message(alpha, cur, scale) if obj is None else
+                             "the solid keeps no tetrahedron of the nodes' Delaunay tetrahedralization "
+                             "(is the surface closed and oriented, or the iso value right?)")
+        lost = cur.unused() if obj is not None else []
+        if len(lost) == 0:
+            break
+        # a node of the solid in no tetrahedron inside it (a vertex on a sharp or thin feature whose
+        # Delaunay tetrahedra all have their centroid outside) is not a node of the mesh: drop it, mesh again
+        drop = np.zeros(len(q), bool)
+        drop[order[lost]] = True
+        q, on_surface, dropped = q[~drop], on_surface[~drop], dropped + len(lost)
+        if len(q) < 4:
+            raise DegenerateInputError("the solid keeps fewer than 4 nodes")
+    # the surface's own vertices (canonical ids) are never removed as interior nodes (IP): they go by the
+    # chord test, as boundary nodes
+    surface_node = on_surface[order]
 
     out_levels = []
     stopped = None
@@ -487,7 +430,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         is_b, isolated = boundary_vertices(cur.pts, cur.kept, n, neighbors=cur.nb)
         ncomp, _ = face_components(cur.kept, neighbors=cur.nb)
         info = {"alpha": cur.alpha, "components": int(ncomp), "isolated_nodes": int(isolated.sum()),
-                "delaunay_tetrahedra": int(cur.n_full)}
+                "delaunay_tetrahedra": int(cur.n_full), "volume": mesh_volume(cur.pts, cur.kept, scale)}
         info.update(step_info)
         if quality:
             from hdmesh.quality import quality_summary
@@ -515,7 +458,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         cand = cand[np.lexsort((cur.ids[cand], dist[cand]))]
         rem_b = _greedy_independent(cand, indptr, indices, marked)
         ip = importance(cur.pts, cur.kept, n, edges=edges)
-        inner = np.flatnonzero(~is_b & ~marked)
+        inner = np.flatnonzero(~is_b & ~marked & ~surface_node[cur.ids])
         inner = inner[np.lexsort((cur.ids[inner], ip[inner]))]
         rem_i = _greedy_independent(inner, indptr, indices, marked)
         removed = np.concatenate([rem_b, rem_i])
@@ -538,18 +481,34 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         if len(nxt.kept) == 0:
             stopped = f"level {k + 1}: the alpha keeps no tetrahedron"
             break
+        n_lost = 0
+        while obj is not None and len(nxt.unused()) and len(nxt.ids) - len(nxt.unused()) >= 4:
+            # nodes the coarser solid leaves in no tetrahedron leave this level too (counted apart)
+            keep_loc = np.setdiff1d(np.arange(len(nxt.ids)), nxt.unused())
+            n_lost += len(nxt.ids) - len(keep_loc)
+            nxt = _LevelMesh(nxt.pts[keep_loc], nxt.ids[keep_loc], alpha_opt, grid, amin, amax, k + 1,
+                             step_tables=k + 2 < levels)
         # level_simplices works on global points; keep the pts of a level = q[ids]
         step_info = {"removed_boundary": int(len(rem_b)), "removed_interior": int(len(rem_i)),
                      "dmax": float(dmax_k)}
+        if obj is not None:
+            step_info["removed_unused"] = int(n_lost)
         cur = nxt
 
     params = {"bits": bits, "levels": levels, "alpha": alpha if isinstance(alpha, str) else float(alpha),
               "alpha_min": alpha_min, "alpha_max": alpha_max, "regions": int(regions),
               "dmax": dmax if dmax is None or np.ndim(dmax) == 0 else [float(v) for v in dmax],
-              "dmax_growth": float(dmax_growth), "duplicates": duplicates, "independent_in": independent_in}
+              "dmax_growth": float(dmax_growth), "duplicates": duplicates, "independent_in": independent_in,
+              "solid": solid}
     meta = {"source": source, "input_points": int(len(pts_world)), "nodes": int(len(q)),
-            "merged_duplicates": int(len(pts_world) - len(q)), "duplicate_pairs": pairs, "stopped": stopped,
+            "merged_duplicates": int(n_rows - n_distinct), "duplicate_pairs": pairs, "stopped": stopped,
             "dmax_schedule": [float(v) for v in (dmax_sched or [])]}
+    if obj is not None:
+        from hdmesh.tetra3d.winding import backend
+
+        meta["object"] = dict(obj.figures, dropped_nodes=int(dropped))
+        if obj.kind == "surface":
+            meta["object"]["winding"] = backend()
     return Hierarchy("3d", q, tuple(_to_input_rows(lv, order) for lv in out_levels), frame, params, meta)
 
 

@@ -16,6 +16,13 @@
    ``h`` chosen (by bisection) so the count is closest to its share of
    ``target``: ``(1 - interior_fraction)`` to the surface, the rest inside.
 
+4. **Interior lattice** (``lattice=True``, the solid of :func:`hdmesh.mesh3d`): the body-centred cubic
+   lattice of :mod:`hdmesh.tetra3d.interior` over the object's voxel box, spacing
+   ``s = max(1, (2 V / n_surface) ** (1/3))`` voxels (``V`` the object's voxel count: about as many
+   lattice nodes as surface nodes), kept where the trilinear interpolation is above ``iso`` and the
+   Euclidean distance transform of the object (distance to the nearest outside voxel) at the nearest
+   voxel exceeds ``s / 2``, so the solid is meshed through its inside, not as a shell.
+
 The result is a pure function of the array and options (no randomness).
 Coordinates are voxel indices ``(x, y, z)``, i.e. array index ``[z, y, x]``.
 """
@@ -61,8 +68,25 @@ def _thin(cand: np.ndarray, grad: np.ndarray, shape, target: int) -> np.ndarray:
     return np.sort(cand[best])
 
 
+def _lattice(v, inside, iso, n_surface):
+    from scipy import ndimage
+
+    from hdmesh.tetra3d.interior import bcc_lattice, lattice_spacing
+
+    s = lattice_spacing(float(inside.sum()), n_surface, 1.0)
+    zyx = np.argwhere(inside)
+    lo, hi = zyx.min(axis=0)[::-1], zyx.max(axis=0)[::-1]
+    lat = bcc_lattice(lo, hi, s)
+    edt = ndimage.distance_transform_edt(inside)
+    near = np.clip(np.rint(lat).astype(np.int64), 0, np.array(v.shape[::-1]) - 1)
+    ok = edt[near[:, 2], near[:, 1], near[:, 0]] > s / 2
+    lat = lat[ok]
+    f = ndimage.map_coordinates(v, [lat[:, 2], lat[:, 1], lat[:, 0]], order=1, mode="nearest")
+    return lat[f > iso], s
+
+
 def volume_nodes(volume, *, target: int = 2000, iso: float | None = None, interior_fraction: float = 0.2,
-                 interior_quantile: float = 0.9):
+                 interior_quantile: float = 0.9, lattice: bool = False):
     """Select about ``target`` salient voxels of ``volume`` as mesh nodes.
 
     Parameters
@@ -83,7 +107,8 @@ def volume_nodes(volume, *, target: int = 2000, iso: float | None = None, interi
     points : ndarray of shape (n, 3), float64
         Voxel coordinates ``(x, y, z)``.
     info : dict
-        ``iso``, ``surface_candidates``, ``interior_candidates``, ``surface_nodes``, ``interior_nodes``.
+        ``iso``, ``surface_candidates``, ``interior_candidates``, ``surface_nodes``, ``interior_nodes``
+        (and with ``lattice``: ``lattice_nodes``, ``lattice_spacing`` in voxels).
 
     >>> import numpy as np
     >>> z, y, x = np.mgrid[:20, :20, :20]
@@ -113,8 +138,11 @@ def volume_nodes(volume, *, target: int = 2000, iso: float | None = None, interi
 
         iso = float(threshold_otsu(v))
     inside = v > iso
-    if not inside.any() or inside.all():
-        raise DegenerateInputError(f"iso value {iso:g} leaves the volume all inside or all outside")
+    if not inside.any():
+        raise DegenerateInputError(f"volume: no voxel is above the iso value {iso:g} (the largest is {v.max():g})")
+    if inside.all():
+        raise DegenerateInputError(f"volume: every voxel is above the iso value {iso:g} (the smallest is "
+                                   f"{v.min():g}): there is no surface")
     core = ndimage.binary_erosion(inside, border_value=0)
     surface = inside & ~core
     gz, gy, gx = np.gradient(v)
@@ -133,4 +161,8 @@ def volume_nodes(volume, *, target: int = 2000, iso: float | None = None, interi
     pts = zyx[:, ::-1].astype(np.float64)
     info = {"iso": float(iso), "surface_candidates": int(len(surf_c)), "interior_candidates": int(len(core_c)),
             "surface_nodes": int(len(picks_s)), "interior_nodes": int(len(picks_i))}
+    if lattice:
+        lat, s = _lattice(v, inside, iso, len(picks_s))
+        pts = np.concatenate([pts, lat])
+        info.update(lattice_nodes=int(len(lat)), lattice_spacing=float(s))
     return pts, info

@@ -1,0 +1,158 @@
+"""The solid an input bounds, and which Delaunay tetrahedra of a level lie in it (issue 9, item 1).
+
+Two kinds of object (a point cloud has none: it keeps the alpha complex, :mod:`hdmesh.tetra3d.alpha`):
+
+* **surface** (a model with faces): the solid its triangles bound, decided by the generalized winding
+  number (:mod:`hdmesh.tetra3d.winding`), robust to open, non-manifold and multi-shell surfaces.  A
+  tetrahedron is kept when the winding number at its **centroid** is ``>= 0.5`` (the tie at exactly 0.5
+  is kept: half inside is inside, as libigl's and fTetWild's ``w > 0.5`` would not say; either choice is a
+  measure-zero set).  The surface is the model's vertices *after* quantization (the nodes themselves),
+  its triangles in a canonical order (:func:`canonical_faces`), so the decision depends on the object,
+  not on the order of its rows or faces.
+* **volume** (raw / .npy / NIfTI): the solid ``f > iso`` of the trilinear interpolation ``f`` of the
+  voxels; a tetrahedron is kept when ``f(centroid) > iso``.  Strict, because the object's voxels are
+  ``volume > iso`` (the count and the pieces of :func:`object_figures` use the same strict rule), so a
+  voxel exactly at iso is outside for both.
+
+The kept set is carried by the level as ``{"mode": "mask", "keep": flags}`` (:func:`mask_description`),
+one flag per tetrahedron of the level's full Delaunay tetrahedralization in :func:`~hdmesh.tetra3d.alpha.mask_order`:
+the decoder never re-evaluates the inside test, it reads the flags.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Solid", "canonical_faces", "surface_solid", "volume_solid", "mask_description", "tet_volumes",
+           "mesh_volume", "object_figures"]
+
+
+@dataclass(frozen=True, eq=False)
+class Solid:
+    """The object of a level, in the integer frame of the nodes.
+
+    ``kind`` ``"surface"``: ``vertices`` (k, 3) float64 (integer-frame coordinates), ``faces`` (m, 3)
+    int64 canonical.  ``kind`` ``"volume"``: ``volume`` (Z, Y, X) float64, ``iso``, ``to_voxel`` (4, 4):
+    integer-frame ``(x, y, z, 1)`` to voxel ``(x, y, z, 1)``.  ``figures``: the object's own volume
+    (world units) and pieces (:func:`object_figures`).
+    """
+
+    kind: str
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+    volume: np.ndarray | None = None
+    iso: float = 0.0
+    to_voxel: np.ndarray | None = None
+    figures: dict = field(default_factory=dict)
+
+    def inside(self, points) -> np.ndarray:
+        """The inside test of the module docstring at ``points`` (integer-frame floats), (k,) bool."""
+        p = np.asarray(points, np.float64).reshape(-1, 3)
+        if self.kind == "surface":
+            from hdmesh.tetra3d.winding import winding_numbers
+
+            return winding_numbers(self.vertices, self.faces, p) >= 0.5
+        return trilinear(self.volume, p @ self.to_voxel[:3, :3].T + self.to_voxel[:3, 3]) > self.iso
+
+
+def trilinear(volume, xyz) -> np.ndarray:
+    """The trilinear interpolation of ``volume`` (Z, Y, X) at voxel coordinates ``xyz`` (k, 3), clamped
+    at the border."""
+    from scipy import ndimage
+
+    c = np.asarray(xyz, np.float64)
+    return ndimage.map_coordinates(volume, [c[:, 2], c[:, 1], c[:, 0]], order=1, mode="nearest")
+
+
+def canonical_faces(points, faces):
+    """The surface with its rows in an order of positions only: ``(vertices, faces)``.
+
+    Vertices are the distinct rows of ``points`` (integer frame) in lexicographic order; faces index
+    them, lose those that collapse (two corners merged by quantization), are rotated so their smallest
+    index comes first (the orientation kept), and sorted.
+    """
+    q = np.asarray(points, dtype=np.int64)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    uniq, inverse = np.unique(q, axis=0, return_inverse=True)
+    f = inverse.ravel()[f]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    shift = np.argmin(f, axis=1)
+    rows = np.arange(len(f))[:, None]
+    f = f[rows, (shift[:, None] + np.arange(3)[None, :]) % 3]
+    f = f[np.lexsort((f[:, 2], f[:, 1], f[:, 0]))]
+    return uniq.astype(np.float64), np.ascontiguousarray(f)
+
+
+def _shells(faces, n) -> int:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = np.asarray(faces, np.int64)
+    if len(f) == 0:
+        return 0
+    used = np.unique(f)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
+    g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    _, labels = connected_components(g, directed=False)
+    return int(len(np.unique(labels[used])))
+
+
+def surface_solid(q, faces, scale: float) -> Solid:
+    """The surface object of integer points ``q`` (the model's vertex rows after quantization) and its
+    triangles ``faces`` (rows of ``q``).  Figures: enclosed ``volume`` (divergence theorem, world units,
+    an order-independent sum), ``shells`` (pieces of the surface joined by shared vertices)."""
+    v, f = canonical_faces(q, faces)
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    det = np.einsum("ij,ij->i", a - v[0], np.cross(b - v[0], c - v[0]))
+    vol = math.fsum(det.tolist()) / 6.0 * scale ** 3
+    figures = {"kind": "surface", "faces": int(len(f)), "volume": float(vol), "shells": _shells(f, len(v))}
+    return Solid("surface", vertices=v, faces=f, figures=figures)
+
+
+def volume_solid(volume, iso: float, to_voxel, voxel_volume: float) -> Solid:
+    """The iso-solid of ``volume``; figures: ``volume`` = voxel count x voxel volume, ``pieces`` =
+    :func:`scipy.ndimage.label` of ``volume > iso`` (6-connected)."""
+    from scipy import ndimage
+
+    v = np.ascontiguousarray(volume, dtype=np.float64)
+    inside = v > iso
+    _, pieces = ndimage.label(inside)
+    figures = {"kind": "volume", "iso": float(iso), "voxels": int(inside.sum()),
+               "volume": float(inside.sum() * voxel_volume), "pieces": int(pieces)}
+    return Solid("volume", volume=v, iso=float(iso), to_voxel=np.asarray(to_voxel, np.float64), figures=figures)
+
+
+def object_pieces(solid: Solid) -> int:
+    """The object's own count of pieces (surface: shells, volume: labelled pieces)."""
+    return int(solid.figures.get("shells", solid.figures.get("pieces", 0)))
+
+
+def mask_description(points, simplices, solid: Solid) -> dict:
+    """``{"mode": "mask", "keep": flags}``: the tetrahedra whose centroid is inside ``solid``."""
+    from hdmesh.tetra3d.alpha import mask_order
+
+    p = np.asarray(points, dtype=np.int64)
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    cen = p[s].astype(np.float64).mean(axis=1)
+    keep = solid.inside(cen)
+    return {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s)])}
+
+
+def tet_volumes(points, simplices) -> np.ndarray:
+    """Six times the signed volume of each tetrahedron of integer ``points``, exact (int64: coordinate
+    differences below 2**20 keep every product below 2**60)."""
+    p = np.asarray(points, dtype=np.int64)
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    a = p[s[:, 0]]
+    b, c, d = p[s[:, 1]] - a, p[s[:, 2]] - a, p[s[:, 3]] - a
+    return (b[:, 0] * (c[:, 1] * d[:, 2] - c[:, 2] * d[:, 1]) - b[:, 1] * (c[:, 0] * d[:, 2] - c[:, 2] * d[:, 0])
+            + b[:, 2] * (c[:, 0] * d[:, 1] - c[:, 1] * d[:, 0]))
+
+
+def mesh_volume(points, simplices, scale: float) -> float:
+    """The volume of the tetrahedra in world units (exact determinants, an order-independent sum)."""
+    six = tet_volumes(points, simplices)
+    return math.fsum(six.astype(np.float64).tolist()) / 6.0 * scale ** 3

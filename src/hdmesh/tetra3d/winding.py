@@ -1,0 +1,124 @@
+"""The generalized winding number of a triangle surface (Jacobson, Kavan and Sorkine-Hornung 2013).
+
+``w(q) = sum over the triangles (a, b, c) of Omega_abc(q) / (4 pi)``, the signed solid angle each
+triangle subtends at ``q`` (Van Oosterom and Strackee 1983: ``tan(Omega / 2) = det[a, b, c] / (|a||b||c| +
+(a.b)|c| + (b.c)|a| + (c.a)|b|)`` with ``a, b, c`` the corners relative to ``q``).  For a closed,
+consistently oriented surface it is 1 inside and 0 outside; for open, non-manifold or multi-shell
+surfaces it degrades gracefully (a hole lowers it smoothly, nested shells add), which is why it is the
+field's inside test for real-world surfaces (libigl, fTetWild).  ``w >= 0.5`` is *inside*.
+
+Backends (the numbers are the same up to float rounding; which one ran is in :func:`backend`):
+
+* libigl's Python bindings (``pip install 'hdmesh[solid]'``): ``igl.fast_winding_number`` (Barnes-Hut:
+  far clusters of triangles replaced by a dipole expansion, error about 1e-3 here), and the exact sum
+  (``igl.winding_number``) re-evaluated wherever the fast value is within :data:`REFINE` of 0.5, so the
+  inside decision is that of the exact sum.
+* without libigl: the exact sum in a numba loop, all triangles for every point (fine for the models of
+  thousands of faces; slow at 10^5 faces x 10^6 points, where the install hint is printed in
+  ``hierarchy.meta``).
+
+Order: callers pass faces in a canonical order (:func:`hdmesh.tetra3d.solid.canonical_faces`), so every
+float sum runs in an order that depends on the surface only, not on its rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["winding_numbers", "backend", "REFINE", "HINT"]
+
+#: fast values within this of 0.5 are recomputed exactly (the Barnes-Hut error is about 1e-3)
+REFINE = 0.05
+HINT = "pip install 'hdmesh[solid]' (libigl) for a fast winding number"
+
+
+def backend() -> str:
+    """``"libigl"`` when igl imports, else ``"numba-exact"``."""
+    try:
+        import igl  # noqa: F401
+    except ImportError:
+        return "numba-exact"
+    return "libigl"
+
+
+def _exact_numba():
+    from numba import njit, prange
+
+    @njit(cache=True, parallel=True)
+    def exact(v, f, q):
+        out = np.zeros(len(q))
+        for i in prange(len(q)):
+            total = 0.0
+            qx, qy, qz = q[i, 0], q[i, 1], q[i, 2]
+            for t in range(len(f)):
+                ax = v[f[t, 0], 0] - qx
+                ay = v[f[t, 0], 1] - qy
+                az = v[f[t, 0], 2] - qz
+                bx = v[f[t, 1], 0] - qx
+                by = v[f[t, 1], 1] - qy
+                bz = v[f[t, 1], 2] - qz
+                cx = v[f[t, 2], 0] - qx
+                cy = v[f[t, 2], 1] - qy
+                cz = v[f[t, 2], 2] - qz
+                la = np.sqrt(ax * ax + ay * ay + az * az)
+                lb = np.sqrt(bx * bx + by * by + bz * bz)
+                lc = np.sqrt(cx * cx + cy * cy + cz * cz)
+                det = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
+                den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc + (bx * cx + by * cy + bz * cz) * la
+                       + (cx * ax + cy * ay + cz * az) * lb)
+                total += 2.0 * np.arctan2(det, den)
+            out[i] = total / (4.0 * np.pi)
+        return out
+
+    return exact
+
+
+_EXACT = None
+
+
+def exact_winding_numbers(vertices, faces, queries) -> np.ndarray:
+    """The exact sum (numba), (q,) float64: the reference of the tests and the fallback backend."""
+    global _EXACT
+    if _EXACT is None:
+        _EXACT = _exact_numba()
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    q = np.ascontiguousarray(queries, dtype=np.float64).reshape(-1, 3)
+    if len(q) == 0 or len(f) == 0:
+        return np.zeros(len(q))
+    return _EXACT(v, f, q)
+
+
+def winding_numbers(vertices, faces, queries) -> np.ndarray:
+    """Generalized winding number of the surface ``(vertices, faces)`` at each query point.
+
+    Parameters
+    ----------
+    vertices : ndarray of shape (n, 3), float
+    faces : ndarray of shape (m, 3), int
+        Triangles, oriented (counter-clockwise seen from outside gives +1 inside).
+    queries : ndarray of shape (q, 3), float
+
+    Returns
+    -------
+    w : ndarray of shape (q,), float64
+
+    >>> v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    >>> f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    >>> np.round(winding_numbers(v, f, [[0.1, 0.1, 0.1], [2, 2, 2]]), 6).tolist()
+    [1.0, 0.0]
+    """
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    q = np.ascontiguousarray(queries, dtype=np.float64).reshape(-1, 3)
+    if len(q) == 0 or len(f) == 0:
+        return np.zeros(len(q))
+    try:
+        import igl
+    except ImportError:
+        return exact_winding_numbers(v, f, q)
+    w = np.asarray(igl.fast_winding_number(v, f, q), dtype=np.float64)
+    near = np.flatnonzero(np.abs(w - 0.5) < REFINE)
+    if len(near):
+        w[near] = np.asarray(igl.winding_number(v, f, np.ascontiguousarray(q[near])), dtype=np.float64)
+    return w
