@@ -63,7 +63,7 @@ CASES = {
     "2-column npy": ("flat2.npy", [], "expected an (n, 3) numeric array"),
     "constant volume": ("const.npy", [], "volume is constant"),
     "volume nodes 3": ("vol.npy", ["--nodes", "3"], "at least 4 nodes"),
-    "iso outside": ("vol.npy", ["--iso", "1e9"], "all inside or all outside"),
+    "iso outside": ("vol.npy", ["--iso", "1e9"], "no voxel is above the iso value"),
     "bits 0": ("ok.xyz", ["--bits", "0"], "bits must be an integer in 1..20"),
     "bits 99": ("ok.xyz", ["--bits", "99"], "bits must be an integer in 1..20"),
     "levels 0": ("ok.xyz", ["--levels", "0"], "--levels must be >= 1"),

@@ -11,13 +11,22 @@ from hdmesh.errors import OptionError
 
 EPILOG = """\
 examples:
-  hdmesh mesh3d cat.off -o out/cat                          global alpha (the paper), 4 levels
+  hdmesh mesh3d cow.obj -o out/cow                          the solid the faces bound (default for faces)
+  hdmesh mesh3d cow.obj -o out/cow --points-only            the alpha complex of the vertices instead
+  hdmesh mesh3d cat.off -o out/cat                          a point set (no faces): global alpha, 4 levels
   hdmesh mesh3d cat.off -o out/cat --alpha local --dmax 2   local alpha, Dmax 2, 3, 4.5 (world units)
   hdmesh mesh3d casting.off -o out/cast --levels 6 --dmax 0.002,0.004,0.006,0.008,0.01
   hdmesh mesh3d bunny.obj -o out/bunny --alpha 0            no filtering: the convex hull
   hdmesh mesh3d tooth.raw -o out/tooth --shape 161x94x103 --dtype uint8 --nodes 1500
   hdmesh mesh3d head.nii.gz -o out/head --nodes 3000       NIfTI volume (hdmesh[nifti]): nodes in world mm
   hdmesh mesh3d points.xyz -o out/p --alpha 0.05 --json     fixed alpha radius, JSON summary on stdout
+
+The object: a surface with faces is meshed as the solid it bounds (interior nodes on a BCC lattice
+added; a tetrahedron is kept when the generalized winding number at its centroid is >= 0.5), a volume
+as its iso-solid (kept when the trilinear interpolation at the centroid is > iso); each level then
+stores its kept set as a mask (alpha mode "mask") and --alpha is not used.  A point set, or any input
+with --points-only, is meshed by its alpha complex.  The table shows per level the face-connected
+pieces (comp), the nodes in no tetrahedron (iso) and the volume, with the object's own figures below.
 
 outputs in DIR: summary.json (one row per level: nodes, boundary_nodes, tetrahedra,
 volume_test, angle_test, alpha, components, removed_boundary/interior, dmax),
@@ -81,6 +90,11 @@ def register(sub) -> None:
     p.add_argument("--independent-in", choices=("delaunay", "mesh"), default="delaunay",
                    help="removed nodes share no edge of the level's full Delaunay tetrahedralization (default; "
                         "removed locally by the kernel) or only of its alpha mesh (a few more per level, rebuilt)")
+    obj = p.add_mutually_exclusive_group()
+    obj.add_argument("--points-only", action="store_true",
+                     help="mesh the alpha complex of the nodes even when the input has faces or is a volume")
+    obj.add_argument("--solid", action="store_true",
+                     help="require a solid: an input without faces (a point set) is an error")
     p.add_argument("--shape", default=None, metavar="ZxYxX", help="raw volume shape (x fastest)")
     p.add_argument("--dtype", default=None, help="raw volume dtype (default from the name, else uint8)")
     p.add_argument("--nodes", type=int, default=2000, help="volume input: target node count (default 2000)")
@@ -102,13 +116,23 @@ def _row(lv, scale):
            "volume_test_min": i.get("volume_test_min"), "angle_test": i.get("angle_test"),
            "angle_test_boundary": i.get("angle_test_boundary"), "alpha": alpha_values_world(i["alpha"], scale),
            "alpha_mode": i["alpha"]["mode"], "components": i["components"], "isolated_nodes": i["isolated_nodes"],
+           "volume": i.get("volume"),
            "volume_histogram": i.get("volume_histogram"), "angle_histogram": i.get("angle_histogram")}
     if lv.level >= 1:
         row.update(removed_boundary=i["removed_boundary"], removed_interior=i["removed_interior"], dmax=i["dmax"])
+        if "removed_unused" in i:
+            row["removed_unused"] = i["removed_unused"]
+    if i["alpha"]["mode"] == "mask":
+        keep = i["alpha"].get("keep")
+        # never the flags themselves: they live in hierarchy.npz and the stream
+        row["mask"] = {"tetrahedra": int(i.get("delaunay_tetrahedra", 0)),
+                       "kept": int(len(lv.simplices)) if keep is None else int(sum(bool(x) for x in keep))}
     return row
 
 
-def _fmt_alpha(a):
+def _fmt_alpha(a, mode=None):
+    if mode == "mask":
+        return "solid"
     if a is None:
         return "hull"
     if isinstance(a, list):
@@ -119,17 +143,29 @@ def _fmt_alpha(a):
 def table(rows) -> str:
     """The terminal table of Tables 3-4 (V, B.V., Volume Test, Angle Test) plus the hierarchy columns."""
     head = f"{'level':>5} {'V':>7} {'B.V.':>7} {'tets':>8} {'Volume':>7} {'Angle':>7} {'AngleB':>7} " \
-           f"{'comp':>5} {'rem.B':>6} {'rem.I':>6} {'Dmax':>9}  alpha"
+           f"{'comp':>5} {'iso':>5} {'volume':>10} {'rem.B':>6} {'rem.I':>6} {'Dmax':>9}  alpha"
     out = [head, "-" * len(head)]
     for r in rows:
         vt = "-" if r["volume_test"] is None else f"{r['volume_test']:.3f}"
         at = "-" if r["angle_test"] is None else f"{r['angle_test']:.2f}"
         ab = "-" if r["angle_test_boundary"] is None else f"{r['angle_test_boundary']:.2f}"
         out.append(f"{r['level']:>5} {r['nodes']:>7} {r['boundary_nodes']:>7} {r['tetrahedra']:>8} {vt:>7} "
-                   f"{at:>7} {ab:>7} {r['components']:>5} {r.get('removed_boundary', '-'):>6} "
-                   f"{r.get('removed_interior', '-'):>6} "
-                   f"{(format(r['dmax'], '.4g') if 'dmax' in r else '-'):>9}  {_fmt_alpha(r['alpha'])}")
+                   f"{at:>7} {ab:>7} {r['components']:>5} {r['isolated_nodes']:>5} "
+                   f"{('-' if r.get('volume') is None else format(r['volume'], '.4g')):>10} "
+                   f"{r.get('removed_boundary', '-'):>6} {r.get('removed_interior', '-'):>6} "
+                   f"{(format(r['dmax'], '.4g') if 'dmax' in r else '-'):>9}  "
+                   f"{_fmt_alpha(r['alpha'], r.get('alpha_mode'))}")
     return "\n".join(out)
+
+
+def object_line(o) -> str:
+    """The object's own figures, beside the table's per-level comp / iso / volume."""
+    if o.get("kind") == "surface":
+        return (f"object: surface of {o['faces']} faces, {o['shells']} shell(s), enclosed volume "
+                f"{o['volume']:.4g}; {o['interior_nodes']} interior lattice nodes (spacing "
+                f"{o['interior_spacing']:.3g}); {o['dropped_nodes']} node(s) in no tetrahedron dropped")
+    return (f"object: {o['voxels']} voxels above iso {o['iso']:.4g} ({o['pieces']} piece(s)), volume "
+            f"{o['volume']:.4g}; {o['dropped_nodes']} node(s) in no tetrahedron dropped")
 
 
 def run(args) -> int:
@@ -154,7 +190,8 @@ def run(args) -> int:
     h = mesh3d(args.input, bits=args.bits, levels=args.levels, alpha=args.alpha, alpha_min=args.alpha_min,
                alpha_max=args.alpha_max, regions=args.regions, dmax=args.dmax, dmax_growth=args.dmax_growth,
                duplicates=args.on_duplicates, shape=shape, dtype=args.dtype, volume_target=args.nodes,
-               iso=args.iso, independent_in=args.independent_in, progress=progress)
+               iso=args.iso, independent_in=args.independent_in,
+               solid=False if args.points_only else (True if args.solid else "auto"), progress=progress)
     rows = [_row(lv, h.frame.scale) for lv in h.levels]
     summary = {"command": "mesh3d", "input": os.path.basename(args.input), "kind": "3d",
                "params": h.params, "meta": h.meta, "frame": {"origin": h.frame.origin.tolist(),
@@ -180,6 +217,8 @@ def run(args) -> int:
     else:
         print(f"{os.path.basename(args.input)}: {h.meta['nodes']} nodes, {h.n_levels} levels -> {args.output}")
         print(table(rows))
+        if "object" in h.meta:
+            print(object_line(h.meta["object"]))
         if "alpha_comparison" in summary:
             c = summary["alpha_comparison"]
             print(f"level 0 components: global alpha {c['global']['components']}, "

@@ -37,6 +37,8 @@ from hdmesh.mesh.npz import (
     NPZ_VERSION,
     _check_loaded,
     _dumps_doc,
+    mask_arrays,
+    restore_mask,
     _read_doc,
     _write_npz_stable,
 )
@@ -451,6 +453,7 @@ class Hierarchy:
             "frame_scale": np.array(self.frame.scale),
             "json": np.array(_dumps_doc(self)),
         }
+        arrays.update(mask_arrays(self))
         for k, lv in enumerate(self.levels):
             arrays[f"level_{k}_node_ids"] = lv.node_ids
             arrays[f"level_{k}_simplices"] = lv.simplices
@@ -496,7 +499,7 @@ def load(path) -> Hierarchy:
                                     f"{len(ids)} loop ids (or a loop has fewer than 3 nodes)")
                 loops = tuple(np.split(ids, np.cumsum(lens)[:-1])) if len(lens) else ()
                 levels.append(Level(lvdoc["level"], z[f"level_{k}_node_ids"], z[f"level_{k}_simplices"],
-                                    flags, loops, lvdoc["info"]))
+                                    flags, loops, restore_mask(lvdoc["info"], z, k, path)))
             h = Hierarchy(str(z["kind"]), z["points"], levels,
                           Frame(z["frame_origin"], float(z["frame_scale"])), doc["params"], doc["meta"])
         _check_loaded(h, path)

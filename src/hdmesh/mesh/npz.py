@@ -27,8 +27,55 @@ NPZ_VERSION = 1
 MAX_JSON_BYTES = 64 * 2**20
 
 
+def _mask_of(info):
+    """The keep flags of a level's ``mask`` alpha description (a bool ndarray or 0/1 list), or None."""
+    alpha = info.get("alpha") if isinstance(info, dict) else None
+    if isinstance(alpha, dict) and alpha.get("mode") == "mask" and "keep" in alpha:
+        return np.asarray(alpha["keep"]).astype(bool).ravel()
+    return None
+
+
+def _doc_info(k, info):
+    """``info`` for the JSON document: a mask's flags leave it for the array ``level_<k>_alpha_keep``
+    (packed bits), the description keeps ``"keep_bits": count``."""
+    flags = _mask_of(info)
+    if flags is None:
+        return info
+    alpha = {key: v for key, v in info["alpha"].items() if key != "keep"}
+    alpha["keep_bits"] = int(len(flags))
+    return dict(info, alpha=alpha)
+
+
+def mask_arrays(h) -> dict:
+    """The packed keep flags of every mask level (``np.packbits``, big-endian bit order)."""
+    out = {}
+    for k, lv in enumerate(h.levels):
+        flags = _mask_of(lv.info)
+        if flags is not None:
+            out[f"level_{k}_alpha_keep"] = np.packbits(flags)
+    return out
+
+
+def restore_mask(info, z, k: int, path: str):
+    """``info`` with a mask's flags read back from ``level_<k>_alpha_keep`` (a bool ndarray)."""
+    alpha = info.get("alpha")
+    if not (isinstance(alpha, dict) and alpha.get("mode") == "mask" and "keep_bits" in alpha):
+        return info
+    n = alpha["keep_bits"]
+    name = f"level_{k}_alpha_keep"
+    if not isinstance(n, int) or isinstance(n, bool) or n < 0 or name + ".npy" not in z.zip.namelist():
+        raise ReadError(f"{path}: level {k}: its mask needs the array {name} and an integer 'keep_bits'")
+    packed = z[name]
+    if packed.dtype != np.uint8 or packed.ndim != 1 or len(packed) != (n + 7) // 8:
+        raise ReadError(f"{path}: level {k}: {name} must be {(n + 7) // 8} bytes (uint8) for {n} flags")
+    restored = {key: v for key, v in alpha.items() if key != "keep_bits"}
+    restored["keep"] = np.unpackbits(packed, count=n).astype(bool)
+    return dict(info, alpha=restored)
+
+
 def _dumps_doc(h) -> str:
-    doc = {"params": h.params, "meta": h.meta, "levels": [{"level": lv.level, "info": lv.info} for lv in h.levels]}
+    doc = {"params": h.params, "meta": h.meta,
+           "levels": [{"level": lv.level, "info": _doc_info(k, lv.info)} for k, lv in enumerate(h.levels)]}
     try:
         return json.dumps(doc, sort_keys=True, default=json_default)
     except (TypeError, ValueError, RecursionError) as exc:

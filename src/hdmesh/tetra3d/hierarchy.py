@@ -66,7 +66,7 @@ from hdmesh.tetra3d.importance import importance
 from hdmesh.geometry.topology3d import boundary_faces, face_components, face_neighbors
 from hdmesh.tetra3d.checks import _check_not_coplanar, _check_not_flat_within_step, _dedup, _validate_points
 from hdmesh.tetra3d.inputs import read_object, solid_for
-from hdmesh.tetra3d.solid import Solid, mask_description, mesh_volume
+from hdmesh.tetra3d.solid import Solid, mask_description, mesh_volume, object_pieces
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
 
@@ -246,6 +246,13 @@ class _LevelMesh:
             self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min,
                                         alpha_max=alpha_max, edges=full_edges)
         keep = keep_mask(pts, tets, self.alpha)
+        if isinstance(alpha_opt, Solid):
+            restricted = _largest_pieces(pts, tets, keep, max(1, object_pieces(alpha_opt)))
+            if not np.array_equal(restricted, keep):
+                from hdmesh.tetra3d.alpha import mask_order
+
+                keep = restricted
+                self.alpha = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(pts, tets)])}
         self.keep = keep
         self.kept = np.ascontiguousarray(tets[keep])
         if full_nb is not None:
@@ -261,6 +268,25 @@ class _LevelMesh:
         used = np.zeros(len(self.pts), bool)
         used[self.kept.ravel()] = True
         return np.flatnonzero(~used)
+
+
+def _largest_pieces(pts, tets, keep, pieces: int) -> np.ndarray:
+    """``keep`` restricted to its ``pieces`` largest face-connected components (by exact volume; ties by
+    their smallest node, a position rank): a solid's level never has more pieces than the object."""
+    from hdmesh.tetra3d.solid import tet_volumes
+
+    kept = tets[keep]
+    ncomp, labels = face_components(kept)
+    if ncomp <= pieces:
+        return keep
+    six = np.zeros(ncomp, np.int64)
+    np.add.at(six, labels, tet_volumes(pts, kept))
+    first = np.full(ncomp, len(pts), np.int64)
+    np.minimum.at(first, labels, kept.min(axis=1))
+    major = np.lexsort((first, -six))[:pieces]
+    out = np.zeros(len(tets), bool)
+    out[np.flatnonzero(keep)[np.isin(labels, major)]] = True
+    return out
 
 
 def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LEVELS, alpha="global",
@@ -411,7 +437,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         if len(lost) == 0:
             break
         # a node of the solid in no tetrahedron inside it (a vertex on a sharp or thin feature whose
-        # Delaunay tetrahedra all have their centroid outside) is not a node of the mesh: drop it, mesh again
+        # Delaunay tetrahedra all have their centroid outside), or only in a stray piece beyond the object's
+        # own count of pieces, is not a node of the mesh: drop it, mesh again
         drop = np.zeros(len(q), bool)
         drop[order[lost]] = True
         q, on_surface, dropped = q[~drop], on_surface[~drop], dropped + len(lost)
@@ -482,9 +509,12 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             stopped = f"level {k + 1}: the alpha keeps no tetrahedron"
             break
         n_lost = 0
-        while obj is not None and len(nxt.unused()) and len(nxt.ids) - len(nxt.unused()) >= 4:
-            # nodes the coarser solid leaves in no tetrahedron leave this level too (counted apart)
+        while obj is not None and len(nxt.unused()):
+            # nodes the coarser solid leaves in no tetrahedron (or in a stray piece beyond the object's own
+            # count) leave this level too, counted apart
             keep_loc = np.setdiff1d(np.arange(len(nxt.ids)), nxt.unused())
+            if len(keep_loc) < 4:
+                break
             n_lost += len(nxt.ids) - len(keep_loc)
             nxt = _LevelMesh(nxt.pts[keep_loc], nxt.ids[keep_loc], alpha_opt, grid, amin, amax, k + 1,
                              step_tables=k + 2 < levels)
