@@ -28,7 +28,9 @@ def _digest(h) -> str:
         m.update(np.ascontiguousarray(lv.node_ids, np.int64).tobytes())
         m.update(np.ascontiguousarray(lv.simplices, np.int64).tobytes())
         m.update(np.ascontiguousarray(lv.is_boundary, bool).tobytes())
-        m.update(json.dumps(lv.info, sort_keys=True).encode())
+        # the per-level "volume" (issue 9) was added after these hashes: leaving it out shows every
+        # earlier figure unchanged; tests/test_tetra3d_solid.py checks the volume itself
+        m.update(json.dumps({k: v for k, v in lv.info.items() if k != "volume"}, sort_keys=True).encode())
     m.update(json.dumps(h.meta, sort_keys=True).encode())
     return m.hexdigest()[:16]
 

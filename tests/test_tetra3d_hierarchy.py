@@ -227,7 +227,8 @@ def test_errors_are_hdmesh_errors_for_files(tmp_path):
 def test_volume_input_array():
     z, y, x = np.mgrid[:24, :24, :24]
     ball = (((x - 11.5) ** 2 + (y - 11.5) ** 2 + (z - 11.5) ** 2) < 80).astype(np.uint8) * 200
-    h = mesh3d(ball, levels=2, volume_target=150)
+    # the alpha complex of the volume's nodes (the solid of a volume: tests/test_tetra3d_solid.py)
+    h = mesh3d(ball, levels=2, volume_target=150, solid=False)
     assert h.meta["source"]["kind"] == "volume" and 100 <= h.levels[0].n_nodes <= 200
     check_hierarchy(h)
 

@@ -45,7 +45,7 @@ def test_nodes_lie_in_world_coordinates(tmp_path, vol):
     p = _write(tmp_path / "v.nii.gz", vol)
     affine = read_nifti(p)[1]
     h = mesh3d(p, levels=2, volume_target=400, quality=False)
-    vox, _ = volume_nodes(vol, target=400)
+    vox, _ = volume_nodes(vol, target=400, lattice=True)   # the solid's nodes: lattice included
     world = vox @ affine[:3, :3].T + affine[:3, 3]
     got = h.frame.to_world(h.points)
     # the same nodes (quantized: within half a grid step per axis), in world millimetres

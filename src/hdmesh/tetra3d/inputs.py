@@ -65,7 +65,6 @@ def read_object(points_or_path, shape, dtype, volume_target, iso, solid):
         raise InputError(f"{source.get('input', 'points')}: solid=True needs a surface with faces, and the "
                          "input has 0 faces (a point cloud: leave out --solid for its alpha complex)")
     source["kind"] = kind
-    source["object"] = "points" if prep is None else "solid"
     return data, source, prep
 
 

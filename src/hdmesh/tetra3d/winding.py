@@ -105,7 +105,7 @@ def winding_numbers(vertices, faces, queries) -> np.ndarray:
 
     >>> v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
     >>> f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
-    >>> np.round(winding_numbers(v, f, [[0.1, 0.1, 0.1], [2, 2, 2]]), 6).tolist()
+    >>> np.round(winding_numbers(v, f, [[0.1, 0.1, 0.1], [2, 2, 2]]), 3).tolist()   # libigl's far field: ~1e-5 off
     [1.0, 0.0]
     """
     v = np.ascontiguousarray(vertices, dtype=np.float64)
