@@ -55,6 +55,23 @@ def test_two_shells_give_at_most_two_pieces(tmp_path):
     assert h.levels[0].info["components"] == 2
 
 
+def test_inward_faces_and_a_cavity(tmp_path):
+    # the outer sphere's faces reversed (a file facing in), and an inner sphere: a hollow ball
+    v1, f1 = icosphere(3, 1.0)
+    v2, f2 = icosphere(2, 0.5)
+    path = write_off(tmp_path / "hollow.off", np.concatenate([v1, v2]),
+                     np.concatenate([f1[:, ::-1], f2 + len(v1)]))
+    h = mesh3d(path, levels=2)
+    o = h.meta["object"]
+    assert o["shells"] == 2 and o["flipped_shells"] == 2
+    want = polyhedron_volume(v1, f1) - polyhedron_volume(v2, f2)
+    assert o["volume"] == pytest.approx(want, rel=1e-3)
+    check_levels(h, pieces=2, volume=want, rel_tol=0.05)
+    lv = h.levels[0]
+    cen = h.frame.to_world(h.points[lv.simplices].astype(float).mean(axis=1).round())
+    assert (np.linalg.norm(cen, axis=1) > 0.45).all()     # nothing kept in the cavity
+
+
 def test_open_surface_still_meshes_the_solid(tmp_path):
     # a sphere with 6 faces missing: the winding number still says inside (Jacobson et al.'s point)
     v, f = icosphere(3)

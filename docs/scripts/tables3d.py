@@ -23,18 +23,19 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 DATA = pathlib.Path(os.environ.get("HDMESH_SHARED_DATA", ROOT.parent / "shared" / "data")) / "3d"
 HDMESH = pathlib.Path(sys.executable).with_name("hdmesh")
 
-#: (label, input, options, paper counterpart)
+#: (label, input, options, paper counterpart); models with faces and volumes are meshed as solids by
+#: default since issue 9: --points-only keeps these tables' alpha complexes (the paper's method)
 RUNS = [
     ("Cat", "point_clouds/cat.off", ["--alpha", "local", "--levels", "3"], "Table 4 (Cat, 328 vertices)"),
     ("Cat, Dmax = 2.0", "point_clouds/cat.off", ["--alpha", "local", "--levels", "3", "--dmax", "2",
                                                   "--dmax-growth", "1"], "Table 4, the paper's Dmax"),
-    ("Mannequin", "meshes/mannequin_1267v.obj", ["--alpha", "local", "--levels", "4"], "Fig. 3 (e, f)"),
-    ("Casting (Engine stand-in)", "meshes/casting.off", ["--alpha", "local", "--levels", "6"],
+    ("Mannequin", "meshes/mannequin_1267v.obj", ["--points-only", "--alpha", "local", "--levels", "4"], "Fig. 3 (e, f)"),
+    ("Casting (Engine stand-in)", "meshes/casting.off", ["--points-only", "--alpha", "local", "--levels", "6"],
      "Table 3 (Engine, 426 vertices)"),
     ("Bunny (1002 points)", "point_clouds/bunny-1000.off", ["--alpha", "local", "--levels", "4"], "-"),
-    ("Tooth volume", "volumes/tooth_103x94x161_uint8.raw", ["--alpha", "local", "--levels", "4", "--nodes", "1500"],
+    ("Tooth volume", "volumes/tooth_103x94x161_uint8.raw", ["--points-only", "--alpha", "local", "--levels", "4", "--nodes", "1500"],
      "- (volume data, section 4.2)"),
-    ("Neghip volume", "volumes/neghip_64x64x64_uint8.raw", ["--alpha", "local", "--levels", "4", "--nodes", "1500"],
+    ("Neghip volume", "volumes/neghip_64x64x64_uint8.raw", ["--points-only", "--alpha", "local", "--levels", "4", "--nodes", "1500"],
      "-"),
 ]
 LIMIT_S = 120

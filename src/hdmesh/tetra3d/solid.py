@@ -86,29 +86,62 @@ def canonical_faces(points, faces):
     return uniq.astype(np.float64), np.ascontiguousarray(f)
 
 
-def _shells(faces, n) -> int:
+def _shell_labels(faces, n) -> np.ndarray:
+    """The shell (piece of the surface joined by shared vertices) of each face, numbered 0.. in the order
+    of the faces (canonical, so by position)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     f = np.asarray(faces, np.int64)
-    if len(f) == 0:
-        return 0
-    used = np.unique(f)
     e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
     g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
     _, labels = connected_components(g, directed=False)
-    return int(len(np.unique(labels[used])))
+    _, shell = np.unique(labels[f[:, 0]], return_inverse=True)
+    return shell.ravel()
 
 
 def surface_solid(q, faces, scale: float) -> Solid:
     """The surface object of integer points ``q`` (the model's vertex rows after quantization) and its
-    triangles ``faces`` (rows of ``q``).  Figures: enclosed ``volume`` (divergence theorem, world units,
-    an order-independent sum), ``shells`` (pieces of the surface joined by shared vertices)."""
+    triangles ``faces`` (rows of ``q``).
+
+    **Orientation.**  Real files come with their triangles facing in (``mannequin_6743v.off``) or out; the
+    winding number is then -1 or +1 inside.  Each shell's signed volume is taken about its own vertex
+    centroid (the divergence theorem; for an open shell the centroid is the natural closing point), and a
+    shell whose volume is negative has its faces reversed; then a shell inside an odd number of the
+    others (its first vertex's winding number with respect to them, rounded) is a cavity and faces in
+    (``flipped_shells`` counts both).  Figures: the enclosed ``volume`` (world units, the shells' volumes,
+    cavities negative, summed with ``math.fsum``) and ``shells``.
+    """
     v, f = canonical_faces(q, faces)
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    det = np.einsum("ij,ij->i", a - v[0], np.cross(b - v[0], c - v[0]))
-    vol = math.fsum(det.tolist()) / 6.0 * scale ** 3
-    figures = {"kind": "surface", "faces": int(len(f)), "volume": float(vol), "shells": _shells(f, len(v))}
+    shell = _shell_labels(f, len(v)) if len(f) else np.zeros(0, np.int64)
+    n_shells = int(shell.max()) + 1 if len(f) else 0
+    vols = []
+    flipped = 0
+    for k in range(n_shells):
+        fk = f[shell == k]
+        ref = v[np.unique(fk)].mean(axis=0)
+        a, b, c = v[fk[:, 0]] - ref, v[fk[:, 1]] - ref, v[fk[:, 2]] - ref
+        vol = math.fsum(np.einsum("ij,ij->i", a, np.cross(b, c)).tolist()) / 6.0
+        if vol < 0:
+            f[shell == k] = fk[:, [0, 2, 1]]
+            flipped += 1
+        vols.append(abs(vol))
+    if n_shells > 1:
+        # a shell inside an odd number of others is a cavity (a hollow ball's inner wall): it faces in
+        from hdmesh.tetra3d.winding import winding_numbers
+
+        outward = f.copy()
+        for k in range(n_shells):
+            probe = v[outward[shell == k][0, 0]][None, :]
+            depth = int(np.rint(winding_numbers(v, outward[shell != k], probe)[0]))
+            if depth % 2 == 1:
+                f[shell == k] = outward[shell == k][:, [0, 2, 1]]
+                vols[k] = -vols[k]
+                flipped += 1
+    if flipped:
+        f = canonical_faces(v, f)[1]
+    figures = {"kind": "surface", "faces": int(len(f)), "volume": float(math.fsum(vols) * scale ** 3),
+               "shells": n_shells, "flipped_shells": flipped}
     return Solid("surface", vertices=v, faces=f, figures=figures)
 
 

@@ -21,7 +21,9 @@
    ``s = max(1, (2 V / n_surface) ** (1/3))`` voxels (``V`` the object's voxel count: about as many
    lattice nodes as surface nodes), kept where the trilinear interpolation is above ``iso`` and the
    Euclidean distance transform of the object (distance to the nearest outside voxel) at the nearest
-   voxel exceeds ``s / 2``, so the solid is meshed through its inside, not as a shell.
+   voxel exceeds ``s / 2``, so the solid is meshed through its inside, not as a shell; and the surface
+   nodes move from their voxel centres toward the iso crossing, at most to the voxel face
+   (:func:`_toward_crossing`), so the mesh fills the object's voxels.
 
 The result is a pure function of the array and options (no randomness).
 Coordinates are voxel indices ``(x, y, z)``, i.e. array index ``[z, y, x]``.
@@ -66,6 +68,35 @@ def _thin(cand: np.ndarray, grad: np.ndarray, shape, target: int) -> np.ndarray:
     if abs(len(first) - target) < abs(len(best) - target):
         best = first
     return np.sort(cand[best])
+
+
+def _toward_crossing(v, inside, idx, iso):
+    """Voxel-centre coordinates (x, y, z) of the surface voxels ``idx`` moved toward the iso-surface: along
+    each axis direction whose neighbour is outside, by the linear crossing fraction
+    ``(v_in - iso) / (v_in - v_out)`` capped at 1/2 (the voxel's face, where the voxel count's own boundary
+    lies; a neighbour beyond the array border counts as a crossing at the face), the offsets averaged over
+    those directions."""
+    zyx = np.stack(np.unravel_index(idx, v.shape), axis=1)
+    off = np.zeros((len(zyx), 3))
+    count = np.zeros(len(zyx), np.int64)
+    vin = v.ravel()[idx]
+    for axis in range(3):
+        for step in (-1, 1):
+            nb = zyx.copy()
+            nb[:, axis] += step
+            inside_arr = (nb[:, axis] >= 0) & (nb[:, axis] < v.shape[axis])
+            t = np.full(len(zyx), 0.5)
+            ok = np.flatnonzero(inside_arr)
+            vout = v[nb[ok, 0], nb[ok, 1], nb[ok, 2]]
+            out = ~inside[nb[ok, 0], nb[ok, 1], nb[ok, 2]]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = np.where(vin[ok] > vout, (vin[ok] - iso) / (vin[ok] - vout), 0.5)
+            t[ok] = np.where(out, np.minimum(frac, 0.5), 0.0)
+            off[:, axis] += step * t
+            count += (t > 0) | ~inside_arr
+    # the mean over the outside directions, not the sum: a staircase's mean surface passes through the
+    # voxel's centre + (1/2, 1/2) / 2 where two directions are outside (the sum would overshoot by half)
+    return (zyx + off / np.maximum(count, 1)[:, None])[:, ::-1]
 
 
 def _lattice(v, inside, iso, n_surface):
@@ -162,6 +193,10 @@ def volume_nodes(volume, *, target: int = 2000, iso: float | None = None, interi
     info = {"iso": float(iso), "surface_candidates": int(len(surf_c)), "interior_candidates": int(len(core_c)),
             "surface_nodes": int(len(picks_s)), "interior_nodes": int(len(picks_i))}
     if lattice:
+        # the solid: surface nodes at the iso crossing (capped at the voxel face), so the mesh fills the
+        # object's voxels instead of stopping half a voxel short at their centres
+        moved = np.isin(idx, picks_s)
+        pts[moved] = _toward_crossing(v, inside, idx[moved], iso)
         lat, s = _lattice(v, inside, iso, len(picks_s))
         pts = np.concatenate([pts, lat])
         info.update(lattice_nodes=int(len(lat)), lattice_spacing=float(s))
