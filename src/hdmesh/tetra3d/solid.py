@@ -100,15 +100,49 @@ def _shell_labels(faces, n) -> np.ndarray:
     return shell.ravel()
 
 
+def _closed_volume(v, f) -> float:
+    """The signed volume of one shell, its holes closed by fans from each hole's centre.
+
+    The divergence theorem about the shell's vertex centroid ``r`` (``sum det[a - r, b - r, c - r] / 6``)
+    is exact for a closed shell; an open one (a scan's missing bottom, a model's open neck) is closed
+    first: every boundary edge ``a -> b`` (one without its twin ``b -> a``) adds the cap triangle
+    ``(b, a, c)``, ``c`` the centroid of that hole's boundary vertices (a flat hole gets a flat cap).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ref = v[np.unique(f)].mean(axis=0)
+    a, b, c = v[f[:, 0]] - ref, v[f[:, 1]] - ref, v[f[:, 2]] - ref
+    terms = np.einsum("ij,ij->i", a, np.cross(b, c)).tolist()
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    n = len(v)
+    key = e[:, 0] * n + e[:, 1]
+    twin = e[:, 1] * n + e[:, 0]
+    open_e = e[~np.isin(twin, key)]
+    if len(open_e):
+        g = coo_matrix((np.ones(len(open_e)), (open_e[:, 0], open_e[:, 1])), shape=(n, n))
+        _, lab = connected_components(g, directed=False)
+        loop = lab[open_e[:, 0]]
+        verts = np.unique(open_e.ravel())
+        cen = np.zeros((lab.max() + 1, 3))
+        cnt = np.bincount(lab[verts], minlength=len(cen))
+        for d in range(3):
+            cen[:, d] = np.bincount(lab[verts], weights=v[verts, d], minlength=len(cen))
+        cen /= np.maximum(cnt, 1)[:, None]
+        pa, pb, pc = v[open_e[:, 1]] - ref, v[open_e[:, 0]] - ref, cen[loop] - ref
+        terms += np.einsum("ij,ij->i", pa, np.cross(pb, pc)).tolist()
+    return math.fsum(terms) / 6.0
+
+
 def surface_solid(q, faces, scale: float) -> Solid:
     """The surface object of integer points ``q`` (the model's vertex rows after quantization) and its
     triangles ``faces`` (rows of ``q``).
 
     **Orientation.**  Real files come with their triangles facing in (``mannequin_6743v.off``) or out; the
-    winding number is then -1 or +1 inside.  Each shell's signed volume is taken about its own vertex
-    centroid (the divergence theorem; for an open shell the centroid is the natural closing point), and a
-    shell whose volume is negative has its faces reversed; then a shell inside an odd number of the
-    others (its first vertex's winding number with respect to them, rounded) is a cavity and faces in
+    winding number is then -1 or +1 inside.  Each shell's signed volume (:func:`_closed_volume`: the
+    divergence theorem, holes closed by flat-ish caps) decides: a shell whose volume is negative has its
+    faces reversed; then a shell inside an odd number of the
+    others (at every one of its vertices: the winding number of the others, rounded) is a cavity and faces in
     (``flipped_shells`` counts both).  Figures: the enclosed ``volume`` (world units, the shells' volumes,
     cavities negative, summed with ``math.fsum``) and ``shells``.
     """
@@ -119,22 +153,22 @@ def surface_solid(q, faces, scale: float) -> Solid:
     flipped = 0
     for k in range(n_shells):
         fk = f[shell == k]
-        ref = v[np.unique(fk)].mean(axis=0)
-        a, b, c = v[fk[:, 0]] - ref, v[fk[:, 1]] - ref, v[fk[:, 2]] - ref
-        vol = math.fsum(np.einsum("ij,ij->i", a, np.cross(b, c)).tolist()) / 6.0
+        vol = _closed_volume(v, fk)
         if vol < 0:
             f[shell == k] = fk[:, [0, 2, 1]]
             flipped += 1
         vols.append(abs(vol))
     if n_shells > 1:
-        # a shell inside an odd number of others is a cavity (a hollow ball's inner wall): it faces in
+        # a shell wholly inside an odd number of others is a cavity (a hollow ball's inner wall): it faces
+        # in.  Every vertex must be inside: shells that merely cross (a teapot's spout and handle enter its
+        # body) are not cavities
         from hdmesh.tetra3d.winding import winding_numbers
 
         outward = f.copy()
         for k in range(n_shells):
-            probe = v[outward[shell == k][0, 0]][None, :]
-            depth = int(np.rint(winding_numbers(v, outward[shell != k], probe)[0]))
-            if depth % 2 == 1:
+            probe = v[np.unique(outward[shell == k])]
+            depth = np.rint(winding_numbers(v, outward[shell != k], probe)).astype(np.int64)
+            if np.all(depth % 2 == 1):
                 f[shell == k] = outward[shell == k][:, [0, 2, 1]]
                 vols[k] = -vols[k]
                 flipped += 1
