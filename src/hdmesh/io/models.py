@@ -199,6 +199,16 @@ def _off_faces(path):
     for _ in range(nv):
         next(it)
     polys = []
+    rest = [next(it, None) for _ in range(nf)]
+    if nf and rest[-1] is not None and all(line.startswith("3 ") for line in rest):
+        # the common case, all triangles: one numpy parse (a NaN or 1.5 is caught below)
+        try:
+            arr = np.array([line.split()[1:4] for line in rest], dtype=np.float64)
+        except ValueError:
+            arr = None
+        if arr is not None and arr.shape == (nf, 3) and np.isfinite(arr).all() and (arr == np.rint(arr)).all():
+            return arr.astype(np.int64).tolist()
+    it = iter(rest)
     for k in range(nf):
         line = next(it, None)
         if line is None:

@@ -241,7 +241,7 @@ class _LevelMesh:
         if step_tables:
             self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
         if isinstance(alpha_opt, Solid):
-            self.alpha = mask_description(pts, tets, alpha_opt)
+            self.alpha = mask_description(pts, tets, alpha_opt, ids)
         else:
             self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min,
                                         alpha_max=alpha_max, edges=full_edges)

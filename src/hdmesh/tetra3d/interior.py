@@ -82,7 +82,8 @@ def interior_nodes(inside, lo, hi, s: float, samples) -> np.ndarray:
     lat = bcc_lattice(lo, hi, s)
     if len(lat) == 0:
         return lat
-    d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1)
+    # only "is any sample within s / 2" matters: the bound lets the tree stop early (inf beyond it)
+    d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1, distance_upper_bound=s / 2)
     lat = lat[d > s / 2]
     if len(lat) == 0:
         return lat

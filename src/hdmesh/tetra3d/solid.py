@@ -47,6 +47,10 @@ class Solid:
     iso: float = 0.0
     to_voxel: np.ndarray | None = None
     figures: dict = field(default_factory=dict)
+    #: the last level's decisions by tetrahedron (sorted global node ids): a coarser level shares most of
+    #: its Delaunay tetrahedra with the finer one, and the same four nodes give the same centroid and so the
+    #: same answer, so only new tetrahedra are tested (a speed-up that changes no result)
+    cache: dict = field(default_factory=dict, repr=False)
 
     def inside(self, points) -> np.ndarray:
         """The inside test of the module docstring at ``points`` (integer-frame floats), (k,) bool."""
@@ -197,14 +201,30 @@ def object_pieces(solid: Solid) -> int:
     return int(solid.figures.get("shells", solid.figures.get("pieces", 0)))
 
 
-def mask_description(points, simplices, solid: Solid) -> dict:
-    """``{"mode": "mask", "keep": flags}``: the tetrahedra whose centroid is inside ``solid``."""
+def mask_description(points, simplices, solid: Solid, ids=None) -> dict:
+    """``{"mode": "mask", "keep": flags}``: the tetrahedra whose centroid is inside ``solid``.
+
+    ``ids`` (the global ids of ``points``' rows) lets the decisions of the previous call be reused."""
     from hdmesh.tetra3d.alpha import mask_order
 
     p = np.asarray(points, dtype=np.int64)
     s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
-    cen = p[s].astype(np.float64).mean(axis=1)
-    keep = solid.inside(cen)
+    keep = np.zeros(len(s), bool)
+    todo = np.arange(len(s))
+    keys = None
+    if ids is not None:
+        keys = np.ascontiguousarray(np.sort(np.asarray(ids, np.int64)[s], axis=1)).view("S32").ravel()
+        old_keys, old_vals = solid.cache.get("keys"), solid.cache.get("vals")
+        if old_keys is not None and len(old_keys):
+            pos = np.minimum(np.searchsorted(old_keys, keys), len(old_keys) - 1)
+            hit = old_keys[pos] == keys
+            keep[hit] = old_vals[pos[hit]]
+            todo = np.flatnonzero(~hit)
+    if len(todo):
+        keep[todo] = solid.inside(p[s[todo]].astype(np.float64).mean(axis=1))
+    if keys is not None:
+        srt = np.argsort(keys, kind="stable")
+        solid.cache.update(keys=keys[srt], vals=keep[srt])
     return {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s)])}
 
 
