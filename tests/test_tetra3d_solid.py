@@ -223,3 +223,19 @@ def test_bad_faces_one_line_errors(tmp_path, capsys):
 def test_volume_with_nothing_above_iso():
     with pytest.raises(DegenerateInputError, match="no voxel is above the iso value 300"):
         mesh3d(_ball_volume(), iso=300)
+
+
+@pytest.mark.parametrize("ext", [".ply", ".stl", ".obj"])
+def test_faces_from_ply_stl_obj(tmp_path, ext, sphere_off):
+    import meshio
+
+    _, v, f = sphere_off
+    path = tmp_path / f"sphere{ext}"
+    if ext == ".obj":
+        path.write_text("".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in v.tolist())
+                        + "".join(f"f {a + 1}/1 {b + 1}/1 {c + 1}/1\n" for a, b, c in f.tolist()))
+    else:
+        meshio.write(path, meshio.Mesh(v, [("triangle", f)]), binary=True)
+    h = mesh3d(path, levels=2)
+    assert h.meta["source"]["kind"] == "surface"
+    check_levels(h, pieces=1, volume=polyhedron_volume(v, f), rel_tol=0.03)
