@@ -239,3 +239,13 @@ def test_faces_from_ply_stl_obj(tmp_path, ext, sphere_off):
     h = mesh3d(path, levels=2)
     assert h.meta["source"]["kind"] == "surface"
     check_levels(h, pieces=1, volume=polyhedron_volume(v, f), rel_tol=0.03)
+
+
+def test_without_libigl_the_exact_sum_gives_the_same_levels(monkeypatch, sphere_off):
+    pytest.importorskip("igl")
+    h = mesh3d(sphere_off[0], levels=3)
+    monkeypatch.setitem(__import__("sys").modules, "igl", None)   # import igl now raises ImportError
+    g = mesh3d(sphere_off[0], levels=3)
+    assert g.meta["object"]["winding"] == "numba-exact" and "hdmesh[solid]" in g.meta["object"]["hint"]
+    assert [lv.info["volume"] for lv in g.levels] == [lv.info["volume"] for lv in h.levels]
+    assert all(a == b for a, b in zip(g.levels, h.levels))

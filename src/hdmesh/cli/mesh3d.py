@@ -210,6 +210,9 @@ def run(args) -> int:
     if h.meta.get("merged_duplicates"):
         print(f"hdmesh mesh3d: note: merged {h.meta['merged_duplicates']} input points that coincide after "
               f"quantization to {args.bits} bits (raise --bits to keep them apart)", file=sys.stderr)
+    if h.meta.get("object", {}).get("hint"):
+        print(f"hdmesh mesh3d: note: the inside test ran as an exact sum without libigl; {h.meta['object']['hint']}",
+              file=sys.stderr)
     if h.meta.get("stopped"):
         print(f"hdmesh mesh3d: note: stopped early at {h.meta['stopped']}", file=sys.stderr)
     if args.json:

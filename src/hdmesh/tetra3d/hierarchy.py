@@ -538,7 +538,11 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
 
         meta["object"] = dict(obj.figures, dropped_nodes=int(dropped))
         if obj.kind == "surface":
+            from hdmesh.tetra3d.winding import HINT
+
             meta["object"]["winding"] = backend()
+            if backend() != "libigl":
+                meta["object"]["hint"] = HINT
     return Hierarchy("3d", q, tuple(_to_input_rows(lv, order) for lv in out_levels), frame, params, meta)
 
 
