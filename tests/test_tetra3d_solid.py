@@ -93,13 +93,15 @@ def test_permuted_rows_and_faces_same_summary(tmp_path, capsys, sphere_off):
     outs = []
     for src in (a, b):
         out = src.parent / "out"
-        rc, _, err = run_cli(capsys, "mesh3d", src, "-o", out, "--no-pictures", "--levels", "3")
+        rc, text, err = run_cli(capsys, "mesh3d", src, "-o", out, "--no-pictures", "--levels", "3")
         assert rc == 0, err
+        assert "object: surface of 1280 faces, 1 shell(s)" in text and " iso " in text.splitlines()[1]
         outs.append(out)
     sa, sb = ((o / "summary.json").read_bytes() for o in outs)
     assert sa == sb
     summary = json.loads(sa)
     assert "keep" not in json.dumps(summary)        # never the flags in summary.json
+    assert "alpha_comparison" not in summary and summary["meta"]["object"]["kind"] == "surface"
     row = summary["levels"][0]
     assert row["alpha_mode"] == "mask" and row["isolated_nodes"] == 0 and row["mask"]["kept"] == row["tetrahedra"]
     ha, hb = load(outs[0]), load(outs[1])

@@ -31,7 +31,7 @@ pieces (comp), the nodes in no tetrahedron (iso) and the volume, with the object
 outputs in DIR: summary.json (one row per level: nodes, boundary_nodes, tetrahedra,
 volume_test, angle_test, alpha, components, removed_boundary/interior, dmax),
 level_<k>.vtu (ParaView; point data node_id, is_boundary), hierarchy.npz,
-level_<k>.png (boundary surfaces) and alpha_global_vs_local.png (Fig. 3).
+level_<k>.png (boundary surfaces) and, for a point set, alpha_global_vs_local.png (Fig. 3).
 Alpha is a circumradius bound in world units (VTK and Open3D use a radius too;
 CGAL uses the squared radius).
 """
@@ -199,9 +199,12 @@ def run(args) -> int:
                "levels": rows}
     from hdmesh.tetra3d.hierarchy import alpha_variants
 
-    variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
-    summary["alpha_comparison"] = {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes", "alpha")}
-                                   for name, v in variants.items()}
+    variants = None
+    if "object" not in h.meta:
+        # Fig. 3's global against local alpha: a point set's question; a solid's levels have no alpha
+        variants = alpha_variants(h, regions=args.regions, alpha_min=args.alpha_min, alpha_max=args.alpha_max)
+        summary["alpha_comparison"] = {name: {k: v[k] for k in ("components", "tetrahedra", "boundary_nodes",
+                                                                "alpha")} for name, v in variants.items()}
     with atomic_output_dir(args.output, protect=(args.input,), force=args.force) as tmp:
         if not args.no_pictures:
             _pictures(h, variants, tmp)
@@ -234,6 +237,8 @@ def _pictures(h, variants, folder) -> None:
     from hdmesh.viz.levels3d import render_alpha_comparison, save_level_pictures
 
     save_level_pictures(h, folder)
+    if variants is None:
+        return
     panels = [(f"{name} alpha: {v['tetrahedra']} tets, {v['components']} components", v["simplices"])
               for name, v in variants.items()]
     render_alpha_comparison(h.world_points(), panels, os.path.join(folder, "alpha_global_vs_local.png"))

@@ -241,11 +241,11 @@ class _LevelMesh:
         if step_tables:
             self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
         if isinstance(alpha_opt, Solid):
-            self.alpha = mask_description(pts, tets, alpha_opt, ids)
+            self.alpha, keep = mask_description(pts, tets, alpha_opt, ids, with_keep=True)
         else:
             self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min,
                                         alpha_max=alpha_max, edges=full_edges)
-        keep = keep_mask(pts, tets, self.alpha)
+            keep = keep_mask(pts, tets, self.alpha)
         if isinstance(alpha_opt, Solid):
             restricted = _largest_pieces(pts, tets, keep, max(1, object_pieces(alpha_opt)))
             if not np.array_equal(restricted, keep):

@@ -201,10 +201,11 @@ def object_pieces(solid: Solid) -> int:
     return int(solid.figures.get("shells", solid.figures.get("pieces", 0)))
 
 
-def mask_description(points, simplices, solid: Solid, ids=None) -> dict:
+def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bool = False):
     """``{"mode": "mask", "keep": flags}``: the tetrahedra whose centroid is inside ``solid``.
 
-    ``ids`` (the global ids of ``points``' rows) lets the decisions of the previous call be reused."""
+    ``ids`` (the global ids of ``points``' rows) lets the decisions of the previous call be reused;
+    ``with_keep`` also returns the decisions in the order of ``simplices`` (what ``keep_mask`` gives back)."""
     from hdmesh.tetra3d.alpha import mask_order
 
     p = np.asarray(points, dtype=np.int64)
@@ -225,7 +226,8 @@ def mask_description(points, simplices, solid: Solid, ids=None) -> dict:
     if keys is not None:
         srt = np.argsort(keys, kind="stable")
         solid.cache.update(keys=keys[srt], vals=keep[srt])
-    return {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s)])}
+    desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s)])}
+    return (desc, keep) if with_keep else desc
 
 
 def tet_volumes(points, simplices) -> np.ndarray:
