@@ -49,13 +49,19 @@ def test_nodes_lie_in_world_coordinates(tmp_path, vol):
     world = vox @ affine[:3, :3].T + affine[:3, 3]
     got = h.frame.to_world(h.points)
     # the same nodes (quantized: within half a grid step per axis), in world millimetres
+    # (matched by nearest neighbour: the solid's surface nodes sit off the voxel grid, so sorting the two
+    # sets by coordinates can order near-equal rows differently)
+    from scipy.spatial import cKDTree
+
     step = h.frame.scale
-    key = lambda a: np.lexsort(a.T[::-1])  # noqa: E731
-    a, b = world[key(world)], got[key(got)]
-    assert len(a) == len(b)
-    assert np.abs(a - b).max() <= 0.5 * step + 1e-9
+    assert len(world) == len(got)
+    d, j = cKDTree(got).query(world)
+    assert len(np.unique(j)) == len(world)
+    assert np.abs(world - got[j]).max() <= 0.5 * step + 1e-9
     assert h.meta["source"]["volume"]["affine"] == affine.tolist()
-    assert np.ptp(got[:, 2]) > 2 * np.ptp(got[:, 0])   # 2.5 mm slices against 0.5 mm columns
+    # 2.5 mm slices against 0.5 mm columns: the torus spans ~2.7x fewer voxels along z than along x, so
+    # in mm z is ~1.9-2x longer (the solid's surface nodes, moved toward the iso crossing, widen x a little)
+    assert np.ptp(got[:, 2]) > 1.8 * np.ptp(got[:, 0])
 
 
 def test_a_single_volume_4d_file_is_accepted_and_a_series_refused(tmp_path, vol):
