@@ -106,6 +106,17 @@ def test_permuted_rows_and_faces_same_summary(tmp_path, capsys, sphere_off):
     assert row["alpha_mode"] == "mask" and row["isolated_nodes"] == 0 and row["mask"]["kept"] == row["tetrahedra"]
     ha, hb = load(outs[0]), load(outs[1])
     assert ha == hb
+    from hdmesh import decode, encode
+    from hdmesh.tetra3d import level_simplices
+
+    stream = encode(ha)
+    assert stream == encode(hb)                      # the same stream bytes in any row and face order
+    d = decode(stream)
+    for la, lb in zip(ha.levels, d.levels):         # the decoder rebuilds every solid level exactly
+        cells_a = {frozenset(map(tuple, c)) for c in ha.points[la.simplices].tolist()}
+        cells_b = {frozenset(map(tuple, c)) for c in d.points[lb.simplices].tolist()}
+        assert cells_a == cells_b
+        assert np.array_equal(level_simplices(d.points, lb.node_ids, lb.info), lb.simplices)
     for lv in ha.levels:                            # the npz brings the masks back
         assert lv.info["alpha"]["keep"].dtype == bool
 
