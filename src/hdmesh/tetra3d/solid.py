@@ -1,0 +1,247 @@
+"""The solid an input bounds, and which Delaunay tetrahedra of a level lie in it (issue 9, item 1).
+
+Two kinds of object (a point cloud has none: it keeps the alpha complex, :mod:`hdmesh.tetra3d.alpha`):
+
+* **surface** (a model with faces): the solid its triangles bound, decided by the generalized winding
+  number (:mod:`hdmesh.tetra3d.winding`), robust to open, non-manifold and multi-shell surfaces.  A
+  tetrahedron is kept when the winding number at its **centroid** is ``>= 0.5`` (the tie at exactly 0.5
+  is kept: half inside is inside, as libigl's and fTetWild's ``w > 0.5`` would not say; either choice is a
+  measure-zero set).  The surface is the model's vertices *after* quantization (the nodes themselves),
+  its triangles in a canonical order (:func:`canonical_faces`), so the decision depends on the object,
+  not on the order of its rows or faces.
+* **volume** (raw / .npy / NIfTI): the solid ``f > iso`` of the trilinear interpolation ``f`` of the
+  voxels; a tetrahedron is kept when ``f(centroid) > iso``.  Strict, because the object's voxels are
+  ``volume > iso`` (the count and the pieces of :func:`object_figures` use the same strict rule), so a
+  voxel exactly at iso is outside for both.
+
+The kept set is carried by the level as ``{"mode": "mask", "keep": flags}`` (:func:`mask_description`),
+one flag per tetrahedron of the level's full Delaunay tetrahedralization in :func:`~hdmesh.tetra3d.alpha.mask_order`:
+the decoder never re-evaluates the inside test, it reads the flags.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Solid", "canonical_faces", "surface_solid", "volume_solid", "mask_description", "tet_volumes",
+           "mesh_volume", "object_figures"]
+
+
+@dataclass(frozen=True, eq=False)
+class Solid:
+    """The object of a level, in the integer frame of the nodes.
+
+    ``kind`` ``"surface"``: ``vertices`` (k, 3) float64 (integer-frame coordinates), ``faces`` (m, 3)
+    int64 canonical.  ``kind`` ``"volume"``: ``volume`` (Z, Y, X) float64, ``iso``, ``to_voxel`` (4, 4):
+    integer-frame ``(x, y, z, 1)`` to voxel ``(x, y, z, 1)``.  ``figures``: the object's own volume
+    (world units) and pieces (:func:`object_figures`).
+    """
+
+    kind: str
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+    volume: np.ndarray | None = None
+    iso: float = 0.0
+    to_voxel: np.ndarray | None = None
+    figures: dict = field(default_factory=dict)
+    #: the last level's decisions by tetrahedron (sorted global node ids): a coarser level shares most of
+    #: its Delaunay tetrahedra with the finer one, and the same four nodes give the same centroid and so the
+    #: same answer, so only new tetrahedra are tested (a speed-up that changes no result)
+    cache: dict = field(default_factory=dict, repr=False)
+
+    def inside(self, points) -> np.ndarray:
+        """The inside test of the module docstring at ``points`` (integer-frame floats), (k,) bool."""
+        p = np.asarray(points, np.float64).reshape(-1, 3)
+        if self.kind == "surface":
+            from hdmesh.tetra3d.winding import winding_numbers
+
+            return winding_numbers(self.vertices, self.faces, p) >= 0.5
+        return trilinear(self.volume, p @ self.to_voxel[:3, :3].T + self.to_voxel[:3, 3]) > self.iso
+
+
+def trilinear(volume, xyz) -> np.ndarray:
+    """The trilinear interpolation of ``volume`` (Z, Y, X) at voxel coordinates ``xyz`` (k, 3), clamped
+    at the border."""
+    from scipy import ndimage
+
+    c = np.asarray(xyz, np.float64)
+    return ndimage.map_coordinates(volume, [c[:, 2], c[:, 1], c[:, 0]], order=1, mode="nearest")
+
+
+def canonical_faces(points, faces):
+    """The surface with its rows in an order of positions only: ``(vertices, faces)``.
+
+    Vertices are the distinct rows of ``points`` (integer frame) in lexicographic order; faces index
+    them, lose those that collapse (two corners merged by quantization), are rotated so their smallest
+    index comes first (the orientation kept), and sorted.
+    """
+    q = np.asarray(points, dtype=np.int64)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    uniq, inverse = np.unique(q, axis=0, return_inverse=True)
+    f = inverse.ravel()[f]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    shift = np.argmin(f, axis=1)
+    rows = np.arange(len(f))[:, None]
+    f = f[rows, (shift[:, None] + np.arange(3)[None, :]) % 3]
+    f = f[np.lexsort((f[:, 2], f[:, 1], f[:, 0]))]
+    return uniq.astype(np.float64), np.ascontiguousarray(f)
+
+
+def _shell_labels(faces, n) -> np.ndarray:
+    """The shell (piece of the surface joined by shared vertices) of each face, numbered 0.. in the order
+    of the faces (canonical, so by position)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = np.asarray(faces, np.int64)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]]])
+    g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    _, labels = connected_components(g, directed=False)
+    _, shell = np.unique(labels[f[:, 0]], return_inverse=True)
+    return shell.ravel()
+
+
+def _closed_volume(v, f) -> float:
+    """The signed volume of one shell, its holes closed by fans from each hole's centre.
+
+    The divergence theorem about the shell's vertex centroid ``r`` (``sum det[a - r, b - r, c - r] / 6``)
+    is exact for a closed shell; an open one (a scan's missing bottom, a model's open neck) is closed
+    first: every boundary edge ``a -> b`` (one without its twin ``b -> a``) adds the cap triangle
+    ``(b, a, c)``, ``c`` the centroid of that hole's boundary vertices (a flat hole gets a flat cap).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ref = v[np.unique(f)].mean(axis=0)
+    a, b, c = v[f[:, 0]] - ref, v[f[:, 1]] - ref, v[f[:, 2]] - ref
+    terms = np.einsum("ij,ij->i", a, np.cross(b, c)).tolist()
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    n = len(v)
+    key = e[:, 0] * n + e[:, 1]
+    twin = e[:, 1] * n + e[:, 0]
+    open_e = e[~np.isin(twin, key)]
+    if len(open_e):
+        g = coo_matrix((np.ones(len(open_e)), (open_e[:, 0], open_e[:, 1])), shape=(n, n))
+        _, lab = connected_components(g, directed=False)
+        loop = lab[open_e[:, 0]]
+        verts = np.unique(open_e.ravel())
+        cen = np.zeros((lab.max() + 1, 3))
+        cnt = np.bincount(lab[verts], minlength=len(cen))
+        for d in range(3):
+            cen[:, d] = np.bincount(lab[verts], weights=v[verts, d], minlength=len(cen))
+        cen /= np.maximum(cnt, 1)[:, None]
+        pa, pb, pc = v[open_e[:, 1]] - ref, v[open_e[:, 0]] - ref, cen[loop] - ref
+        terms += np.einsum("ij,ij->i", pa, np.cross(pb, pc)).tolist()
+    return math.fsum(terms) / 6.0
+
+
+def surface_solid(q, faces, scale: float) -> Solid:
+    """The surface object of integer points ``q`` (the model's vertex rows after quantization) and its
+    triangles ``faces`` (rows of ``q``).
+
+    **Orientation.**  Real files come with their triangles facing in (``mannequin_6743v.off``) or out; the
+    winding number is then -1 or +1 inside.  Each shell's signed volume (:func:`_closed_volume`: the
+    divergence theorem, holes closed by flat-ish caps) decides: a shell whose volume is negative has its
+    faces reversed; then a shell inside an odd number of the
+    others (at every one of its vertices: the winding number of the others, rounded) is a cavity and faces in
+    (``flipped_shells`` counts both).  Figures: the enclosed ``volume`` (world units, the shells' volumes,
+    cavities negative, summed with ``math.fsum``) and ``shells``.
+    """
+    v, f = canonical_faces(q, faces)
+    shell = _shell_labels(f, len(v)) if len(f) else np.zeros(0, np.int64)
+    n_shells = int(shell.max()) + 1 if len(f) else 0
+    vols = []
+    flipped = 0
+    for k in range(n_shells):
+        fk = f[shell == k]
+        vol = _closed_volume(v, fk)
+        if vol < 0:
+            f[shell == k] = fk[:, [0, 2, 1]]
+            flipped += 1
+        vols.append(abs(vol))
+    if n_shells > 1:
+        # a shell wholly inside an odd number of others is a cavity (a hollow ball's inner wall): it faces
+        # in.  Every vertex must be inside: shells that merely cross (a teapot's spout and handle enter its
+        # body) are not cavities
+        from hdmesh.tetra3d.winding import winding_numbers
+
+        outward = f.copy()
+        for k in range(n_shells):
+            probe = v[np.unique(outward[shell == k])]
+            depth = np.rint(winding_numbers(v, outward[shell != k], probe)).astype(np.int64)
+            if np.all(depth % 2 == 1):
+                f[shell == k] = outward[shell == k][:, [0, 2, 1]]
+                vols[k] = -vols[k]
+                flipped += 1
+    if flipped:
+        f = canonical_faces(v, f)[1]
+    figures = {"kind": "surface", "faces": int(len(f)), "volume": float(math.fsum(vols) * scale ** 3),
+               "shells": n_shells, "flipped_shells": flipped}
+    return Solid("surface", vertices=v, faces=f, figures=figures)
+
+
+def volume_solid(volume, iso: float, to_voxel, voxel_volume: float) -> Solid:
+    """The iso-solid of ``volume``; figures: ``volume`` = voxel count x voxel volume, ``pieces`` =
+    :func:`scipy.ndimage.label` of ``volume > iso`` (6-connected)."""
+    from scipy import ndimage
+
+    v = np.ascontiguousarray(volume, dtype=np.float64)
+    inside = v > iso
+    _, pieces = ndimage.label(inside)
+    figures = {"kind": "volume", "iso": float(iso), "voxels": int(inside.sum()),
+               "volume": float(inside.sum() * voxel_volume), "pieces": int(pieces)}
+    return Solid("volume", volume=v, iso=float(iso), to_voxel=np.asarray(to_voxel, np.float64), figures=figures)
+
+
+def object_pieces(solid: Solid) -> int:
+    """The object's own count of pieces (surface: shells, volume: labelled pieces)."""
+    return int(solid.figures.get("shells", solid.figures.get("pieces", 0)))
+
+
+def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bool = False):
+    """``{"mode": "mask", "keep": flags}``: the tetrahedra whose centroid is inside ``solid``.
+
+    ``ids`` (the global ids of ``points``' rows) lets the decisions of the previous call be reused;
+    ``with_keep`` also returns the decisions in the order of ``simplices`` (what ``keep_mask`` gives back)."""
+    from hdmesh.tetra3d.alpha import mask_order
+
+    p = np.asarray(points, dtype=np.int64)
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    keep = np.zeros(len(s), bool)
+    todo = np.arange(len(s))
+    keys = None
+    if ids is not None:
+        keys = np.ascontiguousarray(np.sort(np.asarray(ids, np.int64)[s], axis=1)).view("S32").ravel()
+        old_keys, old_vals = solid.cache.get("keys"), solid.cache.get("vals")
+        if old_keys is not None and len(old_keys):
+            pos = np.minimum(np.searchsorted(old_keys, keys), len(old_keys) - 1)
+            hit = old_keys[pos] == keys
+            keep[hit] = old_vals[pos[hit]]
+            todo = np.flatnonzero(~hit)
+    if len(todo):
+        keep[todo] = solid.inside(p[s[todo]].astype(np.float64).mean(axis=1))
+    if keys is not None:
+        srt = np.argsort(keys, kind="stable")
+        solid.cache.update(keys=keys[srt], vals=keep[srt])
+    desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s)])}
+    return (desc, keep) if with_keep else desc
+
+
+def tet_volumes(points, simplices) -> np.ndarray:
+    """Six times the signed volume of each tetrahedron of integer ``points``, exact (int64: coordinate
+    differences below 2**20 keep every product below 2**60)."""
+    p = np.asarray(points, dtype=np.int64)
+    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    a = p[s[:, 0]]
+    b, c, d = p[s[:, 1]] - a, p[s[:, 2]] - a, p[s[:, 3]] - a
+    return (b[:, 0] * (c[:, 1] * d[:, 2] - c[:, 2] * d[:, 1]) - b[:, 1] * (c[:, 0] * d[:, 2] - c[:, 2] * d[:, 0])
+            + b[:, 2] * (c[:, 0] * d[:, 1] - c[:, 1] * d[:, 0]))
+
+
+def mesh_volume(points, simplices, scale: float) -> float:
+    """The volume of the tetrahedra in world units (exact determinants, an order-independent sum)."""
+    six = tet_volumes(points, simplices)
+    return math.fsum(six.astype(np.float64).tolist()) / 6.0 * scale ** 3
