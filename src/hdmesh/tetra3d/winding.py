@@ -9,7 +9,7 @@ field's inside test for real-world surfaces (libigl, fTetWild).  ``w >= 0.5`` is
 
 Backends (the numbers are the same up to float rounding; which one ran is in :func:`backend`):
 
-* libigl's Python bindings (``pip install 'hdmesh[solid]'``): ``igl.fast_winding_number`` (Barnes-Hut:
+* libigl's Python bindings (a dependency of hdmesh; also ``pip install 'hdmesh[solid]'``): ``igl.fast_winding_number`` (Barnes-Hut:
   far clusters of triangles replaced by a dipole expansion, error about 1e-3 here), and the exact sum
   (``igl.winding_number``) re-evaluated wherever the fast value is within :data:`REFINE` of 0.5, so the
   inside decision is that of the exact sum.
@@ -29,7 +29,7 @@ __all__ = ["winding_numbers", "backend", "REFINE", "HINT"]
 
 #: fast values within this of 0.5 are recomputed exactly (the Barnes-Hut error is about 1e-3)
 REFINE = 0.05
-HINT = "pip install 'hdmesh[solid]' (libigl) for a fast winding number"
+HINT = "pip install libigl (a dependency of hdmesh that is missing here) for a fast winding number"
 
 
 def backend() -> str:
