@@ -259,6 +259,6 @@ def test_without_libigl_the_exact_sum_gives_the_same_levels(monkeypatch, sphere_
     h = mesh3d(sphere_off[0], levels=3)
     monkeypatch.setitem(__import__("sys").modules, "igl", None)   # import igl now raises ImportError
     g = mesh3d(sphere_off[0], levels=3)
-    assert g.meta["object"]["winding"] == "numba-exact" and "hdmesh[solid]" in g.meta["object"]["hint"]
+    assert g.meta["object"]["winding"] == "numba-exact" and "pip install libigl" in g.meta["object"]["hint"]
     assert [lv.info["volume"] for lv in g.levels] == [lv.info["volume"] for lv in h.levels]
     assert all(a == b for a, b in zip(g.levels, h.levels))
