@@ -29,7 +29,7 @@ from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
 from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
-from hdmesh.codec.levels import NotDerivable, get_deriver, get_incremental
+from hdmesh.codec.levels import Alpha3DDeriver, NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder, info_problem, rebuild_info_keys
@@ -268,6 +268,9 @@ _NOT_DERIVABLE = (NotDerivable, HdmeshError, ValueError, IndexError, AssertionEr
 
 def _build_level(func, deriver, points, n, loops, info, number):
     """Level ``number`` (ids 0..n-1) from scratch: the rebuild method's simplices (and the deriver's state)."""
+    alpha = info.get("alpha") if isinstance(info, dict) else None
+    if deriver is None and isinstance(alpha, dict) and isinstance(alpha.get("keep"), CodedMask):
+        deriver = Alpha3DDeriver()  # a coded mask is decoded over the full tetrahedra the deriver builds
     try:
         if deriver is not None:
             return deriver.build(points, n, loops, info)
