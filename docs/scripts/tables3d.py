@@ -37,6 +37,14 @@ RUNS = [
      "- (volume data, section 4.2)"),
     ("Neghip volume", "volumes/neghip_64x64x64_uint8.raw", ["--points-only", "--alpha", "local", "--levels", "4", "--nodes", "1500"],
      "-"),
+    # the meshes a user gets by default since issue 9: point clouds with density alpha (one solid, every
+    # node used), surfaces and volumes as the solids they bound
+    ("Cat, density alpha", "point_clouds/cat.off", ["--alpha", "density", "--levels", "3"], "Table 5 (local alpha)"),
+    ("Bunny (1002 points), density alpha", "point_clouds/bunny-1000.off", ["--alpha", "density", "--levels", "4"], "-"),
+    ("Mannequin, solid", "meshes/mannequin_1267v.obj", ["--levels", "4"], "Fig. 3 (e, f)"),
+    ("Casting, solid", "meshes/casting.off", ["--levels", "6"], "Table 3 (Engine)"),
+    ("Tooth volume, solid", "volumes/tooth_103x94x161_uint8.raw", ["--levels", "4", "--nodes", "1500"], "-"),
+    ("Neghip volume, solid", "volumes/neghip_64x64x64_uint8.raw", ["--levels", "4", "--nodes", "1500"], "-"),
 ]
 LIMIT_S = 120
 FIGURES = {"Cat": ["alpha_global_vs_local.png", "level_00.png", "level_02.png"],
@@ -54,15 +62,16 @@ def _fmt(v, spec):
 
 def _table(doc) -> list[str]:
     lines = ["| level | V | B.V. | tets | Volume Test | Angle Test (all faces) | Angle Test (boundary) | "
-             "components | removed B | removed I | Dmax | alpha (world units) |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "components | isolated nodes | volume | removed B | removed I | Dmax | alpha (world units) |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in doc["levels"]:
         a = r["alpha"]
-        alpha = ("hull" if a is None else f"{len(a)} regions, {min(a):.4g}..{max(a):.4g}" if isinstance(a, list)
-                 else f"{a:.4g}")
+        alpha = ("solid (mask)" if r.get("alpha_mode") == "mask" else "hull" if a is None
+                 else f"{len(a)} regions, {min(a):.4g}..{max(a):.4g}" if isinstance(a, list) else f"{a:.4g}")
         lines.append(f"| {r['level']} | {r['nodes']} | {r['boundary_nodes']} | {r['tetrahedra']} | "
                      f"{_fmt(r['volume_test'], '.3f')} | {_fmt(r['angle_test'], '.2f')} | "
                      f"{_fmt(r['angle_test_boundary'], '.2f')} | {r['components']} | "
+                     f"{r.get('isolated_nodes', '-')} | {_fmt(r.get('volume'), '.4g')} | "
                      f"{r.get('removed_boundary', '-')} | {r.get('removed_interior', '-')} | "
                      f"{_fmt(r.get('dmax'), '.4g')} | {alpha} |")
     return lines
@@ -94,6 +103,10 @@ def main() -> int:
                 continue
             doc = json.loads(res.stdout)
             md += _table(doc)
+            obj = doc.get("meta", {}).get("object") or {}
+            if obj:
+                md += ["", "The object: " + ", ".join(f"{k} {v}" for k, v in sorted(obj.items())
+                                                      if isinstance(v, (int, float, str)) and k != "hint") + "."]
             comp = doc.get("alpha_comparison", {})
             md += ["", f"Whole command {dt:.2f} s.  Level 0 components: global alpha "
                        f"{comp.get('global', {}).get('components')}, local alpha "
