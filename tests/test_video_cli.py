@@ -50,10 +50,10 @@ def test_track_cli_outputs_and_determinism(seq_dir, tmp_path, capsys):
         outs.append(folder_bytes(str(out)))
     assert outs[0] == outs[1]  # byte-identical
     files = outs[0]
-    for f in ("summary.json", "hierarchy.npz", "level_0.vtu", "track.gif", "psnr_frames.png", "psnr_bits.png",
-              "meshes/frame_0003_level_2.vtu"):
+    for f in ("summary.json", "hierarchy.npz", "level_0.vtu", "track.gif", "psnr_frames.png", "psnr_bits.png"):
         assert f in files, f
     assert "track.hdm" in files or "motion.motn" in files
+    assert not any(f.startswith("meshes/") for f in files)  # per-frame meshes only on request (--frame-meshes)
     doc = json.loads(files["summary.json"])
     assert [r["frame"] for r in doc["frames"]] == [1, 2, 3]
     row = doc["frames"][0]
@@ -61,6 +61,16 @@ def test_track_cli_outputs_and_determinism(seq_dir, tmp_path, capsys):
         assert key in row
     assert set(row["psnr"]) == set(row["bits"]) == {"0", "1", "2"}
     assert all(r["psnr"]["0"] > r["psnr_zero_motion"] for r in doc["frames"])
+    # --frame-meshes adds meshes/ and changes nothing else, summary.json included
+    rc = main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(tmp_path / "m"), "--nodes", "80",
+               "--levels", "3", "--frame-meshes"])
+    assert rc == 0
+    with_meshes = folder_bytes(str(tmp_path / "m"))
+    extra = sorted(set(with_meshes) - set(files))
+    same = [f for f in files if f != ".hdmesh-manifest.json"]  # the manifest lists the extra files
+    assert same and all(with_meshes[f] == files[f] for f in same)
+    assert extra and all(f.startswith("meshes/") for f in extra)
+    assert {"meshes/frames.pvd", "meshes/frame_0003_level_2.vtu", "meshes/frames_level_0.pvd"} <= set(extra)
     capsys.readouterr()
     assert main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(tmp_path / "j"),
                  "--nodes", "80", "--levels", "2", "--json", "--no-gif"]) == 0
@@ -171,7 +181,7 @@ def test_hdmesh_decode_rebuilds_every_frame_mesh(seq_dir, tmp_path):
 
     out, dec = tmp_path / "t", tmp_path / "d"
     assert main(["track", seq_dir, "--masks", os.path.join(seq_dir, "masks"), "-o", str(out), "--nodes", "80",
-                 "--levels", "3", "--no-gif"]) == 0
+                 "--levels", "3", "--no-gif", "--frame-meshes"]) == 0
     if not (out / "track.hdm").exists():
         pytest.skip("the stream codec does not take extension sections here")
     assert main(["decode", str(out / "track.hdm"), "-o", str(dec)]) == 0

@@ -76,3 +76,75 @@ def test_estimators_on_known_affine_motion(method):
     limit = {"lk": 0.15, "ilk": 0.2, "block": 0.6}[method]
     assert np.median(err[ok]) < limit, np.median(err[ok])
     assert ok.mean() > 0.9
+
+
+def _warp_reference(ref, src, dst, tris, extend):
+    """The warp as first written (issue 16 keeps its results): barycentric_fill of the source positions
+    into an (H, W, 2) image, bilinear samples there, and the extension by a whole-frame distance transform."""
+    from scipy import ndimage
+
+    from hdmesh.geometry.raster2d import barycentric_fill
+    from hdmesh.video.warp import _bilin, _extend
+
+    h, w = ref.shape
+    out = ref.astype(np.float64).copy()
+    covered = np.zeros((h, w), dtype=bool)
+    owner = np.full((h, w), -1, dtype=np.int64)
+    coords = np.zeros((h, w, 2))
+    barycentric_fill(dst, tris, src, coords, covered, owner)
+    ys, xs = np.nonzero(covered)
+    out[ys, xs] = [_bilin.py_func(ref, coords[y, x, 0], coords[y, x, 1]) for y, x in zip(ys, xs)]
+    todo = extend & ~covered
+    if todo.any() and covered.any():
+        _, (iy, ix) = ndimage.distance_transform_edt(~covered, return_indices=True)
+        ys, xs = np.nonzero(todo)
+        _extend(ref, src, dst, tris, owner[iy[ys, xs], ix[ys, xs]], ys.astype(np.int64), xs.astype(np.int64), out)
+    return out, covered
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_warp_equals_the_reference_warp_exactly(seed):
+    """The fused kernel and the cropped nearest-pixel search give the first version's bytes."""
+    from tests._video_util import kernel_hierarchy
+
+    rng = np.random.default_rng(seed)
+    w, h = 80, 64
+    hier = kernel_hierarchy(w, h, step=12, margin=6 + seed, levels=3, seed=seed)
+    ref = textured(w, h, seed=seed)
+    src = hier.points.astype(np.float64)
+    dst = src + rng.normal(0, 0.8, size=src.shape)
+    yy, xx = np.mgrid[0:h, 0:w]
+    region = ((xx - w / 2) ** 2 / (0.47 * w) ** 2 + (yy - h / 2) ** 2 / (0.47 * h) ** 2) < 1
+    for lv in hier.levels:
+        got, cov = warp_mesh(ref, src, dst, lv.simplices, extend=region)
+        want, wcov = _warp_reference(ref, src, dst, np.ascontiguousarray(lv.simplices, dtype=np.int64), region)
+        assert np.array_equal(cov, wcov)
+        assert np.array_equal(got, want)
+        assert (region & ~cov).any()  # the extension beyond the mesh is exercised
+
+
+def test_nearest_covered_pixel_on_a_crop_equals_the_whole_frame_transform():
+    """Random patterns with many equidistant candidates: the crop's pick is the whole-frame pick."""
+    from scipy import ndimage
+
+    from hdmesh.video.warp import _nearest_covered
+
+    rng = np.random.default_rng(3)
+    checked = 0
+    for trial in range(400):
+        h, w = (int(v) for v in rng.integers(8, 70, 2))
+        covered = rng.random((h, w)) < rng.choice([0.005, 0.05, 0.4])
+        if trial % 2:  # a blob with a thin uncovered band around it, as the coarse levels leave
+            yy, xx = np.mgrid[0:h, 0:w]
+            covered = ((yy - h / 2) ** 2 / (0.35 * h) ** 2 + (xx - w / 2) ** 2 / (0.35 * w) ** 2) < 1
+        if not covered.any() or covered.all():
+            continue
+        todo = ~covered & (rng.random((h, w)) < rng.choice([0.01, 0.2, 1.0]))
+        if not todo.any():
+            continue
+        _, (iy, ix) = ndimage.distance_transform_edt(~covered, return_indices=True)
+        ys, xs = np.nonzero(todo)
+        gy, gx = _nearest_covered(covered, ys, xs)
+        assert np.array_equal(gy, iy[ys, xs]) and np.array_equal(gx, ix[ys, xs])
+        checked += len(ys)
+    assert checked > 10000

@@ -9,8 +9,11 @@ Writes into DIR (atomically: a failed run leaves nothing behind):
   its ``block_bits``, ``bits`` (per level), ``fold_overs``, ``corrected_nodes``;
   ``totals`` (means and sums);
 * ``hierarchy.npz`` and ``level_<k>.vtu``: the hierarchy of the first frame;
-* ``meshes/frame_<t>_level_<k>.vtu``: every level at every frame, written from
-  the *decoded* motion section (and checked against the tracker's meshes);
+* with ``--frame-meshes`` only, ``meshes/frame_<t>_level_<k>.vtu``: every level at
+  every frame, written from the *decoded* motion section, with ``meshes/frames.pvd``
+  and ``meshes/frames_level_<k>.pvd`` (ParaView time series); without it the stream
+  is still decoded and checked against the tracker's meshes (``hdmesh decode
+  DIR/track.hdm`` writes the same files later);
 * ``track.hdm``: the stream with its ``MOTN`` motion section (or ``motion.motn``
   alone when the stream codec is not installed);
 * ``track.gif`` (the finest and the base mesh over the video; every k-th frame of one longer
@@ -34,6 +37,7 @@ import sys
 EPILOG = """\
 examples:
   hdmesh track akiyo.264 -o out/akiyo --frames 10 --nodes 200
+  hdmesh track akiyo.264 -o out/akiyo --frame-meshes   also every frame's meshes (VTU, ParaView)
   hdmesh track foreman.yuv --size 176x144 -o out/foreman
   hdmesh track davis/images --masks davis/masks -o out/swan --levels 4
   hdmesh track frames/ --mask first_mask.png -o out/obj --temporal-saliency --json
@@ -73,6 +77,9 @@ def register(sub) -> None:
                    help="motion estimator (default lk: pyramidal Lucas-Kanade at the nodes)")
     p.add_argument("--reference", default="previous", choices=["previous", "first"],
                    help="predict frame t from frame t-1 (default) or from the first frame")
+    p.add_argument("--frame-meshes", action="store_true",
+                   help="also write every level's mesh at every frame (DIR/meshes/frame_<t>_level_<k>.vtu, "
+                        "frames.pvd and frames_level_<k>.pvd for ParaView), from the decoded motion")
     p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout instead of the table")
     p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
@@ -139,19 +146,22 @@ def _gif(path, frames, tr, every=None):
         every = -(-tr.n_frames // GIF_MAX_FRAMES)
     positions = tr.positions
     pics = []
-    fine, base = h.levels[0], h.levels[-1]
+    # the edges once, as Python ints, and each frame's positions as Python floats: indexing numpy rows
+    # per edge was most of the GIF's time (issue 16); the same coordinates, so the same pixels
+    styles = []
+    for lv, colour, width in ((h.levels[0], (255, 210, 0), 1), (h.levels[-1], (255, 40, 40), 2)):
+        edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
+        styles.append((np.unique(np.sort(edges, axis=1), axis=0).tolist(), colour, width))
     for t, frame in enumerate(frames):
         if t % every or t >= tr.n_frames:
             continue
         grey = np.clip(np.rint(frame), 0, 255).astype(np.uint8)
         im = Image.fromarray(grey).convert("RGB")
-        draw = ImageDraw.Draw(im)
-        pos = positions[t]
-        for lv, colour, width in ((fine, (255, 210, 0), 1), (base, (255, 40, 40), 2)):
-            edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
-            edges = np.unique(np.sort(edges, axis=1), axis=0)
+        line = ImageDraw.Draw(im).line
+        pos = [tuple(p) for p in positions[t].tolist()]
+        for edges, colour, width in styles:
             for a, b in edges:
-                draw.line([tuple(pos[a]), tuple(pos[b])], fill=colour, width=width)
+                line([pos[a], pos[b]], fill=colour, width=width)
         pics.append(im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
     pics[0].save(path, save_all=True, append_images=pics[1:], duration=200, loop=0, optimize=False)
 
@@ -254,14 +264,17 @@ def _write(folder, tr, doc, args, start, frames) -> None:
         write_level_vtu(os.path.join(folder, f"level_{h.levels[k].level}.vtu"), h, k)
     write_pvd(os.path.join(folder, "levels.pvd"), [(lv.level, f"level_{lv.level}.vtu") for lv in h.levels])
     h.save(os.path.join(folder, "hierarchy.npz"))
-    meshes = os.path.join(folder, "meshes")
-    os.makedirs(meshes)
-    rows = write_decoded_frames(meshes, h, tr.payload)
-    if not np.array_equal(decode_motion(tr.payload, h).qpositions, tr.qpositions):
+    if args.frame_meshes:
+        # one VTU per frame and level is most of a long run's output and time (issue 16): on request only
+        meshes = os.path.join(folder, "meshes")
+        os.makedirs(meshes)
+        write_decoded_frames(meshes, h, tr.payload)
+    decoded = decode_motion(tr.payload, h).qpositions
+    if not np.array_equal(decoded, tr.qpositions):
         raise HdmeshError("internal: decoded motion differs from the tracker's (please report)")
     name, size, note = _stream(h, tr.payload, folder)
     doc["stream"] = {"file": name, "bytes": size, "motion_payload_bytes": len(tr.payload),
-                     "decoded_frames": len(rows)}
+                     "decoded_frames": int(decoded.shape[0])}
     if note:
         doc["stream"]["note"] = note
     if not args.no_gif:

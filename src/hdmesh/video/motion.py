@@ -69,25 +69,23 @@ class Pyramid:
         return len(self.images)
 
     def typed(self):
-        """numba typed lists ``(images, gx, gy)``, built once."""
-        if getattr(self, "_typed", None) is None:
-            from numba.typed import List
+        """``(images, gx, gy)`` as tuples, the form the numba kernels take.
 
-            self._typed = tuple(List(a) for a in (self.images, self.gx, self.gy))
-        return self._typed
+        Tuples, not numba typed lists: a typed list costs microseconds per element to build and its
+        methods compile anew in every process (about 3 s of a 300-frame ``hdmesh track``, issue 16);
+        a tuple of arrays is free to build and the kernels index it like a list.
+        """
+        return (tuple(self.images), tuple(self.gx), tuple(self.gy))
 
 
 class Support:
     """A support mask (the object) subsampled for each pyramid level, built once per frame."""
 
     def __init__(self, mask, pyramid: Pyramid):
-        from numba.typed import List
-
         m = np.asarray(mask, dtype=np.uint8)
-        self.levels = List()
-        for lev, im in enumerate(pyramid.images):
-            step = 2 ** lev
-            self.levels.append(np.ascontiguousarray(m[::step, ::step][: im.shape[0], : im.shape[1]]))
+        # a tuple, not a numba typed list (see Pyramid.typed)
+        self.levels = tuple(np.ascontiguousarray(m[::2 ** lev, ::2 ** lev][: im.shape[0], : im.shape[1]])
+                            for lev, im in enumerate(pyramid.images))
 
 
 @njit(cache=True)
@@ -315,8 +313,6 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
     out = np.zeros_like(pts)
     ok = np.zeros(len(pts), dtype=np.bool_)
     if len(pts):
-        from numba.typed import List
-
         ti, tx, ty = pi.typed()
         tj = pj.typed()[0]
         if support is None:
@@ -324,7 +320,7 @@ def lucas_kanade(prev, cur, points, init=None, *, radius: int = 7, iterations: i
         elif not isinstance(support, Support):
             support = Support(support, pi)
         if nlev != len(ti) or nlev != len(tj):
-            ti, tx, ty, tj = (List(list(a)[:nlev]) for a in (ti, tx, ty, tj))
+            ti, tx, ty, tj = (a[:nlev] for a in (ti, tx, ty, tj))
         _lk_points(ti, tx, ty, tj, support.levels, pts, guess, int(radius), int(iterations), float(min_eig),
                    out, ok)
     return out, ok

@@ -211,6 +211,9 @@ def _run(h, frames, *, estimator, progress=None, phase="track", object_support=T
     pyr_prev = _motion.Pyramid(f0)
     spent["track"] += clock() - t0
     prev = f0
+    # the finest mesh's area at frame t: the PSNR region of frame t (without masks) is the support of
+    # the step t -> t+1, computed once for both
+    cov_prev = None
     t = 0
     while True:
         t0 = clock()
@@ -221,8 +224,10 @@ def _run(h, frames, *, estimator, progress=None, phase="track", object_support=T
         t += 1
         t0 = clock()
         pyr_cur = _motion.Pyramid(cur, levels=pyr_prev.levels)
-        support = (_motion.Support(_warp.coverage(qs[-1] / _tracking.QUARTER, h.levels[0].simplices, shape),
-                                   pyr_prev) if object_support else None)
+        if object_support and cov_prev is None:
+            cov_prev = _warp.coverage(qs[-1] / _tracking.QUARTER, h.levels[0].simplices, shape)
+        support = _motion.Support(cov_prev, pyr_prev) if object_support else None
+        cov_prev = None
         disp, fprev, fo, co = _tracking.track_step(
             h, new_ids, tris, qs[-1], dprev, pyr_prev, pyr_cur, shape, estimator=estimator,
             support=support, fprev=fprev)
@@ -242,6 +247,8 @@ def _run(h, frames, *, estimator, progress=None, phase="track", object_support=T
                     n_all = t + 1 + sum(1 for _ in frames)  # count the rest for the message
                     raise per.too_few(n_all)
                 region = per[t]
+            else:
+                region = cov_prev = _warp.coverage(qt / _tracking.QUARTER, h.levels[0].simplices, shape)
             r = 0 if reference == "first" else t - 1
             rows.append(_predict(h, f0 if reference == "first" else prev, cur, qs[r], qt, region))
             spent["predict"] += clock() - t0

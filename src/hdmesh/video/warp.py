@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.geometry.raster2d import barycentric_fill
+from hdmesh.geometry.raster2d import barycentric_fill, tri_box, tri_weights
 
 __all__ = ["warp_mesh", "warp_affine", "fit_affine", "psnr", "coverage", "PSNR_CAP"]
 
@@ -64,15 +64,60 @@ def _extend(ref, src, dst, tris, tri_of, ys, xs, out):
 
 @njit(cache=True)
 def _warp_tris(ref, src, dst, tris, out, covered, owner):
-    # where each newly covered pixel of the frame comes from in ``ref``, then the bilinear sample there
+    # barycentric_fill's loop with the source position sampled at once: the same arithmetic, without
+    # the (H, W, 2) coordinate image it used to fill and read back (a third of a warp's time at QCIF)
     h, w = out.shape
-    before = covered.copy()
-    coords = np.zeros((h, w, 2))
-    barycentric_fill(dst, tris, src, coords, covered, owner)
-    for y in range(h):
-        for x in range(w):
-            if covered[y, x] and not before[y, x]:
-                out[y, x] = _bilin(ref, coords[y, x, 0], coords[y, x, 1])
+    for t in range(tris.shape[0]):
+        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+        det, x_lo, x_hi, y_lo, y_hi = tri_box(dst, a, b, c, h, w)
+        if det == 0.0:
+            continue
+        for y in range(y_lo, y_hi + 1):
+            for x in range(x_lo, x_hi + 1):
+                if covered[y, x]:
+                    continue
+                inside, wa, wb, wc = tri_weights(dst, a, b, c, det, x, y)
+                if not inside:
+                    continue
+                s = wa + wb + wc
+                la, lb, lc = wa / s, wb / s, wc / s
+                sx = la * src[a, 0] + lb * src[b, 0] + lc * src[c, 0]
+                sy = la * src[a, 1] + lb * src[b, 1] + lc * src[c, 1]
+                out[y, x] = _bilin(ref, sx, sy)
+                covered[y, x] = True
+                owner[y, x] = t
+
+
+#: first margin (pixels) of the crop in which :func:`_nearest_covered` looks for the nearest covered pixel
+_CROP_MARGIN = 8
+
+
+def _nearest_covered(covered, ys, xs):
+    """Row and column of the covered pixel nearest to each pixel ``(ys, xs)`` (uncovered ones), as
+    ``scipy.ndimage.distance_transform_edt(~covered, return_indices=True)`` picks it (ties included).
+
+    The transform runs on the bounding box of the pixels grown by a margin ``r`` instead of the whole
+    frame (the pixels to extend are a thin band: a whole-frame transform per level was 1 ms of a QCIF
+    frame's 10): a covered pixel outside the crop is more than ``r`` away from every pixel asked, so
+    where every distance found is at most ``r`` the nearest pixels are those of the whole frame; the
+    transform's tie rule depends only on relative positions, so the crop picks the same pixel (checked
+    against the whole-frame transform on random patterns full of ties: tests/test_video_warp.py).
+    Otherwise ``r`` grows until it holds or the crop is the frame.
+    """
+    from scipy import ndimage
+
+    h, w = covered.shape
+    r = _CROP_MARGIN
+    while True:
+        y0, y1 = max(int(ys.min()) - r, 0), min(int(ys.max()) + r + 1, h)
+        x0, x1 = max(int(xs.min()) - r, 0), min(int(xs.max()) + r + 1, w)
+        whole = y0 == 0 and x0 == 0 and y1 == h and x1 == w
+        sub = ~covered[y0:y1, x0:x1]
+        if whole or not sub.all():
+            dist, (iy, ix) = ndimage.distance_transform_edt(sub, return_indices=True)
+            if whole or float(dist[ys - y0, xs - x0].max()) <= r:
+                return iy[ys - y0, xs - x0] + y0, ix[ys - y0, xs - x0] + x0
+        r *= 2
 
 
 def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
@@ -122,12 +167,9 @@ def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
         if extend is not None and covered.any():
             todo = np.asarray(extend, dtype=bool) & ~covered
             if todo.any():
-                from scipy import ndimage
-
-                _, (iy, ix) = ndimage.distance_transform_edt(~covered, return_indices=True)
                 ys, xs = np.nonzero(todo)
-                _extend(ref, src, dst, tris, owner[iy[ys, xs], ix[ys, xs]], ys.astype(np.int64),
-                        xs.astype(np.int64), out)
+                iy, ix = _nearest_covered(covered, ys, xs)
+                _extend(ref, src, dst, tris, owner[iy, ix], ys.astype(np.int64), xs.astype(np.int64), out)
     return out, covered
 
 
