@@ -135,8 +135,19 @@ def _stream(h, payload, folder):
 GIF_MAX_FRAMES = 300
 
 
+#: the GIF's one palette: ``GIF_GREYS`` evenly spaced greys, then the finest mesh's yellow and the base's red
+GIF_GREYS = 126
+GIF_FINE, GIF_BASE = (255, 210, 0), (255, 40, 40)
+
+
 def _gif(path, frames, tr, every=None):
-    """The preview GIF: ``frames`` an iterable of the sequence's frames, read one at a time."""
+    """The preview GIF: ``frames`` an iterable of the sequence's frames, read one at a time.
+
+    Every frame is drawn straight into one fixed palette (126 greys, yellow, red): the luma rounded to
+    the nearest grey, the meshes' edges in palette colours.  Until issue 16 each frame was drawn in RGB
+    and quantized to 128 colours of its own by median cut: 60 % of the GIF's time and visually the
+    same (the edges are the same pixels; greys at most 1 of 255 apart).
+    """
     import numpy as np
 
     from PIL import Image, ImageDraw
@@ -145,26 +156,28 @@ def _gif(path, frames, tr, every=None):
     if every is None:
         every = -(-tr.n_frames // GIF_MAX_FRAMES)
     positions = tr.positions
+    palette = [round(i * 255 / (GIF_GREYS - 1)) for i in range(GIF_GREYS) for _ in range(3)]
+    palette += [*GIF_FINE, *GIF_BASE]
     pics = []
     # the edges once, as Python ints, and each frame's positions as Python floats: indexing numpy rows
-    # per edge was most of the GIF's time (issue 16); the same coordinates, so the same pixels
+    # per edge was most of the GIF's time
     styles = []
-    for lv, colour, width in ((h.levels[0], (255, 210, 0), 1), (h.levels[-1], (255, 40, 40), 2)):
+    for lv, colour, width in ((h.levels[0], GIF_GREYS, 1), (h.levels[-1], GIF_GREYS + 1, 2)):
         edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
         styles.append((np.unique(np.sort(edges, axis=1), axis=0).tolist(), colour, width))
     for t, frame in enumerate(frames):
         if t % every or t >= tr.n_frames:
             continue
-        grey = np.clip(np.rint(frame), 0, 255).astype(np.uint8)
-        im = Image.fromarray(grey).convert("RGB")
+        grey = np.rint(np.clip(np.asarray(frame, dtype=np.float64), 0, 255) * ((GIF_GREYS - 1) / 255.0))
+        im = Image.fromarray(grey.astype(np.uint8), mode="P")
+        im.putpalette(palette)
         line = ImageDraw.Draw(im).line
         pos = [tuple(p) for p in positions[t].tolist()]
         for edges, colour, width in styles:
             for a, b in edges:
                 line([pos[a], pos[b]], fill=colour, width=width)
-        pics.append(im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+        pics.append(im)
     pics[0].save(path, save_all=True, append_images=pics[1:], duration=200, loop=0, optimize=False)
-
 
 
 def _save(fig, ax, path) -> None:

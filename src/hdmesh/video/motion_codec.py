@@ -73,6 +73,12 @@ def _cost(p: int, bit: int) -> float:
     return -math.log2((p if bit == 0 else _PROB_ONE - p) / _PROB_ONE)
 
 
+# _cost of every probability, per bit value, by the same expression: the coders add these per coded bit
+# (a table lookup instead of a log per bit: a sixth of a long track's coding time, issue 16); the
+# models never reach 0 or _PROB_ONE (the update moves p by at most (p or _PROB_ONE - p) / 32)
+_COST = tuple(tuple(_cost(p, b) if 0 < p < _PROB_ONE else math.inf for p in range(_PROB_ONE + 1)) for b in (0, 1))
+
+
 class _Encoder:
     def __init__(self):
         self.low = 0
@@ -98,7 +104,7 @@ class _Encoder:
 
     def bit(self, probs, i, bit):
         p = probs[i]
-        self.bits += _cost(p, bit)
+        self.bits += _COST[bit][p]
         bound = (self.range >> _PROB_BITS) * p
         if bit == 0:
             self.range = bound
@@ -156,7 +162,7 @@ class _Decoder:
             self.range -= bound
             probs[i] = p - (p >> _MOVE)
             bit = 1
-        self.bits += _cost(p, bit)
+        self.bits += _COST[bit][p]
         while self.range < _TOP:
             self.range <<= 8
             self.code = ((self.code << 8) | self._byte()) & 0xFFFFFFFF
