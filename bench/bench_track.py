@@ -1,6 +1,6 @@
 """``hdmesh track`` as a whole command against the tracker alone and the block-matching baseline (issue 16).
 
-    .venv/bin/python bench/bench_track.py [--quick] [--frames N] [--nodes N] [--repeat R]
+    .venv/bin/python bench/bench_track.py [--quick] [--frames N] [--nodes N] [--repeat R] [--compare SRC]
 
 Generates a QCIF (176x144) video of N frames (default 300; ``--quick``: 60): a smooth random texture
 moving along a slow curve, encoded as MPEG-4 by PyAV (a folder of PNG frames where PyAV is missing).
@@ -16,14 +16,20 @@ Then, in the same run, frames per second of:
 * **block matching alone**: the 16x16 full-search half-pel baseline (``hdmesh.video.blockmatch``) of
   every frame pair, in this process.
 
-Best of ``--repeat`` (default 2, ``--quick`` 1) after one untimed warm-up command (numba's cache).  The
-issue's target: the command at >= 25 frames/s at 200 nodes on 300 QCIF frames, goal >= 60.
+* with ``--compare SRC``: the whole command of another checkout (``PYTHONPATH=SRC``, e.g. the main
+  branch's ``src``) on the same video, for a before/after in one run.
+
+Each row in wall-clock and in CPU seconds (user + system of the process; on a shared machine the wall
+clock also counts other jobs).  Best of ``--repeat`` (default 2, ``--quick`` 1) after one untimed warm-up
+command (numba's cache).  The issue's target: the command at >= 25 frames/s at 200 nodes on 300 QCIF
+frames, goal >= 60.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -70,19 +76,33 @@ def make_video(folder, n, w=176, h=144):
     return path, "MPEG-4 (PyAV)"
 
 
-def command(video, out, nodes, extra=()):
-    """Seconds of one ``hdmesh track`` in a fresh interpreter."""
+def _children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def command(video, out, nodes, extra=(), src=SRC):
+    """(wall, CPU) seconds of one ``hdmesh track`` in a fresh interpreter (the package at ``src``)."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = SRC + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     shutil.rmtree(out, ignore_errors=True)
-    t0 = time.perf_counter()
+    c0, t0 = _children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "hdmesh", "track", video, "-o", out, "--nodes", str(nodes), *extra],
                    env=env, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _children_cpu() - c0
+
+
+def in_process(fn):
+    """(wall, CPU) seconds of ``fn()`` in this process."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def best(fn, repeat):
-    return min(fn() for _ in range(repeat))
+    """The best (wall, CPU) pair of ``repeat`` runs, each element on its own."""
+    runs = [fn() for _ in range(repeat)]
+    return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
 def main(argv=None) -> int:
@@ -91,6 +111,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, help="frames of the generated video (default 300; --quick 60)")
     ap.add_argument("--nodes", type=int, default=200)
     ap.add_argument("--repeat", type=int, help="best of R (default 2; --quick 1)")
+    ap.add_argument("--compare", metavar="SRC",
+                    help="also time the whole command of the hdmesh package under SRC (an earlier checkout's src/)")
     a = ap.parse_args(argv)
     n = a.frames or (60 if a.quick else 300)
     repeat = a.repeat or (1 if a.quick else 2)
@@ -106,20 +128,19 @@ def main(argv=None) -> int:
         command(video, out, a.nodes)  # warm-up: numba kernels compiled into the cache
         t_cmd = best(lambda: command(video, out, a.nodes), repeat)
         t_meshes = best(lambda: command(video, out, a.nodes, ("--frame-meshes",)), repeat)
+        t_other = None
+        if a.compare:
+            command(video, out, a.nodes, src=a.compare)  # its numba cache
+            t_other = best(lambda: command(video, out, a.nodes, src=a.compare), repeat)
 
         frames, _ = read_frames(video)
         h = pipeline._design(frames[0], None, nodes=a.nodes, levels=None, mesh_options=None)
 
         def tracker():
-            t0 = time.perf_counter()
-            pipeline._run(h, iter(frames), estimator="lk")
-            return time.perf_counter() - t0
+            return in_process(lambda: pipeline._run(h, iter(frames), estimator="lk"))
 
         def blocks():
-            t0 = time.perf_counter()
-            for t in range(1, len(frames)):
-                block_motion(frames[t - 1], frames[t])
-            return time.perf_counter() - t0
+            return in_process(lambda: [block_motion(frames[t - 1], frames[t]) for t in range(1, len(frames))])
 
         tracker()  # warm-up in this process
         t_track = best(tracker, repeat)
@@ -128,17 +149,23 @@ def main(argv=None) -> int:
         shutil.rmtree(tmp, ignore_errors=True)
 
     steps = n - 1
-    rows = [("hdmesh track (whole command, default outputs)", n / t_cmd, t_cmd),
-            ("hdmesh track --frame-meshes", n / t_meshes, t_meshes),
-            ("tracker alone (in process)", steps / t_track, t_track),
-            ("block matching 16x16 half-pel alone (in process)", steps / t_block, t_block)]
+    rows = [("hdmesh track (whole command, default outputs)", n, t_cmd),
+            ("hdmesh track --frame-meshes", n, t_meshes),
+            ("tracker alone (in process)", steps, t_track),
+            ("block matching 16x16 half-pel alone (in process)", steps, t_block)]
+    if t_other is not None:
+        rows.append((f"hdmesh track of {a.compare} (its default outputs)", n, t_other))
+    load = os.getloadavg()[0]
     print(f"QCIF 176x144, {n} frames ({kind}), {a.nodes} nodes ({len(h.points)} placed, {h.n_levels} levels); "
-          f"best of {repeat}")
-    print(f"{'what':52s} {'frames/s':>9s} {'seconds':>8s} {'x command':>10s}")
-    for name, fps, secs in rows:
-        print(f"{name:52s} {fps:9.1f} {secs:8.2f} {fps / rows[0][1]:10.2f}")
-    verdict = "meets" if rows[0][1] >= 25 else "misses"
-    print(f"target: the whole command >= 25 frames/s (goal 60): {verdict} it at {rows[0][1]:.1f}")
+          f"best of {repeat}; load average {load:.1f} on {os.cpu_count()} CPUs")
+    print(f"{'what':50s} {'fps wall':>9s} {'fps CPU':>8s} {'s wall':>7s} {'s CPU':>7s} {'x command (wall)':>17s}")
+    for name, frames_done, (wall, cpu) in rows:
+        print(f"{name:50s} {frames_done / wall:9.1f} {frames_done / cpu:8.1f} {wall:7.2f} {cpu:7.2f} "
+              f"{(frames_done / wall) / (n / t_cmd[0]):17.2f}")
+    print("(CPU: user + system seconds of the process, less sensitive than wall time to other jobs on the machine)")
+    fps = n / t_cmd[0]
+    print(f"target: the whole command >= 25 frames/s (goal 60): {'meets' if fps >= 25 else 'misses'} it at "
+          f"{fps:.1f} (wall), {n / t_cmd[1]:.1f} by CPU time")
     return 0
 
 

@@ -104,7 +104,7 @@ def _warp_reference(ref, src, dst, tris, extend):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_warp_equals_the_reference_warp_exactly(seed):
-    """The fused kernel and the cropped nearest-pixel search give the first version's bytes."""
+    """The fused kernel and the nearest-pixel search give the first version's bytes."""
     from tests._video_util import kernel_hierarchy
 
     rng = np.random.default_rng(seed)
@@ -123,8 +123,8 @@ def test_warp_equals_the_reference_warp_exactly(seed):
         assert (region & ~cov).any()  # the extension beyond the mesh is exercised
 
 
-def test_nearest_covered_pixel_on_a_crop_equals_the_whole_frame_transform():
-    """Random patterns with many equidistant candidates: the crop's pick is the whole-frame pick."""
+def test_nearest_covered_pixel_equals_the_whole_frame_transform():
+    """Random patterns with many equidistant candidates: the same pick as the whole-frame transform."""
     from scipy import ndimage
 
     from hdmesh.video.warp import _nearest_covered

@@ -88,36 +88,57 @@ def _warp_tris(ref, src, dst, tris, out, covered, owner):
                 owner[y, x] = t
 
 
-#: first margin (pixels) of the crop in which :func:`_nearest_covered` looks for the nearest covered pixel
-_CROP_MARGIN = 8
+@njit(cache=True)
+def _nearest_covered_kernel(covered, ys, xs, out_y, out_x):
+    h, w = covered.shape
+    # per column j and row y: the nearest covered row at or above y (-1: none) and at or below y (h: none)
+    above = np.empty((h, w), dtype=np.int64)
+    below = np.empty((h, w), dtype=np.int64)
+    for j in range(w):
+        last = -1
+        for y in range(h):
+            if covered[y, j]:
+                last = y
+            above[y, j] = last
+        last = h
+        for y in range(h - 1, -1, -1):
+            if covered[y, j]:
+                last = y
+            below[y, j] = last
+    for i in range(ys.shape[0]):
+        y, x = ys[i], xs[i]
+        best = -1
+        by = bx = -1
+        for j in range(w):
+            a, b = above[y, j], below[y, j]
+            if a < 0 and b >= h:
+                continue
+            # the column's candidate: its nearest covered row, the upper one on a tie
+            r = a if (b >= h or (a >= 0 and y - a <= b - y)) else b
+            d = (x - j) * (x - j) + (y - r) * (y - r)
+            if best < 0 or d < best:  # strictly: a tie keeps the leftmost column
+                best, by, bx = d, r, j
+        out_y[i] = by
+        out_x[i] = bx
 
 
 def _nearest_covered(covered, ys, xs):
-    """Row and column of the covered pixel nearest to each pixel ``(ys, xs)`` (uncovered ones), as
-    ``scipy.ndimage.distance_transform_edt(~covered, return_indices=True)`` picks it (ties included).
+    """Row and column of the covered pixel nearest to each pixel ``(ys, xs)`` (uncovered ones), exactly as
+    ``scipy.ndimage.distance_transform_edt(~covered, return_indices=True)`` picks it, ties included.
 
-    The transform runs on the bounding box of the pixels grown by a margin ``r`` instead of the whole
-    frame (the pixels to extend are a thin band: a whole-frame transform per level was 1 ms of a QCIF
-    frame's 10): a covered pixel outside the crop is more than ``r`` away from every pixel asked, so
-    where every distance found is at most ``r`` the nearest pixels are those of the whole frame; the
-    transform's tie rule depends only on relative positions, so the crop picks the same pixel (checked
-    against the whole-frame transform on random patterns full of ties: tests/test_video_warp.py).
-    Otherwise ``r`` grows until it holds or the crop is the frame.
+    That transform is separable: per column, the covered pixel nearest in the column (of two at the same
+    distance, the upper one), then of the columns' candidates the nearest (of equal ones, the leftmost
+    column).  The same rule here, in integers, for the asked pixels only: the pixels to extend are a
+    thin band of ~100 pixels, where the whole-frame transform cost 1-2 ms per level of a QCIF frame
+    (a tenth of the whole command, issue 16).  Tested equal to the transform on random patterns full of
+    ties (tests/test_video_warp.py) and, through the warp, against the first version's bytes.
     """
-    from scipy import ndimage
-
-    h, w = covered.shape
-    r = _CROP_MARGIN
-    while True:
-        y0, y1 = max(int(ys.min()) - r, 0), min(int(ys.max()) + r + 1, h)
-        x0, x1 = max(int(xs.min()) - r, 0), min(int(xs.max()) + r + 1, w)
-        whole = y0 == 0 and x0 == 0 and y1 == h and x1 == w
-        sub = ~covered[y0:y1, x0:x1]
-        if whole or not sub.all():
-            dist, (iy, ix) = ndimage.distance_transform_edt(sub, return_indices=True)
-            if whole or float(dist[ys - y0, xs - x0].max()) <= r:
-                return iy[ys - y0, xs - x0] + y0, ix[ys - y0, xs - x0] + x0
-        r *= 2
+    ys = np.ascontiguousarray(ys, dtype=np.int64)
+    xs = np.ascontiguousarray(xs, dtype=np.int64)
+    out_y = np.empty(len(ys), dtype=np.int64)
+    out_x = np.empty(len(ys), dtype=np.int64)
+    _nearest_covered_kernel(np.ascontiguousarray(covered, dtype=np.bool_), ys, xs, out_y, out_x)
+    return out_y, out_x
 
 
 def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
