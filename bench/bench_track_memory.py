@@ -6,8 +6,9 @@ Generates a folder of QCIF frames (a smooth texture moving by a sub-pixel shift 
 folder of one mask per frame, then runs, each in a fresh interpreter, measuring its peak resident
 memory (``ru_maxrss``):
 
-* ``hdmesh track FRAMES --masks MASKS -o OUT --nodes 60 --levels 3`` (default outputs: every
-  frame's meshes, the stream, the GIF, the plots), for each frame count;
+* ``hdmesh track FRAMES --masks MASKS -o OUT --nodes 60 --levels 3`` (default outputs: the stream,
+  the GIF, the plots; every frame's meshes only with ``--frame-meshes`` since issue 16), for each
+  frame count;
 * the baseline in the same run: reading the same frames and masks all at once
   (``read_frames`` + ``read_masks``, what ``track`` did before it streamed).
 

@@ -13,7 +13,7 @@ import sys
 
 HERE = pathlib.Path(__file__).resolve().parent
 ORDER = ["bench_kernel2d", "bench_kernel3d", "bench_hierarchy2d", "bench_hierarchy3d", "bench_codec", "bench_video",
-         "bench_first_run"]
+         "bench_track", "bench_first_run"]
 
 
 def main(argv=None) -> int:
