@@ -72,7 +72,7 @@ class Pyramid:
         """``(images, gx, gy)`` as tuples, the form the numba kernels take.
 
         Tuples, not numba typed lists: a typed list costs microseconds per element to build and its
-        methods compile anew in every process (about 3 s of a 300-frame ``hdmesh track``, issue 16);
+        methods compile anew in every process (1 to 3 s of a 300-frame ``hdmesh track``, issue 16);
         a tuple of arrays is free to build and the kernels index it like a list.
         """
         return (tuple(self.images), tuple(self.gx), tuple(self.gy))

@@ -74,7 +74,7 @@ def _cost(p: int, bit: int) -> float:
 
 
 # _cost of every probability, per bit value, by the same expression: the coders add these per coded bit
-# (a table lookup instead of a log per bit: a sixth of a long track's coding time, issue 16); the
+# (a table lookup instead of a logarithm per coded bit, issue 16); the
 # models never reach 0 or _PROB_ONE (the update moves p by at most (p or _PROB_ONE - p) / 32)
 _COST = tuple(tuple(_cost(p, b) if 0 < p < _PROB_ONE else math.inf for p in range(_PROB_ONE + 1)) for b in (0, 1))
 
