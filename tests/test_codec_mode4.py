@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
-from hdmesh.codec.coders.faces import _face_slots, boundary_faces, face_geometry, face_prediction
+from hdmesh.codec.coders.faces import boundary_faces, face_geometry, face_prediction
+from hdmesh.codec.coders.lattice import _tri_slots
 from hdmesh.codec.coders.lattice import _tri_counts
 from hdmesh.codec.format import parse_stream, write_stream
 from hdmesh.codec.levels import level_paths, rebuild_only
@@ -94,7 +95,9 @@ def test_builder_sphere_every_path(sphere_h):
     best = encode(sphere_h, metadata=False)
     old = encode(sphere_h, metadata=False, modes=["children", "morton", "kd"])
     assert 4 in _modes(best) and len(best) < len(old)
-    assert read_info(old)["version"] == "1.0" and old[9] == 0 and best[9] == 1
+    # a builder's 3D stream ("alpha3d") carries its alpha descriptions in the layers: format 1.2 whatever
+    # the modes (the 1.0 / 1.1 minor by mode still holds for other rebuild methods: the golden files)
+    assert read_info(old)["version"] == read_info(best)["version"] == "1.2" and old[9] == best[9] == 2
     assert encode(decode(best), metadata=False) == best
 
 
@@ -117,7 +120,7 @@ def test_face_slots_equal_column_counts():
             a = np.zeros(len(tri), np.int64)
             b = np.zeros(len(tri), np.int64)
             _tri_counts(pts, tri, r2, a)
-            _face_slots(pts, tri, r2, b)
+            _tri_slots(pts, tri, r2, b)
             assert np.array_equal(a, b)
 
 
