@@ -10,9 +10,11 @@ Writes into DIR (atomically: a failed run leaves nothing behind):
   ``totals`` (means and sums);
 * ``hierarchy.npz``, ``levels.pvd`` and ``level_<k>.vtu`` (``level_00.vtu`` ...): the hierarchy of the
   first frame;
-* ``meshes/frame_<t>_level_<k>.vtu`` (``frame_0003_level_02.vtu``, y up as the level files): every level
-  at every frame, written from
-  the *decoded* motion section (and checked against the tracker's meshes);
+* with ``--frame-meshes`` only, ``meshes/frame_<t>_level_<k>.vtu`` (``frame_0003_level_02.vtu``, y up
+  as the level files): every level at every frame, written from the *decoded* motion section, with
+  ``meshes/frames.pvd`` and ``meshes/frames_level_<k>.pvd`` (ParaView time series); without it the
+  stream is still decoded and checked against the tracker's meshes (``hdmesh decode DIR/track.hdm``
+  writes the same files later);
 * ``track.hdm``: the stream with its ``MOTN`` motion section (or ``motion.motn``
   alone when the stream codec is not installed);
 * ``track.gif`` (the finest and the base mesh over the video; every k-th frame of one longer
@@ -36,6 +38,7 @@ import sys
 EPILOG = """\
 examples:
   hdmesh track akiyo.264 -o out/akiyo --frames 10 --nodes 200
+  hdmesh track akiyo.264 -o out/akiyo --frame-meshes   also every frame's meshes (VTU, ParaView)
   hdmesh track foreman.yuv --size 176x144 -o out/foreman
   hdmesh track davis/images --masks davis/masks -o out/swan --levels 4
   hdmesh track frames/ --mask first_mask.png -o out/obj --temporal-saliency --json
@@ -79,6 +82,9 @@ def register(sub) -> None:
                         "(default coarse-to-fine), or every node on its own (single)")
     p.add_argument("--reference", default="previous", choices=["previous", "first"],
                    help="predict frame t from frame t-1 (default) or from the first frame")
+    p.add_argument("--frame-meshes", action="store_true",
+                   help="also write every level's mesh at every frame (DIR/meshes/frame_<t>_level_<k>.vtu, "
+                        "frames.pvd and frames_level_<k>.pvd for ParaView), from the decoded motion")
     p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout instead of the table")
     p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
@@ -134,8 +140,19 @@ def _stream(h, payload, folder):
 GIF_MAX_FRAMES = 300
 
 
+#: the GIF's one palette: ``GIF_GREYS`` evenly spaced greys, then the finest mesh's yellow and the base's red
+GIF_GREYS = 126
+GIF_FINE, GIF_BASE = (255, 210, 0), (255, 40, 40)
+
+
 def _gif(path, frames, tr, every=None):
-    """The preview GIF: ``frames`` an iterable of the sequence's frames, read one at a time."""
+    """The preview GIF: ``frames`` an iterable of the sequence's frames, read one at a time.
+
+    Every frame is drawn straight into one fixed palette (126 greys, yellow, red): the luma rounded to
+    the nearest grey, the meshes' edges in palette colours.  Until issue 16 each frame was drawn in RGB
+    and quantized to 128 colours of its own by median cut: 60 % of the GIF's time and visually the
+    same (the edges are the same pixels; greys at most 1 of 255 apart).
+    """
     import numpy as np
 
     from PIL import Image, ImageDraw
@@ -144,23 +161,28 @@ def _gif(path, frames, tr, every=None):
     if every is None:
         every = -(-tr.n_frames // GIF_MAX_FRAMES)
     positions = tr.positions
+    palette = [round(i * 255 / (GIF_GREYS - 1)) for i in range(GIF_GREYS) for _ in range(3)]
+    palette += [*GIF_FINE, *GIF_BASE]
     pics = []
-    fine, base = h.levels[0], h.levels[-1]
+    # the edges once, as Python ints, and each frame's positions as Python floats: indexing numpy rows
+    # per edge was most of the GIF's time
+    styles = []
+    for lv, colour, width in ((h.levels[0], GIF_GREYS, 1), (h.levels[-1], GIF_GREYS + 1, 2)):
+        edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
+        styles.append((np.unique(np.sort(edges, axis=1), axis=0).tolist(), colour, width))
     for t, frame in enumerate(frames):
         if t % every or t >= tr.n_frames:
             continue
-        grey = np.clip(np.rint(frame), 0, 255).astype(np.uint8)
-        im = Image.fromarray(grey).convert("RGB")
-        draw = ImageDraw.Draw(im)
-        pos = positions[t]
-        for lv, colour, width in ((fine, (255, 210, 0), 1), (base, (255, 40, 40), 2)):
-            edges = np.concatenate([lv.simplices[:, [0, 1]], lv.simplices[:, [1, 2]], lv.simplices[:, [2, 0]]])
-            edges = np.unique(np.sort(edges, axis=1), axis=0)
+        grey = np.rint(np.clip(np.asarray(frame, dtype=np.float64), 0, 255) * ((GIF_GREYS - 1) / 255.0))
+        im = Image.fromarray(grey.astype(np.uint8), mode="P")
+        im.putpalette(palette)
+        line = ImageDraw.Draw(im).line
+        pos = [tuple(p) for p in positions[t].tolist()]
+        for edges, colour, width in styles:
             for a, b in edges:
-                draw.line([tuple(pos[a]), tuple(pos[b])], fill=colour, width=width)
-        pics.append(im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+                line([pos[a], pos[b]], fill=colour, width=width)
+        pics.append(im)
     pics[0].save(path, save_all=True, append_images=pics[1:], duration=200, loop=0, optimize=False)
-
 
 
 def _save(fig, ax, path) -> None:
@@ -264,14 +286,17 @@ def _write(folder, tr, doc, args, start, frames) -> None:
     h = tr.hierarchy
     write_level_files(folder, h)
     h.save(os.path.join(folder, "hierarchy.npz"))
-    meshes = os.path.join(folder, "meshes")
-    os.makedirs(meshes)
-    rows = write_decoded_frames(meshes, h, tr.payload)
-    if not np.array_equal(decode_motion(tr.payload, h).qpositions, tr.qpositions):
+    if args.frame_meshes:
+        # one VTU per frame and level is most of a long run's output and time (issue 16): on request only
+        meshes = os.path.join(folder, "meshes")
+        os.makedirs(meshes)
+        write_decoded_frames(meshes, h, tr.payload)
+    decoded = decode_motion(tr.payload, h).qpositions
+    if not np.array_equal(decoded, tr.qpositions):
         raise HdmeshError("internal: decoded motion differs from the tracker's (please report)")
     name, size, note = _stream(h, tr.payload, folder)
     doc["stream"] = {"file": name, "bytes": size, "motion_payload_bytes": len(tr.payload),
-                     "decoded_frames": len(rows)}
+                     "decoded_frames": int(decoded.shape[0])}
     if note:
         doc["stream"]["note"] = note
     if not args.no_gif:

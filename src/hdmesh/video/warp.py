@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.geometry.raster2d import barycentric_fill
+from hdmesh.geometry.raster2d import barycentric_fill, tri_box, tri_weights
 
 __all__ = ["warp_mesh", "warp_affine", "fit_affine", "psnr", "coverage", "PSNR_CAP"]
 
@@ -64,15 +64,81 @@ def _extend(ref, src, dst, tris, tri_of, ys, xs, out):
 
 @njit(cache=True)
 def _warp_tris(ref, src, dst, tris, out, covered, owner):
-    # where each newly covered pixel of the frame comes from in ``ref``, then the bilinear sample there
+    # barycentric_fill's loop with the source position sampled at once: the same arithmetic, without
+    # the (H, W, 2) coordinate image it used to fill and read back (a third of a warp's time at QCIF)
     h, w = out.shape
-    before = covered.copy()
-    coords = np.zeros((h, w, 2))
-    barycentric_fill(dst, tris, src, coords, covered, owner)
-    for y in range(h):
-        for x in range(w):
-            if covered[y, x] and not before[y, x]:
-                out[y, x] = _bilin(ref, coords[y, x, 0], coords[y, x, 1])
+    for t in range(tris.shape[0]):
+        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+        det, x_lo, x_hi, y_lo, y_hi = tri_box(dst, a, b, c, h, w)
+        if det == 0.0:
+            continue
+        for y in range(y_lo, y_hi + 1):
+            for x in range(x_lo, x_hi + 1):
+                if covered[y, x]:
+                    continue
+                inside, wa, wb, wc = tri_weights(dst, a, b, c, det, x, y)
+                if not inside:
+                    continue
+                s = wa + wb + wc
+                la, lb, lc = wa / s, wb / s, wc / s
+                sx = la * src[a, 0] + lb * src[b, 0] + lc * src[c, 0]
+                sy = la * src[a, 1] + lb * src[b, 1] + lc * src[c, 1]
+                out[y, x] = _bilin(ref, sx, sy)
+                covered[y, x] = True
+                owner[y, x] = t
+
+
+@njit(cache=True)
+def _nearest_covered_kernel(covered, ys, xs, out_y, out_x):
+    h, w = covered.shape
+    # per column j and row y: the nearest covered row at or above y (-1: none) and at or below y (h: none)
+    above = np.empty((h, w), dtype=np.int64)
+    below = np.empty((h, w), dtype=np.int64)
+    for j in range(w):
+        last = -1
+        for y in range(h):
+            if covered[y, j]:
+                last = y
+            above[y, j] = last
+        last = h
+        for y in range(h - 1, -1, -1):
+            if covered[y, j]:
+                last = y
+            below[y, j] = last
+    for i in range(ys.shape[0]):
+        y, x = ys[i], xs[i]
+        best = -1
+        by = bx = -1
+        for j in range(w):
+            a, b = above[y, j], below[y, j]
+            if a < 0 and b >= h:
+                continue
+            # the column's candidate: its nearest covered row, the upper one on a tie
+            r = a if (b >= h or (a >= 0 and y - a <= b - y)) else b
+            d = (x - j) * (x - j) + (y - r) * (y - r)
+            if best < 0 or d < best:  # strictly: a tie keeps the leftmost column
+                best, by, bx = d, r, j
+        out_y[i] = by
+        out_x[i] = bx
+
+
+def _nearest_covered(covered, ys, xs):
+    """Row and column of the covered pixel nearest to each pixel ``(ys, xs)`` (uncovered ones), exactly as
+    ``scipy.ndimage.distance_transform_edt(~covered, return_indices=True)`` picks it, ties included.
+
+    That transform is separable: per column, the covered pixel nearest in the column (of two at the same
+    distance, the upper one), then of the columns' candidates the nearest (of equal ones, the leftmost
+    column).  The same rule here, in integers, for the asked pixels only: the pixels to extend are a
+    thin band of ~100 pixels, where the whole-frame transform cost 1-2 ms per level of a QCIF frame
+    (a tenth of the whole command, issue 16).  Tested equal to the transform on random patterns full of
+    ties (tests/test_video_warp.py) and, through the warp, against the first version's bytes.
+    """
+    ys = np.ascontiguousarray(ys, dtype=np.int64)
+    xs = np.ascontiguousarray(xs, dtype=np.int64)
+    out_y = np.empty(len(ys), dtype=np.int64)
+    out_x = np.empty(len(ys), dtype=np.int64)
+    _nearest_covered_kernel(np.ascontiguousarray(covered, dtype=np.bool_), ys, xs, out_y, out_x)
+    return out_y, out_x
 
 
 def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
@@ -122,12 +188,9 @@ def warp_mesh(ref, src, dst, simplices, *, fill=None, extend=None):
         if extend is not None and covered.any():
             todo = np.asarray(extend, dtype=bool) & ~covered
             if todo.any():
-                from scipy import ndimage
-
-                _, (iy, ix) = ndimage.distance_transform_edt(~covered, return_indices=True)
                 ys, xs = np.nonzero(todo)
-                _extend(ref, src, dst, tris, owner[iy[ys, xs], ix[ys, xs]], ys.astype(np.int64),
-                        xs.astype(np.int64), out)
+                iy, ix = _nearest_covered(covered, ys, xs)
+                _extend(ref, src, dst, tris, owner[iy, ix], ys.astype(np.int64), xs.astype(np.int64), out)
     return out, covered
 
 
