@@ -26,7 +26,10 @@ def tets_boundary(node_ids: np.ndarray, simplices: np.ndarray) -> np.ndarray:
     tetrahedron (tetra3d's solid-angle rule, decided the same way)."""
     ids = np.asarray(node_ids, dtype=np.int64)
     flags = np.ones(len(ids), dtype=bool)
-    s = np.asarray(simplices, dtype=np.int64)
+    # any integer array as it is: a copy (int32 -> int64) would miss boundary_faces' cache of the
+    # decoder's read-only levels, whose faces mode 4 of the next layer already computed
+    s = simplices if isinstance(simplices, np.ndarray) and simplices.dtype.kind in "iu" else \
+        np.asarray(simplices, dtype=np.int64)
     if len(s) == 0:
         return flags
     if ids[0] == 0 and ids[-1] == len(ids) - 1 and np.all(ids[1:] > ids[:-1]):
