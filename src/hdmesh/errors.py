@@ -3,7 +3,9 @@
 Every error that hdmesh raises on bad input derives from :class:`HdmeshError`,
 and from :class:`ValueError` where the problem is a bad value, so callers can
 catch either.  Messages name the argument and say what is wrong, on one line;
-the CLI prints them as ``hdmesh: error: <message>`` and exits with status 2.
+the CLI prints them as ``hdmesh: error: <message>`` and exits with status 2 for an
+:class:`OptionError` (the command line itself is wrong) and 1 for every other error (the data, or
+the place to write, is wrong; :class:`OutputRefusedError` is one of these).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ __all__ = [
     "StreamSourceError",
     "StreamLimitError",
     "OptionError",
+    "OutputRefusedError",
     "ManifestError",
 ]
 
@@ -76,6 +79,16 @@ class SegmentError(InputError):
 
 class OptionError(InputError):
     """Options contradict each other or are out of range."""
+
+
+class OutputRefusedError(OptionError):
+    """``-o`` names a place that exists and that hdmesh will not replace: an input, a folder holding
+    one, the current folder, a folder instead of a file (or the reverse), a dangling link, or files
+    hdmesh did not write (without ``force``).
+
+    The options are well formed; the file system refuses them, so the CLI exits 1 (a data error), not
+    2.  An :class:`OptionError` too, so code that caught OptionError for these still does.
+    """
 
 
 class ManifestError(InputError):

@@ -3,7 +3,8 @@
 Each job runs the real subcommand (:func:`hdmesh.cli.main`) in a Dask worker process, so its
 result is byte-identical to running ``hdmesh ARGV`` alone; ``ROOT/batch.jsonl`` gets one record per
 job.  Exit status: 0 when every job finished (or was skipped by ``--resume``), 1 when a job failed
-(the summary line names them), 2 for a bad manifest, a missing input or a bad option (nothing runs).
+(the summary line names them) or the manifest is bad (a malformed record, a missing input, a job's
+bad options: nothing runs), 2 for a bad option of the batch itself (nothing runs).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import io
 import json
 import shlex
 import sys
-import time
 
 EPILOG = """\
 examples:
@@ -84,39 +84,23 @@ def checker():
 
 
 class _Display:
-    """done / failed / ETA on stderr: a tqdm bar when tqdm is installed, else one rewritten line."""
+    """done / failed / skipped with an ETA on stderr (hdmesh.cli.progress); the dashboard's address always."""
 
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
+    def __init__(self, mode):
+        self.mode = mode
         self.bar = None
-        self.line = False
 
     def __call__(self, ev) -> None:
+        from hdmesh.cli.progress import Progress
+
         if ev.record is None:
             if ev.dashboard:
                 print(f"hdmesh batch: dashboard {ev.dashboard}", file=sys.stderr, flush=True)
-            if self.enabled:
-                try:
-                    from tqdm import tqdm
-                except ImportError:
-                    tqdm = None
-                if tqdm is not None:
-                    self.bar = tqdm(total=ev.total, unit="job", file=sys.stderr, desc="hdmesh batch")
+            self.bar = Progress("hdmesh batch", total=ev.total, unit="jobs", mode=self.mode)
             return
-        if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.set_postfix(ok=ev.ok, failed=ev.failed, skipped=ev.skipped, refresh=False)
-            self.bar.update(1)
-            if ev.done >= ev.total:
-                self.bar.close()
-            return
-        eta = "-" if ev.eta_s is None else time.strftime("%H:%M:%S", time.gmtime(ev.eta_s))
-        sys.stderr.write(f"\rhdmesh batch: {ev.done}/{ev.total} done, {ev.failed} failed, {ev.skipped} skipped, "
-                         f"ETA {eta} ")
+        self.bar.update(ev.done - self.bar.n, note=f"{ev.ok} ok, {ev.failed} failed, {ev.skipped} skipped")
         if ev.done >= ev.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+            self.bar.close()
 
 
 def _options(args) -> dict:
@@ -158,9 +142,10 @@ def run(args) -> int:
         print(f"hdmesh batch: {len(jobs)} jobs, {len(jobs) - len(skipped)} to run, {len(skipped)} to skip "
               f"(--dry-run: nothing ran)")
         return 0
-    show = args.progress or sys.stderr.isatty()
+    from hdmesh.cli.progress import mode
+
     result = run_batch(jobs, args.output, main=main, check=check, workers=args.workers, scheduler=args.scheduler,
-                       memory_limit=args.memory_limit, resume=args.resume, progress=_Display(show))
+                       memory_limit=args.memory_limit, resume=args.resume, progress=_Display(mode(args)))
     for rec in result.records:
         if rec["status"] == "failed":
             print(f"hdmesh batch: failed: {rec['name']}: {rec['error']}", file=sys.stderr)

@@ -3,8 +3,18 @@
 ``main(argv=None) -> int`` is testable: it never calls ``sys.exit`` itself.
 Each subcommand lives in ``hdmesh/cli/<name>.py`` with ``register(subparsers)``
 adding its parser and setting ``func(args) -> int``.  Errors derived from
-:class:`hdmesh.HdmeshError` print one line, ``hdmesh: error: ...``, and exit 2;
-no traceback reaches the user.
+:class:`hdmesh.HdmeshError` print one line, ``hdmesh: error: ...``; no traceback reaches the user.
+
+Exit status (:func:`exit_status`, the ``--help`` epilog and docs/guide.md say the same): 0 done;
+1 a data error, i.e. any hdmesh error met while doing the work (an input that cannot be read or
+is invalid, a damaged or truncated stream, a stream over a decoding limit, an output place refused,
+a failed write, a missing optional package, a batch job that failed); 2 a usage error: argparse's
+own (an unknown option, a missing argument, a value of the wrong type, no command) and
+:class:`hdmesh.errors.OptionError` (a value out of range or options that contradict each other,
+which the commands check before they read their inputs where they can) but not its subclass
+:class:`hdmesh.errors.OutputRefusedError` (the options are well formed, what is on disk refuses
+them: 1).  The rule goes by the error's class, not by when it is raised, so a bad ``--nodes``
+exits 2 whether the command line or the library finds it.
 """
 
 from __future__ import annotations
@@ -31,8 +41,32 @@ examples:
   hdmesh -q mesh2d frame.png -o out/frame                  the same, silent on success
   hdmesh warmup                                            compile the kernels now (first runs in seconds)
 
+exit status:
+  0  done
+  1  data error: an input that cannot be read or is invalid, a damaged or truncated stream,
+     an output place refused (an input, a folder hdmesh did not write), a failed write,
+     a missing optional package, a failed batch job
+  2  usage error: an unknown option, a missing or malformed argument, a value out of range,
+     options that contradict each other
+  130 interrupted; 141 the reader of standard output went away
+
+Progress (a bar with an ETA) goes to stderr when it is a terminal; -v or --progress write
+plain lines instead where it is not; -q shows none.
+
 Run 'hdmesh COMMAND --help' for the options of one command.
 """
+
+#: exit statuses (see the epilog)
+EXIT_OK, EXIT_DATA, EXIT_USAGE = 0, 1, 2
+
+
+def exit_status(exc: BaseException) -> int:
+    """The exit status of a command that raised ``exc``: 2 for a usage error, else 1 (see the module docstring)."""
+    from hdmesh.errors import OptionError, OutputRefusedError
+
+    if isinstance(exc, OptionError) and not isinstance(exc, OutputRefusedError):
+        return EXIT_USAGE
+    return EXIT_DATA
 
 
 def plain(text: str) -> str:
@@ -58,9 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"hdmesh {__version__}")
     noise = parser.add_mutually_exclusive_group()
     noise.add_argument("-q", "--quiet", action="store_true",
-                       help="print nothing on success (errors still go to stderr; --json output is kept)")
+                       help="print nothing on success, no progress (errors still go to stderr; --json output "
+                            "is kept)")
     noise.add_argument("-v", "--verbose", action="store_true",
-                       help="progress on stderr even when not a terminal, and the command's time at the end")
+                       help="progress on stderr even when not a terminal (plain lines), and the command's time "
+                            "at the end")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMANDS:
         try:
@@ -78,14 +114,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_USAGE
     if args.verbose and hasattr(args, "progress"):
         args.progress = True
     try:
         from hdmesh.cli import compile_notice
 
-        compile_notice.install(args.command, show=not args.quiet and (bool(getattr(args, "progress", False))
-                                                                      or sys.stderr.isatty()))
+        from hdmesh.cli.progress import mode
+
+        compile_notice.install(args.command, show=mode(args) is not None)
         return _run(args)
     except BrokenPipeError:
         # the reader went away (`hdmesh info f.hdm | head`): stop quietly, like other Unix tools
@@ -93,13 +130,13 @@ def main(argv=None) -> int:
         return 141
     except HdmeshError as exc:
         print(f"hdmesh: error: {exc}", file=sys.stderr)
-        return 2
+        return exit_status(exc)
     except KeyboardInterrupt:
         print("hdmesh: interrupted", file=sys.stderr)
         return 130
     except MemoryError:
         print("hdmesh: error: out of memory", file=sys.stderr)
-        return 2
+        return EXIT_DATA
 
 
 def _run(args) -> int:
@@ -108,12 +145,17 @@ def _run(args) -> int:
     import io
     import time
 
+    from hdmesh.cli.progress import close_all
+
     t0 = time.perf_counter()
-    if args.quiet and not getattr(args, "json", False):
-        with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        if args.quiet and not getattr(args, "json", False):
+            with contextlib.redirect_stdout(io.StringIO()):
+                rc = int(args.func(args) or 0)
+        else:
             rc = int(args.func(args) or 0)
-    else:
-        rc = int(args.func(args) or 0)
+    finally:
+        close_all()  # a bar left open by an error is cleared before the error line
     if args.verbose:
         print(f"hdmesh {args.command}: done in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
     return rc

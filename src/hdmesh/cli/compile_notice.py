@@ -2,7 +2,7 @@
 
 numba compiles a kernel on its first use and caches it on disk; a cache hit fires no compile event,
 so the line appears exactly when a compile happens (a first run, a new numba, an edited source),
-once per process, and only on a terminal or with ``--progress``.  ``hdmesh warmup`` compiles
+once per process, and only where progress is shown (a terminal, ``--progress``, ``-v``; never ``-q``).  ``hdmesh warmup`` compiles
 everything ahead of time.
 """
 
@@ -32,8 +32,10 @@ def install(command: str, *, show: bool, stream=None) -> None:
                 self.done = True
                 about = f", about {estimate} s" if estimate else ""
                 try:  # the stream of this moment (a test may have swapped sys.stderr); never break a compile
-                    print(f"hdmesh: compiling kernels (first run only{about}; 'hdmesh warmup' does it ahead)",
-                          file=stream if stream is not None else sys.stderr, flush=True)
+                    from hdmesh.cli.progress import write  # lifts a progress bar that is shown
+
+                    write(f"hdmesh: compiling kernels (first run only{about}; 'hdmesh warmup' does it ahead)",
+                          stream=stream if stream is not None else sys.stderr)
                 except (OSError, ValueError):
                     pass
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 
-from hdmesh.errors import OptionError
+from hdmesh.errors import OptionError, OutputRefusedError
 
 EPILOG = """\
 examples:
@@ -95,6 +94,33 @@ def _parse_remove(text):
     return vals if vals is None or len(vals) > 1 else vals[0]
 
 
+def _progress_steps(bar, *, by_levels: bool):
+    """mesh2d's ``progress(k, level)`` drawn on ``bar``: one step a level where the level count is
+    known (``--levels``, ``--dmax``); else in nodes removed, towards the base size the automatic
+    schedule stops at (a quarter of level 0's nodes), so that the ETA means something."""
+    import math
+
+    from hdmesh.image2d.hierarchy import mesh2d
+
+    base_fraction = mesh2d.__kwdefaults__["base_fraction"]
+    state = {}
+
+    def progress(k, lv):
+        note = f"level {k}: {lv.n_nodes} nodes, {len(lv.simplices)} triangles"
+        if by_levels:
+            bar.update(1, note=note)
+        elif k == 0:
+            state["n"] = lv.n_nodes
+            bar.set_total(max(lv.n_nodes - math.ceil(base_fraction * lv.n_nodes), 1))
+            bar.update(0, note=note)
+        else:
+            step = state["n"] - lv.n_nodes
+            state["n"] = lv.n_nodes
+            bar.update(min(step, max(bar.total - bar.n, 0)), note=note)
+
+    return progress
+
+
 def format_table(rows) -> str:
     """The per-level table, like the paper's Tables 1-2 plus node and triangle counts."""
     head = f"{'level':>5}  {'Dmax':>8}  {'rem. boundary':>13}  {'rem. interior':>13}  {'nodes':>7}  " \
@@ -132,23 +158,21 @@ def run(args) -> int:
     remove = _parse_remove(args.remove)
     out = os.path.abspath(args.output)
     if os.path.exists(out) and not os.path.isdir(out):
-        raise OptionError(f"-o {args.output}: exists and is not a folder")
+        raise OutputRefusedError(f"-o {args.output}: exists and is not a folder")
     size = args.size
     if args.frame is not None and size is None and not args.image.lower().endswith(".yuv"):
         raise OptionError("--frame applies to raw .yuv input only (give --size WxH)")
-    show = args.progress or sys.stderr.isatty()
+    from hdmesh.cli.progress import Progress, mode
 
-    def progress(k, lv):
-        if show:
-            print(f"\rmesh2d: level {k}: {lv.n_nodes} nodes, {len(lv.simplices)} triangles", end="",
-                  file=sys.stderr, flush=True)
+    total = args.levels if args.levels is not None else None if dmax is None else len(dmax) + 1
+    bar = Progress("hdmesh mesh2d", total=total, unit="levels" if total else "nodes removed", mode=mode(args))
+    progress = _progress_steps(bar, by_levels=total is not None)
 
     h = mesh2d(args.image, mask=args.mask, nodes=args.nodes, levels=args.levels, dmax=dmax,
                max_degree=args.max_degree, spacing=args.spacing, boundary_tolerance=args.boundary_tolerance,
                size=size, frame=args.frame, progress=progress, remove=remove, contour=args.contour,
                saliency=args.saliency)
-    if show:
-        print(file=sys.stderr)
+    bar.close()
     inp = {"image": os.path.basename(args.image), "mask": None if args.mask is None else os.path.basename(args.mask),
            "size": size, "frame": args.frame, "width": h.meta["width"], "height": h.meta["height"],
            "object_pixels": h.meta["object_pixels"]}

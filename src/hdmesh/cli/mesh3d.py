@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 
 from hdmesh.errors import OptionError
 
@@ -136,12 +135,14 @@ def run(args) -> int:
     from hdmesh.io.outputs import atomic_output_dir, json_text, write_hierarchy_files
     from hdmesh.tetra3d import mesh3d
 
-    show = args.progress or sys.stderr.isatty()
-    t0 = time.perf_counter()
+    from hdmesh.cli.progress import Progress, mode
+
+    # one step a level (the library calls progress(message) after each) and one for the pictures
+    bar = Progress("hdmesh mesh3d", total=max(args.levels, 1) + (not args.no_pictures), unit="steps",
+                   mode=mode(args))
 
     def progress(msg):
-        if show:
-            print(f"hdmesh mesh3d: {msg} ({time.perf_counter() - t0:.2f} s)", file=sys.stderr, flush=True)
+        bar.update(1, note=msg)
 
     if args.shape is not None:
         from hdmesh.io.models import parse_shape
@@ -170,6 +171,7 @@ def run(args) -> int:
             _pictures(h, variants, tmp)
             progress("pictures written")
         write_hierarchy_files(tmp, h, summary)
+    bar.close()
     if h.meta.get("merged_duplicates"):
         print(f"hdmesh mesh3d: note: merged {h.meta['merged_duplicates']} input points that coincide after "
               f"quantization to {args.bits} bits (raise --bits to keep them apart)", file=sys.stderr)

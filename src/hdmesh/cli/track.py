@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import os
-import sys
 
 
 EPILOG = """\
@@ -80,23 +79,32 @@ def register(sub) -> None:
 
 
 class _Progress:
-    def __init__(self, enabled):
-        self.enabled = enabled
-        self.last = None
+    """The pipeline's ``progress(phase, done, total)`` on one display per phase (hdmesh.cli.progress)."""
+
+    def __init__(self, mode):
+        self.mode = mode
+        self.bar = None
+        self.phase = None
 
     def __call__(self, phase, done, total):
-        if not self.enabled:
+        from hdmesh.cli.progress import Progress
+
+        if self.mode is None:
             return
-        if total is None:  # a video of a length known only at its end
-            sys.stderr.write(f"\r{phase}: {done} frames")
-            sys.stderr.flush()
-            return
-        width = 30
-        fill = int(width * done / max(total, 1))
-        sys.stderr.write(f"\r{phase}: [{'#' * fill}{'.' * (width - fill)}] {done}/{total}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        if phase != self.phase or done < self.bar.n:  # a new phase (or segment) starts its own display
+            self.close()
+            self.phase = phase
+            self.bar = Progress(f"hdmesh track: {phase}", total=total, unit="frames", mode=self.mode)
+        if total is not None and self.bar.total != total:
+            self.bar.set_total(total)
+        self.bar.update(done - self.bar.n)
+        if total is not None and done >= total:
+            self.close()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+        self.bar, self.phase = None, None
 
 
 def _stream(h, payload, folder):
@@ -274,7 +282,9 @@ def _write(folder, tr, doc, args, start, frames) -> None:
 def run(args) -> int:
     from hdmesh.io.outputs import atomic_output_dir, json_text
 
-    prog = _Progress(args.progress or sys.stderr.isatty())
+    from hdmesh.cli.progress import mode
+
+    prog = _Progress(mode(args))
     if args.segment is not None:
         return _run_segments(args, prog)
     tr = _track(args, args.start, args.frames, prog)

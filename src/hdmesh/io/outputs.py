@@ -31,7 +31,7 @@ import shutil
 import tempfile
 
 
-from hdmesh.errors import HdmeshError, InputError, OptionError, WriteError
+from hdmesh.errors import HdmeshError, InputError, OptionError, OutputRefusedError, WriteError
 from hdmesh.io.interop import meshio_mesh
 from hdmesh.io.jsonsafe import finite_or_null, json_default
 from hdmesh.io.manifest import ownership_problem, write_manifest
@@ -48,8 +48,8 @@ def atomic_output_dir(path, *, protect=(), force: bool = False):
     An existing ``path`` is replaced whole (its old files do not linger), and only where that loses
     nothing of the user's: an empty folder, or an earlier result whose manifest lists every file in
     it; ``force=True`` (``--force``) replaces any folder.  The folder written gets its manifest.
-    Refused with :class:`hdmesh.errors.OptionError` (before anything is written): an empty path,
-    the current folder or one above it (``-o .`` would delete the files the user is working
+    Refused (before anything is written) with :class:`hdmesh.errors.OptionError` for an empty path
+    or ``-`` and with :class:`hdmesh.errors.OutputRefusedError` (CLI exit 1) for the rest: the current folder or one above it (``-o .`` would delete the files the user is working
     among), a path that exists and is not a folder, a dangling symbolic link, a folder that holds
     one of the paths in ``protect`` (the command's inputs: ``mesh2d img/a.png -o img`` would
     delete the image folder; even with ``force``), and a folder that is not ours (without
@@ -129,9 +129,10 @@ def _write_error(exc, tmp: str, raw: str) -> WriteError:
 
 
 def checked_output_file(path, *, protect=(), replaces=None, force: bool = False) -> str:
-    """The real absolute path that :func:`write_file_atomic` writes for ``-o path``, or OptionError.
+    """The real absolute path that :func:`write_file_atomic` writes for ``-o path``, or a refusal.
 
-    Refused: an empty path, a folder, a dangling symbolic link (a link to a file is followed: the
+    Refused: an empty path (:class:`hdmesh.errors.OptionError`); with
+    :class:`hdmesh.errors.OutputRefusedError`: a folder, a dangling symbolic link (a link to a file is followed: the
     file is replaced, the link kept), one of the files in ``protect`` (the command's inputs,
     compared by real path and by ``samefile``: ``encode h.npz -o h.npz``; even with ``force``),
     and, where ``replaces = (magic, what)`` is given and not ``force``, an existing non-empty file
@@ -142,10 +143,10 @@ def checked_output_file(path, *, protect=(), replaces=None, force: bool = False)
         raise OptionError("-o: the output file is empty; name a file")
     path = _followed(raw)
     if os.path.isdir(path):
-        raise OptionError(f"-o {raw}: is a folder; name a file")
+        raise OutputRefusedError(f"-o {raw}: is a folder; name a file")
     for item in protect:
         if item is not None and _same_file(path, item):
-            raise OptionError(f"-o {raw}: is the input {os.fspath(item)}; it would be overwritten, "
+            raise OutputRefusedError(f"-o {raw}: is the input {os.fspath(item)}; it would be overwritten, "
                               f"name another file")
     if replaces is not None and not force and os.path.isfile(path):
         magic, what = replaces
@@ -155,7 +156,7 @@ def checked_output_file(path, *, protect=(), replaces=None, force: bool = False)
         except OSError:
             head = b""
         if head and head != magic:
-            raise OptionError(f"-o {raw}: exists and is not {what}; give --force to replace it, "
+            raise OutputRefusedError(f"-o {raw}: exists and is not {what}; give --force to replace it, "
                               f"or name another file")
     return path
 
@@ -163,8 +164,8 @@ def checked_output_file(path, *, protect=(), replaces=None, force: bool = False)
 def write_file_atomic(path, data: bytes, *, protect=(), replaces=None, force: bool = False) -> None:
     """Write ``data`` to a temporary file beside ``path``, then rename it into place.
 
-    A failure leaves an existing ``path`` as it was and no temporary file behind.  Refused with
-    :class:`hdmesh.errors.OptionError` as :func:`checked_output_file` says; a place that cannot be
+    A failure leaves an existing ``path`` as it was and no temporary file behind.  Refused as
+    :func:`checked_output_file` says; a place that cannot be
     written raises :class:`hdmesh.errors.WriteError`.  The file follows the umask (``mkstemp``
     alone would make it 0600).
     """
@@ -202,7 +203,7 @@ def _followed(raw: str) -> str:
     if os.path.islink(path):
         target = os.path.realpath(path)
         if not os.path.exists(target):
-            raise OptionError(f"-o {raw}: is a symbolic link to {target}, which does not exist; "
+            raise OutputRefusedError(f"-o {raw}: is a symbolic link to {target}, which does not exist; "
                               f"name the target itself")
     return os.path.realpath(path)
 
@@ -247,20 +248,20 @@ def _checked_output_dir(path, protect=(), force: bool = False, *, real: str | No
     except OSError:  # no current folder (deleted)
         above_cwd = False
     if above_cwd:
-        raise OptionError(f"-o {raw}: is the current folder or one above it; it would be replaced whole, "
+        raise OutputRefusedError(f"-o {raw}: is the current folder or one above it; it would be replaced whole, "
                           f"name a new or an output folder instead")
     if os.path.lexists(path) and not os.path.isdir(path):
-        raise OptionError(f"-o {raw}: exists and is not a folder")
+        raise OutputRefusedError(f"-o {raw}: exists and is not a folder")
     for item in protect:
         if item is None:
             continue
         if any(_within(v, o) for v in _variants(item) for o in {given, path}):
-            raise OptionError(f"-o {raw}: holds the input {os.fspath(item)}; it would be replaced whole, "
+            raise OutputRefusedError(f"-o {raw}: holds the input {os.fspath(item)}; it would be replaced whole, "
                               f"name another output folder")
     if not force and os.path.isdir(path):
         problem = ownership_problem(path)
         if problem:
-            raise OptionError(f"-o {raw}: {problem}; give --force to replace it whole, or name another folder")
+            raise OutputRefusedError(f"-o {raw}: {problem}; give --force to replace it whole, or name another folder")
     return raw, path
 
 
