@@ -12,9 +12,15 @@ def run_cli(capsys, *argv):
     return rc, out, err
 
 
-def assert_one_line_error(rc, err, *want):
-    """``hdmesh`` failed as documented: exit 2, one ``hdmesh: error:`` line holding each of ``want``."""
-    assert rc == 2, err
+#: the exit statuses of a failed command (hdmesh.cli.command: 1 data error, 2 usage error)
+DATA, USAGE = 1, 2
+
+
+def assert_one_line_error(rc, err, *want, code):
+    """``hdmesh`` failed as documented: exit ``code`` (:data:`DATA` or :data:`USAGE`), one
+    ``hdmesh: error:`` line holding each of ``want``."""
+    assert code in (DATA, USAGE)
+    assert rc == code, (rc, err)
     assert err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
     assert "Traceback" not in err
     for w in want:

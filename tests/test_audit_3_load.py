@@ -62,7 +62,7 @@ def test_cli_encode_refuses_a_damaged_file(arrays, tmp_path, capsys):
     p = save_changed_npz(tmp_path, arrays, level_0_loop_ids=arrays["level_0_loop_ids"][:-1])
     rc = main(["encode", str(p), "-o", str(tmp_path / "x.hdm")])
     err = capsys.readouterr().err
-    assert rc == 2 and err.startswith("hdmesh: error: ") and "do not add up" in err and err.count("\n") == 1
+    assert rc == 1 and err.startswith("hdmesh: error: ") and "do not add up" in err and err.count("\n") == 1
     assert not (tmp_path / "x.hdm").exists()
 
 

@@ -66,13 +66,18 @@ CASES = {
 }
 
 
+#: the cases whose options are wrong whatever the input (exit 2); the rest are data errors (exit 1)
+USAGE_CASES = {"negative frame", "zero size", "size not WxH", "max-degree 0", "spacing 0",
+               "negative boundary tolerance", "negative dmax", "nan dmax", "empty dmax", "zero nodes"}
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_input_one_line_exit_2_nothing_written(files, tmp_path, capsys, case):
+def test_bad_input_one_line_error_nothing_written(files, tmp_path, capsys, case):
     argv, msg = CASES[case]
     argv = [str(files / argv[0]), *argv[1:]]
     out = tmp_path / "out"
     rc, _, err = _run(["mesh2d", *argv, "-o", str(out)], capsys)
-    assert rc == 2
+    assert rc == (2 if case in USAGE_CASES else 1), (rc, err)
     assert err.startswith("hdmesh: error: ") and err.count("\n") == 1 and msg in err, err
     assert "Traceback" not in err
     assert not out.exists()
@@ -85,7 +90,7 @@ def test_yuv_error_leaves_existing_dir_untouched(files, tmp_path, capsys):
     (out / "summary.json").write_text("old")
     rc, _, err = _run(["mesh2d", str(files / "two.yuv"), "--size", f"{W}x{H}", "--frame", "9", "-o", str(out)],
                       capsys)
-    assert rc == 2 and "out of range" in err
+    assert rc == 1 and "out of range" in err  # the file holds fewer frames: a data error
     assert os.listdir(out) == ["summary.json"] and (out / "summary.json").read_text() == "old"
 
 

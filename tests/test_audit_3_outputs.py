@@ -49,7 +49,7 @@ def test_current_folder_or_above_is_refused(work, capsys, cmd, target):
     before = _listing(work)
     rc = main([*COMMANDS[cmd], "-o", target])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == (1 if target else 2), err  # a refused place is a data error; an empty -o is usage
     _one_line(err, "is the current folder or one above it" if target else "-o")
     assert "current folder" in err or "output folder is empty" in err, err
     assert _listing(work) == before and sorted(os.listdir(work)) == sorted(before)
@@ -59,7 +59,7 @@ def test_current_folder_or_above_is_refused(work, capsys, cmd, target):
 def test_existing_file_is_not_replaced_by_a_folder(work, capsys, cmd):
     rc = main([*COMMANDS[cmd], "-o", "notes.txt"])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == 1, err  # refused output
     _one_line(err, "exists and is not a folder")
     assert (work / "notes.txt").read_text() == "precious"
 
@@ -68,7 +68,7 @@ def test_existing_file_is_not_replaced_by_a_folder(work, capsys, cmd):
 def test_unwritable_location_is_a_one_line_error(work, capsys, cmd):
     rc = main([*COMMANDS[cmd], "-o", "notes.txt/sub/out"])  # a parent that is a file: cannot be created
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == 1, err  # a failed write
     _one_line(err, "cannot write there")
     assert (work / "notes.txt").read_text() == "precious"
 
@@ -98,7 +98,7 @@ def test_encode_to_an_existing_folder(work, capsys):
     capsys.readouterr()
     rc = main(["encode", "dec", "-o", "dir.hdm"])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == 1, err
     _one_line(err, "dir.hdm")
 
 
@@ -107,7 +107,7 @@ def test_encode_to_an_unwritable_place(work, capsys):
     capsys.readouterr()
     rc = main(["encode", "dec", "-o", "notes.txt/x.hdm"])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == 1, err
     _one_line(err, "x.hdm")
 
 
@@ -123,7 +123,7 @@ def test_folder_holding_the_input_is_refused(work, capsys, cmd):
     before = _listing(data)
     rc = main([*argv, "-o", str(data)])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == 1, err
     _one_line(err, "holds the input")
     assert _listing(data) == before
     # an output folder inside the input's folder is fine
@@ -137,7 +137,7 @@ def test_track_mask_folder_is_protected(work, capsys):
     for t in range(2):
         Image.fromarray(np.full((24, 32), 255, np.uint8)).save(masks / f"{t}.png")
     rc = main([*COMMANDS["track"], "--masks", str(masks), "-o", str(masks)])
-    assert rc == 2 and "holds the input" in capsys.readouterr().err
+    assert rc == 1 and "holds the input" in capsys.readouterr().err
     assert sorted(os.listdir(masks)) == ["0.png", "1.png"]
 
 
@@ -148,4 +148,4 @@ def test_decode_folder_holding_the_stream_is_refused(work, capsys):
     os.replace(work / "s.hdm", data / "s.hdm")
     rc = main(["decode", str(data / "s.hdm"), "-o", str(data)])
     capsys.readouterr()
-    assert rc == 2 and (data / "s.hdm").is_file()
+    assert rc == 1 and (data / "s.hdm").is_file()

@@ -24,7 +24,7 @@ def test_collinear_points_are_reported_as_degenerate(tmp_path, capsys, alpha):
     out = tmp_path / "o"
     rc = main(["mesh3d", str(src), "-o", str(out), "--no-pictures", "--alpha", alpha])
     err = capsys.readouterr().err
-    assert rc == 2 and not out.exists()
+    assert rc == 1 and not out.exists()
     assert "coplanar" in err or "collinear" in err, err
 
 
@@ -36,7 +36,7 @@ def test_points_flat_below_the_quantization_step_are_coplanar(tmp_path, capsys):
     np.savetxt(src, p)
     rc = main(["mesh3d", str(src), "-o", str(tmp_path / "o"), "--no-pictures"])
     err = capsys.readouterr().err
-    assert rc == 2 and "coplanar" in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
+    assert rc == 1 and "coplanar" in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
 
 
 def test_too_few_distinct_points_after_quantization(tmp_path, capsys):
@@ -44,7 +44,7 @@ def test_too_few_distinct_points_after_quantization(tmp_path, capsys):
     np.savetxt(src, np.array([[0, 0, 0], [1e-9, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 1e-9]]))
     rc = main(["mesh3d", str(src), "-o", str(tmp_path / "o"), "--no-pictures"])
     err = capsys.readouterr().err
-    assert rc == 2 and "only 3 distinct points after quantization" in err and not (tmp_path / "o").exists()
+    assert rc == 1 and "only 3 distinct points after quantization" in err and not (tmp_path / "o").exists()
 
 
 def test_tilted_plane_rounded_off_its_plane_is_reported_as_coplanar(tmp_path, capsys):
@@ -56,7 +56,7 @@ def test_tilted_plane_rounded_off_its_plane_is_reported_as_coplanar(tmp_path, ca
     np.savetxt(src, p)
     rc = main(["mesh3d", str(src), "-o", str(tmp_path / "o"), "--no-pictures"])
     err = capsys.readouterr().err
-    assert rc == 2 and "coplanar" in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
+    assert rc == 1 and "coplanar" in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
 
 
 def test_a_thin_slab_well_above_the_step_is_meshed():

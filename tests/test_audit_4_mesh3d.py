@@ -73,13 +73,18 @@ CASES = {
 }
 
 
+#: the cases whose options are wrong whatever the input (exit 2); the rest are data errors (exit 1; "raw
+#: unknown dtype" too: the dtype may come from the file's name, so io.models reads it as a ReadError)
+USAGE_CASES = {"bits 0", "bits 99", "levels 0", "negative dmax", "negative alpha", "nan alpha", "volume nodes 3"}
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_input_one_line_exit_2_nothing_written(inputs, tmp_path, capsys, case):
+def test_bad_input_one_line_error_nothing_written(inputs, tmp_path, capsys, case):
     name, extra, match = CASES[case]
     out = tmp_path / "result"
     rc = main(["mesh3d", str(inputs / name), "-o", str(out), "--no-pictures", *extra])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == (2 if case in USAGE_CASES else 1), (rc, err)
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hdmesh: error: ") and match in lines[0], err
     assert "Traceback" not in err
@@ -92,7 +97,7 @@ def test_bad_input_leaves_existing_dir_untouched(inputs, tmp_path, capsys):
     out.mkdir()
     (out / "level_0.vtu").write_text("old")
     rc = main(["mesh3d", str(inputs / "ok.xyz"), "-o", str(out), "--alpha", "1e-9", "--no-pictures"])
-    assert rc == 2 and "keeps no tetrahedron" in capsys.readouterr().err
+    assert rc == 1 and "keeps no tetrahedron" in capsys.readouterr().err
     assert os.listdir(out) == ["level_0.vtu"] and (out / "level_0.vtu").read_text() == "old"
 
 

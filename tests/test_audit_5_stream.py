@@ -32,7 +32,7 @@ def src(tmp_path_factory):
 
 
 def _one_line_error(rc, err, want):
-    assert rc == 2, err
+    assert rc == 1, err  # a damaged stream or input file: a data error
     assert err.startswith("hdmesh: error: ") and len(err.strip().splitlines()) == 1 and want in err, err
     assert "Traceback" not in err
 

@@ -53,14 +53,18 @@ CASES = {
 }
 
 
+#: the cases whose options are wrong whatever the input (exit 2); the rest are data errors (exit 1)
+USAGE_CASES = {"frames 0", "frames negative", "nodes negative", "levels 0"}
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_input_one_line_exit_2_nothing_written(seq, tmp_path, capsys, case):
+def test_bad_input_one_line_error_nothing_written(seq, tmp_path, capsys, case):
     extra, match = CASES[case]
     extra = [a.format(d=seq) for a in extra]
     out = tmp_path / "out"
     rc = main(["track", str(seq / "v.yuv"), "--size", f"{W}x{H}", "-o", str(out), "--no-gif", *extra])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == (2 if case in USAGE_CASES else 1), (rc, err)
     assert err.startswith("hdmesh: error: ") and err.count("\n") == 1 and match in err, err
     assert "Traceback" not in err
     assert not out.exists()
@@ -70,7 +74,7 @@ def test_bad_input_one_line_exit_2_nothing_written(seq, tmp_path, capsys, case):
 def test_zero_size_is_refused(seq, tmp_path, capsys):
     rc = main(["track", str(seq / "v.yuv"), "--size", f"0x{H}", "-o", str(tmp_path / "out")])
     err = capsys.readouterr().err
-    assert rc == 2 and err.startswith("hdmesh: error: ") and "size must be positive" in err, err
+    assert rc == 2 and err.startswith("hdmesh: error: ") and "size must be positive" in err, err  # usage
     assert not (tmp_path / "out").exists()
 
 
@@ -79,7 +83,7 @@ def test_bad_input_leaves_existing_dir_untouched(seq, tmp_path, capsys):
     out.mkdir()
     (out / "summary.json").write_text("old")
     rc = main(["track", str(seq / "v.yuv"), "--size", f"{W}x{H}", "-o", str(out), "--start", "2"])
-    assert rc == 2 and "at least 2 frames" in capsys.readouterr().err
+    assert rc == 1 and "at least 2 frames" in capsys.readouterr().err  # too short a video: data
     assert os.listdir(out) == ["summary.json"] and (out / "summary.json").read_text() == "old"
 
 

@@ -168,7 +168,7 @@ def test_bad_json_and_csv_lines(tmp_path):
         read_manifest(tmp_path / "absent")
 
 
-def test_cli_errors_exit_2_one_line_nothing_written(tmp_path, capsys):
+def test_cli_errors_one_line_nothing_written(tmp_path, capsys):
     touch(tmp_path / "f.png")
     out = tmp_path / "out"
     cases = [
@@ -181,7 +181,7 @@ def test_cli_errors_exit_2_one_line_nothing_written(tmp_path, capsys):
     for line, match in cases:
         (tmp_path / "j.jsonl").write_text(line + "\n")
         rc, stdout, err = run_cli(capsys, "batch", tmp_path / "j.jsonl", "-o", out)
-        assert rc == 2 and stdout == ""
+        assert rc == 1 and stdout == ""  # a bad manifest line (a job's options too): the input is bad
         assert err.startswith("hdmesh: error: ") and match in err and err.count("\n") == 1, err
         assert not out.exists()
     (tmp_path / "j.jsonl").write_text('{"command": "mesh2d", "input": "f.png"}\n')
@@ -207,24 +207,26 @@ def test_cli_dry_run_lists_jobs_and_runs_nothing(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_progress_line_without_tqdm(capsys, monkeypatch):
-    import builtins
-
+def test_progress_of_a_batch_in_a_log(capsys, monkeypatch):
+    """--progress off a terminal: the dashboard line, then whole lines with the counts (no carriage return)."""
     from hdmesh.batch import Progress
+    from hdmesh.cli import progress
     from hdmesh.cli.batch import _Display
 
-    real_import = builtins.__import__
-    monkeypatch.setattr(builtins, "__import__",
-                        lambda name, *a, **k: (_ for _ in ()).throw(ImportError(name)) if name == "tqdm"
-                        else real_import(name, *a, **k))
-    show = _Display(True)
+    monkeypatch.setattr(progress, "LINE_INTERVAL_S", 0.0)
+    show = _Display("lines")
     show(Progress(3, 0, 0, 0, 0.0, None, 2, "http://127.0.0.1:8787/status"))
     show(Progress(3, 1, 0, 0, 2.0, 4.0, 2, None, {"name": "a", "status": "ok"}))
     show(Progress(3, 1, 1, 1, 3.0, 0.0, 2, None, {"name": "b", "status": "failed"}))
     err = capsys.readouterr().err
-    assert err.startswith("hdmesh batch: dashboard http://127.0.0.1:8787/status\n")
-    assert "\rhdmesh batch: 1/3 done, 0 failed, 0 skipped, ETA 00:00:04 " in err
-    assert err.endswith("\rhdmesh batch: 3/3 done, 1 failed, 1 skipped, ETA 00:00:00 \n")
+    lines = err.splitlines()
+    assert "\r" not in err and lines[0] == "hdmesh batch: dashboard http://127.0.0.1:8787/status", err
+    assert lines[1].startswith("hdmesh batch: 1/3 jobs, ") and lines[1].endswith("1 ok, 0 failed, 0 skipped")
+    assert lines[-1].startswith("hdmesh batch: 3/3 jobs, ") and lines[-1].endswith("1 ok, 1 failed, 1 skipped")
+    quiet = _Display(None)
+    quiet(Progress(3, 0, 0, 0, 0.0, None, 2, None))
+    quiet(Progress(3, 1, 0, 0, 2.0, 4.0, 2, None, {"name": "a", "status": "ok"}))
+    assert capsys.readouterr().err == ""
 
 
 def test_hand_made_jobs_are_checked(tmp_path):

@@ -16,7 +16,7 @@ fsspec = pytest.importorskip("fsspec")
 pytest.importorskip("hdmesh.image2d.hierarchy")
 
 from hdmesh.cli import main  # noqa: E402
-from tests._cli import assert_one_line_error, run_cli  # noqa: E402
+from tests._cli import DATA, assert_one_line_error, run_cli  # noqa: E402
 from tests._images import texture  # noqa: E402
 
 
@@ -72,4 +72,5 @@ def test_missing_url_input_is_a_manifest_error(tmp_path, capsys):
     bad = tmp_path / "bad.jsonl"
     bad.write_text(json.dumps({"command": "mesh2d", "input": "memory://hdmesh-test/nothing.png"}) + "\n")
     rc, _, err = run_cli(capsys, "batch", bad, "-o", tmp_path / "out", "--dry-run")
-    assert_one_line_error(rc, err, "bad.jsonl:1", "memory://hdmesh-test/nothing.png: no such file or folder")
+    assert_one_line_error(rc, err, "bad.jsonl:1", "memory://hdmesh-test/nothing.png: no such file or folder",
+                          code=DATA)  # the manifest is the input

@@ -16,7 +16,7 @@ pytest.importorskip("hdmesh.image2d.hierarchy")
 from hdmesh.batch import read_manifest  # noqa: E402
 from hdmesh.cli import main  # noqa: E402
 from hdmesh.video.segments import read_segments  # noqa: E402
-from tests._cli import assert_one_line_error, run_cli  # noqa: E402
+from tests._cli import DATA, assert_one_line_error, run_cli  # noqa: E402
 from tests._files import folder_bytes  # noqa: E402
 from tests._video_util import affine_frames, rotation_affines, textured  # noqa: E402
 
@@ -70,7 +70,8 @@ def test_bad_segment_in_manifest_is_one_line_error(inputs, tmp_path, capsys):
     bad = tmp_path / "bad.jsonl"
     bad.write_text(json.dumps({"command": "track", "input": str(inputs / "seq"), "args": ["--segment", "1"]}) + "\n")
     rc, _, err = run_cli(capsys, "batch", bad, "-o", tmp_path / "out", "--dry-run")
-    assert_one_line_error(rc, err, "bad.jsonl:1", "--segment must be a whole number of frames >= 2")
+    # a job's bad option is a bad manifest line: the manifest is the input (data error)
+    assert_one_line_error(rc, err, "bad.jsonl:1", "--segment must be a whole number of frames >= 2", code=DATA)
     assert not (tmp_path / "out").exists()
 
 

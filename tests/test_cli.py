@@ -70,5 +70,5 @@ def test_quiet_and_verbose(tmp_path, capsys):
     assert "levels=2" in out and err.startswith("hdmesh info: done in ")
     assert main(["-q", "info", str(tmp_path / "a.hdm"), "--json"]) == 0
     assert '"n_levels": 2' in capsys.readouterr().out  # machine-read output is kept
-    assert main(["-q", "info", str(tmp_path / "missing.hdm")]) == 2
+    assert main(["-q", "info", str(tmp_path / "missing.hdm")]) == 1  # a missing input: a data error
     assert capsys.readouterr().err.startswith("hdmesh: error: ")  # errors are never silenced

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from ._cli import assert_one_line_error, run_cli
+from ._cli import USAGE, assert_one_line_error, run_cli
 from ._codec_synth import synthetic_2d
 
 
@@ -34,5 +34,5 @@ def test_a_folder_command_refuses_dash(tmp_path, capsys):
     rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm")
     assert rc == 0
     rc, _, err = run_cli(capsys, "decode", tmp_path / "a.hdm", "-o", "-")
-    assert_one_line_error(rc, err, "standard output")
+    assert_one_line_error(rc, err, "standard output", code=USAGE)  # -o - where a folder goes
     assert not (tmp_path / "-").exists()

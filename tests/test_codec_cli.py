@@ -63,7 +63,7 @@ def test_truncated_stream_needs_partial(npz, tmp_path, capsys):
     cut = tmp_path / "cut.hdm"
     cut.write_bytes(data[:len(data) - 30])
     rc, _, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "x")
-    assert rc == 2 and "truncated" in err and "level(s) could be rebuilt" in err and len(err.splitlines()) == 1
+    assert rc == 1 and "truncated" in err and "level(s) could be rebuilt" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x").exists()
     rc, out, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "x", "--partial", "--json")
     assert rc == 0 and "rebuilt 2 of 3 levels" in err
@@ -75,7 +75,7 @@ def test_truncated_stream_needs_partial(npz, tmp_path, capsys):
     # so short that not even the base layer is whole: an error even with --partial
     cut.write_bytes(data[:40])
     rc, _, err = run_cli(capsys, "decode", cut, "-o", tmp_path / "y", "--partial")
-    assert rc == 2 and not (tmp_path / "y").exists()
+    assert rc == 1 and not (tmp_path / "y").exists()
 
 
 @pytest.mark.parametrize("damage", ["missing", "magic", "flip", "garbage", "empty", "levels"])
@@ -96,19 +96,19 @@ def test_bad_inputs(npz, tmp_path, capsys, damage):
     if damage != "missing":
         f.write_bytes(bytes(data))
     rc, out, err = run_cli(capsys, "decode", f, "-o", tmp_path / "out", *extra)
-    assert rc == 2 and err.startswith("hdmesh: error: ") and len(err.strip().splitlines()) == 1
+    assert rc == (2 if damage == "levels" else 1) and err.startswith("hdmesh: error: ")  # --levels 0: usage and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
     want = {"missing": "no such file", "magic": "bad magic", "flip": "damaged", "garbage": "trailing garbage",
             "empty": "truncated", "levels": "--levels"}[damage]
     assert want in err
     if damage != "levels":
         rc, _, err = run_cli(capsys, "info", f)
-        assert rc == 2 and want in err
+        assert rc == 1 and want in err
 
 
 def test_encode_bad_input_leaves_nothing(tmp_path, capsys):
     rc, _, err = run_cli(capsys, "encode", tmp_path / "nothing", "-o", tmp_path / "a.hdm")
-    assert rc == 2 and "hdmesh: error:" in err and not (tmp_path / "a.hdm").exists()
+    assert rc == 1 and "hdmesh: error:" in err and not (tmp_path / "a.hdm").exists()
     assert os.listdir(tmp_path) == []
 
 

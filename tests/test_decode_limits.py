@@ -212,20 +212,20 @@ def test_hostile_streams_under_rlimit_as(tmp_path, real2d, real3d, track):
 
 
 def test_cli_limits(tmp_path, capsys, real2d, track):
-    from ._cli import assert_one_line_error, run_cli
+    from ._cli import DATA, USAGE, assert_one_line_error, run_cli
 
     hdm = tmp_path / "a.hdm"
     hdm.write_bytes(real2d)
     rc, _, err = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d", "--max-nodes", "10")
-    assert_one_line_error(rc, err, "more than max_nodes=10")
+    assert_one_line_error(rc, err, "more than max_nodes=10", code=DATA)  # the stream is over the limit
     rc, _, err = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d", "--max-levels", "2")
-    assert_one_line_error(rc, err, "max_levels=2")
+    assert_one_line_error(rc, err, "max_levels=2", code=DATA)
     rc, _, err = run_cli(capsys, "decode", hdm, "-o", tmp_path / "d", "--max-nodes", "0")
-    assert_one_line_error(rc, err, "--max-nodes must be >= 1")
+    assert_one_line_error(rc, err, "--max-nodes must be >= 1", code=USAGE)  # the option itself
     mot = tmp_path / "m.hdm"
     mot.write_bytes(track[1])
     rc, _, err = run_cli(capsys, "decode", mot, "-o", tmp_path / "m", "--max-frames", "2")
-    assert_one_line_error(rc, err, "4 frames, more than max_frames=2")
+    assert_one_line_error(rc, err, "4 frames, more than max_frames=2", code=DATA)
     assert not (tmp_path / "m").exists()
     rc, _, err = run_cli(capsys, "decode", mot, "-o", tmp_path / "m2")
     assert rc == 0, err

@@ -85,7 +85,8 @@ def test_yuv_input_and_progress(tmp_path, capsys):
     np.concatenate([frame, frame]).tofile(tmp_path / "v.yuv")
     rc, _, err = _run(["mesh2d", str(tmp_path / "v.yuv"), "--size", f"{w}x{h}", "--frame", "1", "-o",
                        str(tmp_path / "o"), "--nodes", "60", "--progress", "--no-png"], capsys)
-    assert rc == 0 and "mesh2d: level" in err
+    assert rc == 0 and "\r" not in err and err.splitlines()[-1].startswith("hdmesh mesh2d: "), err
+    assert " nodes removed, " in err and "level " in err  # a log line: counts, ETA, the level
     doc = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert doc["input"]["frame"] == 1 and doc["input"]["size"] == f"{w}x{h}"
     assert not (tmp_path / "o" / "levels.png").exists()
@@ -121,7 +122,8 @@ def test_bad_input_one_line_error_nothing_written(sample, tmp_path, capsys, case
     argv, msg = _bad_inputs(sample, tmp_path)[case]
     out = tmp_path / "out"
     rc, stdout, err = _run(["mesh2d", *argv, "-o", str(out)], capsys)
-    assert rc == 2
+    usage = {"dmax short", "negative nodes", "bad dmax", "zero levels", "yuv without size", "frame on png"}
+    assert rc == (2 if case in usage else 1), (rc, err)  # options wrong whatever the input: 2; the data: 1
     assert err.startswith("hdmesh: error: ") and msg in err and err.count("\n") == 1, err
     assert "Traceback" not in err
     assert not out.exists()
@@ -133,7 +135,7 @@ def test_bad_input_leaves_existing_dir_untouched(sample, tmp_path, capsys):
     out.mkdir()
     (out / "old.txt").write_text("old")
     rc, _, err = _run(["mesh2d", str(sample / "img.png"), "--nodes", "-1", "-o", str(out)], capsys)
-    assert rc == 2 and os.listdir(out) == ["old.txt"]
+    assert rc == 2 and os.listdir(out) == ["old.txt"]  # --nodes -1: usage
 
 
 def test_help_teaches(capsys):

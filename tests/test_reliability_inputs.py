@@ -92,7 +92,7 @@ def test_cli_encode_refuses_it_in_one_line(arrays, tmp_path, capsys, case):
     p = save_changed_npz(tmp_path, arrays, **change(arrays))
     rc = main(["encode", str(p), "-o", str(tmp_path / "x.hdm")])
     err = capsys.readouterr().err
-    assert rc == 2 and err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
+    assert rc == 1 and err.startswith("hdmesh: error: ") and err.count("\n") == 1, err  # a bad file: data
     assert "Traceback" not in err and match.split(" must")[0] in err
     assert not (tmp_path / "x.hdm").exists()
 

@@ -27,7 +27,7 @@ from hdmesh.io.outputs import json_text, write_json
 from hdmesh.mesh import Hierarchy, Level
 
 from ._codec_synth import synthetic_2d, synthetic_3d
-from ._cli import assert_one_line_error, run_cli
+from ._cli import DATA, assert_one_line_error, run_cli
 
 DEEP = 100_000  # far beyond Python's recursion limit
 
@@ -45,7 +45,7 @@ def _with_raw_metadata(monkeypatch, h, text: bytes, **kw) -> bytes:
 
 
 def _one_line(rc, err, *want):
-    assert_one_line_error(rc, err, *want)
+    assert_one_line_error(rc, err, *want, code=DATA)  # a bad stream or npz
     assert "RecursionError" not in err
 
 

@@ -21,7 +21,7 @@ from hdmesh.io.manifest import MANIFEST_NAME, ownership_problem, write_manifest
 from hdmesh.io.outputs import atomic_output_dir
 
 from ._files import FOLDER_COMMANDS, user_folder
-from ._cli import assert_one_line_error, run_cli
+from ._cli import DATA, assert_one_line_error, run_cli
 
 
 @pytest.fixture()
@@ -82,7 +82,7 @@ def test_folder_with_a_summary_json_is_no_longer_taken_for_ours(work, capsys):
     (project / "thesis.tex").write_text("years of work")
     before = _tree(project)
     rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", project)
-    assert_one_line_error(rc, err, "--force", "older hdmesh", MANIFEST_NAME)
+    assert_one_line_error(rc, err, "--force", "older hdmesh", MANIFEST_NAME, code=DATA)
     assert _tree(project) == before and not _hidden_leftovers(work)
     # an explicit --force still replaces it (the user said so)
     rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", project, "--force")
@@ -112,7 +112,7 @@ def test_a_result_the_user_added_to_is_refused(work, capsys, change):
         want = "cannot read"
     before = _tree(res)
     rc, _, err = run_cli(capsys, *COMMANDS["mesh2d"], "-o", "res")
-    assert_one_line_error(rc, err, want, "--force")
+    assert_one_line_error(rc, err, want, "--force", code=DATA)
     assert _tree(res) == before and not _hidden_leftovers(work)
 
 
@@ -129,10 +129,10 @@ def test_force_never_overrides_inputs_or_the_current_folder(work, capsys):
     data.mkdir()
     os.replace(work / "img.png", data / "img.png")
     rc, _, err = run_cli(capsys, "mesh2d", data / "img.png", "--nodes", "40", "--no-png", "-o", data, "--force")
-    assert_one_line_error(rc, err, "holds the input")
+    assert_one_line_error(rc, err, "holds the input", code=DATA)
     assert (data / "img.png").is_file()
     rc, _, err = run_cli(capsys, "mesh2d", data / "img.png", "--nodes", "40", "--no-png", "-o", ".", "--force")
-    assert_one_line_error(rc, err, "current folder")
+    assert_one_line_error(rc, err, "current folder", code=DATA)
     assert (work / "notes.txt").read_text() == "precious"
 
 
@@ -177,7 +177,7 @@ def test_demo_writes_one_result_folder(work, capsys):
     assert run_cli(capsys, "demo", "-o", "d", "--skip", skip)[0] == 0  # ours: replaced
     (work / "d" / "mine.txt").write_text("mine")
     rc, _, err = run_cli(capsys, "demo", "-o", "d", "--skip", skip)
-    assert_one_line_error(rc, err, "mine.txt", "--force")
+    assert_one_line_error(rc, err, "mine.txt", "--force", code=DATA)
     assert (work / "d" / "mine.txt").read_text() == "mine"
 
 
@@ -200,7 +200,7 @@ def test_output_link_to_a_user_folder_is_refused(work, capsys):
     (user / "a.txt").write_text("mine")
     os.symlink(user, work / "link")
     rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "link")
-    assert_one_line_error(rc, err, "--force")
+    assert_one_line_error(rc, err, "--force", code=DATA)
     assert os.path.islink(work / "link") and (user / "a.txt").read_text() == "mine"
     assert not _hidden_leftovers(work)
 
@@ -208,17 +208,17 @@ def test_output_link_to_a_user_folder_is_refused(work, capsys):
 def test_dangling_output_link_is_refused(work, capsys):
     os.symlink(work / "nowhere", work / "link")
     rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "link")
-    assert_one_line_error(rc, err, "symbolic link", "does not exist")
+    assert_one_line_error(rc, err, "symbolic link", "does not exist", code=DATA)
     assert os.path.islink(work / "link") and not (work / "nowhere").exists()
     rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "link")
-    assert_one_line_error(rc, err, "symbolic link")
+    assert_one_line_error(rc, err, "symbolic link", code=DATA)
     assert os.path.islink(work / "link") and not (work / "nowhere").exists()
 
 
 def test_link_to_the_current_folder_is_refused(work, capsys):
     os.symlink(work, work / "here")
     rc, _, err = run_cli(capsys, *COMMANDS["decode"], "-o", "here", "--force")
-    assert_one_line_error(rc, err, "current folder")
+    assert_one_line_error(rc, err, "current folder", code=DATA)
     assert (work / "notes.txt").read_text() == "precious"
 
 
@@ -227,23 +227,23 @@ def test_encode_onto_its_own_input_is_refused(work, capsys):
     before = (work / "h.npz").read_bytes()
     for target in ("h.npz", "./sub/../h.npz"):
         rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", target, "--force")
-        assert_one_line_error(rc, err, "is the input")
+        assert_one_line_error(rc, err, "is the input", code=DATA)
     os.symlink(work / "h.npz", work / "h-link.hdm")
     rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "h-link.hdm", "--force")
-    assert_one_line_error(rc, err, "is the input")
+    assert_one_line_error(rc, err, "is the input", code=DATA)
     os.link(work / "h.npz", work / "hard.hdm")
     rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "hard.hdm", "--force")
-    assert_one_line_error(rc, err, "is the input")
+    assert_one_line_error(rc, err, "is the input", code=DATA)
     # a result folder as input: its hierarchy.npz is the input
     assert run_cli(capsys, "decode", "s.hdm", "-o", "dec")[0] == 0
     rc, _, err = run_cli(capsys, "encode", "dec", "-o", "dec/hierarchy.npz", "--force")
-    assert_one_line_error(rc, err, "is the input")
+    assert_one_line_error(rc, err, "is the input", code=DATA)
     assert (work / "h.npz").read_bytes() == before and os.path.islink(work / "h-link.hdm")
 
 
 def test_encode_never_replaces_a_file_that_is_not_a_stream(work, capsys):
     rc, _, err = run_cli(capsys, "encode", "h.npz", "-o", "notes.txt")
-    assert_one_line_error(rc, err, "not an .hdm stream", "--force")
+    assert_one_line_error(rc, err, "not an .hdm stream", "--force", code=DATA)
     assert (work / "notes.txt").read_text() == "precious"
     assert run_cli(capsys, "encode", "h.npz", "-o", "a.hdm")[0] == 0
     assert run_cli(capsys, "encode", "h.npz", "-o", "a.hdm")[0] == 0  # an earlier stream: replaced
@@ -260,13 +260,13 @@ def test_decode_into_the_folder_of_its_stream_is_refused(work, capsys):
     os.symlink(work / "res", work / "res-link")
     for out in ("res", "res-link", str(work / "res")):
         rc, _, err = run_cli(capsys, "decode", "res/s.hdm", "-o", out, "--force")
-        assert_one_line_error(rc, err, "holds the input")
+        assert_one_line_error(rc, err, "holds the input", code=DATA)
         assert (work / "res" / "s.hdm").is_file()
     # the stream named through a link that lives in the folder: the link would be deleted with it
     os.symlink(work / "res" / "s.hdm", work / "s-link.hdm")
     os.replace(work / "s-link.hdm", work / "res" / "s-link.hdm")
     rc, _, err = run_cli(capsys, "decode", "res-link/s-link.hdm", "-o", "res", "--force")
-    assert_one_line_error(rc, err, "holds the input")
+    assert_one_line_error(rc, err, "holds the input", code=DATA)
 
 
 def test_mesh2d_into_the_folder_of_its_image_through_a_link_is_refused(work, capsys):
@@ -275,5 +275,5 @@ def test_mesh2d_into_the_folder_of_its_image_through_a_link_is_refused(work, cap
     os.replace(work / "img.png", data / "img.png")
     os.symlink(data, work / "alias")
     rc, _, err = run_cli(capsys, "mesh2d", "data/img.png", "--nodes", "40", "--no-png", "-o", "alias", "--force")
-    assert_one_line_error(rc, err, "holds the input")
+    assert_one_line_error(rc, err, "holds the input", code=DATA)
     assert os.listdir(data) == ["img.png"]

@@ -29,7 +29,7 @@ from hdmesh.errors import HdmeshError, WriteError
 from hdmesh.io.manifest import MANIFEST_NAME
 
 from ._codec_synth import synthetic_2d
-from ._cli import assert_one_line_error, run_cli
+from ._cli import DATA, assert_one_line_error, run_cli
 
 ENOSPC = os.strerror(errno.ENOSPC)
 
@@ -88,7 +88,7 @@ def test_read_only_folder_is_one_line(work, capsys, monkeypatch, cmd):
                 "decode": ["decode", "in/s.hdm", "-o", ro / "out"],
                 "encode": ["encode", "in/h.npz", "-o", ro / "out.hdm"]}[cmd]
         rc, _, err = run_cli(capsys, *argv)
-        assert_one_line_error(rc, err, want, str(ro))
+        assert_one_line_error(rc, err, want, str(ro), code=DATA)
         assert os.listdir(ro) == []  # no temporary folder or file left
     finally:
         os.chmod(ro, 0o700)
@@ -118,7 +118,7 @@ def test_disk_full_in_each_writer_names_the_file(work, capsys, monkeypatch, writ
     }[writer]
     monkeypatch.setattr(*target, fail_open if writer in ("vtu", "npz") else _enospc)
     rc, _, err = run_cli(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", "res")
-    assert_one_line_error(rc, err, ENOSPC, name, "nothing was written")
+    assert_one_line_error(rc, err, ENOSPC, name, "nothing was written", code=DATA)
     assert {p: (work / "res" / p).read_bytes() for p in os.listdir(work / "res")} == before
     assert _leftovers(work) == []
 
@@ -148,7 +148,7 @@ def test_encode_disk_full_keeps_the_old_stream(work, capsys, monkeypatch):
 
     monkeypatch.setattr(hdmesh.io.outputs, "_write_fd", _enospc)
     rc, _, err = run_cli(capsys, "encode", "in/h.npz", "-o", "a.hdm", "--no-metadata")
-    assert_one_line_error(rc, err, ENOSPC, "a.hdm")
+    assert_one_line_error(rc, err, ENOSPC, "a.hdm", code=DATA)
     assert (work / "a.hdm").read_bytes() == old and sorted(os.listdir(work)) == ["a.hdm", "in"]
 
 
@@ -173,7 +173,7 @@ def tiny_tmpfs(tmp_path):
 
 def test_a_really_full_file_system(work, capsys, tiny_tmpfs):
     rc, _, err = run_cli(capsys, "mesh2d", "in/img.png", "--nodes", "40", "-o", tiny_tmpfs / "out")
-    assert_one_line_error(rc, err, ENOSPC, str(tiny_tmpfs / "out"))
+    assert_one_line_error(rc, err, ENOSPC, str(tiny_tmpfs / "out"), code=DATA)
     assert os.listdir(tiny_tmpfs) == []
     # fill it, then a stream cannot be written either
     with open(tiny_tmpfs / "filler", "wb", buffering=0) as fh:
@@ -181,7 +181,7 @@ def test_a_really_full_file_system(work, capsys, tiny_tmpfs):
             while True:
                 fh.write(b"\0" * 4096)
     rc, _, err = run_cli(capsys, "encode", "in/h.npz", "-o", tiny_tmpfs / "s.hdm")
-    assert_one_line_error(rc, err, ENOSPC, "s.hdm")
+    assert_one_line_error(rc, err, ENOSPC, "s.hdm", code=DATA)
     assert os.listdir(tiny_tmpfs) == ["filler"]
 
 

@@ -111,12 +111,12 @@ def _bad_cases(tmp_path):
 
 @pytest.mark.parametrize("case", ["unknown format", "missing", "three points", "coplanar", "nan", "duplicates",
                                   "tiny alpha", "bad alpha", "shape mismatch", "unreadable"])
-def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, case):
+def test_bad_inputs_one_line_error_nothing_written(tmp_path, capsys, case):
     src, match, extra = _bad_cases(tmp_path)[case]
     out = tmp_path / "result"
     rc = main(["mesh3d", str(src), "-o", str(out), *extra])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2
+    assert rc == (2 if case == "bad alpha" else 1), (rc, err)  # a negative --alpha-min is usage; the rest data
     assert len(err) == 1 and err[0].startswith("hdmesh: error:") and match in err[0], err
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".result")]

@@ -95,4 +95,4 @@ def test_cli(tmp_path, capsys, vol):
     bad.write_bytes(b"\0" * 400)
     rc = main(["mesh3d", str(bad), "-o", str(tmp_path / "o2"), "--no-pictures"])
     err = capsys.readouterr().err
-    assert rc == 2 and "not a readable NIfTI" in err and err.count("\n") == 1 and not (tmp_path / "o2").exists()
+    assert rc == 1 and "not a readable NIfTI" in err and err.count("\n") == 1 and not (tmp_path / "o2").exists()

@@ -67,11 +67,12 @@ def test_track_cli_outputs_and_determinism(seq_dir, tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["totals"]["fold_overs"] >= 0
 
 
-def _bad(tmp_path, capsys, argv, pattern):
+def _bad(tmp_path, capsys, argv, pattern, code=1):
+    """One error line, nothing written; exit ``code``: 1 a data error (the default), 2 a usage error."""
     out = tmp_path / "out"
     rc = main(["track", *argv, "-o", str(out)])
     err = capsys.readouterr().err
-    assert rc == 2
+    assert rc == code, (rc, err)
     assert err.startswith("hdmesh: error: ") and err.count("\n") == 1, err
     assert pattern in err, err
     assert not out.exists()
@@ -130,8 +131,8 @@ def test_bad_yuv_size(tmp_path, capsys):
     yuv = tmp_path / "v.yuv"
     yuv.write_bytes(bytes(3 * 16 * 8 * 3 // 2 + 7))
     _bad(tmp_path, capsys, [str(yuv), "--size", "16x8"], "not a whole number of 16x8 I420 frames")
-    _bad(tmp_path, capsys, [str(yuv)], "needs its frame size")
-    _bad(tmp_path, capsys, [str(yuv), "--size", "16by8"], "size must be WxH")
+    _bad(tmp_path, capsys, [str(yuv)], "needs its frame size", code=2)  # a missing option
+    _bad(tmp_path, capsys, [str(yuv), "--size", "16by8"], "size must be WxH", code=2)
 
 
 def test_bad_options():

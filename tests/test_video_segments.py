@@ -13,7 +13,7 @@ from PIL import Image
 from hdmesh.cli import main
 from hdmesh.errors import OptionError, StreamError, StreamTruncatedError
 from hdmesh.video.segments import read_segments, segment_ranges, split_streams
-from tests._cli import assert_one_line_error, run_cli
+from tests._cli import USAGE, assert_one_line_error, run_cli
 from tests._files import folder_bytes
 from tests._video_util import affine_frames, rotation_affines, textured
 
@@ -105,7 +105,7 @@ def test_segment_longer_than_sequence_is_one_segment(seq, tmp_path):
 def test_bad_segment_values(seq, tmp_path, capsys, value):
     out = tmp_path / "out"
     rc, _, err = run_cli(capsys, "track", seq, "-o", out, "--segment", value, *ARGS)
-    assert_one_line_error(rc, err, "--segment must be a whole number of frames >= 2")
+    assert_one_line_error(rc, err, "--segment must be a whole number of frames >= 2", code=USAGE)
     assert not out.exists() and not [p for p in os.listdir(tmp_path) if p.startswith(".out")]
 
 

@@ -59,6 +59,11 @@ def circumradius(points, simplices) -> np.ndarray:
 
     ``R = |b^2 (c x d) + c^2 (d x b) + d^2 (b x c)| / (2 |det[b, c, d]|)``
     with ``b, c, d`` the edge vectors from the first vertex.
+
+    Examples
+    --------
+    >>> circumradius([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 2]], [[0, 1, 2, 3]]).round(4)
+    array([1.7321])
     """
     _, b, c, d = _tet_vectors(points, simplices)
     det = np.einsum("ij,ij->i", b, np.cross(c, d))
@@ -78,7 +83,13 @@ def _face_areas(points, simplices):
 
 
 def inradius(points, simplices) -> np.ndarray:
-    """Inradius ``r = 3 V / (sum of the face areas)`` of each tetrahedron, (m,) float64."""
+    """Inradius ``r = 3 V / (sum of the face areas)`` of each tetrahedron, (m,) float64.
+
+    Examples
+    --------
+    >>> inradius([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 2]], [[0, 1, 2, 3]]).round(4)
+    array([0.4226])
+    """
     area, vol6 = _face_areas(points, simplices)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = (vol6 / 2.0) / area
@@ -86,7 +97,14 @@ def inradius(points, simplices) -> np.ndarray:
 
 
 def radius_ratio(points, simplices) -> np.ndarray:
-    """``3 r / R`` per tetrahedron, (m,) float64 in [0, 1]: 1 regular, 0 sliver (numba loop)."""
+    """``3 r / R`` per tetrahedron, (m,) float64 in [0, 1]: 1 regular, 0 sliver (numba loop).
+
+    Examples
+    --------
+    >>> regular = [[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]
+    >>> radius_ratio(regular, [[0, 1, 2, 3]]).round(6)
+    array([1.])
+    """
     from hdmesh.geometry.measures3d import radius_ratio as kernel
 
     p = np.ascontiguousarray(points, dtype=np.float64)
@@ -95,7 +113,13 @@ def radius_ratio(points, simplices) -> np.ndarray:
 
 
 def triangle_angles(points, triangles) -> np.ndarray:
-    """The three interior angles (degrees) of each triangle, (t, 3) float64; angle j at vertex j."""
+    """The three interior angles (degrees) of each triangle, (t, 3) float64; angle j at vertex j.
+
+    Examples
+    --------
+    >>> triangle_angles([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]).round(6)
+    array([[90., 45., 45.]])
+    """
     p = np.asarray(points, dtype=np.float64)
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     out = np.empty((len(t), 3))
@@ -109,7 +133,13 @@ def triangle_angles(points, triangles) -> np.ndarray:
 
 
 def angle_deviation(points, triangles) -> np.ndarray:
-    """``|angle - 60|`` in degrees for every angle of every triangle, (t, 3) float64 (numba loop)."""
+    """``|angle - 60|`` in degrees for every angle of every triangle, (t, 3) float64 (numba loop).
+
+    Examples
+    --------
+    >>> angle_deviation([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]).round(6)
+    array([[30., 15., 15.]])
+    """
     from hdmesh.geometry.measures3d import angle_deviation as kernel
 
     p = np.ascontiguousarray(points, dtype=np.float64)
@@ -129,6 +159,8 @@ def _stats(values: np.ndarray, bins: np.ndarray) -> dict:
 def volume_test(points, simplices) -> dict:
     """The Volume Test: ``mean`` of 3r/R over the tetrahedra, with ``min``, ``max``, ``histogram``.
 
+    Examples
+    --------
     >>> volume_test([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], [[0, 1, 2, 3]])["mean"]
     1.0
     """
@@ -136,10 +168,16 @@ def volume_test(points, simplices) -> dict:
 
 
 def angle_test(points, simplices, *, faces: str = "all", neighbors=None) -> dict:
-    """The Angle Test: ``mean`` of |angle - 60 deg| over the angles of the chosen faces.
+    """The Angle Test: ``mean`` of ``|angle - 60 deg|`` over the angles of the chosen faces.
 
     ``faces='all'``: every distinct face of the tetrahedra, once;
     ``faces='boundary'``: the faces held by exactly one tetrahedron.
+
+    Examples
+    --------
+    >>> regular = [[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]
+    >>> round(angle_test(regular, [[0, 1, 2, 3]])["mean"], 9)
+    0.0
     """
     from hdmesh.geometry.topology3d import boundary_faces, unique_faces
 
@@ -161,6 +199,13 @@ def quality_summary(points, simplices, *, neighbors=None) -> dict:
     ``volume_histogram``, ``angle_test`` (all faces), ``angle_test_boundary``,
     ``angle_test_max``, ``angle_histogram`` (all faces), ``histogram_bins``.
     ``neighbors`` (:func:`hdmesh.geometry.topology3d.face_neighbors`) may be passed when known.
+
+    Examples
+    --------
+    >>> regular = [[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]
+    >>> s = quality_summary(regular, [[0, 1, 2, 3]])
+    >>> round(s["volume_test"], 6), round(s["angle_test"], 6)
+    (1.0, 0.0)
     """
     from hdmesh.geometry.topology3d import face_neighbors
 

@@ -82,6 +82,12 @@ class Job:
     segment : tuple
         ``(group, k, segments, length)`` for segment k of a ``track --segment LENGTH`` job named ``group``
         (its name is ``group/segment_<k>``; :mod:`hdmesh.batch.segments`), else ``()``.
+
+    Examples
+    --------
+    >>> job = Job("mesh3d", "/data/cat.off", "cat", args=("--levels", "3"))
+    >>> job.argv("/out")
+    ['mesh3d', '/data/cat.off', '--levels', '3', '-o', '/out/cat']
     """
 
     command: str
@@ -147,6 +153,15 @@ def read_manifest(sources, *, options=None, encode: bool = False) -> tuple:
     Returns
     -------
     tuple of :class:`Job`, names unique, every ``@NAME`` naming an earlier-or-later job of the tuple.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> for name in ("a.png", "a_mask.png", "b.off"):
+    ...     open(os.path.join(folder, name), "wb").close()
+    >>> [(j.command, j.name, os.path.basename(j.mask or "-")) for j in read_manifest(folder)]
+    [('mesh2d', 'a', 'a_mask.png'), ('mesh3d', 'b', '-')]
     """
     if isinstance(sources, (str, os.PathLike)):
         sources = [sources]

@@ -25,7 +25,19 @@ __all__ = ["read_log", "append_record", "write_log", "output_state", "figures", 
 
 
 def read_log(root) -> dict:
-    """``{name: last record}`` of ``ROOT/batch.jsonl`` (empty when there is none); bad lines are skipped."""
+    """``{name: last record}`` of ``ROOT/batch.jsonl`` (empty when there is none); bad lines are skipped.
+
+    Examples
+    --------
+    >>> import json, os, tempfile
+    >>> root = tempfile.mkdtemp()
+    >>> with open(os.path.join(root, "batch.jsonl"), "w") as fh:
+    ...     for rec in ({"name": "a", "status": "failed"}, {"name": "a", "status": "ok"}):
+    ...         _ = fh.write(json.dumps(rec) + "\\n")
+    ...     _ = fh.write("not json\\n")
+    >>> read_log(root)
+    {'a': {'name': 'a', 'status': 'ok'}}
+    """
     path = os.path.join(os.fspath(root), LOG_NAME)
     out = {}
     try:

@@ -32,7 +32,14 @@ _INSTALL = "hdmesh batch runs on Dask: pip install 'hdmesh[batch]' (dask[distrib
 @dataclass(frozen=True)
 class Progress:
     """What a ``progress`` callback of :func:`run_batch` receives: once when the workers are up
-    (``record`` None), then after every job (its log record)."""
+    (``record`` None), then after every job (its log record).
+
+    Examples
+    --------
+    >>> ev = Progress(total=10, ok=3, failed=1, skipped=2, elapsed_s=4.0, eta_s=4.0, workers=2)
+    >>> ev.done
+    6
+    """
 
     total: int
     ok: int
@@ -51,7 +58,14 @@ class Progress:
 
 @dataclass(frozen=True)
 class BatchResult:
-    """The outcome of :func:`run_batch`: ``records`` (one log record per job, manifest order) and totals."""
+    """The outcome of :func:`run_batch`: ``records`` (one log record per job, manifest order) and totals.
+
+    Examples
+    --------
+    >>> res = BatchResult("/out", ({"name": "a", "status": "ok"}, {"name": "b", "status": "failed"}), 1.5, 2)
+    >>> res.ok, res.failed, res.exit_code
+    (['a'], ['b'], 1)
+    """
 
     root: str
     records: tuple
@@ -100,6 +114,15 @@ def plan(jobs, root, *, resume: bool = False):
     A job is skipped when its output is complete and valid (:func:`hdmesh.batch.records.output_state`)
     and the log's last record of its name, if any, is of the same job (``key``) and finished; a job
     that reads a job being run is run too.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from hdmesh.batch import Job
+    >>> jobs = [Job("mesh3d", "/data/cat.off", "cat")]
+    >>> to_run, skipped = plan(jobs, tempfile.mkdtemp(), resume=True)   # nothing done yet: all to run
+    >>> [j.name for j in to_run], skipped
+    (['cat'], {})
     """
     root = os.path.abspath(os.fspath(root))
     previous = _records.read_log(root) if resume else {}

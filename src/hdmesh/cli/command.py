@@ -110,6 +110,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run the ``hdmesh`` command line on ``argv`` (default ``sys.argv[1:]``) and return its exit status.
+
+    Never calls ``sys.exit`` itself (argparse does, for ``--help``, ``--version`` and its own usage
+    errors: ``SystemExit(0)`` and ``SystemExit(2)``), so a program or a test can run commands in-process.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``hdmesh``.
+
+    Returns
+    -------
+    int
+        0 done, 1 a data error, 2 a usage error (the rule: :func:`exit_status`), 130 interrupted,
+        141 the reader of standard output went away.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> with contextlib.redirect_stderr(io.StringIO()) as err:
+    ...     rc = main(["info", "no-such-stream.hdm"])
+    >>> rc, err.getvalue().startswith("hdmesh: error: ")
+    (1, True)
+    >>> with contextlib.redirect_stderr(io.StringIO()) as err:
+    ...     rc = main(["decode", "no-such-stream.hdm", "-o", "out", "--levels", "0"])   # checked first
+    >>> rc
+    2
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -14,11 +14,15 @@ import sys
 ESTIMATE_S = {"mesh2d": 25, "mesh3d": 40, "encode": 25, "decode": 20, "track": 25, "demo": 110, "info": 5}
 
 _INSTALLED = []
+#: whether the command running now shows the notice: the listener lives as long as the process, a later
+#: command in it (a test, a batch worker's next job) that shows no progress must not get the line
+_SHOW = [False]
 
 
 def install(command: str, *, show: bool, stream=None) -> None:
     """Print the notice the first time numba compiles in this process (when ``show``)."""
-    if not show or _INSTALLED or command == "warmup":
+    _SHOW[0] = show and command != "warmup"
+    if not _SHOW[0] or _INSTALLED:
         return
     from numba.core import event
 
@@ -28,7 +32,7 @@ def install(command: str, *, show: bool, stream=None) -> None:
         done = False
 
         def on_start(self, ev):
-            if not self.done:
+            if not self.done and _SHOW[0]:
                 self.done = True
                 about = f", about {estimate} s" if estimate else ""
                 try:  # the stream of this moment (a test may have swapped sys.stderr); never break a compile

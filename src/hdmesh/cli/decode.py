@@ -16,7 +16,7 @@ DIR gets the same files as hdmesh mesh2d / mesh3d: level_<k>.vtu (meshio /
 ParaView; point data node_id, is_boundary), hierarchy.npz and summary.json.
 Node ids are the stream's canonical ones (base nodes first, then each finer
 level's new nodes, each group in lexicographic order of position).
-A truncated stream is an error (exit 2) unless --partial is given; a damaged
+A truncated stream is an error (exit 1) unless --partial is given; a damaged
 one (CRC mismatch) always is.  A MOTN section (node motion from hdmesh track)
 is decoded into per-frame files by hdmesh.video.motion_codec when available.
 """

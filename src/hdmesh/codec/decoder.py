@@ -51,6 +51,20 @@ class DecodedStream:
     ``hierarchy`` holds the decoded levels (the coarsest ``levels_decoded``) or
     None when not even the base layer is complete; ``complete`` is False for a
     truncated stream (``problem`` says where it ends).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> from hdmesh.codec import decode_stream, encode
+    >>> ds = decode_stream(encode(h))
+    >>> ds.complete, ds.levels_decoded, ds.hierarchy == h
+    (True, 2, True)
     """
 
     hierarchy: Hierarchy | None
@@ -317,6 +331,23 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
     StreamSourceError
         ``data`` is none of the above, or a path that cannot be read (also a
         :class:`~hdmesh.errors.ReadError`, an ``OSError``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> from hdmesh.codec import encode
+    >>> data = encode(h)
+    >>> ds = decode_stream(data, levels=1)      # the base layer only: the coarsest level
+    >>> ds.complete, ds.levels_decoded, ds.n_levels, len(ds.hierarchy.points)
+    (True, 1, 2, 4)
+    >>> decode_stream(data).hierarchy == h
+    True
     """
     if levels is not None:
         if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
@@ -492,6 +523,20 @@ def read_info(data) -> dict:
     level, finest first: ``level``, ``nodes``, ``new_nodes``, ``layer_bytes``,
     ``bits_per_new_node``, ``cumulative_bits_per_node``), ``header_bytes``,
     ``sections`` (tag -> bytes), ``total_bytes``, ``complete``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> from hdmesh.codec import encode
+    >>> info = read_info(encode(h))
+    >>> info["kind"], info["n_levels"], [row["nodes"] for row in info["layers"]]
+    ('2d', 2, [5, 4])
     """
     data = bytes(stream_bytes(data))
     ps = parse_stream(data)

@@ -43,6 +43,21 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
     and sorted by it.  Levels, info, params and meta are unchanged.  This is
     :meth:`hdmesh.Hierarchy.canonical` after the checks the stream needs (level 0
     holding every node, each coarser level a subset of the finer one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> c = canonical_hierarchy(h)
+    >>> c.points.tolist()        # base nodes first, then each finer level's new ones, each group sorted
+    [[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]]
+    >>> c == h
+    True
     """
     if not isinstance(h, Hierarchy):
         raise InputError(f"encode needs an hdmesh.Hierarchy, got {type(h).__name__}")
@@ -110,6 +125,22 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     -------
     bytes
         The stream; ``decode(encode(h))`` is :func:`canonical_hierarchy` ``(h)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> from hdmesh.codec import decode
+    >>> data = encode(h)
+    >>> data[:4], decode(data) == h
+    (b'\\x89HDM', True)
+    >>> len(encode(h, metadata="none")) <= len(data)      # geometry and what rebuilding needs only
+    True
     """
     allowed = None
     if modes is not None:

@@ -39,6 +39,15 @@ def register_rebuilder(name: str, func, *, info_keys=None) -> None:
 
     ``info_keys``: the ``level.info`` keys ``func`` reads (None: possibly all), kept in
     streams written with ``metadata=False``.
+
+    Examples
+    --------
+    >>> def hull_only(points, node_ids, loops, info):   # a toy method: a level's triangles from its nodes
+    ...     from hdmesh.kernel import delaunay2d
+    ...     return node_ids[delaunay2d(points[node_ids])]
+    >>> register_rebuilder("doc-example-hull", hull_only)
+    >>> get_rebuilder("doc-example-hull") is hull_only
+    True
     """
     if not name.isascii() or not 0 < len(name) < 64:
         raise ValueError("a rebuilder name is 1..63 ASCII characters")

@@ -54,6 +54,8 @@ def block_squares(mask) -> np.ndarray:
 def loop_signed_area2(xy) -> int:
     """Twice the signed area of a closed polygon with integer vertices (exact python int).
 
+    Examples
+    --------
     >>> loop_signed_area2(np.array([[0, 0], [2, 0], [2, 1], [0, 1]]))
     4
     """
@@ -69,6 +71,8 @@ def mask_loops(mask) -> list[np.ndarray]:
     Every lattice point along the boundary is a vertex (unit steps); see the
     module docstring for the region, the pinch rule and the orientation.
 
+    Examples
+    --------
     >>> m = np.zeros((5, 6), dtype=bool); m[1:4, 1:5] = True
     >>> [lp.tolist() for lp in mask_loops(m)]
     [[[1, 1], [2, 1], [3, 1], [4, 1], [4, 2], [4, 3], [3, 3], [2, 3], [1, 3], [1, 2]]]

@@ -432,7 +432,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     progress : callable, optional
         Called as ``progress(k, level)`` after each level is built.
     rebuild : bool
-        Build every level from scratch with :func:`level_simplices` instead of
+        Build every level from scratch with :func:`~hdmesh.image2d.hierarchy.level_simplices` instead of
         re-triangulating the holes locally (same result, slower).
     saliency : 'unit' or 'object'
         The scales of the two terms of ``C_n`` (:func:`hdmesh.image2d.saliency.node_cost`): 'unit' (the

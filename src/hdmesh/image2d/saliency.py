@@ -51,6 +51,8 @@ def gradient(image) -> tuple[np.ndarray, np.ndarray]:
     Central differences inside, one-sided at the border (:func:`numpy.gradient`);
     intensities are scaled to [0, 1] so ``Ix**2 + Iy**2`` is at most 2.
 
+    Examples
+    --------
     >>> ix, iy = gradient(np.array([[0., 255., 255.], [0., 255., 255.]]))
     >>> ix
     array([[1. , 0.5, 0. ],
@@ -81,6 +83,8 @@ def susan_usan(image, *, t: float = 20.0) -> np.ndarray:
 def susan_response(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
     """SUSAN response ``R = max(g - n, 0)`` with ``g = geometric * 37``, float64 (H, W).
 
+    Examples
+    --------
     >>> img = np.zeros((9, 9)); img[4:, 4:] = 200.0   # a bright quadrant, corner at (4, 4)
     >>> r = susan_response(img)
     >>> float(r[4, 4])    # USAN of the corner pixel: the 13 mask pixels in the quadrant
@@ -102,6 +106,13 @@ def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:
     ``(2 d + 1)^2`` window (``d = min_distance``); on a plateau of equal maxima
     the first pixel in raster order wins.  Rows are ordered by decreasing
     response, ties by raster index ``y * W + x``.
+
+    Examples
+    --------
+    >>> img = np.zeros((20, 20)); img[5:15, 5:15] = 255.0
+    >>> corners = susan_corners(susan_response(img))
+    >>> sorted(map(tuple, corners.tolist()))[:1]
+    [(5, 5)]
     """
     r = np.asarray(response, dtype=np.float64)
     d = int(min_distance)
@@ -154,6 +165,8 @@ def node_cost(image, *, t: float = 20.0, geometric: float = 0.5, scaling: str = 
     * ``scaling="object"``: each term divided by its largest value over the object's pixels (``mask``,
       default the whole image), so both span [0, 1] there and both matter.
 
+    Examples
+    --------
     >>> img = np.zeros((9, 9)); img[4:, 4:] = 255.0
     >>> c = node_cost(img, scaling="object")
     >>> bool(c.max() <= 2.0 and c[0, 0] == 0.0)

@@ -24,7 +24,7 @@ import os
 
 import numpy as np
 
-from hdmesh.errors import InputError, ReadError
+from hdmesh.errors import InputError, OptionError, ReadError
 
 __all__ = ["read_image", "read_mask", "read_yuv_frame", "to_luma", "parse_size"]
 
@@ -39,9 +39,9 @@ def parse_size(text) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in str(text).lower().split("x"))
     except ValueError:
-        raise InputError(f"size must be WIDTHxHEIGHT (e.g. 352x288), got {text!r}") from None
+        raise OptionError(f"size must be WIDTHxHEIGHT (e.g. 352x288), got {text!r}") from None
     if w <= 0 or h <= 0:
-        raise InputError(f"size must be positive, got {text!r}")
+        raise OptionError(f"size must be positive, got {text!r}")
     return w, h
 
 
@@ -68,6 +68,8 @@ def to_luma(image, *, what: str = "image") -> np.ndarray:
     ``image`` : array of shape (H, W), (H, W, 2) grey+alpha, (H, W, 3) RGB or
     (H, W, 4) RGBA; dtype uint8, uint16, bool or float in [0, 1].
 
+    Examples
+    --------
     >>> to_luma(np.array([[[255, 0, 0], [0, 0, 255]]], dtype=np.uint8)).round(3)
     array([[76.245, 29.07 ]])
     """
@@ -131,14 +133,25 @@ def read_yuv_frame(path, width: int, height: int, frame: int = 0) -> np.ndarray:
     """The luma (Y) plane of frame ``frame`` of a raw 8-bit I420 file, uint8 (height, width).
 
     A frame is ``W*H + 2*ceil(W/2)*ceil(H/2)`` bytes: Y, then U, then V.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "v.yuv")
+    >>> w, h = 4, 2
+    >>> frames = [np.full(w * h, t, np.uint8).tobytes() + bytes(2 * (w // 2) * (h // 2)) for t in (10, 20)]
+    >>> with open(path, "wb") as fh:
+    ...     _ = fh.write(b"".join(frames))
+    >>> read_yuv_frame(path, w, h, frame=1).tolist()
+    [[20, 20, 20, 20], [20, 20, 20, 20]]
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ReadError(f"image {path}: no such file")
     if width < 2 or height < 2:
-        raise InputError(f"--size must be at least 2x2, got {width}x{height}")
+        raise OptionError(f"--size must be at least 2x2, got {width}x{height}")
     if frame < 0:
-        raise InputError(f"--frame must be >= 0, got {frame}")
+        raise OptionError(f"--frame must be >= 0, got {frame}")
     fsize = width * height + 2 * ((width + 1) // 2) * ((height + 1) // 2)
     nbytes = os.path.getsize(path)
     n_frames = nbytes // fsize
@@ -164,6 +177,16 @@ def read_image(src, *, size=None, frame: int | None = None) -> np.ndarray:
     ``size = (width, height)`` (or ``"WxH"``) and frame index ``frame``
     (default 0); other paths are opened with Pillow (first frame of a
     multi-frame file).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from PIL import Image
+    >>> path = os.path.join(tempfile.mkdtemp(), "f.png")
+    >>> Image.fromarray(np.full((4, 6), 200, np.uint8)).save(path)
+    >>> luma = read_image(path)
+    >>> luma.shape, luma.dtype, float(luma[0, 0])
+    ((4, 6), dtype('float64'), 200.0)
     """
     if not isinstance(src, (str, os.PathLike)):
         if size is not None or frame is not None:
@@ -173,7 +196,7 @@ def read_image(src, *, size=None, frame: int | None = None) -> np.ndarray:
     is_yuv = path.lower().endswith(".yuv") or size is not None
     if is_yuv:
         if size is None:
-            raise InputError(f"image {path}: a raw .yuv file needs --size WxH (and --frame N)")
+            raise OptionError(f"image {path}: a raw .yuv file needs --size WxH (and --frame N)")
         w, h = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
         return to_luma(read_yuv_frame(path, w, h, 0 if frame is None else int(frame)), what=path)
     if frame not in (None, 0):
@@ -185,6 +208,12 @@ def read_mask(src, shape=None) -> np.ndarray:
     """Object mask as a bool array (H, W): nonzero = object (see module docstring).
 
     ``shape`` (H, W), when given, must match (the frame's shape).
+
+    Examples
+    --------
+    >>> m = read_mask(np.array([[0, 255], [7, 0]], np.uint8))
+    >>> m.tolist()
+    [[False, True], [True, False]]
     """
     if isinstance(src, (str, os.PathLike)):
         what = f"mask {os.fspath(src)}"

@@ -329,6 +329,8 @@ def read_frames(source, *, size=None, frames=None, start: int = 0):
     Returns ``(frames, info)``: ndarray of shape (T, H, W), float32, and a dict.
     :func:`open_frames` reads the same frames one at a time.
 
+    Examples
+    --------
     >>> f, info = read_frames(np.zeros((3, 8, 10), np.uint8), frames=2, start=1)
     >>> f.shape, info["first_frame"]
     ((2, 8, 10), 1)
@@ -414,6 +416,13 @@ def read_masks(*, mask=None, masks=None, shape, n_frames: int, start: int = 0):
     ``per_frame`` : ndarray (T, H, W) bool or None.  ``masks`` is a folder (or
     a list / array) of one mask per input frame; ``start`` skips the same
     masks as the frames.  :func:`open_masks` reads them one at a time.
+
+    Examples
+    --------
+    >>> m = np.zeros((8, 10), bool); m[2:6, 3:8] = True
+    >>> mask0, per = read_masks(masks=np.stack([m, m, m]), shape=(8, 10), n_frames=2, start=1)
+    >>> int(mask0.sum()), per.shape
+    (20, (2, 8, 10))
     """
     mask0, per = open_masks(mask=mask, masks=masks, shape=shape, start=start, n_frames=n_frames)
     if per is None:

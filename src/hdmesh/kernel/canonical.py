@@ -84,6 +84,8 @@ def canonical_simplices(simplices: np.ndarray) -> np.ndarray:
     last two entries are swapped; rows are then sorted lexicographically.
     Two meshes are the same mesh exactly when their canonical arrays are equal.
 
+    Examples
+    --------
     >>> canonical_simplices(np.array([[2, 0, 1], [3, 1, 2]]))
     array([[0, 1, 2],
            [1, 2, 3]])

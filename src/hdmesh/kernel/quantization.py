@@ -51,6 +51,12 @@ class Quantized:
     n_merged : int
         Number of input rows that landed on a grid point already taken by an
         earlier row (0 when all quantized points are distinct).
+
+    Examples
+    --------
+    >>> q = quantize([[0.0, 0.0], [2.0, 1.0]], bits=3)
+    >>> q.points.tolist(), q.scale, q.to_world(q.points).tolist()
+    ([[0, 0], [7, 4]], 0.2857142857142857, [[0.0, 0.0], [2.0, 1.1428571428571428]])
     """
 
     points: np.ndarray
@@ -79,7 +85,7 @@ class Quantized:
         """``(unique_points, inverse)``: the distinct grid points and the row -> point id map.
 
         ``unique_points[inverse]`` equals :attr:`points`; see
-        :func:`hdmesh.kernel.api.unique_points`.
+        :func:`hdmesh.kernel.validate.unique_points`.
         """
         from hdmesh.kernel.validate import unique_points
 

@@ -62,6 +62,14 @@ class Frame:
 
     ``world = origin + scale * integer``.  For 2D pixel meshes it is the
     identity (origin 0, scale 1).
+
+    Examples
+    --------
+    >>> f = Frame(origin=[10.0, 20.0, 0.0], scale=0.5)
+    >>> f.to_world([[0, 0, 0], [2, 4, 6]]).tolist()
+    [[10.0, 20.0, 0.0], [11.0, 22.0, 3.0]]
+    >>> Frame.identity(2).to_world([[3, 4]]).tolist()
+    [[3.0, 4.0]]
     """
 
     origin: np.ndarray
@@ -472,7 +480,23 @@ class Hierarchy:
 
 
 def load(path) -> Hierarchy:
-    """Load a hierarchy written by :meth:`Hierarchy.save` (``hierarchy.npz``)."""
+    """Load a hierarchy written by :meth:`Hierarchy.save` (``hierarchy.npz``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> pts = np.array([[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]])
+    >>> loop = np.array([0, 2, 3, 1])
+    >>> l0 = Level(0, np.arange(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [loop])
+    >>> l1 = Level(1, np.arange(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [loop])
+    >>> h = Hierarchy("2d", pts, [l0, l1], Frame.identity(2))
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "hierarchy.npz")
+    >>> h.save(path)
+    >>> load(path) == h, load(os.path.dirname(path)) == h     # the file, or the result folder holding it
+    (True, True)
+    """
     path = os.fspath(path)
     if os.path.isdir(path):
         path = os.path.join(path, "hierarchy.npz")
@@ -517,6 +541,8 @@ def coarsest_levels(hierarchy: Hierarchy) -> np.ndarray:
     Levels are nested (a node of level k is in every finer level), so a node of layer j is in levels
     0 .. j and leaves the hierarchy after level j; the base level's nodes have layer L - 1.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> lv0 = Level(0, np.arange(4), np.zeros((0, 3), np.int64), np.zeros(4, bool))
     >>> lv1 = Level(1, np.array([1, 3]), np.zeros((0, 3), np.int64), np.zeros(2, bool))

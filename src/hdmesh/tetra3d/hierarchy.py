@@ -113,6 +113,11 @@ def level_simplices(points, node_ids, info) -> np.ndarray:
     -------
     simplices : ndarray of shape (m, 4), int64
         Global ids, canonical form (:func:`hdmesh.mesh.canonical_simplices`).
+
+    Examples
+    --------
+    >>> level_simplices(8 * np.vstack([np.zeros(3), np.eye(3)]), np.arange(4), {"alpha": {"mode": "hull"}})
+    array([[0, 1, 2, 3]])
     """
     pts = np.asarray(points, dtype=np.int64)
     ids = np.asarray(node_ids, dtype=np.int64)
@@ -370,10 +375,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     Parameters
     ----------
     points_or_path : ndarray of shape (n, 3), a 3-D volume array (Z, Y, X), or a path
-        Points (the vertices of a model are its nodes) or a volume, whose nodes
-        are then picked by :func:`hdmesh.tetra3d.volume.volume_nodes` (in voxel
-        coordinates; a NIfTI file's nodes are mapped to world coordinates by its
-        affine).  Files: see :mod:`hdmesh.io.models`.
+        Points (the vertices of a model are its nodes) or a volume, whose nodes are then picked by
+        :func:`hdmesh.tetra3d.volume.volume_nodes` (in voxel coordinates; a NIfTI file's nodes are
+        mapped to world coordinates by its affine).  Files: see :mod:`hdmesh.io.models`.
     bits : int, 1..20
         Quantization of the coordinates (:func:`hdmesh.quantize`); default 16.
     levels : int >= 1
@@ -389,9 +393,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     regions : int
         Local alpha regions per axis (``regions ** 3`` in all).
     dmax : float or sequence of float, optional
-        Dmax of level 1 (world units; grows by ``dmax_growth`` per level), or
-        one value per level 1..L-1.  Default: 0.1 x the mean boundary edge
-        length of level 0.
+        Dmax of level 1 (world units; grows by ``dmax_growth`` per level), or one value per level
+        1..L-1.  Default: 0.1 x the mean boundary edge length of level 0.
     duplicates : 'merge' or 'error'
         What to do with points that coincide after quantization.
     shape, dtype : raw volume layout (Z, Y, X) and numpy dtype.
@@ -404,7 +407,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         lets the kernel remove the set locally instead of rebuilding), or only
         the alpha-filtered mesh (removes a few more vertices per level, every
         level rebuilt from scratch).  Both give levels equal to
-        :func:`level_simplices`.
+        :func:`~hdmesh.tetra3d.level_simplices`.
     progress : callable(str), optional
         Called with a short message after each level (the library never prints).
 
@@ -413,9 +416,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     hdmesh.Hierarchy
         ``kind == "3d"``; see the module docstring for the contract.
 
-    >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> h = mesh3d(rng.random((300, 3)), levels=3)
+    Examples
+    --------
+    >>> h = mesh3d(np.random.default_rng(0).random((300, 3)), levels=3)
     >>> [lv.n_nodes for lv in h.levels][0], h.levels[0].info["alpha"]["mode"]
     (300, 'global')
     """

@@ -78,6 +78,15 @@ class Track:
         Per-node motion activity used by temporal saliency (pixels).
     params, info, timing : dict
         Options used; the input's description; seconds per stage.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hdmesh.video import track
+    >>> video = np.stack([np.tile(np.arange(40.0) * 6, (32, 1))] * 2)
+    >>> tr = track(video, nodes=30, levels=2)
+    >>> tr.qpositions.dtype, tr.psnr.shape == (1, tr.hierarchy.n_levels)
+    (dtype('int64'), True)
     """
 
     hierarchy: object
@@ -269,6 +278,18 @@ def motion_activity(hierarchy, seq, *, estimator="lk", model: str = "affine") ->
     ``model="mean"`` their mean displacement.  Measured on the finest level
     (level 0) tracked alone, so every node moves by its own estimate, not by a
     coarser mesh's prediction.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> from hdmesh.image2d.hierarchy import mesh2d
+    >>> rng = np.random.default_rng(1)
+    >>> tex = ndimage.gaussian_filter(rng.random((40, 48)), 2) * 255 / 0.6
+    >>> h = mesh2d(tex.astype(np.uint8), nodes=40, levels=2)
+    >>> act = motion_activity(h, np.stack([tex, tex, tex]))      # nothing moves
+    >>> act.shape == (len(h.points),), float(act.max()) < 0.5
+    (True, True)
     """
     from hdmesh.mesh import Hierarchy
 
@@ -345,6 +366,17 @@ def track(frames_or_path, *, mask=None, masks=None, frames=None, start: int = 0,
     Returns
     -------
     :class:`Track`
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> rng = np.random.default_rng(0)
+    >>> tex = ndimage.gaussian_filter(rng.random((48, 64)), 2) * 255 / 0.6
+    >>> video = np.stack([ndimage.shift(tex, (0, t)) for t in range(3)])   # moves 1 pixel right a frame
+    >>> tr = track(video, nodes=40, levels=2)
+    >>> tr.n_frames, tr.positions.shape[1] == len(tr.hierarchy.points)
+    (3, True)
     """
     if estimator not in _motion.ESTIMATORS:
         raise OptionError(f"estimator must be one of {', '.join(_motion.ESTIMATORS)}, got {estimator!r}")
