@@ -193,3 +193,38 @@ def test_mesh2d_on_a_terminal_shows_the_bar(frame, tmp_path):
     assert rc == 0, drawn
     assert "hdmesh mesh2d:" in drawn and "levels [" in drawn and "<" in drawn, drawn
     assert not any(ln.startswith("hdmesh mesh2d:") for ln in _screen_lines(drawn)), _screen_lines(drawn)
+
+
+def test_phases_draw_one_display_a_phase(monkeypatch):
+    log = io.StringIO()
+    monkeypatch.setattr(P, "LINE_INTERVAL_S", 3600.0)  # the first and the last line of each display only
+    monkeypatch.setattr(P.sys, "stderr", log)
+    ph = P.Phases("hdmesh t", unit="frames", mode="lines", units={"levels": "levels"})
+    for done in range(4):
+        ph("layers", done, 3)
+    ph("levels", 0, 2)
+    ph("levels", 2, 2)
+    for done in (1, 2):  # the same phase again (a next segment) opens a new display
+        ph("track", done, None)
+    ph("track", 1, None)
+    P.close_all()
+    lines = log.getvalue().splitlines()
+    assert [ln.split(",")[0] for ln in lines] == [
+        "hdmesh t: layers: 0/3 frames", "hdmesh t: layers: 3/3 frames", "hdmesh t: levels: 0/2 levels",
+        "hdmesh t: levels: 2/2 levels", "hdmesh t: track: 1 frames", "hdmesh t: track: 2 frames",
+        "hdmesh t: track: 1 frames"], lines
+    assert not P._ACTIVE
+
+
+def test_decode_reports_layers_and_levels(tmp_path, capsys, monkeypatch):
+    from tests._codec_synth import synthetic_2d
+
+    import hdmesh
+
+    monkeypatch.setattr(P, "LINE_INTERVAL_S", 0.0)
+    (tmp_path / "a.hdm").write_bytes(hdmesh.encode(synthetic_2d(4, size=30, n_interior=30, n_levels=3)))
+    rc, _, err = run_cli(capsys, "decode", tmp_path / "a.hdm", "-o", tmp_path / "d", "--progress")
+    assert rc == 0 and "\r" not in err
+    assert "hdmesh decode: layers: 3/3 layers" in err, err
+    rc, _, err = run_cli(capsys, "decode", tmp_path / "a.hdm", "-o", tmp_path / "d")
+    assert rc == 0 and err == ""

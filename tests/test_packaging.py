@@ -28,7 +28,8 @@ pytestmark = pytest.mark.slow
 
 
 def _version() -> str:
-    text = open(os.path.join(ROOT, "src", "hdmesh", "_version.py")).read()
+    with open(os.path.join(ROOT, "src", "hdmesh", "_version.py")) as fh:
+        text = fh.read()
     return re.search(r'__version__ = "([^"]+)"', text).group(1)
 
 

@@ -41,6 +41,7 @@ def register(sub) -> None:
     p.add_argument("--max-frames", type=int, default=None, metavar="T", help="refuse a MOTN section of more "
                    "frames (default 65536)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
     p.set_defaults(func=run)
 
 
@@ -58,13 +59,17 @@ def run(args) -> int:
             raise OptionError(f"--{name.replace('_', '-')} must be >= 1, got {v}")
     limits = {k: getattr(args, k) for k in ("max_nodes", "max_levels") if getattr(args, k) is not None}
     motion_limits = {} if args.max_frames is None else {"max_frames": args.max_frames}
+    from hdmesh.cli.progress import Phases, mode
+
     data = read_stream_file(args.input)
+    bar = Phases("hdmesh decode", mode=mode(args), units={"layers": "layers", "levels": "levels"})
     try:
-        ds = decode_stream(data, levels=args.levels, partial=args.partial, **limits)
+        ds = decode_stream(data, levels=args.levels, partial=args.partial, progress=bar, **limits)
     except StreamTruncatedError as exc:
         got = exc.partial.levels_decoded if exc.partial is not None else 0
         raise StreamTruncatedError(f"{args.input}: {exc} [{got} level(s) could be rebuilt]",
                                    partial=exc.partial) from None
+    bar.close()
     if ds.hierarchy is None:
         raise StreamTruncatedError(f"{args.input}: {ds.problem}; not even the base layer is complete, "
                                    "nothing to decode", partial=ds)

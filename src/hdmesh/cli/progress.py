@@ -22,7 +22,7 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress", "mode", "write", "close_all", "DELAY_S", "LINE_INTERVAL_S"]
+__all__ = ["Progress", "Phases", "mode", "write", "close_all", "DELAY_S", "LINE_INTERVAL_S"]
 
 #: a bar appears only after this much work (seconds): a command done sooner draws nothing
 DELAY_S = 0.5
@@ -166,3 +166,35 @@ class Progress:
                                  postfix=self.note or None)
         print(text.replace("\r", ""), file=self.stream, flush=True)
         self._last_line, self._line_n = now, self.n
+
+
+class Phases:
+    """A library callback ``progress(phase, done, total)`` (hdmesh.track, hdmesh.codec.decode_stream) drawn
+    as one :class:`Progress` per phase: ``"hdmesh COMMAND: PHASE"``, ``total`` None where not known.
+
+    A phase ends when ``done`` reaches ``total``; the same phase starting again (``done`` going back:
+    the next segment of ``track --segment``) opens a new display.
+    """
+
+    def __init__(self, desc: str, *, unit: str = "steps", mode: str | None = None, units=None):
+        self.desc, self.unit, self.mode, self.units = desc, unit, mode, dict(units or {})
+        self.bar, self.phase = None, None
+
+    def __call__(self, phase, done, total) -> None:
+        if self.mode is None:
+            return
+        if phase != self.phase or self.bar is None or done < self.bar.n:
+            self.close()
+            self.phase = phase
+            self.bar = Progress(f"{self.desc}: {phase}", total=total, unit=self.units.get(phase, self.unit),
+                                mode=self.mode)
+        if total is not None and self.bar.total != total:
+            self.bar.set_total(total)
+        self.bar.update(done - self.bar.n)
+        if total is not None and done >= total:
+            self.close()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        self.bar, self.phase = None, None

@@ -78,35 +78,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-class _Progress:
-    """The pipeline's ``progress(phase, done, total)`` on one display per phase (hdmesh.cli.progress)."""
-
-    def __init__(self, mode):
-        self.mode = mode
-        self.bar = None
-        self.phase = None
-
-    def __call__(self, phase, done, total):
-        from hdmesh.cli.progress import Progress
-
-        if self.mode is None:
-            return
-        if phase != self.phase or done < self.bar.n:  # a new phase (or segment) starts its own display
-            self.close()
-            self.phase = phase
-            self.bar = Progress(f"hdmesh track: {phase}", total=total, unit="frames", mode=self.mode)
-        if total is not None and self.bar.total != total:
-            self.bar.set_total(total)
-        self.bar.update(done - self.bar.n)
-        if total is not None and done >= total:
-            self.close()
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
-        self.bar, self.phase = None, None
-
-
 def _stream(h, payload, folder):
     """Write track.hdm with the MOTN section if the stream codec takes extra sections, else motion.motn."""
     from hdmesh.video.motion_codec import TAG
@@ -282,9 +253,9 @@ def _write(folder, tr, doc, args, start, frames) -> None:
 def run(args) -> int:
     from hdmesh.io.outputs import atomic_output_dir, json_text
 
-    from hdmesh.cli.progress import mode
+    from hdmesh.cli.progress import Phases, mode
 
-    prog = _Progress(mode(args))
+    prog = Phases("hdmesh track", unit="frames", mode=mode(args))
     if args.segment is not None:
         return _run_segments(args, prog)
     tr = _track(args, args.start, args.frames, prog)

@@ -295,7 +295,7 @@ def _build_level(func, deriver, points, n, loops, info, number):
 
 def decode_stream(data, *, levels: int | None = None, partial: bool = False, max_nodes: int | None = None,
                   max_levels: int = MAX_LEVELS, max_loops: int = DEFAULT_MAX_LOOPS,
-                  max_mesh_nodes: int | None = None) -> DecodedStream:
+                  max_mesh_nodes: int | None = None, progress=None) -> DecodedStream:
     """Decode an ``.hdm`` stream.
 
     Parameters
@@ -316,6 +316,9 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
         counts of the levels whose mesh is built, summed (a level that adds no node
         and keeps its info repeats the coarser mesh and is not counted; default 16x
         the finest decoded level's nodes, at least 2**16).
+    progress : callable(phase, done, total), optional
+        Called as each layer is decoded (``phase="layers"``) and each level derived from the next
+        finer one (``"levels"``); the command line draws its progress bar with it.
 
     Raises
     ------
@@ -354,13 +357,13 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
             raise OptionError(f"levels must be a positive integer, got {levels!r}")
     limits = DecodeLimits(max_nodes, max_levels, max_loops, max_mesh_nodes)
     try:
-        return _decode(stream_bytes(data), levels, partial, limits)
+        return _decode(stream_bytes(data), levels, partial, limits, progress or (lambda *a: None))
     except MemoryError:
         raise StreamLimitError("not enough memory to decode this stream (decode fewer levels, lower the "
                                "limits or use a machine with more memory)") from None
 
 
-def _decode(data, levels, partial, limits) -> DecodedStream:
+def _decode(data, levels, partial, limits, tick) -> DecodedStream:
     ps = parse_stream(data)
     h = ps.header
     want = h.n_levels if levels is None else min(int(levels), h.n_levels)
@@ -393,6 +396,7 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
     tri = None
     bmin = np.asarray(h.bbox_min, dtype=np.int64)
     for i in range(todo):
+        tick("layers", i, todo)
         payload = ps.layers[i]
         if not payload:
             raise StreamCorruptError(f"layer {i}: empty")
@@ -446,9 +450,14 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
         if simps[i] is not None and h.dim == 3:
             simps[i].flags.writeable = False  # final; lets predict.boundary_faces reuse its faces
         tri = simps[i] if needed else None
+    tick("layers", todo, todo)
     points = st.q + bmin
     counts = h.counts
+    n_derive, derived = sum(x is None for x in simps), 0
     for i in range(todo - 2, -1, -1):  # coarser levels from finer ones, by local removal
+        if simps[i] is None:
+            tick("levels", derived, n_derive)
+            derived += 1
         if simps[i] is None and same[i + 1]:
             simps[i], states[i], sources[i] = simps[i + 1], states[i + 1], "reused"
         elif simps[i] is None:
@@ -462,6 +471,8 @@ def _decode(data, levels, partial, limits) -> DecodedStream:
                 simps[i], states[i] = _build_level(func, deriver, points, int(counts[i]), loops_of[i], infos[i],
                                                    numbers[i])
         states[i + 1] = None
+    if n_derive:
+        tick("levels", n_derive, n_derive)
     lv_out = []
     for i in range(todo):
         if same[i]:  # the coarser level's arrays, shared (read-only, not copied): O(1) a repeated level
