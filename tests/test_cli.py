@@ -72,3 +72,25 @@ def test_quiet_and_verbose(tmp_path, capsys):
     assert '"n_levels": 2' in capsys.readouterr().out  # machine-read output is kept
     assert main(["-q", "info", str(tmp_path / "missing.hdm")]) == 1  # a missing input: a data error
     assert capsys.readouterr().err.startswith("hdmesh: error: ")  # errors are never silenced
+
+
+def test_exit_status_rule_by_class(capsys):
+    """0 ok, 1 data error, 2 usage (issue 13): by the error's class, documented in --help."""
+    from hdmesh import errors as E
+    from hdmesh.cli.command import exit_status
+
+    for cls in (E.OptionError,):
+        assert exit_status(cls("x")) == 2
+    for cls in (E.OutputRefusedError, E.ReadError, E.WriteError, E.StreamError, E.StreamTruncatedError,
+                E.StreamCorruptError, E.StreamLimitError, E.StreamSourceError, E.InputError, E.InvalidShapeError,
+                E.DegenerateInputError, E.DuplicatePointsError, E.ManifestError, E.MissingDependencyError,
+                E.HdmeshError):
+        assert exit_status(cls("x")) == 1, cls
+    with pytest.raises(SystemExit) as e:  # argparse's own usage errors
+        main(["mesh2d", "--no-such-option"])
+    assert e.value.code == 2
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "exit status:" in out and "1  data error" in out and "2  usage error" in out

@@ -99,7 +99,7 @@ def test_wheel_installs_in_a_fresh_venv_and_runs(dist, tmp_path):
     Image.fromarray(m).save(work / "mask.png")
     _run([hdmesh, "mesh2d", "img.png", "--mask", "mask.png", "-o", "res", "--nodes", "60", "--levels", "3",
           "--no-png"], cwd=work)
-    _run([hdmesh, "-q", "encode", "res", "-o", "res.hdm"], cwd=work)
+    _run([hdmesh, "-q", "encode", "res", "-o", "res.hdm", "--metadata", "full"], cwd=work)  # == compares info too
     _run([hdmesh, "-q", "decode", "res.hdm", "-o", "dec"], cwd=work)
     same = _run([py, "-c", "import hdmesh; a = hdmesh.read('res'); b = hdmesh.read('dec'); print(a == b, b.n_levels)"],
                 cwd=work)
