@@ -220,11 +220,11 @@ def test_progress_of_a_batch_in_a_log(capsys, monkeypatch):
     show(Progress(3, 1, 1, 1, 3.0, 0.0, 2, None, {"name": "b", "status": "failed"}))
     err = capsys.readouterr().err
     lines = err.splitlines()
-    assert "\r" not in err and lines[0] == "hdmesh batch: dashboard http://127.0.0.1:8787/status", err
+    assert "\r" not in err and lines[0] == "hdmesh batch: dashboard: http://127.0.0.1:8787/status", err
     assert lines[1].startswith("hdmesh batch: 1/3 jobs, ") and lines[1].endswith("1 ok, 0 failed, 0 skipped")
     assert lines[-1].startswith("hdmesh batch: 3/3 jobs, ") and lines[-1].endswith("1 ok, 1 failed, 1 skipped")
-    quiet = _Display(None)
-    quiet(Progress(3, 0, 0, 0, 0.0, None, 2, None))
+    quiet = _Display("lines", quiet=True)  # -q: neither the link nor the progress
+    quiet(Progress(3, 0, 0, 0, 0.0, None, 2, "http://127.0.0.1:8787/status"))
     quiet(Progress(3, 1, 0, 0, 2.0, 4.0, 2, None, {"name": "a", "status": "ok"}))
     assert capsys.readouterr().err == ""
 
