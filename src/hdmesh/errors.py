@@ -170,7 +170,14 @@ class SegmentError(InputError):
 
 class SparseCloudError(InputError):
     """A point cloud so sparse that no alpha within [alpha_min, alpha_max] makes it one solid using every
-    point; ``needed`` is the alpha it would need (the optimal single alpha, in the message's units)."""
+    point; ``needed`` is the alpha it would need (the optimal single alpha, in the message's units).
+
+    Examples
+    --------
+    >>> err = SparseCloudError("points: no alpha up to alpha_max makes one solid", needed=2.5)
+    >>> err.needed, isinstance(err, InputError)
+    (2.5, True)
+    """
 
     def __init__(self, message: str, needed=None):
         super().__init__(message)

@@ -241,6 +241,8 @@ def quality_summary(points, simplices, *, neighbors=None) -> dict:
 def triangle_radius_ratio(points, triangles) -> np.ndarray:
     """``2 r / R`` per triangle, (t,) float64 in [0, 1]: 1 equilateral, 0 flat.
 
+    Examples
+    --------
     >>> float(triangle_radius_ratio([[0, 0], [1, 0], [0.5, 3 ** 0.5 / 2]], [[0, 1, 2]])[0]) > 1 - 1e-12
     True
     """
@@ -253,6 +255,8 @@ def min_angle(points, triangles) -> np.ndarray:
     """The smallest interior angle (degrees) of each triangle, (t,) float64 (the minimum of
     :func:`triangle_angles`).
 
+    Examples
+    --------
     >>> min_angle([[0, 0], [4, 0], [0, 4]], [[0, 1, 2]]).round(9).tolist()
     [45.0]
     """
@@ -264,6 +268,8 @@ def min_angle(points, triangles) -> np.ndarray:
 def min_dihedral_angle(points, simplices) -> np.ndarray:
     """The smallest dihedral angle (degrees) of each tetrahedron, (m,) float64: 70.53 regular, 0 sliver.
 
+    Examples
+    --------
     >>> min_dihedral_angle([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2, 3]]).round(6).tolist()
     [54.73561]
     """
@@ -278,6 +284,8 @@ def cell_quality(points, simplices) -> dict:
     Triangles: ``radius_ratio`` (2r/R) and ``min_angle``; tetrahedra: ``radius_ratio`` (3r/R, as
     :func:`radius_ratio`) and ``min_dihedral_angle``, in degrees.
 
+    Examples
+    --------
     >>> sorted(cell_quality([[0, 0], [4, 0], [0, 4]], [[0, 1, 2]]))
     ['min_angle', 'radius_ratio']
     """
