@@ -16,7 +16,7 @@ fsspec = pytest.importorskip("fsspec")
 
 from hdmesh.batch import read_manifest  # noqa: E402
 from hdmesh.cli import main  # noqa: E402
-from tests._cli import assert_one_line_error, run_cli  # noqa: E402
+from tests._cli import DATA, USAGE, assert_one_line_error, run_cli  # noqa: E402
 from tests._images import texture  # noqa: E402
 
 BASE = "/hdmesh-urlm"
@@ -90,7 +90,7 @@ def test_url_job_lists_resolve_relative_paths_against_their_folder(tree):
 ])
 def test_url_manifest_errors_are_one_line(tree, tmp_path, capsys, src, want):
     rc, _, err = run_cli(capsys, "batch", f"memory:/{BASE}/{src}", "-o", tmp_path / "out", "--dry-run")
-    assert_one_line_error(rc, err, want)
+    assert_one_line_error(rc, err, want, code=DATA)  # a bad manifest: the input
 
 
 def test_batch_from_a_url_folder_into_a_url_root(tree, tmp_path, capsys):
@@ -121,13 +121,13 @@ def test_batch_from_a_url_folder_into_a_url_root(tree, tmp_path, capsys):
 
 def test_unknown_protocols_are_one_line_errors(tmp_path, capsys):
     rc, _, err = run_cli(capsys, "batch", "nosuchproto://x/jobs.jsonl", "-o", tmp_path / "out", "--dry-run")
-    assert_one_line_error(rc, err, "nosuchproto://x/jobs.jsonl: fsspec cannot open it")
+    assert_one_line_error(rc, err, "nosuchproto://x/jobs.jsonl: fsspec cannot open it", code=DATA)
     f = tmp_path / "f.xyz"
     f.write_text("0 0 0\n1 0 0\n0 1 0\n0 0 1\n")
     rc, _, err = run_cli(capsys, "batch", f, "-o", "nosuchproto://x/run")
-    assert_one_line_error(rc, err, "-o nosuchproto://x/run: fsspec cannot open it")
+    assert_one_line_error(rc, err, "-o nosuchproto://x/run: fsspec cannot open it", code=USAGE)  # no such -o
     rc, _, err = run_cli(capsys, "batch", f, "-o", f.as_uri())
-    assert_one_line_error(rc, err, f"-o {f.as_uri()}: exists and is not a folder")
+    assert_one_line_error(rc, err, f"-o {f.as_uri()}: exists and is not a folder", code=DATA)  # refused
 
 
 @pytest.mark.shared_data

@@ -11,7 +11,7 @@ import pytest
 
 from hdmesh.io.poly import read_poly
 
-from ._cli import assert_one_line_error, run_cli
+from ._cli import DATA, USAGE, assert_one_line_error, run_cli
 
 # two regions sharing the segment 2-5 (1-based), a hole in the right one, vertex markers
 TWO_REGIONS = """\
@@ -106,7 +106,7 @@ def test_bad_files_one_line_nothing_written(poly_file, tmp_path, capsys, edit, w
     poly_file.write_text(edit(TWO_REGIONS))
     out = tmp_path / "o"
     rc, _, err = run_cli(capsys, "mesh2d", "--poly", poly_file, "-o", out)
-    assert_one_line_error(rc, err, want)
+    assert_one_line_error(rc, err, want, code=DATA)  # a bad .poly file
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".o")]
 
@@ -117,7 +117,7 @@ def test_bad_input_leaves_an_existing_result_untouched(poly_file, tmp_path, caps
     before = (out / "mesh.vtu").read_bytes()
     poly_file.write_text(TWO_REGIONS.replace("1 15 5", "1 16 6"))  # the hole seed on a vertex
     rc, _, err = run_cli(capsys, "mesh2d", "--poly", poly_file, "-o", out)
-    assert_one_line_error(rc, err, "exactly on point 8")
+    assert_one_line_error(rc, err, "exactly on point 8", code=DATA)
     assert (out / "mesh.vtu").read_bytes() == before
 
 
@@ -128,14 +128,14 @@ def test_bad_input_leaves_an_existing_result_untouched(poly_file, tmp_path, caps
 ])
 def test_image_options_are_refused_with_poly(poly_file, tmp_path, capsys, extra, want):
     rc, _, err = run_cli(capsys, "mesh2d", "--poly", poly_file, "-o", tmp_path / "o", *extra)
-    assert_one_line_error(rc, err, want)
+    assert_one_line_error(rc, err, want, code=USAGE)  # options that contradict each other
 
 
 def test_no_image_and_no_poly(tmp_path, capsys):
     rc, _, err = run_cli(capsys, "mesh2d", "-o", tmp_path / "o")
-    assert_one_line_error(rc, err, "mesh2d needs an image (or --poly FILE.poly")
+    assert_one_line_error(rc, err, "mesh2d needs an image (or --poly FILE.poly", code=USAGE)  # a missing argument
 
 
 def test_missing_poly_file(tmp_path, capsys):
     rc, _, err = run_cli(capsys, "mesh2d", "--poly", tmp_path / "none.poly", "-o", tmp_path / "o")
-    assert_one_line_error(rc, err, "none.poly: no such file")
+    assert_one_line_error(rc, err, "none.poly: no such file", code=DATA)

@@ -11,7 +11,7 @@ from hdmesh.errors import DegenerateInputError, InputError, ReadError
 from hdmesh.mesh import load
 from hdmesh.tetra3d import mesh3d
 from hdmesh.tetra3d.winding import exact_winding_numbers, winding_numbers
-from tests._cli import assert_one_line_error, run_cli
+from tests._cli import DATA, assert_one_line_error, run_cli
 from tests._solids import check_levels, cube, icosphere, polyhedron_volume, write_off
 
 
@@ -222,14 +222,14 @@ def test_bad_faces_one_line_errors(tmp_path, capsys):
         with pytest.raises(ReadError, match=want.replace("(", r"\(")):
             mesh3d(p)
         rc, _, err = run_cli(capsys, "mesh3d", p, "-o", tmp_path / "o", "--no-pictures")
-        assert_one_line_error(rc, err, want)
+        assert_one_line_error(rc, err, want, code=DATA)  # a bad model file
         assert not (tmp_path / "o").exists()
     p = tmp_path / "nofaces.off"
     p.write_text("OFF\n8 0 0\n" + "\n".join(" ".join(map(str, r)) for r in v) + "\n")
     with pytest.raises(InputError, match="needs a surface with faces"):
         mesh3d(p, solid=True)
     rc, _, err = run_cli(capsys, "mesh3d", p, "-o", tmp_path / "o", "--no-pictures", "--solid")
-    assert_one_line_error(rc, err, "0 faces")
+    assert_one_line_error(rc, err, "0 faces", code=DATA)  # --solid on a file without faces: the data
     assert mesh3d(p, levels=1).levels[0].info["alpha"]["mode"] == "global"   # no faces: a point set
 
 

@@ -24,7 +24,7 @@ import time
 
 from hdmesh.batch import records as _records
 from hdmesh.batch.remote import is_url
-from hdmesh.errors import OptionError
+from hdmesh.errors import OptionError, OutputRefusedError, ReadError, WriteError
 
 __all__ = ["open_store", "root_of", "LocalStore", "RemoteStore", "FLUSH_S"]
 
@@ -59,13 +59,13 @@ class LocalStore:
     def check(self) -> None:
         path, raw = self.root, self.raw
         if os.path.lexists(path) and not os.path.isdir(path):
-            raise OptionError(f"-o {raw}: exists and is not a folder")
+            raise OutputRefusedError(f"-o {raw}: exists and is not a folder")
         try:
             os.makedirs(path, exist_ok=True)
         except OSError as exc:
-            raise OptionError(f"-o {raw}: cannot create it ({exc.strerror or exc})") from None
+            raise WriteError(f"-o {raw}: cannot create it ({exc.strerror or exc})") from None
         if not os.access(path, os.W_OK):
-            raise OptionError(f"-o {raw}: cannot write there")
+            raise WriteError(f"-o {raw}: cannot write there")
 
     def lock(self, stack) -> None:
         """Hold ``root/.batch.lock`` for the run: two batches writing one folder would undo each other."""
@@ -77,7 +77,7 @@ class LocalStore:
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            raise OptionError(f"-o {self.root}: another batch is writing there now") from None
+            raise OutputRefusedError(f"-o {self.root}: another batch is writing there now") from None
 
     def read_log(self) -> dict:
         return _records.read_log(self.root)
@@ -127,12 +127,12 @@ class RemoteStore:
         fs, path = self._fs()
         try:
             if fs.exists(path) and not fs.isdir(path):
-                raise OptionError(f"-o {self.raw}: exists and is not a folder")
+                raise OutputRefusedError(f"-o {self.raw}: exists and is not a folder")
             fs.makedirs(path, exist_ok=True)
         except OptionError:
             raise
         except Exception as exc:  # noqa: BLE001 - any filesystem's error: one line
-            raise OptionError(f"-o {self.raw}: cannot create it ({type(exc).__name__}: {exc})") from None
+            raise WriteError(f"-o {self.raw}: cannot create it ({type(exc).__name__}: {exc})") from None
 
     def lock(self, stack) -> None:
         """A ``file://`` ROOT is locked as a local one; other URLs have no lock (module docstring)."""
@@ -149,7 +149,7 @@ class RemoteStore:
         except FileNotFoundError:
             return {}
         except Exception as exc:  # noqa: BLE001 - any filesystem's error: one line
-            raise OptionError(f"-o {self.raw}: cannot read its {_records.LOG_NAME} ({type(exc).__name__}: {exc})") \
+            raise ReadError(f"-o {self.raw}: cannot read its {_records.LOG_NAME} ({type(exc).__name__}: {exc})") \
                 from None
         return _records.parse_log(data.decode("utf-8", errors="replace").splitlines())
 
@@ -159,7 +159,7 @@ class RemoteStore:
         try:
             put_bytes(self.join(_records.LOG_NAME), _records.log_text(self._recs).encode("utf-8"))
         except Exception as exc:  # noqa: BLE001 - any filesystem's error: one line
-            raise OptionError(f"-o {self.raw}: cannot write its {_records.LOG_NAME} ({type(exc).__name__}: {exc})") \
+            raise WriteError(f"-o {self.raw}: cannot write its {_records.LOG_NAME} ({type(exc).__name__}: {exc})") \
                 from None
         self._flushed = time.monotonic()
 

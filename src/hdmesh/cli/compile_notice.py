@@ -2,7 +2,7 @@
 
 numba compiles a kernel on its first use and caches it on disk; a cache hit fires no compile event,
 so the line appears exactly when a compile happens (a first run, a new numba, an edited source),
-once per process, and only on a terminal or with ``--progress``.  ``hdmesh warmup`` compiles
+once per process, and only where progress is shown (a terminal, ``--progress``, ``-v``; never ``-q``).  ``hdmesh warmup`` compiles
 everything ahead of time.
 """
 
@@ -14,11 +14,15 @@ import sys
 ESTIMATE_S = {"mesh2d": 25, "mesh3d": 40, "encode": 25, "decode": 20, "track": 25, "demo": 110, "info": 5}
 
 _INSTALLED = []
+#: whether the command running now shows the notice: the listener lives as long as the process, a later
+#: command in it (a test, a batch worker's next job) that shows no progress must not get the line
+_SHOW = [False]
 
 
 def install(command: str, *, show: bool, stream=None) -> None:
     """Print the notice the first time numba compiles in this process (when ``show``)."""
-    if not show or _INSTALLED or command == "warmup":
+    _SHOW[0] = show and command != "warmup"
+    if not _SHOW[0] or _INSTALLED:
         return
     from numba.core import event
 
@@ -28,12 +32,14 @@ def install(command: str, *, show: bool, stream=None) -> None:
         done = False
 
         def on_start(self, ev):
-            if not self.done:
+            if not self.done and _SHOW[0]:
                 self.done = True
                 about = f", about {estimate} s" if estimate else ""
                 try:  # the stream of this moment (a test may have swapped sys.stderr); never break a compile
-                    print(f"hdmesh: compiling kernels (first run only{about}; 'hdmesh warmup' does it ahead)",
-                          file=stream if stream is not None else sys.stderr, flush=True)
+                    from hdmesh.cli.progress import write  # lifts a progress bar that is shown
+
+                    write(f"hdmesh: compiling kernels (first run only{about}; 'hdmesh warmup' does it ahead)",
+                          stream=stream if stream is not None else sys.stderr)
                 except (OSError, ValueError):
                     pass
 

@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import os
-import sys
 
 
 EPILOG = """\
@@ -89,26 +88,6 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json on stdout instead of the table")
     p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
     p.set_defaults(func=run)
-
-
-class _Progress:
-    def __init__(self, enabled):
-        self.enabled = enabled
-        self.last = None
-
-    def __call__(self, phase, done, total):
-        if not self.enabled:
-            return
-        if total is None:  # a video of a length known only at its end
-            sys.stderr.write(f"\r{phase}: {done} frames")
-            sys.stderr.flush()
-            return
-        width = 30
-        fill = int(width * done / max(total, 1))
-        sys.stderr.write(f"\r{phase}: [{'#' * fill}{'.' * (width - fill)}] {done}/{total}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
 
 
 def _stream(h, payload, folder):
@@ -309,7 +288,9 @@ def _write(folder, tr, doc, args, start, frames) -> None:
 def run(args) -> int:
     from hdmesh.io.outputs import atomic_output_dir, json_text
 
-    prog = _Progress(args.progress or sys.stderr.isatty())
+    from hdmesh.cli.progress import Phases, mode
+
+    prog = Phases("hdmesh track", unit="frames", mode=mode(args))
     if args.segment is not None:
         return _run_segments(args, prog)
     tr = _track(args, args.start, args.frames, prog)

@@ -52,6 +52,15 @@ class DecodedStream:
     ``hierarchy`` holds the decoded levels (the coarsest ``levels_decoded``) or
     None when not even the base layer is complete; ``complete`` is False for a
     truncated stream (``problem`` says where it ends).
+
+    Examples
+    --------
+    >>> from hdmesh.codec import decode_stream, encode; from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> h = Hierarchy("2d", [[0, 0], [0, 4], [4, 0], [4, 4]],
+    ...               [Level(0, range(4), [[0, 2, 1], [1, 2, 3]], [1] * 4, [[0, 2, 3, 1]])], Frame.identity(2))
+    >>> ds = decode_stream(encode(h))
+    >>> ds.complete, ds.levels_decoded, ds.hierarchy == h
+    (True, 1, True)
     """
 
     hierarchy: Hierarchy | None
@@ -285,7 +294,7 @@ def _build_level(func, deriver, points, n, loops, info, number):
 
 def decode_stream(data, *, levels: int | None = None, partial: bool = False, max_nodes: int | None = None,
                   max_levels: int = MAX_LEVELS, max_loops: int = DEFAULT_MAX_LOOPS,
-                  max_mesh_nodes: int | None = None, metadata: bool = True) -> DecodedStream:
+                  max_mesh_nodes: int | None = None, metadata: bool = True, progress=None) -> DecodedStream:
     """Decode an ``.hdm`` stream.
 
     Parameters
@@ -311,6 +320,9 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
         informative ``info``).  ``False`` leaves it unread: a format 1.2 stream
         rebuilds every mesh from its binary fields alone (older 3D streams
         carry their alpha values in the metadata, which is then read anyway).
+    progress : callable(phase, done, total), optional
+        Called as each layer is decoded (``phase="layers"``) and as each coarser level is derived
+        from the next finer one (``"levels"``); the command line draws its progress bar with it.
 
     Raises
     ------
@@ -326,13 +338,23 @@ def decode_stream(data, *, levels: int | None = None, partial: bool = False, max
     StreamSourceError
         ``data`` is none of the above, or a path that cannot be read (also a
         :class:`~hdmesh.errors.ReadError`, an ``OSError``).
+
+    Examples
+    --------
+    >>> from hdmesh.codec import encode; from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> l0 = Level(0, range(5), [[0, 2, 4], [0, 4, 1], [1, 4, 3], [2, 3, 4]], [1, 1, 1, 1, 0], [[0, 2, 3, 1]])
+    >>> l1 = Level(1, range(4), [[0, 2, 1], [1, 2, 3]], [1, 1, 1, 1], [[0, 2, 3, 1]])
+    >>> h = Hierarchy("2d", [[0, 0], [0, 4], [4, 0], [4, 4], [1, 2]], [l0, l1], Frame.identity(2))
+    >>> ds = decode_stream(encode(h), levels=1)      # the base layer only: the coarsest level
+    >>> ds.complete, ds.levels_decoded, ds.n_levels, len(ds.hierarchy.points)
+    (True, 1, 2, 4)
     """
     if levels is not None:
         if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
             raise OptionError(f"levels must be a positive integer, got {levels!r}")
     limits = DecodeLimits(max_nodes, max_levels, max_loops, max_mesh_nodes)
     try:
-        return _decode(stream_bytes(data), levels, partial, limits, bool(metadata))
+        return _decode(stream_bytes(data), levels, partial, limits, bool(metadata), progress or (lambda *a: None))
     except MemoryError:
         raise StreamLimitError("not enough memory to decode this stream (decode fewer levels, lower the "
                                "limits or use a machine with more memory)") from None
@@ -352,7 +374,7 @@ def _layer_alpha(ps, infos, todo):
     return out
 
 
-def _decode(data, levels, partial, limits, metadata=True) -> DecodedStream:
+def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) -> DecodedStream:
     ps = parse_stream(data, metadata)
     h = ps.header
     binary = bool(h.flags & FLAG_LAYER_PARAMS)
@@ -394,6 +416,7 @@ def _decode(data, levels, partial, limits, metadata=True) -> DecodedStream:
     tri = None
     bmin = np.asarray(h.bbox_min, dtype=np.int64)
     for i in range(todo):
+        tick("layers", i, todo)
         payload = ps.layers[i]
         if not payload:
             raise StreamCorruptError(f"layer {i}: empty")
@@ -449,9 +472,11 @@ def _decode(data, levels, partial, limits, metadata=True) -> DecodedStream:
         if simps[i] is not None and h.dim == 3:
             simps[i].flags.writeable = False  # final; lets predict.boundary_faces reuse its faces
         tri = simps[i] if needed else None
+    tick("layers", todo, todo)
     points = st.q + bmin
     counts = h.counts
     for i in range(todo - 2, -1, -1):  # coarser levels from finer ones, by local removal
+        tick("levels", todo - 2 - i, todo - 1)
         if simps[i] is None and same[i + 1]:
             simps[i], states[i], sources[i] = simps[i + 1], states[i + 1], "reused"
         elif simps[i] is None:
@@ -465,6 +490,8 @@ def _decode(data, levels, partial, limits, metadata=True) -> DecodedStream:
                 simps[i], states[i] = _build_level(func, deriver, points, int(counts[i]), loops_of[i], infos[i],
                                                    numbers[i])
         states[i + 1] = None
+    if todo > 1:
+        tick("levels", todo - 1, todo - 1)
     lv_out = []
     for i in range(todo):
         if same[i]:  # the coarser level's arrays, shared (read-only, not copied): O(1) a repeated level
@@ -529,6 +556,15 @@ def read_info(data) -> dict:
     level, finest first: ``level``, ``nodes``, ``new_nodes``, ``layer_bytes``,
     ``bits_per_new_node``, ``cumulative_bits_per_node``), ``header_bytes``,
     ``sections`` (tag -> bytes), ``total_bytes``, ``complete``.
+
+    Examples
+    --------
+    >>> from hdmesh.codec import encode; from hdmesh.mesh import Frame, Hierarchy, Level
+    >>> h = Hierarchy("2d", [[0, 0], [0, 4], [4, 0], [4, 4]],
+    ...               [Level(0, range(4), [[0, 2, 1], [1, 2, 3]], [1] * 4, [[0, 2, 3, 1]])], Frame.identity(2))
+    >>> info = read_info(encode(h))
+    >>> info["kind"], info["n_levels"], info["nodes"], [row["nodes"] for row in info["layers"]]
+    ('2d', 1, 4, [4])
     """
     data = bytes(stream_bytes(data))
     ps = parse_stream(data)
