@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hdmesh.codec.coders.alpha_params import CodedMask, unpack_alpha
+from hdmesh.codec.coders.alpha_params import CodedMask, layer_alpha
 from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement, loop_segments
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
@@ -365,12 +365,8 @@ def _layer_alpha(ps, infos, todo):
     informative keys of the metadata's (if read) beside it."""
     out = [dict(x) for x in infos]
     for i in range(todo):
-        r = _Reader(ps.layers[i], f"layer {i}")
-        r.take(1)
-        r.varint()
-        desc = unpack_alpha(r.take(r.varint()), f"layer {i}")
         extra = out[i].get("alpha")
-        out[i]["alpha"] = {**(extra if isinstance(extra, dict) else {}), **desc}
+        out[i]["alpha"] = {**(extra if isinstance(extra, dict) else {}), **layer_alpha(ps.layers[i], f"layer {i}")}
     return out
 
 

@@ -33,7 +33,7 @@ import numpy as np
 from hdmesh.codec.rangecoder import RangeDecoder, RangeEncoder
 from hdmesh.errors import StreamCorruptError
 
-__all__ = ["CRITICAL_KEYS", "CodedMask", "pack_alpha", "unpack_alpha", "informative_part"]
+__all__ = ["CRITICAL_KEYS", "CodedMask", "pack_alpha", "unpack_alpha", "layer_alpha", "informative_part"]
 
 KIND_HULL, KIND_GLOBAL, KIND_FIXED, KIND_LOCAL, KIND_MASK, KIND_DENSITY = range(6)
 _KINDS = {"hull": KIND_HULL, "global": KIND_GLOBAL, "fixed": KIND_FIXED, "local": KIND_LOCAL, "mask": KIND_MASK,
@@ -159,6 +159,17 @@ class _Block:
         if self.pos != len(self.data):
             raise StreamCorruptError(f"{self.what}: {len(self.data) - self.pos} unexplained bytes after the alpha "
                                      f"parameters")
+
+
+def layer_alpha(payload: bytes, what: str) -> dict:
+    """The alpha description a layer's payload carries (``mode u8 | n_new varint | params_len varint |
+    params``, docs/stream.md section 5), by :func:`unpack_alpha`."""
+    b = _Block(bytes(payload), what)
+    b.u8()
+    b.varint("layer node count", 0, 2**64)
+    n = b.varint("parameters' length", 0, len(payload))
+    b.need(n)
+    return unpack_alpha(b.data[b.pos:b.pos + n], what)
 
 
 def unpack_alpha(data: bytes, what: str) -> dict:
