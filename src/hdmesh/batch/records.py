@@ -99,6 +99,17 @@ def write_log(root, records) -> None:
         raise
 
 
+def segment_groups(names):
+    """``(plain, inner)``: the job names without a ``/``, and ``{group: [tail, ...]}`` of the segment
+    jobs ``NAME/segment_<k>``, which write inside ``ROOT/NAME/``."""
+    inner = {}
+    for n in names:
+        if "/" in n:
+            group, _, tail = n.rpartition("/")
+            inner.setdefault(group, []).append(tail)
+    return [n for n in names if "/" not in n], inner
+
+
 def clean_stale(root, names) -> list:
     """Remove what a killed run left of ``names`` under ``root``: the hidden ``.NAME.tmp-*`` / ``.NAME.old-*``.
 
@@ -109,14 +120,9 @@ def clean_stale(root, names) -> list:
 
     root = os.fspath(root)
     removed = []
-    inner = {}
-    for n in names:  # a segment job NAME/segment_<k> writes inside ROOT/NAME/
-        if "/" in n:
-            group, _, tail = n.rpartition("/")
-            inner.setdefault(group, []).append(tail)
+    names, inner = segment_groups(names)
     for group, tails in inner.items():
         removed += clean_stale(os.path.join(root, group), tails + ["summary.json", "track.hdm"])
-    names = [n for n in names if "/" not in n]
     wanted = {"." + n + ".tmp-" for n in names} | {"." + n + ".old-" for n in names} | {"." + LOG_NAME + ".tmp-"}
     try:
         entries = os.listdir(root)

@@ -177,12 +177,7 @@ class RemoteStore:
 
         fs, path = self._fs()
         removed = []
-        inner = {}
-        for n in names:  # a segment job NAME/segment_<k> writes inside ROOT/NAME/
-            if "/" in n:
-                group, _, tail = n.rpartition("/")
-                inner.setdefault(group, []).append(tail)
-        plain = [n for n in names if "/" not in n]
+        plain, inner = _records.segment_groups(names)
         for folder, tails in [(path, plain + [_records.LOG_NAME])] + \
                 [(posixpath.join(path, g), t) for g, t in sorted(inner.items())]:
             wanted = tuple(f".{n}.{k}-" for n in tails for k in ("tmp", "old"))
