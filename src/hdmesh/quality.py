@@ -121,6 +121,12 @@ def radius_ratio(points, simplices) -> np.ndarray:
     return kernel(p, s)
 
 
+def _as_3d(points) -> np.ndarray:
+    """float64 points with three columns: 2D points get z = 0 (the angle measures are 3D loops)."""
+    p = np.asarray(points, dtype=np.float64)
+    return np.column_stack([p, np.zeros(len(p))]) if p.ndim == 2 and p.shape[1] == 2 else p
+
+
 def triangle_angles(points, triangles) -> np.ndarray:
     """The three interior angles (degrees) of each triangle, (t, 3) float64; angle j at vertex j.
 
@@ -128,8 +134,10 @@ def triangle_angles(points, triangles) -> np.ndarray:
     --------
     >>> triangle_angles([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]).round(6)
     array([[90., 45., 45.]])
+    >>> triangle_angles([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]]).round(6)   # 2D points: z = 0
+    array([[90., 45., 45.]])
     """
-    p = np.asarray(points, dtype=np.float64)
+    p = _as_3d(points)
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     out = np.empty((len(t), 3))
     for j in range(3):
@@ -148,10 +156,12 @@ def angle_deviation(points, triangles) -> np.ndarray:
     --------
     >>> angle_deviation([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]).round(6)
     array([[30., 15., 15.]])
+    >>> angle_deviation([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]]).round(6)   # 2D points: z = 0
+    array([[30., 15., 15.]])
     """
     from hdmesh.geometry.measures3d import angle_deviation as kernel
 
-    p = np.ascontiguousarray(points, dtype=np.float64)
+    p = np.ascontiguousarray(_as_3d(points))
     t = np.ascontiguousarray(np.asarray(triangles, dtype=np.int64).reshape(-1, 3))
     return kernel(p, t)
 
