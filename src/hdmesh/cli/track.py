@@ -312,7 +312,7 @@ def run(args) -> int:
     t = tr.timing
     fps = (tr.n_frames - 1) / t["track"] if t.get("track") else float("nan")
     print(f"{len(h.points)} nodes, {h.n_levels} levels, {tr.n_frames} frames; tracking {fps:.1f} frames/s; "
-          f"-> {os.path.abspath(args.output)}")
+          f"-> {args.output}")  # as given (the demo runs inside its temporary folder)
     if doc["stream"].get("note"):
         print("note: " + doc["stream"]["note"])
     return 0
@@ -345,5 +345,5 @@ def _run_segments(args, prog) -> int:
         print(f"{sg['segment']:7d}  {sg['first_frame']:5d}-{sg['first_frame'] + sg['frames'] - 1:<5d} "
               f"{sg['nodes'] or 0:5d}  {sg['levels']:6d}  {fine:16.2f}  {sum(t.get('bits', {}).values()):6.0f}")
     print(f"{len(ranges)} segments of up to {args.segment} frames, {doc['totals']['frames']} frames; "
-          f"-> {os.path.abspath(args.output)}")
+          f"-> {args.output}")  # as given (the demo runs inside its temporary folder)
     return 0
