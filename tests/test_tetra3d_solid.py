@@ -72,6 +72,21 @@ def test_inward_faces_and_a_cavity(tmp_path):
     assert (np.linalg.norm(cen, axis=1) > 0.45).all()     # nothing kept in the cavity
 
 
+def test_faces_facing_both_ways_give_the_same_solid(tmp_path, sphere_off):
+    # a file whose triangles face in and out at random (a convex hull's facets, a stitched soup): each
+    # patch is turned to agree with its first face, then the shell outward, so the solid is the same
+    path, v, f = sphere_off
+    want = mesh3d(path, levels=3)
+    flip = np.random.default_rng(4).random(len(f)) < 0.5
+    g = f.copy()
+    g[flip] = g[flip][:, ::-1]
+    h = mesh3d(write_off(tmp_path / "mixed.off", v, g), levels=3)
+    assert h.meta["object"]["turned_faces"] in (int(flip.sum()), int((~flip).sum()))
+    assert [lv.n_nodes for lv in h.levels] == [lv.n_nodes for lv in want.levels]
+    assert all(np.array_equal(a.simplices, b.simplices) for a, b in zip(h.levels, want.levels))
+    check_levels(h, pieces=1, volume=want.meta["object"]["volume"], rel_tol=0.03)
+
+
 def test_open_surface_still_meshes_the_solid(tmp_path):
     # a sphere with 6 faces missing: the winding number still says inside (Jacobson et al.'s point)
     v, f = icosphere(3)

@@ -90,6 +90,48 @@ def canonical_faces(points, faces):
     return uniq.astype(np.float64), np.ascontiguousarray(f)
 
 
+def _orient_patches(faces, n):
+    """The faces turned so that every two faces sharing an edge (held by those two only) agree: each
+    patch joined by such edges takes the orientation of its first face (canonical order), by a
+    breadth-first walk.  Files whose triangles face both ways (a convex hull's facets, a soup stitched
+    from parts) then have a winding number of +-1 inside instead of noise; a non-orientable patch keeps
+    what the walk gives.  Returns ``(faces, how many were turned)``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    f = np.asarray(faces, dtype=np.int64)
+    m = len(f)
+    if m < 2:
+        return f, 0
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    fid = np.tile(np.arange(m), 3)
+    key = np.minimum(e[:, 0], e[:, 1]) * n + np.maximum(e[:, 0], e[:, 1])
+    o = np.argsort(key, kind="stable")
+    ks = key[o]
+    starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
+    sizes = np.diff(np.r_[starts, len(ks)])
+    two = starts[sizes == 2]  # manifold edges: exactly two half-edges
+    i, j = o[two], o[two + 1]
+    same = (e[i, 0] == e[j, 0]).astype(np.int8)  # both a -> b: one of the two faces is turned
+    a, b = fid[i], fid[j]
+    g = coo_matrix((np.ones(2 * len(a)), (np.r_[a, b], np.r_[b, a])), shape=(m, m)).tocsr()
+    rel = {}
+    for x, y, s in zip(a.tolist(), b.tolist(), same.tolist()):
+        rel[(x, y)] = rel[(y, x)] = s
+    _, comp = connected_components(g, directed=False)
+    flip = np.zeros(m, np.int8)
+    done = np.zeros(m, bool)
+    for seed in np.unique(comp, return_index=True)[1].tolist():  # each patch's first face
+        order, pred = breadth_first_order(g, seed, directed=False, return_predecessors=True)
+        for t in order[1:].tolist():
+            flip[t] = flip[pred[t]] ^ rel[(int(pred[t]), t)]
+        done[order] = True
+    turned = flip.astype(bool)
+    f = f.copy()
+    f[turned] = f[turned][:, [0, 2, 1]]
+    return f, int(turned.sum())
+
+
 def _shell_labels(faces, n) -> np.ndarray:
     """The shell (piece of the surface joined by shared vertices) of each face, numbered 0.. in the order
     of the faces (canonical, so by position)."""
@@ -143,7 +185,9 @@ def surface_solid(q, faces, scale: float) -> Solid:
     triangles ``faces`` (rows of ``q``).
 
     **Orientation.**  Real files come with their triangles facing in (``mannequin_6743v.off``) or out; the
-    winding number is then -1 or +1 inside.  Each shell's signed volume (:func:`_closed_volume`: the
+    winding number is then -1 or +1 inside.  First every patch of faces joined by manifold edges is
+    made to agree with its first face (:func:`_orient_patches`: files whose triangles face both ways).
+    Then each shell's signed volume (:func:`_closed_volume`: the
     divergence theorem, holes closed by flat-ish caps) decides: a shell whose volume is negative has its
     faces reversed; then a shell inside an odd number of the
     others (at every one of its vertices: the winding number of the others, rounded) is a cavity and faces in
@@ -151,6 +195,9 @@ def surface_solid(q, faces, scale: float) -> Solid:
     cavities negative, summed with ``math.fsum``) and ``shells``.
     """
     v, f = canonical_faces(q, faces)
+    f, turned = _orient_patches(f, len(v))
+    if turned:
+        f = canonical_faces(v, f)[1]
     shell = _shell_labels(f, len(v)) if len(f) else np.zeros(0, np.int64)
     n_shells = int(shell.max()) + 1 if len(f) else 0
     vols = []
@@ -179,7 +226,7 @@ def surface_solid(q, faces, scale: float) -> Solid:
     if flipped:
         f = canonical_faces(v, f)[1]
     figures = {"kind": "surface", "faces": int(len(f)), "volume": float(math.fsum(vols) * scale ** 3),
-               "shells": n_shells, "flipped_shells": flipped}
+               "shells": n_shells, "flipped_shells": flipped, "turned_faces": turned}
     return Solid("surface", vertices=v, faces=f, figures=figures)
 
 
