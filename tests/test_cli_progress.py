@@ -228,3 +228,18 @@ def test_decode_reports_layers_and_levels(tmp_path, capsys, monkeypatch):
     assert "hdmesh decode: layers: 3/3 layers" in err, err
     rc, _, err = run_cli(capsys, "decode", tmp_path / "a.hdm", "-o", tmp_path / "d")
     assert rc == 0 and err == ""
+
+
+def test_quiet_and_verbose_after_the_command_too(tmp_path):
+    """-q / -v work after the subcommand as before it; both at once is a usage error (exit 2)."""
+    import subprocess
+    import sys
+
+    def run(*argv):
+        return subprocess.run([sys.executable, "-m", "hdmesh", *argv], capture_output=True, text=True)
+
+    after = run("info", "no-such.hdm", "-q")
+    before = run("-q", "info", "no-such.hdm")
+    assert after.returncode == before.returncode == 1 and after.stderr == before.stderr
+    both = run("-q", "info", "no-such.hdm", "-v")
+    assert both.returncode == 2 and "not allowed with" in both.stderr

@@ -106,6 +106,14 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue  # a subcommand not built yet is simply absent
         module.register(sub)
+    for cmd in sub.choices.values():  # `hdmesh decode s.hdm -o d -q` as well as `hdmesh -q decode ...`
+        have = {s for a in cmd._actions for s in a.option_strings}
+        if not {"-q", "--quiet", "-v", "--verbose"} & have:
+            after = cmd.add_mutually_exclusive_group()
+            after.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                               help="as hdmesh -q (before the command)")
+            after.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                               help="as hdmesh -v")
     return parser
 
 
@@ -143,6 +151,8 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
+    if args.quiet and args.verbose:  # one before the command, the other after it
+        parser.error("argument -v/--verbose: not allowed with argument -q/--quiet")
     if args.verbose and hasattr(args, "progress"):
         args.progress = True
     try:
