@@ -49,7 +49,9 @@ RUNS = [
 LIMIT_S = 120
 FIGURES = {"Cat": ["alpha_global_vs_local.png", "level_00.png", "level_02.png"],
            "Casting (Engine stand-in)": ["alpha_global_vs_local.png", "level_00.png", "level_05.png"],
-           "Mannequin": ["alpha_global_vs_local.png"], "Tooth volume": ["level_00.png"]}
+           "Mannequin": ["alpha_global_vs_local.png"], "Tooth volume": ["level_00.png"],
+           "Cat, density alpha": ["alpha_global_vs_local.png", "levels.png"],
+           "Mannequin, solid": ["levels.png", "level_00.png"], "Neghip volume, solid": ["level_00.png"]}
 
 
 def _slug(label):
