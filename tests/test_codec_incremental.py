@@ -258,3 +258,21 @@ def test_property_3d_prefixes_equal_from_scratch(seed, n, batches, extent):
     for hi in cuts:
         inc.add(pts[inc.n:hi])
         assert np.array_equal(inc.full_tetrahedra(), canonical_simplices(delaunay3d(pts[:hi])))
+
+
+@pytest.mark.parametrize("alpha", [{"mode": "hull"}, {"mode": "fixed", "value": 9.0}, {"mode": "fixed", "value": 5.0}])
+def test_incremental_3d_boundary_faces_from_neighbours_equal_the_sorted_ones(alpha):
+    """The incremental 3D level seeds boundary_faces from its face neighbours (no sort of 4m faces):
+    the same faces, order and fourth corners as the sort of every face gives."""
+    from hdmesh.codec.coders.faces import _boundary_faces, boundary_faces
+    from hdmesh.codec.levels import _Incremental3DLevels
+
+    rng = np.random.default_rng(7)
+    p = np.unique(rng.integers(0, 50, (2000, 3)), axis=0)
+    p = p[rng.permutation(len(p))]
+    inc = _Incremental3DLevels()
+    inc.add(p[:900])
+    inc.add(p[900:])
+    kept = inc.level(p, (), {"alpha": alpha}, False)
+    got, want = boundary_faces(kept), _boundary_faces(np.array(kept))
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]) and len(want[0])

@@ -359,14 +359,25 @@ class Alpha3DDeriver:
     """3D: state = the level's full canonical Delaunay tetrahedra (before the alpha filter)."""
 
     @staticmethod
-    def _filter(pts, tets, info):
+    def _keep(pts, tets, info):
+        """Which of the full tetrahedra ``tets`` the level's alpha description keeps."""
         from hdmesh.codec.coders.alpha_params import CodedMask
         from hdmesh.tetra3d.alpha import keep_mask
 
         desc = info["alpha"]
         if isinstance(desc.get("keep"), CodedMask):  # format 1.2: decoded once the full tetrahedra are known
             desc["keep"] = desc["keep"].flags(pts, tets)
-        return as_canonical(tets[keep_mask(pts, tets, desc)])
+        return keep_mask(pts, tets, desc)
+
+    @staticmethod
+    def _filter(pts, tets, info, canonical=False):
+        """The kept tetrahedra, canonical.  ``canonical``: ``tets`` is already in canonical form and
+        order (a fresh array, as the incremental builder collects it), and so is any subset of its rows
+        in order: no copy where all are kept, no check."""
+        keep = Alpha3DDeriver._keep(pts, tets, info)
+        if canonical:
+            return tets if keep.all() else tets[keep]
+        return as_canonical(tets[keep])
 
     def build(self, points, n, loops, info):
         from hdmesh.kernel.api import delaunay3d
@@ -474,8 +485,22 @@ class _Incremental3DLevels(_IncrementalLevels):
 
         if not isinstance(info, dict) or "alpha" not in info:
             raise Unsupported("no alpha")
+        from hdmesh.codec.coders.faces import faces_from_neighbors, seed_boundary_faces
+
         pts = np.ascontiguousarray(points[: self.inc.n], dtype=np.int64)
-        return Alpha3DDeriver._filter(pts, self.inc.full_tetrahedra(), info)
+        tets, nb = self.inc.full_tetrahedra(neighbors=True)  # canonical (collected so): subsets stay so
+        keep = Alpha3DDeriver._keep(pts, tets, info)
+        kept = tets
+        if not keep.all():  # the kept subset and its neighbours: a dropped one is none
+            kept = tets[keep]
+            new = np.where(keep, np.cumsum(keep) - 1, -1)
+            nb = nb[keep]
+            nb = np.where(nb >= 0, new[np.maximum(nb, 0)], -1)
+        # mode 4 of the next layer and the level's boundary flags read these faces: from the neighbours,
+        # not by sorting all 4m faces
+        kept.flags.writeable = False
+        seed_boundary_faces(kept, *faces_from_neighbors(kept, nb))
+        return kept
 
 
 _INCREMENTAL = {"cdt2d": ("incremental2d", _Incremental2DLevels), "alpha3d": ("incremental3d", _Incremental3DLevels)}

@@ -73,9 +73,12 @@ class IncrementalDelaunay3D:
         self.state = _insert_range(P, order, 0, k, INF, tv, tn, mark, ntet, free, nfree, last, a, b, c, d)
         self.P = P
 
-    def full_tetrahedra(self) -> np.ndarray:
-        """The canonical Delaunay tetrahedra of all points so far, (m, 4) int64."""
+    def full_tetrahedra(self, neighbors: bool = False):
+        """The canonical Delaunay tetrahedra of all points so far, (m, 4) int64; with ``neighbors``,
+        ``(simplices, neighbors)`` (``neighbors[i, k]`` across the face opposite ``simplices[i, k]``,
+        -1 on the hull)."""
         if self.state is None:
             raise Unsupported("no tetrahedralization")
         tv, tn, _, ntet = self.state[:4]
-        return _collect_canonical_inf(tv[:ntet], tn[:ntet], self.n, INF, False)[0]
+        out = _collect_canonical_inf(tv[:ntet], tn[:ntet], self.n, INF, neighbors)
+        return out if neighbors else out[0]

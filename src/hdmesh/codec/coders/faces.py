@@ -95,6 +95,29 @@ def boundary_faces(tets):
     return out
 
 
+def faces_from_neighbors(tets, neighbors):
+    """:func:`boundary_faces` of a mesh whose face neighbours are known (-1: none): the faces with no
+    neighbour, sorted as there, without the sort of all 4m faces."""
+    t, k = np.nonzero(np.asarray(neighbors) < 0)
+    others = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])[k]
+    s = np.asarray(tets, dtype=np.int64)
+    f = np.sort(s[t[:, None], others], axis=1)
+    o = np.lexsort((f[:, 2], f[:, 1], f[:, 0]))
+    return np.ascontiguousarray(f[o]), np.ascontiguousarray(s[t, k][o])
+
+
+def seed_boundary_faces(tets, faces, opp) -> None:
+    """Give :func:`boundary_faces` of the read-only ``tets`` these results (computed another way)."""
+    import weakref
+
+    assert not tets.flags.writeable
+    for a in (faces, opp):
+        a.flags.writeable = False
+    recent = _BOUNDARY_FACES_RECENT
+    recent[:] = [(r, v) for r, v in recent if r() is not None][-(_BOUNDARY_FACES_KEEP - 1):]
+    recent.append((weakref.ref(tets), (faces, opp)))
+
+
 def _boundary_faces(tets):
     t = np.asarray(tets, dtype=np.int64)
     if len(t) == 0:
