@@ -120,14 +120,9 @@ def main(argv=None) -> int:
     if args.print:
         print(text)
         return 0
-    path = pathlib.Path(args.out) / "video_results.md"
-    old = path.read_text() if path.exists() else ""
-    if BEGIN in old and END in old:
-        new = old[:old.index(BEGIN)] + text + old[old.index(END) + len(END):]
-    else:
-        new = old.rstrip("\n") + "\n\n" + text + "\n"
-    path.write_text(new)
-    print(f"wrote {path}", file=sys.stderr)
+    from _blocks import write_block  # docs/scripts/_blocks.py (run as a script: its folder is on sys.path)
+
+    write_block(pathlib.Path(args.out) / "video_results.md", text, BEGIN, END)
     return 0
 
 
