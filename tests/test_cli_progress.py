@@ -230,6 +230,19 @@ def test_decode_reports_layers_and_levels(tmp_path, capsys, monkeypatch):
     assert rc == 0 and err == ""
 
 
+def test_encode_reports_layers(tmp_path, capsys, monkeypatch):
+    from tests._codec_synth import synthetic_2d
+
+    monkeypatch.setattr(P, "LINE_INTERVAL_S", 0.0)
+    synthetic_2d(5, size=30, n_interior=30, n_levels=3).save(tmp_path / "h.npz")
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "a.hdm", "--progress")
+    assert rc == 0 and "\r" not in err
+    assert "hdmesh encode: layers: 3/3 layers" in err, err
+    first = (tmp_path / "a.hdm").read_bytes()
+    rc, _, err = run_cli(capsys, "encode", tmp_path / "h.npz", "-o", tmp_path / "b.hdm")
+    assert rc == 0 and err == "" and (tmp_path / "b.hdm").read_bytes() == first
+
+
 def test_quiet_and_verbose_after_the_command_too(tmp_path):
     """-q / -v work after the subcommand as before it; both at once is a usage error (exit 2)."""
     import subprocess

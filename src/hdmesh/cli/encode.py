@@ -40,6 +40,7 @@ def register(sub) -> None:
                         "info, so the decoded summary equals the encoded one) or 'none'")
     p.add_argument("--no-metadata", action="store_true", help="the same as --metadata none")
     p.add_argument("--json", action="store_true", help="print the stream info as JSON")
+    p.add_argument("--progress", action="store_true", help="show progress on stderr even when not a TTY")
     p.set_defaults(func=run)
 
 
@@ -53,8 +54,12 @@ def run(args) -> int:
     to_stdout = args.output == "-"
     if not to_stdout:
         checked_output_file(args.output, protect=(npz,))  # before the work: `encode h.npz -o h.npz` refused at once
+    from hdmesh.cli.progress import Phases, mode
+
     h = load(args.input)
-    data = encode(h, verify=args.verify, metadata="none" if args.no_metadata else args.metadata)
+    bar = Phases("hdmesh encode", mode=mode(args), units={"layers": "layers"})
+    data = encode(h, verify=args.verify, metadata="none" if args.no_metadata else args.metadata, progress=bar)
+    bar.close()
     if to_stdout:  # the stream on standard output, the report on standard error
         sys.stdout.buffer.write(data)
         sys.stdout.buffer.flush()

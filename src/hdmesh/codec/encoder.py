@@ -93,7 +93,7 @@ METADATA = ("full", "lean", "none")
 
 
 def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebuild: str | None = None,
-           verify: bool = False, modes=None) -> bytes:
+           verify: bool = False, modes=None, progress=None) -> bytes:
     """Encode a hierarchy as a progressive node-only stream.
 
     Parameters
@@ -121,6 +121,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         Restrict the per-layer coders to these (``"children"``, ``"triangles"``,
         ``"morton"``, ``"kd"``; default: all, the smallest wins); for tests and
         analysis.  The base layer falls back to ``"morton"`` if none applies.
+    progress : callable(phase, done, total), optional
+        Called as the layers are coded (``phase = "layers"``, coarsest first); the command line draws
+        its progress bar with it.
 
     Returns
     -------
@@ -200,7 +203,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     layers = []
     tri = None
     incremental = get_incremental(rebuild) if (func is not None or func3 is not None) else None
+    tick = progress or (lambda *a: None)
     for i, lv in enumerate(cf):
+        tick("layers", i, len(cf))
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
         if i == 0:
             candidates = [MODE_MORTON, MODE_KD] + ([MODE_TRIANGLES] if func is not None and lv.loops else [])
@@ -253,6 +258,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             if tri is None:
                 tri = canonical_simplices(np.asarray(rebuild_func(c.points, lv.node_ids, lv.loops, lv.info),
                                                      dtype=np.int64))
+    tick("layers", len(cf), len(cf))
     header = StreamHeader(
         dim=dim, flags=(FLAG_BOUNDARY_STORED if stored else 0) | (FLAG_LAYER_PARAMS if binary else 0), level_offset=int(c.levels[0].level),
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
