@@ -24,7 +24,7 @@ from hdmesh.batch.remote import is_url, needs_staging
 from hdmesh.batch.store import open_store, root_of
 from hdmesh.batch.upload import run_published
 from hdmesh.batch.worker import run_job, run_staged
-from hdmesh.errors import HdmeshError, ManifestError, OptionError
+from hdmesh.errors import HdmeshError, ManifestError, MissingDependencyError, OptionError
 
 __all__ = ["run_batch", "BatchResult", "Progress", "plan"]
 
@@ -212,7 +212,7 @@ def run_batch(manifest, root, *, main, check=None, workers: int | None = None, s
     try:
         import distributed
     except ImportError:
-        raise OptionError(_INSTALL) from None
+        raise MissingDependencyError(_INSTALL) from None
     store = open_store(root)
     store.check()
     root = store.root
@@ -372,13 +372,13 @@ def _client(stack, distributed, scheduler, workers, memory_limit, main):
         try:
             client = stack.enter_context(distributed.Client(str(scheduler), timeout="15s"))
         except (OSError, TimeoutError) as exc:
-            raise OptionError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            raise HdmeshError(f"--scheduler {scheduler}: cannot connect ({exc})") from None  # exit 1: not usage
         dashboard = _link(client)
     if workers is not None and scheduler is not None:
         try:
             client.wait_for_workers(workers, timeout=120)
         except TimeoutError:
-            raise OptionError(f"--workers {workers}: fewer workers joined the cluster in 120 s") from None
+            raise HdmeshError(f"--workers {workers}: fewer workers joined the cluster in 120 s") from None
     client.register_plugin(Preload(getattr(main, "__module__", None)))
     n = len(client.scheduler_info(n_workers=-1)["workers"]) if _takes_n_workers(client) else \
         len(client.scheduler_info()["workers"])
