@@ -115,17 +115,19 @@ def _orient_patches(faces, n):
     same = (e[i, 0] == e[j, 0]).astype(np.int8)  # both a -> b: one of the two faces is turned
     a, b = fid[i], fid[j]
     g = coo_matrix((np.ones(2 * len(a)), (np.r_[a, b], np.r_[b, a])), shape=(m, m)).tocsr()
-    rel = {}
-    for x, y, s in zip(a.tolist(), b.tolist(), same.tolist()):
-        rel[(x, y)] = rel[(y, x)] = s
+    pair = np.minimum(a, b) * m + np.maximum(a, b)  # the face pair of each manifold edge
+    po = np.argsort(pair, kind="stable")
+    pair, same = pair[po], same[po]
     _, comp = connected_components(g, directed=False)
-    flip = np.zeros(m, np.int8)
-    done = np.zeros(m, bool)
+    flip = [0] * m
     for seed in np.unique(comp, return_index=True)[1].tolist():  # each patch's first face
         order, pred = breadth_first_order(g, seed, directed=False, return_predecessors=True)
-        for t in order[1:].tolist():
-            flip[t] = flip[pred[t]] ^ rel[(int(pred[t]), t)]
-        done[order] = True
+        t, p = order[1:], pred[order[1:]]
+        # whether each tree edge turns: looked up for all at once, then the parities down the tree
+        rel = same[np.searchsorted(pair, np.minimum(t, p) * m + np.maximum(t, p))].tolist()
+        for x, y, r in zip(t.tolist(), p.tolist(), rel):
+            flip[x] = flip[y] ^ r
+    flip = np.asarray(flip, np.int8)
     turned = flip.astype(bool)
     f = f.copy()
     f[turned] = f[turned][:, [0, 2, 1]]
