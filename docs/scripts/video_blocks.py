@@ -12,7 +12,6 @@ block between ``<!-- begin video_blocks.py -->`` and ``<!-- end video_blocks.py 
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 import time
@@ -22,7 +21,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "docs" / "scripts"))
 
-from video_tables import SEQUENCES  # noqa: E402  (the same sequences and options)
+from video_tables import available, script_args  # noqa: E402  (the same sequences and options)
 
 BEGIN = "<!-- begin video_blocks.py -->"
 END = "<!-- end video_blocks.py -->"
@@ -83,17 +82,10 @@ def block(lines):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
-    ap.add_argument("--out", default=str(ROOT / "docs"))
-    ap.add_argument("--print", action="store_true", help="print the table, write nothing")
-    args = ap.parse_args(argv)
+    args = script_args(__doc__, argv, printable=True)
     data = pathlib.Path(args.data)
     lines = []
-    for name, _title, spec in SEQUENCES:
-        if not (data / spec["path"]).exists():
-            print(f"skip {name}: {data / spec['path']} not found", file=sys.stderr)
-            continue
+    for name, _title, spec in available(data):
         out, mesh, split, fps, shape = measure(data, spec)
         cells = [f"{out['16x16'][0]:.2f} / {out['16x16'][1]:.0f}"]
         cells += [f"{out[f'lam {lam:g}'][0]:.2f} / {out[f'lam {lam:g}'][1]:.0f} ({100 * split[lam]:.0f} %)"

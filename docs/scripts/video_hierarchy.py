@@ -18,7 +18,6 @@ the rest.
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 
@@ -27,7 +26,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "docs" / "scripts"))
 
-from video_tables import SEQUENCES  # noqa: E402  (the same sequences and options)
+from video_tables import available, script_args  # noqa: E402  (the same sequences and options)
 
 BEGIN = "<!-- begin video_hierarchy.py -->"
 END = "<!-- end video_hierarchy.py -->"
@@ -102,17 +101,10 @@ def block(rows):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
-    ap.add_argument("--out", default=str(ROOT / "docs"))
-    ap.add_argument("--print", action="store_true", help="print the table, write nothing")
-    args = ap.parse_args(argv)
+    args = script_args(__doc__, argv, printable=True)
     data = pathlib.Path(args.data)
     rows = []
-    for name, _title, spec in SEQUENCES:
-        if not (data / spec["path"]).exists():
-            print(f"skip {name}: {data / spec['path']} not found", file=sys.stderr)
-            continue
+    for name, _title, spec in available(data):
         runs = {m: run(data, spec, m) for m in MODES}
         rows += rows_for(name, runs)
         print("\n".join(rows[-(tr_levels(runs) + 1):]), file=sys.stderr)

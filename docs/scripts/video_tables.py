@@ -49,14 +49,28 @@ def run(data, spec, *, temporal_saliency):
     return track(str(data / spec["path"]), nodes=200, levels=4, temporal_saliency=temporal_saliency, **kw)
 
 
-def plot(tr, title, path):
+def _axes(size):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt.subplots(figsize=size)
+
+
+def _save(fig, ax, path):
+    import matplotlib.pyplot as plt
+
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+
+
+def plot(tr, title, path):
     x = np.arange(1, tr.n_frames)
-    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    fig, ax = _axes((6.0, 3.6))
     for k, lv in enumerate(tr.hierarchy.levels):
         ax.plot(x, tr.psnr[:, k], marker="o", ms=3, label=f"level {lv.level} ({lv.n_nodes} nodes)")
     ax.plot(x, tr.psnr_global_affine, "k--", label="global affine")
@@ -65,24 +79,15 @@ def plot(tr, title, path):
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("frame")
     ax.set_ylabel("PSNR inside the object (dB)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    _save(fig, ax, path)
 
 
 def rate_plot(tr, title, path):
     """PSNR against motion bits: the mesh's levels as one curve (each level's mean PSNR at the bits of
     every chunk it needs, base to finest), the block matcher as a point (its vectors' bits)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     cum = np.cumsum(tr.bits[:, ::-1], axis=1)[:, ::-1].mean(axis=0)  # level k needs levels L-1 .. k
     psnr = tr.psnr.mean(axis=0)
-    fig, ax = plt.subplots(figsize=(5.0, 3.4))
+    fig, ax = _axes((5.0, 3.4))
     ax.plot(cum[::-1], psnr[::-1], "o-", label="mesh, base .. finest level")
     for k, lv in enumerate(tr.hierarchy.levels):
         ax.annotate(f"L{lv.level}", (cum[k], psnr[k]), textcoords="offset points", xytext=(4, -10), fontsize=7)
@@ -91,11 +96,7 @@ def rate_plot(tr, title, path):
     ax.set_title(title, fontsize=8)
     ax.set_xlabel("motion bits per frame")
     ax.set_ylabel("mean PSNR inside the object (dB)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    _save(fig, ax, path)
 
 
 def table(tr):
@@ -117,11 +118,27 @@ def table(tr):
     return "\n".join(rows)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def script_args(doc, argv, *, printable=False):
+    """The options of the video scripts: --data, --out (and --print: the table only, nothing written)."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
     ap.add_argument("--out", default=str(ROOT / "docs"))
-    args = ap.parse_args(argv)
+    if printable:
+        ap.add_argument("--print", action="store_true", help="print the table, write nothing")
+    return ap.parse_args(argv)
+
+
+def available(data):
+    """The rows of SEQUENCES whose input is under ``data``; a line on stderr for each one that is not."""
+    for name, title, spec in SEQUENCES:
+        if (data / spec["path"]).exists():
+            yield name, title, spec
+        else:
+            print(f"skip {name}: {data / spec['path']} not found", file=sys.stderr)
+
+
+def main(argv=None) -> int:
+    args = script_args(__doc__, argv)
     data = pathlib.Path(args.data)
     out = pathlib.Path(args.out)
     (out / "img").mkdir(parents=True, exist_ok=True)
@@ -134,10 +151,7 @@ def main(argv=None) -> int:
     bm_rows = ["| sequence | mesh level 0: PSNR / bits per frame | mesh base level: PSNR / bits | "
                "block matching: PSNR / bits | mesh level 0 - block matching |",
                "|---|---:|---:|---:|---:|"]
-    for name, title, spec in SEQUENCES:
-        if not (data / spec["path"]).exists():
-            print(f"skip {name}: {data / spec['path']} not found", file=sys.stderr)
-            continue
+    for name, title, spec in available(data):
         t0 = time.perf_counter()
         tr = run(data, spec, temporal_saliency=False)
         dt = time.perf_counter() - t0
