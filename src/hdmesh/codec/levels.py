@@ -362,11 +362,15 @@ class Alpha3DDeriver:
     def _keep(pts, tets, info):
         """Which of the full tetrahedra ``tets`` the level's alpha description keeps."""
         from hdmesh.codec.coders.alpha_params import CodedMask
-        from hdmesh.tetra3d.alpha import keep_mask
+        from hdmesh.tetra3d.alpha import keep_mask, mask_order
 
         desc = info["alpha"]
         if isinstance(desc.get("keep"), CodedMask):  # format 1.2: decoded once the full tetrahedra are known
-            desc["keep"] = desc["keep"].flags(pts, tets)
+            order = mask_order(pts, tets)  # sorted once: the decoding and the flags' rows both need it
+            desc["keep"] = desc["keep"].flags(pts, tets, order)
+            keep = np.empty(len(tets), bool)
+            keep[order] = desc["keep"]
+            return keep
         return keep_mask(pts, tets, desc)
 
     @staticmethod

@@ -66,12 +66,16 @@ class CodedMask:
     coded: bytes
     ref: float
 
-    def flags(self, points, full_tets) -> np.ndarray:
+    def flags(self, points, full_tets, order=None) -> np.ndarray:
+        """The flags in mask order; ``order`` = :func:`hdmesh.tetra3d.alpha.mask_order` of the
+        tetrahedra where the caller has it already."""
         from hdmesh.codec.coders.masks import decode_mask
         from hdmesh.tetra3d.alpha import mask_order
 
         t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
-        return decode_mask(RangeDecoder(self.coded), points, t[mask_order(points, t)], self.ref)
+        if order is None:
+            order = mask_order(points, t)
+        return decode_mask(RangeDecoder(self.coded), points, t[order], self.ref)
 
 
 def informative_part(desc: dict) -> dict:
