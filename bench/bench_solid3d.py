@@ -1,8 +1,9 @@
 """Benchmark: the solid mesh of a surface with faces, all levels, against one canonical 3D Delaunay of the
 same nodes in the same run, and the inside test (winding number) on many points.
 
-    .venv/bin/python bench/bench_solid3d.py            # the Stanford bunny (35,947 vertices) + an icosphere
-                                                       # of 40,962; inside test on 10^6 points
+    .venv/bin/python bench/bench_solid3d.py            # the Stanford bunny (35,947 vertices), an icosphere
+                                                       # of 40,962 and a bumpy torus of 10^5 (the issue's
+                                                       # size); inside test on 10^6 points
     .venv/bin/python bench/bench_solid3d.py --quick    # mannequin (6,743 vertices); 10^5 points, < 1 min
 
 ``solid / delaunay`` = ``mesh3d(path, levels=4, quality=False)`` (reading, interior lattice, every level's
@@ -42,6 +43,24 @@ def _icosphere_file(subdiv: int) -> pathlib.Path:
     v, f = icosphere(subdiv)
     path = pathlib.Path(tempfile.mkdtemp()) / f"icosphere{subdiv}.off"
     return write_off(path, v, f)
+
+
+def _torus_file(nu: int, nv: int) -> pathlib.Path:
+    """A closed bumpy torus of ``nu * nv`` vertices (a smooth surface, no lattice-aligned faces)."""
+    import numpy as np
+
+    from tests._solids import write_off
+
+    u, v = np.meshgrid(2 * np.pi * np.arange(nu) / nu, 2 * np.pi * np.arange(nv) / nv, indexing="ij")
+    r = 0.35 * (1 + 0.15 * np.sin(5 * u) * np.cos(3 * v))
+    pts = np.stack([((1 + r * np.cos(v)) * np.cos(u)).ravel(), ((1 + r * np.cos(v)) * np.sin(u)).ravel(),
+                    (r * np.sin(v)).ravel()], axis=1)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a, b = i * nv + j, ((i + 1) % nu) * nv + j
+    c, d = ((i + 1) % nu) * nv + (j + 1) % nv, i * nv + (j + 1) % nv
+    faces = np.concatenate([np.stack([a.ravel(), b.ravel(), c.ravel()], 1), np.stack([a.ravel(), c.ravel(), d.ravel()], 1)])
+    path = pathlib.Path(tempfile.mkdtemp()) / f"torus{nu * nv}.off"
+    return write_off(path, pts, faces)
 
 
 def case(path, repeat: int, n_queries: int) -> None:
@@ -87,6 +106,7 @@ def main(argv=None) -> int:
     else:
         case(DATA / "3d" / "meshes" / "stanford-bunny.obj", args.repeat, 10 ** 6)
         case(_icosphere_file(6), args.repeat, 10 ** 6)
+        case(_torus_file(500, 200), args.repeat, 10 ** 6)
     return 0
 
 

@@ -61,3 +61,27 @@ def test_volume_solids(shared_data, name, tol):
     assert o["pieces"] == ndimage.label(vol > o["iso"])[1]
     assert o["voxels"] == int((vol > o["iso"]).sum())
     check_levels(h, pieces=o["pieces"], volume=o["volume"], rel_tol=tol)
+
+
+@pytest.mark.parametrize("name", ["meshes/casting.off", "meshes/mannequin_1267v.obj"])
+def test_kept_tetrahedra_are_the_exact_inside_ones(shared_data, name):
+    # every level keeps exactly the tetrahedra of its nodes' Delaunay tetrahedralization whose centroid the
+    # exact winding number puts inside (then the object's largest pieces).  The casting's flat faces put
+    # centroids where libigl's fast winding number is off by 1 (it gave 0 at two of them, the exact sum 1):
+    # the walk of hdmesh.tetra3d.sides decides those exactly
+    from hdmesh.io.models import read_faces, read_points
+    from hdmesh.kernel import delaunay3d
+    from hdmesh.mesh import canonical_simplices
+    from hdmesh.tetra3d.pruning import largest_pieces
+
+    path = shared_data / "3d" / name
+    h = mesh3d(path, levels=4, quality=False)
+    v = read_points(path)
+    q = np.rint((v - h.frame.origin) / h.frame.scale).astype(np.int64)
+    solid = surface_solid(q, read_faces(path, len(v)), h.frame.scale)
+    for lv in (h.levels[0], h.levels[-1]):  # the finest (where the fast value erred) and the coarsest
+        full = lv.node_ids[np.asarray(delaunay3d(h.points[lv.node_ids]), np.int64)]
+        w = exact_winding_numbers(solid.vertices, solid.faces, h.points[full].astype(float).mean(axis=1))
+        assert (np.abs(w - 0.5) > 1e-6).all()  # no float tie on these models
+        keep = largest_pieces(h.points, full, w >= 0.5, h.meta["object"]["shells"])
+        assert np.array_equal(canonical_simplices(full[keep]), lv.simplices), lv.level

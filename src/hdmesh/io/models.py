@@ -35,6 +35,7 @@ Every failure is a :class:`hdmesh.errors.ReadError` naming the file.
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 
@@ -175,6 +176,14 @@ def read_faces(path, n_vertices: int) -> np.ndarray:
         raise
     except (ValueError, OSError, UnicodeDecodeError, IndexError, KeyError) as exc:
         raise ReadError(f"{path}: its faces are not readable ({exc})") from None
+    if isinstance(polys, np.ndarray):  # the common case, all triangles: checked at once
+        bad = np.flatnonzero(((polys < 0) | (polys >= n_vertices)).any(axis=1))
+        if len(bad):
+            row = polys[bad[0]]
+            v = int(row[(row < 0) | (row >= n_vertices)][0])
+            raise ReadError(f"{path}: face {int(bad[0])} names vertex {v}, but the file has {n_vertices} "
+                            f"vertices (0..{n_vertices - 1})")
+        return np.ascontiguousarray(polys, dtype=np.int64).reshape(-1, 3)
     tris = []
     for k, poly in enumerate(polys):
         if len(poly) < 3:
@@ -185,6 +194,28 @@ def read_faces(path, n_vertices: int) -> np.ndarray:
                             f"(0..{n_vertices - 1})")
         tris.extend((poly[0], poly[i], poly[i + 1]) for i in range(1, len(poly) - 1))
     return np.array(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def _uniform_rows(lines, width=None):
+    """The numbers of ``lines`` as an (n, k) float64 array when every line has the same count k of
+    numbers (``width``: that count is required), else None: one C parse of the joined text instead of
+    a float() per token (a 10^5-vertex OFF in 0.05 s instead of 0.5 s)."""
+    import warnings
+
+    if not lines:
+        return None
+    k = len(lines[0].split())
+    if width is not None and k != width:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a token that is not a number: numpy stops early and warns
+        arr = np.fromstring("\n".join(lines), sep=" ")
+    if len(arr) != k * len(lines):
+        return None
+    # the same total could hide lines of different counts (k - 1 then k + 1): every line's count is checked
+    if any(len(line.split()) != k for line in lines):
+        return None
+    return arr.reshape(len(lines), k)
 
 
 def _index(token: str, path: str, k: int) -> int:
@@ -203,18 +234,17 @@ def _off_faces(path):
     counts = tokens[1:] or next(it, "").split()
     nv = int(counts[0])
     nf = int(counts[1]) if len(counts) > 1 else 0
-    for _ in range(nv):
-        next(it)
+    for _ in itertools.islice(it, max(nv, 0)):
+        pass
     polys = []
-    rest = [next(it, None) for _ in range(nf)]
-    if nf and rest[-1] is not None and all(line.startswith("3 ") for line in rest):
-        # the common case, all triangles: one numpy parse (a NaN or 1.5 is caught below)
-        try:
-            arr = np.array([line.split()[1:4] for line in rest], dtype=np.float64)
-        except ValueError:
-            arr = None
-        if arr is not None and arr.shape == (nf, 3) and np.isfinite(arr).all() and (arr == np.rint(arr)).all():
-            return arr.astype(np.int64).tolist()
+    rest = list(itertools.islice(it, max(nf, 0)))  # a forged count stops at the file's end
+    if len(rest) < nf:
+        raise ReadError(f"{path}: header says {nf} faces, file ends after {len(rest)}")
+    if nf:
+        # the common case, all triangles: one numpy parse (a NaN or 1.5 falls to the checks below)
+        arr = _uniform_rows(rest, 4)
+        if arr is not None and (arr[:, 0] == 3).all() and np.isfinite(arr).all() and (arr == np.rint(arr)).all():
+            return arr[:, 1:].astype(np.int64)
     it = iter(rest)
     for k in range(nf):
         line = next(it, None)
@@ -229,14 +259,20 @@ def _off_faces(path):
 
 
 def _obj_faces(path, n_vertices):
+    lines = [line[2:] for line in _lines(path) if line.startswith("f ") or line.startswith("f\t")]
+    # the common case, all triangles: the corners' vertex numbers (before any /vt/vn) in one numpy parse;
+    # anything else (polygons, a bad index) falls to the per-corner reading and its messages
+    plain = [re.sub(r"/\S*", "", line) for line in lines] if lines and "/" in lines[0] else lines
+    arr = _uniform_rows(plain, 3)
+    if arr is not None and np.isfinite(arr).all() and (arr == np.rint(arr)).all():
+        idx = arr.astype(np.int64)
+        return np.where(idx > 0, idx - 1, np.where(idx < 0, n_vertices + idx, -1))
     polys = []
-    for line in _lines(path):
-        if line.startswith("f ") or line.startswith("f\t"):
-            k = len(polys)
-            idx = [_index(t.split("/")[0], path, k) for t in line.split()[1:]]
-            # OBJ is 1-based; negative indices count back from the end (the vertices read so far; the
-            # files here list every vertex first)
-            polys.append([v - 1 if v > 0 else (n_vertices + v if v < 0 else -1) for v in idx])
+    for k, line in enumerate(lines):
+        idx = [_index(t.split("/")[0], path, k) for t in line.split()]
+        # OBJ is 1-based; negative indices count back from the end (the vertices read so far; the files
+        # here list every vertex first)
+        polys.append([v - 1 if v > 0 else (n_vertices + v if v < 0 else -1) for v in idx])
     return polys
 
 
@@ -262,16 +298,20 @@ def _meshio_faces(path):
             data = np.asarray(block.data)
             if np.issubdtype(data.dtype, np.floating) and not np.isfinite(data).all():
                 raise ReadError(f"{path}: a face has a NaN vertex index")
+            if block.type == "triangle" and len(mesh.cells) == 1:
+                return data.astype(np.int64)  # one triangle block: the array as it is
             polys.extend([[int(v) for v in row] for row in data.tolist()])
     return polys
 
 
 def _lines(path):
+    """The file's non-empty lines, ``#`` comments and outer white space stripped (an iterator)."""
     with open(path, encoding="utf-8", errors="strict") as fh:
-        for raw in fh:
-            line = raw.split("#", 1)[0].strip()
-            if line:
-                yield line
+        text = fh.read()
+    raw = text.splitlines()
+    if "#" in text:
+        raw = [line.split("#", 1)[0] for line in raw]
+    return iter([line for line in map(str.strip, raw) if line])
 
 
 def _read_off(path) -> np.ndarray:
@@ -290,12 +330,13 @@ def _read_off(path) -> np.ndarray:
     if len(counts) < 1:
         raise ReadError(f"{path}: OFF header without vertex count")
     nv = int(counts[0])
-    rows = []
-    for _ in range(nv):
-        line = next(it, None)
-        if line is None:
-            raise ReadError(f"{path}: header says {nv} vertices, file ends after {len(rows)}")
-        rows.append([float(v) for v in line.split()[:3]])
+    block = list(itertools.islice(it, max(nv, 0)))  # a forged count stops at the file's end
+    if len(block) < nv:
+        raise ReadError(f"{path}: header says {nv} vertices, file ends after {len(block)}")
+    arr = _uniform_rows(block)
+    if arr is not None and arr.shape[1] >= 3:
+        return np.ascontiguousarray(arr[:, :3])
+    rows = [[float(v) for v in line.split()[:3]] for line in block]
     arr = np.array(rows, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ReadError(f"{path}: a vertex line has fewer than 3 coordinates")
@@ -303,12 +344,13 @@ def _read_off(path) -> np.ndarray:
 
 
 def _read_obj(path) -> np.ndarray:
-    rows = []
-    for line in _lines(path):
-        if line.startswith("v ") or line.startswith("v\t"):
-            rows.append([float(v) for v in line.split()[1:4]])
-    if not rows:
+    lines = [line[2:] for line in _lines(path) if line.startswith("v ") or line.startswith("v\t")]
+    if not lines:
         raise ReadError(f"{path}: no 'v' vertex lines")
+    arr = _uniform_rows(lines)  # one numpy parse when every 'v' line has the same count of numbers
+    if arr is not None and arr.shape[1] >= 3:
+        return np.ascontiguousarray(arr[:, :3])
+    rows = [[float(v) for v in line.split()[:3]] for line in lines]
     arr = np.array(rows, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ReadError(f"{path}: a 'v' line has fewer than 3 coordinates")

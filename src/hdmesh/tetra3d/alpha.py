@@ -223,11 +223,29 @@ def mask_order(points, simplices) -> np.ndarray:
 
     p = np.asarray(points, dtype=np.int64)
     s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
+    if _sorted_frame(p, s):
+        # the builders' levels: points in lexicographic order (the rank is the id) and canonical rows (the
+        # smallest id first, rows sorted), so only each vertex's run needs sorting: O(m), no lexsort
+        from hdmesh.tetra3d.kernels import sorted_tets_order
+
+        return sorted_tets_order(np.ascontiguousarray(s), len(p))
     rank = np.empty(len(p), np.int64)
     rank[lexicographic_order(p)] = np.arange(len(p))
     # a vertex's rank in the lexicographic order of the points is a position-only key
     key = np.sort(rank[s], axis=1)
     return np.lexsort((key[:, 3], key[:, 2], key[:, 1], key[:, 0]))
+
+
+def _sorted_frame(p, s) -> bool:
+    """Whether the rows of ``p`` are in strictly increasing lexicographic order and ``s`` is canonical
+    (:mod:`hdmesh.kernel.canonical`), with ids below 2^21 (the O(m) order's key)."""
+    from hdmesh.kernel.canonical import is_canonical_array
+
+    if len(p) >= 1 << 21 or len(s) == 0:
+        return False
+    d = np.diff(p, axis=0)
+    first = np.where(d[:, 0] != 0, d[:, 0], np.where(d[:, 1] != 0, d[:, 1], d[:, 2]))
+    return bool((first > 0).all()) and is_canonical_array(np.ascontiguousarray(s))
 
 
 def _mask_flags(keep):

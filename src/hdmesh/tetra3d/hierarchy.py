@@ -70,7 +70,8 @@ from hdmesh.tetra3d.simplify3d import (DEFAULT_DMAX_FRACTION, DEFAULT_DMAX_GROWT
 from hdmesh.geometry.topology3d import boundary_faces, face_components, face_neighbors
 from hdmesh.tetra3d.checks import _check_not_coplanar, _check_not_flat_within_step, _dedup, _validate_points
 from hdmesh.tetra3d.inputs import read_object, solid_for
-from hdmesh.tetra3d.solid import Solid, mask_description, mesh_volume, object_pieces
+from hdmesh.tetra3d.pruning import largest_pieces, without_nodes
+from hdmesh.tetra3d.solid import Solid, mask_description, mesh_volume, object_pieces, renumbered
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
 
@@ -199,13 +200,17 @@ class _LevelMesh:
         if step_tables:
             self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
         if isinstance(alpha_opt, Solid):
-            self.alpha, keep = mask_description(pts, tets, alpha_opt, ids, with_keep=True)
-            restricted = _largest_pieces(pts, tets, keep, max(1, object_pieces(alpha_opt)))
-            if not np.array_equal(restricted, keep):
-                from hdmesh.tetra3d.alpha import mask_order
+            if full_nb is None and alpha_opt.kind == "surface":
+                full_nb = face_neighbors(tets)  # the sides walk and the kept neighbours below share them
+            from hdmesh.tetra3d.alpha import mask_order
 
+            order = mask_order(pts, tets)
+            self.alpha, keep = mask_description(pts, tets, alpha_opt, ids, with_keep=True, neighbors=full_nb,
+                                                order=order)
+            restricted = largest_pieces(pts, tets, keep, max(1, object_pieces(alpha_opt)), full_nb)
+            if not np.array_equal(restricted, keep):
                 keep = restricted
-                self.alpha = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(pts, tets)])}
+                self.alpha = {"mode": "mask", "keep": np.ascontiguousarray(keep[order])}
         elif alpha_opt == "density":
             from hdmesh.tetra3d.density import density_description
 
@@ -233,25 +238,6 @@ class _LevelMesh:
         used = np.zeros(len(self.pts), bool)
         used[self.kept.ravel()] = True
         return np.flatnonzero(~used)
-
-
-def _largest_pieces(pts, tets, keep, pieces: int) -> np.ndarray:
-    """``keep`` restricted to its ``pieces`` largest face-connected components (by exact volume; ties by
-    their smallest node, a position rank): a solid's level never has more pieces than the object."""
-    from hdmesh.tetra3d.solid import tet_volumes
-
-    kept = tets[keep]
-    ncomp, labels = face_components(kept)
-    if ncomp <= pieces:
-        return keep
-    six = np.zeros(ncomp, np.int64)
-    np.add.at(six, labels, tet_volumes(pts, kept))
-    first = np.full(ncomp, len(pts), np.int64)
-    np.minimum.at(first, labels, kept.min(axis=1))
-    major = np.lexsort((first, -six))[:pieces]
-    out = np.zeros(len(tets), bool)
-    out[np.flatnonzero(keep)[np.isin(labels, major)]] = True
-    return out
 
 
 def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LEVELS, alpha="global",
@@ -400,14 +386,14 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     # the quantized points, so the levels are a function of the point set, not of the input's row order;
     # the levels are mapped back to the input's rows at the end
     dropped = 0
+    order = lexicographic_order(q)
+    qc = q[order]
+    try:
+        cur = _LevelMesh(qc, np.arange(len(q), dtype=np.int64), alpha_opt, grid, amin, amax, 0,
+                         step_tables=levels > 1)
+    except SparseCloudError as exc:
+        raise sparse_in_world_units(exc, scale) from None
     while True:
-        order = lexicographic_order(q)
-        qc = q[order]
-        ids = np.arange(len(q), dtype=np.int64)
-        try:
-            cur = _LevelMesh(qc, ids, alpha_opt, grid, amin, amax, 0, step_tables=levels > 1)
-        except SparseCloudError as exc:
-            raise sparse_in_world_units(exc, scale) from None
         if len(cur.kept) == 0:
             raise InputError(_nothing_kept_message(alpha, cur, scale) if obj is None else
                              "the solid keeps no tetrahedron of the nodes' Delaunay tetrahedralization "
@@ -417,12 +403,22 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             break
         # a node of the solid in no tetrahedron inside it (a vertex on a sharp or thin feature whose
         # Delaunay tetrahedra all have their centroid outside), or only in a stray piece beyond the object's
-        # own count of pieces, is not a node of the mesh: drop it, mesh again
+        # own count of pieces, is not a node of the mesh: drop it, mesh again (locally: the rows stay in
+        # lexicographic order, so the others only shift down)
+        gone = np.zeros(len(qc), bool)
+        gone[lost] = True
         drop = np.zeros(len(q), bool)
         drop[order[lost]] = True
         q, on_surface, dropped = q[~drop], on_surface[~drop], dropped + len(lost)
         if len(q) < 4:
             raise DegenerateInputError("the solid keeps fewer than 4 nodes")
+        rank = np.full(len(qc), -1, np.int64)
+        rank[~gone] = np.arange(len(q))
+        renumbered(obj, rank)
+        q_rank = np.cumsum(~drop) - 1
+        order, qc = q_rank[order[~gone]], qc[~gone]
+        cur = _LevelMesh(qc, np.arange(len(q), dtype=np.int64), alpha_opt, grid, amin, amax, 0,
+                         without_nodes(cur.pts, cur.full_tets, lost), step_tables=levels > 1)
     # the surface's own vertices (canonical ids) are never removed as interior nodes (IP): they go by the
     # chord test, as boundary nodes
     surface_node = on_surface[order]
@@ -495,7 +491,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
                 break
             n_lost += len(nxt.ids) - len(keep_loc)
             nxt = _LevelMesh(nxt.pts[keep_loc], nxt.ids[keep_loc], alpha_opt, grid, amin, amax, k + 1,
-                             step_tables=k + 2 < levels)
+                             without_nodes(nxt.pts, nxt.full_tets, nxt.unused()), step_tables=k + 2 < levels)
         # level_simplices works on global points; keep the pts of a level = q[ids]
         step_info = {"removed_boundary": int(len(rem_b)), "removed_interior": int(len(rem_i)),
                      "dmax": float(dmax_k)}

@@ -85,7 +85,10 @@ def solid_for(prep, q_input, origin, scale):
         vol_int = abs(solid.figures["volume"]) / scale ** 3
         s = lattice_spacing(vol_int, len(np.unique(f)), edge)
         lo, hi = v.min(axis=0), v.max(axis=0)
-        lat = interior_nodes(solid.inside, lo, hi, s, surface_samples(v, f, s / 2))
+        from hdmesh.tetra3d.solid import surface_sides
+
+        lat = interior_nodes(solid.inside, lo, hi, s, surface_samples(v, f, s / 2),
+                             inside_graph=surface_sides(solid).inside_points)
         solid.figures.update(interior_spacing=float(s * scale), interior_nodes=int(len(lat)))
         return solid, np.rint(lat).astype(np.int64)
     _, vol, iso, affine = prep

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["bcc_lattice", "lattice_spacing", "surface_samples", "interior_nodes"]
+__all__ = ["bcc_lattice", "bcc_neighbors", "lattice_spacing", "surface_samples", "interior_nodes"]
 
 
 def bcc_lattice(lo, hi, s: float) -> np.ndarray:
@@ -42,6 +42,40 @@ def bcc_lattice(lo, hi, s: float) -> np.ndarray:
     cen = corners + s / 2
     cen = cen[(cen <= hi).all(axis=1)]
     return np.concatenate([corners, cen])
+
+
+def bcc_neighbors(lo, hi, s: float) -> np.ndarray:
+    """The lattice graph of :func:`bcc_lattice` (same rows): each corner joined to the corners one step
+    along each axis and to the centre of its cell, each centre to the centres one step along each axis
+    and to its cell's corner; (k, 7) int64, -1 for none.  Its edges are short (``s`` or ``s sqrt(3) /
+    2``), what the inside test's walk (:meth:`hdmesh.tetra3d.sides.SurfaceSides.inside_points`) needs."""
+    lo = np.asarray(lo, np.float64)
+    hi = np.asarray(hi, np.float64)
+    n = np.floor((hi - lo) / s).astype(np.int64) + 1
+    nx, ny, nz = (int(v) for v in n)
+    corner = np.arange(nx * ny * nz).reshape(nz, ny, nx)
+    zc, yc, xc = np.meshgrid(lo[2] + s * np.arange(nz), lo[1] + s * np.arange(ny), lo[0] + s * np.arange(nx),
+                             indexing="ij")
+    cen_ok = ((xc + s / 2 <= hi[0]) & (yc + s / 2 <= hi[1]) & (zc + s / 2 <= hi[2]))
+    centre = np.full((nz, ny, nx), -1, np.int64)
+    centre[cen_ok] = nx * ny * nz + np.arange(int(cen_ok.sum()))
+
+    def shifted(a, axis, step):
+        out = np.full_like(a, -1)
+        src = [slice(None)] * 3
+        dst = [slice(None)] * 3
+        if step > 0:
+            src[axis], dst[axis] = slice(1, None), slice(None, -1)
+        else:
+            src[axis], dst[axis] = slice(None, -1), slice(1, None)
+        out[tuple(dst)] = a[tuple(src)]
+        return out
+
+    cols_c = [shifted(corner, ax, st) for ax in (2, 1, 0) for st in (1, -1)] + [centre]
+    cols_m = [shifted(centre, ax, st) for ax in (2, 1, 0) for st in (1, -1)] + [corner]
+    nb_c = np.stack([c.ravel() for c in cols_c], axis=1)
+    nb_m = np.stack([c[cen_ok] for c in cols_m], axis=1)
+    return np.concatenate([nb_c, nb_m]).astype(np.int64)
 
 
 def lattice_spacing(volume: float, n_surface: int, edge: float, ratio: float = 1.0) -> float:
@@ -74,14 +108,19 @@ def surface_samples(vertices, faces, step: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def interior_nodes(inside, lo, hi, s: float, samples) -> np.ndarray:
+def interior_nodes(inside, lo, hi, s: float, samples, inside_graph=None) -> np.ndarray:
     """The lattice points of spacing ``s`` in ``[lo, hi]`` with ``inside(points)`` true and more than
-    ``s / 2`` from every surface sample, (k, 3) float64."""
+    ``s / 2`` from every surface sample, (k, 3) float64.  ``inside_graph(points, neighbors)``, when
+    given, decides the whole lattice at once along its graph (:func:`bcc_neighbors`) instead."""
     from scipy.spatial import cKDTree
 
     lat = bcc_lattice(lo, hi, s)
     if len(lat) == 0:
         return lat
+    if inside_graph is not None:
+        flags = np.asarray(inside_graph(lat, bcc_neighbors(lo, hi, s)), dtype=bool)
+        d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1, distance_upper_bound=s / 2)
+        return lat[(d > s / 2) & flags]
     # only "is any sample within s / 2" matters: the bound lets the tree stop early (inf beyond it)
     d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1, distance_upper_bound=s / 2)
     lat = lat[d > s / 2]

@@ -154,3 +154,34 @@ def boundary_plane_sums(p, f, n):
             cen[v, 1] += p[w, 1]
             cen[v, 2] += p[w, 2]
     return normal, cnt, cen
+
+
+@njit(cache=True)
+def sorted_tets_order(s, n):
+    """The order of tetrahedra ``s`` by their sorted vertex ids, for rows in canonical order (sorted, smallest
+    id first, so the rows of one smallest id are together): each such run sorted by the key of its other
+    three ids, sorted (insertion sort of a vertex's few dozen tetrahedra; ids < 2^21)."""
+    m = s.shape[0]
+    order = np.arange(m)
+    key = np.empty(m, np.int64)
+    for t in range(m):
+        b, c, d = s[t, 1], s[t, 2], s[t, 3]
+        if b > c:
+            b, c = c, b
+        if c > d:
+            c, d = d, c
+        if b > c:
+            b, c = c, b
+        key[t] = (b * n + c) * n + d
+    lo = 0
+    while lo < m:
+        hi = lo + 1
+        while hi < m and s[hi, 0] == s[lo, 0]:
+            hi += 1
+        for i in range(lo + 1, hi):
+            j = i
+            while j > lo and key[order[j - 1]] > key[order[j]]:
+                order[j - 1], order[j] = order[j], order[j - 1]
+                j -= 1
+        lo = hi
+    return order

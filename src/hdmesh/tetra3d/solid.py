@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Solid", "canonical_faces", "surface_solid", "volume_solid", "mask_description", "tet_volumes",
-           "mesh_volume", "object_figures"]
+__all__ = ["Solid", "canonical_faces", "surface_solid", "volume_solid", "mask_description", "surface_sides",
+           "renumbered", "tet_volumes", "mesh_volume", "object_figures"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,33 +153,18 @@ def _closed_volume(v, f) -> float:
 
     The divergence theorem about the shell's vertex centroid ``r`` (``sum det[a - r, b - r, c - r] / 6``)
     is exact for a closed shell; an open one (a scan's missing bottom, a model's open neck) is closed
-    first: every boundary edge ``a -> b`` (one without its twin ``b -> a``) adds the cap triangle
-    ``(b, a, c)``, ``c`` the centroid of that hole's boundary vertices (a flat hole gets a flat cap).
+    first: every boundary edge ``a -> b`` (one whose two orientations do not cancel) adds the cap
+    triangle ``(b, a, c)``, ``c`` the centroid of that hole's boundary vertices (a flat hole gets a flat
+    cap; :func:`hdmesh.tetra3d.sides.hole_caps`).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from hdmesh.tetra3d.sides import hole_caps
 
     ref = v[np.unique(f)].mean(axis=0)
-    a, b, c = v[f[:, 0]] - ref, v[f[:, 1]] - ref, v[f[:, 2]] - ref
-    terms = np.einsum("ij,ij->i", a, np.cross(b, c)).tolist()
-    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    n = len(v)
-    key = e[:, 0] * n + e[:, 1]
-    twin = e[:, 1] * n + e[:, 0]
-    open_e = e[~np.isin(twin, key)]
-    if len(open_e):
-        g = coo_matrix((np.ones(len(open_e)), (open_e[:, 0], open_e[:, 1])), shape=(n, n))
-        _, lab = connected_components(g, directed=False)
-        loop = lab[open_e[:, 0]]
-        verts = np.unique(open_e.ravel())
-        cen = np.zeros((lab.max() + 1, 3))
-        cnt = np.bincount(lab[verts], minlength=len(cen))
-        for d in range(3):
-            cen[:, d] = np.bincount(lab[verts], weights=v[verts, d], minlength=len(cen))
-        cen /= np.maximum(cnt, 1)[:, None]
-        pa, pb, pc = v[open_e[:, 1]] - ref, v[open_e[:, 0]] - ref, cen[loop] - ref
-        terms += np.einsum("ij,ij->i", pa, np.cross(pb, pc)).tolist()
-    return math.fsum(terms) / 6.0
+    cen, caps = hole_caps(v, f)
+    vv = np.concatenate([v, cen]) - ref
+    allf = np.concatenate([f, caps])
+    a, b, c = vv[allf[:, 0]], vv[allf[:, 1]], vv[allf[:, 2]]
+    return math.fsum(np.einsum("ij,ij->i", a, np.cross(b, c)).tolist()) / 6.0
 
 
 def surface_solid(q, faces, scale: float) -> Solid:
@@ -250,11 +235,15 @@ def object_pieces(solid: Solid) -> int:
     return int(solid.figures.get("shells", solid.figures.get("pieces", 0)))
 
 
-def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bool = False):
+def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bool = False, neighbors=None,
+                     order=None):
     """``{"mode": "mask", "keep": flags}``: the tetrahedra whose centroid is inside ``solid``.
 
-    ``ids`` (the global ids of ``points``' rows) lets the decisions of the previous call be reused;
-    ``with_keep`` also returns the decisions in the order of ``simplices`` (what ``keep_mask`` gives back)."""
+    ``ids`` (the global ids of ``points``' rows) lets the decisions of the previous call be reused, and
+    for a surface solid the sides be carried through the mesh (:mod:`hdmesh.tetra3d.sides`; ``neighbors``
+    are the face neighbours of ``simplices``, computed when not given); ``with_keep`` also returns the
+    decisions in the order of ``simplices`` (what ``keep_mask`` gives back); ``order``: the tetrahedra's
+    :func:`~hdmesh.tetra3d.alpha.mask_order` when the caller has it."""
     from hdmesh.tetra3d.alpha import mask_order
 
     p = np.asarray(points, dtype=np.int64)
@@ -262,21 +251,61 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
     keep = np.zeros(len(s), bool)
     todo = np.arange(len(s))
     keys = None
+    side = np.zeros(len(s), np.int64)
+    known = np.zeros(len(s), bool)
     if ids is not None:
-        keys = np.ascontiguousarray(np.sort(np.asarray(ids, np.int64)[s], axis=1)).view("S32").ravel()
-        old_keys, old_vals = solid.cache.get("keys"), solid.cache.get("vals")
-        if old_keys is not None and len(old_keys):
-            pos = np.minimum(np.searchsorted(old_keys, keys), len(old_keys) - 1)
-            hit = old_keys[pos] == keys
-            keep[hit] = old_vals[pos[hit]]
+        # a tetrahedron's key: its sorted global ids as big-endian uint32 bytes (byte order = numeric order)
+        keys = np.ascontiguousarray(np.sort(np.asarray(ids, np.int64)[s], axis=1).astype(">u4")).view("S16").ravel()
+        old = solid.cache.get("keys")
+        if old is not None and len(old):
+            pos = np.minimum(np.searchsorted(old, keys), len(old) - 1)
+            hit = old[pos] == keys
+            keep[hit] = solid.cache["vals"][pos[hit]]
+            side[hit] = solid.cache["side"][pos[hit]]
+            known[hit] = solid.cache["known"][pos[hit]]
             todo = np.flatnonzero(~hit)
+        if len(todo) and solid.kind == "surface":
+            if neighbors is None:
+                from hdmesh.geometry.topology3d import face_neighbors
+
+                neighbors = face_neighbors(s)
+            decided, inside = surface_sides(solid).decide(p, s, neighbors, side, known, todo)
+            keep[todo[decided]] = inside[decided]
+            todo = todo[~decided]
     if len(todo):
         keep[todo] = solid.inside(p[s[todo]].astype(np.float64).mean(axis=1))
     if keys is not None:
         srt = np.argsort(keys, kind="stable")
-        solid.cache.update(keys=keys[srt], vals=keep[srt])
-    desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s)])}
+        solid.cache.update(keys=keys[srt], vals=keep[srt], side=side[srt], known=known[srt])
+    desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s) if order is None else order])}
     return (desc, keep) if with_keep else desc
+
+
+def surface_sides(solid: Solid):
+    """The surface solid's :class:`~hdmesh.tetra3d.sides.SurfaceSides` (built on first use)."""
+    sides = solid.cache.get("sides")
+    if sides is None:
+        from hdmesh.tetra3d.sides import SurfaceSides
+
+        sides = solid.cache["sides"] = SurfaceSides(solid.vertices, solid.faces)
+    return sides
+
+
+def renumbered(solid: Solid, rank=None) -> None:
+    """The caller renumbers its nodes: ``rank`` (old id -> new id, -1 for a node gone; monotone) maps the
+    decisions cached by node id (:func:`mask_description`'s ``ids``), dropping those of tetrahedra with
+    a node gone; without ``rank`` they are forgotten."""
+    keys = solid.cache.get("keys")
+    if keys is None or rank is None:
+        for key in ("keys", "vals", "side", "known"):
+            solid.cache.pop(key, None)
+        return
+    ids = np.frombuffer(keys.tobytes(), dtype=">u4").reshape(-1, 4).astype(np.int64)
+    new = np.asarray(rank, np.int64)[ids]
+    ok = (new >= 0).all(axis=1)
+    # a monotone map keeps each row sorted and the rows' order: the keys stay sorted
+    solid.cache.update(keys=np.ascontiguousarray(new[ok].astype(">u4")).view("S16").ravel(),
+                       vals=solid.cache["vals"][ok], side=solid.cache["side"][ok], known=solid.cache["known"][ok])
 
 
 def tet_volumes(points, simplices) -> np.ndarray:

@@ -24,11 +24,18 @@ float sum runs in an order that depends on the surface only, not on its rows.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, prange
 
-__all__ = ["winding_numbers", "backend", "REFINE", "HINT"]
+__all__ = ["winding_numbers", "exact_winding_numbers", "backend", "REFINE", "EXACT_WORK", "HINT"]
 
 #: fast values within this of 0.5 are recomputed exactly (the Barnes-Hut error is about 1e-3)
 REFINE = 0.05
+#: at most this many query-triangle pairs are summed exactly (serially, about 60 ms) instead of by libigl
+EXACT_WORK = 1 << 21
+#: this many queries or fewer are always summed exactly (libigl's tree would cost more than the sum)
+FEW = 64
+#: and this many, in threads (about 0.3 s on two cores), for the exact values near 0.5
+EXACT_WORK_PARALLEL = 1 << 25
 HINT = "pip install libigl (a dependency of hdmesh that is missing here) for a fast winding number"
 
 
@@ -41,52 +48,55 @@ def backend() -> str:
     return "libigl"
 
 
-def _exact_numba():
-    from numba import njit, prange
-
-    @njit(cache=True, parallel=True)
-    def exact(v, f, q):
-        out = np.zeros(len(q))
-        for i in prange(len(q)):
-            total = 0.0
-            qx, qy, qz = q[i, 0], q[i, 1], q[i, 2]
-            for t in range(len(f)):
-                ax = v[f[t, 0], 0] - qx
-                ay = v[f[t, 0], 1] - qy
-                az = v[f[t, 0], 2] - qz
-                bx = v[f[t, 1], 0] - qx
-                by = v[f[t, 1], 1] - qy
-                bz = v[f[t, 1], 2] - qz
-                cx = v[f[t, 2], 0] - qx
-                cy = v[f[t, 2], 1] - qy
-                cz = v[f[t, 2], 2] - qz
-                la = np.sqrt(ax * ax + ay * ay + az * az)
-                lb = np.sqrt(bx * bx + by * by + bz * bz)
-                lc = np.sqrt(cx * cx + cy * cy + cz * cz)
-                det = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
-                den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc + (bx * cx + by * cy + bz * cz) * la
-                       + (cx * ax + cy * ay + cz * az) * lb)
-                total += 2.0 * np.arctan2(det, den)
-            out[i] = total / (4.0 * np.pi)
-        return out
-
-    return exact
+@njit(cache=True)
+def _solid_angle_sum(v, f, qx, qy, qz):
+    """The sum of the triangles' signed solid angles at ``q`` (Van Oosterom and Strackee)."""
+    total = 0.0
+    for t in range(len(f)):
+        ax = v[f[t, 0], 0] - qx
+        ay = v[f[t, 0], 1] - qy
+        az = v[f[t, 0], 2] - qz
+        bx = v[f[t, 1], 0] - qx
+        by = v[f[t, 1], 1] - qy
+        bz = v[f[t, 1], 2] - qz
+        cx = v[f[t, 2], 0] - qx
+        cy = v[f[t, 2], 1] - qy
+        cz = v[f[t, 2], 2] - qz
+        la = np.sqrt(ax * ax + ay * ay + az * az)
+        lb = np.sqrt(bx * bx + by * by + bz * bz)
+        lc = np.sqrt(cx * cx + cy * cy + cz * cz)
+        det = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx)
+        den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc + (bx * cx + by * cy + bz * cz) * la
+               + (cx * ax + cy * ay + cz * az) * lb)
+        total += 2.0 * np.arctan2(det, den)
+    return total
 
 
-_EXACT = None
+@njit(cache=True)
+def _exact_serial(v, f, q):
+    out = np.zeros(len(q))
+    for i in range(len(q)):
+        out[i] = _solid_angle_sum(v, f, q[i, 0], q[i, 1], q[i, 2]) / (4.0 * np.pi)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _exact_parallel(v, f, q):
+    out = np.zeros(len(q))
+    for i in prange(len(q)):
+        out[i] = _solid_angle_sum(v, f, q[i, 0], q[i, 1], q[i, 2]) / (4.0 * np.pi)
+    return out
 
 
 def exact_winding_numbers(vertices, faces, queries) -> np.ndarray:
-    """The exact sum (numba), (q,) float64: the reference of the tests and the fallback backend."""
-    global _EXACT
-    if _EXACT is None:
-        _EXACT = _exact_numba()
+    """The exact sum (numba), (q,) float64: the reference of the tests and the fallback backend (in
+    threads for large jobs; a small one runs serially, which spares the thread pool's start-up)."""
     v = np.ascontiguousarray(vertices, dtype=np.float64)
     f = np.ascontiguousarray(faces, dtype=np.int64)
     q = np.ascontiguousarray(queries, dtype=np.float64).reshape(-1, 3)
     if len(q) == 0 or len(f) == 0:
         return np.zeros(len(q))
-    return _EXACT(v, f, q)
+    return (_exact_serial if len(q) * len(f) <= EXACT_WORK else _exact_parallel)(v, f, q)
 
 
 def winding_numbers(vertices, faces, queries) -> np.ndarray:
@@ -113,12 +123,20 @@ def winding_numbers(vertices, faces, queries) -> np.ndarray:
     q = np.ascontiguousarray(queries, dtype=np.float64).reshape(-1, 3)
     if len(q) == 0 or len(f) == 0:
         return np.zeros(len(q))
+    if len(q) * len(f) <= EXACT_WORK or len(q) <= FEW:
+        # a few queries: the exact sum is cheaper than libigl's set-up (a tree of the surface, about
+        # 0.1 s at 10^5 faces, built on every call)
+        return exact_winding_numbers(v, f, q)
     try:
         import igl
     except ImportError:
         return exact_winding_numbers(v, f, q)
     w = np.asarray(igl.fast_winding_number(v, f, q), dtype=np.float64)
     near = np.flatnonzero(np.abs(w - 0.5) < REFINE)
-    if len(near):
+    if len(near) * len(f) <= EXACT_WORK_PARALLEL:
+        # a few points: the numba sum; libigl's exact one first builds a hierarchy of the surface
+        # (about 1 s at 2 10^5 faces)
+        w[near] = exact_winding_numbers(v, f, q[near])
+    elif len(near):
         w[near] = np.asarray(igl.winding_number(v, f, np.ascontiguousarray(q[near])), dtype=np.float64)
     return w
