@@ -113,6 +113,19 @@ def _run_part(part: str) -> None:
             rng = np.random.default_rng(0)
             cloud = os.path.join(tmp, "cloud.xyz")
             np.savetxt(cloud, rng.normal(size=(400, 3)), fmt="%.6f")
+            # a surface with faces (the solid's kernels: the side walk, the exact winding sum): the convex
+            # hull of points on a sphere, its facets as scipy gives them (facing both ways)
+            from scipy.spatial import ConvexHull
+
+            ball = rng.normal(size=(300, 3))
+            ball /= np.linalg.norm(ball, axis=1)[:, None]
+            hull = ConvexHull(ball)
+            surface = os.path.join(tmp, "ball.off")
+            with open(surface, "w") as f:
+                f.write(f"OFF\n{len(ball)} {len(hull.simplices)} 0\n")
+                f.writelines(f"{x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in ball)
+                f.writelines(f"3 {a} {b} {c}\n" for a, b, c in hull.simplices)
+            _call(["mesh3d", surface, "-o", os.path.join(tmp, "s")])
             for name, argv in (("v", [vol, "--alpha", "local", "--nodes", "400"]), ("c", [cloud])):
                 out = os.path.join(tmp, name)
                 _call(["mesh3d", *argv, "-o", out])
