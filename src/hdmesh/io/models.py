@@ -199,7 +199,12 @@ def read_faces(path, n_vertices: int) -> np.ndarray:
 def _uniform_rows(lines, width=None):
     """The numbers of ``lines`` as an (n, k) float64 array when every line has the same count k of
     numbers (``width``: that count is required), else None: one C parse of the joined text instead of
-    a float() per token (a 10^5-vertex OFF in 0.05 s instead of 0.5 s)."""
+    a float() per token (a 10^5-vertex OFF in 0.05 s instead of 0.5 s).
+
+    Each line gets a ``nan`` after its numbers: the lines all have k numbers exactly when the parse
+    gives n rows of k + 1 whose last column, and only it, is NaN (a line of k - 1 next to one of k + 1
+    would move a ``nan`` into another column; a NaN in the data itself falls back to the caller's
+    line-by-line reading and its messages)."""
     import warnings
 
     if not lines:
@@ -207,15 +212,18 @@ def _uniform_rows(lines, width=None):
     k = len(lines[0].split())
     if width is not None and k != width:
         return None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # a token that is not a number: numpy stops early and warns
-        arr = np.fromstring("\n".join(lines), sep=" ")
-    if len(arr) != k * len(lines):
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # older numpy warns and stops early at a token not a number
+            arr = np.fromstring(" nan\n".join(lines) + " nan", sep=" ")
+    except ValueError:  # numpy >= 2.x raises there instead
         return None
-    # the same total could hide lines of different counts (k - 1 then k + 1): every line's count is checked
-    if any(len(line.split()) != k for line in lines):
+    if len(arr) != (k + 1) * len(lines):
         return None
-    return arr.reshape(len(lines), k)
+    arr = arr.reshape(len(lines), k + 1)
+    if not np.isnan(arr[:, k]).all() or np.isnan(arr[:, :k]).any():
+        return None
+    return np.ascontiguousarray(arr[:, :k])
 
 
 def _index(token: str, path: str, k: int) -> int:

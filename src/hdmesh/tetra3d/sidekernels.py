@@ -100,27 +100,28 @@ def _crossings(p, q, tri, planes, boxes, lo, h, dims, start, items, stamp, mark)
     """``(signed crossings of the segment p -> q with the triangles, sure)``: +1 for each triangle crossed
     from its front (normal side) to its back, -1 the other way."""
     ny, nz = dims[1], dims[2]
-    seg_lo = np.empty(3)
-    seg_hi = np.empty(3)
-    cell_lo = np.empty(3, np.int64)
-    cell_hi = np.empty(3, np.int64)
-    for d in range(3):
-        seg_lo[d] = min(p[d], q[d])
-        seg_hi[d] = max(p[d], q[d])
-        cell_lo[d] = min(max(int(np.floor((seg_lo[d] - lo[d]) / h)), 0), dims[d] - 1)
-        cell_hi[d] = min(max(int(np.floor((seg_hi[d] - lo[d]) / h)), 0), dims[d] - 1)
+    # scalars, not small arrays: this runs once a segment, and an allocation costs more than the tests
+    x0, x1 = min(p[0], q[0]), max(p[0], q[0])
+    y0, y1 = min(p[1], q[1]), max(p[1], q[1])
+    z0, z1 = min(p[2], q[2]), max(p[2], q[2])
+    i0 = min(max(int(np.floor((x0 - lo[0]) / h)), 0), dims[0] - 1)
+    i1 = min(max(int(np.floor((x1 - lo[0]) / h)), 0), dims[0] - 1)
+    j0 = min(max(int(np.floor((y0 - lo[1]) / h)), 0), dims[1] - 1)
+    j1 = min(max(int(np.floor((y1 - lo[1]) / h)), 0), dims[1] - 1)
+    k0 = min(max(int(np.floor((z0 - lo[2]) / h)), 0), dims[2] - 1)
+    k1 = min(max(int(np.floor((z1 - lo[2]) / h)), 0), dims[2] - 1)
     delta = 0
-    for i in range(cell_lo[0], cell_hi[0] + 1):
-        for j in range(cell_lo[1], cell_hi[1] + 1):
-            for k in range(cell_lo[2], cell_hi[2] + 1):
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            for k in range(k0, k1 + 1):
                 c = (i * ny + j) * nz + k
                 for s in range(start[c], start[c + 1]):
                     t = items[s]
                     if stamp[t] == mark:
                         continue
                     stamp[t] = mark
-                    if (boxes[t, 0] > seg_hi[0] or boxes[t, 3] < seg_lo[0] or boxes[t, 1] > seg_hi[1]
-                            or boxes[t, 4] < seg_lo[1] or boxes[t, 2] > seg_hi[2] or boxes[t, 5] < seg_lo[2]):
+                    if (boxes[t, 0] > x1 or boxes[t, 3] < x0 or boxes[t, 1] > y1 or boxes[t, 4] < y0
+                            or boxes[t, 2] > z1 or boxes[t, 5] < z0):
                         continue  # disjoint boxes: exact comparisons of the inputs
                     vp, sp = _plane_side(planes, tri, t, p)
                     vq, sq = _plane_side(planes, tri, t, q)
