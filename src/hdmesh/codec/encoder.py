@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hdmesh.codec.choice import CHILDREN_MARGIN, LayerInputs, children_estimate
 from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
@@ -219,29 +220,32 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
             candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])
-        best = None
-        # mode 4 may find it cannot take the layer (the decoder's work bound): children then
-        fallback = [MODE_CHILDREN] if i else []
-        for k, mode in enumerate(candidates + fallback):
-            if k == len(candidates) and best is not None:
-                break
-            enc = RangeEncoder()
-            if i == 0:
-                try:
-                    ctx_bits = _encode_base(enc, q, lv, bits, mode, func, bmin)
-                except HdmeshError:
-                    continue  # the loops alone cannot be triangulated: not this mode
-            else:
-                try:
-                    ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, mode, tri, bits)
-                except NotApplicable:
-                    continue
+        # what every mode of the layer codes first (2D: the loops) is coded once; each mode goes on
+        # from a copy of that coder state
+        pre = RangeEncoder()
+        if i == 0:
+            ctx0, interior = _base_prefix(pre, q, lv)
+            inputs = None
+        else:
+            ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
+            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior])
+        block = b"" if params is None else _varint(len(params[i])) + params[i]
+
+        def code(mode, i=i, lv=lv, ctx0=ctx0, interior=interior, inputs=inputs, block=block, n_new=n_new):
+            enc = pre.copy()
+            ctx_bits = ctx0.copy()
+            try:
+                if i == 0:
+                    _encode_base(enc, q, lv, interior, bits, mode, func, bmin)
+                else:
+                    _encode_interior(enc, q, cf[i - 1], interior, ctx_bits, mode, tri, bits, inputs)
+            except (HdmeshError if i == 0 else NotApplicable):
+                return None  # base: the loops alone cannot be triangulated; mode 4: the decoder's bound
             if stored:
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
-            block = b"" if params is None else _varint(len(params[i])) + params[i]
-            payload = bytes([mode]) + _varint(n_new) + block + enc.finish()
-            if best is None or len(payload) < len(best):
-                best = payload
+            return bytes([mode]) + _varint(n_new) + block + enc.finish()
+
+        best = _choose(candidates, code, inputs, dim)
         need = -(-n_new // NODES_PER_BYTE)
         layers.append(best + b"\x00" * max(0, need - len(best)))
         rebuild_func = func if func is not None else func3
@@ -358,15 +362,65 @@ def _verify(c: Hierarchy, rebuild: str) -> None:
                              "(the stream would not decode to this hierarchy)")
 
 
-def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndarray:
+#: the encoder's search (tests): False = each layer's coder chosen as :func:`_choose` says; True = every
+#: applicable coder coded in full and the smallest kept (the encoder before the estimates)
+_EXHAUSTIVE = [False]
+#: when a list, each layer appends ``{mode: payload bytes or None}`` of the coders it coded (tests, analysis)
+_TRACE = None
+
+
+def _choose(candidates, code, inputs, dim) -> bytes:
+    """The layer's payload: the smallest of the coders coded (the first in ``candidates`` on a tie).
+
+    Exhaustive (``_EXHAUSTIVE``): every candidate.  Otherwise the children coder (mode 0, the costly
+    one: a nearest-neighbour search and spacing classes, and it rarely wins) is coded only where
+    :func:`hdmesh.codec.choice.children_estimate` comes within ``CHILDREN_MARGIN`` of the smallest payload
+    of the others; every other candidate is coded.  Mode 4 falls back to children where it cannot take
+    the layer, as before."""
+    exhaustive = _EXHAUSTIVE[-1] or inputs is None
+    sizes, best, best_k = {}, None, None
+    later = []
+    for k, mode in enumerate(candidates):
+        if mode == MODE_CHILDREN and not exhaustive and dim == 2 and len(candidates) > 1:
+            later.append(k)
+            continue
+        payload = code(mode)
+        sizes[mode] = None if payload is None else len(payload)
+        if payload is not None and (best is None or len(payload) < len(best) or
+                                    (len(payload) == len(best) and k < best_k)):
+            best, best_k = payload, k
+    for k in later:
+        est = children_estimate(inputs)
+        sizes["children_estimate"] = est
+        if best is not None and est > (1 + CHILDREN_MARGIN) * len(best):
+            continue
+        payload = code(candidates[k])
+        sizes[MODE_CHILDREN] = None if payload is None else len(payload)
+        if payload is not None and (best is None or len(payload) < len(best) or
+                                    (len(payload) == len(best) and k < best_k)):
+            best, best_k = payload, k
+    if best is None and inputs is not None:  # mode 4 could not take the layer: children then
+        best = code(MODE_CHILDREN)
+        sizes[MODE_CHILDREN] = len(best)
+    if _TRACE is not None:
+        _TRACE.append(sizes)
+    return best
+
+
+def _base_prefix(enc, q, lv: Level):
+    """Code the base layer's loops (2D); return the boundary flags' contexts and the interior nodes."""
     ids = lv.node_ids
-    misc = misc_model()
     if q.shape[1] == 2:
+        misc = misc_model()
         enc.encode_uints(misc, [0], [len(lv.loops)])
         enc.encode_uints(misc, np.ones(len(lv.loops), dtype=np.int64), [len(lp) for lp in lv.loops])
         for lp in lv.loops:
             encode_chain(enc, q[lp])
     interior = ids[~np.isin(ids, np.concatenate(lv.loops))] if lv.loops else ids
+    return np.full(len(ids), CTX_BASE, dtype=np.int64), interior
+
+
+def _encode_base(enc, q, lv: Level, interior, bits: int, mode: int, func, bmin) -> None:
     if mode == MODE_TRIANGLES:
         lens = np.cumsum([0] + [len(lp) for lp in lv.loops])
         lq, lloops = base_loop_mesh_input(np.concatenate([q[lp] for lp in lv.loops]),
@@ -381,10 +435,11 @@ def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndar
         encode_kd_set(enc, q[interior], q[ref], bits)
     else:
         encode_point_set(enc, q[interior], bits)
-    return np.full(len(ids), CTX_BASE, dtype=np.int64)
 
 
-def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits: int) -> np.ndarray:
+def _enhancement_prefix(enc, q, coarse: Level, fine: Level):
+    """Code an enhancement layer's loop refinement and new loops (2D); return the boundary flags'
+    contexts so far and the new nodes off the loops (the ones the layer's mode codes)."""
     nc = coarse.n_nodes  # canonical: coarse ids are 0..nc-1, new ids nc..nf-1
     nf = fine.n_nodes
     ctx_bits = np.empty(nf, dtype=np.int64)
@@ -429,20 +484,25 @@ def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits
         for lp in new_loops:
             ctx_bits[lp] = CTX_LOOP
     new = np.arange(nc, nf)
-    interior = new[~in_loop[nc:]]
+    return ctx_bits, new[~in_loop[nc:]]
+
+
+def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, bits: int, inputs) -> None:
+    """Code an enhancement layer's new nodes off the loops with ``mode``; fill their ``ctx_bits``."""
+    nc = coarse.n_nodes
+    cflag = coarse.is_boundary.astype(np.int64)
     if mode == MODE_CHILDREN:
-        order, parent = encode_children(enc, q[:nc], q[interior])
+        order, parent = encode_children(enc, q[:nc], q[interior], inputs.spacing(), inputs.parent())
         ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
     elif mode == MODE_TRIANGLES:
-        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits)
+        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min())
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
         encode_kd_set(enc, q[interior], q[:nc], bits)
         ctx_bits[interior] = CTX_NEW
     elif mode == MODE_FACES:
-        encode_on_faces(enc, q[:nc], tri, q[interior], bits)
+        encode_on_faces(enc, q[:nc], tri, q[interior], bits, inputs.spacing(), inputs.parent())
         ctx_bits[interior] = CTX_NEW
     else:
         encode_point_set(enc, q[interior], bits)
         ctx_bits[interior] = CTX_NEW
-    return ctx_bits

@@ -253,6 +253,17 @@ class RangeEncoder:
     def _grow(self):
         self._out = np.concatenate([self._out, np.zeros(len(self._out), dtype=np.uint8)])
 
+    def copy(self) -> "RangeEncoder":
+        """An independent encoder in this one's state: what both go on to code is coded after the
+        same prefix (the encoder codes a layer's shared prefix once, then each trial from a copy)."""
+        if self._done:
+            raise RuntimeError("copy() after finish()")
+        out = RangeEncoder.__new__(RangeEncoder)
+        out._st = self._st.copy()
+        out._out = self._out.copy()
+        out._done = False
+        return out
+
     def encode_uints(self, model: UIntModel, ctx, values) -> None:
         """Code unsigned integers ``values``, value ``i`` with class ``ctx[i]``."""
         vals = np.ascontiguousarray(values, dtype=np.int64)

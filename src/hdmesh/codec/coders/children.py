@@ -26,15 +26,18 @@ def assign_parents(coarse_q: np.ndarray, new_q: np.ndarray) -> np.ndarray:
     return np.asarray(j, dtype=np.int64)
 
 
-def encode_children(enc, coarse_q, new_q, cls=None) -> np.ndarray:
+def encode_children(enc, coarse_q, new_q, cls=None, parent=None) -> np.ndarray:
     """Code ``new_q`` as children of ``coarse_q``; return each new node's parent, in the
-    coded order (parents ascending, then the children's Morton order) as ``(order, parent)``."""
+    coded order (parents ascending, then the children's Morton order) as ``(order, parent)``.
+    ``cls`` (:func:`spacing_classes` of ``coarse_q``) and ``parent`` (:func:`assign_parents`) may be
+    given when the caller has them (the encoder shares them between a layer's coders)."""
     coarse_q = np.asarray(coarse_q, dtype=np.int64)
     new_q = np.asarray(new_q, dtype=np.int64)
     d = coarse_q.shape[1]
     if cls is None:
         cls = spacing_classes(coarse_q)
-    parent = assign_parents(coarse_q, new_q)
+    if parent is None:
+        parent = assign_parents(coarse_q, new_q)
     res = new_q - coarse_q[parent]
     order = np.lexsort(tuple(res[:, a] for a in range(d - 1, -1, -1)) + (parent,))
     counts = np.bincount(parent, minlength=len(coarse_q))

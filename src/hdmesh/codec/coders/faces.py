@@ -21,6 +21,7 @@ from hdmesh.codec.coders.lattice import (
 )
 from hdmesh.codec.coders.points import (
     _BOUNDARY_FACES_RECENT,
+    morton_keys,
     FACE_R2_QUANTILES,
     N_CLASSES,
     _bitlen,
@@ -339,19 +340,8 @@ def _faces_assign(Q, faces, N, ax, keep, P2, tri2, new_q):
         cen = (Q[faces[:, 0]] + Q[faces[:, 1]] + Q[faces[:, 2]]).astype(np.float64) / 3.0
         k = min(FACE_CANDIDATES, nf)
         _, cand = cKDTree(cen).query(new_q.astype(np.float64), k=k)
-        cand = np.asarray(cand, dtype=np.int64).reshape(m, k)
-        for j in range(k):
-            f = cand[:, j]
-            uv = np.take_along_axis(new_q, keep[f], axis=1)
-            t = tri2[f]
-            ins = N[f, ax[f]] != 0
-            for e0, e1 in ((0, 1), (1, 2), (2, 0)):
-                U, V = P2[t[:, e0]], P2[t[:, e1]]
-                ins &= (V[:, 0] - U[:, 0]) * (uv[:, 1] - U[:, 1]) - (V[:, 1] - U[:, 1]) * (uv[:, 0] - U[:, 0]) >= 0
-            off = np.abs(new_q[np.arange(m), ax[f]] - face_prediction(Q, faces, N, ax, keep, f, uv))
-            better = ins & ((off < boff) | ((off == boff) & (f < best)))
-            best[better] = f[better]
-            boff[better] = off[better]
+        cand = np.ascontiguousarray(np.asarray(cand, dtype=np.int64).reshape(m, k))
+        _assign_kernel(Q, np.ascontiguousarray(faces, dtype=np.int64), N, ax, keep, P2, tri2, new_q, cand, best, boff)
     on = best >= 0
     uv_all = np.zeros((m, 2), dtype=np.int64)
     d2 = np.zeros(m, dtype=np.int64)
@@ -368,6 +358,59 @@ def _faces_assign(Q, faces, N, ax, keep, P2, tri2, new_q):
         dup[1:] = (best[o[1:]] == best[o[:-1]]) & np.all(uv_all[o[1:]] == uv_all[o[:-1]], axis=1)
         best[o[dup]] = -1
     return best, boff, uv_all, d2
+
+
+@njit(cache=True)
+def _predict_one(Q, faces, N, ax, keep, f, u0, u1):
+    """:func:`face_prediction` of one point (the same integer arithmetic)."""
+    a = ax[f]
+    k0, k1 = keep[f, 0], keep[f, 1]
+    A = faces[f, 0]
+    den = N[f, a]
+    num = den * Q[A, a] - N[f, k0] * (u0 - Q[A, k0]) - N[f, k1] * (u1 - Q[A, k1])
+    if den < 0:
+        num, den = -num, -den
+    den = max(den, 1)
+    return (2 * num + den) // (2 * den)
+
+
+@njit(cache=True)
+def _predict_kernel(Q, faces, N, ax, keep, f, uv, out):
+    for i in range(f.shape[0]):
+        out[i] = _predict_one(Q, faces, N, ax, keep, f[i], uv[i, 0], uv[i, 1])
+
+
+def _predict(Q, faces, N, ax, keep, f, uv):
+    """:func:`face_prediction`, compiled (the encoder's trials call it many times a layer)."""
+    out = np.empty(len(f), dtype=np.int64)
+    _predict_kernel(Q, np.ascontiguousarray(faces, dtype=np.int64), N, ax, keep, np.ascontiguousarray(f),
+                    np.ascontiguousarray(uv, dtype=np.int64), out)
+    return out
+
+
+@njit(cache=True)
+def _assign_kernel(Q, faces, N, ax, keep, P2, tri2, new_q, cand, best, boff):
+    """:func:`_faces_assign`'s search over each node's candidate faces: a face whose closed projected
+    triangle holds the node's projection, least |offset| from its plane, lowest index on a tie."""
+    for i in range(cand.shape[0]):
+        for j in range(cand.shape[1]):
+            f = cand[i, j]
+            a = ax[f]
+            if N[f, a] == 0:
+                continue
+            u0, u1 = new_q[i, keep[f, 0]], new_q[i, keep[f, 1]]
+            ins = True
+            for e in range(3):
+                U, V = tri2[f, e], tri2[f, (e + 1) % 3]
+                if (P2[V, 0] - P2[U, 0]) * (u1 - P2[U, 1]) - (P2[V, 1] - P2[U, 1]) * (u0 - P2[U, 0]) < 0:
+                    ins = False
+                    break
+            if not ins:
+                continue
+            off = abs(new_q[i, a] - _predict_one(Q, faces, N, ax, keep, f, u0, u1))
+            if off < boff[i] or (off == boff[i] and f < best[i]):
+                best[i] = f
+                boff[i] = off
 
 
 def _pick_slots(P2, tri2, which, r2min):
@@ -432,15 +475,19 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
                 break
             enc._grow()
     if len(idx):
-        res = new_q[idx, ax[seq_tri]] - face_prediction(Q, faces, N, ax, keep, seq_tri, seq_pt)
+        res = new_q[idx, ax[seq_tri]] - _predict(Q, faces, N, ax, keep, seq_tri, seq_pt)
         res = res * np.sign(N[seq_tri, ax[seq_tri]])  # positive: out of the coarse mesh
         enc.encode_sints(UIntModel(N_CLASSES), cls[seq_tri] >> 3, res)
     if rest_coder == 1:
         if "spacing" not in cache:
             cache["spacing"] = spacing_classes(Q)
-        encode_children(enc, Q, new_q[~on], cache["spacing"])
+        parent = cache.get("parent")  # a nearest coarse node of every new node, found once a layer
+        encode_children(enc, Q, new_q[~on], cache["spacing"], None if parent is None else parent[~on])
     else:
-        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits)
+        if "keys" not in cache:  # Morton keys of the coarse and new nodes, once a layer for every trial
+            cache["keys"] = (morton_keys(Q, bits), morton_keys(new_q, bits))
+        kq, kn = cache["keys"]
+        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits, kn[~on], np.concatenate([kq, kn[on]]))
     return rank_bits if estimate else True
 
 
@@ -452,10 +499,12 @@ FACE_OFF_LIMITS = (None, 4, 2, 1)
 FACE_R2_GAIN = 0.01
 
 
-def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
+def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None) -> np.ndarray:
     """Mode 4: code ``new_q`` by the coarse boundary face each lies near; the rest as a kd set or
     as children.  Returns each new node's face (-1: coded with the rest).  Raises NotApplicable
-    where the decoder's work bound would be exceeded."""
+    where the decoder's work bound would be exceeded.  ``cls`` (:func:`spacing_classes` of
+    ``coarse_q``) and ``parent`` (:func:`hdmesh.codec.coders.children.assign_parents` of ``new_q``)
+    may be given when the caller has them: the children trials then share them."""
     from hdmesh.codec.rangecoder import RangeEncoder
 
     Q = np.ascontiguousarray(coarse_q, dtype=np.int64)
@@ -476,7 +525,9 @@ def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
         on &= d2 >= r2
         return np.where(on, best, -1), (int(d2[on].min()) if on.any() else 1)
 
-    cache = {}
+    cache = {} if cls is None else {"spacing": cls}
+    if parent is not None:
+        cache["parent"] = parent
 
     def size(face, r2, rc):
         # an estimate (everything coded but the ranks, whose bits are estimated): each trial O(1) a
