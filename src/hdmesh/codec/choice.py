@@ -19,10 +19,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.codec.coders.points import N_CLASSES, _bitlen
+from hdmesh.codec.coders.points import N_CLASSES, _bitlen, morton_keys
 from hdmesh.codec.rangecoder import zigzag
 
-__all__ = ["LayerInputs", "children_estimate", "CHILDREN_MARGIN"]
+__all__ = ["LayerInputs", "children_estimate", "morton_estimate", "CHILDREN_MARGIN"]
 
 
 class LayerInputs:
@@ -35,10 +35,17 @@ class LayerInputs:
     nearest neighbours and the same bytes).
     """
 
-    def __init__(self, coarse_q, new_q):
+    def __init__(self, coarse_q, new_q, bits):
         self.coarse_q = coarse_q
         self.new_q = new_q
-        self._tree = self._nearest = self._spacing = None
+        self.bits = bits
+        self._tree = self._nearest = self._spacing = self._keys = None
+
+    def keys(self):
+        """Morton keys (unsorted) of the coarse and of the new nodes (the kd, Morton and faces coders')."""
+        if self._keys is None:
+            self._keys = (morton_keys(self.coarse_q, self.bits), morton_keys(self.new_q, self.bits))
+        return self._keys
 
     def tree(self):
         if self._tree is None:
@@ -117,6 +124,18 @@ def children_estimate(inputs: LayerInputs) -> float:
     res = zigzag(new - q[parent])
     bits = _eg_bits(counts) + sum(_eg_bits(res[:, a]) for a in range(res.shape[1]))
     return bits / 8.0
+
+
+def morton_estimate(inputs: LayerInputs) -> float:
+    """Bytes of the Morton coder (mode 2) estimated from its gaps: the static cost of their
+    Exp-Golomb binarisation (:func:`children_estimate`'s pricing).  The adaptive coder pays more than
+    this on every layer measured (the estimate is 0.77-0.98 of the coded size: the benchmark's
+    samples and speed hierarchies), so a layer where the estimate already exceeds another coder's
+    payload skips it."""
+    keys = np.sort(inputs.keys()[1])
+    if len(keys) == 0:
+        return 0.0
+    return _eg_bits(np.diff(keys, prepend=np.int64(-1)) - 1) / 8.0
 
 
 def _eg_bits(v) -> float:

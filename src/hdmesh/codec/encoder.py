@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdmesh.codec.choice import CHILDREN_MARGIN, LayerInputs, children_estimate
+from hdmesh.codec.choice import CHILDREN_MARGIN, LayerInputs, children_estimate, morton_estimate
 from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
@@ -228,7 +228,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             inputs = None
         else:
             ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
-            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior])
+            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits)
         block = b"" if params is None else _varint(len(params[i])) + params[i]
 
         def code(mode, i=i, lv=lv, ctx0=ctx0, interior=interior, inputs=inputs, block=block, n_new=n_new):
@@ -372,33 +372,35 @@ _TRACE = None
 def _choose(candidates, code, inputs, dim) -> bytes:
     """The layer's payload: the smallest of the coders coded (the first in ``candidates`` on a tie).
 
-    Exhaustive (``_EXHAUSTIVE``): every candidate.  Otherwise the children coder (mode 0, the costly
-    one: a nearest-neighbour search and spacing classes, and it rarely wins) is coded only where
-    :func:`hdmesh.codec.choice.children_estimate` comes within ``CHILDREN_MARGIN`` of the smallest payload
-    of the others; every other candidate is coded.  Mode 4 falls back to children where it cannot take
-    the layer, as before."""
-    exhaustive = _EXHAUSTIVE[-1] or inputs is None
+    Exhaustive (``_EXHAUSTIVE``, and the base layer): every candidate.  Otherwise two coders are first
+    estimated and coded only where the estimate does not rule them out against the smallest payload of
+    the others (:mod:`hdmesh.codec.choice`): Morton (mode 2) where its estimate exceeds that payload
+    (the estimate stays below the coded size: 0.77-0.98 of it on every layer measured), and, in 2D,
+    children (mode 0, the costly one: nearest neighbours and spacing classes) where its estimate exceeds
+    it by ``CHILDREN_MARGIN``.  Mode 4 falls back to children where it cannot take the layer, as before."""
+    exhaustive = _EXHAUSTIVE[-1] or inputs is None or len(candidates) < 2
+    gated = {} if exhaustive else {MODE_MORTON: lambda: morton_estimate(inputs)}
+    if not exhaustive and dim == 2:
+        gated[MODE_CHILDREN] = lambda: children_estimate(inputs) / (1 + CHILDREN_MARGIN)
     sizes, best, best_k = {}, None, None
-    later = []
-    for k, mode in enumerate(candidates):
-        if mode == MODE_CHILDREN and not exhaustive and dim == 2 and len(candidates) > 1:
-            later.append(k)
-            continue
+
+    def take(k, mode):
+        nonlocal best, best_k
         payload = code(mode)
         sizes[mode] = None if payload is None else len(payload)
         if payload is not None and (best is None or len(payload) < len(best) or
                                     (len(payload) == len(best) and k < best_k)):
             best, best_k = payload, k
-    for k in later:
-        est = children_estimate(inputs)
-        sizes["children_estimate"] = est
-        if best is not None and est > (1 + CHILDREN_MARGIN) * len(best):
-            continue
-        payload = code(candidates[k])
-        sizes[MODE_CHILDREN] = None if payload is None else len(payload)
-        if payload is not None and (best is None or len(payload) < len(best) or
-                                    (len(payload) == len(best) and k < best_k)):
-            best, best_k = payload, k
+
+    for k, mode in enumerate(candidates):
+        if mode not in gated:
+            take(k, mode)
+    for k, mode in enumerate(candidates):
+        if mode in gated:
+            est = gated[mode]()
+            sizes[("estimate", mode)] = est
+            if best is None or est <= len(best):
+                take(k, mode)
     if best is None and inputs is not None:  # mode 4 could not take the layer: children then
         best = code(MODE_CHILDREN)
         sizes[MODE_CHILDREN] = len(best)
@@ -498,11 +500,12 @@ def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, 
         t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min())
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
-        encode_kd_set(enc, q[interior], q[:nc], bits)
+        kq, kn = inputs.keys()
+        encode_kd_set(enc, q[interior], q[:nc], bits, kn, kq)
         ctx_bits[interior] = CTX_NEW
     elif mode == MODE_FACES:
-        encode_on_faces(enc, q[:nc], tri, q[interior], bits, inputs.spacing(), inputs.parent())
+        encode_on_faces(enc, q[:nc], tri, q[interior], bits, inputs.spacing(), inputs.parent(), inputs.keys())
         ctx_bits[interior] = CTX_NEW
     else:
-        encode_point_set(enc, q[interior], bits)
+        encode_point_set(enc, q[interior], bits, inputs.keys()[1])
         ctx_bits[interior] = CTX_NEW

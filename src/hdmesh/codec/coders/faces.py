@@ -499,12 +499,13 @@ FACE_OFF_LIMITS = (None, 4, 2, 1)
 FACE_R2_GAIN = 0.01
 
 
-def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None) -> np.ndarray:
+def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None, keys=None) -> np.ndarray:
     """Mode 4: code ``new_q`` by the coarse boundary face each lies near; the rest as a kd set or
     as children.  Returns each new node's face (-1: coded with the rest).  Raises NotApplicable
     where the decoder's work bound would be exceeded.  ``cls`` (:func:`spacing_classes` of
-    ``coarse_q``) and ``parent`` (:func:`hdmesh.codec.coders.children.assign_parents` of ``new_q``)
-    may be given when the caller has them: the children trials then share them."""
+    ``coarse_q``), ``parent`` (:func:`hdmesh.codec.coders.children.assign_parents` of ``new_q``) and
+    ``keys`` (the Morton keys of ``coarse_q`` and ``new_q``) may be given when the caller has them:
+    the trials then share them."""
     from hdmesh.codec.rangecoder import RangeEncoder
 
     Q = np.ascontiguousarray(coarse_q, dtype=np.int64)
@@ -528,6 +529,8 @@ def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None) -> 
     cache = {} if cls is None else {"spacing": cls}
     if parent is not None:
         cache["parent"] = parent
+    if keys is not None:
+        cache["keys"] = keys
 
     def size(face, r2, rc):
         # an estimate (everything coded but the ranks, whose bits are estimated): each trial O(1) a

@@ -171,8 +171,9 @@ def locate_in_triangles(coarse_q, tri, new_q) -> np.ndarray:
         return np.full(len(new_q), -1, dtype=np.int64)
     lo = coarse_q.min(axis=0)
     ext = coarse_q.max(axis=0) - lo + 1
-    # cells about twice the node spacing: a typical triangle meets a few cells, a cell lists a few
-    s = max(1, int(2 * np.sqrt(float(ext[0]) * float(ext[1]) / len(coarse_q))))
+    # cells 1.5x the node spacing: a typical triangle meets a few cells, a cell lists a few (measured
+    # on the 10^5-node benchmark: 1.5x the fastest of 0.7x-3x)
+    s = max(1, int(1.5 * np.sqrt(float(ext[0]) * float(ext[1]) / len(coarse_q))))
     return _locate(coarse_q, tri, new_q, int(lo[0]), int(lo[1]), int(ext[0]), int(ext[1]), s)
 
 
