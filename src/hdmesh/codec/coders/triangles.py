@@ -7,10 +7,9 @@ the number of new nodes inside, then each one's rank among the triangle's admiss
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from hdmesh.codec.coders.lattice import (
-    _col_range,
     _point_in_tri_fast,
     _rank_in_tri_fast,
     _tri_box,
@@ -119,10 +118,11 @@ def _nearest_d2(coarse_q, new_q):
     return np.sum((coarse_q[np.asarray(j, dtype=np.int64)] - new_q) ** 2, axis=1)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _locate(P, tri, pts, x0, y0, w, h, s):
     """For each point the lowest-index closed triangle holding it (-1: none), as the owner raster
-    of :func:`hdmesh.codec.coders.lattice._rasterize` gives it (the same test), but through a bucket
+    of :func:`hdmesh.codec.coders.lattice._rasterize` gives it (the same test: the bounding box and
+    :func:`~hdmesh.codec.coders.lattice._col_range`'s orientations), but through a bucket
     grid of cell size ``s`` over the box ``[x0, x0 + w) x [y0, y0 + h)``: each triangle is listed in
     the cells its bounding box meets, in index order, so a point's cell lists every triangle that
     can hold it, lowest first.  O(triangles + points) instead of O(area)."""
@@ -146,7 +146,7 @@ def _locate(P, tri, pts, x0, y0, w, h, s):
                 rows[fill[cx * gy + cy]] = t
                 fill[cx * gy + cy] += 1
     out = np.full(pts.shape[0], -1, dtype=np.int64)
-    for k in range(pts.shape[0]):
+    for k in prange(pts.shape[0]):
         px, py = pts[k, 0], pts[k, 1]
         if px < x0 or py < y0 or px >= x0 + w or py >= y0 + h:
             continue
@@ -157,8 +157,14 @@ def _locate(P, tri, pts, x0, y0, w, h, s):
             xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
             if px < xmin or px > xmax or py < ymin or py > ymax:
                 continue
-            lo, hi = _col_range(P, t0, t1, t2, px, ymin, ymax)
-            if lo <= py <= hi:
+            # _col_range's test without its divisions: orient(u, v, p) >= 0 on every edge
+            inside = True
+            for e in range(3):
+                u, v = tri[t, e], tri[t, (e + 1) % 3]
+                if (P[v, 0] - P[u, 0]) * (py - P[u, 1]) - (P[v, 1] - P[u, 1]) * (px - P[u, 0]) < 0:
+                    inside = False
+                    break
+            if inside:
                 out[k] = t
                 break
     return out
