@@ -12,15 +12,21 @@ import pytest
 from hdmesh import delaunay2d
 from hdmesh.codec import canonical_hierarchy, decode, encode, encoder
 from hdmesh.codec.choice import LayerInputs, children_estimate, morton_estimate
-from hdmesh.codec.coders.faces import (FACE_CANDIDATES, _faces_assign, boundary_faces, face_geometry,
-                                       face_prediction)
+from hdmesh.codec.coders.faces import boundary_faces, face_geometry, face_prediction
+from hdmesh.codec.coders.faces_search import FACE_CANDIDATES, _faces_assign
 from hdmesh.codec.coders.lattice import _rasterize
 from hdmesh.codec.coders.points import morton_keys
 from hdmesh.codec.coders.triangles import locate_in_triangles
 from hdmesh.codec.rangecoder import RangeEncoder, UIntModel
 from hdmesh.codec.syntax import MODE_CHILDREN, MODE_MORTON
 
-from ._codec_synth import sphere_shell, synthetic_2d, synthetic_3d, synthetic_dense_3d, synthetic_grid_2d
+from ._codec_synth import (
+    sphere_shell,
+    synthetic_2d,
+    synthetic_3d,
+    synthetic_dense_3d,
+    synthetic_grid_2d,
+)
 
 
 def _both(h, **kw):
@@ -93,7 +99,7 @@ def test_estimate_path_skips_coders():
 def test_morton_estimate_stays_below_the_coded_size():
     for h in (synthetic_2d(seed=2, size=200, n_interior=2000), synthetic_3d(seed=1, n=600, size=60)):
         _, _, _, t_full = _both(h)
-        fast, _, t_fast, _ = _both(h)
+        _, _, t_fast, _ = _both(h)
         for tf, tx in zip(t_fast, t_full):
             if ("estimate", MODE_MORTON) in tf:
                 assert tf[("estimate", MODE_MORTON)] < tx[MODE_MORTON]

@@ -22,7 +22,7 @@ from numba import njit
 from hdmesh.codec.coders.points import N_CLASSES, _bitlen, morton_keys
 from hdmesh.codec.rangecoder import zigzag
 
-__all__ = ["LayerInputs", "children_estimate", "morton_estimate", "CHILDREN_MARGIN"]
+__all__ = ["CHILDREN_MARGIN", "LayerInputs", "children_estimate", "morton_estimate"]
 
 
 class LayerInputs:

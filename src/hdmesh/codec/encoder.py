@@ -178,7 +178,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     if mode not in METADATA:
         raise InputError(f"metadata must be True, False or one of {', '.join(METADATA)}, got {metadata!r}")
     binary = c.kind == "3d" and rebuild == "alpha3d"  # format 1.2: alpha descriptions in the layers
-    params = _layer_params(c, cf) if binary else None
+    if binary:
+        _check_alpha(cf)  # each layer's block is packed in the loop, from the incremental full meshes
     meta = _metadata(c, cf, mode == "full", rebuild, binary)
     if mode == "lean":
         from hdmesh._version import __version__
@@ -203,7 +204,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     func3 = get_rebuilder(rebuild) if dim == 3 and n_faces_candidates(c, allowed) else None
     layers = []
     tri = None
-    incremental = get_incremental(rebuild) if (func is not None or func3 is not None) else None
+    masks = binary and any(lv.info["alpha"]["mode"] == "mask" for lv in cf)
+    incremental = get_incremental(rebuild) if (func is not None or func3 is not None or masks) else None
     tick = progress or (lambda *a: None)
     for i, lv in enumerate(cf):
         tick("layers", i, len(cf))
@@ -229,9 +231,14 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         else:
             ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
             inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits)
-        block = b"" if params is None else _varint(len(params[i])) + params[i]
+        if binary:
+            packed, incremental = _layer_params(c, lv, q, incremental)
+            block = _varint(len(packed)) + packed
+        else:
+            block = b""
 
-        def code(mode, i=i, lv=lv, ctx0=ctx0, interior=interior, inputs=inputs, block=block, n_new=n_new):
+        def code(mode, i=i, lv=lv, pre=pre, ctx0=ctx0, interior=interior, inputs=inputs, block=block, n_new=n_new,
+                 tri=tri):
             enc = pre.copy()
             ctx_bits = ctx0.copy()
             try:
@@ -239,8 +246,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                     _encode_base(enc, q, lv, interior, bits, mode, func, bmin)
                 else:
                     _encode_interior(enc, q, cf[i - 1], interior, ctx_bits, mode, tri, bits, inputs)
-            except (HdmeshError if i == 0 else NotApplicable):
-                return None  # base: the loops alone cannot be triangulated; mode 4: the decoder's bound
+            except (HdmeshError, NotApplicable) as exc:
+                # base: the loops alone cannot be triangulated; mode 4: the decoder's work bound
+                if not isinstance(exc, HdmeshError if i == 0 else NotApplicable):
+                    raise
+                return None
             if stored:
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
             return bytes([mode]) + _varint(n_new) + block + enc.finish()
@@ -309,28 +319,45 @@ def n_faces_candidates(c: Hierarchy, allowed) -> bool:
     return c.n_levels > 1 and (allowed is None or MODE_FACES in allowed)
 
 
-def _layer_params(c: Hierarchy, cf) -> list:
-    """Each level's alpha description as the binary block its layer carries (coarsest first)."""
-    from hdmesh.kernel.api import delaunay3d
-    from hdmesh.tetra3d.alpha import alpha_description_problem, global_alpha
+def _check_alpha(cf) -> None:
+    """Every level needs a valid alpha description (an 'alpha3d' stream rebuilds from it): refused
+    before any layer is coded."""
+    from hdmesh.tetra3d.alpha import alpha_description_problem
 
-    out = []
     for lv in cf:
         desc = lv.info.get("alpha") if isinstance(lv.info, dict) else None
         problem = "no 'alpha' description" if desc is None else alpha_description_problem(desc)
         if problem:
             raise InputError(f"hierarchy: level {lv.level}: {problem} (an 'alpha3d' stream rebuilds from it)")
-        if desc["mode"] != "mask":
-            out.append(pack_alpha(desc))
-            continue
-        pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
-        full = np.asarray(delaunay3d(pts), dtype=np.int64)
-        ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
+
+
+def _layer_params(c: Hierarchy, lv: Level, q, incremental):
+    """The level's alpha description as the binary block its layer carries, and the incremental
+    builder (None once it gave up).  A mask is packed against the level's full Delaunay tetrahedra:
+    the incremental builder's (the nodes grown coarse to fine, as the decoder does, instead of one
+    build per level), from scratch where there is none."""
+    from hdmesh.tetra3d.alpha import global_alpha
+
+    desc = lv.info["alpha"]
+    if desc["mode"] != "mask":
+        return pack_alpha(desc), incremental
+    pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
+    full = None
+    if incremental is not None:
         try:
-            out.append(pack_alpha(desc, pts, full, ref if ref > 0 else 1.0))
-        except ValueError as exc:
-            raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
-    return out
+            incremental.add(q[incremental.n:lv.n_nodes])
+            full = incremental.full()[0]
+        except Unsupported:
+            incremental = None
+    if full is None:
+        from hdmesh.kernel.api import delaunay3d
+
+        full = np.asarray(delaunay3d(pts), dtype=np.int64)
+    ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
+    try:
+        return pack_alpha(desc, pts, full, ref if ref > 0 else 1.0), incremental
+    except ValueError as exc:
+        raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
 
 
 def _metadata(c, cf, full: bool, rebuild: str, binary: bool = False) -> dict:

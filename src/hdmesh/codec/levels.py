@@ -483,6 +483,15 @@ class _Incremental3DLevels(_IncrementalLevels):
         from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
 
         super().__init__(IncrementalDelaunay3D())
+        self._full = (-1, None)
+
+    def full(self):
+        """``(tetrahedra, neighbors)``: the full canonical Delaunay tetrahedra of the points so far,
+        collected once per size (the encoder packs a mask level's flags against them, then
+        :meth:`level` filters them)."""
+        if self._full[0] != self.inc.n:
+            self._full = (self.inc.n, self.inc.full_tetrahedra(neighbors=True))
+        return self._full[1]
 
     def level(self, points, loops, info, last):
         from hdmesh.kernel.incremental2d import Unsupported
@@ -492,7 +501,7 @@ class _Incremental3DLevels(_IncrementalLevels):
         from hdmesh.codec.coders.faces import faces_from_neighbors, seed_boundary_faces
 
         pts = np.ascontiguousarray(points[: self.inc.n], dtype=np.int64)
-        tets, nb = self.inc.full_tetrahedra(neighbors=True)  # canonical (collected so): subsets stay so
+        tets, nb = self.full()  # canonical (collected so): subsets stay so
         keep = Alpha3DDeriver._keep(pts, tets, info)
         kept = tets
         if not keep.all():  # the kept subset and its neighbours: a dropped one is none

@@ -253,7 +253,7 @@ class RangeEncoder:
     def _grow(self):
         self._out = np.concatenate([self._out, np.zeros(len(self._out), dtype=np.uint8)])
 
-    def copy(self) -> "RangeEncoder":
+    def copy(self) -> RangeEncoder:
         """An independent encoder in this one's state: what both go on to code is coded after the
         same prefix (the encoder codes a layer's shared prefix once, then each trial from a copy)."""
         if self._done:
