@@ -16,7 +16,7 @@ from hdmesh.codec.coders.faces import boundary_faces, face_geometry, face_predic
 from hdmesh.codec.coders.faces_search import FACE_CANDIDATES, _faces_assign
 from hdmesh.codec.coders.lattice import _rasterize
 from hdmesh.codec.coders.points import morton_keys
-from hdmesh.codec.coders.triangles import locate_in_triangles
+from hdmesh.codec.coders.tri_locate import locate_in_triangles
 from hdmesh.codec.rangecoder import RangeEncoder, UIntModel
 from hdmesh.codec.syntax import MODE_CHILDREN, MODE_MORTON
 
@@ -193,17 +193,6 @@ def test_compiled_face_search_equals_the_numpy_one():
     rb, ro = _faces_assign_reference(q, faces, *geo, new)
     dup = (best < 0) & (rb >= 0)  # the compiled path also drops a face's repeated projections
     assert np.array_equal(best[~dup], rb[~dup]) and np.array_equal(boff, ro)
-
-
-def test_morton_keys_equal_the_bit_loop():
-    rng = np.random.default_rng(5)
-    for d, bits in ((2, 26), (3, 21), (3, 1)):
-        q = rng.integers(0, 1 << bits, size=(500, d))
-        want = np.zeros(len(q), dtype=np.int64)
-        for b in range(bits):
-            for a in range(d):
-                want |= ((q[:, a] >> b) & 1) << (b * d + a)
-        assert np.array_equal(morton_keys(q, bits), want)
 
 
 def test_range_encoder_copy_continues_alike():

@@ -483,15 +483,6 @@ class _Incremental3DLevels(_IncrementalLevels):
         from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
 
         super().__init__(IncrementalDelaunay3D())
-        self._full = (-1, None)
-
-    def full(self):
-        """``(tetrahedra, neighbors)``: the full canonical Delaunay tetrahedra of the points so far,
-        collected once per size (the encoder packs a mask level's flags against them, then
-        :meth:`level` filters them)."""
-        if self._full[0] != self.inc.n:
-            self._full = (self.inc.n, self.inc.full_tetrahedra(neighbors=True))
-        return self._full[1]
 
     def level(self, points, loops, info, last):
         from hdmesh.kernel.incremental2d import Unsupported
@@ -514,6 +505,16 @@ class _Incremental3DLevels(_IncrementalLevels):
         kept.flags.writeable = False
         seed_boundary_faces(kept, *faces_from_neighbors(kept, nb))
         return kept
+
+    def full(self):
+        """``(tetrahedra, neighbors)``: the full canonical Delaunay tetrahedra of the points so far,
+        collected once per size (the encoder packs a mask level's flags against them, then
+        :meth:`level` filters them)."""
+        n, res = getattr(self, "_full", (-1, None))
+        if n != self.inc.n:
+            res = self.inc.full_tetrahedra(neighbors=True)
+            self._full = (self.inc.n, res)
+        return res
 
 
 _INCREMENTAL = {"cdt2d": ("incremental2d", _Incremental2DLevels), "alpha3d": ("incremental3d", _Incremental3DLevels)}

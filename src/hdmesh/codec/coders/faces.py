@@ -12,7 +12,6 @@ from numba import njit, prange
 
 from hdmesh.codec.coders.chains import _check_box
 from hdmesh.codec.coders.children import decode_children, encode_children
-from hdmesh.codec.coders.faces_search import FACE_CANDIDATES, _faces_assign, _predict  # noqa: F401
 from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
 from hdmesh.codec.coders.lattice import (
     _point_in_tri_fast,
@@ -22,7 +21,6 @@ from hdmesh.codec.coders.lattice import (
 )
 from hdmesh.codec.coders.points import (
     _BOUNDARY_FACES_RECENT,
-    morton_keys,
     FACE_R2_QUANTILES,
     N_CLASSES,
     _bitlen,
@@ -350,6 +348,9 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
     ``rest_coder`` (0 kd, 1 children).  False if the decoder's work bound would be exceeded.
     ``estimate``: code all but the ranks, and return the ranks' estimated bits instead (their exact
     slot counts cost O(sqrt(r2min)) a face, the rest O(1))."""
+    from hdmesh.codec.coders.faces_search import _predict
+    from hdmesh.codec.coders.points import morton_keys
+
     nf, m = len(faces), len(new_q)
     on = face >= 0
     enc.encode_uints(UIntModel(2), [0, 1], [r2min, rest_coder])
@@ -417,6 +418,7 @@ def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None, key
     ``coarse_q``), ``parent`` (:func:`hdmesh.codec.coders.children.assign_parents` of ``new_q``) and
     ``keys`` (the Morton keys of ``coarse_q`` and ``new_q``) may be given when the caller has them:
     the trials then share them."""
+    from hdmesh.codec.coders.faces_search import _faces_assign
     from hdmesh.codec.rangecoder import RangeEncoder
 
     Q = np.ascontiguousarray(coarse_q, dtype=np.int64)

@@ -43,23 +43,13 @@ def box_bits(span) -> int:
 
 def morton_keys(q: np.ndarray, bits: int) -> np.ndarray:
     """Z-order keys of offsets ``q`` (n, d): bit ``b`` of axis ``a`` goes to bit ``b * d + a``."""
-    q = np.ascontiguousarray(q, dtype=np.int64)
+    q = np.asarray(q, dtype=np.int64)
     n, d = q.shape
     key = np.zeros(n, dtype=np.int64)
-    _morton_kernel(q, int(bits), key)
+    for b in range(bits):
+        for a in range(d):
+            key |= ((q[:, a] >> b) & 1) << (b * d + a)
     return key
-
-
-@njit(cache=True)
-def _morton_kernel(q, bits, key):
-    # one pass over the points (the numpy form made bits * d passes over all of them)
-    d = q.shape[1]
-    for i in range(q.shape[0]):
-        k = np.int64(0)
-        for b in range(bits):
-            for a in range(d):
-                k |= ((q[i, a] >> b) & 1) << (b * d + a)
-        key[i] = k
 
 
 def morton_points(keys: np.ndarray, d: int, bits: int) -> np.ndarray:
