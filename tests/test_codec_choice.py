@@ -118,6 +118,12 @@ def test_layer_inputs_match_the_coders_own():
         assert np.array_equal(li.spacing(), spacing_classes(q))
         assert li.keys()[0].tolist() == morton_keys(q, 9).tolist()
         assert children_estimate(li) > 0 and morton_estimate(li) > 0
+    from hdmesh import delaunay3d
+
+    for seed in range(3):  # 3D: the spacing classes from the full Delaunay's edges
+        q = np.unique(np.random.default_rng(seed).integers(0, 50 * (seed + 1), size=(300, 3)), axis=0)
+        full = np.asarray(delaunay3d(q), dtype=np.int64)
+        assert np.array_equal(LayerInputs(q, q[:5], 9, full).spacing(), spacing_classes(q))
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -35,10 +35,11 @@ class LayerInputs:
     nearest neighbours and the same bytes).
     """
 
-    def __init__(self, coarse_q, new_q, bits):
+    def __init__(self, coarse_q, new_q, bits, coarse_full=None):
         self.coarse_q = coarse_q
         self.new_q = new_q
         self.bits = bits
+        self.coarse_full = coarse_full  # 3D: the coarse level's full Delaunay tetrahedra, when known
         self._tree = self._nearest = self._spacing = self._keys = None
 
     def keys(self):
@@ -96,6 +97,13 @@ class LayerInputs:
             q = self.coarse_q
             if len(q) < 2:
                 self._spacing = np.zeros(len(q), dtype=np.int64)
+            elif self.coarse_full is not None and len(self.coarse_full):
+                # a nearest other node is joined to each node by a Delaunay edge (the ball on that
+                # pair as diameter holds no other node, closed: a strongly Delaunay edge, in every
+                # Delaunay tetrahedralization): the least squared edge length of each node, exact
+                d2 = _least_edge_d2(np.ascontiguousarray(q, dtype=np.int64),
+                                    np.ascontiguousarray(self.coarse_full, dtype=np.int64))
+                self._spacing = np.minimum((_bitlen(d2) + 1) // 2, N_CLASSES - 1)
             else:
                 _, nb = self.tree().query(q.astype(np.float64), k=2)
                 d2 = np.sum((q[nb[:, 1]] - q) ** 2, axis=1)
@@ -200,3 +208,24 @@ def _grid_nearest(P, Q, w, h, s):
         near[k] = arg
         d2[k] = best
     return near, d2
+
+
+@njit(cache=True)
+def _least_edge_d2(P, tets):
+    """Per node, the least squared length of the tetrahedra's edges at it (int64, exact)."""
+    n = P.shape[0]
+    out = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
+    for t in range(tets.shape[0]):
+        for a in range(3):
+            u = tets[t, a]
+            for b in range(a + 1, 4):
+                v = tets[t, b]
+                dd = 0
+                for k in range(P.shape[1]):
+                    e = P[u, k] - P[v, k]
+                    dd += e * e
+                if dd < out[u]:
+                    out[u] = dd
+                if dd < out[v]:
+                    out[v] = dd
+    return out

@@ -203,7 +203,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     func = get_rebuilder(rebuild) if dim == 2 else None
     func3 = get_rebuilder(rebuild) if dim == 3 and n_faces_candidates(c, allowed) else None
     layers = []
-    tri = None
+    tri = coarse_full = None
     masks = binary and any(lv.info["alpha"]["mode"] == "mask" for lv in cf)
     incremental = get_incremental(rebuild) if (func is not None or func3 is not None or masks) else None
     tick = progress or (lambda *a: None)
@@ -230,7 +230,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             inputs = None
         else:
             ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
-            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits)
+            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits, coarse_full)
         if binary:
             packed, incremental = _layer_params(c, lv, q, incremental)
             block = _varint(len(packed)) + packed
@@ -262,11 +262,13 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         if rebuild_func is not None and i < len(cf) - 1:
             # the decoder predicts from the REBUILT coarse mesh (2D triangles, mode 4's tetrahedra), so the
             # encoder must use the same: grown coarse to fine as the decoder does, from scratch otherwise
-            tri = None
+            tri = coarse_full = None
             if incremental is not None:
                 try:
                     incremental.add(q[incremental.n:lv.n_nodes])
                     tri = incremental.level(c.points, lv.loops, lv.info, False)
+                    if hasattr(incremental, "full"):  # 3D: the next layer's spacing classes read it
+                        coarse_full = incremental.full()[0]
                 except Unsupported:
                     incremental = None
             if tri is None:
