@@ -116,7 +116,9 @@ def test_layer_inputs_match_the_coders_own():
         li = LayerInputs(q, new, 9)
         assert np.array_equal(li.parent(), assign_parents(q, new))
         assert np.array_equal(li.spacing(), spacing_classes(q))
-        assert li.keys()[0].tolist() == morton_keys(q, 9).tolist()
+        kq, kn, order = li.keys()
+        assert np.array_equal(kq, np.sort(morton_keys(q, 9)))
+        assert np.array_equal(kn, morton_keys(new, 9)[order]) and np.all(np.diff(kn) >= 0)
         assert children_estimate(li) > 0 and morton_estimate(li) > 0
     from hdmesh import delaunay3d
 

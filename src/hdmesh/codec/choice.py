@@ -43,9 +43,12 @@ class LayerInputs:
         self._tree = self._nearest = self._spacing = self._keys = None
 
     def keys(self):
-        """Morton keys (unsorted) of the coarse and of the new nodes (the kd, Morton and faces coders')."""
+        """Morton keys of the coarse and of the new nodes (the kd, Morton and faces coders'):
+        ``(coarse keys sorted, new keys sorted, order)`` with ``new keys sorted = keys[order]``."""
         if self._keys is None:
-            self._keys = (morton_keys(self.coarse_q, self.bits), morton_keys(self.new_q, self.bits))
+            kn = morton_keys(self.new_q, self.bits)
+            order = np.argsort(kn, kind="stable")
+            self._keys = (np.sort(morton_keys(self.coarse_q, self.bits)), kn[order], order)
         return self._keys
 
     def tree(self):
@@ -140,7 +143,7 @@ def morton_estimate(inputs: LayerInputs) -> float:
     this on every layer measured (the estimate is 0.77-0.98 of the coded size: the benchmark's
     samples and speed hierarchies), so a layer where the estimate already exceeds another coder's
     payload skips it."""
-    keys = np.sort(inputs.keys()[1])
+    keys = inputs.keys()[1]
     if len(keys) == 0:
         return 0.0
     return _eg_bits(np.diff(keys, prepend=np.int64(-1)) - 1) / 8.0

@@ -529,7 +529,7 @@ def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, 
         t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min())
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
-        kq, kn = inputs.keys()
+        kq, kn, _ = inputs.keys()
         encode_kd_set(enc, q[interior], q[:nc], bits, kn, kq)
         ctx_bits[interior] = CTX_NEW
     elif mode == MODE_FACES:

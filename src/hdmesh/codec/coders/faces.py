@@ -397,9 +397,12 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
         encode_children(enc, Q, new_q[~on], cache["spacing"], None if parent is None else parent[~on])
     else:
         if "keys" not in cache:  # Morton keys of the coarse and new nodes, once a layer for every trial
-            cache["keys"] = (morton_keys(Q, bits), morton_keys(new_q, bits))
-        kq, kn = cache["keys"]
-        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits, kn[~on], np.concatenate([kq, kn[on]]))
+            kn = morton_keys(new_q, bits)
+            order = np.argsort(kn, kind="stable")
+            cache["keys"] = (np.sort(morton_keys(Q, bits)), kn[order], order)
+        kq, kn, order = cache["keys"]  # sorted: each trial's subsets stay sorted runs
+        on_s = on[order]
+        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits, kn[~on_s], np.concatenate([kq, kn[on_s]]))
     return rank_bits if estimate else True
 
 
@@ -416,7 +419,8 @@ def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None, key
     as children.  Returns each new node's face (-1: coded with the rest).  Raises NotApplicable
     where the decoder's work bound would be exceeded.  ``cls`` (:func:`spacing_classes` of
     ``coarse_q``), ``parent`` (:func:`hdmesh.codec.coders.children.assign_parents` of ``new_q``) and
-    ``keys`` (the Morton keys of ``coarse_q`` and ``new_q``) may be given when the caller has them:
+    ``keys`` (:meth:`hdmesh.codec.choice.LayerInputs.keys`: the sorted Morton keys of ``coarse_q`` and
+    ``new_q``, and the order sorting the latter) may be given when the caller has them:
     the trials then share them."""
     from hdmesh.codec.coders.faces_search import _faces_assign
     from hdmesh.codec.rangecoder import RangeEncoder

@@ -189,14 +189,15 @@ def _kd_decode(st, data, n_all, ref, D, d, bitp, splitp, out_keys, limit):
 
 def encode_kd_set(enc, q, ref_q, bits, keys=None, ref_keys=None) -> None:
     """Code the point set ``q`` with the kd-tree coder, contexts from the reference points ``ref_q``.
-    ``keys`` / ``ref_keys``: their Morton keys, unsorted, when the caller has them (the encoder's
-    trials code many subsets of one layer's nodes)."""
+    ``keys`` / ``ref_keys``: their Morton keys when the caller has them, best as a few sorted runs
+    (the encoder's trials code many subsets of one layer's nodes)."""
     from hdmesh.codec.rangecoder import BitModel
 
     d = q.shape[1]
-    keys = np.ascontiguousarray(np.sort(morton_keys(q, bits) if keys is None else keys))
+    # given keys come as a few sorted runs (the encoder's): a stable sort merges them in O(n)
+    keys = np.ascontiguousarray(np.sort(morton_keys(q, bits)) if keys is None else np.sort(keys, kind="stable"))
     if ref_keys is not None:
-        ref = np.ascontiguousarray(np.sort(ref_keys))
+        ref = np.ascontiguousarray(np.sort(ref_keys, kind="stable"))
     else:
         ref = np.ascontiguousarray(np.sort(morton_keys(ref_q, bits))) if len(ref_q) else np.zeros(0, dtype=np.int64)
     bitp, splitp = BitModel(KD_BIT_CTX).probs, UIntModel(KD_SPLIT_CTX).probs

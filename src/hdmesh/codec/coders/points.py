@@ -80,8 +80,9 @@ def spacing_classes(q: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- point sets
 def encode_point_set(enc, q: np.ndarray, bits: int, keys=None) -> None:
-    """Mode 2; ``keys``: the points' Morton keys (any order) when the caller has them."""
-    keys = np.sort(morton_keys(q, bits) if keys is None else keys)
+    """Mode 2; ``keys``: the points' Morton keys when the caller has them (best sorted: a stable sort
+    of sorted runs is a merge)."""
+    keys = np.sort(morton_keys(q, bits)) if keys is None else np.sort(keys, kind="stable")
     gaps = np.diff(keys, prepend=np.int64(-1)) - 1
     enc.encode_uints(UIntModel(1), np.zeros(len(gaps), dtype=np.int64), gaps)
 
