@@ -61,6 +61,13 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
     >>> c == h
     True
     """
+    _check_nesting(h)
+    return h.canonical()
+
+
+def _check_nesting(h) -> None:
+    """The checks the stream needs before canonical ids exist (level 0 holding every node, each
+    coarser level a subset of the finer one); InputError naming the fault."""
     if not isinstance(h, Hierarchy):
         raise InputError(f"encode needs an hdmesh.Hierarchy, got {type(h).__name__}")
     n = len(h.points)
@@ -79,7 +86,37 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
             raise InputError(f"hierarchy: level {lv.level} nodes are not a subset of level "
                              f"{h.levels[k - 1].level}'s")
         depth[ids] = k
-    return h.canonical()
+
+
+def _encoding_form(h: Hierarchy):
+    """What the encoder reads of :func:`canonical_hierarchy` ``(h)`` (checked by it first), without
+    the canonical row order of every level's simplices, which no coder reads: 2D levels carry no
+    simplices here (the coarse meshes are rebuilt as the decoder does), 3D ones carry them relabelled
+    (for the derived boundary flags, which take any row order).  The cached canonical form when
+    ``h`` has one.  At 10^6 2D nodes the simplices' sort was 1.5 s of a 6 s encode."""
+    from types import SimpleNamespace
+
+    from hdmesh.kernel.canonical import canonical_loops, canonical_node_order
+
+    cached = h.__dict__.get("_canonical")
+    if cached is not None:
+        return cached
+    order = canonical_node_order(h.points, [lv.node_ids for lv in h.levels])
+    newid = np.empty(len(order), dtype=np.int64)
+    newid[order] = np.arange(len(order))
+    levels = []
+    for lv in h.levels:
+        # level k is the canonical ids 0 .. n_k - 1 (the checks above): placed, not sorted
+        n_k = lv.n_nodes
+        ids = newid[lv.node_ids]
+        flags = np.empty(n_k, dtype=lv.is_boundary.dtype)
+        flags[ids] = lv.is_boundary
+        simp = newid[lv.simplices] if h.kind == "3d" and len(lv.simplices) else None
+        levels.append(SimpleNamespace(level=lv.level, node_ids=np.arange(n_k, dtype=np.int64), simplices=simp,
+                                      is_boundary=flags, loops=tuple(canonical_loops([newid[lp] for lp in lv.loops])),
+                                      info=lv.info, n_nodes=n_k))
+    return SimpleNamespace(kind=h.kind, dim=h.dim, points=h.points[order], levels=levels, frame=h.frame,
+                           params=h.params, meta=h.meta, n_levels=h.n_levels)
 
 
 def _check_loops(lv: Level, n_nodes: int):
@@ -156,7 +193,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         except (KeyError, TypeError):
             raise InputError(f"modes must be a subset of {sorted(names)}, got {modes!r}") from None
     sections = _checked_sections(extra_sections)
-    c = canonical_hierarchy(h)
+    _check_nesting(h)
+    c = _encoding_form(h)
     dim = c.dim
     n = len(c.points)
     if n > MAX_NODES:
@@ -283,7 +321,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         meta=meta)
     data = write_stream(header, layers, sections)
     if verify:
-        _verify(c, rebuild)
+        _verify(canonical_hierarchy(h), rebuild)
     return data
 
 

@@ -8,19 +8,21 @@ instead of O(area) (tests/test_codec_choice.py compares the two on every lattice
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hdmesh.codec.coders.lattice import _tri_box
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _locate(P, tri, pts, x0, y0, w, h, s):
     """For each point the lowest-index closed triangle holding it (-1: none), as the owner raster
     of :func:`hdmesh.codec.coders.lattice._rasterize` gives it (the same test: the bounding box and
     :func:`~hdmesh.codec.coders.lattice._col_range`'s orientations), but through a bucket
     grid of cell size ``s`` over the box ``[x0, x0 + w) x [y0, y0 + h)``: each triangle is listed in
     the cells its bounding box meets, in index order, so a point's cell lists every triangle that
-    can hold it, lowest first.  O(triangles + points) instead of O(area)."""
+    can hold it, lowest first.  O(triangles + points) instead of O(area).  Serial: on this shared
+    2-core machine a parallel loop gained little idle (0.033 s against 0.047 s for the 10^5-node
+    benchmark's layers) and lost several times that under load."""
     gx = (w - 1) // s + 1
     gy = (h - 1) // s + 1
     cnt = np.zeros(gx * gy + 1, dtype=np.int64)
@@ -41,7 +43,7 @@ def _locate(P, tri, pts, x0, y0, w, h, s):
                 rows[fill[cx * gy + cy]] = t
                 fill[cx * gy + cy] += 1
     out = np.full(pts.shape[0], -1, dtype=np.int64)
-    for k in prange(pts.shape[0]):
+    for k in range(pts.shape[0]):
         px, py = pts[k, 0], pts[k, 1]
         if px < x0 or py < y0 or px >= x0 + w or py >= y0 + h:
             continue
