@@ -35,12 +35,20 @@ class LayerInputs:
     nearest neighbours and the same bytes).
     """
 
-    def __init__(self, coarse_q, new_q, bits, coarse_full=None):
+    def __init__(self, coarse_q, new_q, bits, coarse_full=None, coarse_box=None, fine_box=None):
         self.coarse_q = coarse_q
         self.new_q = new_q
         self.bits = bits
         self.coarse_full = coarse_full  # 3D: the coarse level's full Delaunay tetrahedra, when known
+        self.coarse_box = coarse_box  # (lo, hi) of coarse_q, and of the finer level (holding new_q)
+        self.fine_box = fine_box
         self._tree = self._nearest = self._spacing = self._keys = None
+
+    def locate(self, tri):
+        """:func:`hdmesh.codec.coders.tri_locate.locate_in_triangles` of the new nodes (2D)."""
+        from hdmesh.codec.coders.tri_locate import locate_in_triangles
+
+        return locate_in_triangles(self.coarse_q, tri, self.new_q, self.coarse_box)
 
     def keys(self):
         """Morton keys of the coarse and of the new nodes (the kd, Morton and faces coders'):
@@ -83,8 +91,11 @@ class LayerInputs:
             if len(new) == 0 or q.shape[1] != 2:
                 self._any = self.nearest()
             else:
-                lo = np.minimum(q.min(axis=0), new.min(axis=0))
-                ext = np.maximum(q.max(axis=0), new.max(axis=0)) - lo + 1
+                if self.fine_box is not None:  # holds both sets
+                    lo, ext = self.fine_box[0], self.fine_box[1] - self.fine_box[0] + 1
+                else:
+                    lo = np.minimum(q.min(axis=0), new.min(axis=0))
+                    ext = np.maximum(q.max(axis=0), new.max(axis=0)) - lo + 1
                 s = max(1, int(np.sqrt(float(ext[0]) * float(ext[1]) / len(q))))  # about one node a cell
                 self._any = _grid_nearest(q - lo, new - lo, int(ext[0]), int(ext[1]), s)
         return self._any

@@ -233,7 +233,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         raise InputError("hierarchy: a 3D hierarchy has no loops")
     for lv in c.levels:
         _check_loops(lv, n)
-    stored = any(not np.array_equal(lv.is_boundary, derived_boundary(c.kind, lv)) for lv in c.levels)
+    stored = any(not np.array_equal(lv.is_boundary, _derived_flags(c.kind, lv)) for lv in c.levels)
     for k, lv in enumerate(c.levels):
         if lv.level != c.levels[0].level + k:
             raise InputError("hierarchy: level numbers must be consecutive, finest first")
@@ -245,6 +245,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     masks = binary and any(lv.info["alpha"]["mode"] == "mask" for lv in cf)
     incremental = get_incremental(rebuild) if (func is not None or func3 is not None or masks) else None
     tick = progress or (lambda *a: None)
+    boxes = _prefix_boxes(q, [lv.n_nodes for lv in cf])
     for i, lv in enumerate(cf):
         tick("layers", i, len(cf))
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
@@ -253,7 +254,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         else:
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
-                ext = np.prod(q[:cf[i - 1].n_nodes].max(axis=0) - q[:cf[i - 1].n_nodes].min(axis=0) + 1)
+                ext = np.prod(boxes[i - 1][1] - boxes[i - 1][0] + 1)
                 if ext <= TRI_RASTER_MAX:
                     candidates.insert(0, MODE_TRIANGLES)
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
@@ -268,7 +269,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             inputs = None
         else:
             ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
-            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits, coarse_full)
+            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits, coarse_full, boxes[i - 1], boxes[i])
         if binary:
             packed, incremental = _layer_params(c, lv, q, incremental)
             block = _varint(len(packed)) + packed
@@ -357,6 +358,30 @@ def _checked_sections(extra_sections) -> list:
 def n_faces_candidates(c: Hierarchy, allowed) -> bool:
     """Whether mode 4 may be tried at all (3D, more than one level, not excluded by ``modes``)."""
     return c.n_levels > 1 and (allowed is None or MODE_FACES in allowed)
+
+
+def _prefix_boxes(q, counts) -> list:
+    """``(lo, hi)`` of ``q[:n]`` for each of the increasing ``counts`` (each node read once)."""
+    out, lo, hi, start = [], None, None, 0
+    for n in counts:
+        part = q[start:n]
+        if len(part):
+            a, b = part.min(axis=0), part.max(axis=0)
+            lo, hi = (a, b) if lo is None else (np.minimum(lo, a), np.maximum(hi, b))
+        out.append((lo, hi))
+        start = n
+    return out
+
+
+def _derived_flags(kind, lv) -> np.ndarray:
+    """:func:`hdmesh.codec.layers.derived_boundary` of an encoding-form level (ids 0 .. n - 1: a 2D
+    level's loop nodes are marked directly, no search)."""
+    if kind != "2d":
+        return derived_boundary(kind, lv)
+    flags = np.zeros(lv.n_nodes, dtype=bool)
+    if lv.loops:
+        flags[np.concatenate(lv.loops)] = True
+    return flags
 
 
 def _check_alpha(cf) -> None:
@@ -564,7 +589,7 @@ def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, 
         order, parent = encode_children(enc, q[:nc], q[interior], inputs.spacing(), inputs.parent())
         ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
     elif mode == MODE_TRIANGLES:
-        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min())
+        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min(), inputs.locate(tri))
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
         kq, kn, _ = inputs.keys()

@@ -67,13 +67,14 @@ def _locate(P, tri, pts, x0, y0, w, h, s):
     return out
 
 
-def locate_in_triangles(coarse_q, tri, new_q) -> np.ndarray:
+def locate_in_triangles(coarse_q, tri, new_q, box=None) -> np.ndarray:
     """Each new node's coarse triangle for the triangle coder (-1: in none): the lowest-index closed
-    triangle holding it (int64 inputs, ``tri`` counter-clockwise)."""
+    triangle holding it (int64 inputs, ``tri`` counter-clockwise; ``box``: ``(lo, hi)`` of ``coarse_q``
+    when the caller has it)."""
     if len(new_q) == 0 or len(tri) == 0:
         return np.full(len(new_q), -1, dtype=np.int64)
-    lo = coarse_q.min(axis=0)
-    ext = coarse_q.max(axis=0) - lo + 1
+    lo, hi = (coarse_q.min(axis=0), coarse_q.max(axis=0)) if box is None else box  # box: of coarse_q
+    ext = hi - lo + 1
     # cells 1.5x the node spacing: a typical triangle meets a few cells, a cell lists a few (measured
     # on the 10^5-node benchmark: 1.5x the fastest of 0.7x-3x)
     s = max(1, int(1.5 * np.sqrt(float(ext[0]) * float(ext[1]) / len(coarse_q))))
