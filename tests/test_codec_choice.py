@@ -1,4 +1,4 @@
-"""The encoder's per-layer coder choice (hdmesh.codec.choice, encoder._choose) and its fast helpers.
+"""The encoder's per-layer coder choice (hdmesh.codec.choice, choice.choose_payload) and its fast helpers.
 
 The estimate path must give the bytes of the exhaustive search (every coder coded, the smallest kept)
 wherever the estimates do not rule out the winner; the helpers that replaced slower code (the bucket
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hdmesh import delaunay2d
-from hdmesh.codec import canonical_hierarchy, decode, encode, encoder
+from hdmesh.codec import canonical_hierarchy, choice, decode, encode
 from hdmesh.codec.choice import LayerInputs, children_estimate, morton_estimate
 from hdmesh.codec.coders.faces import boundary_faces, face_geometry, face_prediction
 from hdmesh.codec.coders.faces_search import FACE_CANDIDATES, _faces_assign
@@ -32,19 +32,19 @@ from ._codec_synth import (
 def _both(h, **kw):
     """(estimate-path bytes, exhaustive bytes, per-layer traces of each)."""
     kw.setdefault("rebuild", "test-cdt2d" if h.kind == "2d" else "test-alpha3d")
-    encoder._TRACE = []
+    choice._TRACE = []
     try:
         fast = encode(h, **kw)
-        t_fast = encoder._TRACE
-        encoder._TRACE = []
-        encoder._EXHAUSTIVE.append(True)
+        t_fast = choice._TRACE
+        choice._TRACE = []
+        choice._EXHAUSTIVE.append(True)
         try:
             full = encode(h, **kw)
         finally:
-            encoder._EXHAUSTIVE.pop()
-        t_full = encoder._TRACE
+            choice._EXHAUSTIVE.pop()
+        t_full = choice._TRACE
     finally:
-        encoder._TRACE = None
+        choice._TRACE = None
     return fast, full, t_fast, t_full
 
 

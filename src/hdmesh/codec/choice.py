@@ -1,17 +1,19 @@
 """The encoder's choice of each layer's coder (docs/stream.md section 9, "Coder choice per layer").
 
-Every applicable coder of a layer used to be run in full and the smallest payload kept.  Now:
+Every applicable coder of a layer used to be run in full and the smallest payload kept.  Now
+(:func:`choose_payload`):
 
 * the inputs several coders read are computed once a layer (:class:`LayerInputs`: one k-d tree of
-  the coarse nodes gives the children coder's parents and spacing classes, the triangle coder's
-  exclusion radius and mode 4's children trials);
-* the cheap coders (Morton, kd) and the layer's expected winner (2D: triangles, 3D: faces) are
-  coded; the costly children coder is estimated first (:func:`children_estimate`) and coded only
-  where its estimate comes within :data:`CHILDREN_MARGIN` of the best payload so far.
+  the coarse nodes for the children coder's parents and mode 4's children trials, the spacing
+  classes (3D: from the coarse full Delaunay's edges), an exact grid nearest-neighbour search for the
+  triangle coder's exclusion radius, the sorted Morton keys, the triangle location);
+* triangles, kd and faces are coded; Morton (:func:`morton_estimate`) and, in 2D, children
+  (:func:`children_estimate`) are first estimated and coded only where the estimate does not rule
+  them out against the smallest payload of the others.
 
 The payload kept is still the smallest of those coded, with the old order on a tie, so a stream
 changes only where an estimate skips a coder that would have won (not seen on the goldens or the
-benchmark's samples; ``tests/test_codec_choice.py`` compares with the exhaustive search).
+benchmark's samples; ``tests/test_codec_choice.py`` compares with the exhaustive search, ``_EXHAUSTIVE``).
 """
 
 from __future__ import annotations
@@ -21,8 +23,59 @@ from numba import njit
 
 from hdmesh.codec.coders.points import N_CLASSES, _bitlen, morton_keys
 from hdmesh.codec.rangecoder import zigzag
+from hdmesh.codec.syntax import MODE_CHILDREN, MODE_MORTON
 
-__all__ = ["CHILDREN_MARGIN", "LayerInputs", "children_estimate", "morton_estimate"]
+__all__ = ["CHILDREN_MARGIN", "LayerInputs", "children_estimate", "choose_payload", "morton_estimate"]
+
+
+#: the encoder's search (tests): False = each layer's coder chosen as :func:`choose_payload` says; True = every
+#: applicable coder coded in full and the smallest kept (the encoder before the estimates)
+_EXHAUSTIVE = [False]
+#: when a list, each layer appends ``{mode: payload bytes or None}`` of the coders it coded (tests, analysis)
+_TRACE = None
+
+
+def choose_payload(candidates, code, inputs, dim) -> bytes:
+    """The layer's payload: the smallest of the coders coded (the first in ``candidates`` on a tie).
+    ``code(mode)`` codes the layer with ``mode`` (None: it cannot); ``inputs``: the layer's
+    :class:`LayerInputs` (None for the base layer).
+
+    Exhaustive (``_EXHAUSTIVE``, and the base layer): every candidate.  Otherwise two coders are first
+    estimated and coded only where the estimate does not rule them out against the smallest payload of
+    the others (this module): Morton (mode 2) where its estimate exceeds that payload
+    (the estimate stays below the coded size: 0.77-0.98 of it on every layer measured), and, in 2D,
+    children (mode 0, the costly one: nearest neighbours and spacing classes) where its estimate exceeds
+    it by ``CHILDREN_MARGIN``.  Mode 4 falls back to children where it cannot take the layer, as before."""
+    exhaustive = _EXHAUSTIVE[-1] or inputs is None or len(candidates) < 2
+    gated = {} if exhaustive else {MODE_MORTON: lambda: morton_estimate(inputs)}
+    if not exhaustive and dim == 2:
+        gated[MODE_CHILDREN] = lambda: children_estimate(inputs) / (1 + CHILDREN_MARGIN)
+    sizes, best, best_k = {}, None, None
+
+    def take(k, mode):
+        nonlocal best, best_k
+        payload = code(mode)
+        sizes[mode] = None if payload is None else len(payload)
+        if payload is not None and (best is None or len(payload) < len(best) or
+                                    (len(payload) == len(best) and k < best_k)):
+            best, best_k = payload, k
+
+    for k, mode in enumerate(candidates):
+        if mode not in gated:
+            take(k, mode)
+    for k, mode in enumerate(candidates):
+        if mode in gated:
+            est = gated[mode]()
+            sizes[("estimate", mode)] = est
+            if best is None or est <= len(best):
+                take(k, mode)
+    if best is None and inputs is not None:  # mode 4 could not take the layer: children then
+        best = code(MODE_CHILDREN)
+        sizes[MODE_CHILDREN] = len(best)
+    if _TRACE is not None:
+        _TRACE.append(sizes)
+    return best
+
 
 
 class LayerInputs:

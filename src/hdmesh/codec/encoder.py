@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdmesh.codec.choice import CHILDREN_MARGIN, LayerInputs, children_estimate, morton_estimate
+from hdmesh.codec.choice import LayerInputs, choose_payload
 from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
@@ -294,7 +294,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
             return bytes([mode]) + _varint(n_new) + block + enc.finish()
 
-        best = _choose(candidates, code, inputs, dim)
+        best = choose_payload(candidates, code, inputs, dim)
         need = -(-n_new // NODES_PER_BYTE)
         layers.append(best + b"\x00" * max(0, need - len(best)))
         rebuild_func = func if func is not None else func3
@@ -452,53 +452,6 @@ def _verify(c: Hierarchy, rebuild: str) -> None:
         if not np.array_equal(got, canonical_simplices(lv.simplices)):
             raise InputError(f"verify: rebuilding level {lv.level} with {rebuild!r} does not give its simplices "
                              "(the stream would not decode to this hierarchy)")
-
-
-#: the encoder's search (tests): False = each layer's coder chosen as :func:`_choose` says; True = every
-#: applicable coder coded in full and the smallest kept (the encoder before the estimates)
-_EXHAUSTIVE = [False]
-#: when a list, each layer appends ``{mode: payload bytes or None}`` of the coders it coded (tests, analysis)
-_TRACE = None
-
-
-def _choose(candidates, code, inputs, dim) -> bytes:
-    """The layer's payload: the smallest of the coders coded (the first in ``candidates`` on a tie).
-
-    Exhaustive (``_EXHAUSTIVE``, and the base layer): every candidate.  Otherwise two coders are first
-    estimated and coded only where the estimate does not rule them out against the smallest payload of
-    the others (:mod:`hdmesh.codec.choice`): Morton (mode 2) where its estimate exceeds that payload
-    (the estimate stays below the coded size: 0.77-0.98 of it on every layer measured), and, in 2D,
-    children (mode 0, the costly one: nearest neighbours and spacing classes) where its estimate exceeds
-    it by ``CHILDREN_MARGIN``.  Mode 4 falls back to children where it cannot take the layer, as before."""
-    exhaustive = _EXHAUSTIVE[-1] or inputs is None or len(candidates) < 2
-    gated = {} if exhaustive else {MODE_MORTON: lambda: morton_estimate(inputs)}
-    if not exhaustive and dim == 2:
-        gated[MODE_CHILDREN] = lambda: children_estimate(inputs) / (1 + CHILDREN_MARGIN)
-    sizes, best, best_k = {}, None, None
-
-    def take(k, mode):
-        nonlocal best, best_k
-        payload = code(mode)
-        sizes[mode] = None if payload is None else len(payload)
-        if payload is not None and (best is None or len(payload) < len(best) or
-                                    (len(payload) == len(best) and k < best_k)):
-            best, best_k = payload, k
-
-    for k, mode in enumerate(candidates):
-        if mode not in gated:
-            take(k, mode)
-    for k, mode in enumerate(candidates):
-        if mode in gated:
-            est = gated[mode]()
-            sizes[("estimate", mode)] = est
-            if best is None or est <= len(best):
-                take(k, mode)
-    if best is None and inputs is not None:  # mode 4 could not take the layer: children then
-        best = code(MODE_CHILDREN)
-        sizes[MODE_CHILDREN] = len(best)
-    if _TRACE is not None:
-        _TRACE.append(sizes)
-    return best
 
 
 def _base_prefix(enc, q, lv: Level):
