@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hdmesh.codec.choice import LayerInputs, choose_payload
 from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
@@ -60,6 +61,13 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
     >>> c == h
     True
     """
+    _check_nesting(h)
+    return h.canonical()
+
+
+def _check_nesting(h) -> None:
+    """The checks the stream needs before canonical ids exist (level 0 holding every node, each
+    coarser level a subset of the finer one); InputError naming the fault."""
     if not isinstance(h, Hierarchy):
         raise InputError(f"encode needs an hdmesh.Hierarchy, got {type(h).__name__}")
     n = len(h.points)
@@ -78,7 +86,37 @@ def canonical_hierarchy(h: Hierarchy) -> Hierarchy:
             raise InputError(f"hierarchy: level {lv.level} nodes are not a subset of level "
                              f"{h.levels[k - 1].level}'s")
         depth[ids] = k
-    return h.canonical()
+
+
+def _encoding_form(h: Hierarchy):
+    """What the encoder reads of :func:`canonical_hierarchy` ``(h)`` (checked by it first), without
+    the canonical row order of every level's simplices, which no coder reads: 2D levels carry no
+    simplices here (the coarse meshes are rebuilt as the decoder does), 3D ones carry them relabelled
+    (for the derived boundary flags, which take any row order).  The cached canonical form when
+    ``h`` has one.  At 10^6 2D nodes the simplices' sort was 1.5 s of a 6 s encode."""
+    from types import SimpleNamespace
+
+    from hdmesh.kernel.canonical import canonical_loops, canonical_node_order
+
+    cached = h.__dict__.get("_canonical")
+    if cached is not None:
+        return cached
+    order = canonical_node_order(h.points, [lv.node_ids for lv in h.levels])
+    newid = np.empty(len(order), dtype=np.int64)
+    newid[order] = np.arange(len(order))
+    levels = []
+    for lv in h.levels:
+        # level k is the canonical ids 0 .. n_k - 1 (the checks above): placed, not sorted
+        n_k = lv.n_nodes
+        ids = newid[lv.node_ids]
+        flags = np.empty(n_k, dtype=lv.is_boundary.dtype)
+        flags[ids] = lv.is_boundary
+        simp = newid[lv.simplices] if h.kind == "3d" and len(lv.simplices) else None
+        levels.append(SimpleNamespace(level=lv.level, node_ids=np.arange(n_k, dtype=np.int64), simplices=simp,
+                                      is_boundary=flags, loops=tuple(canonical_loops([newid[lp] for lp in lv.loops])),
+                                      info=lv.info, n_nodes=n_k))
+    return SimpleNamespace(kind=h.kind, dim=h.dim, points=h.points[order], levels=levels, frame=h.frame,
+                           params=h.params, meta=h.meta, n_levels=h.n_levels)
 
 
 def _check_loops(lv: Level, n_nodes: int):
@@ -155,7 +193,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         except (KeyError, TypeError):
             raise InputError(f"modes must be a subset of {sorted(names)}, got {modes!r}") from None
     sections = _checked_sections(extra_sections)
-    c = canonical_hierarchy(h)
+    _check_nesting(h)
+    c = _encoding_form(h)
     dim = c.dim
     n = len(c.points)
     if n > MAX_NODES:
@@ -177,7 +216,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     if mode not in METADATA:
         raise InputError(f"metadata must be True, False or one of {', '.join(METADATA)}, got {metadata!r}")
     binary = c.kind == "3d" and rebuild == "alpha3d"  # format 1.2: alpha descriptions in the layers
-    params = _layer_params(c, cf) if binary else None
+    if binary:
+        _check_alpha(cf)  # each layer's block is packed in the loop, from the incremental full meshes
     meta = _metadata(c, cf, mode == "full", rebuild, binary)
     if mode == "lean":
         from hdmesh._version import __version__
@@ -193,7 +233,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         raise InputError("hierarchy: a 3D hierarchy has no loops")
     for lv in c.levels:
         _check_loops(lv, n)
-    stored = any(not np.array_equal(lv.is_boundary, derived_boundary(c.kind, lv)) for lv in c.levels)
+    stored = any(not np.array_equal(lv.is_boundary, _derived_flags(c.kind, lv)) for lv in c.levels)
     for k, lv in enumerate(c.levels):
         if lv.level != c.levels[0].level + k:
             raise InputError("hierarchy: level numbers must be consecutive, finest first")
@@ -201,9 +241,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     func = get_rebuilder(rebuild) if dim == 2 else None
     func3 = get_rebuilder(rebuild) if dim == 3 and n_faces_candidates(c, allowed) else None
     layers = []
-    tri = None
-    incremental = get_incremental(rebuild) if (func is not None or func3 is not None) else None
+    tri = coarse_full = None
+    masks = binary and any(lv.info["alpha"]["mode"] == "mask" for lv in cf)
+    incremental = get_incremental(rebuild) if (func is not None or func3 is not None or masks) else None
     tick = progress or (lambda *a: None)
+    boxes = _prefix_boxes(q, [lv.n_nodes for lv in cf])
     for i, lv in enumerate(cf):
         tick("layers", i, len(cf))
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
@@ -212,47 +254,60 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         else:
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
-                ext = np.prod(q[:cf[i - 1].n_nodes].max(axis=0) - q[:cf[i - 1].n_nodes].min(axis=0) + 1)
+                ext = np.prod(boxes[i - 1][1] - boxes[i - 1][0] + 1)
                 if ext <= TRI_RASTER_MAX:
                     candidates.insert(0, MODE_TRIANGLES)
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
             candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])
-        best = None
-        # mode 4 may find it cannot take the layer (the decoder's work bound): children then
-        fallback = [MODE_CHILDREN] if i else []
-        for k, mode in enumerate(candidates + fallback):
-            if k == len(candidates) and best is not None:
-                break
-            enc = RangeEncoder()
-            if i == 0:
-                try:
-                    ctx_bits = _encode_base(enc, q, lv, bits, mode, func, bmin)
-                except HdmeshError:
-                    continue  # the loops alone cannot be triangulated: not this mode
-            else:
-                try:
-                    ctx_bits = _encode_enhancement(enc, q, cf[i - 1], lv, mode, tri, bits)
-                except NotApplicable:
-                    continue
+        # what every mode of the layer codes first (2D: the loops) is coded once; each mode goes on
+        # from a copy of that coder state
+        pre = RangeEncoder()
+        if i == 0:
+            ctx0, interior = _base_prefix(pre, q, lv)
+            inputs = None
+        else:
+            ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
+            inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits, coarse_full, boxes[i - 1], boxes[i])
+        if binary:
+            packed, incremental = _layer_params(c, lv, q, incremental)
+            block = _varint(len(packed)) + packed
+        else:
+            block = b""
+
+        def code(mode, i=i, lv=lv, pre=pre, ctx0=ctx0, interior=interior, inputs=inputs, block=block, n_new=n_new,
+                 tri=tri):
+            enc = pre.copy()
+            ctx_bits = ctx0.copy()
+            try:
+                if i == 0:
+                    _encode_base(enc, q, lv, interior, bits, mode, func, bmin)
+                else:
+                    _encode_interior(enc, q, cf[i - 1], interior, ctx_bits, mode, tri, bits, inputs)
+            except (HdmeshError, NotApplicable) as exc:
+                # base: the loops alone cannot be triangulated; mode 4: the decoder's work bound
+                if not isinstance(exc, HdmeshError if i == 0 else NotApplicable):
+                    raise
+                return None
             if stored:
                 enc.encode_bits(BitModel(N_BIT_CTX), ctx_bits, lv.is_boundary.astype(np.int64))
-            block = b"" if params is None else _varint(len(params[i])) + params[i]
-            payload = bytes([mode]) + _varint(n_new) + block + enc.finish()
-            if best is None or len(payload) < len(best):
-                best = payload
+            return bytes([mode]) + _varint(n_new) + block + enc.finish()
+
+        best = choose_payload(candidates, code, inputs, dim)
         need = -(-n_new // NODES_PER_BYTE)
         layers.append(best + b"\x00" * max(0, need - len(best)))
         rebuild_func = func if func is not None else func3
         if rebuild_func is not None and i < len(cf) - 1:
             # the decoder predicts from the REBUILT coarse mesh (2D triangles, mode 4's tetrahedra), so the
             # encoder must use the same: grown coarse to fine as the decoder does, from scratch otherwise
-            tri = None
+            tri = coarse_full = None
             if incremental is not None:
                 try:
                     incremental.add(q[incremental.n:lv.n_nodes])
                     tri = incremental.level(c.points, lv.loops, lv.info, False)
+                    if hasattr(incremental, "full"):  # 3D: the next layer's spacing classes read it
+                        coarse_full = incremental.full()[0]
                 except Unsupported:
                     incremental = None
             if tri is None:
@@ -267,7 +322,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         meta=meta)
     data = write_stream(header, layers, sections)
     if verify:
-        _verify(c, rebuild)
+        _verify(canonical_hierarchy(h), rebuild)
     return data
 
 
@@ -305,28 +360,69 @@ def n_faces_candidates(c: Hierarchy, allowed) -> bool:
     return c.n_levels > 1 and (allowed is None or MODE_FACES in allowed)
 
 
-def _layer_params(c: Hierarchy, cf) -> list:
-    """Each level's alpha description as the binary block its layer carries (coarsest first)."""
-    from hdmesh.kernel.api import delaunay3d
-    from hdmesh.tetra3d.alpha import alpha_description_problem, global_alpha
+def _prefix_boxes(q, counts) -> list:
+    """``(lo, hi)`` of ``q[:n]`` for each of the increasing ``counts`` (each node read once)."""
+    out, lo, hi, start = [], None, None, 0
+    for n in counts:
+        part = q[start:n]
+        if len(part):
+            a, b = part.min(axis=0), part.max(axis=0)
+            lo, hi = (a, b) if lo is None else (np.minimum(lo, a), np.maximum(hi, b))
+        out.append((lo, hi))
+        start = n
+    return out
 
-    out = []
+
+def _derived_flags(kind, lv) -> np.ndarray:
+    """:func:`hdmesh.codec.layers.derived_boundary` of an encoding-form level (ids 0 .. n - 1: a 2D
+    level's loop nodes are marked directly, no search)."""
+    if kind != "2d":
+        return derived_boundary(kind, lv)
+    flags = np.zeros(lv.n_nodes, dtype=bool)
+    if lv.loops:
+        flags[np.concatenate(lv.loops)] = True
+    return flags
+
+
+def _check_alpha(cf) -> None:
+    """Every level needs a valid alpha description (an 'alpha3d' stream rebuilds from it): refused
+    before any layer is coded."""
+    from hdmesh.tetra3d.alpha import alpha_description_problem
+
     for lv in cf:
         desc = lv.info.get("alpha") if isinstance(lv.info, dict) else None
         problem = "no 'alpha' description" if desc is None else alpha_description_problem(desc)
         if problem:
             raise InputError(f"hierarchy: level {lv.level}: {problem} (an 'alpha3d' stream rebuilds from it)")
-        if desc["mode"] != "mask":
-            out.append(pack_alpha(desc))
-            continue
-        pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
-        full = np.asarray(delaunay3d(pts), dtype=np.int64)
-        ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
+
+
+def _layer_params(c: Hierarchy, lv: Level, q, incremental):
+    """The level's alpha description as the binary block its layer carries, and the incremental
+    builder (None once it gave up).  A mask is packed against the level's full Delaunay tetrahedra:
+    the incremental builder's (the nodes grown coarse to fine, as the decoder does, instead of one
+    build per level), from scratch where there is none."""
+    from hdmesh.tetra3d.alpha import global_alpha
+
+    desc = lv.info["alpha"]
+    if desc["mode"] != "mask":
+        return pack_alpha(desc), incremental
+    pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
+    full = None
+    if incremental is not None:
         try:
-            out.append(pack_alpha(desc, pts, full, ref if ref > 0 else 1.0))
-        except ValueError as exc:
-            raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
-    return out
+            incremental.add(q[incremental.n:lv.n_nodes])
+            full = incremental.full()[0]
+        except Unsupported:
+            incremental = None
+    if full is None:
+        from hdmesh.kernel.api import delaunay3d
+
+        full = np.asarray(delaunay3d(pts), dtype=np.int64)
+    ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
+    try:
+        return pack_alpha(desc, pts, full, ref if ref > 0 else 1.0), incremental
+    except ValueError as exc:
+        raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
 
 
 def _metadata(c, cf, full: bool, rebuild: str, binary: bool = False) -> dict:
@@ -358,15 +454,20 @@ def _verify(c: Hierarchy, rebuild: str) -> None:
                              "(the stream would not decode to this hierarchy)")
 
 
-def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndarray:
+def _base_prefix(enc, q, lv: Level):
+    """Code the base layer's loops (2D); return the boundary flags' contexts and the interior nodes."""
     ids = lv.node_ids
-    misc = misc_model()
     if q.shape[1] == 2:
+        misc = misc_model()
         enc.encode_uints(misc, [0], [len(lv.loops)])
         enc.encode_uints(misc, np.ones(len(lv.loops), dtype=np.int64), [len(lp) for lp in lv.loops])
         for lp in lv.loops:
             encode_chain(enc, q[lp])
     interior = ids[~np.isin(ids, np.concatenate(lv.loops))] if lv.loops else ids
+    return np.full(len(ids), CTX_BASE, dtype=np.int64), interior
+
+
+def _encode_base(enc, q, lv: Level, interior, bits: int, mode: int, func, bmin) -> None:
     if mode == MODE_TRIANGLES:
         lens = np.cumsum([0] + [len(lp) for lp in lv.loops])
         lq, lloops = base_loop_mesh_input(np.concatenate([q[lp] for lp in lv.loops]),
@@ -381,10 +482,11 @@ def _encode_base(enc, q, lv: Level, bits: int, mode: int, func, bmin) -> np.ndar
         encode_kd_set(enc, q[interior], q[ref], bits)
     else:
         encode_point_set(enc, q[interior], bits)
-    return np.full(len(ids), CTX_BASE, dtype=np.int64)
 
 
-def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits: int) -> np.ndarray:
+def _enhancement_prefix(enc, q, coarse: Level, fine: Level):
+    """Code an enhancement layer's loop refinement and new loops (2D); return the boundary flags'
+    contexts so far and the new nodes off the loops (the ones the layer's mode codes)."""
     nc = coarse.n_nodes  # canonical: coarse ids are 0..nc-1, new ids nc..nf-1
     nf = fine.n_nodes
     ctx_bits = np.empty(nf, dtype=np.int64)
@@ -429,20 +531,26 @@ def _encode_enhancement(enc, q, coarse: Level, fine: Level, mode: int, tri, bits
         for lp in new_loops:
             ctx_bits[lp] = CTX_LOOP
     new = np.arange(nc, nf)
-    interior = new[~in_loop[nc:]]
+    return ctx_bits, new[~in_loop[nc:]]
+
+
+def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, bits: int, inputs) -> None:
+    """Code an enhancement layer's new nodes off the loops with ``mode``; fill their ``ctx_bits``."""
+    nc = coarse.n_nodes
+    cflag = coarse.is_boundary.astype(np.int64)
     if mode == MODE_CHILDREN:
-        order, parent = encode_children(enc, q[:nc], q[interior])
+        order, parent = encode_children(enc, q[:nc], q[interior], inputs.spacing(), inputs.parent())
         ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
     elif mode == MODE_TRIANGLES:
-        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits)
+        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min(), inputs.locate(tri))
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
-        encode_kd_set(enc, q[interior], q[:nc], bits)
+        kq, kn, _ = inputs.keys()
+        encode_kd_set(enc, q[interior], q[:nc], bits, kn, kq)
         ctx_bits[interior] = CTX_NEW
     elif mode == MODE_FACES:
-        encode_on_faces(enc, q[:nc], tri, q[interior], bits)
+        encode_on_faces(enc, q[:nc], tri, q[interior], bits, inputs.spacing(), inputs.parent(), inputs.keys())
         ctx_bits[interior] = CTX_NEW
     else:
-        encode_point_set(enc, q[interior], bits)
+        encode_point_set(enc, q[interior], bits, inputs.keys()[1])
         ctx_bits[interior] = CTX_NEW
-    return ctx_bits

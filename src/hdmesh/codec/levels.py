@@ -492,7 +492,7 @@ class _Incremental3DLevels(_IncrementalLevels):
         from hdmesh.codec.coders.faces import faces_from_neighbors, seed_boundary_faces
 
         pts = np.ascontiguousarray(points[: self.inc.n], dtype=np.int64)
-        tets, nb = self.inc.full_tetrahedra(neighbors=True)  # canonical (collected so): subsets stay so
+        tets, nb = self.full()  # canonical (collected so): subsets stay so
         keep = Alpha3DDeriver._keep(pts, tets, info)
         kept = tets
         if not keep.all():  # the kept subset and its neighbours: a dropped one is none
@@ -505,6 +505,16 @@ class _Incremental3DLevels(_IncrementalLevels):
         kept.flags.writeable = False
         seed_boundary_faces(kept, *faces_from_neighbors(kept, nb))
         return kept
+
+    def full(self):
+        """``(tetrahedra, neighbors)``: the full canonical Delaunay tetrahedra of the points so far,
+        collected once per size (the encoder packs a mask level's flags against them, then
+        :meth:`level` filters them)."""
+        n, res = getattr(self, "_full", (-1, None))
+        if n != self.inc.n:
+            res = self.inc.full_tetrahedra(neighbors=True)
+            self._full = (self.inc.n, res)
+        return res
 
 
 _INCREMENTAL = {"cdt2d": ("incremental2d", _Incremental2DLevels), "alpha3d": ("incremental3d", _Incremental3DLevels)}

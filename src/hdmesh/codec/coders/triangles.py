@@ -12,7 +12,7 @@ from numba import njit
 from hdmesh.codec.coders.lattice import (
     _point_in_tri_fast,
     _rank_in_tri_fast,
-    _rasterize,
+    _rasterize,  # noqa: F401 (no longer used here: the encoder locates by tri_locate; kept for a clean merge)
     _tri_box,
     _tri_slots,
 )
@@ -119,26 +119,25 @@ def _nearest_d2(coarse_q, new_q):
     return np.sum((coarse_q[np.asarray(j, dtype=np.int64)] - new_q) ** 2, axis=1)
 
 
-def encode_in_triangles(enc, coarse_q, tri, new_q, bits) -> np.ndarray:
+def encode_in_triangles(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) -> np.ndarray:
     """Code ``new_q`` by the coarse triangle holding each (2D); the rest as a Morton set.
 
+    ``r2min``: the least squared distance from a new node to a coarse node, and ``t_of``: each new
+    node's :func:`locate_in_triangles`, when the caller has them.
     Returns, for each new node (in ``new_q`` order), its triangle (-1: outside).
     """
     coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
     new_q = np.ascontiguousarray(new_q, dtype=np.int64)
     tri = np.ascontiguousarray(tri, dtype=np.int64)
-    r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
+    if r2min is None:
+        r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
     enc.encode_uints(UIntModel(1), [0], [r2min])
     slots = np.zeros(len(tri), dtype=np.int64)
     _tri_slots(coarse_q, tri, r2min, slots)
-    lo = coarse_q.min(axis=0)
-    ext = coarse_q.max(axis=0) - lo + 1
-    owner = np.full((int(ext[0]), int(ext[1])), -1, dtype=np.int32)
-    _rasterize(coarse_q, tri, int(lo[0]), int(lo[1]), owner)
-    rel = new_q - lo
-    inbox = np.all((rel >= 0) & (rel < ext), axis=1)
-    t_of = np.full(len(new_q), -1, dtype=np.int64)
-    t_of[inbox] = owner[rel[inbox, 0], rel[inbox, 1]]
+    if t_of is None:
+        from hdmesh.codec.coders.tri_locate import locate_in_triangles
+
+        t_of = locate_in_triangles(coarse_q, tri, new_q)
     inside = t_of >= 0
     counts = np.bincount(t_of[inside], minlength=len(tri))
     live = slots > 0
