@@ -185,3 +185,19 @@ def sorted_tets_order(s, n):
                 j -= 1
         lo = hi
     return order
+
+
+@njit(cache=True)
+def six_volumes(p, s):
+    """Six times the signed volume of each tetrahedron ``s`` of integer points ``p``, exact in int64
+    (coordinate differences below 2**20, the finest quantization: every product below 2**60, every sum
+    below 2**63)."""
+    m = s.shape[0]
+    out = np.empty(m, np.int64)
+    for t in range(m):
+        a = s[t, 0]
+        bx, by, bz = p[s[t, 1], 0] - p[a, 0], p[s[t, 1], 1] - p[a, 1], p[s[t, 1], 2] - p[a, 2]
+        cx, cy, cz = p[s[t, 2], 0] - p[a, 0], p[s[t, 2], 1] - p[a, 1], p[s[t, 2], 2] - p[a, 2]
+        dx, dy, dz = p[s[t, 3], 0] - p[a, 0], p[s[t, 3], 1] - p[a, 1], p[s[t, 3], 2] - p[a, 2]
+        out[t] = bx * (cy * dz - cz * dy) - by * (cx * dz - cz * dx) + bz * (cx * dy - cy * dx)
+    return out

@@ -254,12 +254,13 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
     side = np.zeros(len(s), np.int64)
     known = np.zeros(len(s), bool)
     if ids is not None:
-        # a tetrahedron's key: its sorted global ids as big-endian uint32 bytes (byte order = numeric order)
-        keys = np.ascontiguousarray(np.sort(np.asarray(ids, np.int64)[s], axis=1).astype(">u4")).view("S16").ravel()
+        sids = np.sort(np.asarray(ids, np.int64)[s], axis=1)
+        keys = _tet_hash(sids)
         old = solid.cache.get("keys")
         if old is not None and len(old):
             pos = np.minimum(np.searchsorted(old, keys), len(old) - 1)
-            hit = old[pos] == keys
+            # a hash match is a hit only when the four ids match too (a collision is a miss: decided anew)
+            hit = (old[pos] == keys) & (solid.cache["ids"][pos] == sids).all(axis=1)
             keep[hit] = solid.cache["vals"][pos[hit]]
             side[hit] = solid.cache["side"][pos[hit]]
             known[hit] = solid.cache["known"][pos[hit]]
@@ -275,8 +276,7 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
     if len(todo):
         keep[todo] = solid.inside(p[s[todo]].astype(np.float64).mean(axis=1))
     if keys is not None:
-        srt = np.argsort(keys, kind="stable")
-        solid.cache.update(keys=keys[srt], vals=keep[srt], side=side[srt], known=known[srt])
+        _remember(solid, keys, sids, keep, side, known)
     desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s) if order is None else order])}
     return (desc, keep) if with_keep else desc
 
@@ -291,35 +291,49 @@ def surface_sides(solid: Solid):
     return sides
 
 
+def _tet_hash(sorted_ids) -> np.ndarray:
+    """A uint64 hash of each row of four sorted ids (multiply and xor, wrapping): the cache's sort key,
+    cheaper to sort and search than the 16 bytes of the ids; equality of the ids is checked on a match."""
+    k = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93], np.uint64)
+    u = sorted_ids.astype(np.uint64)
+    return (u[:, 0] * k[0]) ^ (u[:, 1] * k[1]) ^ (u[:, 2] * k[2]) ^ (u[:, 3] * k[3])
+
+
+def _remember(solid: Solid, keys, sids, keep, side, known) -> None:
+    srt = np.argsort(keys, kind="stable")
+    solid.cache.update(keys=keys[srt], ids=sids[srt], vals=keep[srt], side=side[srt], known=known[srt])
+
+
 def renumbered(solid: Solid, rank=None) -> None:
     """The caller renumbers its nodes: ``rank`` (old id -> new id, -1 for a node gone; monotone) maps the
     decisions cached by node id (:func:`mask_description`'s ``ids``), dropping those of tetrahedra with
     a node gone; without ``rank`` they are forgotten."""
-    keys = solid.cache.get("keys")
-    if keys is None or rank is None:
-        for key in ("keys", "vals", "side", "known"):
-            solid.cache.pop(key, None)
+    c = solid.cache
+    if c.get("keys") is None or rank is None:
+        for key in ("keys", "ids", "vals", "side", "known"):
+            c.pop(key, None)
         return
-    ids = np.frombuffer(keys.tobytes(), dtype=">u4").reshape(-1, 4).astype(np.int64)
-    new = np.asarray(rank, np.int64)[ids]
+    new = np.asarray(rank, np.int64)[c["ids"]]
     ok = (new >= 0).all(axis=1)
-    # a monotone map keeps each row sorted and the rows' order: the keys stay sorted
-    solid.cache.update(keys=np.ascontiguousarray(new[ok].astype(">u4")).view("S16").ravel(),
-                       vals=solid.cache["vals"][ok], side=solid.cache["side"][ok], known=solid.cache["known"][ok])
+    new = new[ok]  # a monotone map keeps each row sorted
+    _remember(solid, _tet_hash(new), new, c["vals"][ok], c["side"][ok], c["known"][ok])
 
 
 def tet_volumes(points, simplices) -> np.ndarray:
     """Six times the signed volume of each tetrahedron of integer ``points``, exact (int64: coordinate
-    differences below 2**20 keep every product below 2**60)."""
-    p = np.asarray(points, dtype=np.int64)
-    s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
-    a = p[s[:, 0]]
-    b, c, d = p[s[:, 1]] - a, p[s[:, 2]] - a, p[s[:, 3]] - a
-    return (b[:, 0] * (c[:, 1] * d[:, 2] - c[:, 2] * d[:, 1]) - b[:, 1] * (c[:, 0] * d[:, 2] - c[:, 2] * d[:, 0])
-            + b[:, 2] * (c[:, 0] * d[:, 1] - c[:, 1] * d[:, 0]))
+    differences below 2**20 keep every product below 2**60; a numba loop,
+    :func:`hdmesh.tetra3d.kernels.six_volumes`)."""
+    from hdmesh.tetra3d.kernels import six_volumes
+
+    p = np.ascontiguousarray(points, dtype=np.int64)
+    s = np.ascontiguousarray(np.asarray(simplices, dtype=np.int64).reshape(-1, 4))
+    return six_volumes(p, s)
 
 
 def mesh_volume(points, simplices, scale: float) -> float:
-    """The volume of the tetrahedra in world units (exact determinants, an order-independent sum)."""
+    """The volume of the tetrahedra in world units: the exact integer sum of the exact determinants (in
+    any order the same), rounded once."""
     six = tet_volumes(points, simplices)
-    return math.fsum(six.astype(np.float64).tolist()) / 6.0 * scale ** 3
+    # high and low 26 bits summed apart: each partial sum fits int64, the total is a Python int
+    total = int((six >> 26).sum()) * (1 << 26) + int((six & ((1 << 26) - 1)).sum())
+    return total / 6.0 * scale ** 3
