@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from hdmesh.geometry.measures3d import _cross, _sub
+from hdmesh.kernel.canonical import sorted3
 from hdmesh.kernel.csr import counts_to_offsets
 
 EPS = np.finfo(np.float64).eps
@@ -165,13 +166,7 @@ def sorted_tets_order(s, n):
     order = np.arange(m)
     key = np.empty(m, np.int64)
     for t in range(m):
-        b, c, d = s[t, 1], s[t, 2], s[t, 3]
-        if b > c:
-            b, c = c, b
-        if c > d:
-            c, d = d, c
-        if b > c:
-            b, c = c, b
+        b, c, d = sorted3(s[t, 1], s[t, 2], s[t, 3])
         key[t] = (b * n + c) * n + d
     lo = 0
     while lo < m:
