@@ -196,3 +196,29 @@ def six_volumes(p, s):
         dx, dy, dz = p[s[t, 3], 0] - p[a, 0], p[s[t, 3], 1] - p[a, 1], p[s[t, 3], 2] - p[a, 2]
         out[t] = bx * (cy * dz - cz * dy) - by * (cx * dz - cz * dx) + bz * (cx * dy - cy * dx)
     return out
+
+
+@njit(cache=True)
+def match_sorted_rows(old, new):
+    """For each row of ``new`` (four sorted ids), the row of ``old`` equal to it, or -1.  Both arrays have
+    their rows in non-decreasing order of the first id (a level's canonical tetrahedra in global ids):
+    a merge on that id, then a scan of the few dozen rows that share it."""
+    k, m = old.shape[0], new.shape[0]
+    out = np.full(m, -1, np.int64)
+    i = 0
+    j = 0
+    while j < m:
+        a = new[j, 0]
+        while i < k and old[i, 0] < a:
+            i += 1
+        e = i
+        while e < k and old[e, 0] == a:
+            e += 1
+        while j < m and new[j, 0] == a:
+            for r in range(i, e):
+                if old[r, 1] == new[j, 1] and old[r, 2] == new[j, 2] and old[r, 3] == new[j, 3]:
+                    out[j] = r
+                    break
+            j += 1
+        i = e
+    return out

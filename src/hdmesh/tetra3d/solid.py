@@ -250,17 +250,17 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
     s = np.asarray(simplices, dtype=np.int64).reshape(-1, 4)
     keep = np.zeros(len(s), bool)
     todo = np.arange(len(s))
-    keys = None
+    sids = None  # the cache's rows: each tetrahedron's sorted global ids
     side = np.zeros(len(s), np.int64)
     known = np.zeros(len(s), bool)
     if ids is not None:
         sids = np.sort(np.asarray(ids, np.int64)[s], axis=1)
-        keys = _tet_hash(sids)
-        old = solid.cache.get("keys")
-        if old is not None and len(old):
-            pos = np.minimum(np.searchsorted(old, keys), len(old) - 1)
-            # a hash match is a hit only when the four ids match too (a collision is a miss: decided anew)
-            hit = (old[pos] == keys) & (solid.cache["ids"][pos] == sids).all(axis=1)
+        old = solid.cache.get("ids")
+        if old is not None and len(old) and _grouped(sids):
+            from hdmesh.tetra3d.kernels import match_sorted_rows
+
+            pos = match_sorted_rows(old, np.ascontiguousarray(sids))
+            hit = pos >= 0
             keep[hit] = solid.cache["vals"][pos[hit]]
             side[hit] = solid.cache["side"][pos[hit]]
             known[hit] = solid.cache["known"][pos[hit]]
@@ -275,8 +275,8 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
             todo = todo[~decided]
     if len(todo):
         keep[todo] = solid.inside(p[s[todo]].astype(np.float64).mean(axis=1))
-    if keys is not None:
-        _remember(solid, keys, sids, keep, side, known)
+    if sids is not None and _grouped(sids):
+        solid.cache.update(ids=np.ascontiguousarray(sids), vals=keep, side=side, known=known)
     desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s) if order is None else order])}
     return (desc, keep) if with_keep else desc
 
@@ -291,17 +291,10 @@ def surface_sides(solid: Solid):
     return sides
 
 
-def _tet_hash(sorted_ids) -> np.ndarray:
-    """A uint64 hash of each row of four sorted ids (multiply and xor, wrapping): the cache's sort key,
-    cheaper to sort and search than the 16 bytes of the ids; equality of the ids is checked on a match."""
-    k = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93], np.uint64)
-    u = sorted_ids.astype(np.uint64)
-    return (u[:, 0] * k[0]) ^ (u[:, 1] * k[1]) ^ (u[:, 2] * k[2]) ^ (u[:, 3] * k[3])
-
-
-def _remember(solid: Solid, keys, sids, keep, side, known) -> None:
-    srt = np.argsort(keys, kind="stable")
-    solid.cache.update(keys=keys[srt], ids=sids[srt], vals=keep[srt], side=side[srt], known=known[srt])
+def _grouped(sids) -> bool:
+    """Whether the rows come in non-decreasing order of their first id (what the cache's merge needs; a
+    level's canonical tetrahedra in global ids do, since the ids ascend with the local ones)."""
+    return bool(len(sids) == 0 or (np.diff(sids[:, 0]) >= 0).all())
 
 
 def renumbered(solid: Solid, rank=None) -> None:
@@ -309,14 +302,14 @@ def renumbered(solid: Solid, rank=None) -> None:
     decisions cached by node id (:func:`mask_description`'s ``ids``), dropping those of tetrahedra with
     a node gone; without ``rank`` they are forgotten."""
     c = solid.cache
-    if c.get("keys") is None or rank is None:
-        for key in ("keys", "ids", "vals", "side", "known"):
+    if c.get("ids") is None or rank is None:
+        for key in ("ids", "vals", "side", "known"):
             c.pop(key, None)
         return
     new = np.asarray(rank, np.int64)[c["ids"]]
     ok = (new >= 0).all(axis=1)
-    new = new[ok]  # a monotone map keeps each row sorted
-    _remember(solid, _tet_hash(new), new, c["vals"][ok], c["side"][ok], c["known"][ok])
+    # a monotone map keeps each row sorted and the rows' order by their first id
+    c.update(ids=np.ascontiguousarray(new[ok]), vals=c["vals"][ok], side=c["side"][ok], known=c["known"][ok])
 
 
 def tet_volumes(points, simplices) -> np.ndarray:
