@@ -42,6 +42,8 @@ __all__ = ["hole_caps", "SurfaceSides", "INTEGER_TOLERANCE", "MAX_CELLS"]
 INTEGER_TOLERANCE = 0.1
 #: the triangle grid has at most this many cells (its side grows on large boxes of small triangles)
 MAX_CELLS = 1 << 21
+#: the grid's cell side in median triangle edges
+CELL = 2.0
 #: a bound on ``|w_C|`` below this leaves the decision to ``W`` (0.5 - REFINE would do; kept well below)
 CAPS_NEGLIGIBLE = 0.25
 #: ``w_S`` this close to 0.5 is left to the direct test (a float tie: both sums round)
@@ -124,7 +126,7 @@ class SurfaceSides:
         lo, hi = tri.min(axis=(0, 1)), tri.max(axis=(0, 1))
         edges = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
         # cells about two triangles wide: a short segment meets a few cells of a few triangles each
-        h = max(2.0 * float(np.median(edges)) if len(edges) else 1.0, 1.0)
+        h = max(CELL * float(np.median(edges)) if len(edges) else 1.0, 1.0)
         h = max(h, float(np.prod(np.maximum(hi - lo, 1.0)) / MAX_CELLS) ** (1.0 / 3.0))
         self.lo, self.h = lo, h
         self.dims = (np.floor((hi - lo) / h).astype(np.int64) + 1)
