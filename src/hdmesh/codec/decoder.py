@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hdmesh.codec.coders.alpha_params import CodedMask, layer_alpha
-from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement, loop_segments
+from hdmesh.codec.coders.chains import decode_chains, decode_loop_refinement, loop_segments_of
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdtrie import decode_kd_set
@@ -94,6 +94,41 @@ def _lexorder(q, bits=None):
     return lexicographic_order(q)
 
 
+def _refined_loops(loops, counts, loop_ids, nl_lens):
+    """The finer level's loops: ``counts[s]`` of the layer's loop nodes ``loop_ids`` (in order) inserted
+    after coarse loop node ``s`` (loops concatenated), then the new loops of ``nl_lens`` from the rest;
+    each loop a read-only array of its own (a Level then shares it, not copies it).  Vectorised over the
+    loops (a 2,000-node object has dozens); a loop that repeats a node is an error."""
+    cat = np.concatenate(loops) if loops else np.zeros(0, dtype=np.int64)
+    n_ins = int(counts.sum())
+    csum = np.cumsum(counts)
+    at = np.arange(len(cat)) + csum - counts  # coarse node s keeps its order, after the nodes inserted before it
+    out = np.empty(len(cat) + n_ins, dtype=np.int64)
+    mask = np.ones(len(out), dtype=bool)
+    mask[at] = False
+    out[at] = cat
+    out[mask] = loop_ids[:n_ins]
+    lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
+    ends = np.cumsum(lens)
+    csum0 = np.concatenate([[0], csum])
+    new_lens = lens + csum0[ends] - csum0[ends - lens]
+    allids = np.concatenate([out, loop_ids[n_ins:n_ins + int(sum(nl_lens))]])
+    all_lens = np.concatenate([new_lens, np.asarray(nl_lens, dtype=np.int64)])
+    pieces = np.split(allids, np.cumsum(all_lens)[:-1]) if len(all_lens) else []
+    if len(allids) and np.bincount(allids).max() > 1:  # some node twice: within one loop is an error
+        for lp in pieces:
+            if len(np.unique(lp)) != len(lp):
+                raise StreamCorruptError("a decoded loop repeats a node")
+    return [_frozen(lp) for lp in pieces]
+
+
+def _frozen(a):
+    """A read-only copy that owns its data: what Level keeps as it is (hdmesh._arrays.readonly)."""
+    a = np.array(a, dtype=np.int64)
+    a.setflags(write=False)
+    return a
+
+
 class _State:
     """The decoder's running state: positions (offsets) of the nodes so far, loops, flags."""
 
@@ -145,9 +180,9 @@ class _State:
             lens = dec.decode_uints(misc, np.ones(int(n_loops), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() > n_new):
                 raise StreamCorruptError("base layer loop lengths do not fit its node count")
+            parts = decode_chains(dec, lens, 2, self.span)
             start = 0
             for ln in lens:
-                parts.append(decode_chain(dec, int(ln), 2, self.span))
                 loop_rows.append(np.arange(start, start + ln))
                 start += int(ln)
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
@@ -167,7 +202,7 @@ class _State:
         else:
             interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
-        self.loops = [ids[r] for r in loop_rows]
+        self.loops = [_frozen(ids[r]) for r in loop_rows]
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
 
@@ -184,7 +219,7 @@ class _State:
         loop_info = None
         if self.d == 2:
             if self.segments is None:
-                self.segments = loop_segments([self.q[lp] for lp in self.loops])
+                self.segments = loop_segments_of(self.q, self.loops)
             counts, ins_q = decode_loop_refinement(dec, None, n_new, self.span, self.segments)
             misc = misc_model()
             (n_nl,) = dec.decode_uints(misc, [0])
@@ -196,7 +231,7 @@ class _State:
             lens = dec.decode_uints(misc, np.ones(int(n_nl), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() + len(ins_q) > n_new):
                 raise StreamCorruptError("layer's new loops do not fit its node count")
-            nl_q = [decode_chain(dec, int(ln), 2, self.span) for ln in lens]
+            nl_q = decode_chains(dec, lens, 2, self.span)
             parts = [ins_q] + nl_q
             loop_info = (counts, [len(x) for x in nl_q])
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
@@ -235,26 +270,7 @@ class _State:
         if loop_info is not None and (len(ins_q) or loop_info[1]):  # else the loops are the coarser level's
             self.segments = None
             counts, nl_lens = loop_info
-            ins_ids = loop_ids[:int(counts.sum())]
-            new_loops, s, t = [], 0, 0
-            for lp in self.loops:
-                c = counts[s:s + len(lp)]
-                s += len(lp)
-                out = np.empty(len(lp) + int(c.sum()), dtype=np.int64)
-                at = np.arange(len(lp)) + np.cumsum(c) - c
-                mask = np.ones(len(out), dtype=bool)
-                mask[at] = False
-                out[at] = lp
-                out[mask] = ins_ids[t:t + int(c.sum())]
-                t += int(c.sum())
-                new_loops.append(out)
-            off = int(counts.sum())
-            for ln in nl_lens:
-                new_loops.append(loop_ids[off:off + ln])
-                off += ln
-            for lp in new_loops:
-                if len(np.unique(lp)) != len(lp):
-                    raise StreamCorruptError("a decoded loop repeats a node")
+            new_loops = _refined_loops(self.loops, counts, loop_ids, nl_lens)
             new_loops.sort(key=lambda a: int(a[0]))
             self.loops = new_loops
         return ctx_bits
@@ -439,7 +455,8 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             raise StreamCorruptError(f"layer {i}: {exc}") from None
         except (ValueError, IndexError, OverflowError) as exc:
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
-        loops_of[i] = loops_of[i - 1] if same[i] else tuple(lp.copy() for lp in st.loops)
+        # the loops are read-only arrays of their own (made once when they change): shared, not copied
+        loops_of[i] = loops_of[i - 1] if same[i] else tuple(st.loops)
         flags_of[i] = flags_of[i - 1] if same[i] and not stored else st.flags.copy()
         needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
         if same[i] and simps[i - 1] is not None:

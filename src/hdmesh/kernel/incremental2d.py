@@ -23,10 +23,12 @@ from scratch, which reports the fault with the kernel's own message.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hdmesh.kernel import cdt as _cdt
-from hdmesh.kernel import triangulate2d as k2
 from hdmesh.kernel import predicates2d as predicates
+from hdmesh.kernel import triangulate2d as k2
+from hdmesh.kernel.canonical import sorted_triangles_min_first
 
 __all__ = ["IncrementalCDT", "Unsupported"]
 
@@ -105,22 +107,62 @@ class IncrementalCDT:
         ``keep=False`` lets the constraint insertion work on the triangulation itself (the last level:
         no more points will come), saving a copy.
         """
-        from hdmesh.kernel.validate import _as_segments
-        from hdmesh.kernel.canonical import canonical_simplices
-
         if self.tv is None or not len(loops):
             raise Unsupported("no triangulation")
-        seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops]).astype(np.int64)
-        try:
-            seg = _as_segments(seg, self.n)  # the from-scratch path's checks: closed loops, no repeats
-        except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
-            raise Unsupported(str(exc)) from None
-        seg = self.to_internal[seg]
-        tv, tn = (self.tv.copy(), self.tn.copy()) if keep else (self.tv, self.tn)
-        status, tc, _, _, _ = _cdt.insert_segments(self.xs, self.ys, tv, tn, self.ntri, seg)
+        seg = loop_segments(loops, self.n)
+        if seg is None:  # not simple disjoint loops: the from-scratch path's checks name the fault
+            from hdmesh.kernel.validate import _as_segments
+
+            seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops]).astype(np.int64)
+            try:
+                seg = _as_segments(seg, self.n)
+            except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
+                raise Unsupported(str(exc)) from None
+        # one compiled call a level: copy, constraint insertion, even-odd cut, global ids, canonical order
+        status, tri = _cut_level(self.xs, self.ys, self.tv, self.tn, self.ntri, self.to_internal[seg],
+                                 self.to_global, self.n, keep)
         if not keep:
             self.tv = None
         if status != _cdt.OK:
             raise Unsupported(f"constraint status {status}")
-        tri = self.to_global[_cdt.inside_triangles(tv, tn, tc, self.ntri)]
-        return canonical_simplices(tri)
+        return tri
+
+
+def loop_segments(loops, n):
+    """The segments ``(lp[i], lp[i + 1 mod len])`` of every loop, loops in order, as (k, 2) int64 -- or
+    None unless the loops are what :func:`hdmesh.kernel.validate._as_segments` accepts as closed loops:
+    each at least 3 ids in ``[0, n)``, no id twice in all of them.  (That is the same condition: a
+    repeated id is an end of 4 segments, a loop of 2 repeats its segment, a loop of 1 has zero length.)
+    Vectorised over the loops: O(1) numpy calls, not O(loops)."""
+    lens = np.fromiter((len(lp) for lp in loops), dtype=np.int64, count=len(loops))
+    if lens.min() < 3:
+        return None
+    cat = np.concatenate(loops)
+    if cat.dtype.kind not in "iu":
+        return None
+    cat = cat.astype(np.int64, copy=False)
+    if cat.min() < 0 or cat.max() >= n or np.bincount(cat, minlength=n).max() > 1:
+        return None
+    ends = np.cumsum(lens)
+    nxt = np.arange(1, len(cat) + 1)
+    nxt[ends - 1] = ends - lens  # each loop's last id is followed by its first
+    return np.column_stack([cat, cat[nxt]])
+
+
+@njit(cache=True)
+def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
+    """:meth:`IncrementalCDT.level`'s work in one compiled call: the segments (internal ids) inserted
+    into a copy of ``tv``, ``tn`` (into themselves when ``keep`` is False), the even-odd domain's
+    triangles mapped to global ids and sorted canonically (:func:`sorted_triangles_min_first`, the
+    O(m + n) form of :func:`hdmesh.kernel.canonical.canonical_simplices`).  Returns (status, triangles)."""
+    if keep:
+        tv = tv.copy()
+        tn = tn.copy()
+    status, tc, _, _, _ = _cdt.insert_segments(xs, ys, tv, tn, ntri, seg)
+    if status != _cdt.OK:
+        return status, np.zeros((0, 3), np.int64)
+    tri = _cdt.inside_triangles(tv, tn, tc, ntri)
+    for t in range(tri.shape[0]):
+        for j in range(3):
+            tri[t, j] = to_global[tri[t, j]]
+    return status, sorted_triangles_min_first(tri, n)

@@ -8,14 +8,13 @@ Specified in docs/stream.md section 6.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hdmesh.codec.coders.points import N_CLASSES, _bitlen, _check_box
 
 # ---------------------------------------------------------------- 2D: nodes inside coarse triangles
-from hdmesh.codec.rangecoder import UIntModel  # noqa: E402
+from hdmesh.codec.rangecoder import _DOVER, MODEL_WIDTH, PROB_INIT, UIntModel, _dec_uint  # noqa: E402
 from hdmesh.errors import StreamCorruptError
-
-
 
 
 # ---------------------------------------------------------------- chains (closed loops)
@@ -38,6 +37,55 @@ def decode_chain(dec, length: int, d: int, span) -> np.ndarray:
     return q
 
 
+def decode_chains(dec, lengths, d: int, span) -> list:
+    """``[decode_chain(dec, n, d, span) for n in lengths]`` in one compiled call: each chain with its
+    own fresh model, values and checks in the same order, so the same positions and the same errors
+    (the data's end first, then a node outside the box, chain by chain)."""
+    lengths = np.ascontiguousarray(lengths, dtype=np.int64)
+    if len(lengths) == 0:
+        return []
+    if lengths.min() < 1:
+        return [decode_chain(dec, int(n), d, span) for n in lengths]  # the single path's own error
+    out = np.empty((int(lengths.sum()), d), dtype=np.int64)
+    status = _decode_chains(dec._st, dec._data, lengths, np.ascontiguousarray(span, dtype=np.int64), out,
+                            dec.OVERRUN_LIMIT)
+    if status == 1:
+        dec._exhausted()
+    if status == 2:
+        raise StreamCorruptError("decoded node outside the coordinate box")
+    return np.split(out, np.cumsum(lengths)[:-1])
+
+
+@njit(cache=True)
+def _decode_chains(st, data, lengths, span, out, limit):
+    """0: decoded; 1: the data ended (more than ``limit`` zero bytes read past it); 2: a chain leaves
+    the box [0, span]."""
+    d = out.shape[1]
+    probs = np.empty((2 * d, MODEL_WIDTH), dtype=np.int32)
+    row = 0
+    for c in range(lengths.shape[0]):
+        probs[:] = PROB_INIT  # each chain's model starts fresh (decode_chain's UIntModel(2 d))
+        start = row
+        for a in range(d):
+            out[row, a] = _dec_uint(st, data, probs, a)
+            if st[_DOVER] > limit:
+                return 1
+        row += 1
+        for k in range(1, lengths[c]):
+            for a in range(d):
+                u = _dec_uint(st, data, probs, d + a)
+                if st[_DOVER] > limit:
+                    return 1
+                v = -(u >> 1) - 1 if u & 1 else u >> 1  # unzigzag
+                out[row, a] = out[row - 1, a] + v
+            row += 1
+        for r in range(start, row):
+            for a in range(d):
+                if out[r, a] < 0 or out[r, a] > span[a]:
+                    return 2
+    return 0
+
+
 # ---------------------------------------------------------------- 2D loop refinement
 def _segment_classes(coarse_loops_q):
     """Per coarse segment: (a, b, class); class from the segment's Chebyshev length."""
@@ -45,9 +93,20 @@ def _segment_classes(coarse_loops_q):
         z = np.zeros((0, 2), dtype=np.int64)
         return z, z, np.zeros(0, dtype=np.int64)
     a = np.concatenate([lp for lp in coarse_loops_q])
-    b = np.concatenate([np.roll(lp, -1, axis=0) for lp in coarse_loops_q])
+    b = a[_next_in_loop(np.fromiter((len(lp) for lp in coarse_loops_q), np.int64, len(coarse_loops_q)))]
     cls = np.minimum(_bitlen(np.max(np.abs(b - a), axis=1)), N_CLASSES - 1)
     return a, b, cls
+
+
+def _next_in_loop(lens):
+    """For loops of ``lens`` concatenated: the index of each entry's successor in its loop (the last
+    entry's is its loop's first): one index array instead of a ``np.roll`` a loop."""
+    lens = np.asarray(lens, dtype=np.int64)
+    ends = np.cumsum(lens)
+    nxt = np.arange(1, int(lens.sum()) + 1)
+    full = lens > 0
+    nxt[ends[full] - 1] = (ends - lens)[full]
+    return nxt
 
 
 def _interpolate(a, b, counts):
@@ -86,6 +145,18 @@ def loop_segments(coarse_loops_q):
     keeps them while the loops do not change: a layer that adds no node costs O(1) Python, not a
     pass over the loops)."""
     return _segment_classes(coarse_loops_q)
+
+
+def loop_segments_of(q, loops):
+    """:func:`loop_segments` of the loops ``loops`` (id arrays) over the positions ``q``: the same
+    arrays, gathered in one indexing instead of one a loop."""
+    if not loops:
+        return _segment_classes([])
+    ids = np.concatenate(loops)
+    a = q[ids]
+    b = q[ids[_next_in_loop(np.fromiter((len(lp) for lp in loops), np.int64, len(loops)))]]
+    cls = np.minimum(_bitlen(np.max(np.abs(b - a), axis=1)), N_CLASSES - 1)
+    return a, b, cls
 
 
 def decode_loop_refinement(dec, coarse_loops_q, max_new: int, span, segments=None):

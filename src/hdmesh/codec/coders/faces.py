@@ -14,6 +14,7 @@ from hdmesh.codec.coders.chains import _check_box
 from hdmesh.codec.coders.children import decode_children, encode_children
 from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
 from hdmesh.codec.coders.lattice import (
+    PARALLEL_MIN_ITEMS,
     _point_in_tri_fast,
     _rank_in_tri_fast,
     _tri_box,
@@ -213,28 +214,61 @@ def _face_slots_of(P2, tri2, r2min, which):
     return slots
 
 
+@njit(cache=True, inline="always")
+def _face_point(P, tri, r2min, t, rank, out, k):
+    """Row k of ``out``: the allowed point of ``rank`` in face ``t``; False where there is none."""
+    pt = np.zeros(2, dtype=np.int64)
+    if _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, rank, pt):
+        out[k, 0] = pt[0]
+        out[k, 1] = pt[1]
+        return True
+    return False
+
+
 @njit(cache=True, parallel=True)
-def _face_ranks(P, tri, r2min, seq_tri, seq_pt, out):
-    """Rank of each point among its face's allowed points (-1: not an allowed point), in parallel."""
+def _face_ranks_par(P, tri, r2min, seq_tri, seq_pt, out):
     for k in prange(seq_tri.shape[0]):
         t = seq_tri[k]
         out[k] = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
 
 
+@njit(cache=True)
+def _face_ranks_seq(P, tri, r2min, seq_tri, seq_pt, out):
+    for k in range(seq_tri.shape[0]):
+        t = seq_tri[k]
+        out[k] = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+
+
 @njit(cache=True, parallel=True)
-def _face_points(P, tri, r2min, seq_tri, ranks, slots, out):
-    """The allowed point of each rank (ranks already checked below the face's slots), in parallel
-    (:func:`_point_in_tri_fast`); returns the number of failures (0 on consistent data)."""
+def _face_points_par(P, tri, r2min, seq_tri, ranks, out):
     bad = 0
     for k in prange(seq_tri.shape[0]):
-        t = seq_tri[k]
-        pt = np.zeros(2, dtype=np.int64)
-        if _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, ranks[k], pt):
-            out[k, 0] = pt[0]
-            out[k, 1] = pt[1]
-        else:
+        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k):
             bad += 1
     return bad
+
+
+@njit(cache=True)
+def _face_points_seq(P, tri, r2min, seq_tri, ranks, out):
+    bad = 0
+    for k in range(seq_tri.shape[0]):
+        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k):
+            bad += 1
+    return bad
+
+
+def _face_ranks(P, tri, r2min, seq_tri, seq_pt, out):
+    """Rank of each point among its face's allowed points (-1: not an allowed point); in parallel only for
+    many points (lattice.PARALLEL_MIN_ITEMS: a small layer's thread start-up costs more than its work)."""
+    fn = _face_ranks_par if seq_tri.shape[0] >= PARALLEL_MIN_ITEMS else _face_ranks_seq
+    fn(P, tri, r2min, seq_tri, seq_pt, out)
+
+
+def _face_points(P, tri, r2min, seq_tri, ranks, slots, out):
+    """The allowed point of each rank (ranks already checked below the face's slots) (:func:`_point_in_tri_fast`),
+    in parallel only for many points; returns the number of failures (0 on consistent data)."""
+    fn = _face_points_par if seq_tri.shape[0] >= PARALLEL_MIN_ITEMS else _face_points_seq
+    return fn(P, tri, r2min, seq_tri, ranks, out)
 
 
 @njit(cache=True)

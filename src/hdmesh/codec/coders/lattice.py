@@ -145,39 +145,63 @@ def _tri_counts(P, tri, r2min, out):
         out[t] = n
 
 
+@njit(cache=True, inline="always")
+def _tri_slot(P, t0, t1, t2, r2min, h):
+    """What :func:`_tri_counts` counts for one triangle, by Pick's theorem: the closed triangle's lattice points
+    ``(2A + B) / 2 + 1`` (2A = |orient|, B = lattice points on the edges), minus the excluded points near the
+    corners, counted only on the columns within ``sqrt(r2min)`` (``h = isqrt(r2min - 1)``, -1 for r2min 0) of a
+    corner: O(sqrt(r2min)) a triangle."""
+    ax_, ay_ = P[t0, 0], P[t0, 1]
+    a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
+    if a2 < 0:
+        a2 = -a2
+    if a2 == 0:  # a degenerate face holds no node
+        return 0
+    b = (_gcd(abs(P[t1, 0] - P[t0, 0]), abs(P[t1, 1] - P[t0, 1]))
+         + _gcd(abs(P[t2, 0] - P[t1, 0]), abs(P[t2, 1] - P[t1, 1]))
+         + _gcd(abs(P[t0, 0] - P[t2, 0]), abs(P[t0, 1] - P[t2, 1])))
+    n = (a2 + b) // 2 + 1
+    if h >= 0:
+        xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+        # the union of the corners' column windows, in x order
+        w0, w1, w2 = sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
+        x = max(xmin, w0 - h)
+        for wc in (w0, w1, w2):
+            x = max(x, max(xmin, wc - h))
+            end = min(xmax, wc + h)
+            while x <= end:
+                lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+                if hi >= lo:
+                    n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+                x += 1
+    return n
+
+
 @njit(cache=True, parallel=True)
-def _tri_slots(P, tri, r2min, out):
-    """What :func:`_tri_counts` counts, by Pick's theorem: the closed triangle's lattice points ``(2A + B) / 2 + 1``
-    (2A = |orient|, B = lattice points on the edges), minus the excluded points near the corners,
-    counted only on the columns within ``sqrt(r2min)`` of a corner: O(sqrt(r2min)) a triangle."""
+def _tri_slots_par(P, tri, r2min, out):
     h = _isqrt(r2min - 1) if r2min >= 1 else -1
     for t in prange(tri.shape[0]):
-        t0, t1, t2 = tri[t, 0], tri[t, 1], tri[t, 2]
-        ax_, ay_ = P[t0, 0], P[t0, 1]
-        a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
-        if a2 < 0:
-            a2 = -a2
-        if a2 == 0:  # a degenerate face holds no node
-            out[t] = 0
-            continue
-        b = (_gcd(abs(P[t1, 0] - P[t0, 0]), abs(P[t1, 1] - P[t0, 1]))
-             + _gcd(abs(P[t2, 0] - P[t1, 0]), abs(P[t2, 1] - P[t1, 1]))
-             + _gcd(abs(P[t0, 0] - P[t2, 0]), abs(P[t0, 1] - P[t2, 1])))
-        n = (a2 + b) // 2 + 1
-        if h >= 0:
-            xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
-            # the union of the corners' column windows, in x order
-            w0, w1, w2 = sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
-            x = max(xmin, w0 - h)
-            for wc in (w0, w1, w2):
-                x = max(x, max(xmin, wc - h))
-                end = min(xmax, wc + h)
-                while x <= end:
-                    lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-                    if hi >= lo:
-                        n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
-                    x += 1
-        out[t] = n
+        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h)
+
+
+@njit(cache=True)
+def _tri_slots_seq(P, tri, r2min, out):
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    for t in range(tri.shape[0]):
+        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h)
+
+
+#: below this many items a numba ``parallel=True`` loop costs more than it saves: starting its thread team
+#: measured 7.5 ms a call on this 2-core machine under load (and ~0.1 ms idle) against ~0.1 us of work an
+#: item, so a 2,000-node object's six layers paid ~30 ms for ~1 ms of counting.  Per-item results are
+#: independent, so both loops give the same array.
+PARALLEL_MIN_ITEMS = 1 << 15
+
+
+def _tri_slots(P, tri, r2min, out):
+    """``out[t]`` = the allowed lattice points of triangle ``tri[t]`` (:func:`_tri_slot`); a parallel loop only
+    for many triangles (:data:`PARALLEL_MIN_ITEMS`)."""
+    (_tri_slots_par if tri.shape[0] >= PARALLEL_MIN_ITEMS else _tri_slots_seq)(P, tri, r2min, out)
 
 
 @njit(cache=True)

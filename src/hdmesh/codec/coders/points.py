@@ -45,6 +45,8 @@ def morton_keys(q: np.ndarray, bits: int) -> np.ndarray:
     """Z-order keys of offsets ``q`` (n, d): bit ``b`` of axis ``a`` goes to bit ``b * d + a``."""
     q = np.asarray(q, dtype=np.int64)
     n, d = q.shape
+    if d * bits <= 63:  # one compiled pass (the numpy loop below is 4 * d * bits array passes)
+        return _morton_keys_kernel(np.ascontiguousarray(q), bits)
     key = np.zeros(n, dtype=np.int64)
     for b in range(bits):
         for a in range(d):
@@ -52,12 +54,38 @@ def morton_keys(q: np.ndarray, bits: int) -> np.ndarray:
     return key
 
 
+@njit(cache=True)
+def _morton_keys_kernel(q, bits):
+    n, d = q.shape
+    key = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        k = np.int64(0)
+        for b in range(bits):
+            for a in range(d):
+                k |= ((q[i, a] >> b) & 1) << (b * d + a)
+        key[i] = k
+    return key
+
+
 def morton_points(keys: np.ndarray, d: int, bits: int) -> np.ndarray:
     keys = np.asarray(keys, dtype=np.int64)
+    if d * bits <= 63:
+        return _morton_points_kernel(np.ascontiguousarray(keys), d, bits)
     q = np.zeros((len(keys), d), dtype=np.int64)
     for b in range(bits):
         for a in range(d):
             q[:, a] |= ((keys >> (b * d + a)) & 1) << b
+    return q
+
+
+@njit(cache=True)
+def _morton_points_kernel(keys, d, bits):
+    q = np.zeros((keys.shape[0], d), dtype=np.int64)
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        for b in range(bits):
+            for a in range(d):
+                q[i, a] |= ((k >> (b * d + a)) & 1) << b
     return q
 
 
