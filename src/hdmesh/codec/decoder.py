@@ -29,6 +29,7 @@ from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
 from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
+from hdmesh.codec.layer_nodes import frozen, merge_new_nodes, refined_loops
 from hdmesh.codec.levels import Alpha3DDeriver, NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
@@ -38,7 +39,7 @@ from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOO
                                  MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
-from hdmesh.kernel.canonical import as_canonical, lexicographic_order
+from hdmesh.kernel.canonical import as_canonical
 from hdmesh.kernel.incremental2d import Unsupported
 from hdmesh.mesh import Frame, Hierarchy, Level
 
@@ -82,53 +83,6 @@ class DecodedStream:
     level_sources: tuple = ()
 
 
-def _lexorder(q, bits=None):
-    """Lexicographic order of the rows of ``q`` (non-negative offsets below ``2**bits``): one packed
-    int64 key and one sort where the key fits (rows are distinct, so it is the lexsort's order)."""
-    d = q.shape[1]
-    if bits is not None and d * bits <= 62 and len(q):
-        key = q[:, 0].copy()
-        for a in range(1, d):
-            key = (key << bits) | q[:, a]
-        return np.argsort(key, kind="stable")
-    return lexicographic_order(q)
-
-
-def _refined_loops(loops, counts, loop_ids, nl_lens):
-    """The finer level's loops: ``counts[s]`` of the layer's loop nodes ``loop_ids`` (in order) inserted
-    after coarse loop node ``s`` (loops concatenated), then the new loops of ``nl_lens`` from the rest;
-    each loop a read-only array of its own (a Level then shares it, not copies it).  Vectorised over the
-    loops (a 2,000-node object has dozens); a loop that repeats a node is an error."""
-    cat = np.concatenate(loops) if loops else np.zeros(0, dtype=np.int64)
-    n_ins = int(counts.sum())
-    csum = np.cumsum(counts)
-    at = np.arange(len(cat)) + csum - counts  # coarse node s keeps its order, after the nodes inserted before it
-    out = np.empty(len(cat) + n_ins, dtype=np.int64)
-    mask = np.ones(len(out), dtype=bool)
-    mask[at] = False
-    out[at] = cat
-    out[mask] = loop_ids[:n_ins]
-    lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
-    ends = np.cumsum(lens)
-    csum0 = np.concatenate([[0], csum])
-    new_lens = lens + csum0[ends] - csum0[ends - lens]
-    allids = np.concatenate([out, loop_ids[n_ins:n_ins + int(sum(nl_lens))]])
-    all_lens = np.concatenate([new_lens, np.asarray(nl_lens, dtype=np.int64)])
-    pieces = np.split(allids, np.cumsum(all_lens)[:-1]) if len(all_lens) else []
-    if len(allids) and np.bincount(allids).max() > 1:  # some node twice: within one loop is an error
-        for lp in pieces:
-            if len(np.unique(lp)) != len(lp):
-                raise StreamCorruptError("a decoded loop repeats a node")
-    return [_frozen(lp) for lp in pieces]
-
-
-def _frozen(a):
-    """A read-only copy that owns its data: what Level keeps as it is (hdmesh._arrays.readonly)."""
-    a = np.array(a, dtype=np.int64)
-    a.setflags(write=False)
-    return a
-
-
 class _State:
     """The decoder's running state: positions (offsets) of the nodes so far, loops, flags."""
 
@@ -144,27 +98,14 @@ class _State:
         self.keys = np.zeros(0, dtype=np.int64)  # sorted Morton keys of all nodes so far
         self.located = None
         self.segments = None  # loop_segments of self.loops, kept while they do not change
+        self.loop_cat = self.loop_lens = None  # np.concatenate(self.loops) and the lengths, where known
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
         if n_new == 0 and not len(new_q):  # a layer that adds no node: nothing to merge (O(1), not O(n))
             return np.zeros(0, dtype=np.int64)
-        keys = morton_keys(new_q, self.bits)
-        ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
-        if len(ukeys) != n_new:
-            raise StreamCorruptError(f"layer decodes {len(ukeys)} distinct new nodes, the header says {n_new}")
-        if len(self.keys):
-            at = np.minimum(np.searchsorted(self.keys, ukeys), len(self.keys) - 1)
-            if np.any(self.keys[at] == ukeys):
-                raise StreamCorruptError("layer decodes a node that a coarser level already has")
-        uq = new_q[first]
-        order = _lexorder(uq, self.bits)
-        rank = np.empty(len(uq), dtype=np.int64)
-        rank[order] = np.arange(len(uq))
-        base = len(self.q)
-        self.q = np.concatenate([self.q, uq[order]])
-        self.keys = np.sort(np.concatenate([self.keys, ukeys]), kind="stable")  # two sorted runs: a merge
-        return base + rank[inv.reshape(-1)]
+        ids, self.q, self.keys = merge_new_nodes(self.q, self.keys, new_q, n_new, self.bits)
+        return ids
 
     def base(self, dec, n_new, mode, func, info):
         ctx_bits = None
@@ -202,7 +143,8 @@ class _State:
         else:
             interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
-        self.loops = [_frozen(ids[r]) for r in loop_rows]
+        self.loops = [frozen(ids[r]) for r in loop_rows]
+        self.loop_cat = self.loop_lens = None
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
 
@@ -219,7 +161,7 @@ class _State:
         loop_info = None
         if self.d == 2:
             if self.segments is None:
-                self.segments = loop_segments_of(self.q, self.loops)
+                self.segments = loop_segments_of(self.q, self.loops, self.loop_cat, self.loop_lens)
             counts, ins_q = decode_loop_refinement(dec, None, n_new, self.span, self.segments)
             misc = misc_model()
             (n_nl,) = dec.decode_uints(misc, [0])
@@ -270,9 +212,7 @@ class _State:
         if loop_info is not None and (len(ins_q) or loop_info[1]):  # else the loops are the coarser level's
             self.segments = None
             counts, nl_lens = loop_info
-            new_loops = _refined_loops(self.loops, counts, loop_ids, nl_lens)
-            new_loops.sort(key=lambda a: int(a[0]))
-            self.loops = new_loops
+            self.loops, self.loop_cat, self.loop_lens = refined_loops(self.loops, counts, loop_ids, nl_lens)
         return ctx_bits
 
     def boundary(self, dec, ctx_bits, stored, added):
@@ -284,7 +224,7 @@ class _State:
         else:  # 2D: the loops' nodes; 3D: replaced once the level's tetrahedra are rebuilt
             self.flags = np.zeros(n, dtype=bool)
             if self.loops:
-                self.flags[np.concatenate(self.loops)] = True
+                self.flags[np.concatenate(self.loops) if self.loop_cat is None else self.loop_cat] = True
 
 
 # what a failed local derivation may raise (its preconditions are checked, the rest is a safety net)

@@ -147,29 +147,79 @@ def loop_segments(coarse_loops_q):
     return _segment_classes(coarse_loops_q)
 
 
-def loop_segments_of(q, loops):
+def loop_segments_of(q, loops, cat=None, lens=None):
     """:func:`loop_segments` of the loops ``loops`` (id arrays) over the positions ``q``: the same
-    arrays, gathered in one indexing instead of one a loop."""
+    arrays, gathered in one indexing instead of one a loop (``cat``, ``lens``: the loops' concatenation
+    and lengths, where the caller has them)."""
     if not loops:
         return _segment_classes([])
-    ids = np.concatenate(loops)
+    ids = np.concatenate(loops) if cat is None else cat
+    if lens is None:
+        lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
     a = q[ids]
-    b = q[ids[_next_in_loop(np.fromiter((len(lp) for lp in loops), np.int64, len(loops)))]]
+    b = q[ids[_next_in_loop(lens)]]
     cls = np.minimum(_bitlen(np.max(np.abs(b - a), axis=1)), N_CLASSES - 1)
     return a, b, cls
 
 
 def decode_loop_refinement(dec, coarse_loops_q, max_new: int, span, segments=None):
-    """Return ``(counts, inserted_q)`` (``segments``: :func:`loop_segments` of ``coarse_loops_q``)."""
+    """Return ``(counts, inserted_q)`` (``segments``: :func:`loop_segments` of ``coarse_loops_q``).
+
+    One compiled call: the counts, :func:`_interpolate`'s predictions, :func:`_residual_ctx`'s contexts
+    and the residuals in the order and with the models :func:`encode_loop_refinement` codes them, the
+    checks in the same order (the data's end, too many nodes, a node outside the box)."""
     a, b, cls = _segment_classes(coarse_loops_q) if segments is None else segments
-    counts = dec.decode_uints(UIntModel(N_CLASSES), cls)
-    total = int(counts.sum()) if len(counts) else 0
-    if len(counts) and (counts.max() > max_new or total > max_new):
+    status, counts, q = _decode_refinement(dec._st, dec._data, np.ascontiguousarray(a, dtype=np.int64),
+                                           np.ascontiguousarray(b, dtype=np.int64),
+                                           np.ascontiguousarray(cls, dtype=np.int64), int(max_new),
+                                           np.ascontiguousarray(span, dtype=np.int64), dec.OVERRUN_LIMIT)
+    if status == 1:
+        dec._exhausted()
+    if status == 3:
         raise StreamCorruptError("layer inserts more boundary nodes than it has new nodes")
-    if total == 0:
-        return counts, np.zeros((0, 2), dtype=np.int64)
-    seg, pred = _interpolate(a, b, counts)
-    res = dec.decode_sints(UIntModel(2 * N_CLASSES), _residual_ctx(a, b, cls, seg, 2)).reshape(-1, 2)
-    q = pred + res
-    _check_box(q, span)
+    if status == 2:
+        raise StreamCorruptError("decoded node outside the coordinate box")
     return counts, q
+
+
+@njit(cache=True)
+def _decode_refinement(st, data, a, b, cls, max_new, span, limit):
+    """(status, counts, inserted positions); status 0 decoded, 1 the data ended, 2 a node outside
+    [0, span], 3 more nodes than ``max_new``."""
+    ns = cls.shape[0]
+    counts = np.empty(ns, dtype=np.int64)
+    none = np.zeros((0, 2), dtype=np.int64)
+    probs = np.full((N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    total = 0
+    big = False
+    for s in range(ns):
+        counts[s] = _dec_uint(st, data, probs, cls[s])
+        if st[_DOVER] > limit:
+            return 1, counts, none
+        big = big or counts[s] > max_new
+        total += counts[s]
+    if big or total > max_new:
+        return 3, counts, none
+    if total == 0:
+        return 0, counts, none
+    probs2 = np.full((2 * N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    q = np.empty((total, 2), dtype=np.int64)
+    k = 0
+    for s in range(ns):
+        c = counts[s]
+        if c == 0:
+            continue
+        major = 1 if abs(b[s, 1] - a[s, 1]) > abs(b[s, 0] - a[s, 0]) else 0  # np.argmax: the first on a tie
+        for j in range(1, c + 1):
+            for ax in range(2):
+                u = _dec_uint(st, data, probs2, 2 * cls[s] + (1 if ax == major else 0))
+                if st[_DOVER] > limit:
+                    return 1, counts, none
+                res = -(u >> 1) - 1 if u & 1 else u >> 1  # unzigzag
+                q[k, ax] = (a[s, ax] * (c + 1 - j) + b[s, ax] * j + (c + 1) // 2) // (c + 1) + res
+            k += 1
+    for r in range(total):
+        for ax in range(2):
+            if q[r, ax] < 0 or q[r, ax] > span[ax]:
+                return 2, counts, q
+    return 0, counts, q

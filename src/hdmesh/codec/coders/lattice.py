@@ -146,11 +146,12 @@ def _tri_counts(P, tri, r2min, out):
 
 
 @njit(cache=True, inline="always")
-def _tri_slot(P, t0, t1, t2, r2min, h):
+def _tri_slot(P, t0, t1, t2, r2min, h, hh):
     """What :func:`_tri_counts` counts for one triangle, by Pick's theorem: the closed triangle's lattice points
     ``(2A + B) / 2 + 1`` (2A = |orient|, B = lattice points on the edges), minus the excluded points near the
     corners, counted only on the columns within ``sqrt(r2min)`` (``h = isqrt(r2min - 1)``, -1 for r2min 0) of a
-    corner: O(sqrt(r2min)) a triangle."""
+    corner: O(sqrt(r2min)) a triangle.  ``hh`` (:func:`_half_heights`, or empty) holds the excluded
+    half-height of each column offset, so a column costs no square root."""
     ax_, ay_ = P[t0, 0], P[t0, 1]
     a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
     if a2 < 0:
@@ -172,23 +173,85 @@ def _tri_slot(P, t0, t1, t2, r2min, h):
             while x <= end:
                 lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
                 if hi >= lo:
-                    n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+                    if hh.shape[0]:
+                        n -= (hi - lo + 1) - _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
+                    else:
+                        n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
                 x += 1
     return n
+
+
+#: :func:`_half_heights` tables up to this many entries (an exclusion radius of 4096 lattice steps)
+_HH_MAX = 4096
+
+
+@njit(cache=True)
+def _half_heights(r2min, h):
+    """``hh[k] = isqrt(r2min - 1 - k * k)`` for ``k = 0 .. h`` (``h = isqrt(r2min - 1)``): the rows
+    ``|dy| <= hh[k]`` of a column ``k`` away from a corner are closer than ``sqrt(r2min)`` to it, as in
+    :func:`_excl`.  Empty where ``h`` is negative or above :data:`_HH_MAX`."""
+    if h < 0 or h > _HH_MAX:
+        return np.zeros(0, dtype=np.int64)
+    hh = np.empty(h + 1, dtype=np.int64)
+    for k in range(h + 1):
+        hh[k] = _isqrt(r2min - 1 - k * k)
+    return hh
+
+
+@njit(cache=True, inline="always")
+def _excl_tab(P, v, x, lo, hi, h, hh):
+    """:func:`_excl` by the table: the same interval ([1, 0] when empty)."""
+    dx = abs(x - P[v, 0])
+    if dx > h:
+        return 1, 0
+    return max(lo, P[v, 1] - hh[dx]), min(hi, P[v, 1] + hh[dx])
+
+
+@njit(cache=True)
+def _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh):
+    """:func:`_col_allowed` with the excluded intervals from the table."""
+    a0, b0 = _excl_tab(P, t0, x, lo, hi, h, hh)
+    a1, b1 = _excl_tab(P, t1, x, lo, hi, h, hh)
+    a2, b2 = _excl_tab(P, t2, x, lo, hi, h, hh)
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    if a2 < a1:
+        a1, b1, a2, b2 = a2, b2, a1, b1
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    covered = 0
+    end = lo - 1
+    if a0 <= b0:
+        s0 = max(a0, end + 1)
+        if b0 >= s0:
+            covered += b0 - s0 + 1
+        end = max(end, b0)
+    if a1 <= b1:
+        s1 = max(a1, end + 1)
+        if b1 >= s1:
+            covered += b1 - s1 + 1
+        end = max(end, b1)
+    if a2 <= b2:
+        s2 = max(a2, end + 1)
+        if b2 >= s2:
+            covered += b2 - s2 + 1
+    return hi - lo + 1 - covered
 
 
 @njit(cache=True, parallel=True)
 def _tri_slots_par(P, tri, r2min, out):
     h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     for t in prange(tri.shape[0]):
-        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h)
+        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
 
 
 @njit(cache=True)
 def _tri_slots_seq(P, tri, r2min, out):
     h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     for t in range(tri.shape[0]):
-        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h)
+        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
 
 
 #: below this many items a numba ``parallel=True`` loop costs more than it saves: starting its thread team

@@ -1,0 +1,170 @@
+"""The decoder's per-layer bookkeeping: a layer's new nodes merged into the id order, its refined loops.
+
+A decoded layer's nodes get the ids following the coarser level's, in lexicographic order of position
+(docs/stream.md); :func:`merge_new_nodes` does the whole merge in one compiled call where the packed
+keys fit (every stream the builders write), the numpy path otherwise.  :func:`refined_loops` rebuilds
+a 2D level's loops vectorised over the loops.  Both were per-layer Python work that a small object
+(a 2,000-node plane with dozens of loops, six layers) paid more for than for its triangulations.
+"""
+
+from __future__ import annotations
+
+from itertools import pairwise
+
+import numpy as np
+from numba import njit
+
+from hdmesh.codec.coders.points import morton_keys
+from hdmesh.errors import StreamCorruptError
+from hdmesh.kernel.canonical import lexicographic_order
+
+
+def lexorder(q, bits=None):
+    """Lexicographic order of the rows of ``q`` (non-negative offsets below ``2**bits``): one packed
+    int64 key and one sort where the key fits (rows are distinct, so it is the lexsort's order)."""
+    d = q.shape[1]
+    if bits is not None and d * bits <= 62 and len(q):
+        key = q[:, 0].copy()
+        for a in range(1, d):
+            key = (key << bits) | q[:, a]
+        return np.argsort(key, kind="stable")
+    return lexicographic_order(q)
+
+
+def merge_new_nodes(q, keys, new_q, n_new, bits):
+    """A layer's new positions ``new_q`` (rows may repeat: a loop node and an interior one) merged into
+    the nodes ``q`` so far (``keys``: their sorted Morton keys).  Returns ``(ids, q, keys)``: the id of
+    every row of ``new_q`` (the distinct positions numbered after ``len(q)`` in lexicographic order),
+    the positions and sorted keys with them appended.  Raises StreamCorruptError where the distinct
+    positions are not ``n_new`` or one is a coarser level's node (checked in that order)."""
+    new_q = np.ascontiguousarray(new_q, dtype=np.int64)
+    if new_q.ndim == 2 and new_q.shape[1] * bits <= 62:
+        status, nu, ids, uq, merged = _merge_kernel(new_q, bits, np.ascontiguousarray(keys, dtype=np.int64),
+                                                    len(q))
+        if nu != n_new:
+            raise StreamCorruptError(f"layer decodes {nu} distinct new nodes, the header says {n_new}")
+        if status == 2:
+            raise StreamCorruptError("layer decodes a node that a coarser level already has")
+        return ids, np.concatenate([q, uq]), merged
+    return _merge_numpy(q, keys, new_q, n_new, bits)
+
+
+def _merge_numpy(q, keys, new_q, n_new, bits):
+    """:func:`merge_new_nodes` by numpy (any key width): the reference the kernel is tested against."""
+    new_keys = morton_keys(new_q, bits)
+    ukeys, first, inv = np.unique(new_keys, return_index=True, return_inverse=True)
+    if len(ukeys) != n_new:
+        raise StreamCorruptError(f"layer decodes {len(ukeys)} distinct new nodes, the header says {n_new}")
+    if len(keys):
+        at = np.minimum(np.searchsorted(keys, ukeys), len(keys) - 1)
+        if np.any(keys[at] == ukeys):
+            raise StreamCorruptError("layer decodes a node that a coarser level already has")
+    uq = new_q[first]
+    order = lexorder(uq, bits)
+    rank = np.empty(len(uq), dtype=np.int64)
+    rank[order] = np.arange(len(uq))
+    base = len(q)
+    q = np.concatenate([q, uq[order]])
+    keys = np.sort(np.concatenate([keys, ukeys]), kind="stable")  # two sorted runs: a merge
+    return base + rank[inv.reshape(-1)], q, keys
+
+
+@njit(cache=True)
+def _merge_kernel(new_q, bits, keys, base):
+    """(status, distinct count, ids, distinct positions in lexicographic order, merged sorted keys);
+    status 0 merged, 2 a position is a coarser node's (the caller checks the count first)."""
+    n, d = new_q.shape
+    nk = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        k = np.int64(0)
+        for b in range(bits):
+            for a in range(d):
+                k |= ((new_q[i, a] >> b) & 1) << (b * d + a)
+        nk[i] = k
+    order = np.argsort(nk, kind="mergesort")
+    group = np.empty(n, dtype=np.int64)  # row -> index of its distinct position (in key order)
+    ukeys = np.empty(n, dtype=np.int64)
+    urow = np.empty(n, dtype=np.int64)  # a distinct position's first row (np.unique's return_index)
+    nu = 0
+    for j in range(n):
+        i = order[j]
+        if nu == 0 or nk[i] != ukeys[nu - 1]:
+            ukeys[nu] = nk[i]
+            urow[nu] = i
+            nu += 1
+        group[i] = nu - 1
+    empty = np.zeros((0, d), dtype=np.int64)
+    # a distinct key already among the coarser nodes' (both sorted: one merge pass)
+    p = 0
+    for u in range(nu):
+        while p < keys.shape[0] and keys[p] < ukeys[u]:
+            p += 1
+        if p < keys.shape[0] and keys[p] == ukeys[u]:
+            return 2, nu, np.zeros(0, dtype=np.int64), empty, keys
+    lex = np.empty(nu, dtype=np.int64)
+    for u in range(nu):
+        key = new_q[urow[u], 0]
+        for a in range(1, d):
+            key = (key << bits) | new_q[urow[u], a]
+        lex[u] = key
+    lorder = np.argsort(lex, kind="mergesort")
+    rank = np.empty(nu, dtype=np.int64)
+    uq = np.empty((nu, d), dtype=np.int64)
+    for r in range(nu):
+        rank[lorder[r]] = r
+        for a in range(d):
+            uq[r, a] = new_q[urow[lorder[r]], a]
+    ids = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        ids[i] = base + rank[group[i]]
+    merged = np.empty(keys.shape[0] + nu, dtype=np.int64)
+    p = 0
+    u = 0
+    for r in range(merged.shape[0]):
+        if u >= nu or (p < keys.shape[0] and keys[p] <= ukeys[u]):
+            merged[r] = keys[p]
+            p += 1
+        else:
+            merged[r] = ukeys[u]
+            u += 1
+    return 0, nu, ids, uq, merged
+
+
+def refined_loops(loops, counts, loop_ids, nl_lens):
+    """The finer level's loops: ``counts[s]`` of the layer's loop nodes ``loop_ids`` (in order) inserted
+    after coarse loop node ``s`` (loops concatenated), then the new loops of ``nl_lens`` from the rest;
+    each loop a read-only array of its own (a Level then shares it, not copies it).  Vectorised over the
+    loops (a 2,000-node object has dozens); a loop that repeats a node is an error.  The loops come back
+    sorted by their first id, with their concatenation and lengths: ``(loops, cat, lens)``."""
+    cat = np.concatenate(loops) if loops else np.zeros(0, dtype=np.int64)
+    n_ins = int(counts.sum())
+    csum = np.cumsum(counts)
+    at = np.arange(len(cat)) + csum - counts  # coarse node s keeps its order, after the nodes inserted before it
+    out = np.empty(len(cat) + n_ins, dtype=np.int64)
+    mask = np.ones(len(out), dtype=bool)
+    mask[at] = False
+    out[at] = cat
+    out[mask] = loop_ids[:n_ins]
+    lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
+    ends = np.cumsum(lens)
+    csum0 = np.concatenate([[0], csum])
+    new_lens = lens + csum0[ends] - csum0[ends - lens]
+    allids = np.concatenate([out, loop_ids[n_ins:n_ins + int(sum(nl_lens))]])
+    all_lens = np.concatenate([new_lens, np.asarray(nl_lens, dtype=np.int64)])
+    bounds = np.concatenate([[0], np.cumsum(all_lens)]).tolist()
+    if len(allids) and np.bincount(allids).max() > 1:  # some node twice: within one loop is an error
+        for s, e in pairwise(bounds):
+            if len(np.unique(allids[s:e])) != e - s:
+                raise StreamCorruptError("a decoded loop repeats a node")
+    # sorted by first id (a stable sort, as list.sort by int(lp[0]))
+    order = np.argsort(allids[bounds[:-1]], kind="stable").tolist() if len(all_lens) else []
+    out_loops = [frozen(allids[bounds[k]:bounds[k + 1]]) for k in order]
+    cat = np.concatenate(out_loops) if out_loops else np.zeros(0, dtype=np.int64)
+    return out_loops, cat, all_lens[order]
+
+
+def frozen(a):
+    """A read-only copy that owns its data: what Level keeps as it is (hdmesh._arrays.readonly)."""
+    a = np.array(a, dtype=np.int64)
+    a.setflags(write=False)
+    return a
