@@ -141,7 +141,7 @@ def test_the_decoder_falls_back_when_the_incremental_path_refuses(h_real, monkey
 
     data = encode(h_real, metadata=False)
 
-    def refuse(self, loops, *, keep=True):
+    def refuse(self, loops, *, keep=True, checked=None):
         raise Unsupported("test")
 
     monkeypatch.setattr(_incremental2d.IncrementalCDT, "level", refuse)

@@ -29,7 +29,7 @@ from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
 from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
-from hdmesh.codec.layer_nodes import frozen, merge_new_nodes, refined_loops
+from hdmesh.codec.layer_nodes import frozen, merge_new_nodes, refine_loops
 from hdmesh.codec.levels import Alpha3DDeriver, NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
@@ -40,7 +40,7 @@ from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOO
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
 from hdmesh.kernel.canonical import as_canonical
-from hdmesh.kernel.incremental2d import Unsupported
+from hdmesh.kernel.incremental2d import IncrementalCDT, Unsupported
 from hdmesh.mesh import Frame, Hierarchy, Level
 
 __all__ = ["decode", "decode_stream", "read_info", "DecodedStream"]
@@ -99,6 +99,7 @@ class _State:
         self.located = None
         self.segments = None  # loop_segments of self.loops, kept while they do not change
         self.loop_cat = self.loop_lens = None  # np.concatenate(self.loops) and the lengths, where known
+        self.checked = None  # (loop_cat, loop_lens) where no id repeats in them (the level's CDT need not check)
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
@@ -107,7 +108,7 @@ class _State:
         ids, self.q, self.keys = merge_new_nodes(self.q, self.keys, new_q, n_new, self.bits)
         return ids
 
-    def base(self, dec, n_new, mode, func, info):
+    def base(self, dec, n_new, mode, func, info, incremental=False):
         ctx_bits = None
         parts, loop_rows = [], []
         if self.d == 2:
@@ -133,7 +134,16 @@ class _State:
                 raise StreamCorruptError("triangle mode in a base layer without loops")
             lq, lloops = base_loop_mesh_input(loop_q, loop_rows, self.bits)
             try:
-                tri = loop_triangles(func, lq, lloops, info, np.asarray(self.h.bbox_min, dtype=np.int64))
+                tri = None
+                if incremental:  # the built-in cdt2d: the kernel's CDT directly (the same triangles, exact)
+                    try:
+                        inc = IncrementalCDT()
+                        inc.add(lq)
+                        tri = inc.level(lloops, keep=False)
+                    except Unsupported:
+                        tri = None  # the rebuild method names the fault
+                if tri is None:
+                    tri = loop_triangles(func, lq, lloops, info, np.asarray(self.h.bbox_min, dtype=np.int64))
             except HdmeshError as exc:
                 raise StreamCorruptError(f"the base loops cannot be triangulated ({exc})") from None
             interior, _ = decode_in_triangles(dec, lq, tri, n_new - n_loop_nodes, self.bits, self.span)
@@ -144,7 +154,7 @@ class _State:
             interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
         self.loops = [frozen(ids[r]) for r in loop_rows]
-        self.loop_cat = self.loop_lens = None
+        self.loop_cat = self.loop_lens = self.checked = None
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
 
@@ -212,7 +222,9 @@ class _State:
         if loop_info is not None and (len(ins_q) or loop_info[1]):  # else the loops are the coarser level's
             self.segments = None
             counts, nl_lens = loop_info
-            self.loops, self.loop_cat, self.loop_lens = refined_loops(self.loops, counts, loop_ids, nl_lens)
+            self.loops, self.loop_cat, self.loop_lens, checked = refine_loops(
+                self.loops, self.loop_cat, self.loop_lens, counts, loop_ids, nl_lens)
+            self.checked = (self.loop_cat, self.loop_lens) if checked else None
         return ctx_bits
 
     def boundary(self, dec, ctx_bits, stored, added):
@@ -385,7 +397,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         dec = RangeDecoder(payload[r.pos:])
         try:
             if i == 0:
-                ctx_bits = st.base(dec, new_counts[i], mode, func, infos[0])
+                ctx_bits = st.base(dec, new_counts[i], mode, func, infos[0], incremental is not None and h.dim == 2)
             else:
                 ctx_bits = st.enhancement(dec, new_counts[i], mode, tri, stored)
             st.boundary(dec, ctx_bits, stored, i == 0 or new_counts[i] > 0)
@@ -397,6 +409,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
         # the loops are read-only arrays of their own (made once when they change): shared, not copied
         loops_of[i] = loops_of[i - 1] if same[i] else tuple(st.loops)
+        checked = st.checked if st.loops and loops_of[i][0] is st.loops[0] else None
         flags_of[i] = flags_of[i - 1] if same[i] and not stored else st.flags.copy()
         needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
         if same[i] and simps[i - 1] is not None:
@@ -416,7 +429,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             # the next finer triangulation continues this one: insert the layer's nodes, cut the CDT
             try:
                 incremental.add(st.q[incremental.n:])
-                simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1)
+                simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1, checked)
                 sources[i] = "incremental"
             except Unsupported:
                 incremental = None  # this level and the finer ones from scratch (which names the fault)

@@ -130,6 +130,86 @@ def _merge_kernel(new_q, bits, keys, base):
     return 0, nu, ids, uq, merged
 
 
+def refine_loops(loops, cat, lens, counts, loop_ids, nl_lens):
+    """:func:`refined_loops` in one compiled call where no node is on two loops (``cat``, ``lens``: the
+    coarser loops' concatenation and lengths, or None); returns ``(loops, cat, lens, checked)``,
+    ``checked`` True where every id of the new loops is distinct (what ``IncrementalCDT.level`` would
+    check again).  A repeated node takes the numpy path, which tells a loop that repeats a node (an
+    error) from two loops that share one."""
+    if cat is None:
+        cat = np.concatenate(loops) if loops else np.zeros(0, dtype=np.int64)
+        lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
+    status, new_cat, new_lens = _refine_kernel(np.ascontiguousarray(cat, dtype=np.int64), lens,
+                                               np.ascontiguousarray(counts, dtype=np.int64), loop_ids,
+                                               np.asarray(nl_lens, dtype=np.int64))
+    if status:
+        return (*refined_loops(loops, counts, loop_ids, nl_lens), False)
+    bounds = np.concatenate([[0], np.cumsum(new_lens)]).tolist()
+    return [frozen(new_cat[s:e]) for s, e in pairwise(bounds)], new_cat, new_lens, True
+
+
+@njit(cache=True)
+def _refine_kernel(cat, lens, counts, loop_ids, nl_lens):
+    """(status, concatenation, lengths) of the refined loops sorted by first id; status 1 (nothing
+    sorted) where an id occurs twice."""
+    nl = lens.shape[0]
+    nn = nl_lens.shape[0]
+    n_ins = 0
+    for s in range(counts.shape[0]):
+        n_ins += counts[s]
+    total = cat.shape[0] + n_ins
+    for m in range(nn):
+        total += nl_lens[m]
+    allids = np.empty(total, dtype=np.int64)
+    all_lens = np.empty(nl + nn, dtype=np.int64)
+    pos = 0
+    s = 0
+    t = 0
+    for lp in range(nl):
+        start = pos
+        for _ in range(lens[lp]):
+            allids[pos] = cat[s]
+            pos += 1
+            for _ in range(counts[s]):
+                allids[pos] = loop_ids[t]
+                t += 1
+                pos += 1
+            s += 1
+        all_lens[lp] = pos - start
+    for m in range(nn):
+        for _ in range(nl_lens[m]):
+            allids[pos] = loop_ids[t]
+            t += 1
+            pos += 1
+        all_lens[nl + m] = nl_lens[m]
+    top = 0
+    for i in range(total):
+        top = max(top, allids[i])
+    seen = np.zeros(top + 1, dtype=np.bool_)
+    for i in range(total):
+        if seen[allids[i]]:
+            return 1, allids, all_lens
+        seen[allids[i]] = True
+    starts = np.empty(nl + nn, dtype=np.int64)
+    firsts = np.empty(nl + nn, dtype=np.int64)
+    acc = 0
+    for k in range(nl + nn):
+        starts[k] = acc
+        firsts[k] = allids[acc] if all_lens[k] else -1
+        acc += all_lens[k]
+    order = np.argsort(firsts, kind="mergesort")  # stable, as list.sort by the first id
+    out = np.empty(total, dtype=np.int64)
+    out_lens = np.empty(nl + nn, dtype=np.int64)
+    pos = 0
+    for r in range(nl + nn):
+        k = order[r]
+        out_lens[r] = all_lens[k]
+        for j in range(all_lens[k]):
+            out[pos] = allids[starts[k] + j]
+            pos += 1
+    return 0, out, out_lens
+
+
 def refined_loops(loops, counts, loop_ids, nl_lens):
     """The finer level's loops: ``counts[s]`` of the layer's loop nodes ``loop_ids`` (in order) inserted
     after coarse loop node ``s`` (loops concatenated), then the new loops of ``nl_lens`` from the rest;

@@ -471,8 +471,8 @@ class _Incremental2DLevels(_IncrementalLevels):
 
         super().__init__(IncrementalCDT())
 
-    def level(self, points, loops, info, last):
-        return self.inc.level(loops, keep=not last)
+    def level(self, points, loops, info, last, checked=None):
+        return self.inc.level(loops, keep=not last, checked=checked)
 
 
 class _Incremental3DLevels(_IncrementalLevels):
@@ -484,7 +484,7 @@ class _Incremental3DLevels(_IncrementalLevels):
 
         super().__init__(IncrementalDelaunay3D())
 
-    def level(self, points, loops, info, last):
+    def level(self, points, loops, info, last, checked=None):
         from hdmesh.kernel.incremental2d import Unsupported
 
         if not isinstance(info, dict) or "alpha" not in info:

@@ -66,13 +66,20 @@ class IncrementalCDT:
         if q.ndim != 2 or q.shape[1] != 2 or q.min() < 0 or q.max() >= 2**predicates.MAX_EXTENT_BITS:
             raise Unsupported("coordinates outside the kernel's exact range")
         lo, hi = self.n, self.n + k
+        if self.tv is not None:
+            # into an existing triangulation: one compiled call (the Hilbert sweep, the arrays grown, the
+            # insertion), as the steps below do one by one for the first batch
+            out = _continue(self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri,
+                            self.last, np.ascontiguousarray(q))
+            status = out[0]
+            if status != k2.OK:
+                self.tv = None
+                raise Unsupported(f"kernel status {status}")
+            _, self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri, self.last = out
+            self.n = hi
+            return
         qx, qy = np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])
-        if self.tv is None:  # from scratch: the kernel's BRIO order
-            brio = k2.insertion_order(qx, qy).astype(np.int64)
-        else:
-            # into an existing triangulation: one Hilbert sweep, every walk starts next to its point.
-            # (BRIO's sparse early rounds walk far across the big mesh: 2x slower, measured at 10^6)
-            brio = np.argsort(k2._hilbert_keys(qx, qy, 12), kind="stable").astype(np.int64)
+        brio = k2.insertion_order(qx, qy).astype(np.int64)  # from scratch: the kernel's BRIO order
         self.xs = np.concatenate([self.xs, q[brio, 0]])
         self.ys = np.concatenate([self.ys, q[brio, 1]])
         self.to_global = np.concatenate([self.to_global, lo + brio])
@@ -81,35 +88,34 @@ class IncrementalCDT:
         self.to_internal = np.concatenate([self.to_internal, inv])
         order = np.arange(hi, dtype=np.int64)
         cap = 2 * hi + 4
-        if self.tv is None:
-            status, tv, tn, ntri, _, _ = k2.start_triangulation(self.xs, self.ys, order, hi, cap)
-            if status != k2.OK:
-                raise Unsupported(f"kernel status {status}")
-            self.tv, self.tn, self.ntri, first = tv, tn, ntri, 3
-        else:
-            tv = np.full((cap, 3), -2, np.int32)
-            tn = np.full((cap, 3), -2, np.int32)
-            tv[: self.ntri] = self.tv[: self.ntri]
-            tn[: self.ntri] = self.tn[: self.ntri]
-            self.tv, self.tn, first = tv, tn, lo
+        status, tv, tn, ntri, _, _ = k2.start_triangulation(self.xs, self.ys, order, hi, cap)
+        if status != k2.OK:
+            raise Unsupported(f"kernel status {status}")
+        self.tv, self.tn, self.ntri = tv, tn, ntri
         # start_triangulation may have swapped the third point: order then says who goes when
-        status, self.ntri, self.last, _, _ = k2.insert_points(self.xs, self.ys, order, first, hi, self.tv, self.tn,
+        status, self.ntri, self.last, _, _ = k2.insert_points(self.xs, self.ys, order, 3, hi, self.tv, self.tn,
                                                                self.ntri, self.last)
         if status != k2.OK:
             self.tv = None
             raise Unsupported(f"kernel status {status}")
         self.n = hi
 
-    def level(self, loops, *, keep: bool = True) -> np.ndarray:
+    def level(self, loops, *, keep: bool = True, checked=None) -> np.ndarray:
         """The constrained Delaunay triangles of all points so far with ``loops`` (global ids), inside
         the loops by the even-odd rule, as (m, 3) global ids in canonical order.
 
         ``keep=False`` lets the constraint insertion work on the triangulation itself (the last level:
-        no more points will come), saving a copy.
+        no more points will come), saving a copy.  ``checked``: ``(concatenation, lengths)`` of
+        ``loops`` where the caller knows what :func:`loop_segments` checks (every loop at least 3
+        ids in ``[0, n)``, no id twice): the segments are then formed without checking again.
         """
         if self.tv is None or not len(loops):
             raise Unsupported("no triangulation")
-        seg = loop_segments(loops, self.n)
+        if checked is not None:
+            cat, lens = checked
+            seg = np.column_stack([cat, cat[_next_in_loops(lens)]])
+        else:
+            seg = loop_segments(loops, self.n)
         if seg is None:  # not simple disjoint loops: the from-scratch path's checks name the fault
             from hdmesh.kernel.validate import _as_segments
 
@@ -143,10 +149,15 @@ def loop_segments(loops, n):
     cat = cat.astype(np.int64, copy=False)
     if cat.min() < 0 or cat.max() >= n or np.bincount(cat, minlength=n).max() > 1:
         return None
+    return np.column_stack([cat, cat[_next_in_loops(lens)]])
+
+
+def _next_in_loops(lens):
+    """Index of each entry's successor in its loop, loops of ``lens`` (all > 0) concatenated."""
     ends = np.cumsum(lens)
-    nxt = np.arange(1, len(cat) + 1)
+    nxt = np.arange(1, int(ends[-1]) + 1)
     nxt[ends - 1] = ends - lens  # each loop's last id is followed by its first
-    return np.column_stack([cat, cat[nxt]])
+    return nxt
 
 
 @njit(cache=True)
@@ -166,3 +177,39 @@ def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
         for j in range(3):
             tri[t, j] = to_global[tri[t, j]]
     return status, sorted_triangles_min_first(tri, n)
+
+
+@njit(cache=True)
+def _continue(xs, ys, to_global, to_internal, tv, tn, ntri, last, q):
+    """:meth:`IncrementalCDT.add` into an existing triangulation: the new points (global ids
+    ``len(xs) ..``) sorted along a Hilbert curve (one sweep: every walk starts next to its point;
+    BRIO's sparse early rounds walk far across the big mesh, 2x slower measured at 10^6), appended to
+    the internal arrays, the triangle arrays grown to ``2 n + 4`` and the points inserted.  Returns
+    ``(status, xs, ys, to_global, to_internal, tv, tn, ntri, last)``."""
+    lo = xs.shape[0]
+    k = q.shape[0]
+    hi = lo + k
+    qx = q[:, 0].copy()
+    qy = q[:, 1].copy()
+    brio = np.argsort(k2._hilbert_keys(qx, qy, 12), kind="mergesort")
+    nxs = np.empty(hi, np.int64)
+    nys = np.empty(hi, np.int64)
+    ng = np.empty(hi, np.int64)
+    ni = np.empty(hi, np.int64)
+    nxs[:lo] = xs
+    nys[:lo] = ys
+    ng[:lo] = to_global
+    ni[:lo] = to_internal
+    for j in range(k):
+        nxs[lo + j] = q[brio[j], 0]
+        nys[lo + j] = q[brio[j], 1]
+        ng[lo + j] = lo + brio[j]
+        ni[lo + brio[j]] = lo + j
+    cap = 2 * hi + 4
+    ntv = np.full((cap, 3), -2, np.int32)
+    ntn = np.full((cap, 3), -2, np.int32)
+    ntv[:ntri] = tv[:ntri]
+    ntn[:ntri] = tn[:ntri]
+    order = np.arange(hi).astype(np.int64)
+    status, ntri2, last2, _, _ = k2.insert_points(nxs, nys, order, lo, hi, ntv, ntn, ntri, last)
+    return status, nxs, nys, ng, ni, ntv, ntn, ntri2, last2

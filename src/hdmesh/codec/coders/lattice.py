@@ -170,15 +170,75 @@ def _tri_slot(P, t0, t1, t2, r2min, h, hh):
         for wc in (w0, w1, w2):
             x = max(x, max(xmin, wc - h))
             end = min(xmax, wc + h)
-            while x <= end:
-                lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-                if hi >= lo:
-                    if hh.shape[0]:
-                        n -= (hi - lo + 1) - _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
-                    else:
+            if x > end:
+                continue
+            if not hh.shape[0]:
+                while x <= end:
+                    lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+                    if hi >= lo:
                         n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+                    x += 1
+                continue
+            # _col_range column after column without a division: each edge's floor quotient stepped on
+            k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, x)
+            k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, x)
+            k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, x)
+            while x <= end:
+                lo = ymin
+                hi = ymax
+                empty = False
+                lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
+                lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
+                lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+                if not empty and hi >= lo:
+                    n -= (hi - lo + 1) - _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
+                q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+                q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+                q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
                 x += 1
     return n
+
+
+@njit(cache=True, inline="always")
+def _edge_start(P, u, v, x):
+    """Edge u -> v of :func:`_col_range` at column ``x``: its bound is ``q = floor(N / D)`` with
+    ``N = -(a * uy + dy * (x - ux))``, ``D = |a|`` (a = vx - ux, dy = vy - uy): ``-q`` a lower bound
+    for ``a > 0`` (the ceil of ``_col_range``), ``q`` an upper one for ``a < 0``; a vertical edge
+    (kind 0) empties the column where ``N < 0``.  Returns (kind, q, r, D, step quotient, step rest):
+    N - dy per column is ``(q + sq) D + (r + sr)``, a carry when the rest reaches D."""
+    ux, uy, vx, vy = P[u, 0], P[u, 1], P[v, 0], P[v, 1]
+    a = vx - ux
+    dy = vy - uy
+    num = -(a * uy + dy * (x - ux))
+    if a == 0:
+        return 0, num, 0, 1, -dy, 0
+    d = a if a > 0 else -a
+    q = num // d
+    sq = (-dy) // d
+    return (1 if a > 0 else -1), q, num - q * d, d, sq, (-dy) - sq * d
+
+
+@njit(cache=True, inline="always")
+def _edge_step(q, r, d, sq, sr):
+    q += sq
+    r += sr
+    if r >= d:
+        r -= d
+        q += 1
+    return q, r
+
+
+@njit(cache=True, inline="always")
+def _edge_bound(kind, q, lo, hi, empty):
+    if kind > 0:
+        if -q > lo:
+            lo = -q
+    elif kind < 0:
+        if q < hi:
+            hi = q
+    elif q < 0:  # vertical edge, N < 0: b > 0, the column is outside
+        empty = True
+    return lo, hi, empty
 
 
 #: :func:`_half_heights` tables up to this many entries (an exclusion radius of 4096 lattice steps)

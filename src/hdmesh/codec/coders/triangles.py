@@ -10,11 +10,13 @@ import numpy as np
 from numba import njit
 
 from hdmesh.codec.coders.lattice import (
+    PARALLEL_MIN_ITEMS,
     _point_in_tri_fast,
     _rank_in_tri_fast,
     _rasterize,
     _tri_box,
     _tri_slots,
+    _tri_slots_seq,
 )
 from hdmesh.codec.coders.points import (
     N_CLASSES,
@@ -25,7 +27,7 @@ from hdmesh.codec.coders.points import (
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
 
 # ---------------------------------------------------------------- 2D: nodes inside coarse triangles
-from hdmesh.codec.rangecoder import UIntModel, _enc_uint  # noqa: E402
+from hdmesh.codec.rangecoder import _DOVER, MODEL_WIDTH, PROB_INIT, UIntModel, _dec_uint, _enc_uint  # noqa: E402
 from hdmesh.errors import StreamCorruptError
 
 
@@ -170,18 +172,70 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
     (r2min,) = dec.decode_uints(UIntModel(1), [0])
     if r2min < 1 or r2min > (1 << 54):
         raise StreamCorruptError(f"exclusion radius {r2min} out of range")
-    slots = np.zeros(len(tri), dtype=np.int64)
-    _tri_slots(coarse_q, tri, int(r2min), slots)
-    live = np.flatnonzero(slots > 0)
-    counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
-    if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
-        raise StreamCorruptError("triangle counts exceed the layer's new nodes")
-    seq_tri = np.ascontiguousarray(np.repeat(live, counts))
-    pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
-    full = np.zeros(len(tri), dtype=np.int64)
-    full[live] = counts
-    if not _decode_tri_ranks(dec._st, dec._data, coarse_q, tri, slots, full, UIntModel(N_CLASSES).probs, seq_tri,
-                             pts, int(r2min), dec.OVERRUN_LIMIT):
-        raise StreamCorruptError("node ranks inside triangles are inconsistent")
+    if len(tri) < PARALLEL_MIN_ITEMS:
+        # a small mesh: slots, counts and ranks in one compiled call (no Python between the steps)
+        status, pts, seq_tri = _decode_small(dec._st, dec._data, coarse_q, tri, int(r2min), int(n_new),
+                                             dec.OVERRUN_LIMIT)
+        if status == 1:
+            dec._exhausted()
+        if status == 2:
+            raise StreamCorruptError("triangle counts exceed the layer's new nodes")
+        if status == 3:
+            raise StreamCorruptError("node ranks inside triangles are inconsistent")
+    else:
+        slots = np.zeros(len(tri), dtype=np.int64)
+        _tri_slots(coarse_q, tri, int(r2min), slots)
+        live = np.flatnonzero(slots > 0)
+        counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
+        if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
+            raise StreamCorruptError("triangle counts exceed the layer's new nodes")
+        seq_tri = np.ascontiguousarray(np.repeat(live, counts))
+        pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
+        full = np.zeros(len(tri), dtype=np.int64)
+        full[live] = counts
+        if not _decode_tri_ranks(dec._st, dec._data, coarse_q, tri, slots, full, UIntModel(N_CLASSES).probs,
+                                 seq_tri, pts, int(r2min), dec.OVERRUN_LIMIT):
+            raise StreamCorruptError("node ranks inside triangles are inconsistent")
     out = decode_point_set(dec, n_new - len(seq_tri), 2, bits, span)
     return np.concatenate([pts, out]), np.concatenate([seq_tri, np.full(len(out), -1, dtype=np.int64)])
+
+
+@njit(cache=True)
+def _decode_small(st, data, P, tri, r2min, n_new, limit):
+    """The triangle mode's slots (:func:`_tri_slots_seq`), per-triangle counts (class: the slots' bit
+    length, the live triangles in order) and ranks (:func:`_decode_tri_ranks`), as the Python path
+    above does them step by step.  (status, points, triangle of each point); status 0 decoded, 1 the
+    data ended, 2 the counts exceed ``n_new``, 3 the ranks are inconsistent."""
+    nt = tri.shape[0]
+    slots = np.zeros(nt, dtype=np.int64)
+    _tri_slots_seq(P, tri, r2min, slots)
+    none = np.zeros((0, 2), dtype=np.int64)
+    probs = np.full((N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    full = np.zeros(nt, dtype=np.int64)
+    total = 0
+    big = False
+    for t in range(nt):
+        if slots[t] > 0:
+            v = slots[t]
+            nb = 0
+            while v > 0:
+                v >>= 1
+                nb += 1
+            full[t] = _dec_uint(st, data, probs, min(nb, N_CLASSES - 1))
+            if st[_DOVER] > limit:
+                return 1, none, np.zeros(0, dtype=np.int64)
+            big = big or full[t] > n_new
+            total += full[t]
+    if big or total > n_new:
+        return 2, none, np.zeros(0, dtype=np.int64)
+    seq_tri = np.empty(total, dtype=np.int64)
+    k = 0
+    for t in range(nt):
+        for _ in range(full[t]):
+            seq_tri[k] = t
+            k += 1
+    pts = np.zeros((total, 2), dtype=np.int64)
+    gap = np.full((N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    if not _decode_tri_ranks(st, data, P, tri, slots, full, gap, seq_tri, pts, r2min, limit):
+        return 3, none, seq_tri
+    return 0, pts, seq_tri
