@@ -156,9 +156,34 @@ def loop_segments_of(q, loops, cat=None, lens=None):
     ids = np.concatenate(loops) if cat is None else cat
     if lens is None:
         lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
-    a = q[ids]
-    b = q[ids[_next_in_loop(lens)]]
-    cls = np.minimum(_bitlen(np.max(np.abs(b - a), axis=1)), N_CLASSES - 1)
+    return _segments_kernel(np.ascontiguousarray(q, dtype=np.int64), np.ascontiguousarray(ids, dtype=np.int64),
+                            np.ascontiguousarray(lens, dtype=np.int64))
+
+
+@njit(cache=True)
+def _segments_kernel(q, ids, lens):
+    """:func:`_segment_classes` of the loops ``ids`` (lengths ``lens``, concatenated) over ``q``."""
+    m = ids.shape[0]
+    d = q.shape[1]
+    a = np.empty((m, d), dtype=np.int64)
+    b = np.empty((m, d), dtype=np.int64)
+    cls = np.empty(m, dtype=np.int64)
+    s = 0
+    for lp in range(lens.shape[0]):
+        for j in range(lens[lp]):
+            k = s + j
+            nxt = s + j + 1 if j + 1 < lens[lp] else s
+            big = 0
+            for ax in range(d):
+                a[k, ax] = q[ids[k], ax]
+                b[k, ax] = q[ids[nxt], ax]
+                big = max(big, abs(b[k, ax] - a[k, ax]))
+            nb = 0
+            while big > 0:
+                big >>= 1
+                nb += 1
+            cls[k] = min(nb, N_CLASSES - 1)
+        s += lens[lp]
     return a, b, cls
 
 
@@ -189,10 +214,15 @@ def _decode_refinement(st, data, a, b, cls, max_new, span, limit):
     ns = cls.shape[0]
     counts = np.empty(ns, dtype=np.int64)
     none = np.zeros((0, 2), dtype=np.int64)
-    probs = np.full((N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    # each model row set to PROB_INIT when first used (a fresh model is that value everywhere)
+    probs = np.empty((N_CLASSES, MODEL_WIDTH), dtype=np.int32)
+    fresh = np.ones(2 * N_CLASSES, dtype=np.bool_)
     total = 0
     big = False
     for s in range(ns):
+        if fresh[cls[s]]:
+            probs[cls[s], :] = PROB_INIT
+            fresh[cls[s]] = False
         counts[s] = _dec_uint(st, data, probs, cls[s])
         if st[_DOVER] > limit:
             return 1, counts, none
@@ -202,7 +232,8 @@ def _decode_refinement(st, data, a, b, cls, max_new, span, limit):
         return 3, counts, none
     if total == 0:
         return 0, counts, none
-    probs2 = np.full((2 * N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    probs2 = np.empty((2 * N_CLASSES, MODEL_WIDTH), dtype=np.int32)
+    fresh[:] = True
     q = np.empty((total, 2), dtype=np.int64)
     k = 0
     for s in range(ns):
@@ -212,7 +243,11 @@ def _decode_refinement(st, data, a, b, cls, max_new, span, limit):
         major = 1 if abs(b[s, 1] - a[s, 1]) > abs(b[s, 0] - a[s, 0]) else 0  # np.argmax: the first on a tie
         for j in range(1, c + 1):
             for ax in range(2):
-                u = _dec_uint(st, data, probs2, 2 * cls[s] + (1 if ax == major else 0))
+                c2 = 2 * cls[s] + (1 if ax == major else 0)
+                if fresh[c2]:
+                    probs2[c2, :] = PROB_INIT
+                    fresh[c2] = False
+                u = _dec_uint(st, data, probs2, c2)
                 if st[_DOVER] > limit:
                     return 1, counts, none
                 res = -(u >> 1) - 1 if u & 1 else u >> 1  # unzigzag

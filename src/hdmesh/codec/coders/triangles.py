@@ -210,7 +210,10 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
     slots = np.zeros(nt, dtype=np.int64)
     _tri_slots_seq(P, tri, r2min, slots)
     none = np.zeros((0, 2), dtype=np.int64)
-    probs = np.full((N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    # the models' rows are set to PROB_INIT when first used, not all 33 x 4096 up front (a fresh model
+    # is that value everywhere; a row nothing reads may hold anything)
+    probs = np.empty((N_CLASSES, MODEL_WIDTH), dtype=np.int32)
+    fresh = np.ones(N_CLASSES, dtype=np.bool_)
     full = np.zeros(nt, dtype=np.int64)
     total = 0
     big = False
@@ -221,7 +224,11 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
             while v > 0:
                 v >>= 1
                 nb += 1
-            full[t] = _dec_uint(st, data, probs, min(nb, N_CLASSES - 1))
+            c = min(nb, N_CLASSES - 1)
+            if fresh[c]:
+                probs[c, :] = PROB_INIT
+                fresh[c] = False
+            full[t] = _dec_uint(st, data, probs, c)
             if st[_DOVER] > limit:
                 return 1, none, np.zeros(0, dtype=np.int64)
             big = big or full[t] > n_new
@@ -235,7 +242,14 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
             seq_tri[k] = t
             k += 1
     pts = np.zeros((total, 2), dtype=np.int64)
-    gap = np.full((N_CLASSES, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    gap = np.empty((N_CLASSES, MODEL_WIDTH), dtype=np.int32)
+    fresh[:] = True
+    for t in range(nt):  # the rows _dec_rank reads: a triangle of 2 or more nodes, its gap class
+        if full[t] >= 2:
+            c = _gap_ctx(slots[t], full[t])
+            if fresh[c]:
+                gap[c, :] = PROB_INIT
+                fresh[c] = False
     if not _decode_tri_ranks(st, data, P, tri, slots, full, gap, seq_tri, pts, r2min, limit):
         return 3, none, seq_tri
     return 0, pts, seq_tri
