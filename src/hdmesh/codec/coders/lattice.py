@@ -383,6 +383,32 @@ def _point_in_tri(P, t0, t1, t2, r2min, rank, out):
 
 
 @njit(cache=True)
+def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
+    """:func:`_point_in_tri_fast` with the columns' allowed counts from the half-height table ``hh``
+    (:func:`_half_heights` of ``r2min``, ``h = isqrt(r2min - 1)``) where it scans: the same point."""
+    xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    if not hh.shape[0] or 3 * (2 * h + 1) < xmax - xmin + 1:
+        return _point_in_tri_fast(P, t0, t1, t2, r2min, rank, out)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+        if hi < lo:
+            continue
+        c = _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
+        if n + c <= rank:
+            n += c
+            continue
+        for y in range(lo, hi + 1):
+            if _allowed(P, t0, t1, t2, x, y, r2min):
+                if n == rank:
+                    out[0] = x
+                    out[1] = y
+                    return True
+                n += 1
+    return False
+
+
+@njit(cache=True)
 def _gcd(a, b):
     while b:
         a, b = b, a % b

@@ -11,7 +11,10 @@ from numba import njit
 
 from hdmesh.codec.coders.lattice import (
     PARALLEL_MIN_ITEMS,
+    _half_heights,
+    _isqrt,
     _point_in_tri_fast,
+    _point_in_tri_tab,
     _rank_in_tri_fast,
     _rasterize,
     _tri_box,
@@ -250,6 +253,21 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
             if fresh[c]:
                 gap[c, :] = PROB_INIT
                 fresh[c] = False
-    if not _decode_tri_ranks(st, data, P, tri, slots, full, gap, seq_tri, pts, r2min, limit):
-        return 3, none, seq_tri
+    # _decode_tri_ranks, each point found by _point_in_tri_tab (the same point as _point_in_tri_fast)
+    h = _isqrt(r2min - 1)
+    hh = _half_heights(r2min, h)
+    scratch = np.zeros(1, dtype=np.int32)
+    prev_t = -1
+    prev_r = -1
+    pt = np.zeros(2, dtype=np.int64)
+    for k in range(total):
+        t = seq_tri[k]
+        base = prev_r + 1 if t == prev_t else 0
+        r = _dec_rank(st, data, scratch, gap, slots[t], full[t], base, limit)
+        if r < 0 or not _point_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt, h, hh):
+            return 3, none, seq_tri
+        pts[k, 0] = pt[0]
+        pts[k, 1] = pt[1]
+        prev_t = t
+        prev_r = r
     return 0, pts, seq_tri
