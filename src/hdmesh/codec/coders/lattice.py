@@ -154,6 +154,7 @@ def _tri_slot(P, t0, t1, t2, r2min, h, hh):
     half-height of each column offset, so a column costs no square root."""
     ax_, ay_ = P[t0, 0], P[t0, 1]
     a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
+    ccw = a2 > 0
     if a2 < 0:
         a2 = -a2
     if a2 == 0:  # a degenerate face holds no node
@@ -164,6 +165,8 @@ def _tri_slot(P, t0, t1, t2, r2min, h, hh):
     n = (a2 + b) // 2 + 1
     if h >= 0:
         xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+        if ccw and (xmax - xmin + 1) * (ymax - ymin + 1) <= _ENUM_BOX:
+            return _tri_allowed_enum(P, t0, t1, t2, r2min, xmin, xmax, ymin, ymax)
         # the union of the corners' column windows, in x order
         w0, w1, w2 = sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
         x = max(xmin, w0 - h)
@@ -239,6 +242,42 @@ def _edge_bound(kind, q, lo, hi, empty):
     elif q < 0:  # vertical edge, N < 0: b > 0, the column is outside
         empty = True
     return lo, hi, empty
+
+
+#: a counter-clockwise triangle whose box holds at most this many lattice points is counted point by point
+#: (:func:`_tri_allowed_enum`: a few multiply-adds a point, no interval merging), the others by Pick's theorem
+#: and the corner columns; both are :func:`_tri_counts` exactly (a fine level's triangles hold a few points)
+_ENUM_BOX = 200
+
+
+@njit(cache=True, inline="always")
+def _tri_allowed_enum(P, t0, t1, t2, r2min, xmin, xmax, ymin, ymax):
+    """:func:`_tri_counts` of one counter-clockwise triangle: its lattice points, column by column
+    (bounds of :func:`_col_range`, stepped without division), at squared distance >= r2min from all
+    three corners."""
+    x0, y0, x1, y1, x2, y2 = P[t0, 0], P[t0, 1], P[t1, 0], P[t1, 1], P[t2, 0], P[t2, 1]
+    k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, xmin)
+    k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
+    k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo = ymin
+        hi = ymax
+        empty = False
+        lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
+        lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
+        lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+        if not empty:
+            e0 = r2min - (x - x0) * (x - x0)
+            e1 = r2min - (x - x1) * (x - x1)
+            e2 = r2min - (x - x2) * (x - x2)
+            for y in range(lo, hi + 1):
+                if (y - y0) * (y - y0) >= e0 and (y - y1) * (y - y1) >= e1 and (y - y2) * (y - y2) >= e2:
+                    n += 1
+        q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+        q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+        q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
+    return n
 
 
 #: :func:`_half_heights` tables up to this many entries (an exclusion radius of 4096 lattice steps)
