@@ -416,7 +416,8 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             simps[i], states[i], sources[i] = simps[i - 1], states[i - 1], "reused"
             tri = simps[i] if needed else None
             continue
-        points = st.q + bmin
+        # the 2D incremental path works on the offsets alone: the positions only where another path needs them
+        points = None if h.dim == 2 and incremental is not None and deriver is None else st.q + bmin
         if i > 0 and deriver is not None and st.located is not None and simps[i - 1] is not None:
             # 2D triangle mode: insert the new nodes into the coarser level's triangles
             try:
@@ -434,6 +435,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             except Unsupported:
                 incremental = None  # this level and the finer ones from scratch (which names the fault)
         if simps[i] is None and (deriver is None or needed or i == todo - 1):
+            points = st.q + bmin if points is None else points
             simps[i], states[i] = _build_level(func, deriver, points, len(st.q), loops_of[i], infos[i], numbers[i])
         if simps[i] is not None and h.dim == 3:
             simps[i].flags.writeable = False  # final; lets predict.boundary_faces reuse its faces

@@ -114,9 +114,9 @@ def encode_point_set(enc, q: np.ndarray, bits: int) -> None:
 
 
 def decode_point_set(dec, n: int, d: int, bits: int, span) -> np.ndarray:
-    gaps = dec.decode_uints(UIntModel(1), np.zeros(n, dtype=np.int64))
-    if n == 0:
+    if n == 0:  # nothing coded (decoding no value reads no bit): no model to allocate
         return np.zeros((0, d), dtype=np.int64)
+    gaps = dec.decode_uints(UIntModel(1), np.zeros(n, dtype=np.int64))
     if gaps.max() >= (1 << (d * bits)):
         raise StreamCorruptError("decoded point outside the coordinate box")
     keys = np.cumsum(gaps + 1) - 1  # a wrap past 2**63 shows as a decrease
