@@ -81,18 +81,21 @@ def _merge_kernel(new_q, bits, keys, base):
             for a in range(d):
                 k |= ((new_q[i, a] >> b) & 1) << (b * d + a)
         nk[i] = k
-    order = np.argsort(nk, kind="mergesort")
-    group = np.empty(n, dtype=np.int64)  # row -> index of its distinct position (in key order)
+    # the distinct keys (sorted), each row's group by a binary search, a group's first row by a pass in
+    # row order (np.unique's return_index): no stable sort needed
+    sk = np.sort(nk)
     ukeys = np.empty(n, dtype=np.int64)
-    urow = np.empty(n, dtype=np.int64)  # a distinct position's first row (np.unique's return_index)
     nu = 0
     for j in range(n):
-        i = order[j]
-        if nu == 0 or nk[i] != ukeys[nu - 1]:
-            ukeys[nu] = nk[i]
-            urow[nu] = i
+        if nu == 0 or sk[j] != ukeys[nu - 1]:
+            ukeys[nu] = sk[j]
             nu += 1
-        group[i] = nu - 1
+    ukeys = ukeys[:nu]
+    group = np.searchsorted(ukeys, nk)  # row -> index of its distinct position (in key order)
+    urow = np.full(nu, -1, dtype=np.int64)
+    for i in range(n):
+        if urow[group[i]] < 0:
+            urow[group[i]] = i
     empty = np.zeros((0, d), dtype=np.int64)
     # a distinct key already among the coarser nodes' (both sorted: one merge pass)
     p = 0
@@ -107,7 +110,7 @@ def _merge_kernel(new_q, bits, keys, base):
         for a in range(1, d):
             key = (key << bits) | new_q[urow[u], a]
         lex[u] = key
-    lorder = np.argsort(lex, kind="mergesort")
+    lorder = np.argsort(lex)  # distinct positions: distinct keys, any sort gives the order
     rank = np.empty(nu, dtype=np.int64)
     uq = np.empty((nu, d), dtype=np.int64)
     for r in range(nu):
