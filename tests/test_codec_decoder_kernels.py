@@ -71,8 +71,8 @@ def test_half_heights_are_the_square_roots():
 @pytest.mark.parametrize("r2", [1, 4, 13, 40])
 def test_table_point_search_equals_the_scan(r2):
     rng = np.random.default_rng(7 + r2)
-    for _ in range(40):
-        P = rng.integers(0, 30, size=(3, 2)).astype(np.int64)
+    for k in range(40):
+        P = rng.integers(0, 30 if k % 4 else 110, size=(3, 2)).astype(np.int64)  # some wider than the scan's 64
         if (P[1, 0] - P[0, 0]) * (P[2, 1] - P[0, 1]) - (P[1, 1] - P[0, 1]) * (P[2, 0] - P[0, 0]) <= 0:
             P[[1, 2]] = P[[2, 1]]
         n = np.zeros(1, np.int64)

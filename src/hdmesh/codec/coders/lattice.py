@@ -421,12 +421,16 @@ def _point_in_tri(P, t0, t1, t2, r2min, rank, out):
     return False
 
 
+_SCAN_WIDTH = 64
+
+
 @njit(cache=True)
 def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
     """:func:`_point_in_tri_fast` with the columns' allowed counts from the half-height table ``hh``
     (:func:`_half_heights` of ``r2min``, ``h = isqrt(r2min - 1)``) where it scans: the same point."""
     xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
-    if not hh.shape[0] or 3 * (2 * h + 1) < xmax - xmin + 1:
+    # the scan costs O(width) cheap columns, the search O(sqrt(r2min) + log) dear ones: scan below 64
+    if not hh.shape[0] or max(3 * (2 * h + 1), _SCAN_WIDTH) < xmax - xmin + 1:
         return _point_in_tri_fast(P, t0, t1, t2, r2min, rank, out)
     n = 0
     for x in range(xmin, xmax + 1):
