@@ -10,6 +10,7 @@ from scipy import ndimage
 from hdmesh.codec import canonical_hierarchy, decode_stream, encode
 from hdmesh.codec.coders import chains
 from hdmesh.codec.coders import lattice as L
+from hdmesh.codec.coders import slots as S
 from hdmesh.codec.coders.points import morton_keys, morton_points
 from hdmesh.codec.layer_nodes import (
     _merge_numpy,
@@ -47,8 +48,8 @@ def test_slot_loops_equal_the_column_scan(r2):
     tri[cw] = tri[cw][:, [0, 2, 1]]   # most CCW ...
     tri[:20] = tri[:20][:, [0, 2, 1]]  # ... some CW on purpose
     seq, par = np.zeros(len(tri), np.int64), np.zeros(len(tri), np.int64)
-    L._tri_slots_seq(P, tri, r2, seq)
-    L._tri_slots_par(P, tri, r2, par)
+    S._tri_slots_seq(P, tri, r2, seq)
+    S._tri_slots_par(P, tri, r2, par)
     assert np.array_equal(seq, par)
     o = _orient(P, tri)
     assert np.all(seq[o == 0] == 0)
@@ -61,8 +62,8 @@ def test_slot_loops_equal_the_column_scan(r2):
 def test_half_heights_are_the_square_roots():
     for r2 in (1, 2, 3, 13, 101, 4097 ** 2):
         h = L._isqrt(r2 - 1)
-        hh = L._half_heights(r2, h)
-        if h > L._HH_MAX:
+        hh = S._half_heights(r2, h)
+        if h > S._HH_MAX:
             assert len(hh) == 0
             continue
         assert [int(v) for v in hh] == [int(np.floor(np.sqrt(r2 - 1 - k * k) + 1e-9)) for k in range(h + 1)]
@@ -78,10 +79,10 @@ def test_table_point_search_equals_the_scan(r2):
         n = np.zeros(1, np.int64)
         L._tri_counts(P, np.array([[0, 1, 2]]), r2, n)
         h = L._isqrt(r2 - 1)
-        hh = L._half_heights(r2, h)
+        hh = S._half_heights(r2, h)
         for rank in range(int(n[0]) + 2):  # past the last rank: both say there is none
             a, b = np.zeros(2, np.int64), np.zeros(2, np.int64)
-            assert L._point_in_tri(P, 0, 1, 2, r2, rank, a) == L._point_in_tri_tab(P, 0, 1, 2, r2, rank, b, h, hh)
+            assert L._point_in_tri(P, 0, 1, 2, r2, rank, a) == S._point_in_tri_tab(P, 0, 1, 2, r2, rank, b, h, hh)
             assert np.array_equal(a, b)
 
 
@@ -271,3 +272,40 @@ def test_dozens_of_loops_decode_to_the_encoders_meshes(modes):
         assert np.array_equal(a.is_boundary, b.is_boundary)
         assert np.array_equal(a.simplices, r.simplices)
         assert len(a.loops) == len(b.loops) and all(np.array_equal(x, y) for x, y in zip(a.loops, r.loops))
+
+
+@pytest.mark.parametrize("grid", [False, True])
+def test_renumbered_continuation_equals_a_build_from_scratch(grid):
+    """The base level continued from a subset's triangulation (renumbered) is the from-scratch one."""
+    rng = np.random.default_rng(11)
+    if grid:
+        x, y = np.meshgrid(np.arange(15), np.arange(15), indexing="ij")
+        q = np.column_stack([x.ravel() * 2, y.ravel() * 2])  # cocircular everywhere
+    else:
+        q = np.unique(rng.integers(0, 300, size=(400, 2)), axis=0)
+    q = q[rng.permutation(len(q))]
+    sub = rng.choice(len(q), size=len(q) // 3, replace=False)
+    part = IncrementalCDT()
+    part.add(q[sub])
+    part.extend_renumbered(sub, q)
+    full = IncrementalCDT()
+    full.add(q)
+    border = np.flatnonzero((q[:, 0] == q[:, 0].min()) | (q[:, 0] == q[:, 0].max())
+                            | (q[:, 1] == q[:, 1].min()) | (q[:, 1] == q[:, 1].max()))
+    if grid:  # the square's border, in order, as the loop
+        c = q[border] - q[border].mean(axis=0)
+        loop = border[np.argsort(np.arctan2(c[:, 1], c[:, 0]))]
+        assert np.array_equal(part.level([loop]), full.level([loop]))
+    n = len(q)
+    assert part.n == full.n == n
+    # the Delaunay triangulations themselves (ghosts dropped), as global triangles
+    def triangles(inc):
+        t = inc.tv[:inc.ntri]
+        t = t[(t >= 0).all(axis=1)]
+        return canonical_simplices(inc.to_global[t])
+
+    assert np.array_equal(triangles(part), triangles(full))
+    bad = IncrementalCDT()
+    bad.add(q[sub])
+    with pytest.raises(Exception, match="not those rows"):
+        bad.extend_renumbered(np.roll(sub, 1), q)

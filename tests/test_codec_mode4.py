@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
 from hdmesh.codec.coders.faces import boundary_faces, face_geometry, face_prediction
-from hdmesh.codec.coders.lattice import _tri_slots
+from hdmesh.codec.coders.slots import _tri_slots
 from hdmesh.codec.coders.lattice import _tri_counts
 from hdmesh.codec.format import parse_stream, write_stream
 from hdmesh.codec.levels import level_paths, rebuild_only

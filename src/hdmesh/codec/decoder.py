@@ -100,6 +100,7 @@ class _State:
         self.segments = None  # loop_segments of self.loops, kept while they do not change
         self.loop_cat = self.loop_lens = None  # np.concatenate(self.loops) and the lengths, where known
         self.checked = None  # (loop_cat, loop_lens) where no id repeats in them (the level's CDT need not check)
+        self.loop_dt = None  # 2D base layer in triangle mode: (IncrementalCDT of the loop nodes, their ids)
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
@@ -139,7 +140,8 @@ class _State:
                     try:
                         inc = IncrementalCDT()
                         inc.add(lq)
-                        tri = inc.level(lloops, keep=False)
+                        tri = inc.level(lloops)  # kept: the base level continues this triangulation
+                        self.loop_dt = (inc, lloops)
                     except Unsupported:
                         tri = None  # the rebuild method names the fault
                 if tri is None:
@@ -154,6 +156,11 @@ class _State:
             interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
         self.loops = [frozen(ids[r]) for r in loop_rows]
+        if self.loop_dt is not None:  # the loop nodes' triangulation and each of its points' id
+            final = np.empty(len(lq), dtype=np.int64)
+            for r, lr in zip(loop_rows, self.loop_dt[1]):
+                final[lr] = ids[r]
+            self.loop_dt = (self.loop_dt[0], final)
         self.loop_cat = self.loop_lens = self.checked = None
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
@@ -429,6 +436,13 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         if simps[i] is None and incremental is not None:
             # the next finer triangulation continues this one: insert the layer's nodes, cut the CDT
             try:
+                if i == 0 and st.loop_dt is not None and incremental.n == 0:
+                    try:  # the base level continues the loop nodes' triangulation (the same triangles)
+                        st.loop_dt[0].extend_renumbered(st.loop_dt[1], st.q)
+                        incremental.inc = st.loop_dt[0]
+                    except Unsupported:
+                        pass  # from scratch below
+                    st.loop_dt = None
                 incremental.add(st.q[incremental.n:])
                 simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1, checked)
                 sources[i] = "incremental"

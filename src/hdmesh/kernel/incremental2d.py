@@ -69,8 +69,9 @@ class IncrementalCDT:
         if self.tv is not None:
             # into an existing triangulation: one compiled call (the Hilbert sweep, the arrays grown, the
             # insertion), as the steps below do one by one for the first batch
-            out = _continue(self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri,
-                            self.last, np.ascontiguousarray(q))
+            ids = np.arange(lo, hi, dtype=np.int64)
+            out = _continue(self.xs, self.ys, self.to_global, np.concatenate([self.to_internal, ids]), self.tv,
+                            self.tn, self.ntri, self.last, np.ascontiguousarray(q), ids)
             status = out[0]
             if status != k2.OK:
                 self.tv = None
@@ -99,6 +100,40 @@ class IncrementalCDT:
             self.tv = None
             raise Unsupported(f"kernel status {status}")
         self.n = hi
+
+    def extend_renumbered(self, new_ids, q_all) -> None:
+        """Renumber the points so far (global id ``g`` becomes ``new_ids[g]``, distinct) and insert the
+        rows of ``q_all`` that no point has yet, each with its row number as id: afterwards the
+        triangulation is the Delaunay triangulation of all of ``q_all``, numbered by row -- what
+        :meth:`add` of ``q_all`` from scratch gives (it is unique, whatever the insertion order).  Lets
+        a decoder continue a triangulation of a subset (the base layer's loop nodes) to the whole level.
+        Raises :class:`Unsupported` where ``q_all`` disagrees with the points so far."""
+        q = np.ascontiguousarray(q_all, dtype=np.int64)
+        new_ids = np.asarray(new_ids, dtype=np.int64)
+        n_all = len(q)
+        if (self.tv is None or new_ids.shape != (self.n,) or q.ndim != 2 or q.shape[1] != 2 or not n_all
+                or q.min() < 0 or q.max() >= 2**predicates.MAX_EXTENT_BITS or new_ids.min() < 0
+                or new_ids.max() >= n_all):
+            raise Unsupported("cannot renumber")
+        to_global = new_ids[self.to_global]
+        if (len(np.unique(new_ids)) != len(new_ids) or not np.array_equal(q[to_global, 0], self.xs)
+                or not np.array_equal(q[to_global, 1], self.ys)):
+            raise Unsupported("the points so far are not those rows")
+        have = np.zeros(n_all, dtype=bool)
+        have[new_ids] = True
+        rest = np.flatnonzero(~have)
+        to_internal = np.empty(n_all, dtype=np.int64)
+        to_internal[to_global] = np.arange(self.n)
+        if len(rest) == 0:
+            self.to_global, self.to_internal = to_global, to_internal
+            return
+        out = _continue(self.xs, self.ys, to_global, to_internal, self.tv, self.tn, self.ntri, self.last,
+                        np.ascontiguousarray(q[rest]), rest)
+        if out[0] != k2.OK:
+            self.tv = None
+            raise Unsupported(f"kernel status {out[0]}")
+        _, self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri, self.last = out
+        self.n = n_all
 
     def level(self, loops, *, keep: bool = True, checked=None) -> np.ndarray:
         """The constrained Delaunay triangles of all points so far with ``loops`` (global ids), inside
@@ -180,11 +215,12 @@ def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
 
 
 @njit(cache=True)
-def _continue(xs, ys, to_global, to_internal, tv, tn, ntri, last, q):
-    """:meth:`IncrementalCDT.add` into an existing triangulation: the new points (global ids
-    ``len(xs) ..``) sorted along a Hilbert curve (one sweep: every walk starts next to its point;
-    BRIO's sparse early rounds walk far across the big mesh, 2x slower measured at 10^6), appended to
-    the internal arrays, the triangle arrays grown to ``2 n + 4`` and the points inserted.  Returns
+def _continue(xs, ys, to_global, to_internal, tv, tn, ntri, last, q, ids):
+    """:meth:`IncrementalCDT.add` into an existing triangulation: the new points ``q`` (global ids
+    ``ids``; ``to_internal`` already sized for them, its entries for them overwritten) sorted along a
+    Hilbert curve (one sweep: every walk starts next to its point; BRIO's sparse early rounds walk far
+    across the big mesh, 2x slower measured at 10^6), appended to the internal arrays, the triangle
+    arrays grown to ``2 n + 4`` and the points inserted.  Returns
     ``(status, xs, ys, to_global, to_internal, tv, tn, ntri, last)``."""
     lo = xs.shape[0]
     k = q.shape[0]
@@ -195,16 +231,15 @@ def _continue(xs, ys, to_global, to_internal, tv, tn, ntri, last, q):
     nxs = np.empty(hi, np.int64)
     nys = np.empty(hi, np.int64)
     ng = np.empty(hi, np.int64)
-    ni = np.empty(hi, np.int64)
+    ni = to_internal
     nxs[:lo] = xs
     nys[:lo] = ys
     ng[:lo] = to_global
-    ni[:lo] = to_internal
     for j in range(k):
         nxs[lo + j] = q[brio[j], 0]
         nys[lo + j] = q[brio[j], 1]
-        ng[lo + j] = lo + brio[j]
-        ni[lo + brio[j]] = lo + j
+        ng[lo + j] = ids[brio[j]]
+        ni[ids[brio[j]]] = lo + j
     cap = 2 * hi + 4
     ntv = np.full((cap, 3), -2, np.int32)
     ntn = np.full((cap, 3), -2, np.int32)

@@ -14,11 +14,9 @@ from hdmesh.codec.coders.chains import _check_box
 from hdmesh.codec.coders.children import decode_children, encode_children
 from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
 from hdmesh.codec.coders.lattice import (
-    PARALLEL_MIN_ITEMS,
     _point_in_tri_fast,
     _rank_in_tri_fast,
     _tri_box,
-    _tri_slots,
 )
 from hdmesh.codec.coders.points import (
     _BOUNDARY_FACES_RECENT,
@@ -28,6 +26,7 @@ from hdmesh.codec.coders.points import (
     spacing_classes,
 )
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
+from hdmesh.codec.coders.slots import PARALLEL_MIN_ITEMS, _tri_slots
 
 # ---------------------------------------------------------------- 2D: nodes inside coarse triangles
 from hdmesh.codec.rangecoder import UIntModel, _enc_uint  # noqa: E402
@@ -259,7 +258,7 @@ def _face_points_seq(P, tri, r2min, seq_tri, ranks, out):
 
 def _face_ranks(P, tri, r2min, seq_tri, seq_pt, out):
     """Rank of each point among its face's allowed points (-1: not an allowed point); in parallel only for
-    many points (lattice.PARALLEL_MIN_ITEMS: a small layer's thread start-up costs more than its work)."""
+    many points (slots.PARALLEL_MIN_ITEMS: a small layer's thread start-up costs more than its work)."""
     fn = _face_ranks_par if seq_tri.shape[0] >= PARALLEL_MIN_ITEMS else _face_ranks_seq
     fn(P, tri, r2min, seq_tri, seq_pt, out)
 

@@ -10,16 +10,11 @@ import numpy as np
 from numba import njit
 
 from hdmesh.codec.coders.lattice import (
-    PARALLEL_MIN_ITEMS,
-    _half_heights,
     _isqrt,
     _point_in_tri_fast,
-    _point_in_tri_tab,
     _rank_in_tri_fast,
     _rasterize,
     _tri_box,
-    _tri_slots,
-    _tri_slots_seq,
 )
 from hdmesh.codec.coders.points import (
     N_CLASSES,
@@ -28,9 +23,23 @@ from hdmesh.codec.coders.points import (
     encode_point_set,
 )
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
+from hdmesh.codec.coders.slots import (
+    PARALLEL_MIN_ITEMS,
+    _half_heights,
+    _point_in_tri_tab,
+    _tri_slots,
+    _tri_slots_seq,
+)
 
 # ---------------------------------------------------------------- 2D: nodes inside coarse triangles
-from hdmesh.codec.rangecoder import _DOVER, MODEL_WIDTH, PROB_INIT, UIntModel, _dec_uint, _enc_uint  # noqa: E402
+from hdmesh.codec.rangecoder import (  # noqa: E402
+    _DOVER,
+    MODEL_WIDTH,
+    PROB_INIT,
+    UIntModel,
+    _dec_uint,
+    _enc_uint,
+)
 from hdmesh.errors import StreamCorruptError
 
 

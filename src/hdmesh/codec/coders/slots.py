@@ -1,0 +1,275 @@
+"""The slot count of the triangle coders: the allowed lattice points of each coarse triangle (those at
+least ``sqrt(r2min)`` from its corners, :func:`hdmesh.codec.coders.lattice._tri_counts`), for every
+triangle of a layer, and the decoder's table-driven point search.
+
+Exact integers, the same numbers as the column scans of :mod:`hdmesh.codec.coders.lattice` (tests pin
+them): Pick's theorem minus the corner exclusions on the columns near a corner, or, for a small
+counter-clockwise triangle, its lattice points one by one; a serial and a parallel loop, chosen by size
+(a numba thread team costs more to start than a small layer's work).  Split from ``lattice.py`` (one job,
+and its size).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from hdmesh.codec.coders.lattice import (
+    _allowed,
+    _col_allowed,
+    _col_range,
+    _gcd,
+    _isqrt,
+    _point_in_tri_fast,
+    _tri_box,
+)
+from hdmesh.kernel.canonical import sorted3
+
+
+@njit(cache=True, inline="always")
+def _tri_slot(P, t0, t1, t2, r2min, h, hh):
+    """What :func:`_tri_counts` counts for one triangle, by Pick's theorem: the closed triangle's lattice points
+    ``(2A + B) / 2 + 1`` (2A = |orient|, B = lattice points on the edges), minus the excluded points near the
+    corners, counted only on the columns within ``sqrt(r2min)`` (``h = isqrt(r2min - 1)``, -1 for r2min 0) of a
+    corner: O(sqrt(r2min)) a triangle.  ``hh`` (:func:`_half_heights`, or empty) holds the excluded
+    half-height of each column offset, so a column costs no square root."""
+    ax_, ay_ = P[t0, 0], P[t0, 1]
+    a2 = (P[t1, 0] - ax_) * (P[t2, 1] - ay_) - (P[t1, 1] - ay_) * (P[t2, 0] - ax_)
+    ccw = a2 > 0
+    if a2 < 0:
+        a2 = -a2
+    if a2 == 0:  # a degenerate face holds no node
+        return 0
+    b = (_gcd(abs(P[t1, 0] - P[t0, 0]), abs(P[t1, 1] - P[t0, 1]))
+         + _gcd(abs(P[t2, 0] - P[t1, 0]), abs(P[t2, 1] - P[t1, 1]))
+         + _gcd(abs(P[t0, 0] - P[t2, 0]), abs(P[t0, 1] - P[t2, 1])))
+    n = (a2 + b) // 2 + 1
+    if h >= 0:
+        xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+        if ccw and (xmax - xmin + 1) * (ymax - ymin + 1) <= _ENUM_BOX:
+            return _tri_allowed_enum(P, t0, t1, t2, r2min, xmin, xmax, ymin, ymax)
+        # the union of the corners' column windows, in x order
+        w0, w1, w2 = sorted3(P[t0, 0], P[t1, 0], P[t2, 0])
+        x = max(xmin, w0 - h)
+        for wc in (w0, w1, w2):
+            x = max(x, max(xmin, wc - h))
+            end = min(xmax, wc + h)
+            if x > end:
+                continue
+            if not hh.shape[0]:
+                while x <= end:
+                    lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+                    if hi >= lo:
+                        n -= (hi - lo + 1) - _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
+                    x += 1
+                continue
+            # _col_range column after column without a division: each edge's floor quotient stepped on
+            k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, x)
+            k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, x)
+            k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, x)
+            while x <= end:
+                lo = ymin
+                hi = ymax
+                empty = False
+                lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
+                lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
+                lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+                if not empty and hi >= lo:
+                    n -= (hi - lo + 1) - _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
+                q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+                q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+                q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
+                x += 1
+    return n
+
+
+@njit(cache=True, inline="always")
+def _edge_start(P, u, v, x):
+    """Edge u -> v of :func:`_col_range` at column ``x``: its bound is ``q = floor(N / D)`` with
+    ``N = -(a * uy + dy * (x - ux))``, ``D = |a|`` (a = vx - ux, dy = vy - uy): ``-q`` a lower bound
+    for ``a > 0`` (the ceil of ``_col_range``), ``q`` an upper one for ``a < 0``; a vertical edge
+    (kind 0) empties the column where ``N < 0``.  Returns (kind, q, r, D, step quotient, step rest):
+    N - dy per column is ``(q + sq) D + (r + sr)``, a carry when the rest reaches D."""
+    ux, uy, vx, vy = P[u, 0], P[u, 1], P[v, 0], P[v, 1]
+    a = vx - ux
+    dy = vy - uy
+    num = -(a * uy + dy * (x - ux))
+    if a == 0:
+        return 0, num, 0, 1, -dy, 0
+    d = a if a > 0 else -a
+    q = num // d
+    sq = (-dy) // d
+    return (1 if a > 0 else -1), q, num - q * d, d, sq, (-dy) - sq * d
+
+
+@njit(cache=True, inline="always")
+def _edge_step(q, r, d, sq, sr):
+    q += sq
+    r += sr
+    if r >= d:
+        r -= d
+        q += 1
+    return q, r
+
+
+@njit(cache=True, inline="always")
+def _edge_bound(kind, q, lo, hi, empty):
+    if kind > 0:
+        lo = max(lo, -q)
+    elif kind < 0:
+        hi = min(hi, q)
+    elif q < 0:  # vertical edge, N < 0: b > 0, the column is outside
+        empty = True
+    return lo, hi, empty
+
+
+#: a counter-clockwise triangle whose box holds at most this many lattice points is counted point by point
+#: (:func:`_tri_allowed_enum`: a few multiply-adds a point, no interval merging), the others by Pick's theorem
+#: and the corner columns; both are :func:`_tri_counts` exactly (a fine level's triangles hold a few points)
+_ENUM_BOX = 200
+
+
+@njit(cache=True, inline="always")
+def _tri_allowed_enum(P, t0, t1, t2, r2min, xmin, xmax, ymin, ymax):
+    """:func:`_tri_counts` of one counter-clockwise triangle: its lattice points, column by column
+    (bounds of :func:`_col_range`, stepped without division), at squared distance >= r2min from all
+    three corners."""
+    x0, y0, x1, y1, x2, y2 = P[t0, 0], P[t0, 1], P[t1, 0], P[t1, 1], P[t2, 0], P[t2, 1]
+    k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, xmin)
+    k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
+    k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo = ymin
+        hi = ymax
+        empty = False
+        lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
+        lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
+        lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+        if not empty:
+            e0 = r2min - (x - x0) * (x - x0)
+            e1 = r2min - (x - x1) * (x - x1)
+            e2 = r2min - (x - x2) * (x - x2)
+            for y in range(lo, hi + 1):
+                if (y - y0) * (y - y0) >= e0 and (y - y1) * (y - y1) >= e1 and (y - y2) * (y - y2) >= e2:
+                    n += 1
+        q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+        q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+        q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
+    return n
+
+
+#: :func:`_half_heights` tables up to this many entries (an exclusion radius of 4096 lattice steps)
+_HH_MAX = 4096
+
+
+@njit(cache=True)
+def _half_heights(r2min, h):
+    """``hh[k] = isqrt(r2min - 1 - k * k)`` for ``k = 0 .. h`` (``h = isqrt(r2min - 1)``): the rows
+    ``|dy| <= hh[k]`` of a column ``k`` away from a corner are closer than ``sqrt(r2min)`` to it, as in
+    :func:`_excl`.  Empty where ``h`` is negative or above :data:`_HH_MAX`."""
+    if h < 0 or h > _HH_MAX:
+        return np.zeros(0, dtype=np.int64)
+    hh = np.empty(h + 1, dtype=np.int64)
+    for k in range(h + 1):
+        hh[k] = _isqrt(r2min - 1 - k * k)
+    return hh
+
+
+@njit(cache=True, inline="always")
+def _excl_tab(P, v, x, lo, hi, h, hh):
+    """:func:`_excl` by the table: the same interval ([1, 0] when empty)."""
+    dx = abs(x - P[v, 0])
+    if dx > h:
+        return 1, 0
+    return max(lo, P[v, 1] - hh[dx]), min(hi, P[v, 1] + hh[dx])
+
+
+@njit(cache=True)
+def _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh):
+    """:func:`_col_allowed` with the excluded intervals from the table."""
+    a0, b0 = _excl_tab(P, t0, x, lo, hi, h, hh)
+    a1, b1 = _excl_tab(P, t1, x, lo, hi, h, hh)
+    a2, b2 = _excl_tab(P, t2, x, lo, hi, h, hh)
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    if a2 < a1:
+        a1, b1, a2, b2 = a2, b2, a1, b1
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    covered = 0
+    end = lo - 1
+    if a0 <= b0:
+        s0 = max(a0, end + 1)
+        if b0 >= s0:
+            covered += b0 - s0 + 1
+        end = max(end, b0)
+    if a1 <= b1:
+        s1 = max(a1, end + 1)
+        if b1 >= s1:
+            covered += b1 - s1 + 1
+        end = max(end, b1)
+    if a2 <= b2:
+        s2 = max(a2, end + 1)
+        if b2 >= s2:
+            covered += b2 - s2 + 1
+    return hi - lo + 1 - covered
+
+
+@njit(cache=True, parallel=True)
+def _tri_slots_par(P, tri, r2min, out):
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
+    for t in prange(tri.shape[0]):
+        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
+
+
+@njit(cache=True)
+def _tri_slots_seq(P, tri, r2min, out):
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
+    for t in range(tri.shape[0]):
+        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
+
+
+#: below this many items a numba ``parallel=True`` loop costs more than it saves: starting its thread team
+#: measured 7.5 ms a call on this 2-core machine under load (and ~0.1 ms idle) against ~0.1 us of work an
+#: item, so a 2,000-node object's six layers paid ~30 ms for ~1 ms of counting.  Per-item results are
+#: independent, so both loops give the same array.
+PARALLEL_MIN_ITEMS = 1 << 15
+
+
+def _tri_slots(P, tri, r2min, out):
+    """``out[t]`` = the allowed lattice points of triangle ``tri[t]`` (:func:`_tri_slot`); a parallel loop only
+    for many triangles (:data:`PARALLEL_MIN_ITEMS`)."""
+    (_tri_slots_par if tri.shape[0] >= PARALLEL_MIN_ITEMS else _tri_slots_seq)(P, tri, r2min, out)
+
+
+_SCAN_WIDTH = 64
+
+
+@njit(cache=True)
+def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
+    """:func:`_point_in_tri_fast` with the columns' allowed counts from the half-height table ``hh``
+    (:func:`_half_heights` of ``r2min``, ``h = isqrt(r2min - 1)``) where it scans: the same point."""
+    xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    # the scan costs O(width) cheap columns, the search O(sqrt(r2min) + log) dear ones: scan below 64
+    if not hh.shape[0] or max(3 * (2 * h + 1), _SCAN_WIDTH) < xmax - xmin + 1:
+        return _point_in_tri_fast(P, t0, t1, t2, r2min, rank, out)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
+        if hi < lo:
+            continue
+        c = _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
+        if n + c <= rank:
+            n += c
+            continue
+        for y in range(lo, hi + 1):
+            if _allowed(P, t0, t1, t2, x, y, r2min):
+                if n == rank:
+                    out[0] = x
+                    out[1] = y
+                    return True
+                n += 1
+    return False
