@@ -14,7 +14,7 @@ from hdmesh.codec.coders.chains import _check_box
 from hdmesh.codec.coders.children import decode_children, encode_children
 from hdmesh.codec.coders.kdtrie import decode_kd_set, encode_kd_set
 from hdmesh.codec.coders.lattice import (
-    _point_in_tri_fast,
+    _isqrt,
     _rank_in_tri_fast,
     _tri_box,
 )
@@ -26,7 +26,12 @@ from hdmesh.codec.coders.points import (
     spacing_classes,
 )
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
-from hdmesh.codec.coders.slots import PARALLEL_MIN_ITEMS, _tri_slots
+from hdmesh.codec.coders.slots import (
+    PARALLEL_MIN_ITEMS,
+    _half_heights,
+    _point_in_tri_tab,
+    _tri_slots,
+)
 
 # ---------------------------------------------------------------- 2D: nodes inside coarse triangles
 from hdmesh.codec.rangecoder import UIntModel, _enc_uint  # noqa: E402
@@ -214,10 +219,11 @@ def _face_slots_of(P2, tri2, r2min, which):
 
 
 @njit(cache=True, inline="always")
-def _face_point(P, tri, r2min, t, rank, out, k):
-    """Row k of ``out``: the allowed point of ``rank`` in face ``t``; False where there is none."""
+def _face_point(P, tri, r2min, t, rank, out, k, h, hh):
+    """Row k of ``out``: the allowed point of ``rank`` in face ``t``; False where there is none
+    (:func:`slots._point_in_tri_tab`: :func:`_point_in_tri_fast`'s point, its column scans tabled)."""
     pt = np.zeros(2, dtype=np.int64)
-    if _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, rank, pt):
+    if _point_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, rank, pt, h, hh):
         out[k, 0] = pt[0]
         out[k, 1] = pt[1]
         return True
@@ -241,8 +247,10 @@ def _face_ranks_seq(P, tri, r2min, seq_tri, seq_pt, out):
 @njit(cache=True, parallel=True)
 def _face_points_par(P, tri, r2min, seq_tri, ranks, out):
     bad = 0
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     for k in prange(seq_tri.shape[0]):
-        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k):
+        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k, h, hh):
             bad += 1
     return bad
 
@@ -250,8 +258,10 @@ def _face_points_par(P, tri, r2min, seq_tri, ranks, out):
 @njit(cache=True)
 def _face_points_seq(P, tri, r2min, seq_tri, ranks, out):
     bad = 0
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     for k in range(seq_tri.shape[0]):
-        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k):
+        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k, h, hh):
             bad += 1
     return bad
 

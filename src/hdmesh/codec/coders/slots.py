@@ -257,9 +257,21 @@ def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
     if not hh.shape[0] or max(3 * (2 * h + 1), _SCAN_WIDTH) < xmax - xmin + 1:
         return _point_in_tri_fast(P, t0, t1, t2, r2min, rank, out)
     n = 0
+    # the columns' bounds of _col_range, stepped without division (_edge_start)
+    k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, xmin)
+    k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
+    k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
     for x in range(xmin, xmax + 1):
-        lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
-        if hi < lo:
+        lo = ymin
+        hi = ymax
+        empty = False
+        lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
+        lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
+        lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+        q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+        q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+        q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
+        if empty or hi < lo:
             continue
         c = _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
         if n + c <= rank:
