@@ -318,10 +318,12 @@ class RangeDecoder:
     OVERRUN_LIMIT = 8
 
     def __init__(self, data: bytes):
-        self._data = np.frombuffer(bytes(data), dtype=np.uint8)
-        self._st = np.array([0xFFFFFFFF, 0, 0, 0], dtype=np.int64)
-        for _ in range(4):
-            self._st[_DCODE] = (self._st[_DCODE] << 8) | int(_next_byte(self._st, self._data))
+        data = bytes(data)
+        self._data = np.frombuffer(data, dtype=np.uint8)
+        # the first 4 bytes into the code, as 4 _next_byte calls do (zeros past the end, each counted)
+        head = data[:4]
+        self._st = np.array([0xFFFFFFFF, int.from_bytes(head + bytes(4 - len(head)), "big"), 4, 4 - len(head)],
+                            dtype=np.int64)
 
     @property
     def overrun(self) -> int:

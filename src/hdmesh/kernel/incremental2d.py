@@ -146,9 +146,9 @@ class IncrementalCDT:
         """
         if self.tv is None or not len(loops):
             raise Unsupported("no triangulation")
-        if checked is not None:
+        if checked is not None:  # the segments are formed in the compiled call
             cat, lens = checked
-            seg = np.column_stack([cat, cat[_next_in_loops(lens)]])
+            seg = None
         else:
             seg = loop_segments(loops, self.n)
         if seg is None:  # not simple disjoint loops: the from-scratch path's checks name the fault
@@ -160,8 +160,12 @@ class IncrementalCDT:
             except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
                 raise Unsupported(str(exc)) from None
         # one compiled call a level: copy, constraint insertion, even-odd cut, global ids, canonical order
-        status, tri = _cut_level(self.xs, self.ys, self.tv, self.tn, self.ntri, self.to_internal[seg],
-                                 self.to_global, self.n, keep)
+        if seg is None:
+            status, tri = _cut_loops(self.xs, self.ys, self.tv, self.tn, self.ntri, np.ascontiguousarray(cat),
+                                     np.ascontiguousarray(lens), self.to_internal, self.to_global, self.n, keep)
+        else:
+            status, tri = _cut_level(self.xs, self.ys, self.tv, self.tn, self.ntri, self.to_internal[seg],
+                                     self.to_global, self.n, keep)
         if not keep:
             self.tv = None
         if status != _cdt.OK:
@@ -193,6 +197,20 @@ def _next_in_loops(lens):
     nxt = np.arange(1, int(ends[-1]) + 1)
     nxt[ends - 1] = ends - lens  # each loop's last id is followed by its first
     return nxt
+
+
+@njit(cache=True)
+def _cut_loops(xs, ys, tv, tn, ntri, cat, lens, to_internal, to_global, n, keep):
+    """:func:`_cut_level` of checked loops given as their concatenation ``cat`` and lengths ``lens``:
+    the segments ``(lp[i], lp[i + 1 mod len])`` in internal ids, formed here."""
+    seg = np.empty((cat.shape[0], 2), np.int64)
+    s = 0
+    for lp in range(lens.shape[0]):
+        for j in range(lens[lp]):
+            seg[s + j, 0] = to_internal[cat[s + j]]
+            seg[s + j, 1] = to_internal[cat[s + j + 1 if j + 1 < lens[lp] else s]]
+        s += lens[lp]
+    return _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep)
 
 
 @njit(cache=True)
