@@ -146,12 +146,10 @@ class IncrementalCDT:
         """
         if self.tv is None or not len(loops):
             raise Unsupported("no triangulation")
-        if checked is not None:  # the segments are formed in the compiled call
-            cat, lens = checked
-            seg = None
-        else:
+        seg = None
+        if checked is None:
             seg = loop_segments(loops, self.n)
-        if seg is None:  # not simple disjoint loops: the from-scratch path's checks name the fault
+        if checked is None and seg is None:  # not simple disjoint loops: the from-scratch checks name the fault
             from hdmesh.kernel.validate import _as_segments
 
             seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops]).astype(np.int64)
@@ -160,7 +158,8 @@ class IncrementalCDT:
             except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
                 raise Unsupported(str(exc)) from None
         # one compiled call a level: copy, constraint insertion, even-odd cut, global ids, canonical order
-        if seg is None:
+        if checked is not None:  # the segments formed in the compiled call
+            cat, lens = checked
             status, tri = _cut_loops(self.xs, self.ys, self.tv, self.tn, self.ntri, np.ascontiguousarray(cat),
                                      np.ascontiguousarray(lens), self.to_internal, self.to_global, self.n, keep)
         else:
