@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from hdmesh.geometry.measures3d import _cross, _sub
+from hdmesh.kernel.canonical import sorted3
 from hdmesh.kernel.csr import counts_to_offsets
 
 EPS = np.finfo(np.float64).eps
@@ -154,3 +155,44 @@ def boundary_plane_sums(p, f, n):
             cen[v, 1] += p[w, 1]
             cen[v, 2] += p[w, 2]
     return normal, cnt, cen
+
+
+@njit(cache=True)
+def sorted_tets_order(s, n):
+    """The order of tetrahedra ``s`` by their sorted vertex ids, for rows in canonical order (sorted, smallest
+    id first, so the rows of one smallest id are together): each such run sorted by the key of its other
+    three ids, sorted (insertion sort of a vertex's few dozen tetrahedra; ids < 2^21)."""
+    m = s.shape[0]
+    order = np.arange(m)
+    key = np.empty(m, np.int64)
+    for t in range(m):
+        b, c, d = sorted3(s[t, 1], s[t, 2], s[t, 3])
+        key[t] = (b * n + c) * n + d
+    lo = 0
+    while lo < m:
+        hi = lo + 1
+        while hi < m and s[hi, 0] == s[lo, 0]:
+            hi += 1
+        for i in range(lo + 1, hi):
+            j = i
+            while j > lo and key[order[j - 1]] > key[order[j]]:
+                order[j - 1], order[j] = order[j], order[j - 1]
+                j -= 1
+        lo = hi
+    return order
+
+
+@njit(cache=True)
+def six_volumes(p, s):
+    """Six times the signed volume of each tetrahedron ``s`` of integer points ``p``, exact in int64
+    (coordinate differences below 2**20, the finest quantization: every product below 2**60, every sum
+    below 2**63)."""
+    m = s.shape[0]
+    out = np.empty(m, np.int64)
+    for t in range(m):
+        a = s[t, 0]
+        bx, by, bz = p[s[t, 1], 0] - p[a, 0], p[s[t, 1], 1] - p[a, 1], p[s[t, 1], 2] - p[a, 2]
+        cx, cy, cz = p[s[t, 2], 0] - p[a, 0], p[s[t, 2], 1] - p[a, 1], p[s[t, 2], 2] - p[a, 2]
+        dx, dy, dz = p[s[t, 3], 0] - p[a, 0], p[s[t, 3], 1] - p[a, 1], p[s[t, 3], 2] - p[a, 2]
+        out[t] = bx * (cy * dz - cz * dy) - by * (cx * dz - cz * dx) + bz * (cx * dy - cy * dx)
+    return out

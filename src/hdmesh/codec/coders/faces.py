@@ -49,10 +49,6 @@ from hdmesh.kernel.canonical import sorted3
 FACE_MAX_BITS = 18
 
 
-#: candidate faces (nearest centroids) the encoder examines per new node (its choice, not the format's)
-FACE_CANDIDATES = 32
-
-
 #: the decoder's work bound for mode 4 (column steps): sum over faces of (projected width + 1), and
 #: sum over the coded nodes of (their face's projected width + height + 2), each at most this
 FACE_WORK_BASE = 1 << 26
@@ -369,50 +365,6 @@ def _face_keys_opp(tets):
     return keys, opp
 
 
-def _faces_assign(Q, faces, N, ax, keep, P2, tri2, new_q):
-    """Encoder: for each new node the face whose closed projected triangle holds its projection,
-    with the least |offset| from the face's plane (lowest index on a tie; -1: none), that offset,
-    the projection and its least squared distance to the projected corners."""
-    from scipy.spatial import cKDTree
-
-    nf, m = len(faces), len(new_q)
-    best = np.full(m, -1, dtype=np.int64)
-    boff = np.full(m, np.iinfo(np.int64).max, dtype=np.int64)
-    if m and nf:
-        cen = (Q[faces[:, 0]] + Q[faces[:, 1]] + Q[faces[:, 2]]).astype(np.float64) / 3.0
-        k = min(FACE_CANDIDATES, nf)
-        _, cand = cKDTree(cen).query(new_q.astype(np.float64), k=k)
-        cand = np.asarray(cand, dtype=np.int64).reshape(m, k)
-        for j in range(k):
-            f = cand[:, j]
-            uv = np.take_along_axis(new_q, keep[f], axis=1)
-            t = tri2[f]
-            ins = N[f, ax[f]] != 0
-            for e0, e1 in ((0, 1), (1, 2), (2, 0)):
-                U, V = P2[t[:, e0]], P2[t[:, e1]]
-                ins &= (V[:, 0] - U[:, 0]) * (uv[:, 1] - U[:, 1]) - (V[:, 1] - U[:, 1]) * (uv[:, 0] - U[:, 0]) >= 0
-            off = np.abs(new_q[np.arange(m), ax[f]] - face_prediction(Q, faces, N, ax, keep, f, uv))
-            better = ins & ((off < boff) | ((off == boff) & (f < best)))
-            best[better] = f[better]
-            boff[better] = off[better]
-    on = best >= 0
-    uv_all = np.zeros((m, 2), dtype=np.int64)
-    d2 = np.zeros(m, dtype=np.int64)
-    if on.any():
-        uv_all[on] = np.take_along_axis(new_q[on], keep[best[on]], axis=1)
-        d2[on] = np.iinfo(np.int64).max
-        for j in range(3):
-            dd = uv_all[on] - P2[tri2[best[on], j]]
-            d2[on] = np.minimum(d2[on], np.sum(dd * dd, axis=1))
-        # two nodes of one face with one projection: the later one is not coded on the face
-        idx = np.flatnonzero(on)
-        o = idx[np.lexsort((uv_all[idx, 1], uv_all[idx, 0], best[idx]))]
-        dup = np.zeros(len(o), dtype=bool)
-        dup[1:] = (best[o[1:]] == best[o[:-1]]) & np.all(uv_all[o[1:]] == uv_all[o[:-1]], axis=1)
-        best[o[dup]] = -1
-    return best, boff, uv_all, d2
-
-
 def _pick_slots(P2, tri2, which, r2min):
     """An estimate of the faces' slots (6.10 step 4) in O(1) a face: the closed projected triangle's
     lattice points by Pick's theorem, less the corners and about pi r2min / 2 points near them (the
@@ -439,6 +391,9 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
     ``rest_coder`` (0 kd, 1 children).  False if the decoder's work bound would be exceeded.
     ``estimate``: code all but the ranks, and return the ranks' estimated bits instead (their exact
     slot counts cost O(sqrt(r2min)) a face, the rest O(1))."""
+    from hdmesh.codec.coders.faces_search import _predict
+    from hdmesh.codec.coders.points import morton_keys
+
     nf, m = len(faces), len(new_q)
     on = face >= 0
     enc.encode_uints(UIntModel(2), [0, 1], [r2min, rest_coder])
@@ -475,15 +430,22 @@ def _faces_write(enc, Q, faces, N, ax, keep, P2, tri2, new_q, bits, face, uv_all
                 break
             enc._grow()
     if len(idx):
-        res = new_q[idx, ax[seq_tri]] - face_prediction(Q, faces, N, ax, keep, seq_tri, seq_pt)
+        res = new_q[idx, ax[seq_tri]] - _predict(Q, faces, N, ax, keep, seq_tri, seq_pt)
         res = res * np.sign(N[seq_tri, ax[seq_tri]])  # positive: out of the coarse mesh
         enc.encode_sints(UIntModel(N_CLASSES), cls[seq_tri] >> 3, res)
     if rest_coder == 1:
         if "spacing" not in cache:
             cache["spacing"] = spacing_classes(Q)
-        encode_children(enc, Q, new_q[~on], cache["spacing"])
+        parent = cache.get("parent")  # a nearest coarse node of every new node, found once a layer
+        encode_children(enc, Q, new_q[~on], cache["spacing"], None if parent is None else parent[~on])
     else:
-        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits)
+        if "keys" not in cache:  # Morton keys of the coarse and new nodes, once a layer for every trial
+            kn = morton_keys(new_q, bits)
+            order = np.argsort(kn, kind="stable")
+            cache["keys"] = (np.sort(morton_keys(Q, bits)), kn[order], order)
+        kq, kn, order = cache["keys"]  # sorted: each trial's subsets stay sorted runs
+        on_s = on[order]
+        encode_kd_set(enc, new_q[~on], np.concatenate([Q, new_q[on]]), bits, kn[~on_s], np.concatenate([kq, kn[on_s]]))
     return rank_bits if estimate else True
 
 
@@ -495,10 +457,15 @@ FACE_OFF_LIMITS = (None, 4, 2, 1)
 FACE_R2_GAIN = 0.01
 
 
-def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
+def encode_on_faces(enc, coarse_q, tets, new_q, bits, cls=None, parent=None, keys=None) -> np.ndarray:
     """Mode 4: code ``new_q`` by the coarse boundary face each lies near; the rest as a kd set or
     as children.  Returns each new node's face (-1: coded with the rest).  Raises NotApplicable
-    where the decoder's work bound would be exceeded."""
+    where the decoder's work bound would be exceeded.  ``cls`` (:func:`spacing_classes` of
+    ``coarse_q``), ``parent`` (:func:`hdmesh.codec.coders.children.assign_parents` of ``new_q``) and
+    ``keys`` (:meth:`hdmesh.codec.choice.LayerInputs.keys`: the sorted Morton keys of ``coarse_q`` and
+    ``new_q``, and the order sorting the latter) may be given when the caller has them:
+    the trials then share them."""
+    from hdmesh.codec.coders.faces_search import _faces_assign
     from hdmesh.codec.rangecoder import RangeEncoder
 
     Q = np.ascontiguousarray(coarse_q, dtype=np.int64)
@@ -519,7 +486,11 @@ def encode_on_faces(enc, coarse_q, tets, new_q, bits) -> np.ndarray:
         on &= d2 >= r2
         return np.where(on, best, -1), (int(d2[on].min()) if on.any() else 1)
 
-    cache = {}
+    cache = {} if cls is None else {"spacing": cls}
+    if parent is not None:
+        cache["parent"] = parent
+    if keys is not None:
+        cache["keys"] = keys
 
     def size(face, r2, rc):
         # an estimate (everything coded but the ranks, whose bits are estimated): each trial O(1) a
