@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hdmesh.codec.coders.alpha_params import CodedMask, layer_alpha
-from hdmesh.codec.coders.chains import decode_chain, decode_loop_refinement, loop_segments
+from hdmesh.codec.coders.chains import decode_chains, decode_loop_refinement, loop_segments_of
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdtrie import decode_kd_set
@@ -29,6 +29,7 @@ from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
 from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
+from hdmesh.codec.layer_nodes import frozen, merge_new_nodes, refine_loops
 from hdmesh.codec.levels import Alpha3DDeriver, NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
@@ -38,8 +39,8 @@ from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOO
                                  MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
-from hdmesh.kernel.canonical import as_canonical, lexicographic_order
-from hdmesh.kernel.incremental2d import Unsupported
+from hdmesh.kernel.canonical import as_canonical
+from hdmesh.kernel.incremental2d import IncrementalCDT, Unsupported
 from hdmesh.mesh import Frame, Hierarchy, Level
 
 __all__ = ["decode", "decode_stream", "read_info", "DecodedStream"]
@@ -82,18 +83,6 @@ class DecodedStream:
     level_sources: tuple = ()
 
 
-def _lexorder(q, bits=None):
-    """Lexicographic order of the rows of ``q`` (non-negative offsets below ``2**bits``): one packed
-    int64 key and one sort where the key fits (rows are distinct, so it is the lexsort's order)."""
-    d = q.shape[1]
-    if bits is not None and d * bits <= 62 and len(q):
-        key = q[:, 0].copy()
-        for a in range(1, d):
-            key = (key << bits) | q[:, a]
-        return np.argsort(key, kind="stable")
-    return lexicographic_order(q)
-
-
 class _State:
     """The decoder's running state: positions (offsets) of the nodes so far, loops, flags."""
 
@@ -109,29 +98,18 @@ class _State:
         self.keys = np.zeros(0, dtype=np.int64)  # sorted Morton keys of all nodes so far
         self.located = None
         self.segments = None  # loop_segments of self.loops, kept while they do not change
+        self.loop_cat = self.loop_lens = None  # np.concatenate(self.loops) and the lengths, where known
+        self.checked = None  # (loop_cat, loop_lens) where no id repeats in them (the level's CDT need not check)
+        self.loop_dt = None  # 2D base layer in triangle mode: (IncrementalCDT of the loop nodes, their ids)
 
     def _add_nodes(self, new_q, n_new):
         """Unique new positions -> ids; returns the id of every row of new_q."""
         if n_new == 0 and not len(new_q):  # a layer that adds no node: nothing to merge (O(1), not O(n))
             return np.zeros(0, dtype=np.int64)
-        keys = morton_keys(new_q, self.bits)
-        ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
-        if len(ukeys) != n_new:
-            raise StreamCorruptError(f"layer decodes {len(ukeys)} distinct new nodes, the header says {n_new}")
-        if len(self.keys):
-            at = np.minimum(np.searchsorted(self.keys, ukeys), len(self.keys) - 1)
-            if np.any(self.keys[at] == ukeys):
-                raise StreamCorruptError("layer decodes a node that a coarser level already has")
-        uq = new_q[first]
-        order = _lexorder(uq, self.bits)
-        rank = np.empty(len(uq), dtype=np.int64)
-        rank[order] = np.arange(len(uq))
-        base = len(self.q)
-        self.q = np.concatenate([self.q, uq[order]])
-        self.keys = np.sort(np.concatenate([self.keys, ukeys]), kind="stable")  # two sorted runs: a merge
-        return base + rank[inv.reshape(-1)]
+        ids, self.q, self.keys = merge_new_nodes(self.q, self.keys, new_q, n_new, self.bits)
+        return ids
 
-    def base(self, dec, n_new, mode, func, info):
+    def base(self, dec, n_new, mode, func, info, incremental=False):
         ctx_bits = None
         parts, loop_rows = [], []
         if self.d == 2:
@@ -145,9 +123,9 @@ class _State:
             lens = dec.decode_uints(misc, np.ones(int(n_loops), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() > n_new):
                 raise StreamCorruptError("base layer loop lengths do not fit its node count")
+            parts = decode_chains(dec, lens, 2, self.span)
             start = 0
             for ln in lens:
-                parts.append(decode_chain(dec, int(ln), 2, self.span))
                 loop_rows.append(np.arange(start, start + ln))
                 start += int(ln)
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
@@ -157,7 +135,17 @@ class _State:
                 raise StreamCorruptError("triangle mode in a base layer without loops")
             lq, lloops = base_loop_mesh_input(loop_q, loop_rows, self.bits)
             try:
-                tri = loop_triangles(func, lq, lloops, info, np.asarray(self.h.bbox_min, dtype=np.int64))
+                tri = None
+                if incremental:  # the built-in cdt2d: the kernel's CDT directly (the same triangles, exact)
+                    try:
+                        inc = IncrementalCDT()
+                        inc.add(lq)
+                        tri = inc.level(lloops)  # kept: the base level continues this triangulation
+                        self.loop_dt = (inc, lloops)
+                    except Unsupported:
+                        tri = None  # the rebuild method names the fault
+                if tri is None:
+                    tri = loop_triangles(func, lq, lloops, info, np.asarray(self.h.bbox_min, dtype=np.int64))
             except HdmeshError as exc:
                 raise StreamCorruptError(f"the base loops cannot be triangulated ({exc})") from None
             interior, _ = decode_in_triangles(dec, lq, tri, n_new - n_loop_nodes, self.bits, self.span)
@@ -167,7 +155,13 @@ class _State:
         else:
             interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
-        self.loops = [ids[r] for r in loop_rows]
+        self.loops = [frozen(ids[r]) for r in loop_rows]
+        if self.loop_dt is not None:  # the loop nodes' triangulation and each of its points' id
+            final = np.empty(len(lq), dtype=np.int64)
+            for r, lr in zip(loop_rows, self.loop_dt[1]):
+                final[lr] = ids[r]
+            self.loop_dt = (self.loop_dt[0], final)
+        self.loop_cat = self.loop_lens = self.checked = None
         ctx_bits = np.full(n_new, CTX_BASE, dtype=np.int64)
         return ctx_bits
 
@@ -184,7 +178,7 @@ class _State:
         loop_info = None
         if self.d == 2:
             if self.segments is None:
-                self.segments = loop_segments([self.q[lp] for lp in self.loops])
+                self.segments = loop_segments_of(self.q, self.loops, self.loop_cat, self.loop_lens)
             counts, ins_q = decode_loop_refinement(dec, None, n_new, self.span, self.segments)
             misc = misc_model()
             (n_nl,) = dec.decode_uints(misc, [0])
@@ -196,7 +190,7 @@ class _State:
             lens = dec.decode_uints(misc, np.ones(int(n_nl), dtype=np.int64))
             if len(lens) and (lens.min() < 3 or lens.sum() + len(ins_q) > n_new):
                 raise StreamCorruptError("layer's new loops do not fit its node count")
-            nl_q = [decode_chain(dec, int(ln), 2, self.span) for ln in lens]
+            nl_q = decode_chains(dec, lens, 2, self.span)
             parts = [ins_q] + nl_q
             loop_info = (counts, [len(x) for x in nl_q])
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
@@ -235,28 +229,9 @@ class _State:
         if loop_info is not None and (len(ins_q) or loop_info[1]):  # else the loops are the coarser level's
             self.segments = None
             counts, nl_lens = loop_info
-            ins_ids = loop_ids[:int(counts.sum())]
-            new_loops, s, t = [], 0, 0
-            for lp in self.loops:
-                c = counts[s:s + len(lp)]
-                s += len(lp)
-                out = np.empty(len(lp) + int(c.sum()), dtype=np.int64)
-                at = np.arange(len(lp)) + np.cumsum(c) - c
-                mask = np.ones(len(out), dtype=bool)
-                mask[at] = False
-                out[at] = lp
-                out[mask] = ins_ids[t:t + int(c.sum())]
-                t += int(c.sum())
-                new_loops.append(out)
-            off = int(counts.sum())
-            for ln in nl_lens:
-                new_loops.append(loop_ids[off:off + ln])
-                off += ln
-            for lp in new_loops:
-                if len(np.unique(lp)) != len(lp):
-                    raise StreamCorruptError("a decoded loop repeats a node")
-            new_loops.sort(key=lambda a: int(a[0]))
-            self.loops = new_loops
+            self.loops, self.loop_cat, self.loop_lens, checked = refine_loops(
+                self.loops, self.loop_cat, self.loop_lens, counts, loop_ids, nl_lens)
+            self.checked = (self.loop_cat, self.loop_lens) if checked else None
         return ctx_bits
 
     def boundary(self, dec, ctx_bits, stored, added):
@@ -268,7 +243,7 @@ class _State:
         else:  # 2D: the loops' nodes; 3D: replaced once the level's tetrahedra are rebuilt
             self.flags = np.zeros(n, dtype=bool)
             if self.loops:
-                self.flags[np.concatenate(self.loops)] = True
+                self.flags[np.concatenate(self.loops) if self.loop_cat is None else self.loop_cat] = True
 
 
 # what a failed local derivation may raise (its preconditions are checked, the rest is a safety net)
@@ -429,7 +404,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         dec = RangeDecoder(payload[r.pos:])
         try:
             if i == 0:
-                ctx_bits = st.base(dec, new_counts[i], mode, func, infos[0])
+                ctx_bits = st.base(dec, new_counts[i], mode, func, infos[0], incremental is not None and h.dim == 2)
             else:
                 ctx_bits = st.enhancement(dec, new_counts[i], mode, tri, stored)
             st.boundary(dec, ctx_bits, stored, i == 0 or new_counts[i] > 0)
@@ -439,14 +414,17 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             raise StreamCorruptError(f"layer {i}: {exc}") from None
         except (ValueError, IndexError, OverflowError) as exc:
             raise StreamCorruptError(f"layer {i}: inconsistent coded data ({type(exc).__name__})") from None
-        loops_of[i] = loops_of[i - 1] if same[i] else tuple(lp.copy() for lp in st.loops)
+        # the loops are read-only arrays of their own (made once when they change): shared, not copied
+        loops_of[i] = loops_of[i - 1] if same[i] else tuple(st.loops)
+        checked = st.checked if st.loops and loops_of[i][0] is st.loops[0] else None
         flags_of[i] = flags_of[i - 1] if same[i] and not stored else st.flags.copy()
         needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
         if same[i] and simps[i - 1] is not None:
             simps[i], states[i], sources[i] = simps[i - 1], states[i - 1], "reused"
             tri = simps[i] if needed else None
             continue
-        points = st.q + bmin
+        # the 2D incremental path works on the offsets alone: the positions only where another path needs them
+        points = None if h.dim == 2 and incremental is not None and deriver is None else st.q + bmin
         if i > 0 and deriver is not None and st.located is not None and simps[i - 1] is not None:
             # 2D triangle mode: insert the new nodes into the coarser level's triangles
             try:
@@ -458,12 +436,20 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         if simps[i] is None and incremental is not None:
             # the next finer triangulation continues this one: insert the layer's nodes, cut the CDT
             try:
+                if i == 0 and st.loop_dt is not None and incremental.n == 0:
+                    try:  # the base level continues the loop nodes' triangulation (the same triangles)
+                        st.loop_dt[0].extend_renumbered(st.loop_dt[1], st.q)
+                        incremental.inc = st.loop_dt[0]
+                    except Unsupported:
+                        pass  # from scratch below
+                    st.loop_dt = None
                 incremental.add(st.q[incremental.n:])
-                simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1)
+                simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1, checked)
                 sources[i] = "incremental"
             except Unsupported:
                 incremental = None  # this level and the finer ones from scratch (which names the fault)
         if simps[i] is None and (deriver is None or needed or i == todo - 1):
+            points = st.q + bmin if points is None else points
             simps[i], states[i] = _build_level(func, deriver, points, len(st.q), loops_of[i], infos[i], numbers[i])
         if simps[i] is not None and h.dim == 3:
             simps[i].flags.writeable = False  # final; lets predict.boundary_faces reuse its faces

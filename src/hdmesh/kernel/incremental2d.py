@@ -23,10 +23,12 @@ from scratch, which reports the fault with the kernel's own message.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hdmesh.kernel import cdt as _cdt
-from hdmesh.kernel import triangulate2d as k2
 from hdmesh.kernel import predicates2d as predicates
+from hdmesh.kernel import triangulate2d as k2
+from hdmesh.kernel.canonical import sorted_triangles_min_first
 
 __all__ = ["IncrementalCDT", "Unsupported"]
 
@@ -64,13 +66,21 @@ class IncrementalCDT:
         if q.ndim != 2 or q.shape[1] != 2 or q.min() < 0 or q.max() >= 2**predicates.MAX_EXTENT_BITS:
             raise Unsupported("coordinates outside the kernel's exact range")
         lo, hi = self.n, self.n + k
+        if self.tv is not None:
+            # into an existing triangulation: one compiled call (the Hilbert sweep, the arrays grown, the
+            # insertion), as the steps below do one by one for the first batch
+            ids = np.arange(lo, hi, dtype=np.int64)
+            out = _continue(self.xs, self.ys, self.to_global, np.concatenate([self.to_internal, ids]), self.tv,
+                            self.tn, self.ntri, self.last, np.ascontiguousarray(q), ids)
+            status = out[0]
+            if status != k2.OK:
+                self.tv = None
+                raise Unsupported(f"kernel status {status}")
+            _, self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri, self.last = out
+            self.n = hi
+            return
         qx, qy = np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])
-        if self.tv is None:  # from scratch: the kernel's BRIO order
-            brio = k2.insertion_order(qx, qy).astype(np.int64)
-        else:
-            # into an existing triangulation: one Hilbert sweep, every walk starts next to its point.
-            # (BRIO's sparse early rounds walk far across the big mesh: 2x slower, measured at 10^6)
-            brio = np.argsort(k2._hilbert_keys(qx, qy, 12), kind="stable").astype(np.int64)
+        brio = k2.insertion_order(qx, qy).astype(np.int64)  # from scratch: the kernel's BRIO order
         self.xs = np.concatenate([self.xs, q[brio, 0]])
         self.ys = np.concatenate([self.ys, q[brio, 1]])
         self.to_global = np.concatenate([self.to_global, lo + brio])
@@ -79,48 +89,179 @@ class IncrementalCDT:
         self.to_internal = np.concatenate([self.to_internal, inv])
         order = np.arange(hi, dtype=np.int64)
         cap = 2 * hi + 4
-        if self.tv is None:
-            status, tv, tn, ntri, _, _ = k2.start_triangulation(self.xs, self.ys, order, hi, cap)
-            if status != k2.OK:
-                raise Unsupported(f"kernel status {status}")
-            self.tv, self.tn, self.ntri, first = tv, tn, ntri, 3
-        else:
-            tv = np.full((cap, 3), -2, np.int32)
-            tn = np.full((cap, 3), -2, np.int32)
-            tv[: self.ntri] = self.tv[: self.ntri]
-            tn[: self.ntri] = self.tn[: self.ntri]
-            self.tv, self.tn, first = tv, tn, lo
+        status, tv, tn, ntri, _, _ = k2.start_triangulation(self.xs, self.ys, order, hi, cap)
+        if status != k2.OK:
+            raise Unsupported(f"kernel status {status}")
+        self.tv, self.tn, self.ntri = tv, tn, ntri
         # start_triangulation may have swapped the third point: order then says who goes when
-        status, self.ntri, self.last, _, _ = k2.insert_points(self.xs, self.ys, order, first, hi, self.tv, self.tn,
+        status, self.ntri, self.last, _, _ = k2.insert_points(self.xs, self.ys, order, 3, hi, self.tv, self.tn,
                                                                self.ntri, self.last)
         if status != k2.OK:
             self.tv = None
             raise Unsupported(f"kernel status {status}")
         self.n = hi
 
-    def level(self, loops, *, keep: bool = True) -> np.ndarray:
+    def extend_renumbered(self, new_ids, q_all) -> None:
+        """Renumber the points so far (global id ``g`` becomes ``new_ids[g]``, distinct) and insert the
+        rows of ``q_all`` that no point has yet, each with its row number as id: afterwards the
+        triangulation is the Delaunay triangulation of all of ``q_all``, numbered by row -- what
+        :meth:`add` of ``q_all`` from scratch gives (it is unique, whatever the insertion order).  Lets
+        a decoder continue a triangulation of a subset (the base layer's loop nodes) to the whole level.
+        Raises :class:`Unsupported` where ``q_all`` disagrees with the points so far."""
+        q = np.ascontiguousarray(q_all, dtype=np.int64)
+        new_ids = np.asarray(new_ids, dtype=np.int64)
+        n_all = len(q)
+        if (self.tv is None or new_ids.shape != (self.n,) or q.ndim != 2 or q.shape[1] != 2 or not n_all
+                or q.min() < 0 or q.max() >= 2**predicates.MAX_EXTENT_BITS or new_ids.min() < 0
+                or new_ids.max() >= n_all):
+            raise Unsupported("cannot renumber")
+        to_global = new_ids[self.to_global]
+        if (len(np.unique(new_ids)) != len(new_ids) or not np.array_equal(q[to_global, 0], self.xs)
+                or not np.array_equal(q[to_global, 1], self.ys)):
+            raise Unsupported("the points so far are not those rows")
+        have = np.zeros(n_all, dtype=bool)
+        have[new_ids] = True
+        rest = np.flatnonzero(~have)
+        to_internal = np.empty(n_all, dtype=np.int64)
+        to_internal[to_global] = np.arange(self.n)
+        if len(rest) == 0:
+            self.to_global, self.to_internal = to_global, to_internal
+            return
+        out = _continue(self.xs, self.ys, to_global, to_internal, self.tv, self.tn, self.ntri, self.last,
+                        np.ascontiguousarray(q[rest]), rest)
+        if out[0] != k2.OK:
+            self.tv = None
+            raise Unsupported(f"kernel status {out[0]}")
+        _, self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri, self.last = out
+        self.n = n_all
+
+    def level(self, loops, *, keep: bool = True, checked=None) -> np.ndarray:
         """The constrained Delaunay triangles of all points so far with ``loops`` (global ids), inside
         the loops by the even-odd rule, as (m, 3) global ids in canonical order.
 
         ``keep=False`` lets the constraint insertion work on the triangulation itself (the last level:
-        no more points will come), saving a copy.
+        no more points will come), saving a copy.  ``checked``: ``(concatenation, lengths)`` of
+        ``loops`` where the caller knows what :func:`loop_segments` checks (every loop at least 3
+        ids in ``[0, n)``, no id twice): the segments are then formed without checking again.
         """
-        from hdmesh.kernel.validate import _as_segments
-        from hdmesh.kernel.canonical import canonical_simplices
-
         if self.tv is None or not len(loops):
             raise Unsupported("no triangulation")
-        seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops]).astype(np.int64)
-        try:
-            seg = _as_segments(seg, self.n)  # the from-scratch path's checks: closed loops, no repeats
-        except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
-            raise Unsupported(str(exc)) from None
-        seg = self.to_internal[seg]
-        tv, tn = (self.tv.copy(), self.tn.copy()) if keep else (self.tv, self.tn)
-        status, tc, _, _, _ = _cdt.insert_segments(self.xs, self.ys, tv, tn, self.ntri, seg)
+        seg = None
+        if checked is None:
+            seg = loop_segments(loops, self.n)
+        if checked is None and seg is None:  # not simple disjoint loops: the from-scratch checks name the fault
+            from hdmesh.kernel.validate import _as_segments
+
+            seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1)]) for lp in loops]).astype(np.int64)
+            try:
+                seg = _as_segments(seg, self.n)
+            except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
+                raise Unsupported(str(exc)) from None
+        # one compiled call a level: copy, constraint insertion, even-odd cut, global ids, canonical order
+        if checked is not None:  # the segments formed in the compiled call
+            cat, lens = checked
+            status, tri = _cut_loops(self.xs, self.ys, self.tv, self.tn, self.ntri, np.ascontiguousarray(cat),
+                                     np.ascontiguousarray(lens), self.to_internal, self.to_global, self.n, keep)
+        else:
+            status, tri = _cut_level(self.xs, self.ys, self.tv, self.tn, self.ntri, self.to_internal[seg],
+                                     self.to_global, self.n, keep)
         if not keep:
             self.tv = None
         if status != _cdt.OK:
             raise Unsupported(f"constraint status {status}")
-        tri = self.to_global[_cdt.inside_triangles(tv, tn, tc, self.ntri)]
-        return canonical_simplices(tri)
+        return tri
+
+
+def loop_segments(loops, n):
+    """The segments ``(lp[i], lp[i + 1 mod len])`` of every loop, loops in order, as (k, 2) int64 -- or
+    None unless the loops are what :func:`hdmesh.kernel.validate._as_segments` accepts as closed loops:
+    each at least 3 ids in ``[0, n)``, no id twice in all of them.  (That is the same condition: a
+    repeated id is an end of 4 segments, a loop of 2 repeats its segment, a loop of 1 has zero length.)
+    Vectorised over the loops: O(1) numpy calls, not O(loops)."""
+    lens = np.fromiter((len(lp) for lp in loops), dtype=np.int64, count=len(loops))
+    if lens.min() < 3:
+        return None
+    cat = np.concatenate(loops)
+    if cat.dtype.kind not in "iu":
+        return None
+    cat = cat.astype(np.int64, copy=False)
+    if cat.min() < 0 or cat.max() >= n or np.bincount(cat, minlength=n).max() > 1:
+        return None
+    return np.column_stack([cat, cat[_next_in_loops(lens)]])
+
+
+def _next_in_loops(lens):
+    """Index of each entry's successor in its loop, loops of ``lens`` (all > 0) concatenated."""
+    ends = np.cumsum(lens)
+    nxt = np.arange(1, int(ends[-1]) + 1)
+    nxt[ends - 1] = ends - lens  # each loop's last id is followed by its first
+    return nxt
+
+
+@njit(cache=True)
+def _cut_loops(xs, ys, tv, tn, ntri, cat, lens, to_internal, to_global, n, keep):
+    """:func:`_cut_level` of checked loops given as their concatenation ``cat`` and lengths ``lens``:
+    the segments ``(lp[i], lp[i + 1 mod len])`` in internal ids, formed here."""
+    seg = np.empty((cat.shape[0], 2), np.int64)
+    s = 0
+    for lp in range(lens.shape[0]):
+        for j in range(lens[lp]):
+            seg[s + j, 0] = to_internal[cat[s + j]]
+            seg[s + j, 1] = to_internal[cat[s + j + 1 if j + 1 < lens[lp] else s]]
+        s += lens[lp]
+    return _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep)
+
+
+@njit(cache=True)
+def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
+    """:meth:`IncrementalCDT.level`'s work in one compiled call: the segments (internal ids) inserted
+    into a copy of ``tv``, ``tn`` (into themselves when ``keep`` is False), the even-odd domain's
+    triangles mapped to global ids and sorted canonically (:func:`sorted_triangles_min_first`, the
+    O(m + n) form of :func:`hdmesh.kernel.canonical.canonical_simplices`).  Returns (status, triangles)."""
+    if keep:
+        tv = tv.copy()
+        tn = tn.copy()
+    status, tc, _, _, _ = _cdt.insert_segments(xs, ys, tv, tn, ntri, seg)
+    if status != _cdt.OK:
+        return status, np.zeros((0, 3), np.int64)
+    tri = _cdt.inside_triangles(tv, tn, tc, ntri)
+    for t in range(tri.shape[0]):
+        for j in range(3):
+            tri[t, j] = to_global[tri[t, j]]
+    return status, sorted_triangles_min_first(tri, n)
+
+
+@njit(cache=True)
+def _continue(xs, ys, to_global, to_internal, tv, tn, ntri, last, q, ids):
+    """:meth:`IncrementalCDT.add` into an existing triangulation: the new points ``q`` (global ids
+    ``ids``; ``to_internal`` already sized for them, its entries for them overwritten) sorted along a
+    Hilbert curve (one sweep: every walk starts next to its point; BRIO's sparse early rounds walk far
+    across the big mesh, 2x slower measured at 10^6), appended to the internal arrays, the triangle
+    arrays grown to ``2 n + 4`` and the points inserted.  Returns
+    ``(status, xs, ys, to_global, to_internal, tv, tn, ntri, last)``."""
+    lo = xs.shape[0]
+    k = q.shape[0]
+    hi = lo + k
+    qx = q[:, 0].copy()
+    qy = q[:, 1].copy()
+    brio = np.argsort(k2._hilbert_keys(qx, qy, 12), kind="mergesort")
+    nxs = np.empty(hi, np.int64)
+    nys = np.empty(hi, np.int64)
+    ng = np.empty(hi, np.int64)
+    ni = to_internal
+    nxs[:lo] = xs
+    nys[:lo] = ys
+    ng[:lo] = to_global
+    for j in range(k):
+        nxs[lo + j] = q[brio[j], 0]
+        nys[lo + j] = q[brio[j], 1]
+        ng[lo + j] = ids[brio[j]]
+        ni[ids[brio[j]]] = lo + j
+    cap = 2 * hi + 4
+    ntv = np.full((cap, 3), -2, np.int32)
+    ntn = np.full((cap, 3), -2, np.int32)
+    ntv[:ntri] = tv[:ntri]
+    ntn[:ntri] = tn[:ntri]
+    order = np.arange(hi).astype(np.int64)
+    status, ntri2, last2, _, _ = k2.insert_points(nxs, nys, order, lo, hi, ntv, ntn, ntri, last)
+    return status, nxs, nys, ng, ni, ntv, ntn, ntri2, last2
