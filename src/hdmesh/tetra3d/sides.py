@@ -156,7 +156,8 @@ class SurfaceSides:
         bound = np.zeros(len(x))
         out = np.zeros(len(x), bool)
         for c, r, a in zip(self.cap_centres, self.cap_radii, self.cap_areas):
-            gap = np.linalg.norm(x - c, axis=1) - r
+            d = x - c
+            gap = np.sqrt(np.einsum("ij,ij->i", d, d)) - r
             out |= gap <= 0
             bound += a / (4.0 * np.pi * np.maximum(gap, 1e-100) ** 2)
         return out | (bound >= CAPS_NEGLIGIBLE)
