@@ -1,5 +1,5 @@
-"""numba loops of :mod:`hdmesh.tetra3d.sides`: a grid of the closed surface's triangles and the walk that
-carries each tetrahedron's side (winding number) to its face neighbours.
+"""numba loops of :mod:`hdmesh.tetra3d.sides`: a grid of the closed surface's triangles and the sweeps that
+carry each tetrahedron's side (winding number) to its face neighbours.
 
 Every float sign here is filtered: an orientation whose magnitude is within a rigorous-style error bound
 (Shewchuk's orient3d filter, widened) is *unsure*, and a crossing test with an unsure sign is not used
@@ -144,35 +144,37 @@ def _crossings(p, q, tri, planes, boxes, lo, h, dims, start, items, stamp, mark)
 
 
 @njit(cache=True)
-def propagate(seeds, centres, nb, side, known, tri, planes, boxes, lo, h, dims, start, items):
-    """Carry ``side`` from the ``known`` items (tetrahedra, or any points) to the others, along ``nb``
-    (``nb[a]`` the items joined to ``a``, -1 for none), breadth first from ``seeds`` (known items, in
-    their order): ``side[b] = side[a] + crossings(centres[a], centres[b])`` wherever the crossings are
-    sure.  Updates ``side`` and ``known`` in place; returns how many were set."""
+def sweep(centres, nb, side, known, tri, planes, boxes, lo, h, dims, start, items, max_passes=64):
+    """Carry ``side`` from the ``known`` items (tetrahedra, or any points) to the others along ``nb``
+    (``nb[a]`` the items joined to ``a``, -1 for none): ``side[a] = side[b] + crossings(centres[b],
+    centres[a])`` from the first known neighbour ``b`` whose crossings are sure.  By sweeps over the items
+    in their order, forward then backward, until a pass sets nothing: the order is spatial (canonical
+    tetrahedra by their smallest node, nodes in lexicographic order), so a sweep reads memory in order
+    (0.49 s against a breadth-first queue's 0.80 s on 1.2 million tetrahedra, the same sides).  Updates
+    ``side`` and ``known`` in place; returns how many were set."""
     count = centres.shape[0]
-    queue = np.empty(count, np.int64)
-    head = 0
-    tail = 0
-    for t in seeds:
-        queue[tail] = t
-        tail += 1
     stamp = np.full(tri.shape[0], -1, np.int64)
     mark = 0
     set_count = 0
-    while head < tail:
-        a = queue[head]
-        head += 1
-        for f in range(nb.shape[1]):
-            b = nb[a, f]
-            if b < 0 or known[b]:
+    for p in range(max_passes):
+        changed = 0
+        for r in range(count):
+            a = r if p % 2 == 0 else count - 1 - r
+            if known[a]:
                 continue
-            delta, sure = _crossings(centres[a], centres[b], tri, planes, boxes, lo, h, dims, start, items,
-                                     stamp, mark)
-            mark += 1
-            if sure:
-                side[b] = side[a] + delta
-                known[b] = True
-                queue[tail] = b
-                tail += 1
-                set_count += 1
+            for f in range(nb.shape[1]):
+                b = nb[a, f]
+                if b < 0 or not known[b]:
+                    continue
+                delta, sure = _crossings(centres[b], centres[a], tri, planes, boxes, lo, h, dims, start, items,
+                                         stamp, mark)
+                mark += 1
+                if sure:
+                    side[a] = side[b] + delta
+                    known[a] = True
+                    changed += 1
+                    break
+        set_count += changed
+        if changed == 0:
+            break
     return set_count

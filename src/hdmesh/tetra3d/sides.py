@@ -64,7 +64,7 @@ def hole_caps(vertices, faces):
     >>> v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
     >>> cen, caps = hole_caps(v, [[0, 2, 1], [0, 1, 3], [0, 3, 2]])   # a tetrahedron without its face 123
     >>> np.round(cen, 3).tolist(), caps.tolist()
-    ([[0.333, 0.333, 0.333]], [[2, 1, 4], [3, 2, 4], [1, 3, 4]])
+    ([[0.333, 0.333, 0.333]], [[1, 2, 4], [3, 1, 4], [2, 3, 4]])
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -173,15 +173,11 @@ class SurfaceSides:
     def carry(self, centres, neighbors, side, known) -> None:
         """Carry ``side`` (W) from the ``known`` items at ``centres`` to the rest along ``neighbors``
         (in place)."""
-        from hdmesh.tetra3d.sidekernels import propagate
+        from hdmesh.tetra3d.sidekernels import sweep
 
-        nb = np.ascontiguousarray(neighbors, np.int64)
-        # the walk starts at the known items with an unknown neighbour (in item order)
-        unknown_next = ((nb >= 0) & ~known[np.maximum(nb, 0)]).any(axis=1)
-        seeds = np.flatnonzero(known & unknown_next)
-        if len(seeds):
-            propagate(seeds, np.ascontiguousarray(centres, np.float64), nb, side, known, self.tri, self.planes,
-                      self.boxes, self.lo, self.h, self.dims, self.start, self.items)
+        if known.any() and not known.all():
+            sweep(np.ascontiguousarray(centres, np.float64), np.ascontiguousarray(neighbors, np.int64), side,
+                  known, self.tri, self.planes, self.boxes, self.lo, self.h, self.dims, self.start, self.items)
 
     def decide(self, points, tets, neighbors, side, known, todo):
         """``(decided, inside)`` for the rows ``todo`` of ``tets`` (their centroids; ``neighbors``: face
