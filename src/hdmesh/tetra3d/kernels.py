@@ -222,3 +222,38 @@ def match_sorted_rows(old, new):
             j += 1
         i = e
     return out
+
+
+@njit(cache=True)
+def sorted_id_rows(ids, s):
+    """``numpy.sort(ids[s], axis=1)`` for tetrahedra ``s``: each row's four global ids ascending (a
+    sorting network, no temporaries)."""
+    m = s.shape[0]
+    out = np.empty((m, 4), np.int64)
+    for t in range(m):
+        a, b, c, d = ids[s[t, 0]], ids[s[t, 1]], ids[s[t, 2]], ids[s[t, 3]]
+        if a > b:
+            a, b = b, a
+        if c > d:
+            c, d = d, c
+        if a > c:
+            a, c = c, a
+        if b > d:
+            b, d = d, b
+        if b > c:
+            b, c = c, b
+        out[t, 0], out[t, 1], out[t, 2], out[t, 3] = a, b, c, d
+    return out
+
+
+@njit(cache=True)
+def tet_centroids(p, s):
+    """The centroids of tetrahedra ``s`` of points ``p`` (float64): the sum of the four corners, then a
+    quarter (exact for integer corners below 2**50)."""
+    m = s.shape[0]
+    out = np.empty((m, 3))
+    for t in range(m):
+        for d in range(3):
+            out[t, d] = 0.25 * (float(p[s[t, 0], d]) + float(p[s[t, 1], d]) + float(p[s[t, 2], d])
+                                + float(p[s[t, 3], d]))
+    return out

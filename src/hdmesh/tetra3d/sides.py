@@ -182,11 +182,12 @@ class SurfaceSides:
     def decide(self, points, tets, neighbors, side, known, todo):
         """``(decided, inside)`` for the rows ``todo`` of ``tets`` (their centroids; ``neighbors``: face
         neighbours): :meth:`decide_items`."""
-        p = np.asarray(points, np.float64)
-        t = np.asarray(tets, np.int64).reshape(-1, 4)
-        # the centroids, as the kernel computes them (a sum of four, then a quarter: exact for integers)
-        centres = (p[t[:, 0]] + p[t[:, 1]] + p[t[:, 2]] + p[t[:, 3]]) * 0.25
-        return self.decide_items(centres, neighbors, side, known, todo)
+        from hdmesh.tetra3d.kernels import tet_centroids
+
+        p = np.ascontiguousarray(points, np.float64)
+        t = np.ascontiguousarray(np.asarray(tets, np.int64).reshape(-1, 4))
+        # the centroids: a sum of four, then a quarter (exact for integer corners)
+        return self.decide_items(tet_centroids(p, t), neighbors, side, known, todo)
 
     def decide_items(self, centres, neighbors, side, known, todo):
         """``(decided, inside)`` for the items ``todo`` (points ``centres`` joined by ``neighbors``):

@@ -254,7 +254,9 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
     side = np.zeros(len(s), np.int64)
     known = np.zeros(len(s), bool)
     if ids is not None:
-        sids = np.sort(np.asarray(ids, np.int64)[s], axis=1)
+        from hdmesh.tetra3d.kernels import sorted_id_rows
+
+        sids = sorted_id_rows(np.ascontiguousarray(ids, dtype=np.int64), np.ascontiguousarray(s))
         old = solid.cache.get("ids")
         if old is not None and len(old) and _grouped(sids):
             from hdmesh.tetra3d.kernels import match_sorted_rows
