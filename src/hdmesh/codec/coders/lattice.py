@@ -111,6 +111,12 @@ def _col_allowed(P, t0, t1, t2, x, lo, hi, r2min):
     """Allowed rows of column x within [lo, hi]: hi - lo + 1 minus the union of the three
     vertices' excluded intervals."""
     a0, b0, a1, b1, a2, b2 = _excl_sorted(P, t0, t1, t2, x, lo, hi, r2min)
+    return _uncovered(a0, b0, a1, b1, a2, b2, lo, hi)
+
+
+@njit(cache=True, inline="always")
+def _uncovered(a0, b0, a1, b1, a2, b2, lo, hi):
+    """``hi - lo + 1`` less the union of three intervals sorted by start (empty: a > b)."""
     covered = 0
     end = lo - 1
     if a0 <= b0:

@@ -22,6 +22,7 @@ from hdmesh.codec.coders.lattice import (
     _isqrt,
     _point_in_tri_fast,
     _tri_box,
+    _uncovered,
 )
 from hdmesh.kernel.canonical import sorted3
 
@@ -197,23 +198,7 @@ def _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh):
         a1, b1, a2, b2 = a2, b2, a1, b1
     if a1 < a0:
         a0, b0, a1, b1 = a1, b1, a0, b0
-    covered = 0
-    end = lo - 1
-    if a0 <= b0:
-        s0 = max(a0, end + 1)
-        if b0 >= s0:
-            covered += b0 - s0 + 1
-        end = max(end, b0)
-    if a1 <= b1:
-        s1 = max(a1, end + 1)
-        if b1 >= s1:
-            covered += b1 - s1 + 1
-        end = max(end, b1)
-    if a2 <= b2:
-        s2 = max(a2, end + 1)
-        if b2 >= s2:
-            covered += b2 - s2 + 1
-    return hi - lo + 1 - covered
+    return _uncovered(a0, b0, a1, b1, a2, b2, lo, hi)
 
 
 @njit(cache=True, parallel=True)
