@@ -134,18 +134,20 @@ class SurfaceSides:
         self.planes, self.boxes = triangle_tables(tri)
 
     def caps_winding(self, x, *, exact: bool = False) -> np.ndarray:
-        """``w_C`` at the points ``x`` (zero without holes)."""
+        """``w_C`` at the points ``x`` (zero without holes): the exact sum (numba) when asked for or when
+        the work is small (a libigl call costs about 8 ms of set-up), else libigl's fast one."""
         x = np.ascontiguousarray(x, np.float64).reshape(-1, 3)
         if len(self.cap_faces) == 0 or len(x) == 0:
             return np.zeros(len(x))
-        from hdmesh.tetra3d.winding import exact_winding_numbers
+        from hdmesh.tetra3d.winding import EXACT_WORK, exact_winding_numbers
 
+        if exact or len(x) * len(self.cap_faces) <= EXACT_WORK:
+            return exact_winding_numbers(self.cap_vertices, self.cap_faces, x)
         try:
             import igl
         except ImportError:
             return exact_winding_numbers(self.cap_vertices, self.cap_faces, x)
-        fn = igl.winding_number if exact else igl.fast_winding_number
-        return np.asarray(fn(self.cap_vertices, self.cap_faces, x), dtype=np.float64)
+        return np.asarray(igl.fast_winding_number(self.cap_vertices, self.cap_faces, x), dtype=np.float64)
 
     def caps_matter(self, x) -> np.ndarray:
         """Where ``|w_C|`` may reach :data:`CAPS_NEGLIGIBLE`, (k,) bool: a triangle at distance ``d`` subtends at
