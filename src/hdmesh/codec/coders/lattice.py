@@ -192,18 +192,28 @@ def _point_in_tri(P, t0, t1, t2, r2min, rank, out):
         lo, hi = _col_range(P, t0, t1, t2, x, ymin, ymax)
         if hi < lo:
             continue
-        c = _col_allowed(P, t0, t1, t2, x, lo, hi, r2min)
-        if n + c <= rank:
-            n += c
-            continue
-        for y in range(lo, hi + 1):
-            if _allowed(P, t0, t1, t2, x, y, r2min):
-                if n == rank:
-                    out[0] = x
-                    out[1] = y
-                    return True
-                n += 1
+        n, found = _take_column(P, t0, t1, t2, x, lo, hi, r2min, _col_allowed(P, t0, t1, t2, x, lo, hi, r2min),
+                                rank, n, out)
+        if found:
+            return True
     return False
+
+
+@njit(cache=True, inline="always")
+def _take_column(P, t0, t1, t2, x, lo, hi, r2min, c, rank, n, out):
+    """One column of the search for the allowed point of rank ``rank``: its ``c`` allowed rows counted
+    past when the rank lies beyond them, else the point written to ``out``.  Returns ``(n, found)``,
+    ``n`` the allowed points before the next column."""
+    if n + c <= rank:
+        return n + c, False
+    for y in range(lo, hi + 1):
+        if _allowed(P, t0, t1, t2, x, y, r2min):
+            if n == rank:
+                out[0] = x
+                out[1] = y
+                return n, True
+            n += 1
+    return n, False
 
 
 @njit(cache=True)

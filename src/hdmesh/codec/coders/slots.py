@@ -15,12 +15,12 @@ import numpy as np
 from numba import njit, prange
 
 from hdmesh.codec.coders.lattice import (
-    _allowed,
     _col_allowed,
     _col_range,
     _gcd,
     _isqrt,
     _point_in_tri_fast,
+    _take_column,
     _tri_box,
     _uncovered,
 )
@@ -69,12 +69,7 @@ def _tri_slot(P, t0, t1, t2, r2min, h, hh):
             k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, x)
             k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, x)
             while x <= end:
-                lo = ymin
-                hi = ymax
-                empty = False
-                lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
-                lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
-                lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+                lo, hi, empty = _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax)
                 if not empty and hi >= lo:
                     n -= (hi - lo + 1) - _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
                 q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
@@ -124,6 +119,15 @@ def _edge_bound(kind, q, lo, hi, empty):
     return lo, hi, empty
 
 
+@njit(cache=True, inline="always")
+def _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax):
+    """A column's rows ``[lo, hi]`` inside the triangle from its three edges' stepped bounds
+    (:func:`_edge_bound` of each, within the box's ``[ymin, ymax]``), and whether an edge empties it."""
+    lo, hi, empty = _edge_bound(k0, q0, ymin, ymax, False)
+    lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
+    return _edge_bound(k2, q2, lo, hi, empty)
+
+
 #: a counter-clockwise triangle whose box holds at most this many lattice points is counted point by point
 #: (:func:`_tri_allowed_enum`: a few multiply-adds a point, no interval merging), the others by Pick's theorem
 #: and the corner columns; both are :func:`_tri_counts` exactly (a fine level's triangles hold a few points)
@@ -141,12 +145,7 @@ def _tri_allowed_enum(P, t0, t1, t2, r2min, xmin, xmax, ymin, ymax):
     k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
     n = 0
     for x in range(xmin, xmax + 1):
-        lo = ymin
-        hi = ymax
-        empty = False
-        lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
-        lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
-        lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+        lo, hi, empty = _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax)
         if not empty:
             e0 = r2min - (x - x0) * (x - x0)
             e1 = r2min - (x - x1) * (x - x1)
@@ -247,26 +246,14 @@ def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
     k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
     k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
     for x in range(xmin, xmax + 1):
-        lo = ymin
-        hi = ymax
-        empty = False
-        lo, hi, empty = _edge_bound(k0, q0, lo, hi, empty)
-        lo, hi, empty = _edge_bound(k1, q1, lo, hi, empty)
-        lo, hi, empty = _edge_bound(k2, q2, lo, hi, empty)
+        lo, hi, empty = _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax)
         q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
         q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
         q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
         if empty or hi < lo:
             continue
-        c = _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
-        if n + c <= rank:
-            n += c
-            continue
-        for y in range(lo, hi + 1):
-            if _allowed(P, t0, t1, t2, x, y, r2min):
-                if n == rank:
-                    out[0] = x
-                    out[1] = y
-                    return True
-                n += 1
+        n, found = _take_column(P, t0, t1, t2, x, lo, hi, r2min, _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh),
+                                rank, n, out)
+        if found:
+            return True
     return False
