@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hdmesh.codec.coders.lattice import _in_closed_ccw
+
 #: candidate faces (nearest centroids) the encoder examines per new node (its choice, not the format's)
 FACE_CANDIDATES = 32
 
@@ -86,13 +88,7 @@ def _assign_kernel(Q, faces, N, ax, keep, P2, tri2, new_q, cand, best, boff):
             if N[f, a] == 0:
                 continue
             u0, u1 = new_q[i, keep[f, 0]], new_q[i, keep[f, 1]]
-            ins = True
-            for e in range(3):
-                U, V = tri2[f, e], tri2[f, (e + 1) % 3]
-                if (P2[V, 0] - P2[U, 0]) * (u1 - P2[U, 1]) - (P2[V, 1] - P2[U, 1]) * (u0 - P2[U, 0]) < 0:
-                    ins = False
-                    break
-            if not ins:
+            if not _in_closed_ccw(P2, tri2, f, u0, u1):
                 continue
             off = abs(new_q[i, a] - _predict_one(Q, faces, N, ax, keep, f, u0, u1))
             if off < boff[i] or (off == boff[i] and f < best[i]):

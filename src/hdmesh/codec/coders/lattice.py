@@ -216,6 +216,17 @@ def _take_column(P, t0, t1, t2, x, lo, hi, r2min, c, rank, n, out):
     return n, False
 
 
+@njit(cache=True, inline="always")
+def _in_closed_ccw(P, tri, t, px, py):
+    """Whether ``(px, py)`` lies in the closed counter-clockwise triangle ``tri[t]`` of points ``P``:
+    ``orient(u, v, p) >= 0`` on each edge (integer products, no division)."""
+    for e in range(3):
+        u, v = tri[t, e], tri[t, (e + 1) % 3]
+        if (P[v, 0] - P[u, 0]) * (py - P[u, 1]) - (P[v, 1] - P[u, 1]) * (px - P[u, 0]) < 0:
+            return False
+    return True
+
+
 @njit(cache=True)
 def _gcd(a, b):
     while b:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.codec.coders.lattice import _tri_box
+from hdmesh.codec.coders.lattice import _in_closed_ccw, _tri_box
 
 
 @njit(cache=True)
@@ -54,14 +54,8 @@ def _locate(P, tri, pts, x0, y0, w, h, s):
             xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
             if px < xmin or px > xmax or py < ymin or py > ymax:
                 continue
-            # _col_range's test without its divisions: orient(u, v, p) >= 0 on every edge
-            inside = True
-            for e in range(3):
-                u, v = tri[t, e], tri[t, (e + 1) % 3]
-                if (P[v, 0] - P[u, 0]) * (py - P[u, 1]) - (P[v, 1] - P[u, 1]) * (px - P[u, 0]) < 0:
-                    inside = False
-                    break
-            if inside:
+            # _col_range's test without its divisions
+            if _in_closed_ccw(P, tri, t, px, py):
                 out[k] = t
                 break
     return out
