@@ -87,8 +87,7 @@ def solid_for(prep, q_input, origin, scale):
         lo, hi = v.min(axis=0), v.max(axis=0)
         from hdmesh.tetra3d.solid import surface_sides
 
-        lat = interior_nodes(solid.inside, lo, hi, s, surface_samples(v, f, s / 2),
-                             inside_graph=surface_sides(solid).inside_points)
+        lat = interior_nodes(surface_sides(solid).inside_points, lo, hi, s, surface_samples(v, f, s / 2))
         solid.figures.update(interior_spacing=float(s * scale), interior_nodes=int(len(lat)))
         return solid, np.rint(lat).astype(np.int64)
     _, vol, iso, affine = prep

@@ -108,22 +108,17 @@ def surface_samples(vertices, faces, step: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def interior_nodes(inside, lo, hi, s: float, samples, inside_graph=None) -> np.ndarray:
-    """The lattice points of spacing ``s`` in ``[lo, hi]`` with ``inside(points)`` true and more than
-    ``s / 2`` from every surface sample, (k, 3) float64.  ``inside_graph(points, neighbors)``, when
-    given, decides the whole lattice at once along its graph (:func:`bcc_neighbors`) instead."""
+def interior_nodes(inside, lo, hi, s: float, samples) -> np.ndarray:
+    """The lattice points of spacing ``s`` in ``[lo, hi]`` that ``inside(points, neighbors)`` puts
+    inside and that lie more than ``s / 2`` from every surface sample, (k, 3) float64.  ``inside``
+    decides the whole lattice at once along its graph (:func:`bcc_neighbors`; the side walk of
+    :meth:`hdmesh.tetra3d.sides.SurfaceSides.inside_points`)."""
     from scipy.spatial import cKDTree
 
     lat = bcc_lattice(lo, hi, s)
     if len(lat) == 0:
         return lat
-    if inside_graph is not None:
-        flags = np.asarray(inside_graph(lat, bcc_neighbors(lo, hi, s)), dtype=bool)
-        d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1, distance_upper_bound=s / 2)
-        return lat[(d > s / 2) & flags]
+    flags = np.asarray(inside(lat, bcc_neighbors(lo, hi, s)), dtype=bool)
     # only "is any sample within s / 2" matters: the bound lets the tree stop early (inf beyond it)
     d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1, distance_upper_bound=s / 2)
-    lat = lat[d > s / 2]
-    if len(lat) == 0:
-        return lat
-    return lat[np.asarray(inside(lat), dtype=bool)]
+    return lat[(d > s / 2) & flags]

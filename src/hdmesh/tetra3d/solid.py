@@ -257,8 +257,10 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
         from hdmesh.tetra3d.kernels import sorted_id_rows
 
         sids = sorted_id_rows(np.ascontiguousarray(ids, dtype=np.int64), np.ascontiguousarray(s))
+        if not _grouped(sids):
+            sids = None  # ids not ascending: no merge with the cache, and nothing cached
         old = solid.cache.get("ids")
-        if old is not None and len(old) and _grouped(sids):
+        if old is not None and len(old) and sids is not None:
             from hdmesh.tetra3d.kernels import match_sorted_rows
 
             pos = match_sorted_rows(old, np.ascontiguousarray(sids))
@@ -277,7 +279,7 @@ def mask_description(points, simplices, solid: Solid, ids=None, *, with_keep: bo
             todo = todo[~decided]
     if len(todo):
         keep[todo] = solid.inside(p[s[todo]].astype(np.float64).mean(axis=1))
-    if sids is not None and _grouped(sids):
+    if sids is not None:
         solid.cache.update(ids=np.ascontiguousarray(sids), vals=keep, side=side, known=known)
     desc = {"mode": "mask", "keep": np.ascontiguousarray(keep[mask_order(p, s) if order is None else order])}
     return (desc, keep) if with_keep else desc
