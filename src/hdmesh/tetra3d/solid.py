@@ -11,7 +11,7 @@ Two kinds of object (a point cloud has none: it keeps the alpha complex, :mod:`h
   not on the order of its rows or faces.
 * **volume** (raw / .npy / NIfTI): the solid ``f > iso`` of the trilinear interpolation ``f`` of the
   voxels; a tetrahedron is kept when ``f(centroid) > iso``.  Strict, because the object's voxels are
-  ``volume > iso`` (the count and the pieces of :func:`object_figures` use the same strict rule), so a
+  ``volume > iso`` (the count and the pieces of :func:`volume_solid`'s figures use the same strict rule), so a
   voxel exactly at iso is outside for both.
 
 The kept set is carried by the level as ``{"mode": "mask", "keep": flags}`` (:func:`mask_description`),
@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["Solid", "canonical_faces", "surface_solid", "volume_solid", "mask_description", "surface_sides",
-           "renumbered", "tet_volumes", "mesh_volume", "object_figures"]
+           "renumbered", "tet_volumes", "mesh_volume", "object_pieces"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,7 +37,7 @@ class Solid:
     ``kind`` ``"surface"``: ``vertices`` (k, 3) float64 (integer-frame coordinates), ``faces`` (m, 3)
     int64 canonical.  ``kind`` ``"volume"``: ``volume`` (Z, Y, X) float64, ``iso``, ``to_voxel`` (4, 4):
     integer-frame ``(x, y, z, 1)`` to voxel ``(x, y, z, 1)``.  ``figures``: the object's own volume
-    (world units) and pieces (:func:`object_figures`).
+    (world units) and pieces (:func:`object_pieces`).
     """
 
     kind: str
