@@ -230,6 +230,15 @@ def test_bad_faces_one_line_errors(tmp_path, capsys):
                     "not an integer"),
         "missing.obj": ("".join(f"v {x} {y} {z}\n" for x, y, z in v) + "f 1 2 3\nf 1 2 12\n",
                         "face 1 names vertex 11, but the file has 8 vertices"),
+        # the one-parse fast paths fall back to the line reader, whose messages name the line
+        "token.off": ("OFF\n8 2 0\n" + "\n".join(" ".join(map(str, r)) for r in v) + "\n3 0 1 2\n3 0 1 x\n",
+                      "face 1 has a vertex index 'x' that is not a number"),
+        "forged.off": ("OFF\n8 99999999999 0\n" + "\n".join(" ".join(map(str, r)) for r in v) + "\n3 0 1 2\n",
+                       "header says 99999999999 faces, file ends after 1"),
+        "short.off": ("OFF\n8 1 0\n0 0 0\n1 0\n" + "\n".join(" ".join(map(str, r)) for r in v[2:]) + " 5\n3 0 1 2\n",
+                      "vertex 1 has 2 coordinates"),
+        "slash.obj": ("".join(f"v {x} {y} {z}\n" for x, y, z in v) + "f 1/1 2/1 3/1\nf 1/1 2/1 q/1\n",
+                      "face 1 has a vertex index 'q' that is not a number"),
     }
     for name, (text, want) in cases.items():
         p = tmp_path / name

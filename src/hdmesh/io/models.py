@@ -345,10 +345,18 @@ def _read_off(path) -> np.ndarray:
     if arr is not None and arr.shape[1] >= 3:
         return np.ascontiguousarray(arr[:, :3])
     rows = [[float(v) for v in line.split()[:3]] for line in block]
+    _check_three(rows, path, "vertex")
     arr = np.array(rows, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ReadError(f"{path}: a vertex line has fewer than 3 coordinates")
     return arr
+
+
+def _check_three(rows, path, what) -> None:
+    """A one-line error naming the first row with fewer than 3 coordinates."""
+    short = next((k for k, r in enumerate(rows) if len(r) < 3), None)
+    if short is not None:
+        raise ReadError(f"{path}: {what} {short} has {len(rows[short])} coordinates (3 needed)")
 
 
 def _read_obj(path) -> np.ndarray:
@@ -359,6 +367,7 @@ def _read_obj(path) -> np.ndarray:
     if arr is not None and arr.shape[1] >= 3:
         return np.ascontiguousarray(arr[:, :3])
     rows = [[float(v) for v in line.split()[:3]] for line in lines]
+    _check_three(rows, path, "'v' line")
     arr = np.array(rows, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ReadError(f"{path}: a 'v' line has fewer than 3 coordinates")
