@@ -117,3 +117,21 @@ def test_removal_rejects_dependent_sets():
     Q = np.array([[x, y, 0] for x in range(3) for y in range(3)] + [[1, 1, 2]], np.int64)
     with pytest.raises(ValueError, match="coplanar"):
         remove_vertices(Q, tetrahedralize(Q), [9])
+
+
+@pytest.mark.parametrize("name", ["grid10", "random"])
+def test_removal_in_threads_equals_one_thread(name, monkeypatch):
+    """The refills run in chunks (threads) above THREAD_MIN removed vertices: the same tetrahedra as in
+    one chunk, and as a rebuild."""
+    import numba
+
+    import hdmesh.kernel.removal3d as removal3d
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("one numba thread: no chunks to compare")
+    P = SETS[name]
+    T = tetrahedralize(P)
+    rem = luby(T, len(P), 1)
+    one = remove_vertices(P, T, rem)
+    monkeypatch.setattr(removal3d, "THREAD_MIN", max(1, len(rem) // 5))
+    assert np.array_equal(_same_as_rebuild(P, T, rem), one)

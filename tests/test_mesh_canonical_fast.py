@@ -29,3 +29,25 @@ def test_fast_path_equals_the_lexsort_definition(d, m, n):
     s = np.concatenate([s, s[: m // 10]])  # duplicate rows too
     s = s[rng.permutation(len(s))]
     assert np.array_equal(canonical_simplices(s), _reference(s))
+
+
+def test_is_canonical_array_is_equality_with_the_canonical_form():
+    """The one-pass check says True exactly when the array equals its canonical form (rows distinct)."""
+    from hdmesh.kernel.canonical import is_canonical_array
+
+    rng = np.random.default_rng(5)
+    seen = {True: 0, False: 0}
+    for trial in range(400):
+        d = 3 if trial % 2 else 4
+        rows = np.unique(np.sort(rng.integers(0, 7, (rng.integers(1, 9), d)), axis=1) if trial % 4 < 2
+                         else rng.integers(0, 7, (rng.integers(1, 9), d)), axis=0)
+        rows = rows[[len(set(r)) == d for r in rows.tolist()]]
+        if trial % 5 == 0:
+            rows = canonical_simplices(rows)
+        if trial % 7 == 0 and len(rows) > 1:
+            rows = rows[::-1]
+        want = bool(len(np.unique(canonical_simplices(rows), axis=0)) == len(rows)
+                    and np.array_equal(canonical_simplices(rows), rows))
+        assert is_canonical_array(rows) == want, rows.tolist()
+        seen[want] += 1
+    assert seen[True] > 50 and seen[False] > 50

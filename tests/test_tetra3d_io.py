@@ -145,3 +145,29 @@ def test_volume_nodes_bad_volumes():
         volume_nodes(np.zeros((5, 5)))
     with pytest.raises(DegenerateInputError, match="NaN"):
         volume_nodes(np.full((3, 3, 3), np.nan))
+
+
+@pytest.mark.parametrize("ext", [".off", ".obj"])
+def test_one_read_parses_a_surface_once_with_the_same_result(tmp_path, monkeypatch, ext):
+    """Inside ``one_read`` the vertex and face readers share one reading of the text; outside it each
+    reads the file again; the arrays are the same either way."""
+    import hdmesh.io.models as models
+
+    if ext == ".off":
+        text = "OFF\n5 4 0\n" + "\n".join(" ".join(map(str, p)) for p in PTS) + "\n" + \
+            "\n".join("3 " + " ".join(map(str, t)) for t in TRIS) + "\n"
+    else:
+        text = "\n".join("v " + " ".join(map(str, p)) for p in PTS) + "\n" + \
+            "\n".join("f " + " ".join(str(i + 1) for i in t) for t in TRIS) + "\n"
+    path = _write(tmp_path / f"s{ext}", text)
+    reads = []
+    real = models._line_list
+    monkeypatch.setattr(models, "_line_list", lambda p: reads.append(p) or real(p))
+    apart = read_points(path), models.read_faces(path, len(PTS))
+    assert len(reads) == 2
+    with models.one_read(path):
+        together = read_points(path), models.read_faces(path, len(PTS))
+    assert len(reads) == 3 and not models._ONE_READ
+    for a, b in zip(apart, together):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(together[1], TRIS)

@@ -143,3 +143,27 @@ def test_mask_order_fast_path_equals_the_general_one():
     inv = np.argsort(perm)
     assert not _sorted_frame(p[perm], inv[s])
     assert np.array_equal(mask_order(p, s), mask_order(p[perm], inv[s]))
+
+
+def test_walk_in_threads_gives_the_same_sides(monkeypatch):
+    """Above THREADS_MIN items the walk runs in ranges, one thread each, then over all: the same sides
+    (W is exact whichever path reaches an item) as one sweep."""
+    import numba
+
+    import hdmesh.tetra3d.sides as sides_mod
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("one numba thread: no ranges to compare")
+    v, f = _open_sphere(2, holes=7)
+    pts, tets = _random_tets(v, 2000, seed=4)
+    nb = face_neighbors(tets)
+    runs = []
+    for threads_min in (10 ** 9, len(tets) // 3):
+        monkeypatch.setattr(sides_mod, "THREADS_MIN", threads_min)
+        side = np.zeros(len(tets), np.int64)
+        known = np.zeros(len(tets), bool)
+        decided, inside = SurfaceSides(v, f).decide(pts, tets, nb, side, known, np.arange(len(tets)))
+        runs.append((side.copy(), known.copy(), decided, inside))
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)
+    assert runs[0][1].mean() > 0.9

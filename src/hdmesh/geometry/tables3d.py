@@ -142,7 +142,7 @@ def csr_from_edges(edges, n):
     return cnt, idx
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def csr_from_sorted_edges(edges, n):
     """:func:`csr_from_edges` for edges already in lexicographic order (rows u < v, as
     :func:`edge_table` gives them): each row comes out ascending without a sort (its neighbours
@@ -183,7 +183,7 @@ def kept_neighbors(nb_full, keep):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def edge_table(tets, n):
     """Distinct edges of ``tets`` (rows u < v, lexicographic: the same array as :func:`unique_edges`)
     with, for the later :func:`kept_edge_mask`, the tet ``src[j]`` and edge id ``eid[j]`` of each of the
@@ -228,6 +228,15 @@ def edge_table(tets, n):
         for j in range(cnt[v], cnt[v + 1]):
             eid[j] = slot[other[j]]
     return out[:k], src, eid
+
+
+def edge_tables(tets, n, with_csr=True):
+    """``(edges, src, eid, (indptr, indices))``: :func:`edge_table` and its CSR adjacency
+    (:func:`csr_from_sorted_edges`; ``(None, None)`` without ``with_csr``).  Both loops release the GIL,
+    so a caller may build these in a thread beside other work."""
+    tets = np.ascontiguousarray(tets, dtype=np.int64)
+    edges, src, eid = edge_table(tets, n)
+    return edges, src, eid, (csr_from_sorted_edges(edges, n) if with_csr else (None, None))
 
 
 @njit(cache=True)

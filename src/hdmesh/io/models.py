@@ -35,6 +35,7 @@ Every failure is a :class:`hdmesh.errors.ReadError` naming the file.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import re
@@ -44,7 +45,7 @@ import numpy as np
 from hdmesh.errors import ReadError
 from hdmesh.io.meshmodels import meshio_suffix, read_meshio_model
 
-__all__ = ["read_input", "read_points", "read_faces", "FACE_FORMATS", "read_volume", "read_nifti", "is_nifti", "POINT_FORMATS",
+__all__ = ["read_input", "read_points", "read_faces", "one_read", "FACE_FORMATS", "read_volume", "read_nifti", "is_nifti", "POINT_FORMATS",
            "VOLUME_FORMATS"]
 
 POINT_FORMATS = (".off", ".ply", ".stl", ".obj", ".xyz", ".csv", ".txt", ".pts", ".npy")
@@ -313,13 +314,39 @@ def _meshio_faces(path):
 
 
 def _lines(path):
-    """The file's non-empty lines, ``#`` comments and outer white space stripped (an iterator)."""
+    """The file's non-empty lines, ``#`` comments and outer white space stripped (an iterator); inside
+    :func:`one_read` of ``path``, the text is read and split once for all readers."""
+    key = os.fspath(path)
+    if key in _ONE_READ:
+        if _ONE_READ[key] is None:
+            _ONE_READ[key] = _line_list(path)
+        return iter(_ONE_READ[key])
+    return iter(_line_list(path))
+
+
+def _line_list(path):
     with open(path, encoding="utf-8", errors="strict") as fh:
         text = fh.read()
     raw = text.splitlines()
     if "#" in text:
         raw = [line.split("#", 1)[0] for line in raw]
-    return iter([line for line in map(str.strip, raw) if line])
+    return [line for line in map(str.strip, raw) if line]
+
+
+#: the paths inside :func:`one_read` -> their lines (None until first read)
+_ONE_READ: dict = {}
+
+
+@contextlib.contextmanager
+def one_read(path):
+    """A block in which :func:`read_points` / :func:`read_input` and :func:`read_faces` of the text file
+    ``path`` share one reading of it (an OFF or OBJ surface is otherwise read and split twice)."""
+    key = os.fspath(path)
+    _ONE_READ.setdefault(key, None)
+    try:
+        yield
+    finally:
+        _ONE_READ.pop(key, None)
 
 
 def _read_off(path) -> np.ndarray:

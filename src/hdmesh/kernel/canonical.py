@@ -138,19 +138,31 @@ def is_canonical_array(s: np.ndarray) -> bool:
     """O(m) check of canonical_simplices form (the builders' level_simplices already return it)."""
     if s.ndim != 2 or s.shape[1] not in (3, 4):
         return False
-    if s.shape[1] == 3:
-        if not (np.all(s[:, 0] < s[:, 1]) and np.all(s[:, 0] < s[:, 2])):
+    if not np.issubdtype(s.dtype, np.integer):
+        s = np.asarray(s, dtype=np.int64)
+    return bool(_is_canonical(np.ascontiguousarray(s)))
+
+
+@njit(cache=True)
+def _is_canonical(s):
+    """One pass: each row's smallest id first (triangles; tetrahedra: the first two ascending and below
+    the last two), rows strictly increasing lexicographically."""
+    d = s.shape[1]
+    for i in range(s.shape[0]):
+        if d == 3:
+            if not (s[i, 0] < s[i, 1] and s[i, 0] < s[i, 2]):
+                return False
+        elif not (s[i, 0] < s[i, 1] and s[i, 1] < min(s[i, 2], s[i, 3])):
             return False
-    elif not (np.all(s[:, 0] < s[:, 1]) and np.all(s[:, 1] < np.minimum(s[:, 2], s[:, 3]))):
-        return False
-    a, b = s[:-1], s[1:]
-    # rows strictly increasing lexicographically
-    gt = np.zeros(len(a), dtype=bool)
-    eq = np.ones(len(a), dtype=bool)
-    for j in range(s.shape[1]):
-        gt |= eq & (b[:, j] > a[:, j])
-        eq &= b[:, j] == a[:, j]
-    return bool(np.all(gt))
+        if i > 0:
+            for j in range(d + 1):
+                if j == d:
+                    return False  # equal rows
+                if s[i, j] != s[i - 1, j]:
+                    if s[i, j] < s[i - 1, j]:
+                        return False
+                    break
+    return True
 
 
 def as_canonical(s: np.ndarray) -> np.ndarray:

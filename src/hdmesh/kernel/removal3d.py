@@ -27,37 +27,57 @@ from hdmesh.kernel.tetrahedralize import (
 
 
 @njit(cache=True)
-def _remove(P, T, rem):
-    """Local removal of an independent set: each hole refilled from the
-    Delaunay tetrahedralization of its link (see :func:`remove_vertices`).
-    Returns (tets, status): status 0 ok, 1 not independent, 2 internal."""
-    n = P.shape[0]
+def _stars(T, rem, n):
+    """``(kept, start, inc, status)``: the tetrahedra with no removed vertex, and each removed vertex's
+    star (the tetrahedra ``inc[start[r]:start[r + 1]]`` of ``rem[r]``); status 1 where two removed
+    vertices share a tetrahedron (not independent)."""
     m = T.shape[0]
-    isrem = np.zeros(n, np.bool_)
+    pos = np.full(n, -1, np.int64)
     for i in range(rem.shape[0]):
-        isrem[rem[i]] = True
-    cnt = np.zeros(n + 1, np.int64)
+        pos[rem[i]] = i
+    cnt = np.zeros(rem.shape[0] + 1, np.int64)
+    nkept = 0
     for t in range(m):
         c = 0
+        w = -1
         for k in range(4):
-            cnt[T[t, k] + 1] += 1
-            if isrem[T[t, k]]:
+            r = pos[T[t, k]]
+            if r >= 0:
                 c += 1
+                w = r
         if c > 1:
-            return T[:0].copy(), 1
+            return T[:0].copy(), cnt, cnt[:0].copy(), 1
+        if c == 1:
+            cnt[w + 1] += 1
+        else:
+            nkept += 1
     fill = counts_to_offsets(cnt)
-    inc = np.empty(cnt[n], np.int64)
+    inc = np.empty(cnt[rem.shape[0]], np.int64)
+    kept = np.empty((nkept, 4), np.int64)
+    nk = 0
     for t in range(m):
+        w = -1
         for k in range(4):
-            v = T[t, k]
-            inc[fill[v]] = t
-            fill[v] += 1
-    out = np.empty((m + 16, 4), np.int64)
+            r = pos[T[t, k]]
+            if r >= 0:
+                w = r
+        if w >= 0:
+            inc[fill[w]] = t
+            fill[w] += 1
+        else:
+            kept[nk] = T[t]
+            nk += 1
+    return kept, cnt, inc, 0
+
+
+@njit(cache=True, nogil=True)
+def _refill(P, T, rem, cnt, inc, first, last):
+    """The tetrahedra refilling the holes of ``rem[first:last]``, each from the Delaunay
+    tetrahedralization of its link (see :func:`remove_vertices`), and a status (0 ok, 2 internal).
+    Its own scratch, so chunks of ``rem`` run in threads (``nogil``; the holes are disjoint)."""
+    n = P.shape[0]
+    out = np.empty((16 + 8 * (last - first), 4), np.int64)
     nout = 0
-    for t in range(m):
-        if not (isrem[T[t, 0]] or isrem[T[t, 1]] or isrem[T[t, 2]] or isrem[T[t, 3]]):
-            out[nout] = T[t]
-            nout += 1
     loc = np.full(n, -1, np.int64)
     buf = np.empty(64, np.int64)
     hsize = 512
@@ -66,10 +86,11 @@ def _remove(P, T, rem):
     hv2 = np.empty(hsize, np.int64)
     hgen = np.zeros(hsize, np.int64)
     gen = 0
-    for r in range(rem.shape[0]):
+    for r in range(first, last):
         v = rem[r]
+        # the star of v: inc[cnt[r]:cnt[r + 1]]
         nl = 0
-        for i in range(cnt[v], cnt[v + 1]):
+        for i in range(cnt[r], cnt[r + 1]):
             t = inc[i]
             for k in range(4):
                 u = T[t, k]
@@ -125,7 +146,7 @@ def _remove(P, T, rem):
                         hv2[h] = -1
                     else:
                         hv2[h] = 4 * x + w
-            for i in range(cnt[v], cnt[v + 1]):
+            for i in range(cnt[r], cnt[r + 1]):
                 t = inc[i]
                 # the link face of t (opposite v), in local ids, and v's side of it
                 la = -1
@@ -168,7 +189,7 @@ def _remove(P, T, rem):
                             ns += 1
                         break
         if not ok:
-            return T[:0].copy(), 2
+            return out[:0], 2
         while ns > 0:
             ns -= 1
             x = stack[ns]
@@ -192,6 +213,36 @@ def _remove(P, T, rem):
         for i in range(nl):
             loc[buf[i]] = -1
     return out[:nout], 0
+
+
+
+#: below this many removed vertices the refills run in the calling thread (a pool's start-up is not worth it)
+THREAD_MIN = 2048
+
+
+def _remove(P, T, rem):
+    """Local removal of an independent set: each hole refilled from the Delaunay tetrahedralization of
+    its link (see :func:`remove_vertices`).  Returns (tets, status): status 0 ok, 1 not independent,
+    2 internal.  The refills run in chunks, in threads when there are many (the result is the same set
+    of tetrahedra whatever the chunks; the caller sorts it canonically)."""
+    kept, cnt, inc, status = _stars(T, rem, P.shape[0])
+    if status != 0:
+        return kept, status
+    import numba
+
+    workers = min(numba.get_num_threads(), max(1, rem.shape[0] // THREAD_MIN))
+    bounds = np.linspace(0, rem.shape[0], workers + 1).astype(np.int64)
+    if workers == 1:
+        parts = [_refill(P, T, rem, cnt, inc, 0, rem.shape[0])]
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(lambda k: _refill(P, T, rem, cnt, inc, bounds[k], bounds[k + 1]), range(workers)))
+    for _, st in parts:
+        if st != 0:
+            return kept, st
+    return np.concatenate([kept] + [tets for tets, _ in parts]), 0
 
 
 @njit(cache=True)

@@ -70,7 +70,7 @@ from hdmesh.tetra3d.simplify3d import (DEFAULT_DMAX_FRACTION, DEFAULT_DMAX_GROWT
 from hdmesh.geometry.topology3d import boundary_faces, face_components, face_neighbors
 from hdmesh.tetra3d.checks import _check_not_coplanar, _check_not_flat_within_step, _dedup, _validate_points
 from hdmesh.tetra3d.inputs import read_object, solid_for
-from hdmesh.tetra3d.pruning import largest_pieces, without_nodes
+from hdmesh.tetra3d.pruning import restrict_pieces, without_nodes
 from hdmesh.tetra3d.solid import Solid, mask_description, mesh_volume, object_pieces, renumbered
 
 __all__ = ["mesh3d", "level_simplices", "DEFAULT_BITS", "DEFAULT_LEVELS"]
@@ -184,7 +184,8 @@ class _LevelMesh:
     def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None, full_nb=None,
                  step_tables=True):
         self.pts, self.ids = pts, ids
-        from hdmesh.geometry.tables3d import csr_from_sorted_edges, edge_table, kept_edge_mask, kept_neighbors
+        self.kept = self.nb = self.components = None  # a solid's filter sets them on the way
+        from hdmesh.geometry.tables3d import edge_tables, kept_edge_mask, kept_neighbors
 
         if tets is None:
             tets, full_nb = _delaunay3d_with_neighbors(pts)
@@ -193,45 +194,59 @@ class _LevelMesh:
         self.n_full = len(tets)
         self.level = level
         # the full edge list (global / local alpha), its adjacency (the independent sets) and, after
-        # the filter, the kept edges (IP), all from one edge map
-        full_edges, edge_src, edge_id = edge_table(tets, len(pts))
-        self.full_edges = full_edges
-        self.indptr = self.indices = self.edges = None
-        if step_tables:
-            self.indptr, self.indices = csr_from_sorted_edges(full_edges, len(pts))
+        # the filter, the kept edges (IP), all from one edge map.  A solid's mask does not read them, so
+        # there they are built in a thread beside it (nogil loops; no change to what either computes)
         if isinstance(alpha_opt, Solid):
-            if full_nb is None and alpha_opt.kind == "surface":
-                full_nb = face_neighbors(tets)  # the sides walk and the kept neighbours below share them
-            from hdmesh.tetra3d.alpha import mask_order
+            from concurrent.futures import ThreadPoolExecutor
 
-            order = mask_order(pts, tets)
-            self.alpha, keep = mask_description(pts, tets, alpha_opt, ids, with_keep=True, neighbors=full_nb,
-                                                order=order)
-            restricted = largest_pieces(pts, tets, keep, max(1, object_pieces(alpha_opt)), full_nb)
-            if not np.array_equal(restricted, keep):
-                keep = restricted
-                self.alpha = {"mode": "mask", "keep": np.ascontiguousarray(keep[order])}
-        elif alpha_opt == "density":
-            from hdmesh.tetra3d.density import density_description
-
-            nb = face_neighbors(tets) if full_nb is None else full_nb
-            self.alpha = density_description(pts, tets, nb, full_edges, lo=grid["lo"], size=grid["size"],
-                                             cap=grid["cap"], alpha_min=alpha_min, alpha_max=alpha_max)
-            full_nb = nb
+            with ThreadPoolExecutor(1) as beside:
+                tables = beside.submit(edge_tables, tets, len(pts), step_tables)
+                keep, full_nb = self._solid_keep(pts, ids, tets, full_nb, alpha_opt)
+                full_edges, edge_src, edge_id, (self.indptr, self.indices) = tables.result()
         else:
-            self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
-                                        edges=full_edges)
-        if not isinstance(alpha_opt, Solid):
-            keep = keep_mask(pts, tets, self.alpha)
+            full_edges, edge_src, edge_id, (self.indptr, self.indices) = edge_tables(tets, len(pts), step_tables)
+            keep, full_nb = self._alpha_keep(pts, tets, full_nb, full_edges, alpha_opt, grid, alpha_min, alpha_max)
+        self.full_edges = full_edges
         self.keep = keep
-        self.kept = np.ascontiguousarray(tets[keep])
-        if full_nb is not None:
+        if self.kept is None:
+            self.kept = np.ascontiguousarray(tets[keep])
+        if self.nb is None and full_nb is not None:
             self.nb = kept_neighbors(np.ascontiguousarray(full_nb, dtype=np.int64), keep)
-        else:
+        elif self.nb is None:
             self.nb = face_neighbors(self.kept)
+        self.edges = None
         if step_tables:
             # edges of the kept tets, in the same lexicographic order as unique_edges(kept)
             self.edges = full_edges[kept_edge_mask(edge_src, edge_id, keep, len(full_edges))]
+
+    def _solid_keep(self, pts, ids, tets, full_nb, solid):
+        """``(keep, full_nb)``: the tetrahedra inside the solid (``self.alpha``: their mask), at most the
+        object's count of pieces."""
+        if full_nb is None and solid.kind == "surface":
+            full_nb = face_neighbors(tets)  # the sides walk and the kept neighbours share them
+        from hdmesh.tetra3d.alpha import mask_order
+
+        order = mask_order(pts, tets)
+        self.alpha, keep = mask_description(pts, tets, solid, ids, with_keep=True, neighbors=full_nb, order=order)
+        restricted, self.kept, self.nb, self.components = restrict_pieces(pts, tets, keep,
+                                                                          max(1, object_pieces(solid)), full_nb)
+        if restricted is not keep:
+            keep = restricted
+            self.alpha = {"mode": "mask", "keep": np.ascontiguousarray(keep[order])}
+        return keep, full_nb
+
+    def _alpha_keep(self, pts, tets, full_nb, full_edges, alpha_opt, grid, alpha_min, alpha_max):
+        """``(keep, full_nb)``: the tetrahedra the alpha filter keeps (``self.alpha``: its description)."""
+        if alpha_opt == "density":
+            from hdmesh.tetra3d.density import density_description
+
+            full_nb = face_neighbors(tets) if full_nb is None else full_nb
+            self.alpha = density_description(pts, tets, full_nb, full_edges, lo=grid["lo"], size=grid["size"],
+                                             cap=grid["cap"], alpha_min=alpha_min, alpha_max=alpha_max)
+        else:
+            self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
+                                        edges=full_edges)
+        return keep_mask(pts, tets, self.alpha), full_nb
 
     def unused(self) -> np.ndarray:
         """Local ids of the nodes in no kept tetrahedron."""
@@ -430,7 +445,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
     for k in range(levels):
         n = len(cur.ids)
         is_b, isolated = boundary_vertices(cur.pts, cur.kept, n, neighbors=cur.nb)
-        ncomp, _ = face_components(cur.kept, neighbors=cur.nb)
+        ncomp = cur.components if cur.components is not None else face_components(cur.kept, neighbors=cur.nb)[0]
         info = {"alpha": cur.alpha, "components": int(ncomp), "isolated_nodes": int(isolated.sum()),
                 "delaunay_tetrahedra": int(cur.n_full), "volume": mesh_volume(cur.pts, cur.kept, scale)}
         info.update(step_info)

@@ -32,14 +32,15 @@ def read_object(points_or_path, shape, dtype, volume_target, iso, solid):
     affine = None
     faces = None
     if isinstance(points_or_path, (str, os.PathLike)):
-        from hdmesh.io.models import is_nifti, read_faces, read_input, read_nifti
+        from hdmesh.io.models import is_nifti, one_read, read_faces, read_input, read_nifti
 
         if is_nifti(points_or_path):
             kind, (data, affine) = "volume", read_nifti(points_or_path)
         else:
-            kind, data = read_input(points_or_path, shape=shape, dtype=dtype)
-            if kind == "points" and solid is not False:
-                faces = read_faces(points_or_path, len(data))
+            with one_read(points_or_path):
+                kind, data = read_input(points_or_path, shape=shape, dtype=dtype)
+                if kind == "points" and solid is not False:
+                    faces = read_faces(points_or_path, len(data))
         source["input"] = os.path.basename(os.fspath(points_or_path))
     else:
         data = np.asarray(points_or_path)

@@ -118,7 +118,8 @@ def interior_nodes(inside, lo, hi, s: float, samples) -> np.ndarray:
     lat = bcc_lattice(lo, hi, s)
     if len(lat) == 0:
         return lat
-    flags = np.asarray(inside(lat, bcc_neighbors(lo, hi, s)), dtype=bool)
-    # only "is any sample within s / 2" matters: the bound lets the tree stop early (inf beyond it)
+    lat = lat[np.asarray(inside(lat, bcc_neighbors(lo, hi, s)), dtype=bool)]
+    # only "is any sample within s / 2" matters: the bound lets the tree stop early (inf beyond it); only
+    # the inside points are asked
     d, _ = cKDTree(np.asarray(samples, np.float64)).query(lat, k=1, distance_upper_bound=s / 2)
-    return lat[(d > s / 2) & flags]
+    return lat[d > s / 2]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["without_nodes", "largest_pieces"]
+__all__ = ["without_nodes", "largest_pieces", "restrict_pieces"]
 
 
 def _independent(tets, lost: np.ndarray) -> np.ndarray:
@@ -61,15 +61,23 @@ def largest_pieces(pts, tets, keep, pieces: int, neighbors=None) -> np.ndarray:
     """``keep`` restricted to its ``pieces`` largest face-connected components (by exact volume; ties by
     their smallest node, a position rank): a solid's level never has more pieces than the object.
     ``neighbors``: the face neighbours of ``tets``, when known."""
+    return restrict_pieces(pts, tets, keep, pieces, neighbors)[0]
+
+
+def restrict_pieces(pts, tets, keep, pieces: int, neighbors=None):
+    """``(keep, kept, kept_neighbors, count)``: :func:`largest_pieces`' mask, with the kept tetrahedra,
+    their face neighbours (``None`` without ``neighbors``) and their count of pieces, which the caller
+    would otherwise compute again."""
     from hdmesh.geometry.tables3d import kept_neighbors
     from hdmesh.geometry.topology3d import face_components
     from hdmesh.tetra3d.solid import tet_volumes
 
-    kept = tets[keep]
-    nb = None if neighbors is None else kept_neighbors(np.ascontiguousarray(neighbors, dtype=np.int64), keep)
+    full_nb = None if neighbors is None else np.ascontiguousarray(neighbors, dtype=np.int64)
+    kept = np.ascontiguousarray(tets[keep])
+    nb = None if full_nb is None else kept_neighbors(full_nb, keep)
     ncomp, labels = face_components(kept, neighbors=nb)
     if ncomp <= pieces:
-        return keep
+        return keep, kept, nb, int(ncomp)
     six = np.zeros(ncomp, np.int64)
     np.add.at(six, labels, tet_volumes(pts, kept))
     first = np.full(ncomp, len(pts), np.int64)
@@ -77,4 +85,5 @@ def largest_pieces(pts, tets, keep, pieces: int, neighbors=None) -> np.ndarray:
     major = np.lexsort((first, -six))[:pieces]
     out = np.zeros(len(tets), bool)
     out[np.flatnonzero(keep)[np.isin(labels, major)]] = True
-    return out
+    kept = np.ascontiguousarray(tets[out])
+    return out, kept, None if full_nb is None else kept_neighbors(full_nb, out), int(pieces)

@@ -143,28 +143,32 @@ def _crossings(p, q, tri, planes, boxes, lo, h, dims, start, items, stamp, mark)
     return delta, True
 
 
-@njit(cache=True)
-def sweep(centres, nb, side, known, tri, planes, boxes, lo, h, dims, start, items, max_passes=64):
+@njit(cache=True, nogil=True)
+def sweep(centres, nb, side, known, tri, planes, boxes, lo, h, dims, start, items, first=0, last=-1,
+          max_passes=64):
     """Carry ``side`` from the ``known`` items (tetrahedra, or any points) to the others along ``nb``
     (``nb[a]`` the items joined to ``a``, -1 for none): ``side[a] = side[b] + crossings(centres[b],
     centres[a])`` from the first known neighbour ``b`` whose crossings are sure.  By sweeps over the items
     in their order, forward then backward, until a pass sets nothing: the order is spatial (canonical
     tetrahedra by their smallest node, nodes in lexicographic order), so a sweep reads memory in order
-    (0.49 s against a breadth-first queue's 0.80 s on 1.2 million tetrahedra, the same sides).  Updates
-    ``side`` and ``known`` in place; returns how many were set."""
-    count = centres.shape[0]
+    (0.49 s against a breadth-first queue's 0.80 s on 1.2 million tetrahedra, the same sides).  Only the
+    items ``first .. last - 1`` (``last = -1``: to the end) are read or written, so disjoint ranges run in
+    threads (``nogil``).  Updates ``side`` and ``known`` in place; returns how many were set."""
+    if last < 0:
+        last = centres.shape[0]
+    count = last - first
     stamp = np.full(tri.shape[0], -1, np.int64)
     mark = 0
     set_count = 0
     for p in range(max_passes):
         changed = 0
         for r in range(count):
-            a = r if p % 2 == 0 else count - 1 - r
+            a = first + r if p % 2 == 0 else last - 1 - r
             if known[a]:
                 continue
             for f in range(nb.shape[1]):
                 b = nb[a, f]
-                if b < 0 or not known[b]:
+                if b < first or b >= last or not known[b]:
                     continue
                 delta, sure = _crossings(centres[b], centres[a], tri, planes, boxes, lo, h, dims, start, items,
                                          stamp, mark)
@@ -178,3 +182,20 @@ def sweep(centres, nb, side, known, tri, planes, boxes, lo, h, dims, start, item
         if changed == 0:
             break
     return set_count
+
+
+@njit(cache=True)
+def ray_seed(centres, rows, tri, planes, boxes, lo, h, dims, start, items):
+    """``(a, W)``: the first item ``a`` of ``rows`` whose side the segment from a point beyond the
+    triangles (``x`` below their least, ``W = 0`` there: that point joins infinity off ``S + C``) settles,
+    with its ``W``; ``(-1, 0)`` when none does.  The segment runs along ``x``, through one row of cells."""
+    stamp = np.full(tri.shape[0], -1, np.int64)
+    q = np.empty(3)
+    for i in range(rows.shape[0]):
+        a = rows[i]
+        q[0], q[1], q[2] = lo[0] - h, centres[a, 1], centres[a, 2]
+        delta, sure = _crossings(q, centres[a], tri, planes, boxes, lo, h, dims, start, items, stamp, i)
+        if sure:
+            return a, delta
+    return -1, 0
+

@@ -21,8 +21,9 @@ The rule (exact in real arithmetic):
   with a floating-point filter (:mod:`hdmesh.tetra3d.sidekernels`), and a segment whose count a sign
   cannot settle is not used (the neighbour is reached another way, or asked directly).
 * **Seeded.**  A level's tetrahedra already decided at the finer level (the same four nodes) bring their
-  ``W``; the finest level asks the winding number at a few centroids (``W`` = the rounded ``w_S + w_C``,
-  taken where that sum is within 0.1 of an integer).
+  ``W``; the finest level counts the crossings of a segment from beyond every triangle (``W = 0`` there)
+  to one centroid, or, where no such count of the first few is sure, asks the winding number at them
+  (``W`` = the rounded ``w_S + w_C``, taken where that sum is within 0.1 of an integer).
 * **Decided.**  ``w_S = W - w_C`` with ``w_C`` the small cap surface's own winding number (libigl's fast
   one over a few hundred triangles; zero for a closed surface), its exact sum where the fast value is
   within :data:`~hdmesh.tetra3d.winding.REFINE` of 0.5 (as the direct test takes the exact sum of ``S``
@@ -48,7 +49,9 @@ CELL = 2.0
 CAPS_NEGLIGIBLE = 0.25
 #: ``w_S`` this close to 0.5 is left to the direct test (a float tie: both sums round)
 TIE = 1e-9
-#: the finest level is seeded by asking the winding number at up to this many centroids
+#: the walk runs in threads over ranges of at least this many items
+THREADS_MIN = 1 << 17
+#: the finest level is seeded at one of this many centroids (a ray's crossings, else the winding number)
 SEEDS = 16
 
 
@@ -165,21 +168,58 @@ class SurfaceSides:
         return out | (bound >= CAPS_NEGLIGIBLE)
 
     def seed(self, centroids):
-        """``(W (k,) int64, sure (k,) bool)`` asked directly at ``centroids``."""
+        """``(W (k,) int64, sure (k,) bool)`` asked directly at ``centroids`` (the exact sums)."""
         from hdmesh.tetra3d.winding import winding_numbers
 
         total = winding_numbers(self.vertices, self.faces, centroids) + self.caps_winding(centroids, exact=True)
         w = np.rint(total)
         return w.astype(np.int64), np.abs(total - w) < INTEGER_TOLERANCE
 
+    def seed_items(self, centres, side, known) -> None:
+        """Give one of the first :data:`SEEDS` items its ``W`` (in place): by the crossings of a segment
+        from beyond the triangles (:func:`~hdmesh.tetra3d.sidekernels.ray_seed`; a few cells, where the
+        winding number's sum visits every triangle), else by :meth:`seed`."""
+        from hdmesh.tetra3d.sidekernels import ray_seed
+
+        rows = np.arange(min(SEEDS, len(centres)), dtype=np.int64)
+        a, w = ray_seed(centres, rows, self.tri, self.planes, self.boxes, self.lo, self.h, self.dims,
+                        self.start, self.items)
+        if a >= 0:
+            side[a], known[a] = w, True
+            return
+        w, sure = self.seed(centres[rows])
+        side[rows[sure]] = w[sure]
+        known[rows[sure]] = True
+
     def carry(self, centres, neighbors, side, known) -> None:
         """Carry ``side`` (W) from the ``known`` items at ``centres`` to the rest along ``neighbors``
-        (in place)."""
-        from hdmesh.tetra3d.sidekernels import sweep
+        (in place).  Many items: first in :data:`THREADS_MIN`-or-more-item ranges of the (spatial) item
+        order, one thread each, each range seeded by a ray where it has no known item; then one sweep
+        over all (what crosses a range's ends).  ``W`` is exact whichever path reaches an item, so the
+        split changes no side.  What no sure segment reaches is, in practice, a centroid lying on a
+        triangle of the surface (a tie of the inside test itself): it is left to the direct test."""
+        from hdmesh.tetra3d.sidekernels import ray_seed, sweep
 
-        if known.any() and not known.all():
-            sweep(np.ascontiguousarray(centres, np.float64), np.ascontiguousarray(neighbors, np.int64), side,
-                  known, self.tri, self.planes, self.boxes, self.lo, self.h, self.dims, self.start, self.items)
+        if not known.any() or known.all():
+            return
+        c = np.ascontiguousarray(centres, np.float64)
+        nb = np.ascontiguousarray(neighbors, np.int64)
+        grid = (self.tri, self.planes, self.boxes, self.lo, self.h, self.dims, self.start, self.items)
+        import numba
+
+        workers = min(numba.get_num_threads(), len(c) // THREADS_MIN)
+        if workers > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            bounds = np.linspace(0, len(c), workers + 1).astype(np.int64)
+            for lo, hi in zip(bounds[:-1], bounds[1:]):
+                if not known[lo:hi].any():
+                    a, w = ray_seed(c, np.arange(lo, min(hi, lo + SEEDS), dtype=np.int64), *grid)
+                    if a >= 0:
+                        side[a], known[a] = w, True
+            with ThreadPoolExecutor(workers) as pool:
+                list(pool.map(lambda k: sweep(c, nb, side, known, *grid, bounds[k], bounds[k + 1]), range(workers)))
+        sweep(c, nb, side, known, *grid)
 
     def decide(self, points, tets, neighbors, side, known, todo):
         """``(decided, inside)`` for the rows ``todo`` of ``tets`` (their centroids; ``neighbors``: face
@@ -200,10 +240,7 @@ class SurfaceSides:
         centres = np.ascontiguousarray(centres, np.float64)
         todo = np.asarray(todo, np.int64)
         if not known.any() and len(centres):
-            rows = np.arange(min(SEEDS, len(centres)))
-            w, sure = self.seed(centres[rows])
-            side[rows[sure]] = w[sure]
-            known[rows[sure]] = True
+            self.seed_items(centres, side, known)
         self.carry(centres, neighbors, side, known)
         decided = np.zeros(len(todo), bool)
         inside = np.zeros(len(todo), bool)
