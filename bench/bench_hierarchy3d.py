@@ -5,7 +5,8 @@
     .venv/bin/python bench/bench_hierarchy3d.py --million  # also 10^6 uniform points (minutes, ~GBs)
 
 Times are the best of ``--repeat`` runs (default 3): the machine is shared.  ``cpu ratio`` is the same
-ratio on process CPU time (everything here is single-threaded), which other engineers' jobs disturb less.
+ratio on process CPU time, which other engineers' jobs disturb less (the build is single-threaded; the
+kernel's local removals and the solids' walk use every numba thread, so cpu ratio > ratio there).
 ``--phases`` adds a per-phase table from one more, instrumented run (the functions of ``PHASES`` wrapped
 with timers; "other" is the rest: numpy glue between the phases).
 

@@ -28,9 +28,10 @@ from hdmesh.kernel.tetrahedralize import (
 
 @njit(cache=True)
 def _stars(T, rem, n):
-    """``(kept, start, inc, status)``: the tetrahedra with no removed vertex, and each removed vertex's
-    star (the tetrahedra ``inc[start[r]:start[r + 1]]`` of ``rem[r]``); status 1 where two removed
-    vertices share a tetrahedron (not independent)."""
+    """``(pos, start, inc, n_kept, status)``: each vertex's rank in ``rem`` (-1 if kept), each removed
+    vertex's star (the tetrahedra ``inc[start[r]:start[r + 1]]`` of ``rem[r]``) and the count of
+    tetrahedra with no removed vertex; status 1 where two removed vertices share a tetrahedron (not
+    independent)."""
     m = T.shape[0]
     pos = np.full(n, -1, np.int64)
     for i in range(rem.shape[0]):
@@ -46,28 +47,31 @@ def _stars(T, rem, n):
                 c += 1
                 w = r
         if c > 1:
-            return T[:0].copy(), cnt, cnt[:0].copy(), 1
+            return pos, cnt, cnt[:0].copy(), 0, 1
         if c == 1:
             cnt[w + 1] += 1
         else:
             nkept += 1
     fill = counts_to_offsets(cnt)
     inc = np.empty(cnt[rem.shape[0]], np.int64)
-    kept = np.empty((nkept, 4), np.int64)
-    nk = 0
     for t in range(m):
-        w = -1
         for k in range(4):
             r = pos[T[t, k]]
             if r >= 0:
-                w = r
-        if w >= 0:
-            inc[fill[w]] = t
-            fill[w] += 1
-        else:
-            kept[nk] = T[t]
-            nk += 1
-    return kept, cnt, inc, 0
+                inc[fill[r]] = t
+                fill[r] += 1
+                break
+    return pos, cnt, inc, nkept, 0
+
+
+@njit(cache=True)
+def _copy_kept(T, pos, out):
+    """The tetrahedra with no removed vertex, in their order, into the first rows of ``out``."""
+    k = 0
+    for t in range(T.shape[0]):
+        if pos[T[t, 0]] < 0 and pos[T[t, 1]] < 0 and pos[T[t, 2]] < 0 and pos[T[t, 3]] < 0:
+            out[k] = T[t]
+            k += 1
 
 
 @njit(cache=True, nogil=True)
@@ -225,9 +229,9 @@ def _remove(P, T, rem):
     its link (see :func:`remove_vertices`).  Returns (tets, status): status 0 ok, 1 not independent,
     2 internal.  The refills run in chunks, in threads when there are many (the result is the same set
     of tetrahedra whatever the chunks; the caller sorts it canonically)."""
-    kept, cnt, inc, status = _stars(T, rem, P.shape[0])
+    pos, cnt, inc, nkept, status = _stars(T, rem, P.shape[0])
     if status != 0:
-        return kept, status
+        return T[:0].copy(), status
     import numba
 
     workers = min(numba.get_num_threads(), max(1, rem.shape[0] // THREAD_MIN))
@@ -241,8 +245,15 @@ def _remove(P, T, rem):
             parts = list(pool.map(lambda k: _refill(P, T, rem, cnt, inc, bounds[k], bounds[k + 1]), range(workers)))
     for _, st in parts:
         if st != 0:
-            return kept, st
-    return np.concatenate([kept] + [tets for tets, _ in parts]), 0
+            return T[:0].copy(), st
+    # one output array (no concatenated copy: the peak stays one array of the result's size)
+    out = np.empty((nkept + sum(len(tets) for tets, _ in parts), 4), np.int64)
+    _copy_kept(T, pos, out)
+    at = nkept
+    for tets, _ in parts:
+        out[at:at + len(tets)] = tets
+        at += len(tets)
+    return out, 0
 
 
 @njit(cache=True)
