@@ -135,3 +135,29 @@ def test_removal_in_threads_equals_one_thread(name, monkeypatch):
     one = remove_vertices(P, T, rem)
     monkeypatch.setattr(removal3d, "THREAD_MIN", max(1, len(rem) // 5))
     assert np.array_equal(_same_as_rebuild(P, T, rem), one)
+
+
+@pytest.mark.parametrize("name", sorted(SETS))
+def test_removal_carries_the_face_neighbours(name, monkeypatch):
+    """With the neighbours of the input, the result's neighbours (updated locally: carried over, from the
+    link tetrahedralizations, joined across link faces) equal a fresh face matching of the result, in
+    one chunk and in threads, along a chain of removals."""
+    import hdmesh.kernel.removal3d as removal3d
+    from hdmesh.geometry.topology3d import face_neighbors
+    from hdmesh.kernel.tetrahedralize import tetrahedralize_with_neighbors
+
+    P = SETS[name]
+    T, NB = tetrahedralize_with_neighbors(P)
+    alive = np.ones(len(P), bool)
+    for seed in range(3):
+        monkeypatch.setattr(removal3d, "THREAD_MIN", 2048 if seed % 2 == 0 else 3)
+        rem = luby(T, len(P), seed)
+        rem = rem[alive[rem]]
+        keep = alive.copy()
+        keep[rem] = False
+        if keep.sum() < 5 or np.linalg.matrix_rank((P[keep][1:] - P[keep][0]).astype(float)) < 3:
+            break
+        R, RN = remove_vertices(P, T, rem, NB)
+        assert np.array_equal(R, remove_vertices(P, T, rem))
+        assert np.array_equal(RN, face_neighbors(R))
+        T, NB, alive = R, RN, keep

@@ -364,7 +364,7 @@ def remove_vertices(points, simplices, removed) -> np.ndarray:
     return out
 
 
-def remove_vertices3d(points, simplices, removed) -> np.ndarray:
+def remove_vertices3d(points, simplices, removed, *, neighbors=None):
     """Remove an independent set of vertices from a 3D Delaunay tetrahedralization, locally.
 
     The 3D counterpart of :func:`remove_vertices`: each hole is refilled with
@@ -381,10 +381,18 @@ def remove_vertices3d(points, simplices, removed) -> np.ndarray:
     removed : array_like of int, or of bool with shape (n,)
         The vertices to remove; no two of them may share a tetrahedron (an edge).
 
+    neighbors : array_like of shape (m, 4), int, optional
+        The face neighbours of ``simplices`` (``neighbors[i, k]`` across the face opposite vertex k,
+        -1 on the hull; what :func:`hdmesh.kernel.tetrahedralize.tetrahedralize_with_neighbors` or a
+        previous call gives).  Then the result's neighbours are returned too, updated locally (no
+        face matching over the whole mesh).
+
     Returns
     -------
     simplices : ndarray of shape (m2, 4), int64
         Positively oriented tetrahedra of the remaining points, in canonical order.
+    neighbors : ndarray of shape (m2, 4), int64
+        Only with ``neighbors``: the face neighbours of ``simplices``.
 
     Raises
     ------
@@ -411,6 +419,6 @@ def remove_vertices3d(points, simplices, removed) -> np.ndarray:
         raise DegenerateInputError(f"removing {int(np.count_nonzero(mask))} of {n} points leaves fewer than 4")
     _check_not_coplanar(local[~mask])
     try:
-        return remove_vertices(local, s, mask)
+        return remove_vertices(local, s, mask, neighbors)
     except ValueError as exc:  # the kernel's own checks (independence); its message names the problem
         raise InputError(str(exc)) from None

@@ -77,10 +77,18 @@ def _copy_kept(T, pos, out):
 @njit(cache=True, nogil=True)
 def _refill(P, T, rem, cnt, inc, first, last):
     """The tetrahedra refilling the holes of ``rem[first:last]``, each from the Delaunay
-    tetrahedralization of its link (see :func:`remove_vertices`), and a status (0 ok, 2 internal).
-    Its own scratch, so chunks of ``rem`` run in threads (``nogil``; the holes are disjoint)."""
+    tetrahedralization of its link (see :func:`remove_vertices`): ``(tets, onb, star_t, star_f,
+    status)`` (status 0 ok, 2 internal).  Their face neighbours ``onb``: a row of ``tets`` (inside the
+    hole), ``-1`` (a new hull face) or ``-(t + 2)`` (the link face of the star tetrahedron ``t``: the
+    neighbour is what lies beyond that face); and each star tetrahedron ``star_t[i]`` whose link face is
+    face ``star_f[i] & 3`` of row ``star_f[i] >> 2``.  Its own scratch, so chunks of ``rem`` run in
+    threads (``nogil``; the holes are disjoint)."""
     n = P.shape[0]
     out = np.empty((16 + 8 * (last - first), 4), np.int64)
+    onb = np.empty((16 + 8 * (last - first), 4), np.int64)
+    star_t = np.empty(16 + 24 * (last - first), np.int64)
+    star_f = np.empty(16 + 24 * (last - first), np.int64)
+    nstar = 0
     nout = 0
     loc = np.full(n, -1, np.int64)
     buf = np.empty(64, np.int64)
@@ -118,7 +126,7 @@ def _refill(P, T, rem, cnt, inc, first, last):
         linf = nl
         nt = tv.shape[0]
         inside = np.zeros(nt, np.bool_)
-        blocked = np.zeros((nt, 4), np.bool_)
+        via = np.full((nt, 4), -1, np.int64)  # the star tetrahedron whose link face this face is
         stack = np.empty(nt, np.int64)
         ns = 0
         ok = True
@@ -186,19 +194,19 @@ def _refill(P, T, rem, cnt, inc, first, last):
                         continue
                     sw = orient3d(L, la, lb, lc, tv[x, w])
                     if (sw > 0) == (sv > 0):
-                        blocked[x, w] = True
+                        via[x, w] = t
                         if not inside[x]:
                             inside[x] = True
                             stack[ns] = x
                             ns += 1
                         break
         if not ok:
-            return out[:0], 2
+            return out[:0], onb[:0], star_t[:0], star_f[:0], 2
         while ns > 0:
             ns -= 1
             x = stack[ns]
             for k in range(4):
-                if blocked[x, k]:
+                if via[x, k] >= 0:
                     continue
                 u = tn[x, k] >> 2
                 if tv[u, 0] == linf or tv[u, 1] == linf or tv[u, 2] == linf or tv[u, 3] == linf:
@@ -207,16 +215,35 @@ def _refill(P, T, rem, cnt, inc, first, last):
                     inside[u] = True
                     stack[ns] = u
                     ns += 1
+        row = np.full(nt, -1, np.int64)
+        nin = 0
         for x in range(nt):
             if inside[x]:
-                if nout >= out.shape[0]:
-                    out = _grow2(out, 2 * out.shape[0])
+                row[x] = nout + nin
+                nin += 1
+        while nout + nin > out.shape[0]:
+            out = _grow2(out, 2 * out.shape[0])
+            onb = _grow2(onb, 2 * onb.shape[0])
+        while nstar + cnt[r + 1] - cnt[r] > star_t.shape[0]:
+            star_t = _grow1(star_t, 2 * star_t.shape[0])
+            star_f = _grow1(star_f, 2 * star_f.shape[0])
+        for x in range(nt):
+            if inside[x]:
                 for k in range(4):
                     out[nout, k] = buf[tv[x, k]]
+                    if via[x, k] >= 0:
+                        onb[nout, k] = -(via[x, k] + 2)
+                        star_t[nstar] = via[x, k]
+                        star_f[nstar] = 4 * nout + k
+                        nstar += 1
+                    else:
+                        # not a link face: a tetrahedron of the hole, or an infinite one (new hull)
+                        u = tn[x, k] >> 2
+                        onb[nout, k] = row[u] if inside[u] else -1
                 nout += 1
         for i in range(nl):
             loc[buf[i]] = -1
-    return out[:nout], 0
+    return out[:nout], onb[:nout], star_t[:nstar], star_f[:nstar], 0
 
 
 
@@ -224,14 +251,18 @@ def _refill(P, T, rem, cnt, inc, first, last):
 THREAD_MIN = 2048
 
 
-def _remove(P, T, rem):
+def _remove(P, T, rem, NB=None):
     """Local removal of an independent set: each hole refilled from the Delaunay tetrahedralization of
-    its link (see :func:`remove_vertices`).  Returns (tets, status): status 0 ok, 1 not independent,
-    2 internal.  The refills run in chunks, in threads when there are many (the result is the same set
-    of tetrahedra whatever the chunks; the caller sorts it canonically)."""
-    pos, cnt, inc, nkept, status = _stars(T, rem, P.shape[0])
+    its link (see :func:`remove_vertices`).  Returns ``(tets, tn, status)``: status 0 ok, 1 not
+    independent, 2 internal; ``tets`` ends with one row of the infinite vertex ``n`` (the hull's side,
+    skipped by the canonical collection), and with ``NB`` (the face neighbours of ``T``) ``tn`` holds the
+    neighbours as ``4 * row`` (that last row across a hull face), else ``tn`` is None.  The refills run in
+    chunks, in threads when there are many (the same set of tetrahedra whatever the chunks; the caller
+    sorts it canonically)."""
+    n = P.shape[0]
+    pos, cnt, inc, nkept, status = _stars(T, rem, n)
     if status != 0:
-        return T[:0].copy(), status
+        return T[:0].copy(), None, status
     import numba
 
     workers = min(numba.get_num_threads(), max(1, rem.shape[0] // THREAD_MIN))
@@ -243,17 +274,78 @@ def _remove(P, T, rem):
 
         with ThreadPoolExecutor(workers) as pool:
             parts = list(pool.map(lambda k: _refill(P, T, rem, cnt, inc, bounds[k], bounds[k + 1]), range(workers)))
-    for _, st in parts:
-        if st != 0:
-            return T[:0].copy(), st
+    if any(part[-1] != 0 for part in parts):
+        return T[:0].copy(), None, 2
     # one output array (no concatenated copy: the peak stays one array of the result's size)
-    out = np.empty((nkept + sum(len(tets) for tets, _ in parts), 4), np.int64)
+    total = nkept + sum(len(part[0]) for part in parts)
+    out = np.empty((total + 1, 4), np.int64)
+    out[total] = n
     _copy_kept(T, pos, out)
+    tn = None if NB is None else np.empty((total + 1, 4), np.int64)
     at = nkept
-    for tets, _ in parts:
+    for tets, onb, star_t, star_f, _ in parts:
         out[at:at + len(tets)] = tets
+        if tn is not None:
+            # rows of the chunk -> rows of out; the star references stay as they are
+            tn[at:at + len(tets)] = np.where(onb >= 0, onb + at, onb)
+            star_f += 4 * at
         at += len(tets)
-    return out, 0
+    if tn is not None:
+        tn[total] = 4 * total
+        star_t = np.concatenate([part[2] for part in parts])
+        star_f = np.concatenate([part[3] for part in parts])
+        _link_neighbors(T, NB, pos, star_t, star_f, nkept, tn)
+    return out, tn, 0
+
+
+@njit(cache=True)
+def _link_neighbors(T, NB, pos, star_t, star_f, nkept, tn):
+    """Fill ``tn`` (see :func:`_remove`): a kept tetrahedron keeps its neighbours, renumbered, except
+    across a link face, where the refill's tetrahedron on that face is the neighbour (none: the face is
+    a new hull face); a refill's face on the link face of a star tetrahedron ``t`` meets what lay beyond
+    that face (kept, another hole's refill, or the hull)."""
+    m = T.shape[0]
+    hull = 4 * (tn.shape[0] - 1)
+    newrow = np.full(m, -1, np.int64)
+    k = 0
+    for t in range(m):
+        if pos[T[t, 0]] < 0 and pos[T[t, 1]] < 0 and pos[T[t, 2]] < 0 and pos[T[t, 3]] < 0:
+            newrow[t] = k
+            k += 1
+    beyond = np.full(m, -1, np.int64)  # star tetrahedron -> 4 * row + face of the refill on its link face
+    for i in range(star_t.shape[0]):
+        beyond[star_t[i]] = star_f[i]
+    for t in range(m):
+        r = newrow[t]
+        if r < 0:
+            continue
+        for j in range(4):
+            tn[r, j] = _across(NB[t, j], newrow, beyond, hull)
+    for r in range(nkept, tn.shape[0] - 1):
+        for j in range(4):
+            e = tn[r, j]
+            if e >= 0:
+                tn[r, j] = 4 * e
+            elif e == -1:
+                tn[r, j] = hull
+            else:
+                t = -(e + 2)
+                kv = 0
+                while pos[T[t, kv]] < 0:
+                    kv += 1
+                tn[r, j] = _across(NB[t, kv], newrow, beyond, hull)
+
+
+@njit(cache=True, inline="always")
+def _across(s, newrow, beyond, hull):
+    """The new neighbour (``4 * row``) where the old one was ``s``: itself if kept, else the refill on
+    its link face, else the hull."""
+    if s < 0:
+        return hull
+    if newrow[s] >= 0:
+        return 4 * newrow[s]
+    f = beyond[s]
+    return hull if f < 0 else 4 * (f >> 2)
 
 
 @njit(cache=True)
@@ -277,7 +369,7 @@ def _spans_3d(P, keep):
     return False
 
 
-def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed) -> np.ndarray:
+def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed, neighbors=None):
     """Delaunay tetrahedra after removing an independent set of vertices, locally.
 
     ``points`` : (n, 3) integer coordinates with extents below
@@ -291,7 +383,11 @@ def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed) -> np.nd
     complement of ``removed``.  The remaining points must not be coplanar.
     Each hole is refilled with the tetrahedra of the (perturbed) Delaunay
     tetrahedralization of its link that lie inside it: with the canonical
-    perturbation those are exactly the global ones.
+    perturbation those are exactly the global ones.  With ``neighbors`` (the
+    face neighbours of ``simplices``, scipy's convention, -1 on the hull)
+    returns ``(simplices, neighbors)`` of the result: the kept tetrahedra's
+    carried over, the refills' from their link tetrahedralizations, joined
+    across the link faces (equal to a fresh face matching; tested).
 
     >>> import numpy as np
     >>> cube = np.array([[x, y, z] for x in (0, 2) for y in (0, 2) for z in (0, 2)] + [[1, 1, 1]])
@@ -317,9 +413,16 @@ def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed) -> np.nd
     keep[rem] = False
     if not _spans_3d(P, keep):
         raise ValueError("remove_vertices: the remaining points are coplanar (or fewer than 4)")
-    out, status = _remove(P, T, rem)
+    NB = None
+    if neighbors is not None:
+        NB = np.ascontiguousarray(neighbors, dtype=np.int64)
+        if NB.shape != T.shape or (len(NB) and (NB.min() < -1 or NB.max() >= len(T))):
+            raise ValueError("remove_vertices: neighbors must be (m, 4) rows of simplices or -1")
+    out, tn, status = _remove(P, T, rem, NB)
     if status == 1:
         raise ValueError("remove_vertices: removed vertices must be independent (no two in one tetrahedron)")
     if status != 0:
         raise RuntimeError("internal error in the 3D vertex removal (a link face was not found); please report it")
-    return _collect_canonical(out, out, P.shape[0], False)[0]
+    if tn is None:
+        return _collect_canonical(out, out, P.shape[0], False)[0]
+    return _collect_canonical(out, tn, P.shape[0], True)

@@ -88,13 +88,9 @@ def _delaunay3d(points):
 
 
 def _delaunay3d_with_neighbors(points):
-    """``(delaunay3d(points), neighbors)`` for points :func:`mesh3d` has validated already.
-
-    The kernel tracks the face neighbours while it builds, so taking them costs
-    almost nothing; the simplices are those of :func:`hdmesh.kernel.api.delaunay3d`
-    (which translates to the same local frame and calls the same builder).
-    ``points``: distinct int64 rows, not coplanar, extents below 2**20.
-    """
+    """``(delaunay3d(points), neighbors)`` for points :func:`mesh3d` has validated already (distinct
+    int64 rows, not coplanar, extents below 2**20): the kernel tracks the face neighbours while it builds,
+    and the simplices are those of :func:`hdmesh.kernel.api.delaunay3d` (the same frame and builder)."""
     from hdmesh.kernel.tetrahedralize import tetrahedralize_with_neighbors
 
     p = np.asarray(points, dtype=np.int64)
@@ -132,12 +128,6 @@ def level_simplices(points, node_ids, info) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- helpers
-def _csr(edges: np.ndarray, n: int):
-    from hdmesh.geometry.tables3d import csr_from_edges
-
-    return csr_from_edges(np.ascontiguousarray(edges, dtype=np.int64), int(n))
-
-
 def _canonical(simplices: np.ndarray) -> np.ndarray:
     """:func:`hdmesh.mesh.canonical_simplices`, skipped where the rows are already in that form.
 
@@ -150,18 +140,20 @@ def _canonical(simplices: np.ndarray) -> np.ndarray:
 
 
 def _remove_locally(cur, removed, left):
-    """The next level's full Delaunay tets (ids into ``cur.pts[left]``) by the kernel's local removal.
+    """``(tets, neighbors)``: the next level's full Delaunay tets (ids into ``cur.pts[left]``) by the
+    kernel's local removal, and their face neighbours, updated locally from ``cur.full_nb``.
 
     ``removed`` is independent in ``cur.full_tets``; the kernel returns the canonical tets of the
     remaining points, equal to a rebuild (tested there and by this module's invariant tests), and the
-    monotone renumbering keeps the canonical form.
+    monotone renumbering keeps the canonical form (and so the rows the neighbours name).
     """
     from hdmesh.kernel.api import remove_vertices3d
 
-    tets = remove_vertices3d(cur.pts, cur.full_tets, np.asarray(removed, dtype=np.int64))
+    tets, nb = remove_vertices3d(cur.pts, cur.full_tets, np.asarray(removed, dtype=np.int64),
+                                 neighbors=cur.full_neighbors())
     rank = np.full(len(cur.pts), -1, np.int64)
     rank[left] = np.arange(len(left))
-    return rank[np.asarray(tets, dtype=np.int64)]
+    return rank[np.asarray(tets, dtype=np.int64)], nb
 
 
 def _quantize(pts, bits):
@@ -173,12 +165,10 @@ def _quantize(pts, bits):
 class _LevelMesh:
     """One level's geometry while building (local ids 0..n-1 into ``pts``).
 
-    ``tets`` (the level's full Delaunay tetrahedralization) is built here when
-    not given; ``full_nb`` are its face neighbours when known (the kernel's, on
-    a fresh build), else the kept tets' neighbours are matched here.
-    ``step_tables=False`` (the last level) skips the adjacency and kept edges
-    that only a further simplification step reads (``indptr``, ``indices``,
-    ``edges`` are then None).
+    ``tets`` (the level's full Delaunay tetrahedralization) is built here when not given; ``full_nb``
+    are its face neighbours when known (the kernel's, on a build or a local removal).
+    ``step_tables=False`` (the last level) skips the adjacency and kept edges that only a further
+    simplification step reads (``indptr``, ``indices``, ``edges`` are then None).
     """
 
     def __init__(self, pts, ids, alpha_opt, grid, alpha_min, alpha_max, level, tets=None, full_nb=None,
@@ -207,6 +197,7 @@ class _LevelMesh:
             full_edges, edge_src, edge_id, (self.indptr, self.indices) = edge_tables(tets, len(pts), step_tables)
             keep, full_nb = self._alpha_keep(pts, tets, full_nb, full_edges, alpha_opt, grid, alpha_min, alpha_max)
         self.full_edges = full_edges
+        self.full_nb = full_nb  # None where no step needed them (then the next removal matches faces)
         self.keep = keep
         if self.kept is None:
             self.kept = np.ascontiguousarray(tets[keep])
@@ -247,6 +238,12 @@ class _LevelMesh:
             self.alpha = describe_alpha(pts, tets, alpha_opt, grid=grid, alpha_min=alpha_min, alpha_max=alpha_max,
                                         edges=full_edges)
         return keep_mask(pts, tets, self.alpha), full_nb
+
+    def full_neighbors(self) -> np.ndarray:
+        """The face neighbours of ``full_tets`` (what a local removal carries to the next level)."""
+        if self.full_nb is None:
+            self.full_nb = face_neighbors(self.full_tets)
+        return self.full_nb
 
     def unused(self) -> np.ndarray:
         """Local ids of the nodes in no kept tetrahedron."""
@@ -433,7 +430,7 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         q_rank = np.cumsum(~drop) - 1
         order, qc = q_rank[order[~gone]], qc[~gone]
         cur = _LevelMesh(qc, np.arange(len(q), dtype=np.int64), alpha_opt, grid, amin, amax, 0,
-                         without_nodes(cur.pts, cur.full_tets, lost), step_tables=levels > 1)
+                         *without_nodes(cur.pts, cur.full_tets, lost, cur.full_neighbors()), step_tables=levels > 1)
     # the surface's own vertices (canonical ids) are never removed as interior nodes (IP): they go by the
     # chord test, as boundary nodes
     surface_node = on_surface[order]
@@ -468,7 +465,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         if independent_in == "delaunay":
             indptr, indices = cur.indptr, cur.indices
         else:
-            indptr, indices = _csr(edges, n)
+            from hdmesh.geometry.tables3d import csr_from_edges
+
+            indptr, indices = csr_from_edges(np.ascontiguousarray(edges, dtype=np.int64), int(n))
         ip = importance(cur.pts, cur.kept, n, edges=edges)
         frac = None if remove_sched is None else remove_sched[k]
         # a surface vertex inside the kept mesh is still a boundary node for the step (never IP-removed)
@@ -485,8 +484,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             stopped = f"level {k + 1}: fewer than 4 nodes would remain"
             break
         try:
-            tets_next = _remove_locally(cur, removed, left) if independent_in == "delaunay" else None
-            nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1, tets_next,
+            tets_next, nb_next = _remove_locally(cur, removed, left) if independent_in == "delaunay" else (None, None)
+            nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1, tets_next, nb_next,
                              step_tables=k + 2 < levels)
         except DegenerateInputError as exc:
             stopped = f"level {k + 1}: {exc}"
@@ -506,7 +505,8 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
                 break
             n_lost += len(nxt.ids) - len(keep_loc)
             nxt = _LevelMesh(nxt.pts[keep_loc], nxt.ids[keep_loc], alpha_opt, grid, amin, amax, k + 1,
-                             without_nodes(nxt.pts, nxt.full_tets, nxt.unused()), step_tables=k + 2 < levels)
+                             *without_nodes(nxt.pts, nxt.full_tets, nxt.unused(), nxt.full_neighbors()),
+                             step_tables=k + 2 < levels)
         # level_simplices works on global points; keep the pts of a level = q[ids]
         step_info = {"removed_boundary": int(len(rem_b)), "removed_interior": int(len(rem_i)),
                      "dmax": float(dmax_k)}

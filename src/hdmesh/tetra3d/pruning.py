@@ -37,24 +37,30 @@ def _independent(tets, lost: np.ndarray) -> np.ndarray:
     return np.asarray(taken, np.int64)
 
 
-def without_nodes(points, tets, lost) -> np.ndarray:
+def without_nodes(points, tets, lost, neighbors=None):
     """The Delaunay tetrahedra of ``points`` without the rows ``lost``, numbered as the rows of
     ``points[~lost]`` (the monotone renumbering keeps the kernel's canonical form).  ``tets`` is the
-    Delaunay tetrahedralization of all of ``points``."""
+    Delaunay tetrahedralization of all of ``points``; with its face ``neighbors`` (or None) returns
+    ``(tets, neighbors)``, the neighbours updated by the kernel's local removal."""
     from hdmesh.kernel.api import remove_vertices3d
 
     pts = np.asarray(points)
     t = np.ascontiguousarray(tets, dtype=np.int64)
     todo = np.unique(np.asarray(lost, np.int64))
+    nb = neighbors
     while len(todo):
         batch = _independent(t, todo)
-        t = np.asarray(remove_vertices3d(pts, t, batch), dtype=np.int64)
+        if nb is None:
+            t = np.asarray(remove_vertices3d(pts, t, batch), dtype=np.int64)
+        else:
+            t, nb = remove_vertices3d(pts, t, batch, neighbors=nb)
         todo = np.setdiff1d(todo, batch)
     rank = np.full(len(pts), -1, np.int64)
     keep = np.ones(len(pts), bool)
     keep[np.asarray(lost, np.int64)] = False
     rank[keep] = np.arange(int(keep.sum()))
-    return rank[t]
+    t = rank[t]
+    return t if neighbors is None else (t, nb)
 
 
 def largest_pieces(pts, tets, keep, pieces: int, neighbors=None) -> np.ndarray:
