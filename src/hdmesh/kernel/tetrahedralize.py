@@ -406,7 +406,7 @@ def _collect_canonical(tv, tn, n, want_neighbors):
     return _collect_canonical_inf(tv, tn, n, n, want_neighbors)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _collect_canonical_inf(tv, tn, n, inf, want_neighbors):
     """:func:`_collect_canonical` of vertex ids below ``n`` with the infinite vertex ``inf``."""
     ntet = tv.shape[0]

@@ -55,6 +55,9 @@ alpha keeps no tetrahedron; ``hierarchy.meta["stopped"]`` says why.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
+import numba
 import numpy as np
 
 from hdmesh.errors import DegenerateInputError, InputError, OptionError, SparseCloudError
@@ -129,11 +132,8 @@ def level_simplices(points, node_ids, info) -> np.ndarray:
 
 # ---------------------------------------------------------------- helpers
 def _canonical(simplices: np.ndarray) -> np.ndarray:
-    """:func:`hdmesh.mesh.canonical_simplices`, skipped where the rows are already in that form.
-
-    The kernel returns canonical rows and ``node_ids`` are ascending, so
-    ``node_ids[kept]`` usually is canonical; the check is exact and cheap.
-    """
+    """:func:`hdmesh.mesh.canonical_simplices`, skipped where the rows are already in that form (the kernel
+    returns canonical rows and ``node_ids`` ascend, so ``node_ids[kept]`` usually is; an exact O(m) check)."""
     from hdmesh.kernel.canonical import as_canonical
 
     return as_canonical(np.ascontiguousarray(simplices, dtype=np.int64))
@@ -187,8 +187,6 @@ class _LevelMesh:
         # the filter, the kept edges (IP), all from one edge map.  A solid's mask does not read them, so
         # there they are built in a thread beside it (nogil loops; no change to what either computes)
         if isinstance(alpha_opt, Solid):
-            from concurrent.futures import ThreadPoolExecutor
-
             with ThreadPoolExecutor(1) as beside:
                 tables = beside.submit(edge_tables, tets, len(pts), step_tables)
                 keep, full_nb = self._solid_keep(pts, ids, tets, full_nb, alpha_opt)
@@ -531,7 +529,10 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             meta["object"]["winding"] = backend()
             if backend() != "libigl":
                 meta["object"]["hint"] = HINT
-    return Hierarchy("3d", q, tuple(_to_input_rows(lv, order) for lv in out_levels), frame, params, meta)
+    # each level back in the input's rows: independent sorts (nogil), in threads
+    with ThreadPoolExecutor(max(1, min(numba.get_num_threads(), len(out_levels)))) as pool:
+        in_rows = tuple(pool.map(lambda lv: _to_input_rows(lv, order), out_levels))
+    return Hierarchy("3d", q, in_rows, frame, params, meta)
 
 
 def _to_input_rows(lv: Level, order: np.ndarray) -> Level:
