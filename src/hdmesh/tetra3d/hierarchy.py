@@ -57,7 +57,6 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 
-import numba
 import numpy as np
 
 from hdmesh.errors import DegenerateInputError, InputError, OptionError, SparseCloudError
@@ -529,10 +528,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
             meta["object"]["winding"] = backend()
             if backend() != "libigl":
                 meta["object"]["hint"] = HINT
-    # each level back in the input's rows: independent sorts (nogil), in threads
-    with ThreadPoolExecutor(max(1, min(numba.get_num_threads(), len(out_levels)))) as pool:
-        in_rows = tuple(pool.map(lambda lv: _to_input_rows(lv, order), out_levels))
-    return Hierarchy("3d", q, in_rows, frame, params, meta)
+    # each level back in the input's rows, one at a time (in threads the sorts' arrays would all be alive
+    # at once: +25 % peak memory at 10^6 points for a few per cent of time)
+    return Hierarchy("3d", q, tuple(_to_input_rows(lv, order) for lv in out_levels), frame, params, meta)
 
 
 def _to_input_rows(lv: Level, order: np.ndarray) -> Level:
