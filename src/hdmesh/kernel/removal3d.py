@@ -246,7 +246,6 @@ def _refill(P, T, rem, cnt, inc, first, last):
     return out[:nout], onb[:nout], star_t[:nstar], star_f[:nstar], 0
 
 
-
 #: below this many removed vertices the refills run in the calling thread (a pool's start-up is not worth it)
 THREAD_MIN = 2048
 
