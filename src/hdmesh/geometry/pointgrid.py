@@ -128,3 +128,47 @@ def select_spaced(cand, fixed, spacing, max_count, width, height):
             kept[nk] = i
             nk += 1
     return kept[:nk]
+
+
+def spacing_offsets(spacing: float) -> np.ndarray:
+    """Integer offsets (k, 2) ``(dx, dy)`` with ``dx^2 + dy^2 < spacing^2``: the pixels a node at
+    ``spacing`` forbids (the same float test as :func:`select_spaced`)."""
+    r = int(np.ceil(spacing))
+    d = np.arange(-r, r + 1, dtype=np.int64)
+    dx, dy = np.meshgrid(d, d)
+    keep = dx.astype(np.float64) ** 2 + dy.astype(np.float64) ** 2 < float(spacing) * float(spacing)
+    return np.column_stack([dx[keep], dy[keep]]).astype(np.int64)
+
+
+@njit(cache=True)
+def select_spaced_pixels(cand, fixed, offsets, max_count, width, height):
+    """:func:`select_spaced` for integer points inside ``[0, width) x [0, height)`` and a small
+    spacing: an occupancy raster replaces the bucket lists, so each candidate costs ``len(offsets)``
+    lookups in one compact array (no pointer chasing).  ``offsets`` from :func:`spacing_offsets`;
+    the kept rows are the same as :func:`select_spaced`'s."""
+    r = 0
+    for k in range(offsets.shape[0]):
+        r = max(r, abs(offsets[k, 0]), abs(offsets[k, 1]))
+    ww = width + 2 * r
+    occ = np.zeros((height + 2 * r) * ww, dtype=np.bool_)
+    rel = np.empty(offsets.shape[0], dtype=np.int64)
+    for k in range(offsets.shape[0]):
+        rel[k] = offsets[k, 1] * ww + offsets[k, 0]
+    for i in range(fixed.shape[0]):
+        occ[(fixed[i, 1] + r) * ww + fixed[i, 0] + r] = True
+    kept = np.empty(cand.shape[0], dtype=np.int64)
+    nk = 0
+    for i in range(cand.shape[0]):
+        if nk >= max_count:
+            break
+        c = (cand[i, 1] + r) * ww + cand[i, 0] + r
+        ok = True
+        for k in range(rel.shape[0]):
+            if occ[c + rel[k]]:
+                ok = False
+                break
+        if ok:
+            occ[c] = True
+            kept[nk] = i
+            nk += 1
+    return kept[:nk]

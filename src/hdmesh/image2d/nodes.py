@@ -27,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 
 from hdmesh.geometry.chord import chord_removable
-from hdmesh.geometry.pointgrid import PointGrid, select_spaced, triangle_is_empty
+from hdmesh.geometry.pointgrid import (PointGrid, select_spaced, select_spaced_pixels, spacing_offsets,
+                                      triangle_is_empty)
 from hdmesh.image2d.raster import raster_inside
 from hdmesh.image2d.contours import loop_signed_area2
 
@@ -122,7 +123,7 @@ def simplify_loops(loops_xy, *, tolerance: float = 1.0, max_length: float = np.i
 def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_response, grad2,
                    corner_distance: int = 2) -> np.ndarray:
     """Select up to ``count`` interior nodes (m, 2) int64 ``(x, y)`` (see module docstring)."""
-    from hdmesh.image2d.saliency import susan_corners
+    from hdmesh.image2d.ranking import corner_peaks, descending_order
 
     h, w = mask.shape
     if count <= 0 or not loops_xy:
@@ -130,21 +131,24 @@ def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_respons
     seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1, axis=0)]) for lp in loops_xy]).astype(np.int64)
     inside, _on = raster_inside(seg, h, w)
     inside &= mask
-    ys, xs = np.nonzero(inside)
-    if len(ys) == 0:
+    flat = np.flatnonzero(inside)  # raster order
+    if len(flat) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    raster = ys.astype(np.int64) * w + xs
-    corners = susan_corners(np.where(inside, corner_response, 0.0), min_distance=corner_distance)
+    # corners (susan_corners of the response inside) by decreasing response, ties by raster index
+    response = np.ascontiguousarray(corner_response, dtype=np.float64)
+    corners = corner_peaks(response, inside, int(corner_distance))
+    corners = corners[np.lexsort((corners, -response.ravel()[corners]))]
     is_corner = np.zeros(h * w, dtype=bool)
-    rank_c = np.zeros(h * w, dtype=np.float64)
-    if len(corners):
-        cr = corners[:, 1] * w + corners[:, 0]
-        is_corner[cr] = True
-        rank_c[cr] = corner_response[corners[:, 1], corners[:, 0]]
-    key1 = np.where(is_corner[raster], 0, 1)
-    key2 = np.where(is_corner[raster], -rank_c[raster], -grad2[ys, xs])
-    order = np.lexsort((raster, key2, key1))
-    cand = np.column_stack([xs[order], ys[order]]).astype(np.int64)
-    fixed = np.concatenate(loops_xy).astype(np.int64)
-    kept = select_spaced(cand, fixed, float(spacing), int(count), w, h)
+    is_corner[corners] = True
+    rest = flat[~is_corner[flat]]
+    # then every other pixel by decreasing gradient energy, ties by raster index (a stable sort)
+    rest = rest[descending_order(np.ascontiguousarray(grad2, dtype=np.float64).ravel()[rest])]
+    ranked = np.concatenate([corners, rest])
+    cand = np.column_stack([ranked % w, ranked // w]).astype(np.int64)
+    fixed = np.ascontiguousarray(np.concatenate(loops_xy), dtype=np.int64)
+    offsets = spacing_offsets(float(spacing))
+    if len(offsets) <= 64 and fixed.min() >= 0 and fixed[:, 0].max() < w and fixed[:, 1].max() < h:
+        kept = select_spaced_pixels(cand, fixed, offsets, int(count), w, h)
+    else:
+        kept = select_spaced(cand, fixed, float(spacing), int(count), w, h)
     return cand[kept]

@@ -68,14 +68,13 @@ def susan_usan(image, *, t: float = 20.0) -> np.ndarray:
     if not t > 0:
         raise OptionError(f"SUSAN brightness threshold t must be > 0, got {t}")
     a = np.ascontiguousarray(image, dtype=np.float64)
-    pad = np.pad(a, 3, mode="edge")
     integral = bool(a.size) and bool(np.all(a == np.round(a))) and a.min() >= 0 and a.max() <= 65535
     if integral:
         # the same values as the formula, looked up: differences of integers
         span = int(a.max() - a.min())
         lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
-        return usan_lut(pad.astype(np.int64), lut, span, SUSAN_OFFSETS)
-    return usan_float(pad, float(t), SUSAN_OFFSETS)
+        return usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS)
+    return usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS)
 
 
 

@@ -1,7 +1,12 @@
 """USAN area loops of the SUSAN corner detector (Smith and Brady 1997), numba.
 
-The 37-pixel circular mask, with a look-up table for 8-bit images and the float form otherwise;
+The 37-pixel circular mask, with a look-up table for integer images and the float form otherwise;
 :mod:`hdmesh.image2d.saliency` turns the areas into the corner response.
+
+Both loops run *row by row and offset by offset*: for one image row, the mask offsets are taken in
+their fixed order and each adds its term to the whole row of sums.  Every pixel therefore sums its
+37 terms in exactly the offset order (the same float result, bit for bit, as a per-pixel loop), while
+the inner loop reads two contiguous rows (about twice as fast as a pixel-by-pixel gather).
 """
 
 from __future__ import annotations
@@ -17,12 +22,13 @@ def usan_lut(pad, lut, span, offsets):
     w = pad.shape[1] - 6
     out = np.zeros((h, w), dtype=np.float64)
     for y in range(h):
-        for x in range(w):
-            c0 = pad[y + 3, x + 3]
-            acc = 0.0
-            for k in range(offsets.shape[0]):
-                acc += lut[pad[y + 3 + offsets[k, 0], x + 3 + offsets[k, 1]] - c0 + span]
-            out[y, x] = acc
+        acc = out[y]
+        c = pad[y + 3, 3:3 + w]
+        for k in range(offsets.shape[0]):
+            row = pad[y + 3 + offsets[k, 0]]
+            o = 3 + offsets[k, 1]
+            for x in range(w):
+                acc[x] += lut[np.int64(row[x + o]) - np.int64(c[x]) + span]
     return out
 
 
@@ -33,11 +39,12 @@ def usan_float(pad, t, offsets):
     w = pad.shape[1] - 6
     out = np.zeros((h, w), dtype=np.float64)
     for y in range(h):
-        for x in range(w):
-            c0 = pad[y + 3, x + 3]
-            acc = 0.0
-            for k in range(offsets.shape[0]):
-                d = (pad[y + 3 + offsets[k, 0], x + 3 + offsets[k, 1]] - c0) / t
-                acc += np.exp(-(d ** 6))
-            out[y, x] = acc
+        acc = out[y]
+        c = pad[y + 3, 3:3 + w]
+        for k in range(offsets.shape[0]):
+            row = pad[y + 3 + offsets[k, 0]]
+            o = 3 + offsets[k, 1]
+            for x in range(w):
+                d = (row[x + o] - c[x]) / t
+                acc[x] += np.exp(-(d ** 6))
     return out
