@@ -142,10 +142,11 @@ def spacing_offsets(spacing: float) -> np.ndarray:
 
 @njit(cache=True)
 def select_spaced_pixels(cand, fixed, offsets, max_count, width, height):
-    """:func:`select_spaced` for integer points inside ``[0, width) x [0, height)`` and a small
-    spacing: an occupancy raster replaces the bucket lists, so each candidate costs ``len(offsets)``
-    lookups in one compact array (no pointer chasing).  ``offsets`` from :func:`spacing_offsets`;
-    the kept rows are the same as :func:`select_spaced`'s."""
+    """:func:`select_spaced` for pixels and a small spacing: ``cand`` (m,) are raster indices
+    ``y * width + x`` of pixels of the ``width x height`` frame, ``fixed`` (k, 2) ``(x, y)`` points
+    inside it.  An occupancy raster replaces the bucket lists, so each candidate costs
+    ``len(offsets)`` lookups in one compact array (no pointer chasing).  ``offsets`` from
+    :func:`spacing_offsets`; the kept positions are those :func:`select_spaced` keeps."""
     r = 0
     for k in range(offsets.shape[0]):
         r = max(r, abs(offsets[k, 0]), abs(offsets[k, 1]))
@@ -161,7 +162,8 @@ def select_spaced_pixels(cand, fixed, offsets, max_count, width, height):
     for i in range(cand.shape[0]):
         if nk >= max_count:
             break
-        c = (cand[i, 1] + r) * ww + cand[i, 0] + r
+        y = cand[i] // width
+        c = (y + r) * ww + cand[i] - y * width + r
         ok = True
         for k in range(rel.shape[0]):
             if occ[c + rel[k]]:

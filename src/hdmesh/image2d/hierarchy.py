@@ -177,6 +177,7 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     """
     from hdmesh.image2d.contours import mask_loops
     from hdmesh.image2d.nodes import interior_nodes, simplify_loops
+    from hdmesh.image2d.ranking import raster_order
 
     raw = mask_loops(mask)
     if not raw:
@@ -205,7 +206,7 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     allpts = np.concatenate([bpts, inner]).astype(np.int64)
     is_b = np.zeros(len(allpts), dtype=bool)
     is_b[:nb] = True
-    order = np.lexsort((allpts[:, 0], allpts[:, 1]))  # raster order: y, then x
+    order = raster_order(allpts)  # y, then x (a stable radix sort: lexsort's order, faster)
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
     points = allpts[order]
@@ -262,7 +263,8 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     interior = ids[~level.is_boundary]
     eligible[interior[deg[interior] <= max_degree]] = True
     limit = -1 if remove is None else max(0, removal_target(level.n_nodes, remove) - len(removed_b))
-    removed_i = greedy_independent(cost_order, eligible, indptr, indices, marked, limit)
+    # only the eligible ids, still in cost order (the greedy skips the others anyway)
+    removed_i = greedy_independent(cost_order[eligible[cost_order]], eligible, indptr, indices, marked, limit)
     return np.array(sorted(removed_b), dtype=np.int64), np.sort(removed_i), new_loops
 
 
@@ -288,9 +290,10 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
     """
     from hdmesh.geometry.chord import chord_distances
     from hdmesh.geometry.pointgrid import PointGrid
+    from hdmesh.image2d.ranking import ascending_order
 
     n = len(points)
-    cost_order = np.lexsort((np.arange(n), np.asarray(cost, dtype=np.float64))).astype(np.int64)
+    cost_order = ascending_order(cost)  # by (cost, id): lexsort's order by a stable radix sort
     lv = level0
     out = [lv]
     sp = float(spacing)
@@ -492,12 +495,11 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     r = susan_response(luma, t=susan_t, geometric=susan_geometric)
     gx, gy = gradient(luma)
     grad2 = gx * gx + gy * gy
-    cost_map = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m)
 
     points, is_b, loops, tol = initial_nodes(luma, m, nodes=int(nodes), spacing=sp, boundary_tolerance=boundary_tolerance,
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2, contour=contour)
     n = len(points)
-    cost = cost_map[points[:, 1], points[:, 0]]
+    cost = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m, at=(points[:, 1], points[:, 0]))
     ids0 = np.arange(n, dtype=np.int64)
     lv = Level(0, ids0, level_simplices(points, ids0, loops), is_b, tuple(loops), {})
     if progress is not None:

@@ -144,11 +144,12 @@ def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_respons
     # then every other pixel by decreasing gradient energy, ties by raster index (a stable sort)
     rest = rest[descending_order(np.ascontiguousarray(grad2, dtype=np.float64).ravel()[rest])]
     ranked = np.concatenate([corners, rest])
-    cand = np.column_stack([ranked % w, ranked // w]).astype(np.int64)
     fixed = np.ascontiguousarray(np.concatenate(loops_xy), dtype=np.int64)
     offsets = spacing_offsets(float(spacing))
     if len(offsets) <= 64 and fixed.min() >= 0 and fixed[:, 0].max() < w and fixed[:, 1].max() < h:
-        kept = select_spaced_pixels(cand, fixed, offsets, int(count), w, h)
+        # small spacing (the dense case): an occupancy raster, same picks as the bucket grid
+        kept = ranked[select_spaced_pixels(ranked, fixed, offsets, int(count), w, h)]
     else:
-        kept = select_spaced(cand, fixed, float(spacing), int(count), w, h)
-    return cand[kept]
+        cand = np.column_stack([ranked % w, ranked // w]).astype(np.int64)
+        kept = ranked[select_spaced(cand, fixed, float(spacing), int(count), w, h)]
+    return np.column_stack([kept % w, kept // w]).astype(np.int64)

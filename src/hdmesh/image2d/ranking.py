@@ -11,7 +11,8 @@ the same results exactly:
   smooth images) and their windows;
 * :func:`descending_order` is a stable LSD radix sort of the float keys' bit patterns (for
   non-negative floats the bit pattern orders as the value does), so equal keys keep their input
-  (raster) order, as ``lexsort((raster, -key))`` does.
+  (raster) order, as ``lexsort((raster, -key))`` does; :func:`ascending_order` and
+  :func:`raster_order` are the same sort for the levels' cost order and the nodes' raster order.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from numba import njit
 
 from hdmesh.errors import InputError
 
-__all__ = ["corner_peaks", "descending_order"]
+__all__ = ["corner_peaks", "descending_order", "ascending_order", "raster_order"]
 
 
 @njit(cache=True)
@@ -108,6 +109,61 @@ def _radix_order(keys):
     return idx
 
 
+@njit(cache=True)
+def _few_keys_order(keys, cap):
+    """Stable ascending order of uint64 ``keys`` holding at most ``cap`` distinct values, or an
+    empty array when they hold more: one hash pass numbers the distinct keys, they are sorted
+    alone, and one counting pass places every row (3 passes instead of the radix sort's 8)."""
+    n = keys.shape[0]
+    size = 16
+    while size < 4 * cap:
+        size *= 2
+    shift = np.uint64(64 - int(np.log2(size)))
+    used = np.zeros(size, dtype=np.bool_)
+    tkey = np.empty(size, dtype=np.uint64)
+    tid = np.empty(size, dtype=np.int64)
+    vals = np.empty(cap, dtype=np.uint64)
+    ids = np.empty(n, dtype=np.int64)
+    nd = 0
+    golden = np.uint64(0x9E3779B97F4A7C15)
+    for i in range(n):
+        k = keys[i]
+        h = np.int64((k * golden) >> shift)
+        while used[h] and tkey[h] != k:
+            h = (h + 1) & (size - 1)
+        if not used[h]:
+            if nd == cap:
+                return np.zeros(0, dtype=np.int64)
+            used[h] = True
+            tkey[h] = k
+            tid[h] = nd
+            vals[nd] = k
+            nd += 1
+        ids[i] = tid[h]
+    rank = np.empty(nd, dtype=np.int64)
+    rank[np.argsort(vals[:nd])] = np.arange(nd)
+    start = np.zeros(nd + 1, dtype=np.int64)
+    for i in range(n):
+        start[rank[ids[i]] + 1] += 1
+    for r in range(nd):
+        start[r + 1] += start[r]
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        r = rank[ids[i]]
+        out[start[r]] = i
+        start[r] += 1
+    return out
+
+
+def _stable_order(keys) -> np.ndarray:
+    """Stable ascending order of uint64 keys: by distinct values when there are few, else radix."""
+    if len(keys) >= 1 << 16:
+        out = _few_keys_order(keys, max(len(keys) // 16, 1))
+        if len(out):
+            return out
+    return _radix_order(keys)
+
+
 def descending_order(values) -> np.ndarray:
     """Stable order (n,) int64 of non-negative float64 ``values`` by decreasing value.
 
@@ -119,4 +175,39 @@ def descending_order(values) -> np.ndarray:
     v = np.ascontiguousarray(values, dtype=np.float64) + 0.0  # -0.0 + 0.0 is +0.0
     if len(v) and not v.min() >= 0:
         raise InputError("descending_order needs non-negative, non-NaN values")
-    return _radix_order(~v.view(np.uint64))
+    return _stable_order(~v.view(np.uint64))
+
+
+def ascending_order(values) -> np.ndarray:
+    """Stable order (n,) int64 of float64 ``values`` by increasing value: ``lexsort((arange(n), values))``.
+
+    ``-0.0`` and ``0.0`` tie, as they compare equal; with a NaN the order is numpy's lexsort.
+
+    >>> ascending_order(np.array([0.5, -2.0, 0.5, 0.0, -0.0])).tolist()
+    [1, 3, 4, 0, 2]
+    """
+    v = np.ascontiguousarray(values, dtype=np.float64) + 0.0  # -0.0 + 0.0 is +0.0
+    if np.isnan(v).any():
+        return np.lexsort((np.arange(len(v)), v)).astype(np.int64)
+    bits = v.view(np.uint64)
+    neg = v < 0
+    # the usual float -> unsigned map: negatives flipped whole, positives get the sign bit
+    key = np.where(neg, ~bits, bits | np.uint64(1 << 63))
+    return _stable_order(key)
+
+
+def raster_order(xy) -> np.ndarray:
+    """Stable order (n,) int64 of integer points ``xy`` (n, 2) by (y, x): ``lexsort((x, y))``.
+
+    >>> raster_order(np.array([[3, 1], [0, 2], [1, 1], [3, 1]])).tolist()
+    [2, 0, 3, 1]
+    """
+    p = np.asarray(xy, dtype=np.int64)
+    if len(p) == 0:
+        return np.zeros(0, dtype=np.int64)
+    x = p[:, 0] - p[:, 0].min()
+    y = p[:, 1] - p[:, 1].min()
+    span = int(x.max()) + 1
+    if (int(y.max()) + 1) * span >= 1 << 62:  # pragma: no cover - beyond any image
+        return np.lexsort((p[:, 0], p[:, 1])).astype(np.int64)
+    return _stable_order((y * span + x).astype(np.uint64))

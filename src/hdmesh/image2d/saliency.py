@@ -176,17 +176,25 @@ def node_cost(image, *, t: float = 20.0, geometric: float = 0.5, scaling: str = 
                            scaling=scaling, mask=mask)
 
 
-def cost_from_terms(grad2, response, geometric: float, *, scaling: str = "unit", mask=None) -> np.ndarray:
+def cost_from_terms(grad2, response, geometric: float, *, scaling: str = "unit", mask=None, at=None) -> np.ndarray:
     """:func:`node_cost` from its two terms already computed: ``grad2 = Ix^2 + Iy^2`` and the SUSAN
-    ``response`` R (inputs are not changed)."""
+    ``response`` R (inputs are not changed).  ``at = (rows, cols)`` gives the cost at those pixels
+    only (the same values as indexing the whole map; the 'object' scales still come from the whole
+    object)."""
     if scaling not in SALIENCY_SCALES:
         raise OptionError(f"saliency scaling must be one of {', '.join(SALIENCY_SCALES)}, got {scaling!r}")
-    gamma = response / (geometric * N_MAX)
+    grad2 = np.asarray(grad2)
+    g = geometric * N_MAX
     if scaling == "unit":
-        return grad2 + gamma
+        if at is not None:
+            return grad2[at] + np.asarray(response)[at] / g
+        return grad2 + response / g
+    gamma = response / g
     obj = np.ones(grad2.shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     terms = []
     for term in (grad2, gamma):
         top = float(term[obj].max()) if obj.any() else 0.0
+        if at is not None:
+            term = term[at]
         terms.append(term / top if top > 0 else term)
     return terms[0] + terms[1]
