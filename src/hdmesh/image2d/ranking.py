@@ -22,7 +22,7 @@ from numba import njit
 
 from hdmesh.errors import InputError
 
-__all__ = ["corner_peaks", "descending_order", "ascending_order", "raster_order"]
+__all__ = ["corner_peaks", "descending_order", "ascending_order", "raster_order", "radix_order"]
 
 
 @njit(cache=True)
@@ -74,8 +74,9 @@ def corner_peaks(response, inside, d):
 
 
 @njit(cache=True)
-def _radix_order(keys):
-    """Stable ascending order of uint64 ``keys`` (16-bit digits; a digit all keys share is skipped)."""
+def radix_order(keys):
+    """Stable ascending order (n,) int64 of uint64 ``keys``: an LSD radix sort with 16-bit digits
+    (a digit all keys share is skipped)."""
     n = keys.shape[0]
     cnt = np.zeros((4, 65536), dtype=np.int64)
     mask = np.uint64(0xFFFF)
@@ -161,7 +162,7 @@ def _stable_order(keys) -> np.ndarray:
         out = _few_keys_order(keys, max(len(keys) // 16, 1))
         if len(out):
             return out
-    return _radix_order(keys)
+    return radix_order(keys)
 
 
 def descending_order(values) -> np.ndarray:
