@@ -33,3 +33,57 @@ def greedy_independent(order, eligible, indptr, indices, marked, limit=-1):
         for q in range(indptr[v], indptr[v + 1]):
             marked[indices[q]] = True
     return out[:k]
+
+
+@njit(cache=True)
+def greedy_independent_by_rank(rank, eligible, indptr, indices, marked):
+    """The set :func:`greedy_independent` takes (no ``limit``), found in id order instead of cost order.
+
+    ``rank`` (n,) int64 is each vertex's position in the cost order.  The greedy walk takes ``v``
+    exactly when ``v`` is eligible, not marked beforehand, and no neighbour of lower rank was
+    taken, so ``v`` is decided after its lower-ranked candidate neighbours (an explicit stack,
+    each vertex decided once).  Visiting vertices in id order keeps neighbours close in memory
+    (ids of a mesh are spatially coherent; the cost order is not).  The adjacency must be
+    symmetric (a triangulation's is).  ``marked`` is not changed.  Returns the taken ids, sorted.
+    """
+    n = rank.shape[0]
+    state = np.zeros(n, dtype=np.int8)  # 0 undecided, 1 taken, 2 not taken
+    for v in range(n):
+        if marked[v] or not eligible[v]:
+            state[v] = 2
+    stack = np.empty(n, dtype=np.int64)
+    nt = 0
+    for v0 in range(n):
+        if state[v0] != 0:
+            continue
+        sp = 0
+        stack[sp] = v0
+        sp += 1
+        while sp > 0:
+            x = stack[sp - 1]
+            rx = rank[x]
+            verdict = 1
+            for q in range(indptr[x], indptr[x + 1]):
+                u = indices[q]
+                if rank[u] < rx:
+                    s = state[u]
+                    if s == 1:
+                        verdict = 2
+                        break
+                    if s == 0:
+                        verdict = 0
+                        stack[sp] = u
+                        sp += 1
+                        break
+            if verdict != 0:
+                state[x] = verdict
+                if verdict == 1:
+                    nt += 1
+                sp -= 1
+    out = np.empty(nt, dtype=np.int64)
+    k = 0
+    for v in range(n):
+        if state[v] == 1:
+            out[k] = v
+            k += 1
+    return out

@@ -221,7 +221,7 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
 
 
 def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: int, grid_args, alive,
-                  remove: float | None = None):
+                  remove: float | None = None, rank=None):
     """Choose the nodes removed going from ``level`` to the next one (sections 2.2-2.3).
 
     ``alive`` (N,) bool must be True exactly on ``level.node_ids`` (it is not
@@ -229,11 +229,13 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     (a fraction in (0, 1), optional) caps the step at ``round(remove * n)``
     nodes of the level's ``n``: the boundary nodes the chord test takes count
     first, the interior greedy stops when the total is reached (or earlier,
-    when the independence and degree rules leave no candidate).  Returns
-    ``(removed boundary ids, removed interior ids, new loops)``.
+    when the independence and degree rules leave no candidate).  ``rank`` (N,), optional, is the
+    inverse of ``cost_order`` (``rank[cost_order] = arange(N)``): with it and no ``remove`` the
+    same interior set is found in id order (:func:`~hdmesh.geometry.independent.greedy_independent_by_rank`,
+    cache-friendly).  Returns ``(removed boundary ids, removed interior ids, new loops)``.
     """
     from hdmesh.geometry.chord import chord_removable
-    from hdmesh.geometry.independent import greedy_independent
+    from hdmesh.geometry.independent import greedy_independent, greedy_independent_by_rank
     from hdmesh.geometry.tables2d import triangle_adjacency
     from hdmesh.image2d.contours import loop_signed_area2
     from hdmesh.image2d.nodes import valid_removals
@@ -262,6 +264,9 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     eligible = np.zeros(n, dtype=np.bool_)
     interior = ids[~level.is_boundary]
     eligible[interior[deg[interior] <= max_degree]] = True
+    if remove is None and rank is not None:
+        removed_i = greedy_independent_by_rank(rank, eligible, indptr, indices, marked)
+        return np.array(sorted(removed_b), dtype=np.int64), removed_i, new_loops
     limit = -1 if remove is None else max(0, removal_target(level.n_nodes, remove) - len(removed_b))
     # only the eligible ids, still in cost order (the greedy skips the others anyway)
     removed_i = greedy_independent(cost_order[eligible[cost_order]], eligible, indptr, indices, marked, limit)
@@ -294,6 +299,8 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
 
     n = len(points)
     cost_order = ascending_order(cost)  # by (cost, id): lexsort's order by a stable radix sort
+    rank = np.empty(n, dtype=np.int64)
+    rank[cost_order] = np.arange(n, dtype=np.int64)
     lv = level0
     out = [lv]
     sp = float(spacing)
@@ -328,7 +335,7 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
         prev_d = d
         frac = None if rlist is None else rlist[min(k - 1, len(rlist) - 1)]
         rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
-                                          grid_args=gargs, alive=alive, remove=frac)
+                                          grid_args=gargs, alive=alive, remove=frac, rank=rank)
         if len(rb) + len(ri) == 0:
             stopped = "nothing removable"
             break
