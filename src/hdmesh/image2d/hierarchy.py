@@ -113,7 +113,8 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     every level.
     """
     from hdmesh.kernel import constrained_delaunay2d
-    from hdmesh.kernel.cdt_removal import assemble_level, lawson_flip, merge_rows, remove_from_cdt
+    from hdmesh.kernel.cdt_removal import (assemble_level, assemble_near_seeds, lawson_flip, merge_kept_rows,
+                                          merge_rows, remove_from_cdt)
 
     n = len(points)
     removed = np.zeros(n, dtype=np.bool_)
@@ -152,6 +153,14 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         if lawson_flip(tri, seed, nxt_loop, xs, ys, n, np.zeros(len(tri), dtype=np.bool_)) < 0:
             raise AssertionError("local re-triangulation lost its orientation")  # pragma: no cover
         return canonical_simplices(tri)
+    if 16 * int(extra_seed.sum()) <= len(simplices):
+        # few seeds (the usual case: only boundary holes): flips on the rows near them, kept rows merged in place
+        keep2, drows, dkeys, flips = assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
+        if flips >= 0:
+            order = np.argsort(dkeys)
+            return merge_kept_rows(simplices, keep2, n, drows[order], dkeys[order])
+        if flips != -2:  # pragma: no cover
+            raise AssertionError("local re-triangulation lost its orientation")
     clean, ckeys, drows, dkeys, flips = assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
     if flips < 0:  # pragma: no cover
         raise AssertionError("local re-triangulation lost its orientation")

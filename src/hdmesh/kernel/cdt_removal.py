@@ -196,6 +196,13 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty):
     (one counting pass) plus the work near the seeds.  Flipped triangles are
     flagged in ``dirty`` (m,) bool.
     """
+    return _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, np.zeros(1, dtype=np.bool_), False)
+
+
+@njit(cache=True)
+def _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, allowed, bounded):
+    """:func:`lawson_flip`; ``bounded``: ``tri`` is only the part of a mesh around the seeds, and a
+    flip whose four corners are not all ``allowed`` returns -2 at once (see :func:`assemble_near_seeds`)."""
     m = tri.shape[0]
     cnt = np.zeros(n + 1, dtype=np.int64)
     for t in range(m):
@@ -239,6 +246,8 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty):
         d = tri[t2, j]
         if incircle(xs[c], ys[c], xs[u], ys[u], xs[w], ys[w], xs[d], ys[d]) <= 0:
             continue
+        if bounded and not (allowed[c] and allowed[u] and allowed[w] and allowed[d]):
+            return -2
         _materialize(t2, tri, nbr, cnt, vt)
         A = nbr[t, (i + 2) % 3]; B = nbr[t, (i + 1) % 3]
         C = nbr[t2, (j + 2) % 3]; D = nbr[t2, (j + 1) % 3]
@@ -346,3 +355,106 @@ def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
             a += 1
     drows, dkeys = rotate_min_first(drows0, n)
     return clean, ckeys, drows, dkeys, flips
+
+
+@njit(cache=True)
+def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
+    """:func:`assemble_level` when few rows seed the flips: the flips run on the rows near the seeds only.
+
+    ``F`` is the corners of the seed rows and of every row touching one; the flips see only the rows
+    with a corner in ``F`` (two read passes over the level instead of vertex -> triangle lists and a
+    neighbour table for all of it).  Every edge with an end in ``F`` has its true neighbour among
+    those rows; a flip whose four corners are all in ``F`` only examines such edges, so while every
+    flip stays inside ``F`` the flips are those of :func:`lawson_flip` on the whole level (the
+    result, the unique CDT, is the same).  A flip reaching outside ``F`` returns ``flips = -2``
+    (nothing changed: the caller uses :func:`assemble_level`).  Returns ``(keep2, changed rows,
+    their keys, flips)``: ``keep2`` marks the rows of ``simplices`` still unchanged (canonical and
+    in order), the changed rows (new and flipped, rotated min-first) are unsorted; ids < 2^21.
+    """
+    m0 = simplices.shape[0]
+    q = extra.shape[0]
+    f0 = np.zeros(n, dtype=np.bool_)
+    for j in range(q):
+        if extra_seed[j]:
+            f0[extra[j, 0]] = True; f0[extra[j, 1]] = True; f0[extra[j, 2]] = True
+    f = f0.copy()
+    for t in range(m0):
+        if keep[t]:
+            a = simplices[t, 0]; b = simplices[t, 1]; c = simplices[t, 2]
+            if f0[a] or f0[b] or f0[c]:
+                f[a] = True; f[b] = True; f[c] = True
+    for j in range(q):
+        a = extra[j, 0]; b = extra[j, 1]; c = extra[j, 2]
+        if f0[a] or f0[b] or f0[c]:
+            f[a] = True; f[b] = True; f[c] = True
+    nl = 0
+    for t in range(m0):
+        if keep[t] and (f[simplices[t, 0]] or f[simplices[t, 1]] or f[simplices[t, 2]]):
+            nl += 1
+    for j in range(q):
+        if f[extra[j, 0]] or f[extra[j, 1]] or f[extra[j, 2]]:
+            nl += 1
+    tri = np.empty((nl, 3), dtype=np.int64)
+    src = np.empty(nl, dtype=np.int64)  # row of simplices, or m0 + row of extra
+    seed = np.zeros(nl, dtype=np.bool_)
+    k = 0
+    for t in range(m0):
+        if keep[t] and (f[simplices[t, 0]] or f[simplices[t, 1]] or f[simplices[t, 2]]):
+            tri[k, 0] = simplices[t, 0]; tri[k, 1] = simplices[t, 1]; tri[k, 2] = simplices[t, 2]
+            src[k] = t
+            k += 1
+    for j in range(q):
+        if f[extra[j, 0]] or f[extra[j, 1]] or f[extra[j, 2]]:
+            tri[k, 0] = extra[j, 0]; tri[k, 1] = extra[j, 1]; tri[k, 2] = extra[j, 2]
+            src[k] = m0 + j
+            seed[k] = extra_seed[j]
+            k += 1
+    dirty = np.zeros(nl, dtype=np.bool_)
+    flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True)
+    keep2 = keep.copy()
+    if flips < 0:
+        return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
+    rows = np.empty((q + nl, 3), dtype=np.int64)
+    for j in range(q):
+        rows[j, 0] = extra[j, 0]; rows[j, 1] = extra[j, 1]; rows[j, 2] = extra[j, 2]
+    nr = q
+    for k in range(nl):
+        r = src[k]
+        if r >= m0:
+            rows[r - m0, 0] = tri[k, 0]; rows[r - m0, 1] = tri[k, 1]; rows[r - m0, 2] = tri[k, 2]
+        elif dirty[k]:
+            keep2[r] = False
+            rows[nr, 0] = tri[k, 0]; rows[nr, 1] = tri[k, 1]; rows[nr, 2] = tri[k, 2]
+            nr += 1
+    drows, dkeys = rotate_min_first(rows[:nr], n)
+    return keep2, drows, dkeys, flips
+
+
+@njit(cache=True)
+def merge_kept_rows(simplices, keep, n, b_rows, b_keys):
+    """:func:`merge_rows` of the kept rows of canonical ``simplices`` (keys made on the fly, no copy)
+    with rows ``b_rows`` sorted by their keys ``b_keys`` (all keys distinct, ids < 2^21)."""
+    m0 = simplices.shape[0]
+    na = 0
+    for t in range(m0):
+        if keep[t]:
+            na += 1
+    nb = b_keys.shape[0]
+    out = np.empty((na + nb, 3), dtype=np.int64)
+    j = 0
+    k = 0
+    for t in range(m0):
+        if not keep[t]:
+            continue
+        key = (simplices[t, 0] * n + simplices[t, 1]) * n + simplices[t, 2]
+        while j < nb and b_keys[j] < key:
+            out[k, 0] = b_rows[j, 0]; out[k, 1] = b_rows[j, 1]; out[k, 2] = b_rows[j, 2]
+            j += 1
+            k += 1
+        out[k, 0] = simplices[t, 0]; out[k, 1] = simplices[t, 1]; out[k, 2] = simplices[t, 2]
+        k += 1
+    while j < nb:
+        out[k, 0] = b_rows[j, 0]; out[k, 1] = b_rows[j, 1]; out[k, 2] = b_rows[j, 2]
+        j += 1
+        k += 1
+    return out
