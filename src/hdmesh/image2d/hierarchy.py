@@ -93,6 +93,9 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
     local = np.searchsorted(ids, seg)
     if np.any(local >= len(ids)) or np.any(ids[np.minimum(local, len(ids) - 1)] != seg):
         raise InputError("loops refer to nodes that are not in node_ids")
+    if len(ids) == len(pts) and (not len(ids) or (ids[0] == 0 and ids[-1] == len(ids) - 1)):
+        # sorted distinct ids covering every point (level 0): the identity, no gathers
+        return canonical_simplices(np.asarray(constrained_delaunay2d(pts, local), dtype=np.int64))
     tri = np.asarray(constrained_delaunay2d(pts[ids], local), dtype=np.int64)
     return canonical_simplices(ids[tri])
 

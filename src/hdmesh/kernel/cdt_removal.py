@@ -26,10 +26,11 @@ def _ear_clip(poly, k, xs, ys, out, no):
     An ear ``(a, b, c)`` goes when it is strictly convex and no other polygon
     vertex is inside its circle (the kernel's perturbed incircle).  Such a
     triangle is constrained Delaunay for the polygon, so it belongs to the
-    unique CDT whatever the order.  Returns the new row count, or -1 when no
-    ear qualifies (the caller then uses the kernel on this hole).
+    unique CDT whatever the order.  ``poly`` is overwritten.  Returns the new
+    row count, or -1 when no ear qualifies (the caller then uses the kernel on
+    this hole).
     """
-    p = poly[:k].copy()
+    p = poly  # overwritten: the caller refills it for every hole (no allocation per hole)
     while k > 3:
         found = False
         for i in range(k):
