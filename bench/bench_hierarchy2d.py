@@ -14,6 +14,7 @@ in this run:
   (choosing the removed set + the rebuild by ``level_simplices``);
 * the baseline: one ``hdmesh.delaunay2d`` of the same N points;
 * ratio = (level 0 + all coarser levels) / baseline (issue: must <= 5, goal <= 2);
+* the whole ``mesh2d`` call (node selection + level 0 + levels) / baseline (issue 16: must <= 4, goal <= 2.5);
 * peak RSS of the process.
 
 Levels are rebuilt from scratch (``level_simplices``), exactly as the stream
@@ -100,7 +101,8 @@ def run(n_nodes: int, levels: int | None):
     print(f"hierarchy, rebuild every level from scratch:                    {t_rlevels:.3f} s  "
           f"-> ratio {t_rlevels / t_base:.2f}x")
     print(f"local and rebuilt levels identical: {same}")
-    print(f"whole mesh2d call incl. node selection (local): {t_end - t0:.3f} s = {(t_end - t0) / t_base:.2f}x")
+    print(f"whole mesh2d call (node selection + level 0 + levels, what hdmesh.mesh2d costs): {t_end - t0:.3f} s "
+          f"= {(t_end - t0) / t_base:.2f}x one Delaunay (must <= 4, goal <= 2.5)")
     print(f"peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
 
 
