@@ -188,4 +188,6 @@ def test_local_lawson_assembly_equals_whole_level():
     keep2, drows, dkeys, flips2 = assemble_near_seeds(spoiled, keep, extra, seed, nxt, xs, ys, n)
     assert flips2 > 0  # (-2 would mean: a flip left the rows near the seeds, the caller falls back)
     o = np.argsort(dkeys)
-    assert np.array_equal(merge_kept_rows(spoiled, keep2, n, drows[o], dkeys[o]), good)
+    out = np.empty((np.count_nonzero(keep2) + len(dkeys), 3), dtype=np.int64)
+    assert merge_kept_rows(spoiled, keep2, n, drows[o], dkeys[o], out) == len(out)
+    assert np.array_equal(out, good)

@@ -147,7 +147,7 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     # seeds: the holes of removed boundary nodes (a reflex one lets nodes see each other across the
     # new chord) and the kernel-filled holes; interior holes are final (their ears are constrained
     # Delaunay and their link edges stay locally Delaunay); the tests check every level against a rebuild
-    extra = np.ascontiguousarray(np.concatenate(parts), dtype=np.int64)
+    extra = new if len(parts) == 1 else np.ascontiguousarray(np.concatenate(parts), dtype=np.int64)
     extra_seed = np.ones(len(extra), dtype=np.bool_)
     extra_seed[:len(new)] = boundary_removed[src]
     if n >= 1 << 21:
@@ -161,7 +161,10 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         keep2, drows, dkeys, flips = assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
         if flips >= 0:
             order = np.argsort(dkeys)
-            return merge_kept_rows(simplices, keep2, n, drows[order], dkeys[order])
+            # filled in place: a numpy-owned array, which a Level can then hold without a copy
+            out = np.empty((np.count_nonzero(keep2) + len(dkeys), 3), dtype=np.int64)
+            merge_kept_rows(simplices, keep2, n, drows[order], dkeys[order], out)
+            return out
         if flips != -2:  # pragma: no cover
             raise AssertionError("local re-triangulation lost its orientation")
     clean, ckeys, drows, dkeys, flips = assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
@@ -360,7 +363,11 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
             bmask = np.zeros(n, dtype=np.bool_)
             bmask[rb] = True
             simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask)
-        lv = Level(k, ids, simp, is_boundary_global[ids], tuple(new_loops),
+        isb = is_boundary_global[ids]
+        for a in (ids, simp, isb):  # fresh arrays that own their data: the Level shares them (no copy)
+            if a.base is None:
+                a.setflags(write=False)
+        lv = Level(k, ids, simp, isb, tuple(new_loops),
                    {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
         out.append(lv)
         if progress is not None:

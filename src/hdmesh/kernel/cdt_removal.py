@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.kernel.canonical import rotate_min_first
+from hdmesh.kernel.canonical import _min_first, rotate_min_first
 from hdmesh.kernel.csr import counts_to_offsets
 from hdmesh.kernel.predicates2d import incircle, orient2d
 
@@ -388,60 +388,65 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
         a = extra[j, 0]; b = extra[j, 1]; c = extra[j, 2]
         if f0[a] or f0[b] or f0[c]:
             f[a] = True; f[b] = True; f[c] = True
+    lsrc = np.empty(m0 + q, dtype=np.int64)  # rows near the seeds: row of simplices, or m0 + row of extra
     nl = 0
     for t in range(m0):
         if keep[t] and (f[simplices[t, 0]] or f[simplices[t, 1]] or f[simplices[t, 2]]):
+            lsrc[nl] = t
             nl += 1
     for j in range(q):
         if f[extra[j, 0]] or f[extra[j, 1]] or f[extra[j, 2]]:
+            lsrc[nl] = m0 + j
             nl += 1
     tri = np.empty((nl, 3), dtype=np.int64)
-    src = np.empty(nl, dtype=np.int64)  # row of simplices, or m0 + row of extra
+    src = lsrc[:nl].copy()
     seed = np.zeros(nl, dtype=np.bool_)
-    k = 0
-    for t in range(m0):
-        if keep[t] and (f[simplices[t, 0]] or f[simplices[t, 1]] or f[simplices[t, 2]]):
-            tri[k, 0] = simplices[t, 0]; tri[k, 1] = simplices[t, 1]; tri[k, 2] = simplices[t, 2]
-            src[k] = t
-            k += 1
-    for j in range(q):
-        if f[extra[j, 0]] or f[extra[j, 1]] or f[extra[j, 2]]:
-            tri[k, 0] = extra[j, 0]; tri[k, 1] = extra[j, 1]; tri[k, 2] = extra[j, 2]
-            src[k] = m0 + j
-            seed[k] = extra_seed[j]
-            k += 1
+    for k in range(nl):
+        r = src[k]
+        if r < m0:
+            tri[k, 0] = simplices[r, 0]; tri[k, 1] = simplices[r, 1]; tri[k, 2] = simplices[r, 2]
+        else:
+            tri[k, 0] = extra[r - m0, 0]; tri[k, 1] = extra[r - m0, 1]; tri[k, 2] = extra[r - m0, 2]
+            seed[k] = extra_seed[r - m0]
     dirty = np.zeros(nl, dtype=np.bool_)
     flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True)
     keep2 = keep.copy()
     if flips < 0:
         return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
-    rows = np.empty((q + nl, 3), dtype=np.int64)
+    nd = 0
+    for k in range(nl):
+        if src[k] < m0 and dirty[k]:
+            nd += 1
+    drows = np.empty((q + nd, 3), dtype=np.int64)
+    dkeys = np.empty(q + nd, dtype=np.int64)
     for j in range(q):
-        rows[j, 0] = extra[j, 0]; rows[j, 1] = extra[j, 1]; rows[j, 2] = extra[j, 2]
+        a, b, c = _min_first(extra[j, 0], extra[j, 1], extra[j, 2])
+        drows[j, 0] = a; drows[j, 1] = b; drows[j, 2] = c
+        dkeys[j] = (a * n + b) * n + c
     nr = q
     for k in range(nl):
         r = src[k]
+        if r < m0 and not dirty[k]:
+            continue
+        a, b, c = _min_first(tri[k, 0], tri[k, 1], tri[k, 2])
         if r >= m0:
-            rows[r - m0, 0] = tri[k, 0]; rows[r - m0, 1] = tri[k, 1]; rows[r - m0, 2] = tri[k, 2]
-        elif dirty[k]:
+            i = r - m0  # a new row, perhaps flipped
+        else:
             keep2[r] = False
-            rows[nr, 0] = tri[k, 0]; rows[nr, 1] = tri[k, 1]; rows[nr, 2] = tri[k, 2]
+            i = nr
             nr += 1
-    drows, dkeys = rotate_min_first(rows[:nr], n)
+        drows[i, 0] = a; drows[i, 1] = b; drows[i, 2] = c
+        dkeys[i] = (a * n + b) * n + c
     return keep2, drows, dkeys, flips
 
 
 @njit(cache=True)
-def merge_kept_rows(simplices, keep, n, b_rows, b_keys):
+def merge_kept_rows(simplices, keep, n, b_rows, b_keys, out):
     """:func:`merge_rows` of the kept rows of canonical ``simplices`` (keys made on the fly, no copy)
-    with rows ``b_rows`` sorted by their keys ``b_keys`` (all keys distinct, ids < 2^21)."""
+    with rows ``b_rows`` sorted by their keys ``b_keys`` (all keys distinct, ids < 2^21), into
+    ``out`` (kept count + len(b_keys), 3)."""
     m0 = simplices.shape[0]
-    na = 0
-    for t in range(m0):
-        if keep[t]:
-            na += 1
     nb = b_keys.shape[0]
-    out = np.empty((na + nb, 3), dtype=np.int64)
     j = 0
     k = 0
     for t in range(m0):
@@ -458,4 +463,4 @@ def merge_kept_rows(simplices, keep, n, b_rows, b_keys):
         out[k, 0] = b_rows[j, 0]; out[k, 1] = b_rows[j, 1]; out[k, 2] = b_rows[j, 2]
         j += 1
         k += 1
-    return out
+    return k
