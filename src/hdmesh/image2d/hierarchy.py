@@ -100,12 +100,13 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
     return canonical_simplices(ids[tri])
 
 
-def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None) -> np.ndarray:
+def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None, *, coords=None) -> np.ndarray:
     """The next level's triangles by local re-triangulation of the holes of an independent set.
 
     ``loops`` are the next level's (simplified) loops; ``boundary_removed``
     (N,) bool marks the removed boundary nodes (default: every removed node,
-    the safe choice).  Each hole is filled
+    the safe choice); ``coords`` (optional) is ``(x, y)`` of ``points`` as contiguous int64
+    columns, made once per hierarchy by the caller.  Each hole is filled
     with constrained Delaunay ears (:func:`hdmesh.kernel.cdt_removal.remove_from_cdt`;
     a hole where no ear qualifies is triangulated by the kernel as a polygon
     of its own), then Lawson flips from the new triangles restore the
@@ -124,8 +125,9 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     removed[removed_ids] = True
     if boundary_removed is None:
         boundary_removed = removed
-    xs = np.ascontiguousarray(points[:, 0])
-    ys = np.ascontiguousarray(points[:, 1])
+    if coords is None:
+        coords = (np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]))
+    xs, ys = coords
     keep, new, src, failed = remove_from_cdt(simplices, removed, xs, ys)
     parts = [new]
     for v in failed.tolist():
@@ -316,6 +318,7 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
     cost_order = ascending_order(cost)  # by (cost, id): lexsort's order by a stable radix sort
     rank = np.empty(n, dtype=np.int64)
     rank[cost_order] = np.arange(n, dtype=np.int64)
+    coords = (np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]))  # once, not per level
     lv = level0
     out = [lv]
     sp = float(spacing)
@@ -362,7 +365,8 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
         else:
             bmask = np.zeros(n, dtype=np.bool_)
             bmask[rb] = True
-            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask)
+            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask,
+                                         coords=coords)
         isb = is_boundary_global[ids]
         for a in (ids, simp, isb):  # fresh arrays that own their data: the Level shares them (no copy)
             if a.base is None:
