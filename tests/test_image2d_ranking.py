@@ -14,7 +14,8 @@ from numba import njit
 from hdmesh.geometry.independent import greedy_independent, greedy_independent_by_rank
 from hdmesh.geometry.pointgrid import select_spaced, select_spaced_pixels, spacing_offsets
 from hdmesh.geometry.tables2d import triangle_adjacency
-from hdmesh.image2d.ranking import ascending_order, corner_peaks, descending_order, radix_order, raster_order
+from hdmesh.image2d.ranking import (ascending_order, corner_peaks, descending_order, edge_candidates, radix_order,
+                                   raster_order)
 from hdmesh.image2d.saliency import SUSAN_OFFSETS, susan_corners, susan_usan
 
 
@@ -94,6 +95,24 @@ def test_orders_equal_lexsort(n, distinct):
     assert np.array_equal(raster_order(xy), np.lexsort((xy[:, 0], xy[:, 1])))
     keys = rng.integers(0, 2**62, n)
     assert np.array_equal(radix_order(keys.view(np.uint64)), np.argsort(keys, kind="stable"))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_edge_candidates_equal_the_lexsort_of_non_corners(seed):
+    rng = np.random.default_rng(seed)
+    h, w = 300, 280  # > 2^16 pixels: the distinct-key path
+    inside = rng.random((h, w)) < 0.7
+    energy = rng.integers(0, 50, (h, w)) / 3.0
+    energy[rng.random((h, w)) < 0.05] = -0.0
+    corners = np.sort(rng.choice(np.flatnonzero(inside), 40, replace=False))
+    flat = np.flatnonzero(inside)
+    rest = flat[~np.isin(flat, corners)]
+    ref = rest[np.lexsort((rest, -energy.ravel()[rest]))]
+    assert np.array_equal(edge_candidates(inside, corners, energy), ref)
+    energy[0, 0] = -1.0
+    inside[0, 0] = True
+    with pytest.raises(ValueError):
+        edge_candidates(inside, corners, energy)
 
 
 def test_ascending_order_with_nan_is_lexsorts():

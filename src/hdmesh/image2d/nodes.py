@@ -123,7 +123,7 @@ def simplify_loops(loops_xy, *, tolerance: float = 1.0, max_length: float = np.i
 def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_response, grad2,
                    corner_distance: int = 2) -> np.ndarray:
     """Select up to ``count`` interior nodes (m, 2) int64 ``(x, y)`` (see module docstring)."""
-    from hdmesh.image2d.ranking import corner_peaks, descending_order
+    from hdmesh.image2d.ranking import corner_peaks, edge_candidates
 
     h, w = mask.shape
     if count <= 0 or not loops_xy:
@@ -131,19 +131,14 @@ def interior_nodes(mask, loops_xy, *, count: int, spacing: float, corner_respons
     seg = np.concatenate([np.column_stack([lp, np.roll(lp, -1, axis=0)]) for lp in loops_xy]).astype(np.int64)
     inside, _on = raster_inside(seg, h, w)
     inside &= mask
-    flat = np.flatnonzero(inside)  # raster order
-    if len(flat) == 0:
+    if not inside.any():
         return np.zeros((0, 2), dtype=np.int64)
     # corners (susan_corners of the response inside) by decreasing response, ties by raster index
     response = np.ascontiguousarray(corner_response, dtype=np.float64)
-    corners = corner_peaks(response, inside, int(corner_distance))
-    corners = corners[np.lexsort((corners, -response.ravel()[corners]))]
-    is_corner = np.zeros(h * w, dtype=bool)
-    is_corner[corners] = True
-    rest = flat[~is_corner[flat]]
+    corners = corner_peaks(response, inside, int(corner_distance))  # raster order
     # then every other pixel by decreasing gradient energy, ties by raster index (a stable sort)
-    rest = rest[descending_order(np.ascontiguousarray(grad2, dtype=np.float64).ravel()[rest])]
-    ranked = np.concatenate([corners, rest])
+    rest = edge_candidates(inside, corners, grad2)
+    ranked = np.concatenate([corners[np.lexsort((corners, -response.ravel()[corners]))], rest])
     fixed = np.ascontiguousarray(np.concatenate(loops_xy), dtype=np.int64)
     offsets = spacing_offsets(float(spacing))
     if len(offsets) <= 64 and fixed.min() >= 0 and fixed[:, 0].max() < w and fixed[:, 1].max() < h:

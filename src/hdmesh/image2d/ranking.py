@@ -22,7 +22,7 @@ from numba import njit
 
 from hdmesh.errors import InputError
 
-__all__ = ["corner_peaks", "descending_order", "ascending_order", "raster_order", "radix_order"]
+__all__ = ["corner_peaks", "edge_candidates", "descending_order", "ascending_order", "raster_order", "radix_order"]
 
 
 @njit(cache=True)
@@ -71,6 +71,58 @@ def corner_peaks(response, inside, d):
                 out[k] = y * w + x
                 k += 1
     return out[:k]
+
+
+@njit(cache=True)
+def _edge_keys(inside, corners, energy):
+    """The inside pixels that are not ``corners`` (sorted raster indices), in raster order, and their
+    sort keys: the complement of the bit pattern of ``energy + 0.0`` (ascending key = decreasing
+    energy); ``ok`` is False when an energy is negative or NaN."""
+    h, w = inside.shape
+    n = 0
+    for y in range(h):
+        for x in range(w):
+            if inside[y, x]:
+                n += 1
+    idx = np.empty(n, dtype=np.int64)
+    keys = np.empty(n, dtype=np.uint64)
+    flat = energy.ravel()
+    bits = flat.view(np.uint64)
+    ok = True
+    k = 0
+    c = 0
+    for y in range(h):
+        for x in range(w):
+            if not inside[y, x]:
+                continue
+            r = y * w + x
+            while c < corners.shape[0] and corners[c] < r:
+                c += 1
+            if c < corners.shape[0] and corners[c] == r:
+                continue
+            v = flat[r]
+            if not v >= 0:
+                ok = False
+            idx[k] = r
+            keys[k] = ~bits[r] if v != 0 else ~np.uint64(0)  # -0.0 counts as 0.0
+
+            k += 1
+    return idx[:k], keys[:k], ok
+
+
+def edge_candidates(inside, corners, energy) -> np.ndarray:
+    """Raster indices of the ``inside`` (H, W) pixels not in ``corners`` (sorted raster indices), by
+    decreasing ``energy`` (H, W) float64 >= 0, ties by raster index: one pass instead of a mask,
+    two gathers and :func:`descending_order`'s temporaries, the same order.
+
+    >>> edge_candidates(np.ones((2, 2), bool), np.array([1]), np.array([[0.5, 9.0], [0.5, 2.0]])).tolist()
+    [3, 0, 2]
+    """
+    idx, keys, ok = _edge_keys(np.ascontiguousarray(inside, dtype=np.bool_), np.ascontiguousarray(corners, dtype=np.int64),
+                               np.ascontiguousarray(energy, dtype=np.float64))
+    if not ok:
+        raise InputError("edge_candidates needs non-negative, non-NaN energies")
+    return idx[_stable_order(keys)]
 
 
 @njit(cache=True)
