@@ -17,7 +17,8 @@ def triangle_adjacency(simplices, n, seg_from, seg_to):
     of ``a``; an interior edge appears in both directions.  A boundary edge
     appears once, as the loop segment ``u -> v`` (object on the left), so ``u``
     is added to ``v``'s list from the segments ``seg_from -> seg_to``.
-    Returns ``(indptr (n+1,), indices)``; each list holds distinct ids.
+    Returns ``(indptr (n+1,) int64, indices int32)``; each list holds distinct ids (int32: half
+    the memory traffic of the largest per-level table; ids of a 2D level are far below 2^31).
     """
     cnt = np.zeros(n + 1, dtype=np.int64)
     m = simplices.shape[0]
@@ -27,7 +28,7 @@ def triangle_adjacency(simplices, n, seg_from, seg_to):
     for s in range(seg_to.shape[0]):
         cnt[seg_to[s] + 1] += 1
     fill = counts_to_offsets(cnt)
-    out = np.empty(cnt[n], dtype=np.int64)
+    out = np.empty(cnt[n], dtype=np.int32)
     for t in range(m):
         for i in range(3):
             a = simplices[t, i]

@@ -258,6 +258,8 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     from hdmesh.image2d.nodes import valid_removals
 
     n = len(points)
+    if n >= 1 << 31:  # pragma: no cover - the adjacency holds int32 ids
+        raise InputError(f"a 2D hierarchy holds at most 2^31 - 1 nodes, got {n}")
     seg = level.segments
     indptr, indices = triangle_adjacency(level.simplices, n, np.ascontiguousarray(seg[:, 0]),
                                                np.ascontiguousarray(seg[:, 1]))
