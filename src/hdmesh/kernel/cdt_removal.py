@@ -77,7 +77,7 @@ def remove_from_cdt(simplices, removed, xs, ys):
     """
     m = simplices.shape[0]
     n = removed.shape[0]
-    owner = -np.ones(m, dtype=np.int64)
+    owner = np.full(m, -1, dtype=np.int8)  # the removed corner of each triangle (a byte: less traffic)
     cnt = np.zeros(n + 1, dtype=np.int64)
     keep = np.ones(m, dtype=np.bool_)
     for t in range(m):
