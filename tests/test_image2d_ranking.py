@@ -158,7 +158,7 @@ def test_greedy_by_rank_equals_cost_order_walk(seed):
     eligible = rng.random(n) < 0.8
     marked = rng.random(n) < 0.1
     ref = np.sort(greedy_independent(order, eligible, indptr, indices, marked.copy(), -1))
-    got = greedy_independent_by_rank(rank, eligible, indptr, indices, marked)
+    got = greedy_independent_by_rank(rank, np.flatnonzero(eligible & ~marked), indptr, indices)
     assert np.array_equal(got, ref)
 
 

@@ -36,24 +36,24 @@ def greedy_independent(order, eligible, indptr, indices, marked, limit=-1):
 
 
 @njit(cache=True)
-def greedy_independent_by_rank(rank, eligible, indptr, indices, marked):
+def greedy_independent_by_rank(rank, cand, indptr, indices):
     """The set :func:`greedy_independent` takes (no ``limit``), found in id order instead of cost order.
 
-    ``rank`` (n,) int64 is each vertex's position in the cost order.  The greedy walk takes ``v``
-    exactly when ``v`` is eligible, not marked beforehand, and no neighbour of lower rank was
-    taken, so ``v`` is decided after its lower-ranked candidate neighbours (an explicit stack,
-    each vertex decided once).  Visiting vertices in id order keeps neighbours close in memory
-    (ids of a mesh are spatially coherent; the cost order is not).  The adjacency must be
-    symmetric (a triangulation's is).  ``marked`` is not changed.  Returns the taken ids, sorted.
+    ``rank`` (n,) int64 is each vertex's position in the cost order; ``cand`` (k,) the sorted ids
+    the walk may take (eligible and not marked beforehand).  The walk takes ``v`` exactly when
+    ``v`` is a candidate and no neighbour of lower rank was taken, so ``v`` is decided after its
+    lower-ranked candidate neighbours (an explicit stack, each vertex decided once).  Visiting
+    the candidates in id order keeps neighbours close in memory (ids of a mesh are spatially
+    coherent; the cost order is not), and only they are visited.  The adjacency must be
+    symmetric (a triangulation's is).  Returns the taken ids, sorted.
     """
     n = rank.shape[0]
-    state = np.zeros(n, dtype=np.int8)  # 0 undecided, 1 taken, 2 not taken
-    for v in range(n):
-        if marked[v] or not eligible[v]:
-            state[v] = 2
-    stack = np.empty(n, dtype=np.int64)
+    state = np.full(n, 2, dtype=np.int8)  # 0 undecided, 1 taken, 2 not taken (or never a candidate)
+    for v in cand:
+        state[v] = 0
+    stack = np.empty(cand.shape[0] + 1, dtype=np.int64)
     nt = 0
-    for v0 in range(n):
+    for v0 in cand:
         if state[v0] != 0:
             continue
         sp = 0
@@ -82,7 +82,7 @@ def greedy_independent_by_rank(rank, eligible, indptr, indices, marked):
                 sp -= 1
     out = np.empty(nt, dtype=np.int64)
     k = 0
-    for v in range(n):
+    for v in cand:
         if state[v] == 1:
             out[k] = v
             k += 1

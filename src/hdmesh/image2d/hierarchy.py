@@ -279,13 +279,13 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     marked = blocked.copy()
     ids = level.node_ids
     marked[ids[level.is_boundary]] = True
-    deg = np.diff(indptr)
-    eligible = np.zeros(n, dtype=np.bool_)
     interior = ids[~level.is_boundary]
-    eligible[interior[deg[interior] <= max_degree]] = True
+    small = interior[indptr[interior + 1] - indptr[interior] <= max_degree]  # degree at the level's nodes only
     if remove is None and rank is not None:
-        removed_i = greedy_independent_by_rank(rank, eligible, indptr, indices, marked)
+        removed_i = greedy_independent_by_rank(rank, small[~marked[small]], indptr, indices)
         return np.array(sorted(removed_b), dtype=np.int64), removed_i, new_loops
+    eligible = np.zeros(n, dtype=np.bool_)
+    eligible[small] = True
     limit = -1 if remove is None else max(0, removal_target(level.n_nodes, remove) - len(removed_b))
     # only the eligible ids, still in cost order (the greedy skips the others anyway)
     removed_i = greedy_independent(cost_order[eligible[cost_order]], eligible, indptr, indices, marked, limit)
