@@ -210,3 +210,18 @@ def test_local_lawson_assembly_equals_whole_level():
     out = np.empty((np.count_nonzero(keep2) + len(dkeys), 3), dtype=np.int64)
     assert merge_kept_rows(spoiled, keep2, n, drows[o], dkeys[o], out) == len(out)
     assert np.array_equal(out, good)
+
+
+def test_susan_where_computes_the_same_values_in_the_row_spans():
+    from hdmesh.image2d.saliency import susan_response
+
+    rng = np.random.default_rng(11)
+    a = rng.integers(0, 256, (40, 50)).astype(np.float64)
+    where = np.zeros(a.shape, dtype=bool)
+    where[5:30, 10:20] = True
+    where[12, 35] = True
+    full = susan_response(a)
+    part = susan_response(a, where=where)
+    assert np.array_equal(part[5:30, 10:20], full[5:30, 10:20])
+    assert np.array_equal(part[12, 10:36], full[12, 10:36])  # the row span runs to its last True column
+    assert not part[:5].any() and not part[30:].any() and not part[20, 20:].any()

@@ -524,7 +524,14 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     sp = float(spacing) if spacing is not None else auto_spacing(area, int(nodes))
     bsp = float(boundary_spacing) if boundary_spacing is not None else 2.0 * sp
 
-    r = susan_response(luma, t=susan_t, geometric=susan_geometric)
+    # SUSAN only where it is read: object pixels and their 8 neighbours (boundary nodes may sit on a
+    # background pixel next to the object; corners, costs and the 'object' scale read only these)
+    near = m.copy()
+    near[1:] |= m[:-1]
+    near[:-1] |= m[1:]
+    near[:, 1:] |= near[:, :-1].copy()
+    near[:, :-1] |= near[:, 1:].copy()
+    r = susan_response(luma, t=susan_t, geometric=susan_geometric, where=near)
     gx, gy = gradient(luma)
     grad2 = gx * gx + gy * gy
 

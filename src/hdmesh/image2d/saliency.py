@@ -63,24 +63,45 @@ def gradient(image) -> tuple[np.ndarray, np.ndarray]:
     return gx, gy
 
 
-def susan_usan(image, *, t: float = 20.0) -> np.ndarray:
-    """USAN area ``n(m0)`` of every pixel, float64 (H, W), values in [1, 37]."""
+def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
+    """USAN area ``n(m0)`` of every pixel, float64 (H, W), values in [1, 37].
+
+    ``where`` (H, W) bool, optional: only pixels in the row span of ``where`` (from its first to
+    its last True column, per row) are computed, the others read 37 (a flat neighbourhood, no
+    response); :func:`hdmesh.mesh2d` asks for the object's pixels and their neighbours only, and
+    each computed value is the same.
+    """
     if not t > 0:
         raise OptionError(f"SUSAN brightness threshold t must be > 0, got {t}")
     a = np.ascontiguousarray(image, dtype=np.float64)
+    h, w = a.shape
+    if where is None:
+        lo, hi = np.zeros(h, dtype=np.int64), np.full(h, w, dtype=np.int64)
+    else:
+        wm = np.asarray(where, dtype=bool)
+        anyr = wm.any(axis=1)
+        lo = np.where(anyr, np.argmax(wm, axis=1), 0).astype(np.int64)
+        hi = np.where(anyr, w - np.argmax(wm[:, ::-1], axis=1), 0).astype(np.int64)
     integral = bool(a.size) and bool(np.all(a == np.round(a))) and a.min() >= 0 and a.max() <= 65535
     if integral:
         # the same values as the formula, looked up: differences of integers
         span = int(a.max() - a.min())
         lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
-        return usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS)
-    return usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS)
+        n = usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS, lo, hi)
+    else:
+        n = usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS, lo, hi)
+    if where is not None:  # the pixels left out read as a flat neighbourhood (no response)
+        cols = np.arange(w)
+        n[(cols[None, :] < lo[:, None]) | (cols[None, :] >= hi[:, None])] = N_MAX
+    return n
 
 
 
 
-def susan_response(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndarray:
+def susan_response(image, *, t: float = 20.0, geometric: float = 0.5, where=None) -> np.ndarray:
     """SUSAN response ``R = max(g - n, 0)`` with ``g = geometric * 37``, float64 (H, W).
+
+    ``where``: as in :func:`susan_usan` (the pixels left out get ``R = 0``).
 
     Examples
     --------
@@ -94,7 +115,7 @@ def susan_response(image, *, t: float = 20.0, geometric: float = 0.5) -> np.ndar
     if not 0 < geometric <= 1:
         raise OptionError(f"SUSAN geometric threshold fraction must be in (0, 1], got {geometric}")
     g = geometric * N_MAX
-    n = susan_usan(image, t=t)
+    n = susan_usan(image, t=t, where=where)
     return np.where(n < g, g - n, 0.0)
 
 

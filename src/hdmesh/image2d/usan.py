@@ -16,8 +16,9 @@ from numba import njit
 
 
 @njit(cache=True)
-def usan_lut(pad, lut, span, offsets):
-    """SUSAN USAN areas of an integer image padded by 3 (``lut[d + span] = exp(-(d/t)^6)``)."""
+def usan_lut(pad, lut, span, offsets, lo, hi):
+    """SUSAN USAN areas of an integer image padded by 3 (``lut[d + span] = exp(-(d/t)^6)``), at
+    columns ``lo[y] <= x < hi[y]`` of each row ``y`` (0 elsewhere)."""
     h = pad.shape[0] - 6
     w = pad.shape[1] - 6
     out = np.zeros((h, w), dtype=np.float64)
@@ -27,14 +28,14 @@ def usan_lut(pad, lut, span, offsets):
         for k in range(offsets.shape[0]):
             row = pad[y + 3 + offsets[k, 0]]
             o = 3 + offsets[k, 1]
-            for x in range(w):
+            for x in range(lo[y], hi[y]):
                 acc[x] += lut[np.int64(row[x + o]) - np.int64(c[x]) + span]
     return out
 
 
 @njit(cache=True)
-def usan_float(pad, t, offsets):
-    """SUSAN USAN areas of a float image padded by 3."""
+def usan_float(pad, t, offsets, lo, hi):
+    """SUSAN USAN areas of a float image padded by 3, at columns ``lo[y] <= x < hi[y]`` (0 elsewhere)."""
     h = pad.shape[0] - 6
     w = pad.shape[1] - 6
     out = np.zeros((h, w), dtype=np.float64)
@@ -44,7 +45,7 @@ def usan_float(pad, t, offsets):
         for k in range(offsets.shape[0]):
             row = pad[y + 3 + offsets[k, 0]]
             o = 3 + offsets[k, 1]
-            for x in range(w):
+            for x in range(lo[y], hi[y]):
                 d = (row[x + o] - c[x]) / t
                 acc[x] += np.exp(-(d ** 6))
     return out
