@@ -225,3 +225,15 @@ def test_susan_where_computes_the_same_values_in_the_row_spans():
     assert np.array_equal(part[5:30, 10:20], full[5:30, 10:20])
     assert np.array_equal(part[12, 10:36], full[12, 10:36])  # the row span runs to its last True column
     assert not part[:5].any() and not part[30:].any() and not part[20, 20:].any()
+
+
+@pytest.mark.parametrize("n,cell", [(0, 4), (7, 100), (3000, 3), (50000, 4)])
+def test_point_grid_buckets_equal_stable_argsort(n, cell):
+    from hdmesh.geometry.pointgrid import PointGrid
+
+    pts = np.random.default_rng(n).integers(-50, 400, (n, 2))
+    g = PointGrid(pts, cell)
+    cid = ((pts[:, 1] - g.y0) // g.cell) * g.nx + (pts[:, 0] - g.x0) // g.cell
+    order = np.argsort(cid, kind="stable")
+    assert np.array_equal(g.order, order)
+    assert np.array_equal(g.start, np.searchsorted(cid[order], np.arange(g.nx * g.ny + 1)))

@@ -27,11 +27,28 @@ class PointGrid:
         cx = (pts[:, 0] - self.x0) // self.cell
         cy = (pts[:, 1] - self.y0) // self.cell
         cid = cy * self.nx + cx
-        self.order = np.argsort(cid, kind="stable").astype(np.int64)
-        self.start = np.searchsorted(cid[self.order], np.arange(self.nx * self.ny + 1)).astype(np.int64)
+        # a counting sort: argsort(cid, kind="stable") and its bucket starts, in O(n + cells)
+        self.order, self.start = _bucket_order(np.ascontiguousarray(cid, dtype=np.int64), self.nx * self.ny)
 
     def args(self):
         return (self.points, self.order, self.start, self.x0, self.y0, self.nx, self.ny, self.cell)
+
+
+@njit(cache=True)
+def _bucket_order(cid, ncell):
+    """Stable order of the points by cell id and each cell's first position (``ncell + 1`` starts)."""
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(cid.shape[0]):
+        start[cid[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:ncell].copy()
+    order = np.empty(cid.shape[0], dtype=np.int64)
+    for i in range(cid.shape[0]):
+        c = cid[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return order, start
 
 
 @njit(cache=True)

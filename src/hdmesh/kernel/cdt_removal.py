@@ -150,7 +150,7 @@ def remove_from_cdt(simplices, removed, xs, ys):
             for q in range(no, r):
                 src[q] = v
             no = r
-    return keep, out[:no].copy(), src[:no].copy(), failed[:nf].copy()
+    return keep, out[:no], src[:no], failed[:nf].copy()  # views: no copy of the new rows
 
 
 @njit(cache=True)
