@@ -27,11 +27,28 @@ class PointGrid:
         cx = (pts[:, 0] - self.x0) // self.cell
         cy = (pts[:, 1] - self.y0) // self.cell
         cid = cy * self.nx + cx
-        self.order = np.argsort(cid, kind="stable").astype(np.int64)
-        self.start = np.searchsorted(cid[self.order], np.arange(self.nx * self.ny + 1)).astype(np.int64)
+        # a counting sort: argsort(cid, kind="stable") and its bucket starts, in O(n + cells)
+        self.order, self.start = _bucket_order(np.ascontiguousarray(cid, dtype=np.int64), self.nx * self.ny)
 
     def args(self):
         return (self.points, self.order, self.start, self.x0, self.y0, self.nx, self.ny, self.cell)
+
+
+@njit(cache=True)
+def _bucket_order(cid, ncell):
+    """Stable order of the points by cell id and each cell's first position (``ncell + 1`` starts)."""
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(cid.shape[0]):
+        start[cid[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:ncell].copy()
+    order = np.empty(cid.shape[0], dtype=np.int64)
+    for i in range(cid.shape[0]):
+        c = cid[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return order, start
 
 
 @njit(cache=True)
@@ -125,6 +142,52 @@ def select_spaced(cand, fixed, spacing, max_count, width, height):
             px[cnt] = x; py[cnt] = y
             nxt[cnt] = head[c]; head[c] = cnt
             cnt += 1
+            kept[nk] = i
+            nk += 1
+    return kept[:nk]
+
+
+def spacing_offsets(spacing: float) -> np.ndarray:
+    """Integer offsets (k, 2) ``(dx, dy)`` with ``dx^2 + dy^2 < spacing^2``: the pixels a node at
+    ``spacing`` forbids (the same float test as :func:`select_spaced`)."""
+    r = int(np.ceil(spacing))
+    d = np.arange(-r, r + 1, dtype=np.int64)
+    dx, dy = np.meshgrid(d, d)
+    keep = dx.astype(np.float64) ** 2 + dy.astype(np.float64) ** 2 < float(spacing) * float(spacing)
+    return np.column_stack([dx[keep], dy[keep]]).astype(np.int64)
+
+
+@njit(cache=True)
+def select_spaced_pixels(cand, fixed, offsets, max_count, width, height):
+    """:func:`select_spaced` for pixels and a small spacing: ``cand`` (m,) are raster indices
+    ``y * width + x`` of pixels of the ``width x height`` frame, ``fixed`` (k, 2) ``(x, y)`` points
+    inside it.  An occupancy raster replaces the bucket lists, so each candidate costs
+    ``len(offsets)`` lookups in one compact array (no pointer chasing).  ``offsets`` from
+    :func:`spacing_offsets`; the kept positions are those :func:`select_spaced` keeps."""
+    r = 0
+    for k in range(offsets.shape[0]):
+        r = max(r, abs(offsets[k, 0]), abs(offsets[k, 1]))
+    ww = width + 2 * r
+    occ = np.zeros((height + 2 * r) * ww, dtype=np.bool_)
+    rel = np.empty(offsets.shape[0], dtype=np.int64)
+    for k in range(offsets.shape[0]):
+        rel[k] = offsets[k, 1] * ww + offsets[k, 0]
+    for i in range(fixed.shape[0]):
+        occ[(fixed[i, 1] + r) * ww + fixed[i, 0] + r] = True
+    kept = np.empty(cand.shape[0], dtype=np.int64)
+    nk = 0
+    for i in range(cand.shape[0]):
+        if nk >= max_count:
+            break
+        y = cand[i] // width
+        c = (y + r) * ww + cand[i] - y * width + r
+        ok = True
+        for k in range(rel.shape[0]):
+            if occ[c + rel[k]]:
+                ok = False
+                break
+        if ok:
+            occ[c] = True
             kept[nk] = i
             nk += 1
     return kept[:nk]

@@ -93,16 +93,20 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
     local = np.searchsorted(ids, seg)
     if np.any(local >= len(ids)) or np.any(ids[np.minimum(local, len(ids) - 1)] != seg):
         raise InputError("loops refer to nodes that are not in node_ids")
+    if len(ids) == len(pts) and (not len(ids) or (ids[0] == 0 and ids[-1] == len(ids) - 1)):
+        # sorted distinct ids covering every point (level 0): the identity, no gathers
+        return canonical_simplices(np.asarray(constrained_delaunay2d(pts, local), dtype=np.int64))
     tri = np.asarray(constrained_delaunay2d(pts[ids], local), dtype=np.int64)
     return canonical_simplices(ids[tri])
 
 
-def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None) -> np.ndarray:
+def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None, *, coords=None) -> np.ndarray:
     """The next level's triangles by local re-triangulation of the holes of an independent set.
 
     ``loops`` are the next level's (simplified) loops; ``boundary_removed``
     (N,) bool marks the removed boundary nodes (default: every removed node,
-    the safe choice).  Each hole is filled
+    the safe choice); ``coords`` (optional) is ``(x, y)`` of ``points`` as contiguous int64
+    columns, made once per hierarchy by the caller.  Each hole is filled
     with constrained Delaunay ears (:func:`hdmesh.kernel.cdt_removal.remove_from_cdt`;
     a hole where no ear qualifies is triangulated by the kernel as a polygon
     of its own), then Lawson flips from the new triangles restore the
@@ -113,15 +117,17 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     every level.
     """
     from hdmesh.kernel import constrained_delaunay2d
-    from hdmesh.kernel.cdt_removal import assemble_level, lawson_flip, merge_rows, remove_from_cdt
+    from hdmesh.kernel.cdt_removal import (assemble_level, assemble_near_seeds, lawson_flip, merge_kept_rows,
+                                          merge_rows, remove_from_cdt)
 
     n = len(points)
     removed = np.zeros(n, dtype=np.bool_)
     removed[removed_ids] = True
     if boundary_removed is None:
         boundary_removed = removed
-    xs = np.ascontiguousarray(points[:, 0])
-    ys = np.ascontiguousarray(points[:, 1])
+    if coords is None:
+        coords = (np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]))
+    xs, ys = coords
     keep, new, src, failed = remove_from_cdt(simplices, removed, xs, ys)
     parts = [new]
     for v in failed.tolist():
@@ -143,7 +149,7 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     # seeds: the holes of removed boundary nodes (a reflex one lets nodes see each other across the
     # new chord) and the kernel-filled holes; interior holes are final (their ears are constrained
     # Delaunay and their link edges stay locally Delaunay); the tests check every level against a rebuild
-    extra = np.ascontiguousarray(np.concatenate(parts), dtype=np.int64)
+    extra = new if len(parts) == 1 else np.ascontiguousarray(np.concatenate(parts), dtype=np.int64)
     extra_seed = np.ones(len(extra), dtype=np.bool_)
     extra_seed[:len(new)] = boundary_removed[src]
     if n >= 1 << 21:
@@ -152,6 +158,17 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         if lawson_flip(tri, seed, nxt_loop, xs, ys, n, np.zeros(len(tri), dtype=np.bool_)) < 0:
             raise AssertionError("local re-triangulation lost its orientation")  # pragma: no cover
         return canonical_simplices(tri)
+    if 16 * int(extra_seed.sum()) <= len(simplices):
+        # few seeds (the usual case: only boundary holes): flips on the rows near them, kept rows merged in place
+        keep2, drows, dkeys, flips = assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
+        if flips >= 0:
+            order = np.argsort(dkeys)
+            # filled in place: a numpy-owned array, which a Level can then hold without a copy
+            out = np.empty((np.count_nonzero(keep2) + len(dkeys), 3), dtype=np.int64)
+            merge_kept_rows(simplices, keep2, n, drows[order], dkeys[order], out)
+            return out
+        if flips != -2:  # pragma: no cover
+            raise AssertionError("local re-triangulation lost its orientation")
     clean, ckeys, drows, dkeys, flips = assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
     if flips < 0:  # pragma: no cover
         raise AssertionError("local re-triangulation lost its orientation")
@@ -177,6 +194,7 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     """
     from hdmesh.image2d.contours import mask_loops
     from hdmesh.image2d.nodes import interior_nodes, simplify_loops
+    from hdmesh.image2d.ranking import raster_order
 
     raw = mask_loops(mask)
     if not raw:
@@ -205,7 +223,7 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
     allpts = np.concatenate([bpts, inner]).astype(np.int64)
     is_b = np.zeros(len(allpts), dtype=bool)
     is_b[:nb] = True
-    order = np.lexsort((allpts[:, 0], allpts[:, 1]))  # raster order: y, then x
+    order = raster_order(allpts)  # y, then x (a stable radix sort: lexsort's order, faster)
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))
     points = allpts[order]
@@ -220,7 +238,7 @@ def initial_nodes(luma, mask, *, nodes, spacing, boundary_tolerance, boundary_sp
 
 
 def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: int, grid_args, alive,
-                  remove: float | None = None):
+                  remove: float | None = None, rank=None):
     """Choose the nodes removed going from ``level`` to the next one (sections 2.2-2.3).
 
     ``alive`` (N,) bool must be True exactly on ``level.node_ids`` (it is not
@@ -228,16 +246,20 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     (a fraction in (0, 1), optional) caps the step at ``round(remove * n)``
     nodes of the level's ``n``: the boundary nodes the chord test takes count
     first, the interior greedy stops when the total is reached (or earlier,
-    when the independence and degree rules leave no candidate).  Returns
-    ``(removed boundary ids, removed interior ids, new loops)``.
+    when the independence and degree rules leave no candidate).  ``rank`` (N,), optional, is the
+    inverse of ``cost_order`` (``rank[cost_order] = arange(N)``): with it and no ``remove`` the
+    same interior set is found in id order (:func:`~hdmesh.geometry.independent.greedy_independent_by_rank`,
+    cache-friendly).  Returns ``(removed boundary ids, removed interior ids, new loops)``.
     """
     from hdmesh.geometry.chord import chord_removable
-    from hdmesh.geometry.independent import greedy_independent
+    from hdmesh.geometry.independent import greedy_independent, greedy_independent_by_rank
     from hdmesh.geometry.tables2d import triangle_adjacency
     from hdmesh.image2d.contours import loop_signed_area2
     from hdmesh.image2d.nodes import valid_removals
 
     n = len(points)
+    if n >= 1 << 31:  # pragma: no cover - the adjacency holds int32 ids
+        raise InputError(f"a 2D hierarchy holds at most 2^31 - 1 nodes, got {n}")
     seg = level.segments
     indptr, indices = triangle_adjacency(level.simplices, n, np.ascontiguousarray(seg[:, 0]),
                                                np.ascontiguousarray(seg[:, 1]))
@@ -257,12 +279,16 @@ def simplify_step(points, level: Level, *, dmax: float, cost_order, max_degree: 
     marked = blocked.copy()
     ids = level.node_ids
     marked[ids[level.is_boundary]] = True
-    deg = np.diff(indptr)
-    eligible = np.zeros(n, dtype=np.bool_)
     interior = ids[~level.is_boundary]
-    eligible[interior[deg[interior] <= max_degree]] = True
+    small = interior[indptr[interior + 1] - indptr[interior] <= max_degree]  # degree at the level's nodes only
+    if remove is None and rank is not None:
+        removed_i = greedy_independent_by_rank(rank, small[~marked[small]], indptr, indices)
+        return np.array(sorted(removed_b), dtype=np.int64), removed_i, new_loops
+    eligible = np.zeros(n, dtype=np.bool_)
+    eligible[small] = True
     limit = -1 if remove is None else max(0, removal_target(level.n_nodes, remove) - len(removed_b))
-    removed_i = greedy_independent(cost_order, eligible, indptr, indices, marked, limit)
+    # only the eligible ids, still in cost order (the greedy skips the others anyway)
+    removed_i = greedy_independent(cost_order[eligible[cost_order]], eligible, indptr, indices, marked, limit)
     return np.array(sorted(removed_b), dtype=np.int64), np.sort(removed_i), new_loops
 
 
@@ -288,9 +314,13 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
     """
     from hdmesh.geometry.chord import chord_distances
     from hdmesh.geometry.pointgrid import PointGrid
+    from hdmesh.image2d.ranking import ascending_order
 
     n = len(points)
-    cost_order = np.lexsort((np.arange(n), np.asarray(cost, dtype=np.float64))).astype(np.int64)
+    cost_order = ascending_order(cost)  # by (cost, id): lexsort's order by a stable radix sort
+    rank = np.empty(n, dtype=np.int64)
+    rank[cost_order] = np.arange(n, dtype=np.int64)
+    coords = (np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]))  # once, not per level
     lv = level0
     out = [lv]
     sp = float(spacing)
@@ -325,7 +355,7 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
         prev_d = d
         frac = None if rlist is None else rlist[min(k - 1, len(rlist) - 1)]
         rb, ri, new_loops = simplify_step(points, lv, dmax=d, cost_order=cost_order, max_degree=int(max_degree),
-                                          grid_args=gargs, alive=alive, remove=frac)
+                                          grid_args=gargs, alive=alive, remove=frac, rank=rank)
         if len(rb) + len(ri) == 0:
             stopped = "nothing removable"
             break
@@ -337,8 +367,13 @@ def simplify_levels(points, level0: Level, cost, *, levels=None, dmax=None, max_
         else:
             bmask = np.zeros(n, dtype=np.bool_)
             bmask[rb] = True
-            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask)
-        lv = Level(k, ids, simp, is_boundary_global[ids], tuple(new_loops),
+            simp = local_level_simplices(points, lv.simplices, np.concatenate([rb, ri]), new_loops, bmask,
+                                         coords=coords)
+        isb = is_boundary_global[ids]
+        for a in (ids, simp, isb):  # fresh arrays that own their data: the Level shares them (no copy)
+            if a.base is None:
+                a.setflags(write=False)
+        lv = Level(k, ids, simp, isb, tuple(new_loops),
                    {"dmax": d, "removed_boundary": int(len(rb)), "removed_interior": int(len(ri))})
         out.append(lv)
         if progress is not None:
@@ -489,15 +524,21 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     sp = float(spacing) if spacing is not None else auto_spacing(area, int(nodes))
     bsp = float(boundary_spacing) if boundary_spacing is not None else 2.0 * sp
 
-    r = susan_response(luma, t=susan_t, geometric=susan_geometric)
+    # SUSAN only where it is read: object pixels and their 8 neighbours (boundary nodes may sit on a
+    # background pixel next to the object; corners, costs and the 'object' scale read only these)
+    near = m.copy()
+    near[1:] |= m[:-1]
+    near[:-1] |= m[1:]
+    near[:, 1:] |= near[:, :-1].copy()
+    near[:, :-1] |= near[:, 1:].copy()
+    r = susan_response(luma, t=susan_t, geometric=susan_geometric, where=near)
     gx, gy = gradient(luma)
     grad2 = gx * gx + gy * gy
-    cost_map = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m)
 
     points, is_b, loops, tol = initial_nodes(luma, m, nodes=int(nodes), spacing=sp, boundary_tolerance=boundary_tolerance,
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2, contour=contour)
     n = len(points)
-    cost = cost_map[points[:, 1], points[:, 0]]
+    cost = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m, at=(points[:, 1], points[:, 0]))
     ids0 = np.arange(n, dtype=np.int64)
     lv = Level(0, ids0, level_simplices(points, ids0, loops), is_b, tuple(loops), {})
     if progress is not None:
