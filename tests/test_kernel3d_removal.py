@@ -161,3 +161,16 @@ def test_removal_carries_the_face_neighbours(name, monkeypatch):
         assert np.array_equal(R, remove_vertices(P, T, rem))
         assert np.array_equal(RN, face_neighbors(R))
         T, NB, alive = R, RN, keep
+
+
+def test_removal_of_rows_not_in_canonical_order():
+    """The kept rows are merged with the sorted refills only when the input is canonical; shuffled rows
+    (and rows rotated out of canonical form) take the full canonical sort: the same result."""
+    P = SETS["random"]
+    T = tetrahedralize(P)
+    rem = luby(T, len(P), 2)
+    want = remove_vertices(P, T, rem)
+    rng = np.random.default_rng(9)
+    shuffled = T[rng.permutation(len(T))]
+    shuffled = shuffled[:, [1, 2, 0, 3]]  # an even permutation of each row: the same orientation
+    assert np.array_equal(remove_vertices(P, shuffled, rem), want)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.kernel.canonical import sorted3
+from hdmesh.kernel.canonical import is_canonical_array, sorted3
 from hdmesh.kernel.csr import counts_to_offsets
 from hdmesh.kernel.predicates3d import (
     collinear,
@@ -261,7 +261,7 @@ def _remove(P, T, rem, NB=None):
     n = P.shape[0]
     pos, cnt, inc, nkept, status = _stars(T, rem, n)
     if status != 0:
-        return T[:0].copy(), None, status
+        return T[:0].copy(), None, 0, status
     import numba
 
     workers = min(numba.get_num_threads(), max(1, rem.shape[0] // THREAD_MIN))
@@ -274,7 +274,7 @@ def _remove(P, T, rem, NB=None):
         with ThreadPoolExecutor(workers) as pool:
             parts = list(pool.map(lambda k: _refill(P, T, rem, cnt, inc, bounds[k], bounds[k + 1]), range(workers)))
     if any(part[-1] != 0 for part in parts):
-        return T[:0].copy(), None, 2
+        return T[:0].copy(), None, 0, 2
     # one output array (no concatenated copy: the peak stays one array of the result's size)
     total = nkept + sum(len(part[0]) for part in parts)
     out = np.empty((total + 1, 4), np.int64)
@@ -294,7 +294,7 @@ def _remove(P, T, rem, NB=None):
         star_t = np.concatenate([part[2] for part in parts])
         star_f = np.concatenate([part[3] for part in parts])
         _link_neighbors(T, NB, pos, star_t, star_f, nkept, tn)
-    return out, tn, 0
+    return out, tn, nkept, 0
 
 
 @njit(cache=True)
@@ -345,6 +345,98 @@ def _across(s, newrow, beyond, hull):
         return 4 * newrow[s]
     f = beyond[s]
     return hull if f < 0 else 4 * (f >> 2)
+
+
+@njit(cache=True)
+def _merge_canonical(out, tn, nkept, want_neighbors):
+    """The canonical form and order of :func:`_remove`'s rows (its last row, the infinite one, dropped),
+    with their neighbours from ``tn`` when ``want_neighbors``: ``(simplices, neighbors)``.
+
+    The kept rows ``out[:nkept]`` come from a canonical input, so they are canonical and in order already;
+    only the refills are made canonical (each row sorted, an odd sort undone by swapping the last two, the
+    neighbours' columns following) and sorted, then merged into the kept rows: a pass in order instead of
+    a counting sort of every row."""
+    total = out.shape[0] - 1
+    nref = total - nkept
+    for r in range(nkept, total):
+        odd = False
+        for i in range(1, 4):
+            j = i
+            while j > 0 and out[r, j - 1] > out[r, j]:
+                out[r, j - 1], out[r, j] = out[r, j], out[r, j - 1]
+                if want_neighbors:
+                    tn[r, j - 1], tn[r, j] = tn[r, j], tn[r, j - 1]
+                odd = not odd
+                j -= 1
+        if odd:
+            out[r, 2], out[r, 3] = out[r, 3], out[r, 2]
+            if want_neighbors:
+                tn[r, 2], tn[r, 3] = tn[r, 3], tn[r, 2]
+    # the refills in lexicographic order (few: a sort of their keys; rows are distinct)
+    order = np.empty(nref, np.int64)
+    for i in range(nref):
+        order[i] = nkept + i
+    _sort_rows(out, order)
+    # merge: position of every row in the result
+    newpos = np.empty(total + 1, np.int64)
+    newpos[total] = -1  # the infinite row: a hull face
+    i = 0
+    j = 0
+    k = 0
+    while i < nkept or j < nref:
+        if j >= nref or (i < nkept and _row_before(out, i, order[j])):
+            newpos[i] = k
+            i += 1
+        else:
+            newpos[order[j]] = k
+            j += 1
+        k += 1
+    simplices = np.empty((total, 4), np.int64)
+    for r in range(total):
+        for c in range(4):
+            simplices[newpos[r], c] = out[r, c]
+    neighbors = np.empty((total if want_neighbors else 0, 4), np.int64)
+    if want_neighbors:
+        for r in range(total):
+            q = newpos[r]
+            for c in range(4):
+                neighbors[q, c] = newpos[tn[r, c] >> 2]
+    return simplices, neighbors
+
+
+@njit(cache=True, inline="always")
+def _row_before(s, x, y):
+    """Row ``x`` of ``s`` before row ``y``, lexicographically."""
+    for c in range(4):
+        if s[x, c] != s[y, c]:
+            return s[x, c] < s[y, c]
+    return False
+
+
+@njit(cache=True)
+def _sort_rows(s, idx):
+    """``idx`` (row ids of ``s``) sorted by their rows, lexicographically: by the first column with numpy's
+    stable sort, then an insertion sort of each run of equal first ids (a few rows each)."""
+    first = np.empty(idx.shape[0], np.int64)
+    for i in range(idx.shape[0]):
+        first[i] = s[idx[i], 0]
+    by = np.argsort(first, kind="mergesort")
+    tmp = idx[by]
+    for i in range(idx.shape[0]):
+        idx[i] = tmp[i]
+    lo = 0
+    while lo < idx.shape[0]:
+        hi = lo + 1
+        while hi < idx.shape[0] and s[idx[hi], 0] == s[idx[lo], 0]:
+            hi += 1
+        for a in range(lo + 1, hi):
+            x = idx[a]
+            b = a
+            while b > lo and _row_before(s, x, idx[b - 1]):
+                idx[b] = idx[b - 1]
+                b -= 1
+            idx[b] = x
+        lo = hi
 
 
 @njit(cache=True)
@@ -417,11 +509,14 @@ def remove_vertices(points: np.ndarray, simplices: np.ndarray, removed, neighbor
         NB = np.ascontiguousarray(neighbors, dtype=np.int64)
         if NB.shape != T.shape or (len(NB) and (NB.min() < -1 or NB.max() >= len(T))):
             raise ValueError("remove_vertices: neighbors must be (m, 4) rows of simplices or -1")
-    out, tn, status = _remove(P, T, rem, NB)
+    out, tn, nkept, status = _remove(P, T, rem, NB)
     if status == 1:
         raise ValueError("remove_vertices: removed vertices must be independent (no two in one tetrahedron)")
     if status != 0:
         raise RuntimeError("internal error in the 3D vertex removal (a link face was not found); please report it")
-    if tn is None:
-        return _collect_canonical(out, out, P.shape[0], False)[0]
-    return _collect_canonical(out, tn, P.shape[0], True)
+    if is_canonical_array(T):
+        # the kept rows are in order already: only the refills are sorted, then merged
+        res = _merge_canonical(out, out if tn is None else tn, nkept, tn is not None)
+    else:
+        res = _collect_canonical(out, out if tn is None else tn, P.shape[0], tn is not None)
+    return res[0] if tn is None else res
