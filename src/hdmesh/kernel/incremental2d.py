@@ -28,7 +28,7 @@ from numba import njit
 from hdmesh.kernel import cdt as _cdt
 from hdmesh.kernel import predicates2d as predicates
 from hdmesh.kernel import triangulate2d as k2
-from hdmesh.kernel.canonical import sorted_triangles_min_first
+from hdmesh.kernel.canonical import _min_first
 
 __all__ = ["IncrementalCDT", "Unsupported"]
 
@@ -216,7 +216,7 @@ def _cut_loops(xs, ys, tv, tn, ntri, cat, lens, to_internal, to_global, n, keep)
 def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
     """:meth:`IncrementalCDT.level`'s work in one compiled call: the segments (internal ids) inserted
     into a copy of ``tv``, ``tn`` (into themselves when ``keep`` is False), the even-odd domain's
-    triangles mapped to global ids and sorted canonically (:func:`sorted_triangles_min_first`, the
+    triangles mapped to global ids and sorted canonically (:func:`hdmesh.kernel.canonical.sorted_triangles_min_first`, the
     O(m + n) form of :func:`hdmesh.kernel.canonical.canonical_simplices`).  Returns (status, triangles)."""
     if keep:
         tv = tv.copy()
@@ -224,11 +224,56 @@ def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
     status, tc, _, _, _ = _cdt.insert_segments(xs, ys, tv, tn, ntri, seg)
     if status != _cdt.OK:
         return status, np.zeros((0, 3), np.int64)
-    tri = _cdt.inside_triangles(tv, tn, tc, ntri)
-    for t in range(tri.shape[0]):
-        for j in range(3):
-            tri[t, j] = to_global[tri[t, j]]
-    return status, sorted_triangles_min_first(tri, n)
+    return status, _inside_canonical(tv, tn, tc, ntri, to_global, n)
+
+
+@njit(cache=True)
+def _inside_canonical(tv, tn, tc, ntri, to_global, n):
+    """``hdmesh.kernel.canonical.sorted_triangles_min_first(to_global[inside_triangles(tv, tn, tc, ntri)], n)`` without the two
+    intermediate (m, 3) arrays: the even-odd parities (:func:`hdmesh.kernel.cdt.inside_triangles`' walk from
+    the ghost triangles), then the domain's triangles in global ids counted by their smallest id and placed
+    into its bucket, sorted there by the other two (rows are distinct: the canonical order exactly)."""
+    par = np.full(ntri, -1, np.int8)
+    queue = np.empty(ntri, np.int32)
+    qh = 0
+    qt = 0
+    for t in range(ntri):
+        if tv[t, 2] < 0:
+            par[t] = 0
+            queue[qt] = t
+            qt += 1
+    while qh < qt:
+        t = queue[qh]
+        qh += 1
+        for i in range(3):
+            o = tn[t, i]
+            if par[o] < 0:
+                par[o] = par[t] ^ tc[t, i]
+                queue[qt] = o
+                qt += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for t in range(ntri):
+        if par[t] == 1:
+            start[min(to_global[tv[t, 0]], min(to_global[tv[t, 1]], to_global[tv[t, 2]])) + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:n].copy()
+    out = np.empty((start[n], 3), dtype=np.int64)
+    for t in range(ntri):
+        if par[t] != 1:
+            continue
+        a, b, c = _min_first(to_global[tv[t, 0]], to_global[tv[t, 1]], to_global[tv[t, 2]])
+        r = fill[a]
+        fill[a] += 1
+        while r > start[a] and (out[r - 1, 1] > b or (out[r - 1, 1] == b and out[r - 1, 2] > c)):
+            out[r, 0] = out[r - 1, 0]
+            out[r, 1] = out[r - 1, 1]
+            out[r, 2] = out[r - 1, 2]
+            r -= 1
+        out[r, 0] = a
+        out[r, 1] = b
+        out[r, 2] = c
+    return out
 
 
 @njit(cache=True)

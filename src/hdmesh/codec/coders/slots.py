@@ -19,7 +19,9 @@ from hdmesh.codec.coders.lattice import (
     _col_range,
     _gcd,
     _isqrt,
+    _allowed,
     _point_in_tri_fast,
+    _rank_in_tri_fast,
     _take_column,
     _tri_box,
     _uncovered,
@@ -200,20 +202,118 @@ def _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh):
     return _uncovered(a0, b0, a1, b1, a2, b2, lo, hi)
 
 
+#: the disc path (:func:`_tri_slot_disc`) for exclusion radii up to this (its lanes: 3 x the disc's ~pi r2min
+#: points) and boxes below :data:`_DISC_BOX` a side (its 32-bit products stay below 2^31)
+_DISC_R2MAX = 64
+_DISC_BOX = 1 << 13
+
+
+def _gcd_table():
+    import math
+
+    return np.array([[math.gcd(a, b) for b in range(64)] for a in range(64)], dtype=np.int8).ravel()
+
+
+#: gcd(a, b) for a, b < 64 (an edge's lattice points, Pick's B; Euclid's divisions cost more than the rest)
+_GCD64 = _gcd_table()
+
+
+@njit(cache=True, inline="always")
+def _gcd_small(a, b):
+    if a < 64 and b < 64:
+        return np.int64(_GCD64[a * 64 + b])
+    return _gcd(a, b)
+
+
+@njit(cache=True)
+def _disc_offsets(r2min):
+    """The offsets ``d`` with ``|d|^2 < r2min`` (the zero offset included where r2min > 0) as int32 x and y
+    arrays: the lattice points a corner excludes.  Empty above :data:`_DISC_R2MAX` (no disc path)."""
+    if r2min > _DISC_R2MAX:
+        return np.zeros(0, np.int32), np.zeros(0, np.int32)
+    h = _isqrt(r2min - 1) if r2min >= 1 else 0
+    dx = np.empty((2 * h + 1) ** 2, np.int32)
+    dy = np.empty((2 * h + 1) ** 2, np.int32)
+    k = 0
+    for a in range(-h, h + 1):
+        for b in range(-h, h + 1):
+            if a * a + b * b < r2min:
+                dx[k] = a
+                dy[k] = b
+                k += 1
+    return dx[:k], dy[:k]
+
+
+@njit(cache=True, inline="always")
+def _tri_slot_disc(P, t0, t1, t2, r2min, dx, dy):
+    """:func:`_tri_slot` of a counter-clockwise triangle whose box is below :data:`_DISC_BOX` a side, or -1
+    (then the caller takes :func:`_tri_slot`): Pick's theorem minus, corner by corner, the offsets ``dx, dy``
+    (:func:`_disc_offsets`) that land in the closed triangle (the three edge tests, each linear in the offset)
+    and are not closer than ``sqrt(r2min)`` to an earlier corner (counted once).  Branch-free 32-bit lanes the
+    compiler vectorises: about 3x the column path's speed on fine levels' triangles."""
+    x0, y0, x1, y1, x2, y2 = P[t0, 0], P[t0, 1], P[t1, 0], P[t1, 1], P[t2, 0], P[t2, 1]
+    a2w = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+    if a2w <= 0:
+        return -1
+    if (max(x0, max(x1, x2)) - min(x0, min(x1, x2)) >= _DISC_BOX
+            or max(y0, max(y1, y2)) - min(y0, min(y1, y2)) >= _DISC_BOX):
+        return -1
+    n = (a2w + _gcd_small(abs(x1 - x0), abs(y1 - y0)) + _gcd_small(abs(x2 - x1), abs(y2 - y1))
+         + _gcd_small(abs(x0 - x2), abs(y0 - y2))) // 2 + 1
+    a2 = np.int32(a2w)
+    r2 = np.int32(r2min)
+    e0x, e0y = np.int32(x1 - x0), np.int32(y1 - y0)  # t0 -> t1
+    e1x, e1y = np.int32(x2 - x1), np.int32(y2 - y1)  # t1 -> t2
+    e2x, e2y = np.int32(x0 - x2), np.int32(y0 - y2)  # t2 -> t0
+    cnt = np.int32(0)
+    # corner t0 + d inside: left of e0 and of e2 through t0 (orient 0 there), left of e1 (orient a2 at t0)
+    for i in range(dx.shape[0]):
+        cnt += np.int32((e0x * dy[i] - e0y * dx[i] >= 0) & (e2x * dy[i] - e2y * dx[i] >= 0)
+                        & (a2 + e1x * dy[i] - e1y * dx[i] >= 0))
+    # corner t1 = t0 + e0: and not within sqrt(r2min) of t0
+    for i in range(dx.shape[0]):
+        ux = e0x + dx[i]
+        uy = e0y + dy[i]
+        cnt += np.int32((e1x * dy[i] - e1y * dx[i] >= 0) & (e0x * dy[i] - e0y * dx[i] >= 0)
+                        & (a2 + e2x * dy[i] - e2y * dx[i] >= 0) & (ux * ux + uy * uy >= r2))
+    # corner t2 = t0 - e2 = t1 + e1: and not within sqrt(r2min) of t0 or t1
+    for i in range(dx.shape[0]):
+        ux = dx[i] - e2x
+        uy = dy[i] - e2y
+        vx = e1x + dx[i]
+        vy = e1y + dy[i]
+        cnt += np.int32((e2x * dy[i] - e2y * dx[i] >= 0) & (e1x * dy[i] - e1y * dx[i] >= 0)
+                        & (a2 + e0x * dy[i] - e0y * dx[i] >= 0) & (ux * ux + uy * uy >= r2)
+                        & (vx * vx + vy * vy >= r2))
+    return n - cnt
+
+
+@njit(cache=True, inline="always")
+def _tri_slot_any(P, t0, t1, t2, r2min, h, hh, dx, dy):
+    """:func:`_tri_slot` by the disc path where it applies (``dx`` non-empty, :func:`_tri_slot_disc`)."""
+    if dx.shape[0]:
+        n = _tri_slot_disc(P, t0, t1, t2, r2min, dx, dy)
+        if n >= 0:
+            return n
+    return _tri_slot(P, t0, t1, t2, r2min, h, hh)
+
+
 @njit(cache=True, parallel=True)
 def _tri_slots_par(P, tri, r2min, out):
     h = _isqrt(r2min - 1) if r2min >= 1 else -1
     hh = _half_heights(r2min, h)
+    dx, dy = _disc_offsets(r2min)
     for t in prange(tri.shape[0]):
-        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
+        out[t] = _tri_slot_any(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh, dx, dy)
 
 
 @njit(cache=True)
 def _tri_slots_seq(P, tri, r2min, out):
     h = _isqrt(r2min - 1) if r2min >= 1 else -1
     hh = _half_heights(r2min, h)
+    dx, dy = _disc_offsets(r2min)
     for t in range(tri.shape[0]):
-        out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
+        out[t] = _tri_slot_any(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh, dx, dy)
 
 
 #: below this many items a numba ``parallel=True`` loop costs more than it saves: starting its thread team
@@ -257,3 +357,32 @@ def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
         if found:
             return True
     return False
+
+
+@njit(cache=True)
+def _rank_in_tri_tab(P, t0, t1, t2, r2min, px, py, h, hh):
+    """:func:`_rank_in_tri_fast` (the rank of ``(px, py)`` among the triangle's allowed points, -1 where it is
+    not one) by the tabled column scan where :func:`_point_in_tri_tab` scans: the same rank."""
+    xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    if not hh.shape[0] or max(3 * (2 * h + 1), _SCAN_WIDTH) < xmax - xmin + 1:
+        return _rank_in_tri_fast(P, t0, t1, t2, r2min, px, py)
+    if px < xmin or px > xmax:
+        return -1
+    n = 0
+    k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, xmin)
+    k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
+    k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
+    for x in range(xmin, px + 1):
+        lo, hi, empty = _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax)
+        q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+        q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+        q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
+        if empty or hi < lo:
+            continue
+        if x < px:
+            n += _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh)
+            continue
+        if py < lo or py > hi or not _allowed(P, t0, t1, t2, px, py, r2min):
+            return -1
+        return n + (_col_allowed_tab(P, t0, t1, t2, x, lo, py - 1, h, hh) if py > lo else 0)
+    return -1

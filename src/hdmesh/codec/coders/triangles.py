@@ -11,8 +11,6 @@ from numba import njit
 
 from hdmesh.codec.coders.lattice import (
     _isqrt,
-    _point_in_tri_fast,
-    _rank_in_tri_fast,
     _rasterize,  # noqa: F401 (no longer used here: the encoder locates by tri_locate; kept for a clean merge)
     _tri_box,
 )
@@ -27,6 +25,7 @@ from hdmesh.codec.coders.slots import (
     PARALLEL_MIN_ITEMS,
     _half_heights,
     _point_in_tri_tab,
+    _rank_in_tri_tab,
     _tri_slots,
     _tri_slots_seq,
 )
@@ -50,15 +49,17 @@ def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt
     Returns the index reached (the output buffer filled up), or -1 - k if point k is not
     an allowed point of its triangle."""
     scratch = np.zeros(1, dtype=np.int32)
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     prev_t = -1
     prev_r = -1
     if start > 0:
         prev_t = seq_tri[start - 1]
-        prev_r = _rank_in_tri_fast(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
-                              seq_pt[start - 1, 0], seq_pt[start - 1, 1])
+        prev_r = _rank_in_tri_tab(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
+                                  seq_pt[start - 1, 0], seq_pt[start - 1, 1], h, hh)
     for k in range(start, seq_tri.shape[0]):
         t = seq_tri[k]
-        r = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+        r = _rank_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1], h, hh)
         if r < 0:
             return -1 - k
         base = prev_r + 1 if t == prev_t else 0
@@ -76,6 +77,8 @@ def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt
 @njit(cache=True)
 def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_pts, r2min, limit):
     scratch = np.zeros(1, dtype=np.int32)
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     prev_t = -1
     prev_r = -1
     pt = np.zeros(2, dtype=np.int64)
@@ -85,7 +88,7 @@ def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_p
         r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
         if r < 0:
             return False
-        if not _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
+        if not _point_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt, h, hh):
             return False
         out_pts[k, 0] = pt[0]
         out_pts[k, 1] = pt[1]
