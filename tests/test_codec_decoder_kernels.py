@@ -14,6 +14,7 @@ from hdmesh.codec.coders import slots as S
 from hdmesh.codec.coders.points import morton_keys, morton_points
 from hdmesh.codec.layer_nodes import (
     _merge_numpy,
+    lex_keys,
     merge_new_nodes,
     refine_loops,
     refined_loops,
@@ -106,7 +107,7 @@ def test_node_merge_equals_numpy():
         rng.shuffle(old)
         new = rng.integers(0, 1 << bits, size=(rng.integers(1, 120), 2))
         new = np.concatenate([new, new[: rng.integers(0, 10)]])  # repeated rows (loop + interior)
-        keys = np.sort(morton_keys(old, bits))
+        keys = np.sort(lex_keys(old, bits))
         n_new = len(np.unique(new, axis=0))
         clash = len(old) and (np.unique(np.concatenate([old, np.unique(new, axis=0)]), axis=0).shape[0]
                               < len(old) + n_new)
@@ -123,6 +124,27 @@ def test_node_merge_equals_numpy():
             else:
                 for a, b in zip(outs[0], outs[1]):
                     assert np.array_equal(a, b)
+                # the contract itself: new ids after the old ones, in lexicographic order of position
+                ids, q, _ = outs[0]
+                uniq, inv = np.unique(new, axis=0, return_inverse=True)
+                assert np.array_equal(q[len(old):], uniq)
+                assert np.array_equal(ids, len(old) + inv.reshape(-1))
+
+
+def test_node_merge_3d_and_wide_keys():
+    """Three axes and 31 bits an axis (62-bit keys): the same ids and order as a lexsort."""
+    rng = np.random.default_rng(11)
+    for d, bits in ((3, 20), (2, 31), (3, 5)):
+        old = np.unique(rng.integers(0, 1 << bits, size=(50, d)), axis=0)
+        new = np.concatenate([rng.integers(0, 1 << bits, size=(80, d)), old[:0]])
+        new = np.concatenate([new, new[:7]])
+        keys = np.sort(lex_keys(old, bits))
+        uniq, inv = np.unique(new, axis=0, return_inverse=True)
+        ids, q, merged = merge_new_nodes(old, keys, new, len(uniq), bits)
+        assert np.array_equal(q[len(old):], uniq) and np.array_equal(ids, len(old) + inv.reshape(-1))
+        assert np.array_equal(merged, np.sort(lex_keys(np.concatenate([old, uniq]), bits)))
+        with pytest.raises(StreamCorruptError, match="coarser level"):
+            merge_new_nodes(old, keys, np.concatenate([new, old[:1]]), len(uniq) + 1, bits)
 
 
 def _loops(rng, n_loops, first_id=0):

@@ -25,11 +25,11 @@ from hdmesh.codec.coders.chains import decode_chains, decode_loop_refinement, lo
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdtrie import decode_kd_set
-from hdmesh.codec.coders.points import box_bits, decode_point_set, morton_keys
+from hdmesh.codec.coders.points import box_bits, decode_point_set
 from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
-from hdmesh.codec.layer_nodes import frozen, merge_new_nodes, refine_loops
+from hdmesh.codec.layer_nodes import frozen, lex_keys, merge_new_nodes, refine_loops
 from hdmesh.codec.levels import Alpha3DDeriver, NotDerivable, get_deriver, get_incremental
 from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
@@ -95,7 +95,7 @@ class _State:
         self.q = np.zeros((0, self.d), dtype=np.int64)
         self.loops: list = []
         self.flags = np.zeros(0, dtype=bool)
-        self.keys = np.zeros(0, dtype=np.int64)  # sorted Morton keys of all nodes so far
+        self.keys = np.zeros(0, dtype=np.int64)  # sorted layer_nodes.lex_keys of all nodes so far
         self.located = None
         self.segments = None  # loop_segments of self.loops, kept while they do not change
         self.loop_cat = self.loop_lens = None  # np.concatenate(self.loops) and the lengths, where known
@@ -129,7 +129,7 @@ class _State:
                 loop_rows.append(np.arange(start, start + ln))
                 start += int(ln)
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
-        n_loop_nodes = len(np.unique(morton_keys(loop_q, self.bits))) if len(loop_q) else 0
+        n_loop_nodes = len(np.unique(lex_keys(loop_q, self.bits))) if len(loop_q) else 0
         if mode == MODE_TRIANGLES:
             if not parts:
                 raise StreamCorruptError("triangle mode in a base layer without loops")
@@ -194,7 +194,7 @@ class _State:
             parts = [ins_q] + nl_q
             loop_info = (counts, [len(x) for x in nl_q])
         loop_q = np.concatenate(parts) if parts else np.zeros((0, self.d), dtype=np.int64)
-        n_loop_new = len(np.unique(morton_keys(loop_q, self.bits))) if len(loop_q) else 0
+        n_loop_new = len(np.unique(lex_keys(loop_q, self.bits))) if len(loop_q) else 0
         n_int = n_new - n_loop_new
         if mode == MODE_CHILDREN:
             child_q, parent = decode_children(dec, self.q, n_int, self.span)
@@ -486,17 +486,27 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         ids = np.arange(int(counts[i]))
         if not stored and h.dim == 3:
             flags_of[i] = tets_boundary(ids, simps[i])  # its boundary faces are shared with mode 4
-        lv_out.append(Level(int(numbers[i]), ids, simps[i], flags_of[i], loops_of[i], infos[i]))
+        lv_out.append(Level(int(numbers[i]), _given(ids), _given(simps[i]), _given(flags_of[i]), loops_of[i],
+                            infos[i]))
     hier = None
     if todo:
-        hier = Hierarchy("2d" if h.dim == 2 else "3d", points, lv_out[::-1], Frame(np.asarray(h.origin), h.scale),
-                         meta.get("params", {}), meta.get("meta", {}))
+        hier = Hierarchy("2d" if h.dim == 2 else "3d", _given(points), lv_out[::-1],
+                         Frame(np.asarray(h.origin), h.scale), meta.get("params", {}), meta.get("meta", {}))
     out = DecodedStream(hier, dict(ps.sections), ps.complete, todo, h.n_levels, h, ps.header_bytes,
                         tuple(ps.layer_bytes), dict(ps.section_bytes), ps.problem, tuple(sources))
     if not ps.complete and not partial:
         raise StreamTruncatedError(f"{ps.problem}; {len(ps.layers)} of {h.n_levels} layers complete "
                                    "(decode with partial=True / --partial to keep them)", partial=out)
     return out
+
+
+def _given(a):
+    """``a`` marked read-only where the decoder made it and holds no other view of it (its own plain numpy
+    array, ``base`` None): a frozen Level or Hierarchy then keeps it instead of copying it (the 10^5-node
+    benchmark's six levels: 16 MB of triangles)."""
+    if isinstance(a, np.ndarray) and a.base is None:
+        a.flags.writeable = False
+    return a
 
 
 def decode(data, *, levels: int | None = None, max_nodes: int | None = None, max_levels: int = MAX_LEVELS,

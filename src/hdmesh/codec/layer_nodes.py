@@ -1,8 +1,8 @@
 """The decoder's per-layer bookkeeping: a layer's new nodes merged into the id order, its refined loops.
 
 A decoded layer's nodes get the ids following the coarser level's, in lexicographic order of position
-(docs/stream.md); :func:`merge_new_nodes` does the whole merge in one compiled call where the packed
-keys fit (every stream the builders write), the numpy path otherwise.  :func:`refined_loops` rebuilds
+(docs/stream.md); :func:`merge_new_nodes` does the whole merge in one compiled call (the packed
+lexicographic keys fit: a header bounds ``d * bits`` by 62), the numpy version is its tested reference.  :func:`refined_loops` rebuilds
 a 2D level's loops vectorised over the loops.  Both were per-layer Python work that a small object
 (a 2,000-node plane with dozens of loops, six layers) paid more for than for its triangulations.
 """
@@ -14,7 +14,6 @@ from itertools import pairwise
 import numpy as np
 from numba import njit
 
-from hdmesh.codec.coders.points import morton_keys
 from hdmesh.errors import StreamCorruptError
 from hdmesh.kernel.canonical import lexicographic_order
 
@@ -31,10 +30,21 @@ def lexorder(q, bits=None):
     return lexicographic_order(q)
 
 
+def lex_keys(q, bits):
+    """The packed lexicographic key of each row of ``q`` (non-negative offsets below ``2**bits``, ``d * bits``
+    at most 62, as every stream's header guarantees): distinct positions have distinct keys, ordered as the
+    rows' lexicographic order (what :func:`lexorder` sorts)."""
+    q = np.asarray(q, dtype=np.int64)
+    key = q[:, 0].copy() if q.ndim == 2 and q.shape[1] else np.zeros(len(q), dtype=np.int64)
+    for a in range(1, q.shape[1] if q.ndim == 2 else 0):
+        key = (key << bits) | q[:, a]
+    return key
+
+
 def merge_new_nodes(q, keys, new_q, n_new, bits):
     """A layer's new positions ``new_q`` (rows may repeat: a loop node and an interior one) merged into
-    the nodes ``q`` so far (``keys``: their sorted Morton keys).  Returns ``(ids, q, keys)``: the id of
-    every row of ``new_q`` (the distinct positions numbered after ``len(q)`` in lexicographic order),
+    the nodes ``q`` so far (``keys``: their sorted :func:`lex_keys`).  Returns ``(ids, q, keys)``: the id
+    of every row of ``new_q`` (the distinct positions numbered after ``len(q)`` in lexicographic order),
     the positions and sorted keys with them appended.  Raises StreamCorruptError where the distinct
     positions are not ``n_new`` or one is a coarser level's node (checked in that order)."""
     new_q = np.ascontiguousarray(new_q, dtype=np.int64)
@@ -50,8 +60,8 @@ def merge_new_nodes(q, keys, new_q, n_new, bits):
 
 
 def _merge_numpy(q, keys, new_q, n_new, bits):
-    """:func:`merge_new_nodes` by numpy (any key width): the reference the kernel is tested against."""
-    new_keys = morton_keys(new_q, bits)
+    """:func:`merge_new_nodes` by numpy: the reference the kernel is tested against."""
+    new_keys = lex_keys(new_q, bits)
     ukeys, first, inv = np.unique(new_keys, return_index=True, return_inverse=True)
     if len(ukeys) != n_new:
         raise StreamCorruptError(f"layer decodes {len(ukeys)} distinct new nodes, the header says {n_new}")
@@ -59,43 +69,38 @@ def _merge_numpy(q, keys, new_q, n_new, bits):
         at = np.minimum(np.searchsorted(keys, ukeys), len(keys) - 1)
         if np.any(keys[at] == ukeys):
             raise StreamCorruptError("layer decodes a node that a coarser level already has")
-    uq = new_q[first]
-    order = lexorder(uq, bits)
-    rank = np.empty(len(uq), dtype=np.int64)
-    rank[order] = np.arange(len(uq))
     base = len(q)
-    q = np.concatenate([q, uq[order]])
+    q = np.concatenate([q, new_q[first]])  # the distinct keys ascending: the positions in lexicographic order
     keys = np.sort(np.concatenate([keys, ukeys]), kind="stable")  # two sorted runs: a merge
-    return base + rank[inv.reshape(-1)], q, keys
+    return base + inv.reshape(-1), q, keys
 
 
 @njit(cache=True)
 def _merge_kernel(new_q, bits, keys, base):
     """(status, distinct count, ids, distinct positions in lexicographic order, merged sorted keys);
-    status 0 merged, 2 a position is a coarser node's (the caller checks the count first)."""
+    status 0 merged, 2 a position is a coarser node's (the caller checks the count first).  One sort: the
+    rows by their packed lexicographic key, whose distinct values ascending are the new ids' order."""
     n, d = new_q.shape
-    nk = np.zeros(n, dtype=np.int64)
+    nk = np.empty(n, dtype=np.int64)
     for i in range(n):
-        k = np.int64(0)
-        for b in range(bits):
-            for a in range(d):
-                k |= ((new_q[i, a] >> b) & 1) << (b * d + a)
+        k = new_q[i, 0]
+        for a in range(1, d):
+            k = (k << bits) | new_q[i, a]
         nk[i] = k
-    # the distinct keys (sorted), each row's group by a binary search, a group's first row by a pass in
-    # row order (np.unique's return_index): no stable sort needed
-    sk = np.sort(nk)
+    order = np.argsort(nk)  # rows of one position are interchangeable: any sort
     ukeys = np.empty(n, dtype=np.int64)
+    ids = np.empty(n, dtype=np.int64)
+    uq = np.empty((n, d), dtype=np.int64)
     nu = 0
     for j in range(n):
-        if nu == 0 or sk[j] != ukeys[nu - 1]:
-            ukeys[nu] = sk[j]
+        i = order[j]
+        if nu == 0 or nk[i] != ukeys[nu - 1]:
+            ukeys[nu] = nk[i]
+            for a in range(d):
+                uq[nu, a] = new_q[i, a]
             nu += 1
+        ids[i] = base + nu - 1
     ukeys = ukeys[:nu]
-    group = np.searchsorted(ukeys, nk)  # row -> index of its distinct position (in key order)
-    urow = np.full(nu, -1, dtype=np.int64)
-    for i in range(n):
-        if urow[group[i]] < 0:
-            urow[group[i]] = i
     empty = np.zeros((0, d), dtype=np.int64)
     # a distinct key already among the coarser nodes' (both sorted: one merge pass)
     p = 0
@@ -104,22 +109,6 @@ def _merge_kernel(new_q, bits, keys, base):
             p += 1
         if p < keys.shape[0] and keys[p] == ukeys[u]:
             return 2, nu, np.zeros(0, dtype=np.int64), empty, keys
-    lex = np.empty(nu, dtype=np.int64)
-    for u in range(nu):
-        key = new_q[urow[u], 0]
-        for a in range(1, d):
-            key = (key << bits) | new_q[urow[u], a]
-        lex[u] = key
-    lorder = np.argsort(lex)  # distinct positions: distinct keys, any sort gives the order
-    rank = np.empty(nu, dtype=np.int64)
-    uq = np.empty((nu, d), dtype=np.int64)
-    for r in range(nu):
-        rank[lorder[r]] = r
-        for a in range(d):
-            uq[r, a] = new_q[urow[lorder[r]], a]
-    ids = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        ids[i] = base + rank[group[i]]
     merged = np.empty(keys.shape[0] + nu, dtype=np.int64)
     p = 0
     u = 0
@@ -130,7 +119,7 @@ def _merge_kernel(new_q, bits, keys, base):
         else:
             merged[r] = ukeys[u]
             u += 1
-    return 0, nu, ids, uq, merged
+    return 0, nu, ids, uq[:nu], merged
 
 
 def refine_loops(loops, cat, lens, counts, loop_ids, nl_lens):

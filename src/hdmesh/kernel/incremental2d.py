@@ -28,7 +28,6 @@ from numba import njit
 from hdmesh.kernel import cdt as _cdt
 from hdmesh.kernel import predicates2d as predicates
 from hdmesh.kernel import triangulate2d as k2
-from hdmesh.kernel.canonical import _min_first
 
 __all__ = ["IncrementalCDT", "Unsupported"]
 
@@ -157,18 +156,21 @@ class IncrementalCDT:
                 seg = _as_segments(seg, self.n)
             except Exception as exc:  # noqa: BLE001 - the rebuild reports it properly
                 raise Unsupported(str(exc)) from None
-        # one compiled call a level: copy, constraint insertion, even-odd cut, global ids, canonical order
+        # two compiled calls a level: copy, constraint insertion and the even-odd parities; then the domain's
+        # triangles in global ids and canonical order, into an array allocated here
         if checked is not None:  # the segments formed in the compiled call
             cat, lens = checked
-            status, tri = _cut_loops(self.xs, self.ys, self.tv, self.tn, self.ntri, np.ascontiguousarray(cat),
-                                     np.ascontiguousarray(lens), self.to_internal, self.to_global, self.n, keep)
+            status, tv, par, m = _cut_loops(self.xs, self.ys, self.tv, self.tn, self.ntri, np.ascontiguousarray(cat),
+                                            np.ascontiguousarray(lens), self.to_internal, keep)
         else:
-            status, tri = _cut_level(self.xs, self.ys, self.tv, self.tn, self.ntri, self.to_internal[seg],
-                                     self.to_global, self.n, keep)
+            status, tv, par, m = _cut_level(self.xs, self.ys, self.tv, self.tn, self.ntri, self.to_internal[seg],
+                                            keep)
         if not keep:
             self.tv = None
         if status != _cdt.OK:
             raise Unsupported(f"constraint status {status}")
+        tri = np.empty((m, 3), dtype=np.int64)
+        _fill_canonical(tv, par, self.ntri, self.to_global, self.n, tri)
         return tri
 
 
@@ -199,7 +201,7 @@ def _next_in_loops(lens):
 
 
 @njit(cache=True)
-def _cut_loops(xs, ys, tv, tn, ntri, cat, lens, to_internal, to_global, n, keep):
+def _cut_loops(xs, ys, tv, tn, ntri, cat, lens, to_internal, keep):
     """:func:`_cut_level` of checked loops given as their concatenation ``cat`` and lengths ``lens``:
     the segments ``(lp[i], lp[i + 1 mod len])`` in internal ids, formed here."""
     seg = np.empty((cat.shape[0], 2), np.int64)
@@ -209,30 +211,33 @@ def _cut_loops(xs, ys, tv, tn, ntri, cat, lens, to_internal, to_global, n, keep)
             seg[s + j, 0] = to_internal[cat[s + j]]
             seg[s + j, 1] = to_internal[cat[s + j + 1 if j + 1 < lens[lp] else s]]
         s += lens[lp]
-    return _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep)
+    return _cut_level(xs, ys, tv, tn, ntri, seg, keep)
 
 
 @njit(cache=True)
-def _cut_level(xs, ys, tv, tn, ntri, seg, to_global, n, keep):
-    """:meth:`IncrementalCDT.level`'s work in one compiled call: the segments (internal ids) inserted
-    into a copy of ``tv``, ``tn`` (into themselves when ``keep`` is False), the even-odd domain's
-    triangles mapped to global ids and sorted canonically (:func:`hdmesh.kernel.canonical.sorted_triangles_min_first`, the
-    O(m + n) form of :func:`hdmesh.kernel.canonical.canonical_simplices`).  Returns (status, triangles)."""
+def _cut_level(xs, ys, tv, tn, ntri, seg, keep):
+    """The first half of :meth:`IncrementalCDT.level`: the segments (internal ids) inserted into a copy of
+    ``tv``, ``tn`` (into themselves when ``keep`` is False) and each triangle's even-odd parity
+    (:func:`_parities`).  Returns ``(status, tv, parities, triangles in the domain)``; :func:`_fill_canonical`
+    writes them out."""
     if keep:
         tv = tv.copy()
         tn = tn.copy()
     status, tc, _, _, _ = _cdt.insert_segments(xs, ys, tv, tn, ntri, seg)
     if status != _cdt.OK:
-        return status, np.zeros((0, 3), np.int64)
-    return status, _inside_canonical(tv, tn, tc, ntri, to_global, n)
+        return status, tv, np.zeros(0, np.int8), 0
+    par = _parities(tv, tn, tc, ntri)
+    m = 0
+    for t in range(ntri):
+        if par[t] == 1:
+            m += 1
+    return status, tv, par, m
 
 
 @njit(cache=True)
-def _inside_canonical(tv, tn, tc, ntri, to_global, n):
-    """``hdmesh.kernel.canonical.sorted_triangles_min_first(to_global[inside_triangles(tv, tn, tc, ntri)], n)`` without the two
-    intermediate (m, 3) arrays: the even-odd parities (:func:`hdmesh.kernel.cdt.inside_triangles`' walk from
-    the ghost triangles), then the domain's triangles in global ids counted by their smallest id and placed
-    into its bucket, sorted there by the other two (rows are distinct: the canonical order exactly)."""
+def _parities(tv, tn, tc, ntri):
+    """Each triangle's even-odd parity (1: in the domain), as :func:`hdmesh.kernel.cdt.inside_triangles`
+    finds it: 0 on the ghost triangles, flipped across each constraint edge."""
     par = np.full(ntri, -1, np.int8)
     queue = np.empty(ntri, np.int32)
     qh = 0
@@ -251,18 +256,38 @@ def _inside_canonical(tv, tn, tc, ntri, to_global, n):
                 par[o] = par[t] ^ tc[t, i]
                 queue[qt] = o
                 qt += 1
+    return par
+
+
+@njit(cache=True)
+def _fill_canonical(tv, par, ntri, to_global, n, out):
+    """``out`` (m, 3) = ``hdmesh.kernel.canonical.sorted_triangles_min_first`` of the domain's triangles
+    (parity 1) in global ids, in O(m + n) without intermediate (m, 3) arrays: each triangle's smallest id
+    found once (a bucket count), then each triangle rotated to start there and placed in its bucket, sorted
+    there by the other two ids (rows are distinct: the canonical order exactly).  ``out`` is the caller's
+    (a plain numpy array, so a frozen Level holds it without a copy)."""
     start = np.zeros(n + 1, dtype=np.int64)
+    amin = np.empty(ntri, dtype=np.int64)
     for t in range(ntri):
+        amin[t] = -1
         if par[t] == 1:
-            start[min(to_global[tv[t, 0]], min(to_global[tv[t, 1]], to_global[tv[t, 2]])) + 1] += 1
+            a = min(to_global[tv[t, 0]], min(to_global[tv[t, 1]], to_global[tv[t, 2]]))
+            amin[t] = a
+            start[a + 1] += 1
     for v in range(n):
         start[v + 1] += start[v]
     fill = start[:n].copy()
-    out = np.empty((start[n], 3), dtype=np.int64)
     for t in range(ntri):
-        if par[t] != 1:
+        a = amin[t]
+        if a < 0:
             continue
-        a, b, c = _min_first(to_global[tv[t, 0]], to_global[tv[t, 1]], to_global[tv[t, 2]])
+        x, y, z = to_global[tv[t, 0]], to_global[tv[t, 1]], to_global[tv[t, 2]]
+        if y == a:
+            b, c = z, x
+        elif z == a:
+            b, c = x, y
+        else:
+            b, c = y, z
         r = fill[a]
         fill[a] += 1
         while r > start[a] and (out[r - 1, 1] > b or (out[r - 1, 1] == b and out[r - 1, 2] > c)):
@@ -273,7 +298,6 @@ def _inside_canonical(tv, tn, tc, ntri, to_global, n):
         out[r, 0] = a
         out[r, 1] = b
         out[r, 2] = c
-    return out
 
 
 @njit(cache=True)
