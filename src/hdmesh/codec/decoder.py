@@ -443,6 +443,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
                     except Unsupported:
                         pass  # from scratch below
                     st.loop_dt = None
+                incremental.reserve(h.counts[todo - 1])
                 incremental.add(st.q[incremental.n:])
                 simps[i] = incremental.level(points, loops_of[i], infos[i], i == todo - 1, checked)
                 sources[i] = "incremental"

@@ -304,6 +304,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             tri = coarse_full = None
             if incremental is not None:
                 try:
+                    incremental.reserve(n)
                     incremental.add(q[incremental.n:lv.n_nodes])
                     tri = incremental.level(c.points, lv.loops, lv.info, False)
                     if hasattr(incremental, "full"):  # 3D: the next layer's spacing classes read it

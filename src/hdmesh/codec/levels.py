@@ -462,6 +462,11 @@ class _IncrementalLevels:
     def add(self, q):
         self.inc.add(q)
 
+    def reserve(self, n):
+        """Room for ``n`` nodes in all, where the builder takes the hint (no regrowth copies)."""
+        if hasattr(self.inc, "reserve"):
+            self.inc.reserve(int(n))
+
 
 class _Incremental2DLevels(_IncrementalLevels):
     """:class:`hdmesh.kernel.incremental2d.IncrementalCDT`; a level is its loops' CDT."""

@@ -46,15 +46,43 @@ class IncrementalCDT:
     :func:`hdmesh.kernel.triangulate2d.delaunay_local` does, so consecutive insertions touch nearby memory.
     """
 
-    def __init__(self):
+    def __init__(self, capacity: int = 0):
         self.n = 0
-        self.xs = np.zeros(0, np.int64)   # internal id -> coordinates
-        self.ys = np.zeros(0, np.int64)
-        self.to_global = np.zeros(0, np.int64)
-        self.to_internal = np.zeros(0, np.int64)
+        # internal id -> coordinates and global id, global id -> internal id: buffers of ``_cap`` entries, the
+        # first ``n`` in use (``xs`` ... are views), so a layer's points are written in place, not appended
+        # by a copy of everything so far; :meth:`reserve` sizes them (and the triangle arrays) once
+        self._cap = 0
+        self._xb = self._yb = self._gb = self._ib = np.zeros(0, np.int64)
         self.tv = self.tn = None
         self.ntri = 0
         self.last = 0
+        self.reserve(capacity)
+
+    xs = property(lambda self: self._xb[:self.n])
+    ys = property(lambda self: self._yb[:self.n])
+    to_global = property(lambda self: self._gb[:self.n])
+    to_internal = property(lambda self: self._ib[:self.n])
+
+    def reserve(self, capacity: int) -> None:
+        """Room for ``capacity`` points (the triangle arrays for ``2 capacity + 4`` triangles), so that
+        adding up to that many costs no regrowth copies (the decoder knows its stream's node count)."""
+        if capacity <= self._cap:
+            return
+        n = self.n
+        for name in ("_xb", "_yb", "_gb", "_ib"):
+            buf = np.empty(capacity, np.int64)
+            buf[:n] = getattr(self, name)[:n]
+            setattr(self, name, buf)
+        self._cap = capacity
+        if self.tv is not None and self.tv.shape[0] < 2 * capacity + 4:
+            self.tv, self.tn = _grown(self.tv, self.tn, self.ntri, 2 * capacity + 4)
+
+    def _room(self, hi) -> None:
+        """Buffers for ``hi`` points and triangle arrays for ``2 hi + 4`` triangles."""
+        if hi > self._cap:
+            self.reserve(hi)
+        if self.tv is not None and self.tv.shape[0] < 2 * hi + 4:
+            self.tv, self.tn = _grown(self.tv, self.tn, self.ntri, 2 * hi + 4)
 
     def add(self, new_points) -> None:
         """Insert the points that get the global ids ``n .. n + len(new_points) - 1``."""
@@ -65,40 +93,40 @@ class IncrementalCDT:
         if q.ndim != 2 or q.shape[1] != 2 or q.min() < 0 or q.max() >= 2**predicates.MAX_EXTENT_BITS:
             raise Unsupported("coordinates outside the kernel's exact range")
         lo, hi = self.n, self.n + k
+        self._room(hi)
         if self.tv is not None:
-            # into an existing triangulation: one compiled call (the Hilbert sweep, the arrays grown, the
-            # insertion), as the steps below do one by one for the first batch
+            # into an existing triangulation: one compiled call (the Hilbert sweep, the insertion), as the
+            # steps below do one by one for the first batch
             ids = np.arange(lo, hi, dtype=np.int64)
-            out = _continue(self.xs, self.ys, self.to_global, np.concatenate([self.to_internal, ids]), self.tv,
-                            self.tn, self.ntri, self.last, np.ascontiguousarray(q), ids)
-            status = out[0]
-            if status != k2.OK:
-                self.tv = None
-                raise Unsupported(f"kernel status {status}")
-            _, self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri, self.last = out
-            self.n = hi
+            self._insert(np.ascontiguousarray(q), ids, lo)
             return
         qx, qy = np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])
         brio = k2.insertion_order(qx, qy).astype(np.int64)  # from scratch: the kernel's BRIO order
-        self.xs = np.concatenate([self.xs, q[brio, 0]])
-        self.ys = np.concatenate([self.ys, q[brio, 1]])
-        self.to_global = np.concatenate([self.to_global, lo + brio])
-        inv = np.empty(k, np.int64)
-        inv[brio] = np.arange(lo, hi)
-        self.to_internal = np.concatenate([self.to_internal, inv])
+        self._xb[lo:hi] = q[brio, 0]
+        self._yb[lo:hi] = q[brio, 1]
+        self._gb[lo:hi] = lo + brio
+        self._ib[lo + brio] = np.arange(lo, hi)
         order = np.arange(hi, dtype=np.int64)
-        cap = 2 * hi + 4
-        status, tv, tn, ntri, _, _ = k2.start_triangulation(self.xs, self.ys, order, hi, cap)
+        status, tv, tn, ntri, _, _ = k2.start_triangulation(self._xb, self._yb, order, hi, 2 * self._cap + 4)
         if status != k2.OK:
             raise Unsupported(f"kernel status {status}")
         self.tv, self.tn, self.ntri = tv, tn, ntri
         # start_triangulation may have swapped the third point: order then says who goes when
-        status, self.ntri, self.last, _, _ = k2.insert_points(self.xs, self.ys, order, 3, hi, self.tv, self.tn,
+        status, self.ntri, self.last, _, _ = k2.insert_points(self._xb, self._yb, order, 3, hi, self.tv, self.tn,
                                                                self.ntri, self.last)
         if status != k2.OK:
             self.tv = None
             raise Unsupported(f"kernel status {status}")
         self.n = hi
+
+    def _insert(self, q, ids, lo) -> None:
+        """:func:`_continue` of the points ``q`` with global ids ``ids`` after the ``lo`` points so far."""
+        status, self.ntri, self.last = _continue(self._xb, self._yb, self._gb, self._ib, lo, self.tv, self.tn,
+                                                 self.ntri, self.last, q, ids)
+        if status != k2.OK:
+            self.tv = None
+            raise Unsupported(f"kernel status {status}")
+        self.n = lo + len(q)
 
     def extend_renumbered(self, new_ids, q_all) -> None:
         """Renumber the points so far (global id ``g`` becomes ``new_ids[g]``, distinct) and insert the
@@ -121,18 +149,12 @@ class IncrementalCDT:
         have = np.zeros(n_all, dtype=bool)
         have[new_ids] = True
         rest = np.flatnonzero(~have)
-        to_internal = np.empty(n_all, dtype=np.int64)
-        to_internal[to_global] = np.arange(self.n)
-        if len(rest) == 0:
-            self.to_global, self.to_internal = to_global, to_internal
-            return
-        out = _continue(self.xs, self.ys, to_global, to_internal, self.tv, self.tn, self.ntri, self.last,
-                        np.ascontiguousarray(q[rest]), rest)
-        if out[0] != k2.OK:
-            self.tv = None
-            raise Unsupported(f"kernel status {out[0]}")
-        _, self.xs, self.ys, self.to_global, self.to_internal, self.tv, self.tn, self.ntri, self.last = out
-        self.n = n_all
+        n = self.n
+        self._room(n_all)
+        self._gb[:n] = to_global
+        self._ib[to_global] = np.arange(n)
+        if len(rest):
+            self._insert(np.ascontiguousarray(q[rest]), rest, n)
 
     def level(self, loops, *, keep: bool = True, checked=None) -> np.ndarray:
         """The constrained Delaunay triangles of all points so far with ``loops`` (global ids), inside
@@ -220,9 +242,9 @@ def _cut_level(xs, ys, tv, tn, ntri, seg, keep):
     ``tv``, ``tn`` (into themselves when ``keep`` is False) and each triangle's even-odd parity
     (:func:`_parities`).  Returns ``(status, tv, parities, triangles in the domain)``; :func:`_fill_canonical`
     writes them out."""
-    if keep:
-        tv = tv.copy()
-        tn = tn.copy()
+    if keep:  # the triangles in use (segment insertion flips edges: it never adds a triangle)
+        tv = tv[:ntri].copy()
+        tn = tn[:ntri].copy()
     status, tc, _, _, _ = _cdt.insert_segments(xs, ys, tv, tn, ntri, seg)
     if status != _cdt.OK:
         return status, tv, np.zeros(0, np.int8), 0
@@ -301,36 +323,33 @@ def _fill_canonical(tv, par, ntri, to_global, n, out):
 
 
 @njit(cache=True)
-def _continue(xs, ys, to_global, to_internal, tv, tn, ntri, last, q, ids):
-    """:meth:`IncrementalCDT.add` into an existing triangulation: the new points ``q`` (global ids
-    ``ids``; ``to_internal`` already sized for them, its entries for them overwritten) sorted along a
-    Hilbert curve (one sweep: every walk starts next to its point; BRIO's sparse early rounds walk far
-    across the big mesh, 2x slower measured at 10^6), appended to the internal arrays, the triangle
-    arrays grown to ``2 n + 4`` and the points inserted.  Returns
-    ``(status, xs, ys, to_global, to_internal, tv, tn, ntri, last)``."""
-    lo = xs.shape[0]
+def _grown(tv, tn, ntri, cap):
+    """The triangle arrays with ``cap`` rows, the first ``ntri`` copied (the rest unused, -2)."""
+    ntv = np.full((cap, 3), -2, np.int32)
+    ntn = np.full((cap, 3), -2, np.int32)
+    ntv[:ntri] = tv[:ntri]
+    ntn[:ntri] = tn[:ntri]
+    return ntv, ntn
+
+
+@njit(cache=True)
+def _continue(xb, yb, gb, ib, lo, tv, tn, ntri, last, q, ids):
+    """:meth:`IncrementalCDT.add` into an existing triangulation: the new points ``q`` (global ids ``ids``)
+    sorted along a Hilbert curve (one sweep: every walk starts next to its point; BRIO's sparse early rounds
+    walk far across the big mesh, 2x slower measured at 10^6), written after the ``lo`` points so far into
+    the buffers (coordinates ``xb``, ``yb``, internal -> global ``gb``, global -> internal ``ib``; all with
+    room for them, and ``tv``, ``tn`` for ``2 (lo + len(q)) + 4`` triangles) and inserted.  Returns
+    ``(status, ntri, last)``."""
     k = q.shape[0]
     hi = lo + k
     qx = q[:, 0].copy()
     qy = q[:, 1].copy()
     brio = np.argsort(k2._hilbert_keys(qx, qy, 12), kind="mergesort")
-    nxs = np.empty(hi, np.int64)
-    nys = np.empty(hi, np.int64)
-    ng = np.empty(hi, np.int64)
-    ni = to_internal
-    nxs[:lo] = xs
-    nys[:lo] = ys
-    ng[:lo] = to_global
     for j in range(k):
-        nxs[lo + j] = q[brio[j], 0]
-        nys[lo + j] = q[brio[j], 1]
-        ng[lo + j] = ids[brio[j]]
-        ni[ids[brio[j]]] = lo + j
-    cap = 2 * hi + 4
-    ntv = np.full((cap, 3), -2, np.int32)
-    ntn = np.full((cap, 3), -2, np.int32)
-    ntv[:ntri] = tv[:ntri]
-    ntn[:ntri] = tn[:ntri]
+        xb[lo + j] = q[brio[j], 0]
+        yb[lo + j] = q[brio[j], 1]
+        gb[lo + j] = ids[brio[j]]
+        ib[ids[brio[j]]] = lo + j
     order = np.arange(hi).astype(np.int64)
-    status, ntri2, last2, _, _ = k2.insert_points(nxs, nys, order, lo, hi, ntv, ntn, ntri, last)
-    return status, nxs, nys, ng, ni, ntv, ntn, ntri2, last2
+    status, ntri2, last2, _, _ = k2.insert_points(xb, yb, order, lo, hi, tv, tn, ntri, last)
+    return status, ntri2, last2
