@@ -248,7 +248,7 @@ def _cut_level(xs, ys, tv, tn, ntri, seg, keep):
     status, tc, _, _, _ = _cdt.insert_segments(xs, ys, tv, tn, ntri, seg)
     if status != _cdt.OK:
         return status, tv, np.zeros(0, np.int8), 0
-    par = _parities(tv, tn, tc, ntri)
+    par = _parities(tv, tn, tc, ntri, seg.shape[0])
     m = 0
     for t in range(ntri):
         if par[t] == 1:
@@ -257,9 +257,22 @@ def _cut_level(xs, ys, tv, tn, ntri, seg, keep):
 
 
 @njit(cache=True)
-def _parities(tv, tn, tc, ntri):
+def _parities(tv, tn, tc, ntri, nseg):
     """Each triangle's even-odd parity (1: in the domain), as :func:`hdmesh.kernel.cdt.inside_triangles`
-    finds it: 0 on the ghost triangles, flipped across each constraint edge."""
+    finds it: 0 on the ghost triangles, flipped across each constraint edge.  Where the ``nseg``
+    (distinct) segments are exactly the hull edges (a loop around the whole node set: a full frame) that
+    walk is known beforehand: every finite triangle is in."""
+    hull = 0
+    on_hull = True
+    for t in range(ntri):
+        if tv[t, 2] < 0:  # a ghost (u, v, INF): its hull edge is opposite INF
+            hull += 1
+            on_hull = on_hull and tc[t, 2] != 0
+    if on_hull and hull == nseg:
+        par = np.empty(ntri, np.int8)
+        for t in range(ntri):
+            par[t] = 1 if tv[t, 2] >= 0 else 0
+        return par
     par = np.full(ntri, -1, np.int8)
     queue = np.empty(ntri, np.int32)
     qh = 0

@@ -288,32 +288,122 @@ def _tri_slot_disc(P, t0, t1, t2, r2min, dx, dy):
     return n - cnt
 
 
+@njit(cache=True)
+def _block_tables(r2min):
+    """For ``1 <= r2min <= 4`` (the excluded disc inside the 3 x 3 block of offsets ``d``, bit
+    ``3 (dx + 1) + dy + 1``): the disc's mask, ``dup[7 (ex + 3) + ey + 3]`` = the offsets ``d`` with
+    ``e + d`` in the disc (``e`` clamped to [-3, 3]: beyond 2 none), and the 9-bit popcounts."""
+    disc = 0
+    dup = np.zeros(49, np.int64)
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            bit = np.int64(1) << (3 * (dx + 1) + dy + 1)
+            if dx * dx + dy * dy < r2min:
+                disc |= bit
+            for ex in range(-3, 4):
+                for ey in range(-3, 4):
+                    if (ex + dx) ** 2 + (ey + dy) ** 2 < r2min:
+                        dup[7 * (ex + 3) + ey + 3] |= bit
+    pc = np.zeros(512, np.int64)
+    for v in range(512):
+        for b in range(9):
+            pc[v] += (v >> b) & 1
+    return disc, dup, pc
+
+
 @njit(cache=True, inline="always")
-def _tri_slot_any(P, t0, t1, t2, r2min, h, hh, dx, dy):
-    """:func:`_tri_slot` by the disc path where it applies (``dx`` non-empty, :func:`_tri_slot_disc`)."""
-    if dx.shape[0]:
-        n = _tri_slot_disc(P, t0, t1, t2, r2min, dx, dy)
-        if n >= 0:
-            return n
+def _half_mask(ex, ey):
+    """The 3 x 3 block's offsets ``d`` on the closed left of the edge vector ``e``: ``ex dy - ey dx >= 0``."""
+    s1 = ex + ey
+    s2 = ex - ey
+    return ((np.int64(s2 <= 0)) | (np.int64(ey >= 0) << 1) | (np.int64(s1 >= 0) << 2) | (np.int64(ex <= 0) << 3)
+            | 16 | (np.int64(ex >= 0) << 5) | (np.int64(s1 <= 0) << 6) | (np.int64(ey <= 0) << 7)
+            | (np.int64(s2 >= 0) << 8))
+
+
+@njit(cache=True, inline="always")
+def _far_mask(ox, oy, a2):
+    """The block's offsets ``d`` of a corner with ``a2 + ox dy - oy dx >= 0`` (inside the opposite edge)."""
+    if a2 >= abs(ox) + abs(oy):
+        return np.int64(511)
+    m = np.int64(0)
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            if a2 + ox * dy - oy * dx >= 0:
+                m |= np.int64(1) << (3 * (dx + 1) + dy + 1)
+    return m
+
+
+@njit(cache=True, inline="always")
+def _dup_mask(ex, ey, dup):
+    return dup[7 * (min(max(ex, -3), 3) + 3) + min(max(ey, -3), 3) + 3]
+
+
+@njit(cache=True, inline="always")
+def _tri_slot_block(P, t0, t1, t2, disc, dup, pc):
+    """:func:`_tri_slot_disc` for ``r2min <= 4`` by 9-bit masks: each corner's excluded offsets are the
+    disc's within both edges at it (:func:`_half_mask`, the same test as the disc path's lanes) and the
+    opposite one, less those already an earlier corner's (:func:`_dup_mask`).  -1 where it does not apply."""
+    x0, y0, x1, y1, x2, y2 = P[t0, 0], P[t0, 1], P[t1, 0], P[t1, 1], P[t2, 0], P[t2, 1]
+    a2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+    if a2 <= 0:
+        return -1
+    e0x, e0y, e1x, e1y, e2x, e2y = x1 - x0, y1 - y0, x2 - x1, y2 - y1, x0 - x2, y0 - y2
+    n = (a2 + _gcd_small(abs(e0x), abs(e0y)) + _gcd_small(abs(e1x), abs(e1y))
+         + _gcd_small(abs(e2x), abs(e2y))) // 2 + 1
+    h0 = _half_mask(e0x, e0y)
+    h1 = _half_mask(e1x, e1y)
+    h2 = _half_mask(e2x, e2y)
+    m0 = h0 & h2 & _far_mask(e1x, e1y, a2) & disc
+    m1 = h1 & h0 & _far_mask(e2x, e2y, a2) & disc & ~_dup_mask(e0x, e0y, dup)
+    m2 = h2 & h1 & _far_mask(e0x, e0y, a2) & disc & ~_dup_mask(-e2x, -e2y, dup) & ~_dup_mask(e1x, e1y, dup)
+    return n - pc[m0] - pc[m1] - pc[m2]
+
+
+@njit(cache=True)
+def _tri_slot_call(P, t0, t1, t2, r2min, h, hh):
+    """:func:`_tri_slot` as a call (kept out of the fast paths' loops: the rare triangle they leave)."""
     return _tri_slot(P, t0, t1, t2, r2min, h, hh)
+
+
+@njit(cache=True)
+def _slot_tables(r2min):
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    dx, dy = _disc_offsets(r2min)
+    disc, dup, pc = _block_tables(r2min if 1 <= r2min <= 4 else 0)
+    return h, _half_heights(r2min, h), dx, dy, disc, dup, pc
+
+
+@njit(cache=True, inline="always")
+def _slots_range(P, tri, r2min, out, lo, hi, h, hh, dx, dy, disc, dup, pc):
+    """``out[lo:hi]``: :func:`_tri_slot` by the block path (``disc`` > 0: r2min <= 4) or the disc path
+    (``dx`` non-empty) where they apply, each loop on its own (a loop holding every path runs slower)."""
+    if disc > 0:
+        for t in range(lo, hi):
+            n = _tri_slot_block(P, tri[t, 0], tri[t, 1], tri[t, 2], disc, dup, pc)
+            out[t] = n if n >= 0 else _tri_slot_call(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
+    elif dx.shape[0]:
+        for t in range(lo, hi):
+            n = _tri_slot_disc(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, dx, dy)
+            out[t] = n if n >= 0 else _tri_slot_call(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
+    else:
+        for t in range(lo, hi):
+            out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
 
 
 @njit(cache=True, parallel=True)
 def _tri_slots_par(P, tri, r2min, out):
-    h = _isqrt(r2min - 1) if r2min >= 1 else -1
-    hh = _half_heights(r2min, h)
-    dx, dy = _disc_offsets(r2min)
-    for t in prange(tri.shape[0]):
-        out[t] = _tri_slot_any(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh, dx, dy)
+    h, hh, dx, dy, disc, dup, pc = _slot_tables(r2min)
+    m = tri.shape[0]
+    chunks = 64
+    for c in prange(chunks):
+        _slots_range(P, tri, r2min, out, c * m // chunks, (c + 1) * m // chunks, h, hh, dx, dy, disc, dup, pc)
 
 
 @njit(cache=True)
 def _tri_slots_seq(P, tri, r2min, out):
-    h = _isqrt(r2min - 1) if r2min >= 1 else -1
-    hh = _half_heights(r2min, h)
-    dx, dy = _disc_offsets(r2min)
-    for t in range(tri.shape[0]):
-        out[t] = _tri_slot_any(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh, dx, dy)
+    h, hh, dx, dy, disc, dup, pc = _slot_tables(r2min)
+    _slots_range(P, tri, r2min, out, 0, tri.shape[0], h, hh, dx, dy, disc, dup, pc)
 
 
 #: below this many items a numba ``parallel=True`` loop costs more than it saves: starting its thread team
