@@ -161,7 +161,11 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) 
     assert not np.any(counts[~live])
     enc.encode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1), counts[live])
     idx = np.flatnonzero(inside)
-    idx = idx[np.lexsort((new_q[idx, 1], new_q[idx, 0], t_of[idx]))]
+    if (len(tri) < 1 << 21 and 2 * bits <= 42 and len(idx)  # (triangle, x, y) packed in one int64: one sort
+            and new_q[idx].min() >= 0 and new_q[idx].max() < 1 << bits):
+        idx = idx[np.argsort((t_of[idx] << (2 * bits)) | (new_q[idx, 0] << bits) | new_q[idx, 1])]
+    else:
+        idx = idx[np.lexsort((new_q[idx, 1], new_q[idx, 0], t_of[idx]))]
     seq_tri = np.ascontiguousarray(t_of[idx])
     seq_pt = np.ascontiguousarray(new_q[idx])
     gap = UIntModel(N_CLASSES)
