@@ -145,14 +145,70 @@ def _enc_uint(st, out, probs, c, v):
         _enc_bit(st, out, row, base + j, (v >> j) & 1)
 
 
+@njit(cache=True, inline="always")
+def _shift_low_local(out, low, cache, csize, pos, first):
+    """:func:`_shift_low` on the state held in locals: returns ``(low, cache, csize, pos, first)``."""
+    if low < 0xFF000000 or low >= 0x100000000:
+        carry = low >> 32
+        temp = cache
+        while True:
+            if first == 1:
+                first = 0  # LZMA's first byte is always 0: not written
+            else:
+                out[pos] = (temp + carry) & 0xFF
+                pos += 1
+            temp = 0xFF
+            csize -= 1
+            if csize == 0:
+                break
+        cache = (low >> 24) & 0xFF
+    csize += 1
+    low = (low & 0x00FFFFFF) << 8
+    return low, cache, csize, pos, first
+
+
 @njit(cache=True)
 def _encode_uints(st, out, probs, ctx, vals, start):
+    """:func:`_enc_uint` of each value from ``start`` on (returns the index reached where the output may
+    not hold the next one).  The coder's state is kept in locals for the loop (the same bits as
+    :func:`_enc_bit`; one load and store of ``st`` a call instead of several a bit)."""
     cap = out.shape[0]
-    for k in range(start, vals.shape[0]):
-        if st[_POS] + MAX_BYTES_PER_VALUE + st[_CSIZE] + 8 > cap:
-            return k
-        _enc_uint(st, out, probs, ctx[k], vals[k])
-    return vals.shape[0]
+    low, rng, cache, csize, pos, first = st[_LOW], st[_RANGE], st[_CACHE], st[_CSIZE], st[_POS], st[_FIRST]
+    k = start
+    while k < vals.shape[0]:
+        if pos + MAX_BYTES_PER_VALUE + csize + 8 > cap:
+            break
+        row = probs[ctx[k]]
+        v = vals[k]
+        nb = _bitlen(v)
+        # the unary bit length, its end, then the bits below the leading one
+        n_bits = nb + (1 if nb < NB_MAX else 0) + max(nb - 1, 0)
+        for q in range(n_bits):
+            if q < nb:
+                i = q
+                bit = 1
+            elif q == nb and nb < NB_MAX:
+                i = nb
+                bit = 0
+            else:
+                j = nb - 2 - (q - nb - (1 if nb < NB_MAX else 0))
+                i = NB_MAX + 1 + nb * NB_MAX + j
+                bit = (v >> j) & 1
+            p = row[i]
+            bound = (rng >> PROB_BITS) * p
+            if bit == 0:
+                rng = bound
+                row[i] = p + ((2048 - p) >> MOVE_BITS)
+            else:
+                low += bound
+                rng = rng - bound
+                row[i] = p - (p >> MOVE_BITS)
+            while rng < TOP:
+                rng = rng << 8
+                low, cache, csize, pos, first = _shift_low_local(out, low, cache, csize, pos, first)
+        k += 1
+    st[_LOW], st[_RANGE], st[_CACHE], st[_CSIZE], st[_POS], st[_FIRST] = low, rng, cache, csize, pos, first
+    return k
 
 
 @njit(cache=True)
