@@ -194,26 +194,17 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
         # a small mesh: slots, counts and ranks in one compiled call (no Python between the steps)
         status, pts, seq_tri = _decode_small(dec._st, dec._data, coarse_q, tri, int(r2min), int(n_new),
                                              dec.OVERRUN_LIMIT)
-        if status == 1:
-            dec._exhausted()
-        if status == 2:
-            raise StreamCorruptError("triangle counts exceed the layer's new nodes")
-        if status == 3:
-            raise StreamCorruptError("node ranks inside triangles are inconsistent")
-    else:
+    else:  # the slots by the parallel loop, then counts and ranks in one compiled call
         slots = np.zeros(len(tri), dtype=np.int64)
         _tri_slots(coarse_q, tri, int(r2min), slots)
-        live = np.flatnonzero(slots > 0)
-        counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
-        if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
-            raise StreamCorruptError("triangle counts exceed the layer's new nodes")
-        seq_tri = np.ascontiguousarray(np.repeat(live, counts))
-        pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
-        full = np.zeros(len(tri), dtype=np.int64)
-        full[live] = counts
-        if not _decode_tri_ranks(dec._st, dec._data, coarse_q, tri, slots, full, UIntModel(N_CLASSES).probs,
-                                 seq_tri, pts, int(r2min), dec.OVERRUN_LIMIT):
-            raise StreamCorruptError("node ranks inside triangles are inconsistent")
+        status, pts, seq_tri = _decode_counts_ranks(dec._st, dec._data, coarse_q, tri, slots, int(r2min),
+                                                    int(n_new), dec.OVERRUN_LIMIT)
+    if status == 1:
+        dec._exhausted()
+    if status == 2:
+        raise StreamCorruptError("triangle counts exceed the layer's new nodes")
+    if status == 3:
+        raise StreamCorruptError("node ranks inside triangles are inconsistent")
     out = decode_point_set(dec, n_new - len(seq_tri), 2, bits, span)
     return np.concatenate([pts, out]), np.concatenate([seq_tri, np.full(len(out), -1, dtype=np.int64)])
 
@@ -224,9 +215,15 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
     length, the live triangles in order) and ranks (:func:`_decode_tri_ranks`), as the Python path
     above does them step by step.  (status, points, triangle of each point); status 0 decoded, 1 the
     data ended, 2 the counts exceed ``n_new``, 3 the ranks are inconsistent."""
-    nt = tri.shape[0]
-    slots = np.zeros(nt, dtype=np.int64)
+    slots = np.zeros(tri.shape[0], dtype=np.int64)
     _tri_slots_seq(P, tri, r2min, slots)
+    return _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit)
+
+
+@njit(cache=True)
+def _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit):
+    """:func:`_decode_small` after its slot count (``slots``, given): the per-triangle counts and ranks."""
+    nt = tri.shape[0]
     none = np.zeros((0, 2), dtype=np.int64)
     # the models' rows are set to PROB_INIT when first used, not all 33 x 4096 up front (a fresh model
     # is that value everywhere; a row nothing reads may hold anything)
