@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_codec.py            every 2D and 3D sample in ../shared/data + speed
     .venv/bin/python bench/bench_codec.py --quick    2 + 2 samples and a smaller speed test (< 1 min)
+    .venv/bin/python bench/bench_codec.py --speed-only 2d --nodes 100000   one speed row alone (no shared data)
 
 Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node:
 * hdm: the whole progressive stream (all levels), lean (``metadata=False``), full, and the command line's
@@ -324,9 +325,10 @@ def _time_codec(h, t_build, encode, decode, rebuild_finest=None):
     return {"nodes": len(h.points), "levels": h.n_levels, "level_nodes": [len(lv.node_ids) for lv in h.levels],
             "bytes": len(data), "bits_per_node": round(8 * len(data) / len(h.points), 3),
             "level_sources_coarsest_first": list(sources),
-            "encode_s": round(t_enc, 2), "decode_all_levels_s": round(t_dec, 2),
-            "decode_rebuild_every_level_s": round(t_old, 2),
-            "build_finest_s": round(t_build, 2), "decode_over_build": round(t_dec / t_build, 2),
+            "encode_s": round(t_enc, 3), "decode_all_levels_s": round(t_dec, 3),
+            "decode_rebuild_every_level_s": round(t_old, 3),
+            "build_finest_s": round(t_build, 3), "decode_over_build": round(t_dec / t_build, 2),
+            "encode_over_build": round(t_enc / t_build, 2),
             "rebuild_decode_over_build": round(t_old / t_build, 2),
             "encode_MB_per_s": round(len(data) / t_enc / 1e6, 3), "decode_MB_per_s": round(len(data) / t_dec / 1e6, 3),
             "decode_Mnodes_per_s": round(len(h.points) / t_dec / 1e6, 3)}
@@ -339,7 +341,16 @@ def main(argv=None) -> int:
     ap.add_argument("--no-speed", action="store_true", help="skip the speed test")
     ap.add_argument("--only", action="append", default=None, metavar="TEXT",
                     help="only samples whose name contains TEXT (repeatable); 'none' for the speed test alone")
+    ap.add_argument("--speed-only", choices=("2d", "3d"), default=None,
+                    help="only this speed row (synthetic hierarchy: no shared data needed), e.g. --speed-only 2d")
+    ap.add_argument("--nodes", type=int, default=None, help="nodes of the --speed-only hierarchy (default 10**5)")
     args = ap.parse_args(argv)
+    if args.speed_only:
+        r = (speed_2d if args.speed_only == "2d" else speed_3d)(args.nodes or 100_000)
+        print(f"{args.speed_only}: {r['nodes']} nodes, {r['levels']} levels, {r['bytes']} bytes: encode {r['encode_s']} s "
+              f"= {r['encode_over_build']}x build, decode all levels {r['decode_all_levels_s']} s = "
+              f"{r['decode_over_build']}x build (build finest {r['build_finest_s']} s)")
+        return 0
     if not (DATA / "README.md").is_file():
         print(f"bench_codec: shared data not found at {DATA}", file=sys.stderr)
         return 1

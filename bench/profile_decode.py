@@ -23,7 +23,8 @@ D, I, T, L = ("hdmesh.codec.decoder", "hdmesh.kernel.incremental2d", "hdmesh.cod
               "hdmesh.codec.layer_nodes")
 WRAP_2D = [f"{D}:_decode", f"{D}:_State.base", f"{D}:_State.enhancement", f"{D}:decode_in_triangles",
            f"{T}:_decode_small", f"{I}:IncrementalCDT.add", f"{I}:_continue", f"{I}:IncrementalCDT.level",
-           f"{I}:_cut_loops", f"{I}:_cut_level", f"{I}:IncrementalCDT.extend_renumbered", f"{D}:refine_loops",
+           f"{I}:_cut_loops", f"{I}:_cut_level", f"{I}:_fill_canonical", f"{I}:IncrementalCDT.extend_renumbered",
+           f"{D}:refine_loops",
            f"{D}:merge_new_nodes", f"{D}:decode_loop_refinement", f"{D}:decode_chains", f"{D}:loop_segments_of",
            f"{D}:Level", f"{D}:parse_stream"]
 WRAP_3D = [f"{D}:_decode", f"{D}:_State.base", f"{D}:_State.enhancement", f"{D}:decode_on_faces",

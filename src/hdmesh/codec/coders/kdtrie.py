@@ -82,6 +82,27 @@ def _kd_encode(st, out, keys, ref, D, d, bitp, splitp, stk, spa):
         n = b - a
         if k == D:
             continue
+        if n == 1:
+            # one key: its cells down to a leaf, one bit each, in the order the stack would pop them (each
+            # cell has one child, processed next) without the stack or the keys' binary search
+            key = keys[a]
+            while k < D:
+                if st[4] + st[3] + 256 > cap:  # the cell back on the stack: resumed there
+                    stk[sp, 0], stk[sp, 1], stk[sp, 2], stk[sp, 3], stk[sp, 4], stk[sp, 5] = lo_key, k, a, b, ra, rb
+                    spa[0] = sp + 1
+                    return False
+                mid = lo_key + (np.int64(1) << (D - k - 1))
+                rm = _lower(ref, ra, rb, mid)
+                ctx = _ref_class(rm - ra, rb - rm) * KD_SIZE_CLASSES + _kd_size_class(D - k, d)
+                if key < mid:
+                    _enc_bit(st, out, bitp, ctx, 0)
+                    rb = rm
+                else:
+                    _enc_bit(st, out, bitp, ctx, 1)
+                    lo_key = mid
+                    ra = rm
+                k += 1
+            continue
         mid = lo_key + (np.int64(1) << (D - k - 1))
         m = _lower(keys, a, b, mid)
         rm = _lower(ref, ra, rb, mid)
