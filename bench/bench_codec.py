@@ -17,7 +17,8 @@ Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node
 * entropy-coder check: the layers' Morton-key gaps coded by the hand-written range coder vs
   zlib-9 / lzma of the same gaps (uint64).
 Speed: a synthetic 10**6-node 2D hierarchy and a 10**5-node 3D one (levels made by removing maximal
-independent sets, as the builders do): encode, decode (all levels; best of 2), the same decode with
+independent sets, as the builders do): encode (best of 2; the first call, which also loads the compiled
+kernels from numba's cache, as encode_first_s), decode (all levels; best of 2), the same decode with
 every level rebuilt from scratch (``hdmesh.codec.levels.rebuild_only``, the previous decoder; best
 of 2) and one build of the finest level's mesh with the builders' level_simplices (best of 2);
 ratios decode / build; bytes per second.  Every decoded level is checked against the encoder's.
@@ -302,9 +303,15 @@ def _time_codec(h, t_build, encode, decode, rebuild_finest=None):
     from hdmesh.codec import canonical_hierarchy, decode_stream
     from hdmesh.codec.levels import rebuild_only
 
-    t = time.perf_counter()
-    data = encode(h, metadata=False)
-    t_enc = time.perf_counter() - t
+    # encode best of 2, as decode and build below: the first call in a process also loads the compiled code of
+    # every kernel it calls from numba's cache (reported apart as encode_first_s)
+    t_enc = float("inf")
+    for k in range(2):
+        t = time.perf_counter()
+        data = encode(h, metadata=False)
+        t_enc = min(t_enc, time.perf_counter() - t)
+        if k == 0:
+            t_enc_first = t_enc
     t_dec = t_old = float("inf")
     for _ in range(2):  # best of 2 (shared machine), as for the build below
         t = time.perf_counter()
@@ -325,7 +332,8 @@ def _time_codec(h, t_build, encode, decode, rebuild_finest=None):
     return {"nodes": len(h.points), "levels": h.n_levels, "level_nodes": [len(lv.node_ids) for lv in h.levels],
             "bytes": len(data), "bits_per_node": round(8 * len(data) / len(h.points), 3),
             "level_sources_coarsest_first": list(sources),
-            "encode_s": round(t_enc, 3), "decode_all_levels_s": round(t_dec, 3),
+            "encode_s": round(t_enc, 3), "encode_first_s": round(t_enc_first, 3),
+            "decode_all_levels_s": round(t_dec, 3),
             "decode_rebuild_every_level_s": round(t_old, 3),
             "build_finest_s": round(t_build, 3), "decode_over_build": round(t_dec / t_build, 2),
             "encode_over_build": round(t_enc / t_build, 2),
@@ -348,7 +356,7 @@ def main(argv=None) -> int:
     if args.speed_only:
         r = (speed_2d if args.speed_only == "2d" else speed_3d)(args.nodes or 100_000)
         print(f"{args.speed_only}: {r['nodes']} nodes, {r['levels']} levels, {r['bytes']} bytes: encode {r['encode_s']} s "
-              f"= {r['encode_over_build']}x build, decode all levels {r['decode_all_levels_s']} s = "
+              f"= {r['encode_over_build']}x build (first call {r['encode_first_s']} s), decode all levels {r['decode_all_levels_s']} s = "
               f"{r['decode_over_build']}x build (build finest {r['build_finest_s']} s)")
         return 0
     if not (DATA / "README.md").is_file():

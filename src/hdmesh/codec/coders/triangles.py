@@ -26,7 +26,7 @@ from hdmesh.codec.coders.slots import (
     _half_heights,
     _point_in_tri_tab,
     _rank_in_tri_tab,
-    _tri_slots,
+    _tri_slots_par,
     _tri_slots_seq,
 )
 
@@ -118,6 +118,17 @@ def _tri_work(P, tri):
     return w
 
 
+#: the triangle coder's slot count runs in numba threads only from this many coarse triangles: the count is a
+#: few tens of ns a triangle (slots.py's block and disc paths), and on this shared 2-core machine a thread team
+#: measured a loss under load (the 10^5-node benchmark's decode 0.20-0.22 s with 2 threads against 0.155 s with
+#: one, the whole decode slower, not only the count); a 10^6-node level's 2 million triangles still gain
+TRI_PARALLEL_MIN = 1 << 20
+
+
+def _slots_of(P, tri, r2min, out):
+    (_tri_slots_par if tri.shape[0] >= TRI_PARALLEL_MIN else _tri_slots_seq)(P, tri, r2min, out)
+
+
 def triangle_work(coarse_q, tri) -> int:
     """Lattice points in the triangles' bounding boxes: a bound on the triangle mode's work."""
     if len(tri) == 0:
@@ -150,7 +161,7 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) 
         r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
     enc.encode_uints(UIntModel(1), [0], [r2min])
     slots = np.zeros(len(tri), dtype=np.int64)
-    _tri_slots(coarse_q, tri, r2min, slots)
+    _slots_of(coarse_q, tri, r2min, slots)
     if t_of is None:
         from hdmesh.codec.coders.tri_locate import locate_in_triangles
 
@@ -196,7 +207,7 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
                                              dec.OVERRUN_LIMIT)
     else:  # the slots by the parallel loop, then counts and ranks in one compiled call
         slots = np.zeros(len(tri), dtype=np.int64)
-        _tri_slots(coarse_q, tri, int(r2min), slots)
+        _slots_of(coarse_q, tri, int(r2min), slots)
         status, pts, seq_tri = _decode_counts_ranks(dec._st, dec._data, coarse_q, tri, slots, int(r2min),
                                                     int(n_new), dec.OVERRUN_LIMIT)
     if status == 1:
