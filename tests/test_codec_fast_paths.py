@@ -107,3 +107,26 @@ def test_range_coder_run_equals_the_per_value_coder():
             ref._grow()
         _enc_uint(ref._st, ref._out, probs, int(c), int(v))
     assert enc.finish() == ref.finish()
+
+
+@pytest.mark.parametrize("r2", [0, 1, 2, 4, 5, 9, 13, 40])
+def test_tabled_and_enumerated_rank_search_equal_the_scan(r2):
+    """_rank_in_tri_tab / _point_in_tri_tab (the enumeration below 200 box points, the tabled scan, the
+    binary search) against the column scans, every lattice point of each box and one past it."""
+    from hdmesh.codec.coders import lattice as L
+
+    rng = np.random.default_rng(40 + r2)
+    h = L._isqrt(r2 - 1) if r2 >= 1 else -1
+    hh = S._half_heights(r2, h)
+    for k in range(60):
+        P = rng.integers(0, [6, 12, 20, 40, 120][k % 5], size=(3, 2)).astype(np.int64)
+        n = 0
+        for x in range(P[:, 0].min() - 1, P[:, 0].max() + 2):
+            for y in range(P[:, 1].min() - 1, P[:, 1].max() + 2):
+                ref = L._rank_in_tri(P, 0, 1, 2, r2, x, y)
+                assert S._rank_in_tri_tab(P, 0, 1, 2, r2, x, y, h, hh) == ref
+                n += ref >= 0
+        for rank in range(n + 2):
+            a, b = np.zeros(2, np.int64), np.zeros(2, np.int64)
+            assert L._point_in_tri(P, 0, 1, 2, r2, rank, a) == S._point_in_tri_tab(P, 0, 1, 2, r2, rank, b, h, hh)
+            assert np.array_equal(a, b)

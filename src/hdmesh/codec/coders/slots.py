@@ -427,6 +427,8 @@ def _point_in_tri_tab(P, t0, t1, t2, r2min, rank, out, h, hh):
     """:func:`_point_in_tri_fast` with the columns' allowed counts from the half-height table ``hh``
     (:func:`_half_heights` of ``r2min``, ``h = isqrt(r2min - 1)``) where it scans: the same point."""
     xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    if (xmax - xmin + 1) * (ymax - ymin + 1) <= _ENUM_BOX and _ccw(P, t0, t1, t2):
+        return _point_in_tri_enum(P, t0, t1, t2, r2min, rank, out, xmin, xmax, ymin, ymax)
     # the scan costs O(width) cheap columns, the search O(sqrt(r2min) + log) dear ones: scan below 64
     if not hh.shape[0] or max(3 * (2 * h + 1), _SCAN_WIDTH) < xmax - xmin + 1:
         return _point_in_tri_fast(P, t0, t1, t2, r2min, rank, out)
@@ -454,6 +456,8 @@ def _rank_in_tri_tab(P, t0, t1, t2, r2min, px, py, h, hh):
     """:func:`_rank_in_tri_fast` (the rank of ``(px, py)`` among the triangle's allowed points, -1 where it is
     not one) by the tabled column scan where :func:`_point_in_tri_tab` scans: the same rank."""
     xmin, xmax, ymin, ymax = _tri_box(P, t0, t1, t2)
+    if (xmax - xmin + 1) * (ymax - ymin + 1) <= _ENUM_BOX and _ccw(P, t0, t1, t2):
+        return _rank_in_tri_enum(P, t0, t1, t2, r2min, px, py, xmin, xmax, ymin, ymax)
     if not hh.shape[0] or max(3 * (2 * h + 1), _SCAN_WIDTH) < xmax - xmin + 1:
         return _rank_in_tri_fast(P, t0, t1, t2, r2min, px, py)
     if px < xmin or px > xmax:
@@ -475,4 +479,68 @@ def _rank_in_tri_tab(P, t0, t1, t2, r2min, px, py, h, hh):
         if py < lo or py > hi or not _allowed(P, t0, t1, t2, px, py, r2min):
             return -1
         return n + (_col_allowed_tab(P, t0, t1, t2, x, lo, py - 1, h, hh) if py > lo else 0)
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _ccw(P, t0, t1, t2):
+    return (P[t1, 0] - P[t0, 0]) * (P[t2, 1] - P[t0, 1]) - (P[t1, 1] - P[t0, 1]) * (P[t2, 0] - P[t0, 0]) > 0
+
+
+@njit(cache=True)
+def _point_in_tri_enum(P, t0, t1, t2, r2min, rank, out, xmin, xmax, ymin, ymax):
+    """:func:`_point_in_tri_fast`'s point of a counter-clockwise triangle whose box holds at most
+    :data:`_ENUM_BOX` lattice points: its allowed points counted one by one in column order (as
+    :func:`_tri_allowed_enum` counts them) up to ``rank``."""
+    x0, y0, x1, y1, x2, y2 = P[t0, 0], P[t0, 1], P[t1, 0], P[t1, 1], P[t2, 0], P[t2, 1]
+    k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, xmin)
+    k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
+    k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
+    n = 0
+    for x in range(xmin, xmax + 1):
+        lo, hi, empty = _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax)
+        if not empty:
+            e0 = r2min - (x - x0) * (x - x0)
+            e1 = r2min - (x - x1) * (x - x1)
+            e2 = r2min - (x - x2) * (x - x2)
+            for y in range(lo, hi + 1):
+                if (y - y0) * (y - y0) >= e0 and (y - y1) * (y - y1) >= e1 and (y - y2) * (y - y2) >= e2:
+                    if n == rank:
+                        out[0] = x
+                        out[1] = y
+                        return True
+                    n += 1
+        q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+        q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+        q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
+    return False
+
+
+@njit(cache=True)
+def _rank_in_tri_enum(P, t0, t1, t2, r2min, px, py, xmin, xmax, ymin, ymax):
+    """:func:`_rank_in_tri_fast` of a counter-clockwise triangle whose box holds at most :data:`_ENUM_BOX`
+    lattice points (-1 where ``(px, py)`` is not one of its allowed points), counted one by one."""
+    if px < xmin or px > xmax:
+        return -1
+    x0, y0, x1, y1, x2, y2 = P[t0, 0], P[t0, 1], P[t1, 0], P[t1, 1], P[t2, 0], P[t2, 1]
+    k0, q0, r0, d0, sq0, sr0 = _edge_start(P, t0, t1, xmin)
+    k1, q1, r1, d1, sq1, sr1 = _edge_start(P, t1, t2, xmin)
+    k2, q2, r2, d2, sq2, sr2 = _edge_start(P, t2, t0, xmin)
+    n = 0
+    for x in range(xmin, px + 1):
+        lo, hi, empty = _column_bounds(k0, q0, k1, q1, k2, q2, ymin, ymax)
+        if x == px and (empty or py < lo or py > hi):
+            return -1
+        if not empty:
+            e0 = r2min - (x - x0) * (x - x0)
+            e1 = r2min - (x - x1) * (x - x1)
+            e2 = r2min - (x - x2) * (x - x2)
+            for y in range(lo, hi + 1 if x < px else py + 1):
+                if (y - y0) * (y - y0) >= e0 and (y - y1) * (y - y1) >= e1 and (y - y2) * (y - y2) >= e2:
+                    if x == px and y == py:
+                        return n
+                    n += 1
+        q0, r0 = _edge_step(q0, r0, d0, sq0, sr0)
+        q1, r1 = _edge_step(q1, r1, d1, sq1, sr1)
+        q2, r2 = _edge_step(q2, r2, d2, sq2, sr2)
     return -1
