@@ -11,8 +11,6 @@ from numba import njit
 
 from hdmesh.codec.coders.lattice import (
     _isqrt,
-    _point_in_tri_fast,
-    _rank_in_tri_fast,
     _rasterize,  # noqa: F401 (no longer used here: the encoder locates by tri_locate; kept for a clean merge)
     _tri_box,
 )
@@ -27,7 +25,8 @@ from hdmesh.codec.coders.slots import (
     PARALLEL_MIN_ITEMS,
     _half_heights,
     _point_in_tri_tab,
-    _tri_slots,
+    _rank_in_tri_tab,
+    _tri_slots_par,
     _tri_slots_seq,
 )
 
@@ -50,15 +49,17 @@ def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt
     Returns the index reached (the output buffer filled up), or -1 - k if point k is not
     an allowed point of its triangle."""
     scratch = np.zeros(1, dtype=np.int32)
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     prev_t = -1
     prev_r = -1
     if start > 0:
         prev_t = seq_tri[start - 1]
-        prev_r = _rank_in_tri_fast(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
-                              seq_pt[start - 1, 0], seq_pt[start - 1, 1])
+        prev_r = _rank_in_tri_tab(P, tri[prev_t, 0], tri[prev_t, 1], tri[prev_t, 2], r2min,
+                                  seq_pt[start - 1, 0], seq_pt[start - 1, 1], h, hh)
     for k in range(start, seq_tri.shape[0]):
         t = seq_tri[k]
-        r = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
+        r = _rank_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1], h, hh)
         if r < 0:
             return -1 - k
         base = prev_r + 1 if t == prev_t else 0
@@ -76,6 +77,8 @@ def _encode_tri_ranks(st, out, P, tri, slots, counts, gap_probs, seq_tri, seq_pt
 @njit(cache=True)
 def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_pts, r2min, limit):
     scratch = np.zeros(1, dtype=np.int32)
+    h = _isqrt(r2min - 1) if r2min >= 1 else -1
+    hh = _half_heights(r2min, h)
     prev_t = -1
     prev_r = -1
     pt = np.zeros(2, dtype=np.int64)
@@ -85,7 +88,7 @@ def _decode_tri_ranks(st, data, P, tri, slots, counts, gap_probs, seq_tri, out_p
         r = _dec_rank(st, data, scratch, gap_probs, slots[t], counts[t], base, limit)
         if r < 0:
             return False
-        if not _point_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt):
+        if not _point_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt, h, hh):
             return False
         out_pts[k, 0] = pt[0]
         out_pts[k, 1] = pt[1]
@@ -113,6 +116,17 @@ def _tri_work(P, tri):
         xmin, xmax, ymin, ymax = _tri_box(P, tri[t, 0], tri[t, 1], tri[t, 2])
         w += (xmax - xmin + 1) * (ymax - ymin + 1)
     return w
+
+
+#: the triangle coder's slot count runs in numba threads only from this many coarse triangles: the count is a
+#: few tens of ns a triangle (slots.py's block and disc paths), and on this shared 2-core machine a thread team
+#: measured a loss under load (the 10^5-node benchmark's decode 0.20-0.22 s with 2 threads against 0.155 s with
+#: one, the whole decode slower, not only the count); a 10^6-node level's 2 million triangles still gain
+TRI_PARALLEL_MIN = 1 << 20
+
+
+def _slots_of(P, tri, r2min, out):
+    (_tri_slots_par if tri.shape[0] >= TRI_PARALLEL_MIN else _tri_slots_seq)(P, tri, r2min, out)
 
 
 def triangle_work(coarse_q, tri) -> int:
@@ -147,7 +161,7 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) 
         r2min = int(_nearest_d2(coarse_q, new_q).min()) if len(new_q) else 1
     enc.encode_uints(UIntModel(1), [0], [r2min])
     slots = np.zeros(len(tri), dtype=np.int64)
-    _tri_slots(coarse_q, tri, r2min, slots)
+    _slots_of(coarse_q, tri, r2min, slots)
     if t_of is None:
         from hdmesh.codec.coders.tri_locate import locate_in_triangles
 
@@ -158,7 +172,11 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) 
     assert not np.any(counts[~live])
     enc.encode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1), counts[live])
     idx = np.flatnonzero(inside)
-    idx = idx[np.lexsort((new_q[idx, 1], new_q[idx, 0], t_of[idx]))]
+    if (len(tri) < 1 << 21 and 2 * bits <= 42 and len(idx)  # (triangle, x, y) packed in one int64: one sort
+            and new_q[idx].min() >= 0 and new_q[idx].max() < 1 << bits):
+        idx = idx[np.argsort((t_of[idx] << (2 * bits)) | (new_q[idx, 0] << bits) | new_q[idx, 1])]
+    else:
+        idx = idx[np.lexsort((new_q[idx, 1], new_q[idx, 0], t_of[idx]))]
     seq_tri = np.ascontiguousarray(t_of[idx])
     seq_pt = np.ascontiguousarray(new_q[idx])
     gap = UIntModel(N_CLASSES)
@@ -187,26 +205,17 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
         # a small mesh: slots, counts and ranks in one compiled call (no Python between the steps)
         status, pts, seq_tri = _decode_small(dec._st, dec._data, coarse_q, tri, int(r2min), int(n_new),
                                              dec.OVERRUN_LIMIT)
-        if status == 1:
-            dec._exhausted()
-        if status == 2:
-            raise StreamCorruptError("triangle counts exceed the layer's new nodes")
-        if status == 3:
-            raise StreamCorruptError("node ranks inside triangles are inconsistent")
-    else:
+    else:  # the slots by the parallel loop, then counts and ranks in one compiled call
         slots = np.zeros(len(tri), dtype=np.int64)
-        _tri_slots(coarse_q, tri, int(r2min), slots)
-        live = np.flatnonzero(slots > 0)
-        counts = dec.decode_uints(UIntModel(N_CLASSES), np.minimum(_bitlen(slots[live]), N_CLASSES - 1))
-        if len(counts) and (counts.max() > n_new or int(counts.sum()) > n_new):
-            raise StreamCorruptError("triangle counts exceed the layer's new nodes")
-        seq_tri = np.ascontiguousarray(np.repeat(live, counts))
-        pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
-        full = np.zeros(len(tri), dtype=np.int64)
-        full[live] = counts
-        if not _decode_tri_ranks(dec._st, dec._data, coarse_q, tri, slots, full, UIntModel(N_CLASSES).probs,
-                                 seq_tri, pts, int(r2min), dec.OVERRUN_LIMIT):
-            raise StreamCorruptError("node ranks inside triangles are inconsistent")
+        _slots_of(coarse_q, tri, int(r2min), slots)
+        status, pts, seq_tri = _decode_counts_ranks(dec._st, dec._data, coarse_q, tri, slots, int(r2min),
+                                                    int(n_new), dec.OVERRUN_LIMIT)
+    if status == 1:
+        dec._exhausted()
+    if status == 2:
+        raise StreamCorruptError("triangle counts exceed the layer's new nodes")
+    if status == 3:
+        raise StreamCorruptError("node ranks inside triangles are inconsistent")
     out = decode_point_set(dec, n_new - len(seq_tri), 2, bits, span)
     return np.concatenate([pts, out]), np.concatenate([seq_tri, np.full(len(out), -1, dtype=np.int64)])
 
@@ -217,9 +226,15 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
     length, the live triangles in order) and ranks (:func:`_decode_tri_ranks`), as the Python path
     above does them step by step.  (status, points, triangle of each point); status 0 decoded, 1 the
     data ended, 2 the counts exceed ``n_new``, 3 the ranks are inconsistent."""
-    nt = tri.shape[0]
-    slots = np.zeros(nt, dtype=np.int64)
+    slots = np.zeros(tri.shape[0], dtype=np.int64)
     _tri_slots_seq(P, tri, r2min, slots)
+    return _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit)
+
+
+@njit(cache=True)
+def _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit):
+    """:func:`_decode_small` after its slot count (``slots``, given): the per-triangle counts and ranks."""
+    nt = tri.shape[0]
     none = np.zeros((0, 2), dtype=np.int64)
     # the models' rows are set to PROB_INIT when first used, not all 33 x 4096 up front (a fresh model
     # is that value everywhere; a row nothing reads may hold anything)
