@@ -480,6 +480,9 @@ def mesh3d(points_or_path, *, bits: int = DEFAULT_BITS, levels: int = DEFAULT_LE
         if len(left) < 4:
             stopped = f"level {k + 1}: fewer than 4 nodes would remain"
             break
+        # the step's tables are spent: freed before the next level's arrays are made (the peak memory)
+        edges = indptr = indices = ip = None
+        cur.full_edges = cur.edges = cur.indptr = cur.indices = cur.nb = cur.kept = cur.keep = None
         try:
             tets_next, nb_next = _remove_locally(cur, removed, left) if independent_in == "delaunay" else (None, None)
             nxt = _LevelMesh(cur.pts[left], cur.ids[left], alpha_opt, grid, amin, amax, k + 1, tets_next, nb_next,
