@@ -23,6 +23,7 @@ from hdmesh.kernel.tetrahedralize import (
     _collect_canonical,
     _grow1,
     _grow2,
+    canonical_row,
 )
 
 
@@ -359,19 +360,7 @@ def _merge_canonical(out, tn, nkept, want_neighbors):
     total = out.shape[0] - 1
     nref = total - nkept
     for r in range(nkept, total):
-        odd = False
-        for i in range(1, 4):
-            j = i
-            while j > 0 and out[r, j - 1] > out[r, j]:
-                out[r, j - 1], out[r, j] = out[r, j], out[r, j - 1]
-                if want_neighbors:
-                    tn[r, j - 1], tn[r, j] = tn[r, j], tn[r, j - 1]
-                odd = not odd
-                j -= 1
-        if odd:
-            out[r, 2], out[r, 3] = out[r, 3], out[r, 2]
-            if want_neighbors:
-                tn[r, 2], tn[r, 3] = tn[r, 3], tn[r, 2]
+        canonical_row(out, tn, r, want_neighbors)
     # the refills in lexicographic order (few: a sort of their keys; rows are distinct)
     order = np.empty(nref, np.int64)
     for i in range(nref):

@@ -395,6 +395,25 @@ def _row_less(s, y, x):
     return s[y, 3] > s[x, 3]
 
 
+@njit(cache=True, inline="always")
+def canonical_row(s, nb, r, want_neighbors):
+    """Row ``r`` of ``s`` in canonical form, in place: sorted ascending, and where that sort was odd the last
+    two swapped back (the orientation kept); with ``want_neighbors`` the columns of ``nb`` follow."""
+    odd = False
+    for i in range(1, 4):
+        j = i
+        while j > 0 and s[r, j - 1] > s[r, j]:
+            s[r, j - 1], s[r, j] = s[r, j], s[r, j - 1]
+            if want_neighbors:
+                nb[r, j - 1], nb[r, j] = nb[r, j], nb[r, j - 1]
+            odd = not odd
+            j -= 1
+    if odd:
+        s[r, 2], s[r, 3] = s[r, 3], s[r, 2]
+        if want_neighbors:
+            nb[r, 2], nb[r, 3] = nb[r, 3], nb[r, 2]
+
+
 @njit(cache=True)
 def _collect_canonical(tv, tn, n, want_neighbors):
     """Finite live tetrahedra in canonical form and order, with their neighbours.
@@ -431,19 +450,7 @@ def _collect_canonical_inf(tv, tn, n, inf, want_neighbors):
         if want_neighbors:
             for k in range(4):
                 nb[r, k] = ids[tn[t, k] >> 2]
-        odd = False
-        for i in range(1, 4):
-            j = i
-            while j > 0 and s[r, j - 1] > s[r, j]:
-                s[r, j - 1], s[r, j] = s[r, j], s[r, j - 1]
-                if want_neighbors:
-                    nb[r, j - 1], nb[r, j] = nb[r, j], nb[r, j - 1]
-                odd = not odd
-                j -= 1
-        if odd:
-            s[r, 2], s[r, 3] = s[r, 3], s[r, 2]
-            if want_neighbors:
-                nb[r, 2], nb[r, 3] = nb[r, 3], nb[r, 2]
+        canonical_row(s, nb, r, want_neighbors)
         start[s[r, 0] + 1] += 1
     for v in range(n):
         start[v + 1] += start[v]
