@@ -59,20 +59,24 @@ def sorted_triangles_min_first(s, n):
     fill = start[:n].copy()
     out = np.empty((m, 3), dtype=np.int64)
     for t in range(m):
-        a = rot[t, 0]
-        r = fill[a]
-        fill[a] += 1
-        b, c = rot[t, 1], rot[t, 2]
-        # insertion into the bucket's sorted prefix start[a] .. r-1
-        while r > start[a] and (out[r - 1, 1] > b or (out[r - 1, 1] == b and out[r - 1, 2] > c)):
-            out[r, 0] = out[r - 1, 0]
-            out[r, 1] = out[r - 1, 1]
-            out[r, 2] = out[r - 1, 2]
-            r -= 1
-        out[r, 0] = a
-        out[r, 1] = b
-        out[r, 2] = c
+        bucket_insert(out, start, fill, rot[t, 0], rot[t, 1], rot[t, 2])
     return out
+
+
+@njit(cache=True, inline="always")
+def bucket_insert(out, start, fill, a, b, c):
+    """Place the triangle ``(a, b, c)`` (``a`` its smallest id) in bucket ``a`` of ``out`` (rows
+    ``start[a]`` on, ``fill[a]`` the next free one), keeping the bucket sorted by ``(b, c)`` (insertion)."""
+    r = fill[a]
+    fill[a] += 1
+    while r > start[a] and (out[r - 1, 1] > b or (out[r - 1, 1] == b and out[r - 1, 2] > c)):
+        out[r, 0] = out[r - 1, 0]
+        out[r, 1] = out[r - 1, 1]
+        out[r, 2] = out[r - 1, 2]
+        r -= 1
+    out[r, 0] = a
+    out[r, 1] = b
+    out[r, 2] = c
 
 
 def canonical_simplices(simplices: np.ndarray) -> np.ndarray:

@@ -348,9 +348,10 @@ def insert_segments(xs, ys, tv, tn, ntri, segs):
     return OK, tc, -1, -1, -1
 
 
-@njit(cache=True)
-def inside_triangles(tv, tn, tc, ntri):
-    """Triangles of odd parity (even-odd rule), as an (m, 3) int64 array."""
+@njit(cache=True, inline="always")
+def even_odd_parities(tv, tn, tc, ntri):
+    """Each triangle's parity (int8): 0 for the infinite ones, flipped across every constrained edge, by
+    a breadth-first walk from the outside (the even-odd rule)."""
     par = np.full(ntri, -1, np.int8)
     queue = np.empty(ntri, np.int32)
     qh = 0
@@ -369,6 +370,13 @@ def inside_triangles(tv, tn, tc, ntri):
                 par[o] = par[t] ^ tc[t, i]
                 queue[qt] = o
                 qt += 1
+    return par
+
+
+@njit(cache=True)
+def inside_triangles(tv, tn, tc, ntri):
+    """Triangles of odd parity (even-odd rule), as an (m, 3) int64 array."""
+    par = even_odd_parities(tv, tn, tc, ntri)
     m = 0
     for t in range(ntri):
         if par[t] == 1:

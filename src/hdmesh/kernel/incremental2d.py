@@ -28,6 +28,7 @@ from numba import njit
 from hdmesh.kernel import cdt as _cdt
 from hdmesh.kernel import predicates2d as predicates
 from hdmesh.kernel import triangulate2d as k2
+from hdmesh.kernel.canonical import bucket_insert
 
 __all__ = ["IncrementalCDT", "Unsupported"]
 
@@ -273,25 +274,7 @@ def _parities(tv, tn, tc, ntri, nseg):
         for t in range(ntri):
             par[t] = 1 if tv[t, 2] >= 0 else 0
         return par
-    par = np.full(ntri, -1, np.int8)
-    queue = np.empty(ntri, np.int32)
-    qh = 0
-    qt = 0
-    for t in range(ntri):
-        if tv[t, 2] < 0:
-            par[t] = 0
-            queue[qt] = t
-            qt += 1
-    while qh < qt:
-        t = queue[qh]
-        qh += 1
-        for i in range(3):
-            o = tn[t, i]
-            if par[o] < 0:
-                par[o] = par[t] ^ tc[t, i]
-                queue[qt] = o
-                qt += 1
-    return par
+    return _cdt.even_odd_parities(tv, tn, tc, ntri)
 
 
 @njit(cache=True)
@@ -323,16 +306,7 @@ def _fill_canonical(tv, par, ntri, to_global, n, out):
             b, c = x, y
         else:
             b, c = y, z
-        r = fill[a]
-        fill[a] += 1
-        while r > start[a] and (out[r - 1, 1] > b or (out[r - 1, 1] == b and out[r - 1, 2] > c)):
-            out[r, 0] = out[r - 1, 0]
-            out[r, 1] = out[r - 1, 1]
-            out[r, 2] = out[r - 1, 2]
-            r -= 1
-        out[r, 0] = a
-        out[r, 1] = b
-        out[r, 2] = c
+        bucket_insert(out, start, fill, a, b, c)
 
 
 @njit(cache=True)
