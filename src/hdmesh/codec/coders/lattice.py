@@ -97,6 +97,12 @@ def _excl_sorted(P, t0, t1, t2, x, lo, hi, r2min):
     a0, b0 = _excl(P, t0, x, lo, hi, r2min)
     a1, b1 = _excl(P, t1, x, lo, hi, r2min)
     a2, b2 = _excl(P, t2, x, lo, hi, r2min)
+    return _by_start(a0, b0, a1, b1, a2, b2)
+
+
+@njit(cache=True, inline="always")
+def _by_start(a0, b0, a1, b1, a2, b2):
+    """Three row intervals ``[a, b]`` sorted by their starts (a sorting network of three)."""
     if a1 < a0:
         a0, b0, a1, b1 = a1, b1, a0, b0
     if a2 < a1:

@@ -20,6 +20,7 @@ from hdmesh.codec.coders.lattice import (
     _gcd,
     _isqrt,
     _allowed,
+    _by_start,
     _point_in_tri_fast,
     _rank_in_tri_fast,
     _take_column,
@@ -193,12 +194,7 @@ def _col_allowed_tab(P, t0, t1, t2, x, lo, hi, h, hh):
     a0, b0 = _excl_tab(P, t0, x, lo, hi, h, hh)
     a1, b1 = _excl_tab(P, t1, x, lo, hi, h, hh)
     a2, b2 = _excl_tab(P, t2, x, lo, hi, h, hh)
-    if a1 < a0:
-        a0, b0, a1, b1 = a1, b1, a0, b0
-    if a2 < a1:
-        a1, b1, a2, b2 = a2, b2, a1, b1
-    if a1 < a0:
-        a0, b0, a1, b1 = a1, b1, a0, b0
+    a0, b0, a1, b1, a2, b2 = _by_start(a0, b0, a1, b1, a2, b2)
     return _uncovered(a0, b0, a1, b1, a2, b2, lo, hi)
 
 
