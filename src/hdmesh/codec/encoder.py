@@ -96,14 +96,12 @@ def _encoding_form(h: Hierarchy):
     ``h`` has one.  At 10^6 2D nodes the simplices' sort was 1.5 s of a 6 s encode."""
     from types import SimpleNamespace
 
-    from hdmesh.kernel.canonical import canonical_loops, canonical_node_order
+    from hdmesh.kernel.canonical import canonical_loops, canonical_renumbering
 
     cached = h.__dict__.get("_canonical")
     if cached is not None:
         return cached
-    order = canonical_node_order(h.points, [lv.node_ids for lv in h.levels])
-    newid = np.empty(len(order), dtype=np.int64)
-    newid[order] = np.arange(len(order))
+    order, newid = canonical_renumbering(h.points, [lv.node_ids for lv in h.levels])
     levels = []
     for lv in h.levels:
         # level k is the canonical ids 0 .. n_k - 1 (the checks above): placed, not sorted

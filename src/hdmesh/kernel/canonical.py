@@ -202,6 +202,18 @@ def canonical_node_order(points: np.ndarray, level_ids) -> np.ndarray:
     return np.lexsort(tuple(pts[:, a] for a in range(pts.shape[1] - 1, -1, -1)) + (-depth,))
 
 
+def canonical_renumbering(points: np.ndarray, level_ids):
+    """``(order, newid)``: :func:`canonical_node_order` and its inverse (``newid[old_id]`` the new id).
+
+    >>> [a.tolist() for a in canonical_renumbering(np.array([[5, 0], [1, 0], [3, 3]]), [[0, 1, 2], [1, 2]])]
+    [[1, 2, 0], [2, 0, 1]]
+    """
+    order = canonical_node_order(points, level_ids)
+    newid = np.empty(len(order), dtype=np.int64)
+    newid[order] = np.arange(len(order))
+    return order, newid
+
+
 def canonical_loops(loops) -> list:
     """Loops (arrays of ids) each rotated to start at its smallest id, sorted by that id.
 

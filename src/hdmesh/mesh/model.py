@@ -28,7 +28,7 @@ from hdmesh.io.outputs import same_json
 from hdmesh.kernel.canonical import (
     as_canonical,
     canonical_loops,
-    canonical_node_order,
+    canonical_renumbering,
     canonical_simplices,
 )
 from hdmesh.kernel.validate import _as_integer_points
@@ -425,9 +425,7 @@ class Hierarchy:
         cached = self.__dict__.get("_canonical")
         if cached is not None:
             return cached
-        order = canonical_node_order(self.points, [lv.node_ids for lv in self.levels])
-        newid = np.empty(len(order), dtype=np.int64)
-        newid[order] = np.arange(len(order))
+        order, newid = canonical_renumbering(self.points, [lv.node_ids for lv in self.levels])
         levels = []
         for lv in self.levels:
             ids = newid[lv.node_ids]
