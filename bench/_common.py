@@ -15,6 +15,19 @@ def random_points(n: int, dim: int, bits: int):
     return np.ascontiguousarray(p[np.sort(idx)][:n])
 
 
+def best_of(fn, repeat: int):
+    """``(seconds, result)``: the least wall time of ``repeat`` calls of ``fn`` (the machine is shared: the
+    minimum is the least disturbed run) and the last call's result."""
+    import time
+
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
 def rss_mb() -> float:
     """The current resident set size of this process, MiB."""
     with open("/proc/self/statm") as f:

@@ -39,6 +39,8 @@ import zlib
 
 import numpy as np
 
+from _common import best_of
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DATA = pathlib.Path(os.environ.get("HDMESH_SHARED_DATA", ROOT.parent / "shared" / "data"))
 
@@ -274,14 +276,6 @@ def speed_small():
     from hdmesh.io.samples import bumpy_torus_volume, coins_vop
     from hdmesh.tetra3d import level_simplices as ls3
 
-    def best(fn, k):
-        out = float("inf")
-        for _ in range(k):
-            t = time.perf_counter()
-            fn()
-            out = min(out, time.perf_counter() - t)
-        return out
-
     img, mask = coins_vop()
     rows = {}
     for name, h, build in (
@@ -290,9 +284,9 @@ def speed_small():
             ("3d", hdmesh.mesh3d(bumpy_torus_volume(), volume_target=2000),
              lambda h: ls3(h.points, h.levels[0].node_ids, h.levels[0].info))):
         data = encode(h, metadata="lean")
-        t_build = best(lambda: build(h), 5)
-        t_dec = best(lambda: decode(data), 5)
-        t_enc = best(lambda: encode(h, metadata="lean"), 2)
+        t_build = best_of(lambda: build(h), 5)[0]
+        t_dec = best_of(lambda: decode(data), 5)[0]
+        t_enc = best_of(lambda: encode(h, metadata="lean"), 2)[0]
         rows[name] = {"nodes": len(h.points), "levels": h.n_levels, "bytes": len(data),
                       "build_finest_s": round(t_build, 4), "decode_s": round(t_dec, 4), "encode_s": round(t_enc, 3),
                       "decode_over_build": round(t_dec / t_build, 1), "encode_over_build": round(t_enc / t_build, 1)}

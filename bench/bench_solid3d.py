@@ -20,21 +20,13 @@ import os
 import pathlib
 import sys
 import tempfile
-import time
+
+from _common import best_of
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent
 DATA = pathlib.Path(os.environ.get("HDMESH_SHARED_DATA", ROOT.parent / "shared" / "data"))
 sys.path.insert(0, str(ROOT))
-
-
-def _best(fn, repeat):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def _icosphere_file(subdiv: int) -> pathlib.Path:
@@ -73,9 +65,9 @@ def case(path, repeat: int, n_queries: int) -> None:
     from hdmesh.tetra3d.winding import backend
 
     mesh3d(path, levels=1, quality=False)  # warm the numba caches
-    t_solid, h = _best(lambda: mesh3d(path, levels=4, quality=False), repeat)
+    t_solid, h = best_of(lambda: mesh3d(path, levels=4, quality=False), repeat)
     nodes = h.world_points()[h.levels[0].node_ids]
-    t_dt, _ = _best(lambda: delaunay3d(quantize(nodes, 16).points), repeat)
+    t_dt, _ = best_of(lambda: delaunay3d(quantize(nodes, 16).points), repeat)
     name = pathlib.Path(path).name
     print(f"{name}: {h.meta['input_points']} vertices + {h.meta['object']['interior_nodes']} lattice -> "
           f"{h.levels[0].n_nodes} nodes, {len(h.levels)} levels: solid {t_solid:.2f} s, one Delaunay "
@@ -91,7 +83,7 @@ def case(path, repeat: int, n_queries: int) -> None:
     lo, hi = solid.vertices.min(axis=0), solid.vertices.max(axis=0)
     tets = lo + (hi - lo) * rng.random((n_queries, 4, 3))
     cen = tets.mean(axis=1)
-    t_in, inside = _best(lambda: solid.inside(cen), repeat)
+    t_in, inside = best_of(lambda: solid.inside(cen), repeat)
     print(f"    inside test ({backend()}): {n_queries} tetrahedra against {len(solid.faces)} faces: {t_in:.2f} s "
           f"({inside.mean():.1%} inside)")
 

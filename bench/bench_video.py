@@ -20,9 +20,10 @@ from __future__ import annotations
 import argparse
 import pathlib
 import sys
-import time
 
 import numpy as np
+
+from _common import best_of
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data" / "2d" / "akiyo_cif"
@@ -41,16 +42,6 @@ def cif_sequence(n):
     img = 30 + 200 * (img - img.min()) / np.ptp(img)
     frames = [ndimage.shift(img, (0.4 * t, 0.7 * t), order=3, mode="nearest") for t in range(n)]
     return np.stack(frames).astype(np.float32), "synthetic CIF texture (shared data absent)"
-
-
-def best_of(fn, repeat):
-    best = np.inf
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def estimators(quick):

@@ -19,6 +19,8 @@ import collections
 import importlib
 import time
 
+from _common import best_of
+
 D, I, T, L = ("hdmesh.codec.decoder", "hdmesh.kernel.incremental2d", "hdmesh.codec.coders.triangles",
               "hdmesh.codec.layer_nodes")
 WRAP_2D = [f"{D}:_decode", f"{D}:_State.base", f"{D}:_State.enhancement", f"{D}:decode_in_triangles",
@@ -31,15 +33,6 @@ WRAP_3D = [f"{D}:_decode", f"{D}:_State.base", f"{D}:_State.enhancement", f"{D}:
            "hdmesh.codec.coders.faces:_face_slots_of", "hdmesh.codec.coders.faces:_face_points",
            f"{D}:decode_children", f"{D}:decode_kd_set", "hdmesh.codec.levels:_Incremental3DLevels.level",
            "hdmesh.codec.levels:_Incremental3DLevels.add", f"{D}:tets_boundary", f"{D}:Level"]
-
-
-def _best(fn, k):
-    out = float("inf")
-    for _ in range(k):
-        t = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - t)
-    return out
 
 
 def _wrap(spec, acc, cnt):
@@ -87,7 +80,7 @@ def main(argv=None) -> int:
     data = encode(h, metadata="lean")
     decode(data)
     build()  # compiled (or loaded from the cache) before timing
-    t_build, t_dec = _best(build, args.reps), _best(lambda: decode(data), args.reps)
+    t_build, t_dec = best_of(build, args.reps)[0], best_of(lambda: decode(data), args.reps)[0]
     print(f"{'3d' if args.three else '2d'}: {len(h.points)} nodes, {h.n_levels} levels, {len(data)} bytes; "
           f"build {t_build * 1e3:.2f} ms, decode {t_dec * 1e3:.2f} ms = {t_dec / t_build:.2f}x")
     if args.cprofile:
