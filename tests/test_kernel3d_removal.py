@@ -174,3 +174,19 @@ def test_removal_of_rows_not_in_canonical_order():
     shuffled = T[rng.permutation(len(T))]
     shuffled = shuffled[:, [1, 2, 0, 3]]  # an even permutation of each row: the same orientation
     assert np.array_equal(remove_vertices(P, shuffled, rem), want)
+
+
+@pytest.mark.parametrize("bad", ["short", "wide", "beyond", "below"])
+def test_removal_rejects_bad_neighbors(bad):
+    """A neighbour table that cannot be the simplices' is a one-line InputError naming it (public API)."""
+    from hdmesh.errors import InputError
+    from hdmesh.kernel.api import remove_vertices3d
+    from hdmesh.kernel.tetrahedralize import tetrahedralize_with_neighbors
+
+    P = SETS["grid6"]
+    T, NB = tetrahedralize_with_neighbors(P)
+    nb = {"short": NB[:-1], "wide": np.hstack([NB, NB[:, :1]]), "beyond": np.where(NB == NB.max(), len(T), NB),
+          "below": np.where(NB == -1, -2, NB)}[bad]
+    with pytest.raises(InputError, match="neighbors must be") as err:
+        remove_vertices3d(P, T, luby(T, len(P), 0), neighbors=nb)
+    assert "\n" not in str(err.value)
