@@ -15,7 +15,9 @@ Per sample (hierarchies built with hdmesh.mesh2d / hdmesh.mesh3d), bits per node
   Draco does NOT hold the tetrahedra: a lower bound), finest level and the sum over levels;
 * zlib / lzma: int32 coordinates + explicit simplices (local ids), finest level and the sum;
 * entropy-coder check: the layers' Morton-key gaps coded by the hand-written range coder vs
-  zlib-9 / lzma of the same gaps (uint64).
+  zlib-9 / lzma of the same gaps (uint64);
+* target (issue 16's size row): the CLI's default stream (all levels) over min(draco-pc, lzma of the
+  finest level's sorted Morton gaps as uint64), both of the finest level alone; must <= 1.0.
 Speed: a synthetic 10**6-node 2D hierarchy and a 10**5-node 3D one (levels made by removing maximal
 independent sets, as the builders do): encode (best of 2; the first call, which also loads the compiled
 kernels from numba's cache, as encode_first_s), decode (all levels; best of 2), the same decode with
@@ -149,7 +151,12 @@ def coder_check(h):
         zl += len(zlib.compress(gaps.tobytes(), 9))
         lz += len(lzma.compress(gaps.tobytes(), preset=9))
     n = len(q)
-    return {"rangecoder": round(8 * ours / n, 3), "zlib": round(8 * zl / n, 3), "lzma": round(8 * lz / n, 3)}
+    # the issue's single-level reference: lzma of the finest level's sorted Morton gaps alone
+    keys = np.sort(morton_keys(q, bits))
+    gaps = (np.diff(keys, prepend=np.int64(-1)) - 1).astype(np.uint64)
+    finest = len(lzma.compress(gaps.tobytes(), preset=9))
+    return {"rangecoder": round(8 * ours / n, 3), "zlib": round(8 * zl / n, 3), "lzma": round(8 * lz / n, 3),
+            "lzma_gaps_finest": round(8 * finest / n, 3)}
 
 
 def stream_numbers(h):
@@ -389,6 +396,10 @@ def main(argv=None) -> int:
             row.update(stream_numbers(h))
             row.update(baselines(h))
             row["coder_check"] = coder_check(h)
+            # the size target (issue 16): the CLI's default stream, all levels, against the better of
+            # Draco and lzma of the sorted Morton gaps, both of the finest level alone (must <= 1.0)
+            row["target_ref"] = min(row["draco_pc"], row["coder_check"]["lzma_gaps_finest"])
+            row["target_ratio"] = round(row["hdm_cli_default"] / row["target_ref"], 4)
             results["samples"].append(row)
             cc = row["coder_check"]
             fmt = lambda v: f"{v:8.2f}" if v is not None else f"{'-':>8}"  # noqa: E731
@@ -398,6 +409,8 @@ def main(argv=None) -> int:
                   f"{cc['rangecoder']:6.2f}/{cc['zlib']:6.2f}/{cc['lzma']:6.2f}", flush=True)
             print(f"{'':<34} layers (finest first) bits/new node: {row['layers_bits_per_new_node']} "
                   f"modes {row['layer_modes']}", flush=True)
+            print(f"{'':<34} target: CLI default {row['hdm_cli_default']:.2f} / min(draco-pc, lzma gaps finest "
+                  f"{cc['lzma_gaps_finest']:.2f}) = {row['target_ratio']:.3f} (must <= 1.0)", flush=True)
     ok = [r for r in results["samples"] if "error" not in r]
     for kind in ("2d", "3d"):
         rs = [r for r in ok if r["kind"] == kind]
@@ -406,7 +419,9 @@ def main(argv=None) -> int:
             print(f"{kind} node-weighted means: hdm {tot('hdm_lean'):.2f} (CLI default {tot('hdm_cli_default'):.2f}), "
                   f"draco-pc {tot('draco_pc'):.2f}, "
                   f"lzma+connectivity (finest) {tot('lzma_conn_finest'):.2f}, raw {tot('raw'):.2f}; "
-                  f"hdm < draco-pc on {sum(r['hdm_lean'] < r['draco_pc'] for r in rs)}/{len(rs)}")
+                  f"hdm < draco-pc on {sum(r['hdm_lean'] < r['draco_pc'] for r in rs)}/{len(rs)}; "
+                  f"size target met (CLI default <= min(draco-pc, lzma gaps finest)) on "
+                  f"{sum(r['target_ratio'] <= 1.0 for r in rs)}/{len(rs)}, worst {max(r['target_ratio'] for r in rs):.3f}")
     if not args.no_speed:
         n2, n3 = (200_000, 20_000) if args.quick else (1_000_000, 100_000)
         print("\nspeed (synthetic hierarchies; build = one level_simplices of the finest level)")
