@@ -50,7 +50,7 @@ def test_slot_loops_equal_the_column_scan(r2):
     tri[:20] = tri[:20][:, [0, 2, 1]]  # ... some CW on purpose
     seq, par = np.zeros(len(tri), np.int64), np.zeros(len(tri), np.int64)
     S._tri_slots_seq(P, tri, r2, seq)
-    S._tri_slots_par(P, tri, r2, par)
+    S._tri_slots_par(P, tri, r2, par, min_chunk=7)  # several chunks: threads
     assert np.array_equal(seq, par)
     o = _orient(P, tri)
     assert np.all(seq[o == 0] == 0)

@@ -37,7 +37,7 @@ def test_slot_fast_paths_equal_the_column_path(spread):
             ref, seq, par = (np.zeros(len(tri), np.int64) for _ in range(3))
             _column_slots(P, tri, r2, ref)
             S._tri_slots_seq(P, tri, r2, seq)
-            S._tri_slots_par(P, tri, r2, par)
+            S._tri_slots_par(P, tri, r2, par, min_chunk=7)  # several chunks: threads
             assert np.array_equal(seq, ref), (spread, r2)
             assert np.array_equal(par, ref), (spread, r2)
 

@@ -16,6 +16,7 @@ from numba import njit
 
 from hdmesh.errors import StreamCorruptError
 from hdmesh.kernel.canonical import lexicographic_order
+from hdmesh.kernel.sorting import radix_order
 
 
 def lexorder(q, bits=None):
@@ -87,7 +88,7 @@ def _merge_kernel(new_q, bits, keys, base):
         for a in range(1, d):
             k = (k << bits) | new_q[i, a]
         nk[i] = k
-    order = np.argsort(nk)  # rows of one position are interchangeable: any sort
+    order = radix_order(nk)  # rows of one position are interchangeable: any sort (a radix one: few passes)
     ukeys = np.empty(n, dtype=np.int64)
     ids = np.empty(n, dtype=np.int64)
     uq = np.empty((n, d), dtype=np.int64)

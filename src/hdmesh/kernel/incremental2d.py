@@ -29,6 +29,7 @@ from hdmesh.kernel import cdt as _cdt
 from hdmesh.kernel import predicates2d as predicates
 from hdmesh.kernel import triangulate2d as k2
 from hdmesh.kernel.canonical import bucket_insert
+from hdmesh.kernel.sorting import radix_order
 
 __all__ = ["IncrementalCDT", "Unsupported"]
 
@@ -193,7 +194,13 @@ class IncrementalCDT:
         if status != _cdt.OK:
             raise Unsupported(f"constraint status {status}")
         tri = np.empty((m, 3), dtype=np.int64)
-        _fill_canonical(tv, par, self.ntri, self.to_global, self.n, tri)
+        from hdmesh.kernel.chunks import workers_for
+
+        parts = workers_for(m, FILL_CHUNK_MIN)
+        if parts > 1:
+            _fill_canonical_threads(tv, par, self.ntri, self.to_global, self.n, tri, parts)
+        else:
+            _fill_canonical(tv, par, self.ntri, self.to_global, self.n, tri)
         return tri
 
 
@@ -281,23 +288,38 @@ def _parities(tv, tn, tc, ntri, nseg):
 def _fill_canonical(tv, par, ntri, to_global, n, out):
     """``out`` (m, 3) = ``hdmesh.kernel.canonical.sorted_triangles_min_first`` of the domain's triangles
     (parity 1) in global ids, in O(m + n) without intermediate (m, 3) arrays: each triangle's smallest id
-    found once (a bucket count), then each triangle rotated to start there and placed in its bucket, sorted
-    there by the other two ids (rows are distinct: the canonical order exactly).  ``out`` is the caller's
-    (a plain numpy array, so a frozen Level holds it without a copy)."""
+    found once (a bucket count, :func:`_fill_mins`), then each triangle rotated to start there and placed
+    in its bucket, sorted there by the other two ids (:func:`_fill_place`; rows are distinct: the
+    canonical order exactly).  ``out`` is the caller's (a plain numpy array, so a frozen Level holds it
+    without a copy).  :func:`_fill_canonical_threads` does the same in threads."""
     start = np.zeros(n + 1, dtype=np.int64)
     amin = np.empty(ntri, dtype=np.int64)
-    for t in range(ntri):
+    _fill_mins(tv, par, to_global, amin, start, 0, ntri)
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:n].copy()
+    _fill_place(tv, amin, to_global, start, fill, out, 0, n)
+
+
+@njit(cache=True, nogil=True)
+def _fill_mins(tv, par, to_global, amin, count, lo, hi):
+    """Triangles ``lo .. hi - 1``: ``amin`` their smallest global id (-1 outside the domain), and
+    ``count[a + 1]`` incremented for each smallest id ``a``."""
+    for t in range(lo, hi):
         amin[t] = -1
         if par[t] == 1:
             a = min(to_global[tv[t, 0]], min(to_global[tv[t, 1]], to_global[tv[t, 2]]))
             amin[t] = a
-            start[a + 1] += 1
-    for v in range(n):
-        start[v + 1] += start[v]
-    fill = start[:n].copy()
-    for t in range(ntri):
+            count[a + 1] += 1
+
+
+@njit(cache=True, nogil=True)
+def _fill_place(tv, amin, to_global, start, fill, out, a_lo, a_hi):
+    """Every triangle whose smallest id is in ``[a_lo, a_hi)``, rotated to start there, into its bucket of
+    ``out`` (sorted within it): one thread's id range writes only its own buckets."""
+    for t in range(amin.shape[0]):
         a = amin[t]
-        if a < 0:
+        if a < a_lo or a >= a_hi:
             continue
         x, y, z = to_global[tv[t, 0]], to_global[tv[t, 1]], to_global[tv[t, 2]]
         if y == a:
@@ -307,6 +329,28 @@ def _fill_canonical(tv, par, ntri, to_global, n, out):
         else:
             b, c = y, z
         bucket_insert(out, start, fill, a, b, c)
+
+
+#: triangles a thread's chunk of the canonical fill holds (a few tens of ns each)
+FILL_CHUNK_MIN = 1 << 15
+
+
+def _fill_canonical_threads(tv, par, ntri, to_global, n, out, parts):
+    """:func:`_fill_canonical` in ``parts`` threads: the smallest ids by chunks of triangles (a count array
+    each), then the placement by ranges of smallest ids holding about as many rows each (each thread scans
+    every triangle's smallest id but moves only its own rows).  The same array: a bucket's sorted content
+    does not depend on the order its rows arrive in."""
+    from hdmesh.kernel.chunks import chunk_bounds, run_all
+
+    amin = np.empty(ntri, dtype=np.int64)
+    counts = [np.zeros(n + 1, dtype=np.int64) for _ in range(parts)]
+    b = chunk_bounds(ntri, parts)
+    run_all([(_fill_mins, tv, par, to_global, amin, counts[k], int(b[k]), int(b[k + 1])) for k in range(parts)])
+    start = np.cumsum(np.sum(counts, axis=0))
+    fill = start[:n].copy()
+    cuts = np.searchsorted(start[:n], np.arange(1, parts) * (out.shape[0] / parts)).tolist()
+    ids = [0] + cuts + [n]
+    run_all([(_fill_place, tv, amin, to_global, start, fill, out, ids[k], ids[k + 1]) for k in range(parts)])
 
 
 @njit(cache=True)
@@ -331,7 +375,7 @@ def _continue(xb, yb, gb, ib, lo, tv, tn, ntri, last, q, ids):
     hi = lo + k
     qx = q[:, 0].copy()
     qy = q[:, 1].copy()
-    brio = np.argsort(k2._hilbert_keys(qx, qy, 12), kind="mergesort")
+    brio = radix_order(k2._hilbert_keys(qx, qy, 12))  # stable: mergesort's order, 24-bit keys in 3 passes
     for j in range(k):
         xb[lo + j] = q[brio[j], 0]
         yb[lo + j] = q[brio[j], 1]

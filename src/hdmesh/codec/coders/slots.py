@@ -12,7 +12,7 @@ and its size).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hdmesh.codec.coders.lattice import (
     _col_allowed,
@@ -387,13 +387,11 @@ def _slots_range(P, tri, r2min, out, lo, hi, h, hh, dx, dy, disc, dup, pc):
             out[t] = _tri_slot(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, h, hh)
 
 
-@njit(cache=True, parallel=True)
-def _tri_slots_par(P, tri, r2min, out):
+@njit(cache=True, nogil=True)
+def _tri_slots_range(P, tri, r2min, out, lo, hi):
+    """``out[lo:hi]`` of :func:`_tri_slots_seq` (one thread's chunk: no GIL held)."""
     h, hh, dx, dy, disc, dup, pc = _slot_tables(r2min)
-    m = tri.shape[0]
-    chunks = 64
-    for c in prange(chunks):
-        _slots_range(P, tri, r2min, out, c * m // chunks, (c + 1) * m // chunks, h, hh, dx, dy, disc, dup, pc)
+    _slots_range(P, tri, r2min, out, lo, hi, h, hh, dx, dy, disc, dup, pc)
 
 
 @njit(cache=True)
@@ -409,10 +407,24 @@ def _tri_slots_seq(P, tri, r2min, out):
 PARALLEL_MIN_ITEMS = 1 << 15
 
 
+#: the slot count's chunk for a thread (:mod:`hdmesh.kernel.chunks`): a few tens of ns a triangle, so a
+#: chunk of 8,192 is ~0.3 ms of work against ~30 us to hand it to a waiting thread
+SLOT_CHUNK_MIN = 1 << 13
+
+
+def _tri_slots_par(P, tri, r2min, out, min_chunk=SLOT_CHUNK_MIN):
+    """:func:`_tri_slots_seq` in chunks of at least ``min_chunk`` triangles, one numba thread's worth each,
+    run in Python threads (:func:`hdmesh.kernel.chunks.map_ranges`; the chunks write disjoint parts of
+    ``out``: the same array)."""
+    from hdmesh.kernel.chunks import map_ranges
+
+    map_ranges(lambda lo, hi: _tri_slots_range(P, tri, r2min, out, lo, hi), tri.shape[0], min_chunk)
+
+
 def _tri_slots(P, tri, r2min, out):
-    """``out[t]`` = the allowed lattice points of triangle ``tri[t]`` (:func:`_tri_slot`); a parallel loop only
-    for many triangles (:data:`PARALLEL_MIN_ITEMS`)."""
-    (_tri_slots_par if tri.shape[0] >= PARALLEL_MIN_ITEMS else _tri_slots_seq)(P, tri, r2min, out)
+    """``out[t]`` = the allowed lattice points of triangle ``tri[t]`` (:func:`_tri_slot`); in threads only
+    for many triangles (:data:`SLOT_CHUNK_MIN` a chunk)."""
+    _tri_slots_par(P, tri, r2min, out)
 
 
 _SCAN_WIDTH = 64

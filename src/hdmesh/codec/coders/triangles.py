@@ -26,7 +26,7 @@ from hdmesh.codec.coders.slots import (
     _half_heights,
     _point_in_tri_tab,
     _rank_in_tri_tab,
-    _tri_slots_par,
+    _tri_slots,
     _tri_slots_seq,
 )
 
@@ -118,15 +118,11 @@ def _tri_work(P, tri):
     return w
 
 
-#: the triangle coder's slot count runs in numba threads only from this many coarse triangles: the count is a
-#: few tens of ns a triangle (slots.py's block and disc paths), and on this shared 2-core machine a thread team
-#: measured a loss under load (the 10^5-node benchmark's decode 0.20-0.22 s with 2 threads against 0.155 s with
-#: one, the whole decode slower, not only the count); a 10^6-node level's 2 million triangles still gain
-TRI_PARALLEL_MIN = 1 << 20
-
-
 def _slots_of(P, tri, r2min, out):
-    (_tri_slots_par if tri.shape[0] >= TRI_PARALLEL_MIN else _tri_slots_seq)(P, tri, r2min, out)
+    """:func:`hdmesh.codec.coders.slots._tri_slots`: in threads for many triangles (a previous numba
+    ``prange`` team measured a loss here under load: the 10^5-node benchmark's decode 0.20-0.22 s with 2
+    threads against 0.155 s with one; Python threads over nogil chunks do not spin while they wait)."""
+    _tri_slots(P, tri, r2min, out)
 
 
 def triangle_work(coarse_q, tri) -> int:
@@ -192,6 +188,10 @@ def encode_in_triangles(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) 
     return t_of
 
 
+#: new nodes a thread's chunk of the point search holds (each ~0.1-0.3 us)
+POINT_CHUNK_MIN = 1 << 12
+
+
 def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
     """Return ``(new_q, triangle)`` (triangle -1: coded as outside)."""
     coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
@@ -205,11 +205,16 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
         # a small mesh: slots, counts and ranks in one compiled call (no Python between the steps)
         status, pts, seq_tri = _decode_small(dec._st, dec._data, coarse_q, tri, int(r2min), int(n_new),
                                              dec.OVERRUN_LIMIT)
-    else:  # the slots by the parallel loop, then counts and ranks in one compiled call
+    else:  # the slots and the points in threads, the entropy-coded counts and ranks between them
+        from hdmesh.kernel.chunks import map_ranges
+
         slots = np.zeros(len(tri), dtype=np.int64)
         _slots_of(coarse_q, tri, int(r2min), slots)
-        status, pts, seq_tri = _decode_counts_ranks(dec._st, dec._data, coarse_q, tri, slots, int(r2min),
-                                                    int(n_new), dec.OVERRUN_LIMIT)
+        status, seq_tri, ranks = _decode_ranks(dec._st, dec._data, len(tri), slots, int(n_new), dec.OVERRUN_LIMIT)
+        pts = np.zeros((len(seq_tri), 2), dtype=np.int64)
+        if status == 0 and sum(map_ranges(lambda lo, hi: _points_of_ranks(coarse_q, tri, int(r2min), seq_tri, ranks,
+                                                                            pts, lo, hi), len(seq_tri), POINT_CHUNK_MIN)):
+            status = 3
     if status == 1:
         dec._exhausted()
     if status == 2:
@@ -233,9 +238,24 @@ def _decode_small(st, data, P, tri, r2min, n_new, limit):
 
 @njit(cache=True)
 def _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit):
-    """:func:`_decode_small` after its slot count (``slots``, given): the per-triangle counts and ranks."""
-    nt = tri.shape[0]
+    """:func:`_decode_small` after its slot count (``slots``, given): the per-triangle counts and ranks
+    (:func:`_decode_ranks`), then each rank's point (:func:`_points_of_ranks`)."""
     none = np.zeros((0, 2), dtype=np.int64)
+    status, seq_tri, ranks = _decode_ranks(st, data, tri.shape[0], slots, n_new, limit)
+    if status != 0:
+        return status, none, seq_tri
+    pts = np.zeros((seq_tri.shape[0], 2), dtype=np.int64)
+    if _points_of_ranks(P, tri, r2min, seq_tri, ranks, pts, 0, seq_tri.shape[0]) != 0:
+        return 3, none, seq_tri
+    return 0, pts, seq_tri
+
+
+@njit(cache=True)
+def _decode_ranks(st, data, nt, slots, n_new, limit):
+    """The entropy-coded part of a triangle layer: each live triangle's count (class: the slots' bit length,
+    triangles in order), then each new node's rank among its triangle's allowed points.  ``(status,
+    triangle of each node, rank of each node)``; status 0 decoded, 1 the data ended, 2 the counts exceed
+    ``n_new``, 3 a rank is inconsistent."""
     # the models' rows are set to PROB_INIT when first used, not all 33 x 4096 up front (a fresh model
     # is that value everywhere; a row nothing reads may hold anything)
     probs = np.empty((N_CLASSES, MODEL_WIDTH), dtype=np.int32)
@@ -256,18 +276,17 @@ def _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit):
                 fresh[c] = False
             full[t] = _dec_uint(st, data, probs, c)
             if st[_DOVER] > limit:
-                return 1, none, np.zeros(0, dtype=np.int64)
+                return 1, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
             big = big or full[t] > n_new
             total += full[t]
     if big or total > n_new:
-        return 2, none, np.zeros(0, dtype=np.int64)
+        return 2, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     seq_tri = np.empty(total, dtype=np.int64)
     k = 0
     for t in range(nt):
         for _ in range(full[t]):
             seq_tri[k] = t
             k += 1
-    pts = np.zeros((total, 2), dtype=np.int64)
     gap = np.empty((N_CLASSES, MODEL_WIDTH), dtype=np.int32)
     fresh[:] = True
     for t in range(nt):  # the rows _dec_rank reads: a triangle of 2 or more nodes, its gap class
@@ -276,21 +295,36 @@ def _decode_counts_ranks(st, data, P, tri, slots, r2min, n_new, limit):
             if fresh[c]:
                 gap[c, :] = PROB_INIT
                 fresh[c] = False
-    # _decode_tri_ranks, each point found by _point_in_tri_tab (the same point as _point_in_tri_fast)
-    h = _isqrt(r2min - 1)
-    hh = _half_heights(r2min, h)
+    # _decode_tri_ranks' ranks; the points are found apart (:func:`_points_of_ranks`, in threads when many)
     scratch = np.zeros(1, dtype=np.int32)
+    ranks = np.empty(total, dtype=np.int64)
     prev_t = -1
     prev_r = -1
-    pt = np.zeros(2, dtype=np.int64)
     for k in range(total):
         t = seq_tri[k]
         base = prev_r + 1 if t == prev_t else 0
         r = _dec_rank(st, data, scratch, gap, slots[t], full[t], base, limit)
-        if r < 0 or not _point_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, r, pt, h, hh):
-            return 3, none, seq_tri
-        pts[k, 0] = pt[0]
-        pts[k, 1] = pt[1]
+        if r < 0:
+            return 3, seq_tri, ranks
+        ranks[k] = r
         prev_t = t
         prev_r = r
-    return 0, pts, seq_tri
+    return 0, seq_tri, ranks
+
+
+@njit(cache=True, nogil=True)
+def _points_of_ranks(P, tri, r2min, seq_tri, ranks, pts, lo, hi):
+    """``pts[lo:hi]``: the allowed point of each rank in its triangle (:func:`_point_in_tri_tab`, the same
+    point as :func:`_point_in_tri_fast`); returns how many ranks have none (0 on consistent data)."""
+    h = _isqrt(r2min - 1)
+    hh = _half_heights(r2min, h)
+    pt = np.zeros(2, dtype=np.int64)
+    bad = 0
+    for k in range(lo, hi):
+        t = seq_tri[k]
+        if _point_in_tri_tab(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, ranks[k], pt, h, hh):
+            pts[k, 0] = pt[0]
+            pts[k, 1] = pt[1]
+        else:
+            bad += 1
+    return bad
