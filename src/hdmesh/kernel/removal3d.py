@@ -263,17 +263,9 @@ def _remove(P, T, rem, NB=None):
     pos, cnt, inc, nkept, status = _stars(T, rem, n)
     if status != 0:
         return T[:0].copy(), None, 0, status
-    import numba
+    from hdmesh.kernel.chunks import map_ranges
 
-    workers = min(numba.get_num_threads(), max(1, rem.shape[0] // THREAD_MIN))
-    bounds = np.linspace(0, rem.shape[0], workers + 1).astype(np.int64)
-    if workers == 1:
-        parts = [_refill(P, T, rem, cnt, inc, 0, rem.shape[0])]
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(workers) as pool:
-            parts = list(pool.map(lambda k: _refill(P, T, rem, cnt, inc, bounds[k], bounds[k + 1]), range(workers)))
+    parts = map_ranges(lambda lo, hi: _refill(P, T, rem, cnt, inc, lo, hi), rem.shape[0], THREAD_MIN)
     if any(part[-1] != 0 for part in parts):
         return T[:0].copy(), None, 0, 2
     # one output array (no concatenated copy: the peak stays one array of the result's size)

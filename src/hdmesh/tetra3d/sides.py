@@ -205,20 +205,17 @@ class SurfaceSides:
         c = np.ascontiguousarray(centres, np.float64)
         nb = np.ascontiguousarray(neighbors, np.int64)
         grid = (self.tri, self.planes, self.boxes, self.lo, self.h, self.dims, self.start, self.items)
-        import numba
+        from hdmesh.kernel.chunks import chunk_bounds, run_all, workers_for
 
-        workers = min(numba.get_num_threads(), len(c) // THREADS_MIN)
+        workers = workers_for(len(c), THREADS_MIN)
         if workers > 1:
-            from concurrent.futures import ThreadPoolExecutor
-
-            bounds = np.linspace(0, len(c), workers + 1).astype(np.int64)
+            bounds = chunk_bounds(len(c), workers)
             for lo, hi in zip(bounds[:-1], bounds[1:]):
                 if not known[lo:hi].any():
                     a, w = ray_seed(c, np.arange(lo, min(hi, lo + SEEDS), dtype=np.int64), *grid)
                     if a >= 0:
                         side[a], known[a] = w, True
-            with ThreadPoolExecutor(workers) as pool:
-                list(pool.map(lambda k: sweep(c, nb, side, known, *grid, bounds[k], bounds[k + 1]), range(workers)))
+            run_all([(sweep, c, nb, side, known, *grid, bounds[k], bounds[k + 1]) for k in range(workers)])
         sweep(c, nb, side, known, *grid)
 
     def decide(self, points, tets, neighbors, side, known, todo):
