@@ -162,3 +162,23 @@ def test_informative_keys_join_the_binary_fields():
     g = decode(encode(h, metadata="full"))
     want = h.levels[0].info["alpha"]
     assert same_json(g.levels[0].info["alpha"], want)
+
+
+def test_mask_flags_with_the_callers_neighbours_equal_the_matched_ones():
+    """The decoder hands CodedMask.flags the face neighbours its tetrahedralization carries; renumbered into
+    mask order they must give the flags that matching the faces again gives (every tetrahedron's set of
+    neighbours, the hull's -1)."""
+    from hdmesh.codec.coders.alpha_params import CodedMask, pack_alpha, unpack_alpha
+    from hdmesh.kernel.tetrahedralize import tetrahedralize_with_neighbors
+
+    h = ball_mask_hierarchy(7, n=500, size=36, n_levels=2)
+    for lv in h.levels:
+        pts = np.ascontiguousarray(h.points[lv.node_ids] - h.points.min(axis=0))
+        full, nb = tetrahedralize_with_neighbors(pts)
+        block = pack_alpha(lv.info["alpha"], pts, full, 6.0)
+        desc = unpack_alpha(block, "test")
+        coded = desc["keep"]
+        assert isinstance(coded, CodedMask)
+        a = coded.flags(pts, full)
+        b = coded.flags(pts, full, neighbors=nb)
+        assert np.array_equal(a, b) and a.any() and not a.all()

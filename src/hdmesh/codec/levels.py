@@ -359,15 +359,16 @@ class Alpha3DDeriver:
     """3D: state = the level's full canonical Delaunay tetrahedra (before the alpha filter)."""
 
     @staticmethod
-    def _keep(pts, tets, info):
-        """Which of the full tetrahedra ``tets`` the level's alpha description keeps."""
+    def _keep(pts, tets, info, neighbors=None):
+        """Which of the full tetrahedra ``tets`` the level's alpha description keeps (``neighbors``: their
+        face neighbours where the caller has them)."""
         from hdmesh.codec.coders.alpha_params import CodedMask
         from hdmesh.tetra3d.alpha import keep_mask, mask_order
 
         desc = info["alpha"]
         if isinstance(desc.get("keep"), CodedMask):  # format 1.2: decoded once the full tetrahedra are known
             order = mask_order(pts, tets)  # sorted once: the decoding and the flags' rows both need it
-            desc["keep"] = desc["keep"].flags(pts, tets, order)
+            desc["keep"] = desc["keep"].flags(pts, tets, order, neighbors)
             keep = np.empty(len(tets), bool)
             keep[order] = desc["keep"]
             return keep
@@ -498,7 +499,7 @@ class _Incremental3DLevels(_IncrementalLevels):
 
         pts = np.ascontiguousarray(points[: self.inc.n], dtype=np.int64)
         tets, nb = self.full()  # canonical (collected so): subsets stay so
-        keep = Alpha3DDeriver._keep(pts, tets, info)
+        keep = Alpha3DDeriver._keep(pts, tets, info, nb)
         kept = tets
         if not keep.all():  # the kept subset and its neighbours: a dropped one is none
             kept = tets[keep]

@@ -66,16 +66,23 @@ class CodedMask:
     coded: bytes
     ref: float
 
-    def flags(self, points, full_tets, order=None) -> np.ndarray:
+    def flags(self, points, full_tets, order=None, neighbors=None) -> np.ndarray:
         """The flags in mask order; ``order`` = :func:`hdmesh.tetra3d.alpha.mask_order` of the
-        tetrahedra where the caller has it already."""
+        tetrahedra where the caller has it already, ``neighbors`` their face neighbours (rows of
+        ``full_tets``, -1 on the hull) likewise: then they are renumbered, not matched again."""
         from hdmesh.codec.coders.masks import decode_mask
         from hdmesh.tetra3d.alpha import mask_order
 
         t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
         if order is None:
             order = mask_order(points, t)
-        return decode_mask(RangeDecoder(self.coded), points, t[order], self.ref)
+        nb = None
+        if neighbors is not None:
+            position = np.empty(len(t), dtype=np.int64)
+            position[order] = np.arange(len(t))
+            nb = np.asarray(neighbors, dtype=np.int64)[order]
+            nb = np.where(nb >= 0, position[np.maximum(nb, 0)], -1)
+        return decode_mask(RangeDecoder(self.coded), points, t[order], self.ref, nb)
 
 
 def informative_part(desc: dict) -> dict:

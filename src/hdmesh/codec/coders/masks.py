@@ -32,13 +32,15 @@ __all__ = ["N_MASK_CTX", "encode_mask", "decode_mask", "mask_static_classes"]
 N_MASK_CTX = 48
 
 
-def mask_static_classes(points, tets_in_order, ref: float):
+def mask_static_classes(points, tets_in_order, ref: float, neighbors=None):
     """Per tetrahedron (in mask order) ``radius_class * 2 + hull`` and the face neighbours as mask
-    positions (-1 on the hull); what encoder and decoder both derive from the nodes."""
+    positions (-1 on the hull); what encoder and decoder both derive from the nodes.  ``neighbors``: those
+    neighbours where the caller has them (the decoder's incremental tetrahedralization carries them), else
+    they are matched here; only each row's set of neighbours is read, not which face each is across."""
     from hdmesh.tetra3d.alpha import circumradius_within
 
     t = np.ascontiguousarray(tets_in_order, dtype=np.int64).reshape(-1, 4)
-    nb = face_neighbors(t)
+    nb = face_neighbors(t) if neighbors is None else np.asarray(neighbors, dtype=np.int64)
     cls = np.full(len(t), 3, np.int64)
     for c, r in ((2, 2.0 * ref), (1, ref), (0, 0.5 * ref)):
         cls[circumradius_within(points, t, r)] = c  # nested thresholds: the smallest class wins
@@ -85,9 +87,10 @@ def encode_mask(enc, points, tets_in_order, flags, ref: float) -> None:
     _encode(enc._st, enc._out, BitModel(N_MASK_CTX).probs, static, nb, f)
 
 
-def decode_mask(dec, points, tets_in_order, ref: float) -> np.ndarray:
-    """The flags :func:`encode_mask` coded, as a bool array in mask order."""
-    static, nb = mask_static_classes(points, tets_in_order, ref)
+def decode_mask(dec, points, tets_in_order, ref: float, neighbors=None) -> np.ndarray:
+    """The flags :func:`encode_mask` coded, as a bool array in mask order (``neighbors``: as
+    :func:`mask_static_classes` takes them)."""
+    static, nb = mask_static_classes(points, tets_in_order, ref, neighbors)
     out = np.empty(len(static), np.int64)
     if not _decode(dec._st, dec._data, BitModel(N_MASK_CTX).probs, static, nb, out, dec.OVERRUN_LIMIT):
         raise StreamCorruptError("the keep mask's coded data ended before every flag was decoded")
