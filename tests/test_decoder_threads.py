@@ -135,3 +135,54 @@ def test_threaded_decode_equals_the_encoders_levels(streams, monkeypatch):
     c = canonical_hierarchy(h)
     for a, b in zip(g.levels, c.levels):
         assert np.array_equal(a.simplices, b.simplices)
+
+
+def _tetrahedralizations():
+    from hdmesh.kernel.incremental3d import IncrementalDelaunay3D
+
+    rng = np.random.default_rng(8)
+    g = np.stack(np.meshgrid(*(np.arange(6),) * 3, indexing="ij"), -1).reshape(-1, 3)  # cospherical
+    rnd = np.unique(rng.integers(0, 1 << 12, size=(3000, 3)), axis=0)
+    out = []
+    for name, p in (("grid", g), ("random", rnd)):
+        inc = IncrementalDelaunay3D()
+        half = len(p) // 2
+        inc.add(p[:half])
+        inc.add(p[half:])  # grown in two steps, as the decoder grows it: free slots among the rows
+        out.append((name, inc))
+    return out
+
+
+@pytest.mark.parametrize("name,inc", _tetrahedralizations())
+@pytest.mark.parametrize("parts", [2, 3, 7])
+@pytest.mark.parametrize("want", [True, False])
+def test_threaded_canonical_collection_equals_the_serial_one(name, inc, parts, want):
+    from hdmesh.kernel.collect3d import collect_canonical_threads
+    from hdmesh.kernel.incremental3d import INF
+    from hdmesh.kernel.tetrahedralize import _collect_canonical_inf
+
+    tv, tn, _, ntet = inc.state[:4]
+    a = _collect_canonical_inf(tv[:ntet], tn[:ntet], inc.n, INF, want)
+    b = collect_canonical_threads(tv[:ntet], tn[:ntet], inc.n, INF, want, parts)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert len(a[0]) > 0
+
+
+def test_incremental_3d_levels_in_threads_equal_the_serial_ones(monkeypatch):
+    import hdmesh.kernel.incremental3d as I3
+    from hdmesh.codec import decode_stream
+    from hdmesh.tetra3d import mesh3d
+
+    from ._codec_synth import sphere_shell
+
+    h = mesh3d(sphere_shell(900, seed=1), levels=3, quality=False)
+    data = encode(h, metadata=False)
+    assert set(decode_stream(data).level_sources) == {"incremental"}
+    ref = decode(data)
+    monkeypatch.setattr(I3, "COLLECT_CHUNK_MIN", 8)
+    g = decode(data)
+    for a, b in zip(g.levels, ref.levels):
+        assert np.array_equal(a.simplices, b.simplices)
+    c = canonical_hierarchy(h)
+    for a, b in zip(g.levels, c.levels):
+        assert np.array_equal(a.simplices, b.simplices)

@@ -79,6 +79,18 @@ class IncrementalDelaunay3D:
         -1 on the hull)."""
         if self.state is None:
             raise Unsupported("no tetrahedralization")
+        from hdmesh.kernel.chunks import workers_for
+
         tv, tn, _, ntet = self.state[:4]
-        out = _collect_canonical_inf(tv[:ntet], tn[:ntet], self.n, INF, neighbors)
+        parts = workers_for(ntet, COLLECT_CHUNK_MIN)
+        if parts > 1:  # the same arrays in threads (hdmesh.kernel.collect3d)
+            from hdmesh.kernel.collect3d import collect_canonical_threads
+
+            out = collect_canonical_threads(tv[:ntet], tn[:ntet], self.n, INF, neighbors, parts)
+        else:
+            out = _collect_canonical_inf(tv[:ntet], tn[:ntet], self.n, INF, neighbors)
         return out if neighbors else out[0]
+
+
+#: tetrahedra a thread's chunk of the canonical collection holds (each row ~0.1 us a pass)
+COLLECT_CHUNK_MIN = 1 << 16
