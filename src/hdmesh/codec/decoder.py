@@ -24,7 +24,7 @@ from hdmesh.codec.coders.alpha_params import CodedMask, layer_alpha
 from hdmesh.codec.coders.chains import decode_chains, decode_loop_refinement, loop_segments_of
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
-from hdmesh.codec.coders.kdtrie import decode_kd_set
+from hdmesh.codec.coders.kdbox import decode_kd_mode
 from hdmesh.codec.coders.points import box_bits, decode_point_set
 from hdmesh.codec.coders.triangles import decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
@@ -35,7 +35,7 @@ from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder, info_problem, rebuild_info_keys
 from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
-                                 FLAG_BOUNDARY_STORED, MAX_LEVELS, MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON,
+                                 FLAG_BOUNDARY_STORED, MAX_LEVELS, KD_MODES, MODE_CHILDREN, MODE_FACES, MODE_MORTON,
                                  MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
@@ -149,9 +149,9 @@ class _State:
             except HdmeshError as exc:
                 raise StreamCorruptError(f"the base loops cannot be triangulated ({exc})") from None
             interior, _ = decode_in_triangles(dec, lq, tri, n_new - n_loop_nodes, self.bits, self.span)
-        elif mode == MODE_KD:
+        elif mode in KD_MODES:
             ref = np.unique(loop_q, axis=0) if len(loop_q) else np.zeros((0, self.d), dtype=np.int64)
-            interior = decode_kd_set(dec, n_new - n_loop_nodes, ref, self.d, self.bits, self.span)
+            interior = decode_kd_mode(mode, dec, n_new - n_loop_nodes, ref, self.d, self.bits, self.span)
         else:
             interior = decode_point_set(dec, n_new - n_loop_nodes, self.d, self.bits, self.span)
         ids = self._add_nodes(np.concatenate([loop_q, interior]), n_new)
@@ -204,8 +204,8 @@ class _State:
             child_q, t_of = decode_in_triangles(dec, self.q, tri, n_int, self.bits, self.span)
         elif mode == MODE_MORTON:
             child_q = decode_point_set(dec, n_int, self.d, self.bits, self.span)
-        elif mode == MODE_KD:
-            child_q = decode_kd_set(dec, n_int, self.q, self.d, self.bits, self.span)
+        elif mode in KD_MODES:
+            child_q = decode_kd_mode(mode, dec, n_int, self.q, self.d, self.bits, self.span)
         elif mode == MODE_FACES and self.d == 3:
             if tri is None:
                 raise StreamCorruptError("faces mode in a stream without coarse tetrahedra")
@@ -393,7 +393,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
             raise StreamCorruptError(f"layer {i}: empty")
         mode = payload[0]
         if ((i == 0 and mode in (MODE_CHILDREN, MODE_FACES)) or (h.dim == 2 and mode == MODE_FACES)
-                or mode not in (MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES)):
+                or mode not in MODE_NAMES):
             raise StreamCorruptError(f"layer {i}: unknown coding mode {mode}")
         r = _Reader(payload, f"layer {i}")
         r.take(1)

@@ -17,6 +17,7 @@ from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
+from hdmesh.codec.coders.kdbox import encode_kdbox
 from hdmesh.codec.coders.kdtrie import encode_kd_set
 from hdmesh.codec.coders.points import box_bits, encode_point_set
 from hdmesh.codec.coders.triangles import TRI_RASTER_MAX, encode_in_triangles, triangle_mode_allowed
@@ -26,7 +27,7 @@ from hdmesh.codec.levels import get_incremental
 from hdmesh.codec.rangecoder import BitModel, RangeEncoder
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
-                                 FLAG_LAYER_PARAMS, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
+                                 FLAG_LAYER_PARAMS, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_KDBOX,
                                  MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE, misc_model)
 from hdmesh.errors import HdmeshError, InputError
 from hdmesh.kernel.canonical import canonical_simplices
@@ -185,7 +186,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     allowed = None
     if modes is not None:
         names = {"children": MODE_CHILDREN, "triangles": MODE_TRIANGLES, "morton": MODE_MORTON, "kd": MODE_KD,
-                 "faces": MODE_FACES}
+                 "faces": MODE_FACES, "kdbox": MODE_KDBOX}
         try:
             allowed = {names[m] for m in modes}
         except (KeyError, TypeError):
@@ -249,6 +250,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
         if i == 0:
             candidates = [MODE_MORTON, MODE_KD] + ([MODE_TRIANGLES] if func is not None and lv.loops else [])
+            candidates += [MODE_KDBOX] if dim == 3 else []  # last: the stream is 1.3 only where it is smaller
         else:
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
@@ -257,6 +259,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                     candidates.insert(0, MODE_TRIANGLES)
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
+            if dim == 3:
+                candidates.append(MODE_KDBOX)  # after faces: a 1.3 stream only where it is strictly smaller
         if allowed is not None:
             candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])
         # what every mode of the layer codes first (2D: the loops) is coded once; each mode goes on
@@ -479,6 +483,9 @@ def _encode_base(enc, q, lv: Level, interior, bits: int, mode: int, func, bmin) 
     elif mode == MODE_KD:
         ref = np.unique(np.concatenate(lv.loops)) if lv.loops else np.zeros(0, dtype=np.int64)
         encode_kd_set(enc, q[interior], q[ref], bits)
+    elif mode == MODE_KDBOX:
+        ref = np.unique(np.concatenate(lv.loops)) if lv.loops else np.zeros(0, dtype=np.int64)
+        encode_kdbox(enc, q[interior], q[ref], q.max(axis=0))
     else:
         encode_point_set(enc, q[interior], bits)
 
@@ -546,6 +553,9 @@ def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, 
     elif mode == MODE_KD:
         kq, kn, _ = inputs.keys()
         encode_kd_set(enc, q[interior], q[:nc], bits, kn, kq)
+        ctx_bits[interior] = CTX_NEW
+    elif mode == MODE_KDBOX:
+        encode_kdbox(enc, q[interior], q[:nc], q.max(axis=0))
         ctx_bits[interior] = CTX_NEW
     elif mode == MODE_FACES:
         encode_on_faces(enc, q[:nc], tri, q[interior], bits, inputs.spacing(), inputs.parent(), inputs.keys())

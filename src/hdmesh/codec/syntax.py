@@ -10,9 +10,10 @@ from __future__ import annotations
 from hdmesh.codec.rangecoder import UIntModel
 
 MAGIC = b"\x89HDM\r\n\x1a\n"
-VERSION = (1, 2)
-#: layer mode 4 (3D "faces") is format 1.1; a stream without it is written as 1.0 (readable by 1.0 decoders)
-MINOR_BY_MODE = {4: 1}
+VERSION = (1, 3)
+#: layer mode 4 (3D "faces") is format 1.1, mode 6 ("kdbox") 1.3; a stream without them is written as 1.0
+#: (readable by 1.0 decoders), or 1.2 with FLAG_LAYER_PARAMS
+MINOR_BY_MODE = {4: 1, 6: 3}
 END_TAG = b"HEND"
 #: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
 FLAG_BOUNDARY_STORED = 1
@@ -39,6 +40,10 @@ N_BIT_CTX = 7
 MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES = 0, 1, 2, 3, 4
 MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd",
                MODE_FACES: "faces"}
+#: mode 6 (format 1.3): the kd box tree (:mod:`hdmesh.codec.coders.kdaxis`), a set coder like mode 3
+MODE_KDBOX = 6
+MODE_NAMES[MODE_KDBOX] = "kdbox"
+KD_MODES = (MODE_KD, MODE_KDBOX)
 
 
 def misc_model() -> UIntModel:
