@@ -117,15 +117,16 @@ def synthetic_2d(seed=0, size=64, n_interior=120, n_levels=4, holes=False, shuff
     return Hierarchy("2d", pts, levels, Frame.identity(2), {"seed": seed, "size": size}, {"input": "synthetic"})
 
 
-def synthetic_3d(seed=0, n=150, size=40, n_levels=3, stored_flags=False) -> Hierarchy:
-    """Random points in a cube, independent-set levels, a fixed alpha per level."""
+def synthetic_3d(seed=0, n=150, size=40, n_levels=3, stored_flags=False, step=1) -> Hierarchy:
+    """Random points in a cube, independent-set levels, a fixed alpha per level; ``step``: the points'
+    coordinates are multiples of it (per axis), as an exported model's take a sub-lattice of values."""
     rng = np.random.default_rng(seed)
-    pts = np.unique(rng.integers(0, size, size=(n, 3)), axis=0)
+    pts = np.unique(rng.integers(0, size, size=(n, 3)), axis=0) * np.asarray(step, dtype=np.int64)
     pts = pts[rng.permutation(len(pts))]
     ids = np.arange(len(pts))
     levels = []
     for k in range(n_levels):
-        alpha = int(size * (0.35 + 0.15 * k))
+        alpha = int(size * (0.35 + 0.15 * k)) * int(np.max(step))
         simp = alpha_rebuild(pts, ids, (), {"alpha": alpha})
         faces = np.sort(np.concatenate([simp[:, [1, 2, 3]], simp[:, [0, 2, 3]], simp[:, [0, 1, 3]],
                                         simp[:, [0, 1, 2]]]), axis=1)

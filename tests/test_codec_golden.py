@@ -22,13 +22,16 @@ from .test_codec_roundtrip import assert_same_hierarchy
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
 
+#: the 3D modes of formats 1.0 - 1.2: the files written before mode 6 (format 1.3) existed keep their bytes
+OLD_3D = ["children", "morton", "kd", "faces"]
+
 CASES = {
     "square2d": (lambda: synthetic_2d(21, size=32, n_interior=40, n_levels=3), "test-cdt2d", {}),
     "hole2d": (lambda: synthetic_2d(22, size=48, n_interior=60, n_levels=4, holes=True), "test-cdt2d",
                {"extra_sections": [(b"MOTN", b"\x00\x01motion"), (b"XTRA", b"unknown to decoders")]}),
-    "cube3d": (lambda: synthetic_3d(23, n=70, size=24, n_levels=3), "test-alpha3d", {}),
+    "cube3d": (lambda: synthetic_3d(23, n=70, size=24, n_levels=3), "test-alpha3d", {"modes": OLD_3D}),
     "cube3d-flags-lean": (lambda: synthetic_3d(24, n=50, size=20, n_levels=2, stored_flags=True), "test-alpha3d",
-                          {"metadata": False}),
+                          {"metadata": False, "modes": OLD_3D}),
     # jittered grid: the triangle coder wins its finer layers (modes [2, 3, 1, 1])
     "grid2d": (lambda: synthetic_grid_2d(41), "test-cdt2d", {}),
     # every coder forced once, so each one's bytes are guarded
@@ -40,10 +43,14 @@ CASES = {
     "cube3d-faces-1.1": (lambda: synthetic_3d(46, n=90, size=24, n_levels=3), "test-alpha3d", {"modes": ["faces"]}),
     # format 1.2: the builders' "alpha3d" streams carry each level's alpha description in its layer,
     # every kind of description once, and kept sets given by a mask (a solid no alpha gives)
-    "alpha3d-modes-1.2": (lambda: alpha_modes_hierarchy(47), "alpha3d", {"metadata": False}),
-    "ball3d-mask-1.2": (lambda: ball_mask_hierarchy(48, n=160, size=24), "alpha3d", {}),
+    "alpha3d-modes-1.2": (lambda: alpha_modes_hierarchy(47), "alpha3d", {"metadata": False, "modes": OLD_3D}),
+    "ball3d-mask-1.2": (lambda: ball_mask_hierarchy(48, n=160, size=24), "alpha3d", {"modes": OLD_3D}),
     # density alpha (kind 5 of 6.11: octree regions), written by the h9alpha branch
-    "density3d-1.2": (lambda: density_hierarchy(49), "alpha3d", {"metadata": False}),
+    "density3d-1.2": (lambda: density_hierarchy(49), "alpha3d", {"metadata": False, "modes": OLD_3D}),
+    # format 1.3: layer mode 6 (kd box), forced, on coordinates of a sub-lattice (steps 3, 1, 5), so the
+    # value tables are coded on some axes and layers
+    "lattice3d-kdbox-1.3": (lambda: synthetic_3d(50, n=110, size=12, n_levels=3, step=(3, 1, 5)), "test-alpha3d",
+                            {"modes": ["kdbox"]}),
 }
 
 
@@ -110,7 +117,7 @@ def test_golden_streams_cover_every_coder():
     from hdmesh.codec.format import parse_stream
 
     modes = {p[0] for n in CASES for p in parse_stream((GOLDEN / f"{n}.hdm").read_bytes()).layers}
-    assert modes == {0, 1, 2, 3, 4}
+    assert modes == {0, 1, 2, 3, 4, 6}
 
 
 def test_golden_level_counts():

@@ -229,6 +229,71 @@ def kd_set(rc, n, refs, d, bits):
     return out
 
 
+def kd_box(rc, n, refs, d, span):
+    """Section 6.12 (mode 6)."""
+    flags = [BM(d).get(rc, a) for a in range(d)] if d else []
+    if n == 0:
+        return []
+    um, tables = UM(1 + d), [None] * d
+    for a in range(d):
+        if flags[a]:
+            K = sorted({r[a] for r in refs})
+            F = span[a] + 1 - len(K)
+            m = um.get(rc, 0)
+            assert m <= min(n, F)
+            free = [v for v in range(span[a] + 1) if v not in set(K)]
+            f, new = -1, []
+            for _ in range(m):
+                f = f + 1 + um.get(rc, 1 + a)
+                assert f < F
+                new.append(free[f])
+            tables[a] = sorted(set(K) | set(new))
+            assert tables[a]
+    L = [len(tables[a]) if flags[a] else span[a] + 1 for a in range(d)]
+    R = [tuple(tables[a].index(r[a]) if flags[a] else r[a] for a in range(d)) for r in refs]
+    bm, um2, out = BM(928), UM(32), []
+
+    def walk(lo, ln, c, rs):
+        if all(x == 1 for x in ln):
+            assert c == 1
+            out.append(tuple(lo))
+            return
+        x = max(range(d), key=lambda a: (ln[a], -a))
+        k = sum(v > 1 for v in ln)
+        ncls = min(bitlen(c) - 2, 7) if c >= 2 else 0
+        if c >= 16 and k >= 2 and bm.get(rc, 912 + ncls):
+            others = [a for a in range(d) if a != x and ln[a] > 1]
+            x = sorted(a for a in range(d) if a != x)[bm.get(rc, 920 + ncls)] if k == 3 else others[0]
+        h = ln[x] // 2
+        cut = lo[x] + h
+        left, right = [r for r in rs if r[x] < cut], [r for r in rs if r[x] >= cut]
+        cl, cr = len(left), len(right)
+        rcls = 0 if cl == cr == 0 else 1 if cr == 0 else 2 if cl == 0 else 3 if cl > cr else 4 if cl < cr else 5
+        if c == 1:
+            nl = 1 - bm.get(rc, 816 + rcls * 16 + min(bitlen(ln[x]), 15))
+        else:
+            vcls = min(max(sum(bitlen(v - 1) for v in ln) - bitlen(c), 0), 15)
+            if bm.get(rc, (rcls * 8 + ncls) * 16 + vcls):
+                nl = c if bm.get(rc, 768 + rcls * 8 + ncls) else 0
+            elif c == 2:
+                nl = 1
+            else:
+                pred = min(max((c * (cl + 1) + (cl + cr + 2) // 2) // (cl + cr + 2), 1), c - 1)
+                nl = pred + um2.sget(rc, (cl + cr > 0) * 16 + min(bitlen(c), 15))
+                assert 1 <= nl <= c - 1
+        lat = 1
+        for a in range(d):
+            lat *= ln[a] if a != x else 1
+        assert nl <= lat * h and c - nl <= lat * (ln[x] - h)
+        if nl:
+            walk(lo, ln[:x] + [h] + ln[x + 1:], nl, left)
+        if c - nl:
+            walk(lo[:x] + [cut] + lo[x + 1:], ln[:x] + [ln[x] - h] + ln[x + 1:], c - nl, right)
+
+    walk([0] * d, L, n, R)
+    return [tuple(tables[a][p[a]] if flags[a] else p[a] for a in range(d)) for p in out]
+
+
 def allowed_points(P, t, r2):
     (ax, ay), (bx, by), (cx, cy) = (P[i] for i in t)
     out = []
@@ -425,6 +490,8 @@ def read_stream(data, meshes):
                 inner = morton_set(rc, n_int, d, bits)
             elif mode == 3:
                 inner = kd_set(rc, n_int, lp_nodes, d, bits)
+            elif mode == 6:
+                inner = kd_box(rc, n_int, lp_nodes, d, c["span"])
             else:
                 idx = {p: j for j, p in enumerate(lp_nodes)}
                 lloops = [np.array([idx[p] for p in ch]) for ch in chains]
@@ -463,6 +530,8 @@ def read_stream(data, meshes):
                 inner = morton_set(rc, n_int, d, bits)
             elif mode == 3:
                 inner = kd_set(rc, n_int, q, d, bits)
+            elif mode == 6:
+                inner = kd_box(rc, n_int, q, d, c["span"])
             else:
                 assert mode == 4 and d == 3
                 inner = faces4(rc, n_int, q, meshes[i - 1], bits)
