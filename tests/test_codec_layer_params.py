@@ -51,7 +51,8 @@ def test_every_alpha_kind_round_trips_in_binary(metadata):
     h = alpha_modes_hierarchy(3)
     data = encode(h, metadata=metadata)
     info = read_info(data)
-    assert info["version"] == "1.2"
+    uses_6 = 6 in {p[0] for p in parse_stream(data).layers}  # mode 6 (kd box) makes it 1.3
+    assert info["version"] == ("1.3" if uses_6 else "1.2")
     g = decode(data)
     assert _meshes(g) == _meshes(decode(encode(h, metadata="full")))
     for lv, want in zip(g.levels, ["local", "fixed", "global", "hull"]):
@@ -145,7 +146,7 @@ def test_a_mask_cut_short_is_damage_not_a_hang():
 
 
 def test_the_flag_is_refused_outside_alpha3d_and_below_1_2():
-    data = encode(alpha_modes_hierarchy(10), metadata="none")
+    data = encode(alpha_modes_hierarchy(10), metadata="none", modes=["children", "morton", "kd", "faces"])
     assert data[9] == 2
     old = bytearray(data)
     old[9] = 1  # say 1.1: the header CRC covers the minor, so recompute it

@@ -91,14 +91,15 @@ def test_builder_sphere_every_path(sphere_h):
     for other in (ds2.hierarchy, ds3.hierarchy):
         for a, b in zip(ref.levels, other.levels):
             assert np.array_equal(a.simplices, b.simplices) and np.array_equal(a.is_boundary, b.is_boundary)
-    # the default encoder picks mode 4 on this surface-like set and is smaller than the 1.0 modes
-    best = encode(sphere_h, metadata=False)
+    # the encoder picks mode 4 on this surface-like set and is smaller than the 1.0 modes (mode 6, format
+    # 1.3, left out: this guards mode 4 against the 1.0 modes)
+    best = encode(sphere_h, metadata=False, modes=["children", "morton", "kd", "faces"])
     old = encode(sphere_h, metadata=False, modes=["children", "morton", "kd"])
     assert 4 in _modes(best) and len(best) < len(old)
     # a builder's 3D stream ("alpha3d") carries its alpha descriptions in the layers: format 1.2 whatever
     # the modes (the 1.0 / 1.1 minor by mode still holds for other rebuild methods: the golden files)
     assert read_info(old)["version"] == read_info(best)["version"] == "1.2" and old[9] == best[9] == 2
-    assert encode(decode(best), metadata=False) == best
+    assert encode(decode(best), metadata=False, modes=["children", "morton", "kd", "faces"]) == best
 
 
 def test_builder_torus(torus_h):
