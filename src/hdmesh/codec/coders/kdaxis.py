@@ -145,6 +145,7 @@ def _encode(st, out, P, R, d, bitp, splitp, stk, spa):
     cap = out.shape[0]
     sp = spa[0]
     ln = np.empty(3, dtype=np.int64)
+    lo3 = np.empty(3, dtype=np.int64)
     while sp > 0:
         if st[4] + st[3] + 1024 > cap:
             spa[0] = sp
@@ -154,21 +155,54 @@ def _encode(st, out, P, R, d, bitp, splitp, stk, spa):
             ln[c] = stk[sp, 3 + c]
         a, b, ra, rb = stk[sp, 6], stk[sp, 7], stk[sp, 8], stk[sp, 9]
         n = b - a
+        if n == 1:  # one point: its cuts down to a lattice point in one loop (the order the stack would give)
+            for c in range(3):
+                lo3[c] = stk[sp, c]
+            while True:
+                axis, k = _longest(ln, d)
+                if k == 0:
+                    break
+                if st[4] + st[3] + 1024 > cap:  # the cell back on the stack as it stands: resumed there
+                    for c in range(3):
+                        stk[sp, c] = lo3[c]
+                        stk[sp, 3 + c] = ln[c]
+                    stk[sp, 8], stk[sp, 9] = ra, rb
+                    spa[0] = sp + 1
+                    return False
+                half = ln[axis] >> 1
+                cut = lo3[axis] + half
+                rm = _partition(R, ra, rb, axis, cut)
+                lc = _bitlen(ln[axis])
+                right = P[a, axis] >= cut
+                _enc_bit(st, out, bitp, O_SINGLE + _ref_class(rm - ra, rb - rm) * N_LEN + (lc if lc < N_LEN else N_LEN - 1),
+                         1 if right else 0)
+                if right:
+                    lo3[axis] = cut
+                    ln[axis] -= half
+                    ra = rm
+                else:
+                    ln[axis] = half
+                    rb = rm
+            continue
         axis, k = _longest(ln, d)
         if k == 0:
             continue  # a lattice point: the cell's one point is known
         if n >= AXIS_MIN and k >= 2:
             # the axis whose cut leaves the most points on one side (the longest on a tie, then the lowest)
+            c0 = c1 = c2 = 0
+            k0 = stk[sp, 0] + (ln[0] >> 1)
+            k1 = stk[sp, 1] + (ln[1] >> 1)
+            k2 = stk[sp, 2] + (ln[2] >> 1)
+            for i in range(a, b):  # one pass for the three counts
+                c0 += P[i, 0] < k0
+                c1 += P[i, 1] < k1
+                c2 += P[i, 2] < k2
             best, best_v = axis, -1
             for t in range(d + 1):
                 ax = axis if t == 0 else t - 1
                 if ln[ax] < 2 or (t > 0 and ax == axis):
                     continue
-                cut = stk[sp, ax] + (ln[ax] >> 1)
-                nl = 0
-                for i in range(a, b):
-                    if P[i, ax] < cut:
-                        nl += 1
+                nl = c0 if ax == 0 else (c1 if ax == 1 else c2)
                 v = nl if nl > n - nl else n - nl
                 if v > best_v:
                     best, best_v = ax, v
@@ -237,11 +271,39 @@ def _decode(st, data, n_all, R, span, d, bitp, splitp, out, limit):
     sp = 1
     w = 0
     ln = np.empty(3, dtype=np.int64)
+    lo3 = np.empty(3, dtype=np.int64)
     while sp > 0:
         sp -= 1
         for c in range(3):
             ln[c] = stk[sp, 3 + c]
         n, ra, rb = stk[sp, 6], stk[sp, 8], stk[sp, 9]
+        if n == 1:  # one point: its cuts in one loop
+            if w >= out.shape[0]:
+                return False
+            for c in range(3):
+                lo3[c] = stk[sp, c]
+            while True:
+                axis, k = _longest(ln, d)
+                if k == 0:
+                    break
+                half = ln[axis] >> 1
+                cut = lo3[axis] + half
+                rm = _partition(R, ra, rb, axis, cut)
+                lc = _bitlen(ln[axis])
+                if _dec_bit(st, data, bitp, O_SINGLE + _ref_class(rm - ra, rb - rm) * N_LEN +
+                            (lc if lc < N_LEN else N_LEN - 1)):
+                    lo3[axis] = cut
+                    ln[axis] -= half
+                    ra = rm
+                else:
+                    ln[axis] = half
+                    rb = rm
+                if st[3] > limit:
+                    return False
+            for c in range(d):
+                out[w, c] = lo3[c]
+            w += 1
+            continue
         axis, k = _longest(ln, d)
         if k == 0:
             if n != 1 or w >= out.shape[0]:

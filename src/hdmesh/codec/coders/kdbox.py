@@ -23,6 +23,25 @@ from hdmesh.errors import StreamCorruptError
 __all__ = ["decode_kd_mode", "decode_kdbox", "encode_kdbox", "table_flags"]
 
 
+def _distinct(v):
+    """The distinct values of ``v``, ascending (a sort: numpy's hashing ``unique`` is several times slower here)."""
+    v = np.sort(np.asarray(v, dtype=np.int64))
+    return v[np.concatenate(([True], v[1:] != v[:-1]))] if len(v) else v
+
+
+def _known(ref_q, a):
+    return _distinct(ref_q[:, a]) if len(ref_q) else np.zeros(0, dtype=np.int64)
+
+
+def _new_values(v, known):
+    """The distinct values of ``v`` not in the sorted ``known``, ascending."""
+    u = _distinct(v)
+    if len(known) == 0 or len(u) == 0:
+        return u
+    i = np.minimum(np.searchsorted(known, u), len(known) - 1)
+    return u[known[i] != u]
+
+
 def _free_ranks(new, known):
     """Each value of ``new`` (sorted, none in ``known``) as its rank among the values not in ``known``."""
     return new - np.searchsorted(known, new)
@@ -48,8 +67,8 @@ def table_flags(q, ref_q, span):
     what the nodes save, estimated as ``log2(span + 1) - log2(len(table))`` bits a node an axis."""
     flags = []
     for a in range(q.shape[1]):
-        known = np.unique(ref_q[:, a]) if len(ref_q) else np.zeros(0, dtype=np.int64)
-        new = np.setdiff1d(np.unique(q[:, a]), known, assume_unique=True)
+        known = _known(ref_q, a)
+        new = _new_values(q[:, a], known)
         size = len(known) + len(new)
         save = len(q) * (np.log2(int(span[a]) + 1) - np.log2(max(size, 1)))
         flags.append(bool(len(q) and save > _table_cost(_free_ranks(new, known))))
@@ -69,12 +88,12 @@ def encode_kdbox(enc, q, ref_q, span, flags=None) -> None:
     for a in range(d):
         if not flags[a]:
             continue
-        known = np.unique(ref_q[:, a]) if len(ref_q) else np.zeros(0, dtype=np.int64)
-        new = np.setdiff1d(np.unique(q[:, a]), known, assume_unique=True)
+        known = _known(ref_q, a)
+        new = _new_values(q[:, a], known)
         f = _free_ranks(new, known)
         enc.encode_uints(m, [0], [len(f)])
         enc.encode_uints(m, np.full(len(f), 1 + a, dtype=np.int64), np.diff(f, prepend=np.int64(-1)) - 1)
-        table = np.union1d(known, new)
+        table = np.sort(np.concatenate([known, new]))  # disjoint
         tq[:, a] = np.searchsorted(table, q[:, a])
         tr[:, a] = np.searchsorted(table, ref_q[:, a])
         tspan[a] = max(len(table) - 1, 0)
@@ -92,7 +111,7 @@ def decode_kdbox(dec, n, ref_q, d, span) -> np.ndarray:
     for a in range(d):
         if not flags[a]:
             continue
-        known = np.unique(ref_q[:, a]) if len(ref_q) else np.zeros(0, dtype=np.int64)
+        known = _known(ref_q, a)
         (cnt,) = dec.decode_uints(m, [0])
         free = int(span[a]) + 1 - len(known)
         if cnt > min(n, free):  # every new value is some new node's: at most n of them
@@ -101,7 +120,7 @@ def decode_kdbox(dec, n, ref_q, d, span) -> np.ndarray:
         f = np.cumsum(gaps + 1) - 1 if cnt and gaps.max() < free else gaps  # no overflow: each gap < 2^26
         if cnt and f[-1] >= free:
             raise StreamCorruptError(f"kd box layer: a new value of axis {a} beyond its span")
-        tables[a] = np.union1d(known, _from_free_ranks(f, known))
+        tables[a] = np.sort(np.concatenate([known, _from_free_ranks(f, known)]))  # disjoint: not in known, distinct
         if len(tables[a]) == 0:
             raise StreamCorruptError(f"kd box layer: axis {a} has an empty value table")
         tr[:, a] = np.searchsorted(tables[a], ref_q[:, a])
