@@ -17,7 +17,7 @@ from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
-from hdmesh.codec.coders.kdbox import encode_kdbox
+from hdmesh.codec.coders.kdbox import encode_kdbox, worth_coding as kdbox_worth
 from hdmesh.codec.coders.kdtrie import encode_kd_set
 from hdmesh.codec.coders.points import box_bits, encode_point_set
 from hdmesh.codec.coders.triangles import TRI_RASTER_MAX, encode_in_triangles, triangle_mode_allowed
@@ -250,7 +250,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         n_new = lv.n_nodes - (cf[i - 1].n_nodes if i else 0)
         if i == 0:
             candidates = [MODE_MORTON, MODE_KD] + ([MODE_TRIANGLES] if func is not None and lv.loops else [])
-            candidates += [MODE_KDBOX] if dim == 3 else []  # last: the stream is 1.3 only where it is smaller
+            if dim == 3 and kdbox_worth(q[lv.node_ids], q[:0], span):  # last: 1.3 only where strictly smaller
+                candidates.append(MODE_KDBOX)
         else:
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
@@ -259,7 +260,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                     candidates.insert(0, MODE_TRIANGLES)
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
-            if dim == 3:
+            if dim == 3 and kdbox_worth(q[cf[i - 1].n_nodes:lv.n_nodes], q[:cf[i - 1].n_nodes], span):
                 candidates.append(MODE_KDBOX)  # after faces: a 1.3 stream only where it is strictly smaller
         if allowed is not None:
             candidates = [m for m in candidates if m in allowed] or ([MODE_MORTON] if i == 0 else [MODE_CHILDREN])

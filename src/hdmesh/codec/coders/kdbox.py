@@ -20,7 +20,11 @@ from hdmesh.codec.rangecoder import BitModel, RangeEncoder, UIntModel
 from hdmesh.codec.syntax import MODE_KD
 from hdmesh.errors import StreamCorruptError
 
-__all__ = ["decode_kd_mode", "decode_kdbox", "encode_kdbox", "table_flags"]
+__all__ = ["ALWAYS_BELOW", "decode_kd_mode", "decode_kdbox", "encode_kdbox", "table_flags", "worth_coding"]
+
+#: the encoder codes mode 6 on every layer of fewer new nodes than this (a few ms); larger ones only where
+#: :func:`worth_coding` says the coordinates repeat
+ALWAYS_BELOW = 2**12
 
 
 def _distinct(v):
@@ -73,6 +77,23 @@ def table_flags(q, ref_q, span):
         save = len(q) * (np.log2(int(span[a]) + 1) - np.log2(max(size, 1)))
         flags.append(bool(len(q) and save > _table_cost(_free_ranks(new, known))))
     return flags
+
+
+def worth_coding(q, ref_q, span) -> bool:
+    """The encoder's gate for mode 6 on a large layer (:data:`ALWAYS_BELOW` nodes or more): True where some
+    axis's coordinates (of the layer's and the reference's nodes together) take fewer distinct values than
+    0.9 x those of as many uniform random ones.  Mode 6 wins where values repeat (tables, planes of nodes:
+    the meshes); on nodes whose coordinates do not repeat (a scanned point cloud, the benchmark's sphere
+    shell) it was measured 0.5-1 bit a node behind mode 3, and coding it costs a 10^5-node encode ~10%."""
+    if len(q) < ALWAYS_BELOW:
+        return True
+    allq = np.concatenate([q, ref_q]) if len(ref_q) else q
+    n = len(allq)
+    for a in range(q.shape[1]):
+        m = int(span[a]) + 1
+        if len(_distinct(allq[:, a])) < 0.9 * m * -np.expm1(-n / m):
+            return True
+    return False
 
 
 def encode_kdbox(enc, q, ref_q, span, flags=None) -> None:
