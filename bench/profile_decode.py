@@ -31,7 +31,7 @@ WRAP_2D = [f"{D}:_decode", f"{D}:_State.base", f"{D}:_State.enhancement", f"{D}:
            f"{D}:Level", f"{D}:parse_stream"]
 WRAP_3D = [f"{D}:_decode", f"{D}:_State.base", f"{D}:_State.enhancement", f"{D}:decode_on_faces",
            "hdmesh.codec.coders.faces:_face_slots_of", "hdmesh.codec.coders.faces:_face_points",
-           f"{D}:decode_children", f"{D}:decode_kd_set", "hdmesh.codec.levels:_Incremental3DLevels.level",
+           f"{D}:decode_children", f"{D}:decode_kd_mode", "hdmesh.codec.levels:_Incremental3DLevels.level",
            "hdmesh.codec.levels:_Incremental3DLevels.add", f"{D}:tets_boundary", f"{D}:Level"]
 
 

@@ -261,7 +261,7 @@ def kd_box(rc, n, refs, d, span):
         x = max(range(d), key=lambda a: (ln[a], -a))
         k = sum(v > 1 for v in ln)
         ncls = min(bitlen(c) - 2, 7) if c >= 2 else 0
-        if c >= 16 and k >= 2 and bm.get(rc, 912 + ncls):
+        if c >= 8 and k >= 2 and bm.get(rc, 912 + ncls):
             others = [a for a in range(d) if a != x and ln[a] > 1]
             x = sorted(a for a in range(d) if a != x)[bm.get(rc, 920 + ncls)] if k == 3 else others[0]
         h = ln[x] // 2

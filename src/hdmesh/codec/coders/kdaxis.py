@@ -33,7 +33,7 @@ from hdmesh.errors import StreamCorruptError
 __all__ = ["AXIS_MIN", "decode_kd_box", "encode_kd_box"]
 
 #: a cell with at least this many points codes its cut axis (fewer: the longest axis, no bits)
-AXIS_MIN = 16
+AXIS_MIN = 8
 N_REF = 6  # reference classes (_ref_class)
 N_N = 8  # point-count classes
 N_V = 16  # volume-per-point classes
