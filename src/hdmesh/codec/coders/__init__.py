@@ -13,6 +13,9 @@ applies to a layer and keeps the smallest:
   rebuilt triangles.
 * :func:`~hdmesh.codec.coders.kdtrie.encode_kd_set` (mode 3): a kd-tree (Morton trie) set coder whose split
   decisions take contexts from the coarser level's nodes in each half.
+* :func:`~hdmesh.codec.coders.kdbox.encode_kdbox` (mode 6, format 1.3): per-axis value tables of the
+  layer's nodes where they pay (mesh nodes repeat coordinates), then a kd tree over the tables' ranks
+  (:mod:`~hdmesh.codec.coders.kdaxis`: coded cut axes, empty-half flags, the coarser level as contexts).
 * :func:`~hdmesh.codec.coders.points.encode_point_set` (mode 2): Morton (Z-order) key gaps, no reference.
 * :func:`~hdmesh.codec.coders.children.encode_children` (mode 0): offsets from the nearest coarse node (the
   coarse mesh's Voronoi dual), contexts from the parent's spacing class.

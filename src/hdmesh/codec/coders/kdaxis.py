@@ -1,5 +1,6 @@
-"""The kd box tree of mode 6 (:mod:`hdmesh.codec.coders.kdbox`): a point set coded as a kd-tree over the coordinate box itself, with the split axis
-chosen per cell and empty halves coded by their own flags (docs/stream.md section 6.12).
+"""The kd box tree of mode 6 (:mod:`hdmesh.codec.coders.kdbox`): a point set coded as a kd-tree over the
+coordinate box itself, with the split axis chosen per cell and empty halves coded by their own flags
+(docs/stream.md section 6.12).
 
 Mode 3 (:mod:`hdmesh.codec.coders.kdtrie`) walks the Morton trie: every cell is split along the axes in
 turn, and how many points go left is one residual from an even split.  That costs most where the points
@@ -8,7 +9,7 @@ one side.  This coder (Draco's kind of kd-tree, with contexts from a reference s
 
 * the cells are boxes of the header's span (per-axis lengths, not a power-of-two cube), each cut in two
   halves along one axis, the left half holding the lower ``length // 2`` values;
-* a cell of many points (``AXIS_MIN`` or more) says which axis it is cut along: the encoder takes the
+* a cell of several points (``AXIS_MIN`` or more) says which axis it is cut along: the encoder takes the
   one that keeps the most points together on one side (a plane of nodes is found in a few cuts, while
   all its points are still in one cell, instead of once in every small cell); other cells are cut along
   their longest axis (no bits);
@@ -174,8 +175,8 @@ def _encode(st, out, P, R, d, bitp, splitp, stk, spa):
                 rm = _partition(R, ra, rb, axis, cut)
                 lc = _bitlen(ln[axis])
                 right = P[a, axis] >= cut
-                _enc_bit(st, out, bitp, O_SINGLE + _ref_class(rm - ra, rb - rm) * N_LEN + (lc if lc < N_LEN else N_LEN - 1),
-                         1 if right else 0)
+                ctx = O_SINGLE + _ref_class(rm - ra, rb - rm) * N_LEN + (lc if lc < N_LEN else N_LEN - 1)
+                _enc_bit(st, out, bitp, ctx, 1 if right else 0)
                 if right:
                     lo3[axis] = cut
                     ln[axis] -= half
