@@ -52,6 +52,9 @@ def corpus():
     for modes in (["faces", "kd"], ["children", "morton"], ["kd"]):
         out[f"3d-{'+'.join(modes)}"] = encode(h3, rebuild="test-alpha3d", modes=modes)
     out["3d-stored-flags"] = encode(h3s, rebuild="test-alpha3d")
+    # format 1.3: mode 6 (kd box) on a sub-lattice, value tables on two axes
+    out["3d-kdbox-1.3"] = encode(synthetic_3d(16, n=70, size=12, step=(3, 1, 5)), rebuild="test-alpha3d",
+                                 modes=["kdbox"])
     # format 1.2: the builders' "alpha3d" with every alpha kind and a mask in the layers' params blocks
     out["3d-alpha-kinds-1.2"] = encode(alpha_modes_hierarchy(14, n=80, size=20), metadata="none")
     out["3d-mask-1.2"] = encode(ball_mask_hierarchy(15, n=90, size=20), metadata="lean")
