@@ -16,7 +16,7 @@ import numpy as np
 
 from hdmesh.codec.coders.kdaxis import decode_kd_box, encode_kd_box
 from hdmesh.codec.coders.kdtrie import decode_kd_set
-from hdmesh.codec.rangecoder import BitModel, RangeEncoder, UIntModel
+from hdmesh.codec.rangecoder import _POS, BitModel, RangeEncoder, UIntModel
 from hdmesh.codec.syntax import MODE_KD
 from hdmesh.errors import StreamCorruptError
 
@@ -98,11 +98,29 @@ def worth_coding(q, ref_q, span) -> bool:
 
 def encode_kdbox(enc, q, ref_q, span, flags=None) -> None:
     """Code the distinct offsets ``q`` (n, d) in the box ``0 .. span``, reference offsets ``ref_q``;
-    ``flags[a]``: axis ``a`` codes its value table (default: :func:`table_flags`)."""
+    ``flags[a]``: axis ``a`` codes its value table.  Default: :func:`table_flags` and each choice one
+    axis away from it are coded, the smallest kept (the estimate misses by up to 1.8 bits a node on a
+    few layers measured; these trials find the best of the 8 choices on all but one)."""
     d = q.shape[1]
     q = np.asarray(q, dtype=np.int64)
     ref_q = np.asarray(ref_q, dtype=np.int64).reshape(-1, d)
-    flags = table_flags(q, ref_q, span) if flags is None else flags
+    if flags is None:
+        est = table_flags(q, ref_q, span)
+        trials = [est] + ([est[:a] + [not est[a]] + est[a + 1:] for a in range(d)] if len(q) else [])
+        best = None
+        for f in trials:
+            e = enc.copy()
+            _encode_with(e, q, ref_q, span, f)
+            if best is None or e._st[_POS] < best._st[_POS]:  # bytes out so far: the trials share a prefix
+                best = e
+        enc._st[:] = best._st
+        enc._out = best._out
+        return
+    _encode_with(enc, q, ref_q, span, flags)
+
+
+def _encode_with(enc, q, ref_q, span, flags) -> None:
+    d = q.shape[1]
     enc.encode_bits(BitModel(d), np.arange(d), np.asarray(flags, dtype=np.int64))
     m = UIntModel(1 + d)
     tq, tr, tspan = q.copy(), ref_q.copy(), np.asarray(span, dtype=np.int64).copy()
