@@ -56,7 +56,8 @@ import numpy as np
 from hdmesh.errors import InputError, OptionError
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 
-__all__ = ["mesh2d", "level_simplices", "initial_nodes", "simplify_step", "local_level_simplices", "auto_spacing"]
+__all__ = ["mesh2d", "level_simplices", "level0_simplices", "initial_nodes", "simplify_step", "local_level_simplices",
+           "auto_spacing"]
 
 DMAX_GROWTH = 1.1
 DMAX_FLOOR = 0.25
@@ -98,6 +99,18 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
         return canonical_simplices(np.asarray(constrained_delaunay2d(pts, local), dtype=np.int64))
     tri = np.asarray(constrained_delaunay2d(pts[ids], local), dtype=np.int64)
     return canonical_simplices(ids[tri])
+
+
+def level0_simplices(points, loops) -> np.ndarray:
+    """``level_simplices(points, arange(N), loops)`` for :func:`mesh2d`'s own level 0, faster
+    (:func:`hdmesh.image2d.level0.trusted_level0`); whatever that declines goes through
+    :func:`level_simplices`, which raises its usual error."""
+    from hdmesh.image2d.level0 import trusted_level0
+
+    simp = trusted_level0(points, loops)
+    if simp is not None:
+        return simp
+    return level_simplices(points, np.arange(len(points), dtype=np.int64), loops)
 
 
 def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None, *, coords=None) -> np.ndarray:
@@ -540,7 +553,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     n = len(points)
     cost = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m, at=(points[:, 1], points[:, 0]))
     ids0 = np.arange(n, dtype=np.int64)
-    lv = Level(0, ids0, level_simplices(points, ids0, loops), is_b, tuple(loops), {})
+    lv = Level(0, ids0, level0_simplices(points, loops), is_b, tuple(loops), {})
     if progress is not None:
         progress(0, lv)
 

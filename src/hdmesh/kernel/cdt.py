@@ -46,6 +46,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hdmesh.kernel.canonical import _min_first, bucket_insert
 from hdmesh.kernel.predicates2d import incircle, orient2d
 
 OK = 0
@@ -390,3 +391,55 @@ def inside_triangles(tv, tn, tc, ntri):
             out[k, 2] = tv[t, 2]
             k += 1
     return out
+
+
+@njit(cache=True)
+def inside_canonical(tv, tn, tc, ntri, n):
+    """:func:`inside_triangles` already in :func:`hdmesh.mesh.canonical_simplices` form, in two passes.
+
+    The same rows as ``canonical_simplices(inside_triangles(...))`` (ids in ``[0, n)``): each odd-parity
+    triangle rotated to start at its smallest id, bucketed by that id (counting sort) and each bucket
+    sorted by its other two ids (insertion, as :func:`hdmesh.kernel.canonical.sorted_triangles_min_first`);
+    triangles are distinct, so that is the lexicographic order.  Read straight from the kernel's int32
+    table: no intermediate (m, 3) arrays.
+    """
+    par = even_odd_parities(tv, tn, tc, ntri)
+    start = np.zeros(n + 1, dtype=np.int64)
+    m = 0
+    for t in range(ntri):
+        if par[t] == 1:
+            a = min(tv[t, 0], tv[t, 1], tv[t, 2])
+            start[a + 1] += 1
+            m += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:n].copy()
+    out = np.empty((m, 3), dtype=np.int64)
+    for t in range(ntri):
+        if par[t] == 1:
+            a, b, c = _min_first(np.int64(tv[t, 0]), np.int64(tv[t, 1]), np.int64(tv[t, 2]))
+            bucket_insert(out, start, fill, a, b, c)
+    return out
+
+
+def loops_cdt_canonical(local, segs):
+    """Even-odd CDT of trusted, validated input as canonical rows: ``(status, simplices or None)``.
+
+    ``local`` (n, 2) int64 points in the local frame (each coordinate's minimum 0, extent below
+    ``2**MAX_EXTENT_BITS``, not all collinear), ``segs`` (k, 2) int64 closed loops as
+    :func:`hdmesh.kernel.validate._as_segments` returns them.  The same triangles as
+    ``canonical_simplices(constrained_delaunay2d(local, segs))``, without the facade's checks of the
+    points; on a non-OK kernel status the caller repeats the call through
+    :func:`hdmesh.constrained_delaunay2d`, which raises its usual error.
+    """
+    from hdmesh.kernel import triangulate2d as k2
+
+    status, tv, tn, ntri, _i0, _i1 = k2.delaunay_local(local)
+    if status != k2.OK:
+        return status, None
+    xs = np.ascontiguousarray(local[:, 0])
+    ys = np.ascontiguousarray(local[:, 1])
+    status, tc, _si, _a, _b = insert_segments(xs, ys, tv, tn, ntri, segs)
+    if status != OK:
+        return status, None
+    return OK, inside_canonical(tv, tn, tc, ntri, len(local))
