@@ -129,3 +129,34 @@ def test_mesh2d_level0_is_the_rebuild_on_tiny_and_dense_objects():
         h = mesh2d(img, mask=mask, levels=3, **kw)
         lv = h.levels[0]
         assert np.array_equal(lv.simplices, level_simplices(h.points, lv.node_ids, lv.loops))
+
+
+def test_merge_kept_unsorted_is_the_argsort_merge():
+    """Changed rows merged by a counting sort on their smallest id = argsort of their keys + merge_kept_rows,
+    with crowded buckets (one vertex in many rows), empty and full kept sets."""
+    from hdmesh.kernel.cdt_removal import merge_kept_rows, merge_kept_unsorted
+
+    rng = np.random.default_rng(3)
+    n = 60
+    rows = set()
+    while len(rows) < 400:
+        a, b, c = (int(v) for v in rng.choice(n, 3, replace=False))
+        if rng.random() < 0.3:
+            a = 7  # a crowded bucket
+            if b == 7 or c == 7 or b == c:
+                continue
+        m = min(a, b, c)
+        rot = (a, b, c) if a == m else ((b, c, a) if b == m else (c, a, b))
+        rows.add(rot)
+    rows = np.array(sorted(rows), dtype=np.int64)  # canonical: rows sorted, min first
+    for frac in (0.0, 0.5, 1.0):
+        kept_mask = rng.random(len(rows)) < frac
+        kept = rows.copy()
+        changed = rows[~kept_mask][rng.permutation(int((~kept_mask).sum()))]
+        keys = (changed[:, 0] * n + changed[:, 1]) * n + changed[:, 2]
+        order = np.argsort(keys)
+        ref = np.empty((len(rows), 3), dtype=np.int64)
+        assert merge_kept_rows(kept, kept_mask, n, changed[order], keys[order], ref) == len(rows)
+        out = np.empty_like(ref)
+        assert merge_kept_unsorted(kept, kept_mask, n, np.ascontiguousarray(changed), out) == len(rows)
+        assert np.array_equal(out, ref) and np.array_equal(out, rows)

@@ -130,7 +130,7 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     every level.
     """
     from hdmesh.kernel import constrained_delaunay2d
-    from hdmesh.kernel.cdt_removal import (assemble_level, assemble_near_seeds, lawson_flip, merge_kept_rows,
+    from hdmesh.kernel.cdt_removal import (assemble_level, assemble_near_seeds, lawson_flip, merge_kept_unsorted,
                                           merge_rows, remove_from_cdt)
 
     n = len(points)
@@ -156,7 +156,7 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         poly = np.array(poly, dtype=np.int64)
         loc = np.arange(len(poly))
         parts.append(poly[constrained_delaunay2d(points[poly], np.column_stack([loc, np.roll(loc, -1)]))])
-    nxt_loop = -np.ones(n, dtype=np.int64)
+    nxt_loop = np.full(n, -1, dtype=np.int64)
     for lp in loops:
         nxt_loop[lp] = np.roll(lp, -1)
     # seeds: the holes of removed boundary nodes (a reflex one lets nodes see each other across the
@@ -175,10 +175,10 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         # few seeds (the usual case: only boundary holes): flips on the rows near them, kept rows merged in place
         keep2, drows, dkeys, flips = assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
         if flips >= 0:
-            order = np.argsort(dkeys)
-            # filled in place: a numpy-owned array, which a Level can then hold without a copy
+            # filled in place: a numpy-owned array, which a Level can then hold without a copy; the changed
+            # rows sorted by a counting sort on their smallest id inside (argsort's order of dkeys)
             out = np.empty((np.count_nonzero(keep2) + len(dkeys), 3), dtype=np.int64)
-            merge_kept_rows(simplices, keep2, n, drows[order], dkeys[order], out)
+            merge_kept_unsorted(simplices, keep2, n, drows, out)
             return out
         if flips != -2:  # pragma: no cover
             raise AssertionError("local re-triangulation lost its orientation")
@@ -553,7 +553,11 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     n = len(points)
     cost = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m, at=(points[:, 1], points[:, 0]))
     ids0 = np.arange(n, dtype=np.int64)
-    lv = Level(0, ids0, level0_simplices(points, loops), is_b, tuple(loops), {})
+    simp0 = level0_simplices(points, loops)
+    for a in (ids0, simp0, is_b, points):  # fresh arrays that own their data: shared, not copied
+        if a.base is None:
+            a.setflags(write=False)
+    lv = Level(0, ids0, simp0, is_b, tuple(loops), {})
     if progress is not None:
         progress(0, lv)
 

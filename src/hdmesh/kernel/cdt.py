@@ -394,15 +394,8 @@ def inside_triangles(tv, tn, tc, ntri):
 
 
 @njit(cache=True)
-def inside_canonical(tv, tn, tc, ntri, n):
-    """:func:`inside_triangles` already in :func:`hdmesh.mesh.canonical_simplices` form, in two passes.
-
-    The same rows as ``canonical_simplices(inside_triangles(...))`` (ids in ``[0, n)``): each odd-parity
-    triangle rotated to start at its smallest id, bucketed by that id (counting sort) and each bucket
-    sorted by its other two ids (insertion, as :func:`hdmesh.kernel.canonical.sorted_triangles_min_first`);
-    triangles are distinct, so that is the lexicographic order.  Read straight from the kernel's int32
-    table: no intermediate (m, 3) arrays.
-    """
+def inside_counts(tv, tn, tc, ntri, n):
+    """The first pass of :func:`inside_canonical`: ``(parities, bucket starts (n+1,), domain triangle count)``."""
     par = even_odd_parities(tv, tn, tc, ntri)
     start = np.zeros(n + 1, dtype=np.int64)
     m = 0
@@ -413,12 +406,33 @@ def inside_canonical(tv, tn, tc, ntri, n):
             m += 1
     for v in range(n):
         start[v + 1] += start[v]
+    return par, start, m
+
+
+@njit(cache=True)
+def inside_fill(tv, par, ntri, start, out):
+    """The second pass of :func:`inside_canonical`: each domain triangle rotated min-first into its bucket."""
+    n = start.shape[0] - 1
     fill = start[:n].copy()
-    out = np.empty((m, 3), dtype=np.int64)
     for t in range(ntri):
         if par[t] == 1:
             a, b, c = _min_first(np.int64(tv[t, 0]), np.int64(tv[t, 1]), np.int64(tv[t, 2]))
             bucket_insert(out, start, fill, a, b, c)
+
+
+def inside_canonical(tv, tn, tc, ntri, n):
+    """:func:`inside_triangles` already in :func:`hdmesh.mesh.canonical_simplices` form, in two passes.
+
+    The same rows as ``canonical_simplices(inside_triangles(...))`` (ids in ``[0, n)``): each odd-parity
+    triangle rotated to start at its smallest id, bucketed by that id (counting sort) and each bucket
+    sorted by its other two ids (insertion, as :func:`hdmesh.kernel.canonical.sorted_triangles_min_first`);
+    triangles are distinct, so that is the lexicographic order.  Read straight from the kernel's int32
+    table, no intermediate (m, 3) arrays; the result is a numpy-owned array (a frozen ``Level`` holds it
+    without a copy).
+    """
+    par, start, m = inside_counts(tv, tn, tc, ntri, n)
+    out = np.empty((m, 3), dtype=np.int64)
+    inside_fill(tv, par, ntri, start, out)
     return out
 
 

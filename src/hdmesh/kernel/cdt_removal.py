@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.kernel.canonical import _min_first, rotate_min_first
+from hdmesh.kernel.canonical import _min_first, bucket_insert, rotate_min_first
 from hdmesh.kernel.csr import counts_to_offsets
 from hdmesh.kernel.predicates2d import incircle, orient2d
 
@@ -464,3 +464,28 @@ def merge_kept_rows(simplices, keep, n, b_rows, b_keys, out):
         j += 1
         k += 1
     return k
+
+
+@njit(cache=True)
+def merge_kept_unsorted(simplices, keep, n, rows, out):
+    """:func:`merge_kept_rows` with ``rows`` unsorted (each rotated min-first, all distinct, ids < 2^21).
+
+    ``rows`` are first put in canonical order by a counting sort on their smallest id, each bucket
+    (a vertex's few rows) sorted by the other two ids by insertion (as
+    :func:`hdmesh.kernel.canonical.sorted_triangles_min_first`): the order ``np.argsort`` of their keys
+    gives, in O(q + n) instead of O(q log q), and without the two gathers.  Returns the row count.
+    """
+    q = rows.shape[0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    for j in range(q):
+        start[rows[j, 0] + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    fill = start[:n].copy()
+    srt = np.empty((q, 3), dtype=np.int64)
+    for j in range(q):
+        bucket_insert(srt, start, fill, rows[j, 0], rows[j, 1], rows[j, 2])
+    keys = np.empty(q, dtype=np.int64)
+    for j in range(q):
+        keys[j] = (srt[j, 0] * n + srt[j, 1]) * n + srt[j, 2]
+    return merge_kept_rows(simplices, keep, n, srt, keys, out)
