@@ -10,7 +10,8 @@ pixels, every boundary lattice point kept as a candidate.  Printed, all timed
 in this run:
 
 * node selection (SUSAN, gradient, contours, spaced selection);
-* level 0 (the CDT of all nodes with the contours) and every coarser level
+* level 0 (the CDT of all nodes with the contours, as ``mesh2d`` builds it: ``level0_simplices``;
+  also timed through the public ``level_simplices``) and every coarser level
   (choosing the removed set + the rebuild by ``level_simplices``);
 * the baseline: one ``hdmesh.delaunay2d`` of the same N points;
 * ratio = (level 0 + all coarser levels) / baseline (issue: must <= 5, goal <= 2);
@@ -64,7 +65,7 @@ def _build(img, mask, n_nodes, levels, rebuild):
 
 def run(n_nodes: int, levels: int | None):
     import hdmesh
-    from hdmesh.image2d.hierarchy import level_simplices, mesh2d
+    from hdmesh.image2d.hierarchy import level0_simplices, level_simplices, mesh2d
 
     img, mask = synthetic(n_nodes)
     # warm the numba caches on a small case so compile time is not measured
@@ -74,9 +75,14 @@ def run(n_nodes: int, levels: int | None):
 
     h, t0, stamps, t_end = _build(img, mask, n_nodes, levels, rebuild=False)
     lv0 = h.levels[0]
+    # level 0 as mesh2d builds it (its own nodes: level0_simplices), and through the public path (the decoder's)
+    t = time.perf_counter()
+    s0 = level0_simplices(h.points, lv0.loops)
+    t_cdt0 = time.perf_counter() - t
+    assert np.array_equal(s0, lv0.simplices)
     t = time.perf_counter()
     s0 = level_simplices(h.points, lv0.node_ids, lv0.loops)
-    t_cdt0 = time.perf_counter() - t
+    t_pub0 = time.perf_counter() - t
     assert np.array_equal(s0, lv0.simplices)
     t = time.perf_counter()
     dt = hdmesh.delaunay2d(h.points)
@@ -87,7 +93,8 @@ def run(n_nodes: int, levels: int | None):
     print(f"image {img.shape[1]}x{img.shape[0]}, object {int(mask.sum())} px, {len(h.points)} nodes, "
           f"{h.n_levels} levels ({h.meta['stopped']})")
     print(f"{'level':>5} {'nodes':>9} {'triangles':>10} {'local s':>8} {'rebuild s':>9}")
-    print(f"{0:>5} {lv0.n_nodes:>9} {len(lv0.simplices):>10} {t_cdt0:8.3f} {t_cdt0:9.3f}   (CDT of all nodes)")
+    print(f"{0:>5} {lv0.n_nodes:>9} {len(lv0.simplices):>10} {t_cdt0:8.3f} {t_cdt0:9.3f}   (CDT of all nodes; "
+          f"{t_pub0:.3f} s through level_simplices, the decoder's path)")
     for (_, a, _, _), (k, b, n, m), (_, ra, _, _), (_, rb, _, _) in zip(stamps[:-1], stamps[1:], rstamps[:-1],
                                                                          rstamps[1:]):
         print(f"{k:>5} {n:>9} {m:>10} {b - a:8.3f} {rb - ra:9.3f}")

@@ -71,6 +71,13 @@ def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
     response); :func:`hdmesh.mesh2d` asks for the object's pixels and their neighbours only, and
     each computed value is the same.
     """
+    return _usan(image, t, where, float(N_MAX), 0.0)
+
+
+def _usan(image, t, where, outside, g):
+    """The USAN loops of :func:`susan_usan` (``g = 0``: areas, ``outside`` where not computed) or of
+    :func:`susan_response` (``g > 0``: the response, finished row by row in the loop).  The pixels
+    left out read as a flat neighbourhood: area ``N_MAX``, response 0."""
     if not t > 0:
         raise OptionError(f"SUSAN brightness threshold t must be > 0, got {t}")
     a = np.ascontiguousarray(image, dtype=np.float64)
@@ -87,13 +94,8 @@ def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
         # the same values as the formula, looked up: differences of integers
         span = int(a.max() - a.min())
         lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
-        n = usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS, lo, hi)
-    else:
-        n = usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS, lo, hi)
-    if where is not None:  # the pixels left out read as a flat neighbourhood (no response)
-        cols = np.arange(w)
-        n[(cols[None, :] < lo[:, None]) | (cols[None, :] >= hi[:, None])] = N_MAX
-    return n
+        return usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS, lo, hi, outside, g)
+    return usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS, lo, hi, outside, g)
 
 
 
@@ -115,8 +117,8 @@ def susan_response(image, *, t: float = 20.0, geometric: float = 0.5, where=None
     if not 0 < geometric <= 1:
         raise OptionError(f"SUSAN geometric threshold fraction must be in (0, 1], got {geometric}")
     g = geometric * N_MAX
-    n = susan_usan(image, t=t, where=where)
-    return np.where(n < g, g - n, 0.0)
+    # = np.where(n < g, g - n, 0.0) of susan_usan's areas n (0 where not computed), finished in the loop
+    return _usan(image, t, where, 0.0, g)
 
 
 def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:

@@ -16,9 +16,10 @@ from numba import njit
 
 
 @njit(cache=True)
-def usan_lut(pad, lut, span, offsets, lo, hi):
+def usan_lut(pad, lut, span, offsets, lo, hi, outside=0.0, g=0.0):
     """SUSAN USAN areas of an integer image padded by 3 (``lut[d + span] = exp(-(d/t)^6)``), at
-    columns ``lo[y] <= x < hi[y]`` of each row ``y`` (0 elsewhere)."""
+    columns ``lo[y] <= x < hi[y]`` of each row ``y`` (``outside`` elsewhere).  ``g > 0``: the
+    response ``g - n`` where ``n < g``, else 0, instead of the area ``n`` (:func:`_finish_row`)."""
     h = pad.shape[0] - 6
     w = pad.shape[1] - 6
     out = np.zeros((h, w), dtype=np.float64)
@@ -30,12 +31,29 @@ def usan_lut(pad, lut, span, offsets, lo, hi):
             o = 3 + offsets[k, 1]
             for x in range(lo[y], hi[y]):
                 acc[x] += lut[np.int64(row[x + o]) - np.int64(c[x]) + span]
+        _finish_row(acc, lo[y], hi[y], outside, g)
     return out
 
 
+@njit(cache=True, inline="always")
+def _finish_row(acc, lo, hi, outside, g):
+    """One row done: ``outside`` where it was not computed; with ``g > 0`` the computed areas ``n``
+    become the response ``g - n if n < g else 0`` (``np.where(n < g, g - n, 0.0)``, the same float
+    operation), so no whole-image passes follow."""
+    for x in range(lo):
+        acc[x] = outside
+    for x in range(hi, acc.shape[0]):
+        acc[x] = outside
+    if g > 0:
+        for x in range(lo, hi):
+            n = acc[x]
+            acc[x] = g - n if n < g else 0.0
+
+
 @njit(cache=True)
-def usan_float(pad, t, offsets, lo, hi):
-    """SUSAN USAN areas of a float image padded by 3, at columns ``lo[y] <= x < hi[y]`` (0 elsewhere)."""
+def usan_float(pad, t, offsets, lo, hi, outside=0.0, g=0.0):
+    """SUSAN USAN areas of a float image padded by 3, at columns ``lo[y] <= x < hi[y]``; ``outside``
+    and ``g`` as in :func:`usan_lut`."""
     h = pad.shape[0] - 6
     w = pad.shape[1] - 6
     out = np.zeros((h, w), dtype=np.float64)
@@ -48,4 +66,5 @@ def usan_float(pad, t, offsets, lo, hi):
             for x in range(lo[y], hi[y]):
                 d = (row[x + o] - c[x]) / t
                 acc[x] += np.exp(-(d ** 6))
+        _finish_row(acc, lo[y], hi[y], outside, g)
     return out
