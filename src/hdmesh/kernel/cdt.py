@@ -394,10 +394,11 @@ def inside_triangles(tv, tn, tc, ntri):
 
 
 @njit(cache=True)
-def inside_counts(tv, tn, tc, ntri, n):
-    """The first pass of :func:`inside_canonical`: ``(parities, bucket starts (n+1,), domain triangle count)``."""
+def inside_counts(tv, tn, tc, ntri, start):
+    """The first pass of :func:`inside_canonical`: the parities and the domain triangle count; ``start``
+    (n+1,) zeros becomes the bucket starts."""
     par = even_odd_parities(tv, tn, tc, ntri)
-    start = np.zeros(n + 1, dtype=np.int64)
+    n = start.shape[0] - 1
     m = 0
     for t in range(ntri):
         if par[t] == 1:
@@ -406,14 +407,13 @@ def inside_counts(tv, tn, tc, ntri, n):
             m += 1
     for v in range(n):
         start[v + 1] += start[v]
-    return par, start, m
+    return par, m
 
 
 @njit(cache=True)
-def inside_fill(tv, par, ntri, start, out):
-    """The second pass of :func:`inside_canonical`: each domain triangle rotated min-first into its bucket."""
-    n = start.shape[0] - 1
-    fill = start[:n].copy()
+def inside_fill(tv, par, ntri, start, fill, out):
+    """The second pass of :func:`inside_canonical`: each domain triangle rotated min-first into its bucket
+    (``fill``: a copy of ``start[:n]``, the write cursors)."""
     for t in range(ntri):
         if par[t] == 1:
             a, b, c = _min_first(np.int64(tv[t, 0]), np.int64(tv[t, 1]), np.int64(tv[t, 2]))
@@ -430,9 +430,10 @@ def inside_canonical(tv, tn, tc, ntri, n):
     table, no intermediate (m, 3) arrays; the result is a numpy-owned array (a frozen ``Level`` holds it
     without a copy).
     """
-    par, start, m = inside_counts(tv, tn, tc, ntri, n)
+    start = np.zeros(n + 1, dtype=np.int64)  # numpy's arrays: huge pages (see cdt_removal.remove_from_cdt)
+    par, m = inside_counts(tv, tn, tc, ntri, start)
     out = np.empty((m, 3), dtype=np.int64)
-    inside_fill(tv, par, ntri, start, out)
+    inside_fill(tv, par, ntri, start, start[:n].copy(), out)
     return out
 
 

@@ -63,7 +63,6 @@ def _ear_clip(poly, k, xs, ys, out, no):
     return no
 
 
-@njit(cache=True)
 def remove_from_cdt(simplices, removed, xs, ys):
     """Delete an independent set of nodes from a CDT and re-triangulate each hole locally.
 
@@ -74,30 +73,58 @@ def remove_from_cdt(simplices, removed, xs, ys):
     ``(keep (m,) bool, new (q, 3) triangles, src (q,) removed node of each new
     triangle, failed node ids)``; the holes of ``failed`` nodes (no qualifying
     ear) are not filled here.
+
+    The large arrays are numpy's (allocated here, filled by the compiled passes
+    :func:`_owners` and :func:`_fill_holes`): numpy asks the kernel for huge
+    pages on big blocks, numba's allocator does not, and at 10^6 nodes the
+    first-touch page faults of ~100 MB per level cost as much as the passes.
     """
     m = simplices.shape[0]
     n = removed.shape[0]
-    owner = np.full(m, -1, dtype=np.int8)  # the removed corner of each triangle (a byte: less traffic)
+    owner = np.empty(m, dtype=np.int8)  # the removed corner of each triangle (a byte: less traffic)
     cnt = np.zeros(n + 1, dtype=np.int64)
-    keep = np.ones(m, dtype=np.bool_)
+    keep = np.empty(m, dtype=np.bool_)
+    _owners(simplices, removed, owner, cnt, keep)
+    total = int(cnt[n])  # prefix sums: cnt[v]..cnt[v+1] are v's triangles
+    tri_of = np.empty(total, dtype=np.int64)
+    out = np.empty((total, 3), dtype=np.int64)  # a hole of d triangles gets at most d - 1 new ones
+    src = np.empty(total, dtype=np.int64)
+    failed = np.empty(n, dtype=np.int64)
+    no, nf = _fill_holes(simplices, owner, cnt, cnt[:n].copy(), xs, ys, tri_of, out, src, failed)
+    return keep, out[:no], src[:no], failed[:nf].copy()  # views: no copy of the new rows
+
+
+@njit(cache=True)
+def _owners(simplices, removed, owner, cnt, keep):
+    """:func:`remove_from_cdt`'s first pass: each triangle's removed corner (or -1), whether it stays,
+    and ``cnt`` turned into the offsets of each removed node's triangles."""
+    m = simplices.shape[0]
+    n = removed.shape[0]
     for t in range(m):
+        owner[t] = -1
+        keep[t] = True
         for i in range(3):
             v = simplices[t, i]
             if removed[v]:
                 owner[t] = i
                 cnt[v + 1] += 1
                 keep[t] = False
-    fill = counts_to_offsets(cnt)
-    tri_of = np.empty(cnt[n], dtype=np.int64)
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+
+
+@njit(cache=True)
+def _fill_holes(simplices, owner, cnt, fill, xs, ys, tri_of, out, src, failed):
+    """:func:`remove_from_cdt`'s hole filling into the caller's arrays (``fill``: a copy of the starts
+    ``cnt[:n]``, the write cursors); returns (new rows, failed nodes)."""
+    m = simplices.shape[0]
+    n = cnt.shape[0] - 1
     for t in range(m):
         if owner[t] >= 0:
             v = simplices[t, owner[t]]
             tri_of[fill[v]] = t
             fill[v] += 1
-    out = np.empty((cnt[n], 3), dtype=np.int64)  # a hole of d triangles gets at most d - 1 new ones
-    src = np.empty(cnt[n], dtype=np.int64)
     no = 0
-    failed = np.empty(n, dtype=np.int64)
     nf = 0
     maxd = 0
     for v in range(n):
@@ -150,7 +177,7 @@ def remove_from_cdt(simplices, removed, xs, ys):
             for q in range(no, r):
                 src[q] = v
             no = r
-    return keep, out[:no], src[:no], failed[:nf].copy()  # views: no copy of the new rows
+    return no, nf
 
 
 @njit(cache=True)
@@ -466,7 +493,6 @@ def merge_kept_rows(simplices, keep, n, b_rows, b_keys, out):
     return k
 
 
-@njit(cache=True)
 def merge_kept_unsorted(simplices, keep, n, rows, out):
     """:func:`merge_kept_rows` with ``rows`` unsorted (each rotated min-first, all distinct, ids < 2^21).
 
@@ -474,18 +500,28 @@ def merge_kept_unsorted(simplices, keep, n, rows, out):
     (a vertex's few rows) sorted by the other two ids by insertion (as
     :func:`hdmesh.kernel.canonical.sorted_triangles_min_first`): the order ``np.argsort`` of their keys
     gives, in O(q + n) instead of O(q log q), and without the two gathers.  Returns the row count.
+    The scratch arrays are numpy's (huge pages: see :func:`remove_from_cdt`).
     """
     q = rows.shape[0]
     start = np.zeros(n + 1, dtype=np.int64)
+    fill = np.empty(n, dtype=np.int64)
+    srt = np.empty((q, 3), dtype=np.int64)
+    keys = np.empty(q, dtype=np.int64)
+    _bucket_rows(rows, n, start, fill, srt, keys)
+    return merge_kept_rows(simplices, keep, n, srt, keys, out)
+
+
+@njit(cache=True)
+def _bucket_rows(rows, n, start, fill, srt, keys):
+    """The counting sort of :func:`merge_kept_unsorted` into ``srt`` and their keys into ``keys``."""
+    q = rows.shape[0]
     for j in range(q):
         start[rows[j, 0] + 1] += 1
     for v in range(n):
         start[v + 1] += start[v]
-    fill = start[:n].copy()
-    srt = np.empty((q, 3), dtype=np.int64)
+    for v in range(n):
+        fill[v] = start[v]
     for j in range(q):
         bucket_insert(srt, start, fill, rows[j, 0], rows[j, 1], rows[j, 2])
-    keys = np.empty(q, dtype=np.int64)
     for j in range(q):
         keys[j] = (srt[j, 0] * n + srt[j, 1]) * n + srt[j, 2]
-    return merge_kept_rows(simplices, keep, n, srt, keys, out)
