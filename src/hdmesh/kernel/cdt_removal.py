@@ -385,7 +385,6 @@ def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
     return clean, ckeys, drows, dkeys, flips
 
 
-@njit(cache=True)
 def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
     """:func:`assemble_level` when few rows seed the flips: the flips run on the rows near the seeds only.
 
@@ -398,7 +397,27 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
     (nothing changed: the caller uses :func:`assemble_level`).  Returns ``(keep2, changed rows,
     their keys, flips)``: ``keep2`` marks the rows of ``simplices`` still unchanged (canonical and
     in order), the changed rows (new and flipped, rotated min-first) are unsorted; ids < 2^21.
+
+    The large arrays are numpy's (huge pages: see :func:`remove_from_cdt`); the flips and the row
+    assembly are the compiled passes :func:`_near_seeds_flip` and :func:`_near_seeds_rows`.
     """
+    m0 = simplices.shape[0]
+    q = extra.shape[0]
+    lsrc = np.empty(m0 + q, dtype=np.int64)  # rows near the seeds: row of simplices, or m0 + row of extra
+    tri, src, dirty, flips, nd = _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc)
+    keep2 = keep.copy()
+    if flips < 0:
+        return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
+    drows = np.empty((q + nd, 3), dtype=np.int64)
+    dkeys = np.empty(q + nd, dtype=np.int64)
+    _near_seeds_rows(extra, tri, src, dirty, m0, n, keep2, drows, dkeys)
+    return keep2, drows, dkeys, flips
+
+
+@njit(cache=True)
+def _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc):
+    """:func:`assemble_near_seeds`' rows near the seeds and their flips: ``(rows, their sources,
+    flipped flags, flips, changed old rows)``."""
     m0 = simplices.shape[0]
     q = extra.shape[0]
     f0 = np.zeros(n, dtype=np.bool_)
@@ -415,7 +434,6 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
         a = extra[j, 0]; b = extra[j, 1]; c = extra[j, 2]
         if f0[a] or f0[b] or f0[c]:
             f[a] = True; f[b] = True; f[c] = True
-    lsrc = np.empty(m0 + q, dtype=np.int64)  # rows near the seeds: row of simplices, or m0 + row of extra
     nl = 0
     for t in range(m0):
         if keep[t] and (f[simplices[t, 0]] or f[simplices[t, 1]] or f[simplices[t, 2]]):
@@ -437,15 +455,20 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
             seed[k] = extra_seed[r - m0]
     dirty = np.zeros(nl, dtype=np.bool_)
     flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True)
-    keep2 = keep.copy()
-    if flips < 0:
-        return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
     nd = 0
-    for k in range(nl):
-        if src[k] < m0 and dirty[k]:
-            nd += 1
-    drows = np.empty((q + nd, 3), dtype=np.int64)
-    dkeys = np.empty(q + nd, dtype=np.int64)
+    if flips >= 0:
+        for k in range(nl):
+            if src[k] < m0 and dirty[k]:
+                nd += 1
+    return tri, src, dirty, flips, nd
+
+
+@njit(cache=True)
+def _near_seeds_rows(extra, tri, src, dirty, m0, n, keep2, drows, dkeys):
+    """:func:`assemble_near_seeds`' changed rows, rotated min-first, with their keys; the old rows
+    that changed are cleared in ``keep2``."""
+    q = extra.shape[0]
+    nl = tri.shape[0]
     for j in range(q):
         a, b, c = _min_first(extra[j, 0], extra[j, 1], extra[j, 2])
         drows[j, 0] = a; drows[j, 1] = b; drows[j, 2] = c
@@ -464,7 +487,6 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
             nr += 1
         drows[i, 0] = a; drows[i, 1] = b; drows[i, 2] = c
         dkeys[i] = (a * n + b) * n + c
-    return keep2, drows, dkeys, flips
 
 
 @njit(cache=True)
