@@ -224,15 +224,16 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty):
     (one counting pass) plus the work near the seeds.  Flipped triangles are
     flagged in ``dirty`` (m,) bool.
     """
-    return _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, np.zeros(1, dtype=np.bool_), False)
+    return _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, np.zeros(1, dtype=np.bool_), False,
+                   np.zeros(n + 1, dtype=np.int64))
 
 
 @njit(cache=True)
-def _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, allowed, bounded):
+def _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, allowed, bounded, cnt):
     """:func:`lawson_flip`; ``bounded``: ``tri`` is only the part of a mesh around the seeds, and a
-    flip whose four corners are not all ``allowed`` returns -2 at once (see :func:`assemble_near_seeds`)."""
+    flip whose four corners are not all ``allowed`` returns -2 at once (see :func:`assemble_near_seeds`).
+    ``cnt`` (n+1,) zeros: the caller's (numpy's, huge pages), the vertex -> triangle offsets."""
     m = tri.shape[0]
-    cnt = np.zeros(n + 1, dtype=np.int64)
     for t in range(m):
         for i in range(3):
             cnt[tri[t, i] + 1] += 1
@@ -404,7 +405,8 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
     m0 = simplices.shape[0]
     q = extra.shape[0]
     lsrc = np.empty(m0 + q, dtype=np.int64)  # rows near the seeds: row of simplices, or m0 + row of extra
-    tri, src, dirty, flips, nd = _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc)
+    tri, src, dirty, flips, nd = _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc,
+                                                  np.zeros(n + 1, dtype=np.int64))
     keep2 = keep.copy()
     if flips < 0:
         return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
@@ -415,7 +417,7 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
 
 
 @njit(cache=True)
-def _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc):
+def _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc, cnt):
     """:func:`assemble_near_seeds`' rows near the seeds and their flips: ``(rows, their sources,
     flipped flags, flips, changed old rows)``."""
     m0 = simplices.shape[0]
@@ -454,7 +456,7 @@ def _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, ls
             tri[k, 0] = extra[r - m0, 0]; tri[k, 1] = extra[r - m0, 1]; tri[k, 2] = extra[r - m0, 2]
             seed[k] = extra_seed[r - m0]
     dirty = np.zeros(nl, dtype=np.bool_)
-    flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True)
+    flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True, cnt)
     nd = 0
     if flips >= 0:
         for k in range(nl):
