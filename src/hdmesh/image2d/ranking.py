@@ -74,18 +74,12 @@ def corner_peaks(response, inside, d):
 
 
 @njit(cache=True)
-def _edge_keys(inside, corners, energy):
+def _edge_keys(inside, corners, energy, idx, keys):
     """The inside pixels that are not ``corners`` (sorted raster indices), in raster order, and their
     sort keys: the complement of the bit pattern of ``energy + 0.0`` (ascending key = decreasing
-    energy); ``ok`` is False when an energy is negative or NaN."""
+    energy); ``ok`` is False when an energy is negative or NaN.  ``idx``, ``keys``: the caller's
+    arrays with room for every inside pixel (numpy's: huge pages, fewer first-touch faults)."""
     h, w = inside.shape
-    n = 0
-    for y in range(h):
-        for x in range(w):
-            if inside[y, x]:
-                n += 1
-    idx = np.empty(n, dtype=np.int64)
-    keys = np.empty(n, dtype=np.uint64)
     flat = energy.ravel()
     bits = flat.view(np.uint64)
     ok = True
@@ -118,17 +112,28 @@ def edge_candidates(inside, corners, energy) -> np.ndarray:
     >>> edge_candidates(np.ones((2, 2), bool), np.array([1]), np.array([[0.5, 9.0], [0.5, 2.0]])).tolist()
     [3, 0, 2]
     """
-    idx, keys, ok = _edge_keys(np.ascontiguousarray(inside, dtype=np.bool_), np.ascontiguousarray(corners, dtype=np.int64),
-                               np.ascontiguousarray(energy, dtype=np.float64))
+    inside = np.ascontiguousarray(inside, dtype=np.bool_)
+    n = int(np.count_nonzero(inside))
+    idx, keys, ok = _edge_keys(inside, np.ascontiguousarray(corners, dtype=np.int64),
+                               np.ascontiguousarray(energy, dtype=np.float64), np.empty(n, dtype=np.int64),
+                               np.empty(n, dtype=np.uint64))
     if not ok:
         raise InputError("edge_candidates needs non-negative, non-NaN energies")
     return idx[_stable_order(keys)]
 
 
-@njit(cache=True)
 def radix_order(keys):
     """Stable ascending order (n,) int64 of uint64 ``keys``: an LSD radix sort with 16-bit digits
-    (a digit all keys share is skipped)."""
+    (a digit all keys share is skipped).  The buffers are numpy's (huge pages), the passes compiled."""
+    keys = np.ascontiguousarray(keys, dtype=np.uint64)
+    n = keys.shape[0]
+    return _radix(keys, np.arange(n, dtype=np.int64), keys.copy(), np.empty(n, dtype=np.int64),
+                  np.empty(n, dtype=np.uint64))
+
+
+@njit(cache=True)
+def _radix(keys, idx, cur, idx2, cur2):
+    """:func:`radix_order`'s passes: ``idx`` = arange, ``cur`` = a copy of ``keys``, two scratch arrays."""
     n = keys.shape[0]
     cnt = np.zeros((4, 65536), dtype=np.int64)
     mask = np.uint64(0xFFFF)
@@ -136,10 +141,6 @@ def radix_order(keys):
         v = keys[i]
         for p in range(4):
             cnt[p, np.int64((v >> np.uint64(16 * p)) & mask)] += 1
-    idx = np.arange(n, dtype=np.int64)
-    cur = keys.copy()
-    idx2 = np.empty(n, dtype=np.int64)
-    cur2 = np.empty(n, dtype=np.uint64)
     for p in range(4):
         c = cnt[p]
         if c.max() == n:
@@ -163,10 +164,11 @@ def radix_order(keys):
 
 
 @njit(cache=True)
-def _few_keys_order(keys, cap):
+def _few_keys_order(keys, cap, ids, out):
     """Stable ascending order of uint64 ``keys`` holding at most ``cap`` distinct values, or an
     empty array when they hold more: one hash pass numbers the distinct keys, they are sorted
-    alone, and one counting pass places every row (3 passes instead of the radix sort's 8)."""
+    alone, and one counting pass places every row (3 passes instead of the radix sort's 8).
+    ``ids``, ``out``: the caller's (n,) int64 scratch and result (numpy's: huge pages)."""
     n = keys.shape[0]
     size = 16
     while size < 4 * cap:
@@ -176,7 +178,6 @@ def _few_keys_order(keys, cap):
     tkey = np.empty(size, dtype=np.uint64)
     tid = np.empty(size, dtype=np.int64)
     vals = np.empty(cap, dtype=np.uint64)
-    ids = np.empty(n, dtype=np.int64)
     nd = 0
     golden = np.uint64(0x9E3779B97F4A7C15)
     for i in range(n):
@@ -200,7 +201,6 @@ def _few_keys_order(keys, cap):
         start[rank[ids[i]] + 1] += 1
     for r in range(nd):
         start[r + 1] += start[r]
-    out = np.empty(n, dtype=np.int64)
     for i in range(n):
         r = rank[ids[i]]
         out[start[r]] = i
@@ -211,7 +211,8 @@ def _few_keys_order(keys, cap):
 def _stable_order(keys) -> np.ndarray:
     """Stable ascending order of uint64 keys: by distinct values when there are few, else radix."""
     if len(keys) >= 1 << 16:
-        out = _few_keys_order(keys, max(len(keys) // 16, 1))
+        out = _few_keys_order(keys, max(len(keys) // 16, 1), np.empty(len(keys), dtype=np.int64),
+                              np.empty(len(keys), dtype=np.int64))
         if len(out):
             return out
     return radix_order(keys)
