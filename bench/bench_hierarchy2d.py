@@ -3,6 +3,7 @@
     .venv/bin/python bench/bench_hierarchy2d.py            # 10^6 nodes (a few minutes on 2 cores)
     .venv/bin/python bench/bench_hierarchy2d.py --quick    # 10^5 nodes, < 1 min
     .venv/bin/python bench/bench_hierarchy2d.py --paper    # the paper-sized case, CLI start-up included
+    .venv/bin/python bench/bench_hierarchy2d.py --repeat 3 --no-paper   # also the best of 3 interleaved runs
 
 The node set: a large synthetic object (a blob with holes, generated) with a
 smooth texture, ``mesh2d(..., nodes=N, spacing=1.3)``: dense nodes at salient
@@ -16,7 +17,11 @@ in this run:
 * the baseline: one ``hdmesh.delaunay2d`` of the same N points;
 * ratio = (level 0 + all coarser levels) / baseline (issue: must <= 5, goal <= 2);
 * the whole ``mesh2d`` call (node selection + level 0 + levels) / baseline (issue 16: must <= 4, goal <= 2.5);
+* with ``--repeat R``: the whole call and the baseline R times each, interleaved, and the ratio of the
+  best of each (the machine is shared; the least disturbed run is the one to compare);
 * peak RSS of the process.
+
+The same file runs on an older tree (``PYTHONPATH=old/src``), so two trees can be compared with one bench.
 
 Levels are rebuilt from scratch (``level_simplices``), exactly as the stream
 decoder does; no local vertex removal.
@@ -63,9 +68,14 @@ def _build(img, mask, n_nodes, levels, rebuild):
     return h, t0, stamps, time.perf_counter()
 
 
-def run(n_nodes: int, levels: int | None):
+def run(n_nodes: int, levels: int | None, repeat: int = 1):
     import hdmesh
-    from hdmesh.image2d.hierarchy import level0_simplices, level_simplices, mesh2d
+    from hdmesh.image2d import hierarchy
+    from hdmesh.image2d.hierarchy import level_simplices, mesh2d
+
+    # (older trees have no level0_simplices: their mesh2d builds level 0 with level_simplices)
+    level0_simplices = getattr(hierarchy, "level0_simplices",
+                               lambda pts, loops: level_simplices(pts, np.arange(len(pts)), loops))
 
     img, mask = synthetic(n_nodes)
     # warm the numba caches on a small case so compile time is not measured
@@ -110,6 +120,18 @@ def run(n_nodes: int, levels: int | None):
     print(f"local and rebuilt levels identical: {same}")
     print(f"whole mesh2d call (node selection + level 0 + levels, what hdmesh.mesh2d costs): {t_end - t0:.3f} s "
           f"= {(t_end - t0) / t_base:.2f}x one Delaunay (must <= 4, goal <= 2.5)")
+    if repeat > 1:
+        # the machine is shared: the least disturbed of `repeat` interleaved runs of each
+        del hr  # the rebuilt hierarchy's memory
+        walls, bases = [t_end - t0], [t_base]
+        for _ in range(repeat - 1):
+            _, a, _, b = _build(img, mask, n_nodes, levels, rebuild=False)
+            walls.append(b - a)
+            t = time.perf_counter()
+            hdmesh.delaunay2d(h.points)
+            bases.append(time.perf_counter() - t)
+        print(f"best of {repeat} (interleaved): whole mesh2d call {min(walls):.3f} s, one Delaunay {min(bases):.3f} s "
+              f"= {min(walls) / min(bases):.2f}x; per run " + " ".join(f"{w / b:.2f}x" for w, b in zip(walls, bases)))
     print(f"peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
 
 
@@ -152,13 +174,17 @@ def main(argv=None):
     ap.add_argument("--paper", action="store_true", help="only the paper-sized CLI timing")
     ap.add_argument("--nodes", type=int, default=None)
     ap.add_argument("--levels", type=int, default=8)
+    ap.add_argument("--no-paper", action="store_true", help="skip the paper-sized CLI timing")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="also time the whole call and the baseline this many times, interleaved, and print the best")
     args = ap.parse_args(argv)
     if args.paper:
         paper()
         return 0
     n = args.nodes or (100_000 if args.quick else 1_000_000)
-    run(n, args.levels)
-    paper()
+    run(n, args.levels, args.repeat)
+    if not args.no_paper:
+        paper()
     return 0
 
 

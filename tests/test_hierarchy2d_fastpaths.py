@@ -3,7 +3,13 @@
 * ``level0_simplices`` (mesh2d's level 0: no facade checks, the kernel's triangles written in canonical
   order by ``cdt.inside_canonical``) against ``level_simplices`` (the public CDT + ``canonical_simplices``),
   on lattices (every square cocircular), random points, several loops and holes, tiny objects, and the
-  fallbacks (a flat first loop, an extent beyond the predicates, crossing loops: the same error).
+  fallbacks (a flat first loop, an extent beyond the predicates, crossing loops: the same error);
+* ``merge_kept_unsorted`` (a counting sort on the smallest id) against ``np.argsort`` + ``merge_kept_rows``;
+* ``susan_response`` finished inside the USAN loops against ``np.where`` on ``susan_usan``'s areas
+  (integer and float images, with and without ``where``, geometric thresholds up to 1).
+
+Every level of ``mesh2d`` is also compared with a rebuild by the hierarchy tests, and the whole outputs
+with the previous code's on real frames (docs/results2d.md).
 """
 
 from __future__ import annotations
@@ -160,3 +166,23 @@ def test_merge_kept_unsorted_is_the_argsort_merge():
         out = np.empty_like(ref)
         assert merge_kept_unsorted(kept, kept_mask, n, np.ascontiguousarray(changed), out) == len(rows)
         assert np.array_equal(out, ref) and np.array_equal(out, rows)
+
+
+@pytest.mark.parametrize("kind", ["uint8", "float"])
+def test_susan_response_finished_in_the_loop_is_np_where_of_the_areas(kind):
+    from hdmesh.image2d.saliency import N_MAX, susan_response, susan_usan
+
+    rng = np.random.default_rng(11)
+    img = rng.integers(0, 256, (23, 31)).astype(np.float64)
+    img[5:15, 8:20] = 200.0  # flat block: corners and zero-response pixels
+    if kind == "float":
+        img = img + rng.random(img.shape) * 0.7
+    where = np.zeros(img.shape, dtype=bool)
+    where[3:20, 4:27] = True
+    where[10:12] = False  # rows with nothing to compute
+    for w in (None, where):
+        for geometric in (0.5, 1.0, 0.1):
+            g = geometric * N_MAX
+            n = susan_usan(img, t=17.0, where=w)
+            ref = np.where(n < g, g - n, 0.0)
+            assert np.array_equal(susan_response(img, t=17.0, geometric=geometric, where=w), ref)
