@@ -186,3 +186,16 @@ def test_susan_response_finished_in_the_loop_is_np_where_of_the_areas(kind):
             n = susan_usan(img, t=17.0, where=w)
             ref = np.where(n < g, g - n, 0.0)
             assert np.array_equal(susan_response(img, t=17.0, geometric=geometric, where=w), ref)
+
+
+@pytest.mark.parametrize("shape", [(2, 2), (2, 7), (9, 2), (3, 3), (40, 57)])
+def test_gradient_energy_is_numpys_gradient_squared(shape):
+    from hdmesh.image2d.saliency import gradient, gradient_energy
+
+    rng = np.random.default_rng(sum(shape))
+    for img in (rng.integers(0, 256, shape).astype(np.uint8), rng.random(shape) * 1e3 - 300.0,
+                rng.random(shape) * 1e-7):
+        gx, gy = gradient(img)
+        assert np.array_equal(gradient_energy(img), gx * gx + gy * gy)  # bit for bit (no fused multiply-add)
+    with pytest.raises(ValueError):  # numpy's own error under 2 pixels along an axis, as before
+        gradient_energy(np.zeros((1, 5)))

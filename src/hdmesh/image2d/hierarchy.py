@@ -518,7 +518,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     True
     """
     from hdmesh.io.images import read_image, read_mask
-    from hdmesh.image2d.saliency import SALIENCY_SCALES, cost_from_terms, gradient, susan_response
+    from hdmesh.image2d.saliency import SALIENCY_SCALES, cost_from_terms, gradient_energy, susan_response
 
     _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction)
     _check_remove(remove, levels)
@@ -545,8 +545,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     near[:, 1:] |= near[:, :-1].copy()
     near[:, :-1] |= near[:, 1:].copy()
     r = susan_response(luma, t=susan_t, geometric=susan_geometric, where=near)
-    gx, gy = gradient(luma)
-    grad2 = gx * gx + gy * gy
+    grad2 = gradient_energy(luma)  # = gx * gx + gy * gy of gradient(luma), one pass
 
     points, is_b, loops, tol = initial_nodes(luma, m, nodes=int(nodes), spacing=sp, boundary_tolerance=boundary_tolerance,
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2, contour=contour)

@@ -25,11 +25,13 @@ A constant image gives ``n = 37`` everywhere, so ``R = 0`` (never NaN).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hdmesh.errors import OptionError
 from hdmesh.image2d.usan import usan_float, usan_lut
 
-__all__ = ["SUSAN_OFFSETS", "SALIENCY_SCALES", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
+__all__ = ["SUSAN_OFFSETS", "SALIENCY_SCALES", "gradient", "gradient_energy", "susan_usan", "susan_response",
+           "susan_corners", "node_cost"]
 
 
 def _susan_offsets() -> np.ndarray:
@@ -61,6 +63,47 @@ def gradient(image) -> tuple[np.ndarray, np.ndarray]:
     a = np.asarray(image, dtype=np.float64) / 255.0
     gy, gx = np.gradient(a)
     return gx, gy
+
+
+def gradient_energy(image) -> np.ndarray:
+    """``Ix**2 + Iy**2`` of :func:`gradient`, float64 (H, W), bit for bit, in one compiled pass.
+
+    The same float operations in the same order as ``gx * gx + gy * gy`` of :func:`numpy.gradient`
+    (central differences halved inside, one-sided at the border) of ``image / 255``, without the two
+    derivative images and the three temporaries (numba does not contract ``a*b + c*d`` into a fused
+    multiply-add unless asked to; the tests compare with numpy).  Images under 2 pixels along an axis
+    go through :func:`gradient` (numpy's error).
+
+    >>> float(gradient_energy(np.array([[0., 255., 255.], [0., 255., 255.]]))[0, 1])
+    0.25
+    """
+    a = np.asarray(image, dtype=np.float64) / 255.0
+    if a.ndim != 2 or a.shape[0] < 2 or a.shape[1] < 2:
+        gx, gy = gradient(image)
+        return gx * gx + gy * gy
+    out = np.empty(a.shape, dtype=np.float64)  # numpy's: huge pages for a big frame
+    _gradient_energy(a, out)
+    return out
+
+
+@njit(cache=True)
+def _gradient_energy(a, out):
+    h, w = a.shape
+    for y in range(h):
+        for x in range(w):
+            if x == 0:
+                gx = a[y, 1] - a[y, 0]  # numpy divides by the spacing 1.0: exact, left out
+            elif x == w - 1:
+                gx = a[y, w - 1] - a[y, w - 2]
+            else:
+                gx = (a[y, x + 1] - a[y, x - 1]) / 2.0
+            if y == 0:
+                gy = a[1, x] - a[0, x]
+            elif y == h - 1:
+                gy = a[h - 1, x] - a[h - 2, x]
+            else:
+                gy = (a[y + 1, x] - a[y - 1, x]) / 2.0
+            out[y, x] = gx * gx + gy * gy
 
 
 def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
