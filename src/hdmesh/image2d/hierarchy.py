@@ -56,7 +56,8 @@ import numpy as np
 from hdmesh.errors import InputError, OptionError
 from hdmesh.mesh import Frame, Hierarchy, Level, canonical_simplices
 
-__all__ = ["mesh2d", "level_simplices", "initial_nodes", "simplify_step", "local_level_simplices", "auto_spacing"]
+__all__ = ["mesh2d", "level_simplices", "level0_simplices", "initial_nodes", "simplify_step", "local_level_simplices",
+           "auto_spacing"]
 
 DMAX_GROWTH = 1.1
 DMAX_FLOOR = 0.25
@@ -100,6 +101,18 @@ def level_simplices(points, node_ids, loops) -> np.ndarray:
     return canonical_simplices(ids[tri])
 
 
+def level0_simplices(points, loops) -> np.ndarray:
+    """``level_simplices(points, arange(N), loops)`` for :func:`mesh2d`'s own level 0, faster
+    (:func:`hdmesh.image2d.level0.trusted_level0`); whatever that declines goes through
+    :func:`level_simplices`, which raises its usual error."""
+    from hdmesh.image2d.level0 import trusted_level0
+
+    simp = trusted_level0(points, loops)
+    if simp is not None:
+        return simp
+    return level_simplices(points, np.arange(len(points), dtype=np.int64), loops)
+
+
 def local_level_simplices(points, simplices, removed_ids, loops, boundary_removed=None, *, coords=None) -> np.ndarray:
     """The next level's triangles by local re-triangulation of the holes of an independent set.
 
@@ -117,7 +130,7 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
     every level.
     """
     from hdmesh.kernel import constrained_delaunay2d
-    from hdmesh.kernel.cdt_removal import (assemble_level, assemble_near_seeds, lawson_flip, merge_kept_rows,
+    from hdmesh.kernel.cdt_removal import (assemble_level, assemble_near_seeds, lawson_flip, merge_kept_unsorted,
                                           merge_rows, remove_from_cdt)
 
     n = len(points)
@@ -143,7 +156,7 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         poly = np.array(poly, dtype=np.int64)
         loc = np.arange(len(poly))
         parts.append(poly[constrained_delaunay2d(points[poly], np.column_stack([loc, np.roll(loc, -1)]))])
-    nxt_loop = -np.ones(n, dtype=np.int64)
+    nxt_loop = np.full(n, -1, dtype=np.int64)
     for lp in loops:
         nxt_loop[lp] = np.roll(lp, -1)
     # seeds: the holes of removed boundary nodes (a reflex one lets nodes see each other across the
@@ -162,10 +175,10 @@ def local_level_simplices(points, simplices, removed_ids, loops, boundary_remove
         # few seeds (the usual case: only boundary holes): flips on the rows near them, kept rows merged in place
         keep2, drows, dkeys, flips = assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
         if flips >= 0:
-            order = np.argsort(dkeys)
-            # filled in place: a numpy-owned array, which a Level can then hold without a copy
+            # filled in place: a numpy-owned array, which a Level can then hold without a copy; the changed
+            # rows sorted by a counting sort on their smallest id inside (argsort's order of dkeys)
             out = np.empty((np.count_nonzero(keep2) + len(dkeys), 3), dtype=np.int64)
-            merge_kept_rows(simplices, keep2, n, drows[order], dkeys[order], out)
+            merge_kept_unsorted(simplices, keep2, n, drows, out)
             return out
         if flips != -2:  # pragma: no cover
             raise AssertionError("local re-triangulation lost its orientation")
@@ -505,7 +518,7 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     True
     """
     from hdmesh.io.images import read_image, read_mask
-    from hdmesh.image2d.saliency import SALIENCY_SCALES, cost_from_terms, gradient, susan_response
+    from hdmesh.image2d.saliency import SALIENCY_SCALES, cost_from_terms, gradient_energy, susan_response
 
     _check_options(nodes, levels, dmax, max_degree, spacing, boundary_tolerance, boundary_spacing, base_fraction)
     _check_remove(remove, levels)
@@ -532,15 +545,18 @@ def mesh2d(image, *, mask=None, nodes: int = 250, levels: int | None = None, dma
     near[:, 1:] |= near[:, :-1].copy()
     near[:, :-1] |= near[:, 1:].copy()
     r = susan_response(luma, t=susan_t, geometric=susan_geometric, where=near)
-    gx, gy = gradient(luma)
-    grad2 = gx * gx + gy * gy
+    grad2 = gradient_energy(luma)  # = gx * gx + gy * gy of gradient(luma), one pass
 
     points, is_b, loops, tol = initial_nodes(luma, m, nodes=int(nodes), spacing=sp, boundary_tolerance=boundary_tolerance,
                                         boundary_spacing=bsp, corner_response=r, grad2=grad2, contour=contour)
     n = len(points)
     cost = cost_from_terms(grad2, r, susan_geometric, scaling=saliency, mask=m, at=(points[:, 1], points[:, 0]))
     ids0 = np.arange(n, dtype=np.int64)
-    lv = Level(0, ids0, level_simplices(points, ids0, loops), is_b, tuple(loops), {})
+    simp0 = level0_simplices(points, loops)
+    for a in (ids0, simp0, is_b, points):  # fresh arrays that own their data: shared, not copied
+        if a.base is None:
+            a.setflags(write=False)
+    lv = Level(0, ids0, simp0, is_b, tuple(loops), {})
     if progress is not None:
         progress(0, lv)
 

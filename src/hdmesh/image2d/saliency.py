@@ -25,11 +25,13 @@ A constant image gives ``n = 37`` everywhere, so ``R = 0`` (never NaN).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hdmesh.errors import OptionError
 from hdmesh.image2d.usan import usan_float, usan_lut
 
-__all__ = ["SUSAN_OFFSETS", "SALIENCY_SCALES", "gradient", "susan_usan", "susan_response", "susan_corners", "node_cost"]
+__all__ = ["SUSAN_OFFSETS", "SALIENCY_SCALES", "gradient", "gradient_energy", "susan_usan", "susan_response",
+           "susan_corners", "node_cost"]
 
 
 def _susan_offsets() -> np.ndarray:
@@ -63,6 +65,47 @@ def gradient(image) -> tuple[np.ndarray, np.ndarray]:
     return gx, gy
 
 
+def gradient_energy(image) -> np.ndarray:
+    """``Ix**2 + Iy**2`` of :func:`gradient`, float64 (H, W), bit for bit, in one compiled pass.
+
+    The same float operations in the same order as ``gx * gx + gy * gy`` of :func:`numpy.gradient`
+    (central differences halved inside, one-sided at the border) of ``image / 255``, without the two
+    derivative images and the three temporaries (numba does not contract ``a*b + c*d`` into a fused
+    multiply-add unless asked to; the tests compare with numpy).  Images under 2 pixels along an axis
+    go through :func:`gradient` (numpy's error).
+
+    >>> float(gradient_energy(np.array([[0., 255., 255.], [0., 255., 255.]]))[0, 1])
+    0.25
+    """
+    a = np.asarray(image, dtype=np.float64) / 255.0
+    if a.ndim != 2 or a.shape[0] < 2 or a.shape[1] < 2:
+        gx, gy = gradient(image)
+        return gx * gx + gy * gy
+    out = np.empty(a.shape, dtype=np.float64)  # numpy's: huge pages for a big frame
+    _gradient_energy(a, out)
+    return out
+
+
+@njit(cache=True)
+def _gradient_energy(a, out):
+    h, w = a.shape
+    for y in range(h):
+        for x in range(w):
+            if x == 0:
+                gx = a[y, 1] - a[y, 0]  # numpy divides by the spacing 1.0: exact, left out
+            elif x == w - 1:
+                gx = a[y, w - 1] - a[y, w - 2]
+            else:
+                gx = (a[y, x + 1] - a[y, x - 1]) / 2.0
+            if y == 0:
+                gy = a[1, x] - a[0, x]
+            elif y == h - 1:
+                gy = a[h - 1, x] - a[h - 2, x]
+            else:
+                gy = (a[y + 1, x] - a[y - 1, x]) / 2.0
+            out[y, x] = gx * gx + gy * gy
+
+
 def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
     """USAN area ``n(m0)`` of every pixel, float64 (H, W), values in [1, 37].
 
@@ -71,6 +114,13 @@ def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
     response); :func:`hdmesh.mesh2d` asks for the object's pixels and their neighbours only, and
     each computed value is the same.
     """
+    return _usan(image, t, where, float(N_MAX), 0.0)
+
+
+def _usan(image, t, where, outside, g):
+    """The USAN loops of :func:`susan_usan` (``g = 0``: areas, ``outside`` where not computed) or of
+    :func:`susan_response` (``g > 0``: the response, finished row by row in the loop).  The pixels
+    left out read as a flat neighbourhood: area ``N_MAX``, response 0."""
     if not t > 0:
         raise OptionError(f"SUSAN brightness threshold t must be > 0, got {t}")
     a = np.ascontiguousarray(image, dtype=np.float64)
@@ -87,13 +137,8 @@ def susan_usan(image, *, t: float = 20.0, where=None) -> np.ndarray:
         # the same values as the formula, looked up: differences of integers
         span = int(a.max() - a.min())
         lut = np.exp(-((np.arange(-span, span + 1, dtype=np.float64) / t) ** 6))
-        n = usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS, lo, hi)
-    else:
-        n = usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS, lo, hi)
-    if where is not None:  # the pixels left out read as a flat neighbourhood (no response)
-        cols = np.arange(w)
-        n[(cols[None, :] < lo[:, None]) | (cols[None, :] >= hi[:, None])] = N_MAX
-    return n
+        return usan_lut(np.pad(a.astype(np.int32), 3, mode="edge"), lut, span, SUSAN_OFFSETS, lo, hi, outside, g)
+    return usan_float(np.pad(a, 3, mode="edge"), float(t), SUSAN_OFFSETS, lo, hi, outside, g)
 
 
 
@@ -115,8 +160,8 @@ def susan_response(image, *, t: float = 20.0, geometric: float = 0.5, where=None
     if not 0 < geometric <= 1:
         raise OptionError(f"SUSAN geometric threshold fraction must be in (0, 1], got {geometric}")
     g = geometric * N_MAX
-    n = susan_usan(image, t=t, where=where)
-    return np.where(n < g, g - n, 0.0)
+    # = np.where(n < g, g - n, 0.0) of susan_usan's areas n (0 where not computed), finished in the loop
+    return _usan(image, t, where, 0.0, g)
 
 
 def susan_corners(response, *, min_distance: int = 2) -> np.ndarray:

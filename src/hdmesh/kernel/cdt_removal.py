@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hdmesh.kernel.canonical import _min_first, rotate_min_first
+from hdmesh.kernel.canonical import _min_first, bucket_insert, rotate_min_first
 from hdmesh.kernel.csr import counts_to_offsets
 from hdmesh.kernel.predicates2d import incircle, orient2d
 
@@ -63,7 +63,6 @@ def _ear_clip(poly, k, xs, ys, out, no):
     return no
 
 
-@njit(cache=True)
 def remove_from_cdt(simplices, removed, xs, ys):
     """Delete an independent set of nodes from a CDT and re-triangulate each hole locally.
 
@@ -74,30 +73,58 @@ def remove_from_cdt(simplices, removed, xs, ys):
     ``(keep (m,) bool, new (q, 3) triangles, src (q,) removed node of each new
     triangle, failed node ids)``; the holes of ``failed`` nodes (no qualifying
     ear) are not filled here.
+
+    The large arrays are numpy's (allocated here, filled by the compiled passes
+    :func:`_owners` and :func:`_fill_holes`): numpy asks the kernel for huge
+    pages on big blocks, numba's allocator does not, and at 10^6 nodes the
+    first-touch page faults of ~100 MB per level cost as much as the passes.
     """
     m = simplices.shape[0]
     n = removed.shape[0]
-    owner = np.full(m, -1, dtype=np.int8)  # the removed corner of each triangle (a byte: less traffic)
+    owner = np.empty(m, dtype=np.int8)  # the removed corner of each triangle (a byte: less traffic)
     cnt = np.zeros(n + 1, dtype=np.int64)
-    keep = np.ones(m, dtype=np.bool_)
+    keep = np.empty(m, dtype=np.bool_)
+    _owners(simplices, removed, owner, cnt, keep)
+    total = int(cnt[n])  # prefix sums: cnt[v]..cnt[v+1] are v's triangles
+    tri_of = np.empty(total, dtype=np.int64)
+    out = np.empty((total, 3), dtype=np.int64)  # a hole of d triangles gets at most d - 1 new ones
+    src = np.empty(total, dtype=np.int64)
+    failed = np.empty(n, dtype=np.int64)
+    no, nf = _fill_holes(simplices, owner, cnt, cnt[:n].copy(), xs, ys, tri_of, out, src, failed)
+    return keep, out[:no], src[:no], failed[:nf].copy()  # views: no copy of the new rows
+
+
+@njit(cache=True)
+def _owners(simplices, removed, owner, cnt, keep):
+    """:func:`remove_from_cdt`'s first pass: each triangle's removed corner (or -1), whether it stays,
+    and ``cnt`` turned into the offsets of each removed node's triangles."""
+    m = simplices.shape[0]
+    n = removed.shape[0]
     for t in range(m):
+        owner[t] = -1
+        keep[t] = True
         for i in range(3):
             v = simplices[t, i]
             if removed[v]:
                 owner[t] = i
                 cnt[v + 1] += 1
                 keep[t] = False
-    fill = counts_to_offsets(cnt)
-    tri_of = np.empty(cnt[n], dtype=np.int64)
+    for v in range(n):
+        cnt[v + 1] += cnt[v]
+
+
+@njit(cache=True)
+def _fill_holes(simplices, owner, cnt, fill, xs, ys, tri_of, out, src, failed):
+    """:func:`remove_from_cdt`'s hole filling into the caller's arrays (``fill``: a copy of the starts
+    ``cnt[:n]``, the write cursors); returns (new rows, failed nodes)."""
+    m = simplices.shape[0]
+    n = cnt.shape[0] - 1
     for t in range(m):
         if owner[t] >= 0:
             v = simplices[t, owner[t]]
             tri_of[fill[v]] = t
             fill[v] += 1
-    out = np.empty((cnt[n], 3), dtype=np.int64)  # a hole of d triangles gets at most d - 1 new ones
-    src = np.empty(cnt[n], dtype=np.int64)
     no = 0
-    failed = np.empty(n, dtype=np.int64)
     nf = 0
     maxd = 0
     for v in range(n):
@@ -150,7 +177,7 @@ def remove_from_cdt(simplices, removed, xs, ys):
             for q in range(no, r):
                 src[q] = v
             no = r
-    return keep, out[:no], src[:no], failed[:nf].copy()  # views: no copy of the new rows
+    return no, nf
 
 
 @njit(cache=True)
@@ -197,15 +224,16 @@ def lawson_flip(tri, seed, nxt_loop, xs, ys, n, dirty):
     (one counting pass) plus the work near the seeds.  Flipped triangles are
     flagged in ``dirty`` (m,) bool.
     """
-    return _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, np.zeros(1, dtype=np.bool_), False)
+    return _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, np.zeros(1, dtype=np.bool_), False,
+                   np.zeros(n + 1, dtype=np.int64))
 
 
 @njit(cache=True)
-def _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, allowed, bounded):
+def _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, allowed, bounded, cnt):
     """:func:`lawson_flip`; ``bounded``: ``tri`` is only the part of a mesh around the seeds, and a
-    flip whose four corners are not all ``allowed`` returns -2 at once (see :func:`assemble_near_seeds`)."""
+    flip whose four corners are not all ``allowed`` returns -2 at once (see :func:`assemble_near_seeds`).
+    ``cnt`` (n+1,) zeros: the caller's (numpy's, huge pages), the vertex -> triangle offsets."""
     m = tri.shape[0]
-    cnt = np.zeros(n + 1, dtype=np.int64)
     for t in range(m):
         for i in range(3):
             cnt[tri[t, i] + 1] += 1
@@ -358,7 +386,6 @@ def assemble_level(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
     return clean, ckeys, drows, dkeys, flips
 
 
-@njit(cache=True)
 def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n):
     """:func:`assemble_level` when few rows seed the flips: the flips run on the rows near the seeds only.
 
@@ -371,7 +398,28 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
     (nothing changed: the caller uses :func:`assemble_level`).  Returns ``(keep2, changed rows,
     their keys, flips)``: ``keep2`` marks the rows of ``simplices`` still unchanged (canonical and
     in order), the changed rows (new and flipped, rotated min-first) are unsorted; ids < 2^21.
+
+    The large arrays are numpy's (huge pages: see :func:`remove_from_cdt`); the flips and the row
+    assembly are the compiled passes :func:`_near_seeds_flip` and :func:`_near_seeds_rows`.
     """
+    m0 = simplices.shape[0]
+    q = extra.shape[0]
+    lsrc = np.empty(m0 + q, dtype=np.int64)  # rows near the seeds: row of simplices, or m0 + row of extra
+    tri, src, dirty, flips, nd = _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc,
+                                                  np.zeros(n + 1, dtype=np.int64))
+    keep2 = keep.copy()
+    if flips < 0:
+        return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
+    drows = np.empty((q + nd, 3), dtype=np.int64)
+    dkeys = np.empty(q + nd, dtype=np.int64)
+    _near_seeds_rows(extra, tri, src, dirty, m0, n, keep2, drows, dkeys)
+    return keep2, drows, dkeys, flips
+
+
+@njit(cache=True)
+def _near_seeds_flip(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n, lsrc, cnt):
+    """:func:`assemble_near_seeds`' rows near the seeds and their flips: ``(rows, their sources,
+    flipped flags, flips, changed old rows)``."""
     m0 = simplices.shape[0]
     q = extra.shape[0]
     f0 = np.zeros(n, dtype=np.bool_)
@@ -388,7 +436,6 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
         a = extra[j, 0]; b = extra[j, 1]; c = extra[j, 2]
         if f0[a] or f0[b] or f0[c]:
             f[a] = True; f[b] = True; f[c] = True
-    lsrc = np.empty(m0 + q, dtype=np.int64)  # rows near the seeds: row of simplices, or m0 + row of extra
     nl = 0
     for t in range(m0):
         if keep[t] and (f[simplices[t, 0]] or f[simplices[t, 1]] or f[simplices[t, 2]]):
@@ -409,16 +456,21 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
             tri[k, 0] = extra[r - m0, 0]; tri[k, 1] = extra[r - m0, 1]; tri[k, 2] = extra[r - m0, 2]
             seed[k] = extra_seed[r - m0]
     dirty = np.zeros(nl, dtype=np.bool_)
-    flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True)
-    keep2 = keep.copy()
-    if flips < 0:
-        return keep2, extra[:0].copy(), np.zeros(0, dtype=np.int64), flips
+    flips = _lawson(tri, seed, nxt_loop, xs, ys, n, dirty, f, True, cnt)
     nd = 0
-    for k in range(nl):
-        if src[k] < m0 and dirty[k]:
-            nd += 1
-    drows = np.empty((q + nd, 3), dtype=np.int64)
-    dkeys = np.empty(q + nd, dtype=np.int64)
+    if flips >= 0:
+        for k in range(nl):
+            if src[k] < m0 and dirty[k]:
+                nd += 1
+    return tri, src, dirty, flips, nd
+
+
+@njit(cache=True)
+def _near_seeds_rows(extra, tri, src, dirty, m0, n, keep2, drows, dkeys):
+    """:func:`assemble_near_seeds`' changed rows, rotated min-first, with their keys; the old rows
+    that changed are cleared in ``keep2``."""
+    q = extra.shape[0]
+    nl = tri.shape[0]
     for j in range(q):
         a, b, c = _min_first(extra[j, 0], extra[j, 1], extra[j, 2])
         drows[j, 0] = a; drows[j, 1] = b; drows[j, 2] = c
@@ -437,7 +489,6 @@ def assemble_near_seeds(simplices, keep, extra, extra_seed, nxt_loop, xs, ys, n)
             nr += 1
         drows[i, 0] = a; drows[i, 1] = b; drows[i, 2] = c
         dkeys[i] = (a * n + b) * n + c
-    return keep2, drows, dkeys, flips
 
 
 @njit(cache=True)
@@ -464,3 +515,37 @@ def merge_kept_rows(simplices, keep, n, b_rows, b_keys, out):
         j += 1
         k += 1
     return k
+
+
+def merge_kept_unsorted(simplices, keep, n, rows, out):
+    """:func:`merge_kept_rows` with ``rows`` unsorted (each rotated min-first, all distinct, ids < 2^21).
+
+    ``rows`` are first put in canonical order by a counting sort on their smallest id, each bucket
+    (a vertex's few rows) sorted by the other two ids by insertion (as
+    :func:`hdmesh.kernel.canonical.sorted_triangles_min_first`): the order ``np.argsort`` of their keys
+    gives, in O(q + n) instead of O(q log q), and without the two gathers.  Returns the row count.
+    The scratch arrays are numpy's (huge pages: see :func:`remove_from_cdt`).
+    """
+    q = rows.shape[0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    fill = np.empty(n, dtype=np.int64)
+    srt = np.empty((q, 3), dtype=np.int64)
+    keys = np.empty(q, dtype=np.int64)
+    _bucket_rows(rows, n, start, fill, srt, keys)
+    return merge_kept_rows(simplices, keep, n, srt, keys, out)
+
+
+@njit(cache=True)
+def _bucket_rows(rows, n, start, fill, srt, keys):
+    """The counting sort of :func:`merge_kept_unsorted` into ``srt`` and their keys into ``keys``."""
+    q = rows.shape[0]
+    for j in range(q):
+        start[rows[j, 0] + 1] += 1
+    for v in range(n):
+        start[v + 1] += start[v]
+    for v in range(n):
+        fill[v] = start[v]
+    for j in range(q):
+        bucket_insert(srt, start, fill, rows[j, 0], rows[j, 1], rows[j, 2])
+    for j in range(q):
+        keys[j] = (srt[j, 0] * n + srt[j, 1]) * n + srt[j, 2]
