@@ -23,7 +23,7 @@ from numba import njit
 
 from hdmesh.codec.coders.points import N_CLASSES, _bitlen, morton_keys
 from hdmesh.codec.rangecoder import zigzag
-from hdmesh.codec.syntax import MODE_CHILDREN, MODE_MORTON
+from hdmesh.codec.syntax import MODE_CHILDREN, MODE_HOLES, MODE_MORTON, MODE_TRIANGLES
 
 __all__ = ["CHILDREN_MARGIN", "LayerInputs", "children_estimate", "choose_payload", "morton_estimate"]
 
@@ -61,7 +61,9 @@ def choose_payload(candidates, code, inputs, dim) -> bytes:
             best, best_k = payload, k
 
     for k, mode in enumerate(candidates):
-        if mode not in gated:
+        # mode 1 is mode 6 without its cavities (the same ranks, more count decisions): coded only where
+        # mode 6 could not take the layer
+        if mode not in gated and not (mode == MODE_TRIANGLES and not exhaustive and sizes.get(MODE_HOLES)):
             take(k, mode)
     for k, mode in enumerate(candidates):
         if mode in gated:
@@ -101,7 +103,9 @@ class LayerInputs:
         """:func:`hdmesh.codec.coders.tri_locate.locate_in_triangles` of the new nodes (2D)."""
         from hdmesh.codec.coders.tri_locate import locate_in_triangles
 
-        return locate_in_triangles(self.coarse_q, tri, self.new_q, self.coarse_box)
+        if getattr(self, "_located", (None,))[0] is not tri:  # modes 6 and 1 read the same location
+            self._located = (tri, locate_in_triangles(self.coarse_q, tri, self.new_q, self.coarse_box))
+        return self._located[1]
 
     def keys(self):
         """Morton keys of the coarse and of the new nodes (the kd, Morton and faces coders'):

@@ -26,7 +26,7 @@ from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdtrie import decode_kd_set
 from hdmesh.codec.coders.points import box_bits, decode_point_set
-from hdmesh.codec.coders.triangles import decode_in_triangles
+from hdmesh.codec.coders.holes import decode_in_holes, decode_in_triangles
 from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
 from hdmesh.codec.layer_nodes import frozen, lex_keys, merge_new_nodes, refine_loops
@@ -36,7 +36,7 @@ from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder, info_problem, rebuild_info_keys
 from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
                                  FLAG_BOUNDARY_STORED, MAX_LEVELS, MODE_CHILDREN, MODE_FACES, MODE_KD, MODE_MORTON,
-                                 MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, misc_model)
+                                 MODE_HOLES, MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, TRIANGLE_MODES, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
 from hdmesh.kernel.canonical import as_canonical
@@ -198,10 +198,10 @@ class _State:
         n_int = n_new - n_loop_new
         if mode == MODE_CHILDREN:
             child_q, parent = decode_children(dec, self.q, n_int, self.span)
-        elif mode == MODE_TRIANGLES:
+        elif mode in TRIANGLE_MODES:
             if tri is None:
                 raise StreamCorruptError("triangle mode in a stream without coarse triangles")
-            child_q, t_of = decode_in_triangles(dec, self.q, tri, n_int, self.bits, self.span)
+            child_q, t_of = (decode_in_holes if mode == MODE_HOLES else decode_in_triangles)(dec, self.q, tri, n_int, self.bits, self.span)
         elif mode == MODE_MORTON:
             child_q = decode_point_set(dec, n_int, self.d, self.bits, self.span)
         elif mode == MODE_KD:
@@ -214,14 +214,14 @@ class _State:
             raise StreamCorruptError(f"unknown layer coding mode {mode}")
         ids = self._add_nodes(np.concatenate([loop_q, child_q]), n_new)
         loop_ids, child_ids = ids[:len(loop_q)], ids[len(loop_q):]
-        if mode == MODE_TRIANGLES:
+        if mode in TRIANGLE_MODES:
             self.located = np.full(n_new, -1, dtype=np.int64)
             self.located[child_ids - nc] = t_of
         if ctx_bits is not None:
             ctx_bits[loop_ids] = CTX_LOOP
             if mode == MODE_CHILDREN:
                 ctx_bits[child_ids] = CTX_CHILD + old_flags[parent]
-            elif mode == MODE_TRIANGLES:
+            elif mode in TRIANGLE_MODES:
                 ctx_bits[child_ids] = np.where(t_of >= 0, CTX_CHILD + old_flags[tri[np.maximum(t_of, 0), 0]],
                                                CTX_NEW)
             else:
@@ -392,8 +392,8 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         if not payload:
             raise StreamCorruptError(f"layer {i}: empty")
         mode = payload[0]
-        if ((i == 0 and mode in (MODE_CHILDREN, MODE_FACES)) or (h.dim == 2 and mode == MODE_FACES)
-                or mode not in (MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES)):
+        if ((i == 0 and mode in (MODE_CHILDREN, MODE_FACES, MODE_HOLES)) or (h.dim == 2 and mode == MODE_FACES)
+                or (h.dim == 3 and mode == MODE_HOLES) or mode not in MODE_NAMES):
             raise StreamCorruptError(f"layer {i}: unknown coding mode {mode}")
         r = _Reader(payload, f"layer {i}")
         r.take(1)
@@ -418,7 +418,7 @@ def _decode(data, levels, partial, limits, metadata=True, tick=lambda *a: None) 
         loops_of[i] = loops_of[i - 1] if same[i] else tuple(st.loops)
         checked = st.checked if st.loops and loops_of[i][0] is st.loops[0] else None
         flags_of[i] = flags_of[i - 1] if same[i] and not stored else st.flags.copy()
-        needed = i + 1 < todo and modes[i + 1] == (MODE_TRIANGLES if h.dim == 2 else MODE_FACES)
+        needed = i + 1 < todo and modes[i + 1] in (TRIANGLE_MODES if h.dim == 2 else (MODE_FACES,))
         if same[i] and simps[i - 1] is not None:
             simps[i], states[i], sources[i] = simps[i - 1], states[i - 1], "reused"
             tri = simps[i] if needed else None

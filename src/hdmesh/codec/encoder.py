@@ -17,6 +17,7 @@ from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
+from hdmesh.codec.coders.holes import encode_in_holes
 from hdmesh.codec.coders.kdtrie import encode_kd_set
 from hdmesh.codec.coders.points import box_bits, encode_point_set
 from hdmesh.codec.coders.triangles import TRI_RASTER_MAX, encode_in_triangles, triangle_mode_allowed
@@ -27,7 +28,7 @@ from hdmesh.codec.rangecoder import BitModel, RangeEncoder
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
                                  FLAG_LAYER_PARAMS, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
-                                 MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE, misc_model)
+                                 MODE_HOLES, MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE, misc_model)
 from hdmesh.errors import HdmeshError, InputError
 from hdmesh.kernel.canonical import canonical_simplices
 from hdmesh.kernel.incremental2d import Unsupported
@@ -155,7 +156,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         simplices before writing (costs a full decode).
     modes : sequence of str, optional
         Restrict the per-layer coders to these (``"children"``, ``"triangles"``,
-        ``"morton"``, ``"kd"``; default: all, the smallest wins); for tests and
+        ``"holes"``, ``"morton"``, ``"kd"``, ``"faces"``; default: all, the smallest wins); for tests and
         analysis.  The base layer falls back to ``"morton"`` if none applies.
     progress : callable(phase, done, total), optional
         Called as the layers are coded (``phase = "layers"``, coarsest first); the command line draws
@@ -185,7 +186,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     allowed = None
     if modes is not None:
         names = {"children": MODE_CHILDREN, "triangles": MODE_TRIANGLES, "morton": MODE_MORTON, "kd": MODE_KD,
-                 "faces": MODE_FACES}
+                 "faces": MODE_FACES, "holes": MODE_HOLES}
         try:
             allowed = {names[m] for m in modes}
         except (KeyError, TypeError):
@@ -253,8 +254,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
                 ext = np.prod(boxes[i - 1][1] - boxes[i - 1][0] + 1)
-                if ext <= TRI_RASTER_MAX:
-                    candidates.insert(0, MODE_TRIANGLES)
+                if ext <= TRI_RASTER_MAX:  # holes first: mode 1 is coded only where mode 6 cannot take the layer
+                    candidates[:0] = [MODE_HOLES, MODE_TRIANGLES]
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
@@ -540,8 +541,9 @@ def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, 
     if mode == MODE_CHILDREN:
         order, parent = encode_children(enc, q[:nc], q[interior], inputs.spacing(), inputs.parent())
         ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
-    elif mode == MODE_TRIANGLES:
-        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min(), inputs.locate(tri))
+    elif mode in (MODE_TRIANGLES, MODE_HOLES):
+        coder = encode_in_holes if mode == MODE_HOLES else encode_in_triangles
+        t_of = coder(enc, q[:nc], tri, q[interior], bits, inputs.r2min(), inputs.locate(tri))
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
         kq, kn, _ = inputs.keys()

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hdmesh.codec.syntax import (DEFAULT_MAX_LOOPS, DEFAULT_MAX_NODES, MAX_LEVELS, MESH_WORK_FACTOR,
-                                 MESH_WORK_FLOOR, MODE_CHILDREN, MODE_FACES, MODE_TRIANGLES)
+                                 MESH_WORK_FLOOR, MODE_CHILDREN, MODE_FACES, MODE_HOLES, MODE_TRIANGLES)
 from hdmesh.errors import OptionError, StreamLimitError
 from hdmesh.io.outputs import same_json
 
@@ -60,7 +60,7 @@ def mesh_work(header, todo: int, same: list, modes: list) -> int:
     a repeated level whose layer codes in a mode that walks the coarser level (children: its spacing;
     triangles, faces: its simplices) the coarser level's count; a repeated Morton or kd layer costs
     what its bytes hold."""
-    walks = (MODE_CHILDREN, MODE_TRIANGLES, MODE_FACES)
+    walks = (MODE_CHILDREN, MODE_TRIANGLES, MODE_FACES, MODE_HOLES)
     return sum(int(header.counts[i - 1]) if same[i] and modes[i] in walks else 0 if same[i] else
                int(header.counts[i]) for i in range(todo))
 

@@ -10,9 +10,10 @@ from __future__ import annotations
 from hdmesh.codec.rangecoder import UIntModel
 
 MAGIC = b"\x89HDM\r\n\x1a\n"
-VERSION = (1, 2)
-#: layer mode 4 (3D "faces") is format 1.1; a stream without it is written as 1.0 (readable by 1.0 decoders)
-MINOR_BY_MODE = {4: 1}
+VERSION = (1, 3)
+#: layer mode 4 (3D "faces") is format 1.1, mode 6 (2D "holes") 1.3; a stream without them is written as 1.0
+#: (readable by 1.0 decoders)
+MINOR_BY_MODE = {4: 1, 6: 3}
 END_TAG = b"HEND"
 #: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
 FLAG_BOUNDARY_STORED = 1
@@ -37,8 +38,13 @@ CTX_BASE, CTX_OLD, CTX_CHILD, CTX_LOOP, CTX_NEW = 0, 1, 3, 5, 6
 N_BIT_CTX = 7
 # how a layer codes its new interior nodes (the layer's first byte)
 MODE_CHILDREN, MODE_TRIANGLES, MODE_MORTON, MODE_KD, MODE_FACES = 0, 1, 2, 3, 4
+#: mode 6 (format 1.3, 2D enhancement layers): mode 1 with the coarse mesh's holes (docs/stream.md 6.12)
+MODE_HOLES = 6
 MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTON: "morton", MODE_KD: "kd",
-               MODE_FACES: "faces"}
+              MODE_FACES: "faces", MODE_HOLES: "holes"}
+#: the modes that code a layer's nodes inside the coarse level's triangles (2D): the decoder needs that
+#: level's triangles before the layer, and locates the nodes in them
+TRIANGLE_MODES = (MODE_TRIANGLES, MODE_HOLES)
 
 
 def misc_model() -> UIntModel:
