@@ -17,7 +17,7 @@ from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
-from hdmesh.codec.coders.holes import encode_in_holes
+from hdmesh.codec.coders.holes import HOLES_MAX_NODES, HOLES_MAX_TRIANGLES, encode_in_holes
 from hdmesh.codec.coders.kdtrie import encode_kd_set
 from hdmesh.codec.coders.points import box_bits, encode_point_set
 from hdmesh.codec.coders.triangles import TRI_RASTER_MAX, encode_in_triangles, triangle_mode_allowed
@@ -255,7 +255,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
                 ext = np.prod(boxes[i - 1][1] - boxes[i - 1][0] + 1)
                 if ext <= TRI_RASTER_MAX:  # holes first: mode 1 is coded only where mode 6 cannot take the layer
-                    candidates[:0] = [MODE_HOLES, MODE_TRIANGLES]
+                    small = len(tri) <= HOLES_MAX_TRIANGLES and n_new <= HOLES_MAX_NODES
+                    candidates[:0] = [MODE_HOLES, MODE_TRIANGLES] if small else [MODE_TRIANGLES]
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
