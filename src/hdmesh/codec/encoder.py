@@ -147,7 +147,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         ``"none"`` (or False): only the info keys the rebuild method reads (3D:
         ``alpha``), the smallest stream that still rebuilds every mesh exactly.
         ``"lean"`` (the command line's default): ``"none"`` plus a small
-        provenance record in ``meta`` (``{"encoder": "hdmesh X.Y.Z"}``).
+        provenance record, decoded as ``meta`` (``{"encoder": "hdmesh X.Y.Z"}``; a short
+        text field of the header, format 1.3).
     rebuild : str, optional
         Name of the mesh rebuild method (default ``"cdt2d"`` / ``"alpha3d"``,
         the builders' own ``level_simplices``); see :mod:`hdmesh.codec.registry`.
@@ -218,10 +219,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     if binary:
         _check_alpha(cf)  # each layer's block is packed in the loop, from the incremental full meshes
     meta = _metadata(c, cf, mode == "full", rebuild, binary)
-    if mode == "lean":
+    provenance = ""
+    if mode == "lean":  # format 1.3: a short text field of the header, not zlib'd JSON (13 bytes instead of 43)
         from hdmesh._version import __version__
 
-        meta["meta"] = {"encoder": f"hdmesh {__version__}"}
+        provenance = f"hdmesh {__version__}"
     try:
         pack_metadata(meta)  # what the header will hold: refused now, not after coding every layer
     except ValueError as exc:
@@ -320,7 +322,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
         scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
         bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
-        meta=meta)
+        meta=meta, provenance=provenance)
     data = write_stream(header, layers, sections)
     if verify:
         _verify(canonical_hierarchy(h), rebuild)

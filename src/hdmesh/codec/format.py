@@ -26,6 +26,7 @@ from hdmesh.codec.syntax import (
     END_TAG,
     FLAG_FRAME_IDENTITY,
     FLAG_LAYER_PARAMS,
+    FLAG_PROVENANCE,
     KNOWN_FLAGS,
     LAYER_PARAMS_MINOR,
     MAGIC,
@@ -34,8 +35,10 @@ from hdmesh.codec.syntax import (
     MAX_LEVELS,
     MAX_META_BYTES,
     MAX_NODES,
+    MAX_PROVENANCE,
     MINOR_BY_MODE,
     NODES_PER_BYTE,
+    PROVENANCE_MINOR,
     VERSION,
 )
 from hdmesh.errors import StreamCorruptError, StreamError, StreamSourceError, StreamTruncatedError
@@ -121,6 +124,8 @@ class StreamHeader:
     rebuild: str
     meta: dict = field(default_factory=dict)  # {"params", "meta", "levels_info" (coarsest first)}
     stream_length: int = 0
+    #: format 1.3's provenance record (FLAG_PROVENANCE): decoded as ``meta["meta"]["encoder"]``
+    provenance: str = ""
 
     @property
     def n_levels(self) -> int:
@@ -136,7 +141,7 @@ class StreamHeader:
         meta = pack_metadata(self.meta)
         name = self.rebuild.encode("ascii")
         identity = all(v == 0.0 for v in self.origin) and self.scale == 1.0
-        flags = self.flags | (FLAG_FRAME_IDENTITY if identity else 0)
+        flags = self.flags | (FLAG_FRAME_IDENTITY if identity else 0) | (FLAG_PROVENANCE if self.provenance else 0)
         parts = [struct.pack("<BB", d, flags), _varint(len(self.counts)), _varint(self.level_offset),
                  _varint(self.stream_length)]
         if not identity:
@@ -145,6 +150,11 @@ class StreamHeader:
         parts += [_varint(b - a) for a, b in zip(self.bbox_min, self.bbox_max)]
         parts += [_varint(c) for c in self.counts]
         parts += [_varint(len(name)), name, _varint(len(meta)), meta]
+        if self.provenance:
+            text = self.provenance.encode("ascii")
+            if len(text) > MAX_PROVENANCE or not all(0x20 <= c <= 0x7E for c in text):
+                raise ValueError(f"provenance must be 1..{MAX_PROVENANCE} printable ASCII characters")
+            parts += [_varint(len(text)), text]
         return b"".join(parts)
 
     @classmethod
@@ -194,6 +204,13 @@ class StreamHeader:
         except UnicodeDecodeError:
             raise StreamCorruptError("header: rebuild method name is not ASCII") from None
         raw = r.take(r.varint())
+        provenance = ""
+        if flags & FLAG_PROVENANCE:
+            n = r.varint()
+            text = r.take(n)
+            if not 1 <= n <= MAX_PROVENANCE or not all(0x20 <= c <= 0x7E for c in text):
+                raise StreamCorruptError(f"header: provenance must be 1..{MAX_PROVENANCE} printable ASCII characters")
+            provenance = text.decode("ascii")
         r.end()
         meta = {}
         if raw and metadata:
@@ -213,8 +230,12 @@ class StreamHeader:
                 raise StreamCorruptError(f"header: metadata unreadable ({exc})") from None
             if not isinstance(meta, dict):
                 raise StreamCorruptError("header: metadata must be a JSON object")
-        return cls(dim, flags & ~FLAG_FRAME_IDENTITY, level_offset, counts, origin, scale, bmin, bmax, rebuild,
-                   meta, stream_length)
+        if provenance and metadata:
+            if "meta" in meta:
+                raise StreamCorruptError("header: a provenance record and a JSON 'meta' both")
+            meta = {**meta, "meta": {"encoder": provenance}}
+        return cls(dim, flags & ~(FLAG_FRAME_IDENTITY | FLAG_PROVENANCE), level_offset, counts, origin, scale, bmin,
+                   bmax, rebuild, meta, stream_length, provenance)
 
 
 def _varint(v: int) -> bytes:
@@ -318,7 +339,8 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
             break
         total = new_total
     minor = max([0] + [MINOR_BY_MODE.get(p[0], 0) for p in layers if p]
-                + [LAYER_PARAMS_MINOR if header.flags & FLAG_LAYER_PARAMS else 0])
+                + [LAYER_PARAMS_MINOR if header.flags & FLAG_LAYER_PARAMS else 0]
+                + [PROVENANCE_MINOR if header.provenance else 0])
     pre = _PRE.pack(VERSION[0], minor, len(hp))
     head = MAGIC + pre + hp + _U32.pack(_crc(pre, hp))
     out = head + body
@@ -410,6 +432,8 @@ def parse_stream(data, metadata: bool = True) -> ParsedStream:
     if header.flags & FLAG_LAYER_PARAMS and minor < LAYER_PARAMS_MINOR:
         raise StreamCorruptError(f"header: the layer-parameters flag needs format 1.{LAYER_PARAMS_MINOR}, "
                                  f"the stream says 1.{minor}")
+    if header.provenance and minor < PROVENANCE_MINOR:
+        raise StreamCorruptError(f"header: the provenance flag needs format 1.{PROVENANCE_MINOR}, the stream says 1.{minor}")
     header_bytes = pos
     total = header.stream_length
     if total < pos + 5 * header.n_levels + 8:

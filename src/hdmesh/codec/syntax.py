@@ -24,7 +24,12 @@ FLAG_FRAME_IDENTITY = 2
 FLAG_LAYER_PARAMS = 4
 #: the least minor version a stream with FLAG_LAYER_PARAMS is written as
 LAYER_PARAMS_MINOR = 2
-KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS
+#: flag bit 3 (format 1.3): the header ends with a provenance record, a short ASCII text (the lean stream's
+#: ``meta = {"encoder": "hdmesh X.Y.Z"}``: 13 bytes instead of 43 of zlib'd JSON)
+FLAG_PROVENANCE = 8
+PROVENANCE_MINOR = 3
+MAX_PROVENANCE = 255
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS | FLAG_PROVENANCE
 #: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
 NODES_PER_BYTE = 64
 MAX_NODES = 2**32 - 1
