@@ -22,15 +22,20 @@ from .test_codec_roundtrip import assert_same_hierarchy
 
 GOLDEN = pathlib.Path(__file__).parent / "golden"
 
+#: the 2D coders of format 1.0: the 1.0 golden files of the default-mode cases are coded with these (mode 6,
+#: format 1.3, would take some of their layers now)
+MODES_1_0 = ["children", "triangles", "morton", "kd"]
+
 CASES = {
-    "square2d": (lambda: synthetic_2d(21, size=32, n_interior=40, n_levels=3), "test-cdt2d", {}),
+    "square2d": (lambda: synthetic_2d(21, size=32, n_interior=40, n_levels=3), "test-cdt2d", {"modes": MODES_1_0}),
     "hole2d": (lambda: synthetic_2d(22, size=48, n_interior=60, n_levels=4, holes=True), "test-cdt2d",
-               {"extra_sections": [(b"MOTN", b"\x00\x01motion"), (b"XTRA", b"unknown to decoders")]}),
+               {"extra_sections": [(b"MOTN", b"\x00\x01motion"), (b"XTRA", b"unknown to decoders")],
+                "modes": MODES_1_0}),
     "cube3d": (lambda: synthetic_3d(23, n=70, size=24, n_levels=3), "test-alpha3d", {}),
     "cube3d-flags-lean": (lambda: synthetic_3d(24, n=50, size=20, n_levels=2, stored_flags=True), "test-alpha3d",
                           {"metadata": False}),
     # jittered grid: the triangle coder wins its finer layers (modes [2, 3, 1, 1])
-    "grid2d": (lambda: synthetic_grid_2d(41), "test-cdt2d", {}),
+    "grid2d": (lambda: synthetic_grid_2d(41), "test-cdt2d", {"modes": MODES_1_0}),
     # every coder forced once, so each one's bytes are guarded
     "grid2d-children": (lambda: synthetic_grid_2d(43, g=9, n_levels=3), "test-cdt2d", {"modes": ["children"]}),
     "cube3d-children-flags": (lambda: synthetic_3d(44, n=60, size=20, n_levels=3, stored_flags=True), "test-alpha3d",
@@ -44,6 +49,13 @@ CASES = {
     "ball3d-mask-1.2": (lambda: ball_mask_hierarchy(48, n=160, size=24), "alpha3d", {}),
     # density alpha (kind 5 of 6.11: octree regions), written by the h9alpha branch
     "density3d-1.2": (lambda: density_hierarchy(49), "alpha3d", {"metadata": False}),
+    # format 1.3: layer mode 6 (holes) on an independent-set hierarchy (every enhancement layer), on the
+    # jittered grid whose removed nodes are not independent (its layers "loose", two of them "multi"),
+    # and the lean stream's provenance record (the version pinned: the bytes must not follow the package's)
+    "mis2d-holes-1.3": (lambda: synthetic_2d(50, size=48, n_interior=80), "test-cdt2d", {"modes": ["holes"]}),
+    "grid2d-holes-1.3": (lambda: synthetic_grid_2d(41), "test-cdt2d", {"modes": ["holes"]}),
+    "hole2d-lean-1.3": (lambda: synthetic_2d(22, size=48, n_interior=60, n_levels=4, holes=True), "test-cdt2d",
+                        {"metadata": "lean"}),
 }
 
 
@@ -66,8 +78,9 @@ def test_legacy_streams_still_decode(name):
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_golden_stream_bytes(name):
+def test_golden_stream_bytes(name, monkeypatch):
     make, rebuild, opts = CASES[name]
+    monkeypatch.setattr("hdmesh._version.__version__", "0.1.0")  # the provenance record's text
     data = encode(make(), rebuild=rebuild, **opts)
     path = GOLDEN / f"{name}.hdm"
     if os.environ.get("HDMESH_REGEN_GOLDEN"):
@@ -93,6 +106,10 @@ def test_golden_stream_decodes(name):
                                                 {"alpha": lv.info["alpha"] if keys is None else
                                                  {k: v for k, v in lv.info["alpha"].items() if k in keys}})
                                        for lv in c.levels], c.frame)
+    if opts.get("metadata") == "lean":  # 2D: the provenance record only, as meta
+        assert g.params == {} and g.meta == {"encoder": "hdmesh 0.1.0"}
+        c = type(c)(c.kind, c.points, [type(lv)(lv.level, lv.node_ids, lv.simplices, lv.is_boundary, lv.loops, {})
+                                       for lv in c.levels], c.frame, {}, {"encoder": "hdmesh 0.1.0"})
     assert_same_hierarchy(g, c)
 
 
@@ -110,7 +127,7 @@ def test_golden_streams_cover_every_coder():
     from hdmesh.codec.format import parse_stream
 
     modes = {p[0] for n in CASES for p in parse_stream((GOLDEN / f"{n}.hdm").read_bytes()).layers}
-    assert modes == {0, 1, 2, 3, 4}
+    assert modes == {0, 1, 2, 3, 4, 6}
 
 
 def test_golden_level_counts():

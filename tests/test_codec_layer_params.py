@@ -51,7 +51,7 @@ def test_every_alpha_kind_round_trips_in_binary(metadata):
     h = alpha_modes_hierarchy(3)
     data = encode(h, metadata=metadata)
     info = read_info(data)
-    assert info["version"] == "1.2"
+    assert info["version"] == ("1.3" if metadata == "lean" else "1.2")  # 1.3: the lean provenance record
     g = decode(data)
     assert _meshes(g) == _meshes(decode(encode(h, metadata="full")))
     for lv, want in zip(g.levels, ["local", "fixed", "global", "hull"]):

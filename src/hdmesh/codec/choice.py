@@ -23,7 +23,7 @@ from numba import njit
 
 from hdmesh.codec.coders.points import N_CLASSES, _bitlen, morton_keys
 from hdmesh.codec.rangecoder import zigzag
-from hdmesh.codec.syntax import MODE_CHILDREN, MODE_HOLES, MODE_MORTON, MODE_TRIANGLES
+from hdmesh.codec.syntax import MODE_CHILDREN, MODE_MORTON
 
 __all__ = ["CHILDREN_MARGIN", "LayerInputs", "children_estimate", "choose_payload", "morton_estimate"]
 
@@ -61,9 +61,7 @@ def choose_payload(candidates, code, inputs, dim) -> bytes:
             best, best_k = payload, k
 
     for k, mode in enumerate(candidates):
-        # mode 1 is mode 6 without its cavities (the same ranks, more count decisions): coded only where
-        # mode 6 could not take the layer
-        if mode not in gated and not (mode == MODE_TRIANGLES and not exhaustive and sizes.get(MODE_HOLES)):
+        if mode not in gated:
             take(k, mode)
     for k, mode in enumerate(candidates):
         if mode in gated:

@@ -256,9 +256,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
                 ext = np.prod(boxes[i - 1][1] - boxes[i - 1][0] + 1)
-                if ext <= TRI_RASTER_MAX:  # holes first: mode 1 is coded only where mode 6 cannot take the layer
+                if ext <= TRI_RASTER_MAX:  # holes after triangles: a stream is 1.3 only where mode 6 is smaller
                     small = len(tri) <= HOLES_MAX_TRIANGLES and n_new <= HOLES_MAX_NODES
-                    candidates[:0] = [MODE_HOLES, MODE_TRIANGLES] if small else [MODE_TRIANGLES]
+                    candidates[:0] = [MODE_TRIANGLES, MODE_HOLES] if small else [MODE_TRIANGLES]
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
         if allowed is not None:
