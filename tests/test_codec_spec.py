@@ -77,6 +77,10 @@ def read_container(data):
     rebuild = h.take(h.varint()).decode("ascii")
     raw = h.take(h.varint())
     meta = json.loads(zlib.decompress(raw)) if raw else {}
+    if flags & 8:  # 1.3: the provenance record
+        text = h.take(h.varint())
+        assert minor >= 3 and 1 <= len(text) <= 255 and all(0x20 <= x <= 0x7E for x in text) and "meta" not in meta
+        meta["meta"] = {"encoder": text.decode("ascii")}
     layers = []
     for _ in range(L):
         start = r.pos
@@ -255,6 +259,45 @@ def triangles(rc, n, P, T, bits):
             out.append(s[r])
     return out + morton_set(rc, n - sum(counts), 2, bits), [
         t for t, c in zip(T, counts) for _ in range(c)]
+
+
+def holes(rc, n, P, T, bits):
+    """Section 6.12 (mode 6, format 1.3)."""
+    hm = UM(2)
+    r2, flags = hm.get(rc, 0), hm.get(rc, 1)
+    assert 1 <= r2 and flags <= 3
+    multi, loose = flags & 1, flags & 2
+    slots = [allowed_points(P, t, r2) for t in T]
+    order = sorted((j for j in range(len(T)) if slots[j]), key=lambda j: (j >> 12, -len(slots[j]), j))
+    owners = [[] for _ in P]  # latest first, at most two
+    occ, extra, gap = BM(6), UM(1), UM(33)
+    out, tri_of = [], []
+
+    def inside(t, p):
+        (ax, ay), (bx, by), (cx, cy) = ((P[v][0] - p[0], P[v][1] - p[1]) for v in t)
+        lift = lambda x, y: x * x + y * y  # noqa: E731
+        return (lift(ax, ay) * (bx * cy - by * cx) + lift(bx, by) * (cx * ay - cy * ax)
+                + lift(cx, cy) * (ax * by - ay * bx)) > 0
+
+    for j in order:
+        a, b, c = t = T[j]
+        known = any(i in owners[w] and inside(t, out[i]) for u, w in ((a, b), (b, c), (c, a)) for i in owners[u])
+        if known and not loose:
+            continue
+        k = sum(len(owners[v]) for v in t)
+        if not occ.get(rc, 5 if known else min(k, 4)):
+            continue
+        cnt = 1 + (extra.get(rc, 0) if multi else 0)
+        assert len(out) + cnt <= n
+        s, r, first = slots[j], -1, len(out)
+        for _ in range(cnt):
+            r = rc.uniform(len(s)) if cnt == 1 else r + 1 + gap.get(rc, min(bitlen(len(s) // cnt), 32))
+            out.append(s[r])
+            tri_of.append(t)
+        for i in range(first, len(out)):
+            for v in t:
+                owners[v] = [i] + owners[v][:1]
+    return out + morton_set(rc, n - len(out), 2, bits), tri_of
 
 
 def children(rc, n, P, d):
@@ -459,6 +502,9 @@ def read_stream(data, meshes):
             elif mode == 1:
                 T = meshes[i - 1]
                 inner, tri_of = triangles(rc, n_int, q, T, bits)
+            elif mode == 6:
+                assert d == 2
+                inner, tri_of = holes(rc, n_int, q, meshes[i - 1], bits)
             elif mode == 2:
                 inner = morton_set(rc, n_int, d, bits)
             elif mode == 3:
@@ -471,7 +517,7 @@ def read_stream(data, meshes):
             for j in range(len(inner)):
                 if mode == 0:
                     kinds.append(3 + flags[parents[j]])
-                elif mode == 1 and j < len(tri_of):
+                elif mode in (1, 6) and j < len(tri_of):
                     kinds.append(3 + flags[tri_of[j][0]])
                 else:
                     kinds.append(6)
