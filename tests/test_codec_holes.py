@@ -125,20 +125,16 @@ def test_version_byte_and_mode_refusals():
         decode(write_stream(ps.header, [ps.layers[0], bytes([5]) + ps.layers[1][1:]], []))
 
 
-def test_forged_layer_flags_are_damage():
+def test_forged_layer_flags_are_damage(monkeypatch):
     """A mode-6 layer whose flags say 4 or more (valid CRCs): refused."""
-    from hdmesh.codec.rangecoder import RangeEncoder, UIntModel
+    import hdmesh.codec.coders.holes as holes
 
-    h = _hierarchy(*_grid(6, 4), 2, seed=3, fraction=1.0)  # no loop change: the layer is r2min, flags, ...
-    d = encode(h, rebuild="test-cdt2d", modes=["holes"])
-    ps = parse_stream(d)
-    head = ps.layers[1][:1] + _varint(h.levels[0].n_nodes - h.levels[1].n_nodes)
-    enc = RangeEncoder()
-    m = UIntModel(4)  # the refinement's zero counts, no new loop, then a forged r2min and flags
-    enc.encode_uints(m, np.zeros(20, dtype=np.int64), np.zeros(20, dtype=np.int64))
-    enc.encode_uints(UIntModel(2), [0, 1], [16, 7])
-    with pytest.raises(StreamError):
-        decode(write_stream(ps.header, [ps.layers[0], head + enc.finish()], []))
+    h = synthetic_grid_2d(43, g=9, n_levels=3)  # its layers are "loose"
+    monkeypatch.setattr(holes, "FLAG_LOOSE", 6)  # the encoder writes flags 6 or 7
+    data = encode(h, rebuild="test-cdt2d", modes=["holes"])
+    monkeypatch.undo()
+    with pytest.raises(StreamCorruptError, match="layer flags [67] out of range"):
+        decode(data)
 
 
 _STREAM = encode(synthetic_grid_2d(43, g=9, n_levels=3), rebuild="test-cdt2d", modes=["holes"])
@@ -222,3 +218,11 @@ def test_provenance_field_rules():
     bad[-4:] = (zlib.crc32(bytes(bad[:-4])) & 0xFFFFFFFF).to_bytes(4, "little")
     with pytest.raises(StreamCorruptError, match="provenance flag needs format 1.3"):
         decode(bytes(bad))
+
+
+def test_holes_beat_triangles_on_independent_sets():
+    """What the mode is for: removed nodes of independent sets, whose holes it skips."""
+    h = synthetic_2d(11, size=96, n_interior=400, n_levels=4)
+    sizes = {m: sum(len(p) for p in parse_stream(encode(h, rebuild="test-cdt2d", modes=[m], metadata=False)).layers[1:])
+             for m in ("holes", "triangles")}
+    assert sizes["holes"] < 0.95 * sizes["triangles"], sizes
