@@ -11,6 +11,9 @@ applies to a layer and keeps the smallest:
   inside, then each one's rank among the triangle's lattice points that are at
   least ``sqrt(r2min)`` from its corners.  The decoder uses the coarse level's
   rebuilt triangles.
+* :func:`~hdmesh.codec.coders.holes.encode_in_holes` (2D, mode 6, format 1.3): mode 1 with the coarse mesh's
+  holes: the triangles visited largest first, one occupancy bit each; a triangle next to a decoded node's
+  triangle whose circumcircle holds that node is in its hole and codes nothing.
 * :func:`~hdmesh.codec.coders.kdtrie.encode_kd_set` (mode 3): a kd-tree (Morton trie) set coder whose split
   decisions take contexts from the coarser level's nodes in each half.
 * :func:`~hdmesh.codec.coders.points.encode_point_set` (mode 2): Morton (Z-order) key gaps, no reference.
