@@ -14,12 +14,18 @@ from hypothesis import strategies as st
 
 from hdmesh.codec import canonical_hierarchy, decode, decode_stream, encode, read_info
 from hdmesh.codec.coders.holes import ORDER_BLOCK_SHIFT, live_order
-from hdmesh.codec.format import StreamHeader, _varint, parse_stream, write_stream
+from hdmesh.codec.format import StreamHeader, parse_stream, write_stream
 from hdmesh.errors import StreamCorruptError, StreamError
 from hdmesh.mesh import Frame, Hierarchy, Level
 
-from ._codec_synth import _edges, _independent, assert_every_bit_flip_rejected, cdt_rebuild, synthetic_2d, \
-    synthetic_grid_2d
+from ._codec_synth import (
+    _edges,
+    _independent,
+    assert_every_bit_flip_rejected,
+    cdt_rebuild,
+    synthetic_2d,
+    synthetic_grid_2d,
+)
 from .test_codec_roundtrip import assert_same_hierarchy
 
 
@@ -133,7 +139,7 @@ def test_forged_layer_flags_are_damage(monkeypatch):
     monkeypatch.setattr(holes, "FLAG_LOOSE", 6)  # the encoder writes flags 6 or 7
     data = encode(h, rebuild="test-cdt2d", modes=["holes"])
     monkeypatch.undo()
-    with pytest.raises(StreamCorruptError, match="layer flags [67] out of range"):
+    with pytest.raises(StreamCorruptError, match="layer flags out of range"):
         decode(data)
 
 
@@ -226,3 +232,34 @@ def test_holes_beat_triangles_on_independent_sets():
     sizes = {m: sum(len(p) for p in parse_stream(encode(h, rebuild="test-cdt2d", modes=[m], metadata=False)).layers[1:])
              for m in ("holes", "triangles")}
     assert sizes["holes"] < 0.95 * sizes["triangles"], sizes
+
+
+def test_large_mesh_path_equals_the_small_one():
+    """From 2^15 coarse triangles the decoder takes the slots from the parallel dispatcher (the encoder does
+    not try mode 6 there, a stream may): the same nodes either way."""
+    from hdmesh.codec.coders import holes
+    from hdmesh.codec.rangecoder import RangeDecoder, RangeEncoder
+    from hdmesh.kernel.api import delaunay2d
+    from hdmesh.kernel.canonical import canonical_simplices
+
+    rng = np.random.default_rng(5)
+    g = np.stack(np.meshgrid(np.arange(130), np.arange(130), indexing="ij"), -1).reshape(-1, 2) * 6
+    coarse = g + rng.integers(-1, 2, g.shape)
+    tri = canonical_simplices(np.asarray(delaunay2d(coarse), dtype=np.int64))
+    assert len(tri) >= holes.PARALLEL_MIN_ITEMS
+    t = rng.choice(len(tri), 3000, replace=False)
+    new = np.unique((coarse[tri[t, 0]] + coarse[tri[t, 1]] + coarse[tri[t, 2]]) // 3, axis=0)
+    new = new[~np.isin(new[:, 0] * 4096 + new[:, 1], coarse[:, 0] * 4096 + coarse[:, 1])]  # not coarse nodes
+    enc = RangeEncoder()
+    holes.encode_in_holes(enc, coarse, tri, new, 10)
+    data = enc.finish()
+    got = {}
+    for name, lim in (("large", holes.PARALLEL_MIN_ITEMS), ("small", 1 << 62)):
+        old = holes.PARALLEL_MIN_ITEMS
+        holes.PARALLEL_MIN_ITEMS = lim
+        try:
+            pts, _ = holes.decode_in_holes(RangeDecoder(data), coarse, tri, len(new), 10, coarse.max(axis=0))
+        finally:
+            holes.PARALLEL_MIN_ITEMS = old
+        got[name] = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+    assert np.array_equal(got["large"], new) and np.array_equal(got["small"], new)

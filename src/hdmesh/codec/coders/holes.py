@@ -23,10 +23,22 @@ from numba import njit
 from hdmesh.codec.coders.lattice import _isqrt
 from hdmesh.codec.coders.points import N_CLASSES, decode_point_set, encode_point_set
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
-from hdmesh.codec.coders.slots import _half_heights, _point_in_tri_tab, _rank_in_tri_tab
+from hdmesh.codec.coders.slots import (
+    PARALLEL_MIN_ITEMS,
+    _half_heights,
+    _point_in_tri_tab,
+    _rank_in_tri_tab,
+    _tri_slots_seq,
+)
+
 # decode_in_triangles is re-exported: the decoder takes both triangle-mode decoders from here (one import line
 # in decoder.py, which is at its size limit)
-from hdmesh.codec.coders.triangles import _nearest_d2, _slots_of, decode_in_triangles, triangle_mode_allowed
+from hdmesh.codec.coders.triangles import (
+    _nearest_d2,
+    _slots_of,
+    decode_in_triangles,
+    triangle_mode_allowed,
+)
 from hdmesh.codec.rangecoder import (
     _DOVER,
     MAX_BYTES_PER_VALUE,
@@ -271,6 +283,27 @@ def _decode_holes(st, data, P, tri, slots, r2min, multi, loose, n_new, limit):
     return 0, pts[:total], seq[:total]
 
 
+@njit(cache=True)
+def _decode_small(st, data, P, tri, n_new, limit):
+    """A small mesh's layer in one compiled call (no Python between the steps, as mode 1's
+    ``triangles._decode_small``): ``r2min`` and the flags, the slots, then :func:`_decode_holes`.
+    Statuses as there, and 4: ``r2min`` out of range, 5: the flags out of range."""
+    head = np.full((2, MODEL_WIDTH), PROB_INIT, dtype=np.int32)
+    r2min = _dec_uint(st, data, head, 0)
+    flags = _dec_uint(st, data, head, 1)
+    none = np.zeros((0, 2), dtype=np.int64)
+    if st[_DOVER] > limit:
+        return 1, none, np.zeros(0, dtype=np.int64)
+    if r2min < 1 or r2min > (1 << 54):
+        return 4, none, np.zeros(0, dtype=np.int64)
+    if flags > (FLAG_MULTI | FLAG_LOOSE):
+        return 5, none, np.zeros(0, dtype=np.int64)
+    slots = np.zeros(tri.shape[0], dtype=np.int64)
+    _tri_slots_seq(P, tri, r2min, slots)
+    return _decode_holes(st, data, P, tri, slots, r2min, (flags & FLAG_MULTI) != 0, (flags & FLAG_LOOSE) != 0,
+                         n_new, limit)
+
+
 def encode_in_holes(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) -> np.ndarray:
     """Code ``new_q`` (2D) in the coarse triangles ``tri`` (canonical, counter-clockwise) by mode 6;
     the nodes outside every triangle as a Morton set.  ``r2min`` and ``t_of`` as
@@ -326,15 +359,21 @@ def decode_in_holes(dec, coarse_q, tri, n_new, bits, span):
         raise StreamCorruptError("holes mode used where the coarse mesh is too large for it")
     if n_new > HOLES_MAX_NODES:
         raise StreamCorruptError(f"holes mode with {n_new} nodes in a layer (at most {HOLES_MAX_NODES})")
-    r2min, flags = (int(v) for v in dec.decode_uints(UIntModel(2), [0, 1]))
-    if r2min < 1 or r2min > (1 << 54):
-        raise StreamCorruptError(f"exclusion radius {r2min} out of range")
-    if flags > FLAG_MULTI | FLAG_LOOSE:
-        raise StreamCorruptError(f"holes mode: layer flags {flags} out of range")
-    slots = np.zeros(len(tri), dtype=np.int64)
-    _slots_of(coarse_q, tri, r2min, slots)
-    status, pts, seq_tri = _decode_holes(dec._st, dec._data, coarse_q, tri, slots, r2min, bool(flags & FLAG_MULTI),
-                                         bool(flags & FLAG_LOOSE), int(n_new), dec.OVERRUN_LIMIT)
+    if len(tri) < PARALLEL_MIN_ITEMS:  # r2min, flags, slots and the rest in one compiled call
+        status, pts, seq_tri = _decode_small(dec._st, dec._data, coarse_q, tri, int(n_new), dec.OVERRUN_LIMIT)
+    else:  # the slots by the parallel dispatcher between the header values and the rest
+        r2min, flags = (int(v) for v in dec.decode_uints(UIntModel(2), [0, 1]))
+        status = 4 if r2min < 1 or r2min > (1 << 54) else 5 if flags > FLAG_MULTI | FLAG_LOOSE else 0
+        if not status:
+            slots = np.zeros(len(tri), dtype=np.int64)
+            _slots_of(coarse_q, tri, r2min, slots)
+            status, pts, seq_tri = _decode_holes(dec._st, dec._data, coarse_q, tri, slots, r2min,
+                                                 bool(flags & FLAG_MULTI), bool(flags & FLAG_LOOSE), int(n_new),
+                                                 dec.OVERRUN_LIMIT)
+    if status == 4:
+        raise StreamCorruptError("exclusion radius out of range")
+    if status == 5:
+        raise StreamCorruptError("holes mode: layer flags out of range (above 3)")
     if status == 1:
         dec._exhausted()
     if status == 2:
