@@ -1,9 +1,9 @@
-"""Layer mode 6 ("holes", format 1.3) and the 1.3 provenance record.
+"""Layer mode 5 ("holes", format 1.4) and the 1.4 provenance record.
 
-Round trips forced into mode 6 on pathological 2D sets (exact grids, cocircular rings, tiny objects, a
+Round trips forced into mode 5 on pathological 2D sets (exact grids, cocircular rings, tiny objects, a
 layer that adds no node, holes that hold nodes, triangles that hold several), every level and partial
 decode equal to the encoder's; the visiting order against its definition; the version byte; damaged
-mode-6 payloads (CRCs recomputed) decode to a clear error or some hierarchy, never a crash; the
+mode-5 payloads (CRCs recomputed) decode to a clear error or some hierarchy, never a crash; the
 provenance record's field rules.
 """
 
@@ -24,6 +24,7 @@ from ._codec_synth import (
     assert_every_bit_flip_rejected,
     cdt_rebuild,
     synthetic_2d,
+    synthetic_3d,
     synthetic_grid_2d,
 )
 from .test_codec_roundtrip import assert_same_hierarchy
@@ -68,7 +69,7 @@ def _grid(g, step):
 def test_exact_grid_is_cocircular_everywhere():
     p, loop = _grid(12, 3)
     data = _roundtrip(_hierarchy(p, loop, 4, seed=1))
-    assert set(_modes(data)[1:]) == {6} and read_info(data)["version"] == "1.3"
+    assert set(_modes(data)[1:]) == {5} and read_info(data)["version"] == "1.4"
 
 
 def test_cocircular_ring_and_centre():
@@ -124,15 +125,19 @@ def test_version_byte_and_mode_refusals():
     assert read_info(encode(h, rebuild="test-cdt2d", modes=["triangles", "kd"]))["version"] == "1.0"
     d = encode(h, rebuild="test-cdt2d", modes=["holes"])
     ps = parse_stream(d)
-    assert _modes(d) == [2, 6] and read_info(d)["version"] == "1.3"
-    with pytest.raises(StreamCorruptError, match="unknown coding mode 6"):  # never a base layer
-        decode(write_stream(ps.header, [bytes([6]) + ps.layers[0][1:], ps.layers[1]], []))
-    with pytest.raises(StreamCorruptError, match="unknown coding mode 5"):
-        decode(write_stream(ps.header, [ps.layers[0], bytes([5]) + ps.layers[1][1:]], []))
+    assert _modes(d) == [2, 5] and read_info(d)["version"] == "1.4"
+    with pytest.raises(StreamCorruptError, match="unknown coding mode 5"):  # never a base layer
+        decode(write_stream(ps.header, [bytes([5]) + ps.layers[0][1:], ps.layers[1]], []))
+    with pytest.raises(StreamCorruptError, match="unknown coding mode 7"):
+        decode(write_stream(ps.header, [ps.layers[0], bytes([7]) + ps.layers[1][1:]], []))
+    d3 = encode(synthetic_3d(4, n=60, size=24, n_levels=2), rebuild="test-alpha3d", modes=["kd"])
+    p3 = parse_stream(d3)
+    with pytest.raises(StreamCorruptError, match="unknown coding mode 5"):  # never in 3D
+        decode(write_stream(p3.header, [p3.layers[0], bytes([5]) + p3.layers[1][1:]], []))
 
 
 def test_forged_layer_flags_are_damage(monkeypatch):
-    """A mode-6 layer whose flags say 4 or more (valid CRCs): refused."""
+    """A mode-5 layer whose flags say 4 or more (valid CRCs): refused."""
     import hdmesh.codec.coders.holes as holes
 
     h = synthetic_grid_2d(43, g=9, n_levels=3)  # its layers are "loose"
@@ -147,8 +152,8 @@ _STREAM = encode(synthetic_grid_2d(43, g=9, n_levels=3), rebuild="test-cdt2d", m
 _DECODED = decode(_STREAM)
 
 
-def test_stream_uses_mode6():
-    assert _modes(_STREAM)[1:] == [6, 6]
+def test_stream_uses_mode5():
+    assert _modes(_STREAM)[1:] == [5, 5]
 
 
 def test_every_single_bit_flip_is_detected():
@@ -169,8 +174,8 @@ def test_truncation_at_every_byte():
 
 @settings(max_examples=150, deadline=None)
 @given(st.data())
-def test_fuzz_mode6_payloads(data):
-    """Random changes inside a mode-6 layer, CRCs recomputed: a clear error or some hierarchy."""
+def test_fuzz_mode5_payloads(data):
+    """Random changes inside a mode-5 layer, CRCs recomputed: a clear error or some hierarchy."""
     ps = parse_stream(_STREAM)
     i = data.draw(st.integers(1, len(ps.layers) - 1))
     p = bytearray(ps.layers[i])
@@ -187,7 +192,7 @@ def test_fuzz_mode6_payloads(data):
     assert g.n_levels == _DECODED.n_levels
 
 
-# ---------------------------------------------------------------- the provenance record (format 1.3)
+# ---------------------------------------------------------------- the provenance record (format 1.4)
 def test_lean_stream_carries_a_short_provenance_record():
     h = synthetic_2d(9, size=32, n_interior=30, n_levels=2)
     lean, none = encode(h, metadata="lean"), encode(h, metadata=False)
@@ -199,7 +204,7 @@ def test_lean_stream_carries_a_short_provenance_record():
     g = decode(lean)
     assert g.meta == {"encoder": text} and g.params == {}
     assert decode(lean, metadata=False).meta == {}
-    assert read_info(lean)["version"] == "1.3" and read_info(none)["version"] == "1.0"
+    assert read_info(lean)["version"] == "1.4" and read_info(none)["version"] in ("1.0", "1.3")
 
 
 def _with_header(data, **kw):
@@ -222,7 +227,7 @@ def test_provenance_field_rules():
     hlen = int.from_bytes(bad[10:14], "little")
     bad[14 + hlen:18 + hlen] = (zlib.crc32(bytes(bad[8:14 + hlen])) & 0xFFFFFFFF).to_bytes(4, "little")
     bad[-4:] = (zlib.crc32(bytes(bad[:-4])) & 0xFFFFFFFF).to_bytes(4, "little")
-    with pytest.raises(StreamCorruptError, match="provenance flag needs format 1.3"):
+    with pytest.raises(StreamCorruptError, match="provenance flag needs format 1.4"):
         decode(bytes(bad))
 
 
@@ -236,7 +241,7 @@ def test_holes_beat_triangles_on_independent_sets():
 
 def test_large_mesh_path_equals_the_small_one():
     """From 2^15 coarse triangles the decoder takes the slots from the parallel dispatcher (the encoder does
-    not try mode 6 there, a stream may): the same nodes either way."""
+    not try mode 5 there, a stream may): the same nodes either way."""
     from hdmesh.codec.coders import holes
     from hdmesh.codec.rangecoder import RangeDecoder, RangeEncoder
     from hdmesh.kernel.api import delaunay2d

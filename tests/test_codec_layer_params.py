@@ -51,7 +51,9 @@ def test_every_alpha_kind_round_trips_in_binary(metadata):
     h = alpha_modes_hierarchy(3)
     data = encode(h, metadata=metadata)
     info = read_info(data)
-    assert info["version"] == ("1.3" if metadata == "lean" else "1.2")  # 1.3: the lean provenance record
+    uses_6 = 6 in {p[0] for p in parse_stream(data).layers}  # mode 6 (kd box) makes it 1.3
+    # 1.4: the lean provenance record
+    assert info["version"] == ("1.4" if metadata == "lean" else "1.3" if uses_6 else "1.2")
     g = decode(data)
     assert _meshes(g) == _meshes(decode(encode(h, metadata="full")))
     for lv, want in zip(g.levels, ["local", "fixed", "global", "hull"]):
@@ -145,7 +147,7 @@ def test_a_mask_cut_short_is_damage_not_a_hang():
 
 
 def test_the_flag_is_refused_outside_alpha3d_and_below_1_2():
-    data = encode(alpha_modes_hierarchy(10), metadata="none")
+    data = encode(alpha_modes_hierarchy(10), metadata="none", modes=["children", "morton", "kd", "faces"])
     assert data[9] == 2
     old = bytearray(data)
     old[9] = 1  # say 1.1: the header CRC covers the minor, so recompute it
@@ -162,3 +164,23 @@ def test_informative_keys_join_the_binary_fields():
     g = decode(encode(h, metadata="full"))
     want = h.levels[0].info["alpha"]
     assert same_json(g.levels[0].info["alpha"], want)
+
+
+def test_mask_flags_with_the_callers_neighbours_equal_the_matched_ones():
+    """The decoder hands CodedMask.flags the face neighbours its tetrahedralization carries; renumbered into
+    mask order they must give the flags that matching the faces again gives (every tetrahedron's set of
+    neighbours, the hull's -1)."""
+    from hdmesh.codec.coders.alpha_params import CodedMask, pack_alpha, unpack_alpha
+    from hdmesh.kernel.tetrahedralize import tetrahedralize_with_neighbors
+
+    h = ball_mask_hierarchy(7, n=500, size=36, n_levels=2)
+    for lv in h.levels:
+        pts = np.ascontiguousarray(h.points[lv.node_ids] - h.points.min(axis=0))
+        full, nb = tetrahedralize_with_neighbors(pts)
+        block = pack_alpha(lv.info["alpha"], pts, full, 6.0)
+        desc = unpack_alpha(block, "test")
+        coded = desc["keep"]
+        assert isinstance(coded, CodedMask)
+        a = coded.flags(pts, full)
+        b = coded.flags(pts, full, neighbors=nb)
+        assert np.array_equal(a, b) and a.any() and not a.all()

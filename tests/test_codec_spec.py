@@ -77,9 +77,9 @@ def read_container(data):
     rebuild = h.take(h.varint()).decode("ascii")
     raw = h.take(h.varint())
     meta = json.loads(zlib.decompress(raw)) if raw else {}
-    if flags & 8:  # 1.3: the provenance record
+    if flags & 8:  # 1.4: the provenance record
         text = h.take(h.varint())
-        assert minor >= 3 and 1 <= len(text) <= 255 and all(0x20 <= x <= 0x7E for x in text) and "meta" not in meta
+        assert minor >= 4 and 1 <= len(text) <= 255 and all(0x20 <= x <= 0x7E for x in text) and "meta" not in meta
         meta["meta"] = {"encoder": text.decode("ascii")}
     layers = []
     for _ in range(L):
@@ -233,6 +233,71 @@ def kd_set(rc, n, refs, d, bits):
     return out
 
 
+def kd_box(rc, n, refs, d, span):
+    """Section 6.12 (mode 6)."""
+    flags = [BM(d).get(rc, a) for a in range(d)] if d else []
+    if n == 0:
+        return []
+    um, tables = UM(1 + d), [None] * d
+    for a in range(d):
+        if flags[a]:
+            K = sorted({r[a] for r in refs})
+            F = span[a] + 1 - len(K)
+            m = um.get(rc, 0)
+            assert m <= min(n, F)
+            free = [v for v in range(span[a] + 1) if v not in set(K)]
+            f, new = -1, []
+            for _ in range(m):
+                f = f + 1 + um.get(rc, 1 + a)
+                assert f < F
+                new.append(free[f])
+            tables[a] = sorted(set(K) | set(new))
+            assert tables[a]
+    L = [len(tables[a]) if flags[a] else span[a] + 1 for a in range(d)]
+    R = [tuple(tables[a].index(r[a]) if flags[a] else r[a] for a in range(d)) for r in refs]
+    bm, um2, out = BM(928), UM(32), []
+
+    def walk(lo, ln, c, rs):
+        if all(x == 1 for x in ln):
+            assert c == 1
+            out.append(tuple(lo))
+            return
+        x = max(range(d), key=lambda a: (ln[a], -a))
+        k = sum(v > 1 for v in ln)
+        ncls = min(bitlen(c) - 2, 7) if c >= 2 else 0
+        if c >= 8 and k >= 2 and bm.get(rc, 912 + ncls):
+            others = [a for a in range(d) if a != x and ln[a] > 1]
+            x = sorted(a for a in range(d) if a != x)[bm.get(rc, 920 + ncls)] if k == 3 else others[0]
+        h = ln[x] // 2
+        cut = lo[x] + h
+        left, right = [r for r in rs if r[x] < cut], [r for r in rs if r[x] >= cut]
+        cl, cr = len(left), len(right)
+        rcls = 0 if cl == cr == 0 else 1 if cr == 0 else 2 if cl == 0 else 3 if cl > cr else 4 if cl < cr else 5
+        if c == 1:
+            nl = 1 - bm.get(rc, 816 + rcls * 16 + min(bitlen(ln[x]), 15))
+        else:
+            vcls = min(max(sum(bitlen(v - 1) for v in ln) - bitlen(c), 0), 15)
+            if bm.get(rc, (rcls * 8 + ncls) * 16 + vcls):
+                nl = c if bm.get(rc, 768 + rcls * 8 + ncls) else 0
+            elif c == 2:
+                nl = 1
+            else:
+                pred = min(max((c * (cl + 1) + (cl + cr + 2) // 2) // (cl + cr + 2), 1), c - 1)
+                nl = pred + um2.sget(rc, (cl + cr > 0) * 16 + min(bitlen(c), 15))
+                assert 1 <= nl <= c - 1
+        lat = 1
+        for a in range(d):
+            lat *= ln[a] if a != x else 1
+        assert nl <= lat * h and c - nl <= lat * (ln[x] - h)
+        if nl:
+            walk(lo, ln[:x] + [h] + ln[x + 1:], nl, left)
+        if c - nl:
+            walk(lo[:x] + [cut] + lo[x + 1:], ln[:x] + [ln[x] - h] + ln[x + 1:], c - nl, right)
+
+    walk([0] * d, L, n, R)
+    return [tuple(tables[a][p[a]] if flags[a] else p[a] for a in range(d)) for p in out]
+
+
 def allowed_points(P, t, r2):
     (ax, ay), (bx, by), (cx, cy) = (P[i] for i in t)
     out = []
@@ -262,7 +327,7 @@ def triangles(rc, n, P, T, bits):
 
 
 def holes(rc, n, P, T, bits):
-    """Section 6.12 (mode 6, format 1.3)."""
+    """Section 6.13 (mode 5, format 1.4)."""
     hm = UM(2)
     r2, flags = hm.get(rc, 0), hm.get(rc, 1)
     assert 1 <= r2 and flags <= 3
@@ -468,6 +533,8 @@ def read_stream(data, meshes):
                 inner = morton_set(rc, n_int, d, bits)
             elif mode == 3:
                 inner = kd_set(rc, n_int, lp_nodes, d, bits)
+            elif mode == 6:
+                inner = kd_box(rc, n_int, lp_nodes, d, c["span"])
             else:
                 idx = {p: j for j, p in enumerate(lp_nodes)}
                 lloops = [np.array([idx[p] for p in ch]) for ch in chains]
@@ -502,13 +569,15 @@ def read_stream(data, meshes):
             elif mode == 1:
                 T = meshes[i - 1]
                 inner, tri_of = triangles(rc, n_int, q, T, bits)
-            elif mode == 6:
+            elif mode == 5:
                 assert d == 2
                 inner, tri_of = holes(rc, n_int, q, meshes[i - 1], bits)
             elif mode == 2:
                 inner = morton_set(rc, n_int, d, bits)
             elif mode == 3:
                 inner = kd_set(rc, n_int, q, d, bits)
+            elif mode == 6:
+                inner = kd_box(rc, n_int, q, d, c["span"])
             else:
                 assert mode == 4 and d == 3
                 inner = faces4(rc, n_int, q, meshes[i - 1], bits)
@@ -517,7 +586,7 @@ def read_stream(data, meshes):
             for j in range(len(inner)):
                 if mode == 0:
                     kinds.append(3 + flags[parents[j]])
-                elif mode in (1, 6) and j < len(tri_of):
+                elif mode in (1, 5) and j < len(tri_of):
                     kinds.append(3 + flags[tri_of[j][0]])
                 else:
                     kinds.append(6)

@@ -124,7 +124,7 @@ class StreamHeader:
     rebuild: str
     meta: dict = field(default_factory=dict)  # {"params", "meta", "levels_info" (coarsest first)}
     stream_length: int = 0
-    #: format 1.3's provenance record (FLAG_PROVENANCE): decoded as ``meta["meta"]["encoder"]``
+    #: format 1.4's provenance record (FLAG_PROVENANCE): decoded as ``meta["meta"]["encoder"]``
     provenance: str = ""
 
     @property

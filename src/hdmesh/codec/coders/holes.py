@@ -1,4 +1,4 @@
-"""Mode 6, holes (2D enhancement layers, format 1.3; docs/stream.md 6.12): the triangle coder
+"""Mode 5, holes (2D enhancement layers, format 1.4; docs/stream.md 6.13): the triangle coder
 (mode 1, :mod:`hdmesh.codec.coders.triangles`) with the holes of the coarser mesh made explicit.
 
 A removed node ``v`` of an independent set (paper 2.1) leaves a hole: inserting it back into the
@@ -69,12 +69,12 @@ FLAG_MULTI, FLAG_LOOSE = 1, 2
 N_OWNERS = 2
 
 
-#: the encoder tries mode 6 only on layers whose coarse level has at most this many triangles: its decoding walks
+#: the encoder tries mode 5 only on layers whose coarse level has at most this many triangles: its decoding walks
 #: the triangles out of memory order and costs about 2x mode 1's counts and ranks a layer (measured at 10^5 nodes:
 #: 16.6 against 8.4 ms for the finest layer's 151k triangles, one thread), which would add about 15% to the
 #: 10^5-node decode; the benchmark's 2,000-node objects (at most 3,000 triangles a layer) are far below it
 HOLES_MAX_TRIANGLES = 1 << 15
-#: owners are int32 indices: a layer of more nodes is not coded in mode 6
+#: owners are int32 indices: a layer of more nodes is not coded in mode 5
 HOLES_MAX_NODES = (1 << 31) - 1
 #: the visiting order sorts the triangles by slots within blocks of ``2**ORDER_BLOCK_SHIFT`` consecutive indices
 #: (the canonical order sweeps the domain by the triangles' smallest node id): a block's triangles and nodes
@@ -305,7 +305,7 @@ def _decode_small(st, data, P, tri, n_new, limit):
 
 
 def encode_in_holes(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) -> np.ndarray:
-    """Code ``new_q`` (2D) in the coarse triangles ``tri`` (canonical, counter-clockwise) by mode 6;
+    """Code ``new_q`` (2D) in the coarse triangles ``tri`` (canonical, counter-clockwise) by mode 5;
     the nodes outside every triangle as a Morton set.  ``r2min`` and ``t_of`` as
     :func:`~hdmesh.codec.coders.triangles.encode_in_triangles` takes them.  Returns each new node's
     triangle (-1: outside).  The layer is coded "loose" (:data:`FLAG_LOOSE`) only where a node lies in
