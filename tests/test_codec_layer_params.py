@@ -52,7 +52,8 @@ def test_every_alpha_kind_round_trips_in_binary(metadata):
     data = encode(h, metadata=metadata)
     info = read_info(data)
     uses_6 = 6 in {p[0] for p in parse_stream(data).layers}  # mode 6 (kd box) makes it 1.3
-    assert info["version"] == ("1.3" if uses_6 else "1.2")
+    # 1.4: the lean provenance record
+    assert info["version"] == ("1.4" if metadata == "lean" else "1.3" if uses_6 else "1.2")
     g = decode(data)
     assert _meshes(g) == _meshes(decode(encode(h, metadata="full")))
     for lv, want in zip(g.levels, ["local", "fixed", "global", "hull"]):

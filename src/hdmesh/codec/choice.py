@@ -101,7 +101,9 @@ class LayerInputs:
         """:func:`hdmesh.codec.coders.tri_locate.locate_in_triangles` of the new nodes (2D)."""
         from hdmesh.codec.coders.tri_locate import locate_in_triangles
 
-        return locate_in_triangles(self.coarse_q, tri, self.new_q, self.coarse_box)
+        if getattr(self, "_located", (None,))[0] is not tri:  # modes 6 and 1 read the same location
+            self._located = (tri, locate_in_triangles(self.coarse_q, tri, self.new_q, self.coarse_box))
+        return self._located[1]
 
     def keys(self):
         """Morton keys of the coarse and of the new nodes (the kd, Morton and faces coders'):

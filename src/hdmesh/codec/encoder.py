@@ -17,6 +17,7 @@ from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
+from hdmesh.codec.coders.holes import HOLES_MAX_NODES, HOLES_MAX_TRIANGLES, encode_in_holes
 from hdmesh.codec.coders.kdbox import encode_kdbox, worth_coding as kdbox_worth
 from hdmesh.codec.coders.kdtrie import encode_kd_set
 from hdmesh.codec.coders.points import box_bits, encode_point_set
@@ -28,7 +29,8 @@ from hdmesh.codec.rangecoder import BitModel, RangeEncoder
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
                                  FLAG_LAYER_PARAMS, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
-                                 MODE_KDBOX, MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE, misc_model)
+                                 MODE_HOLES, MODE_KDBOX, MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE,
+                                 misc_model)
 from hdmesh.errors import HdmeshError, InputError
 from hdmesh.kernel.canonical import canonical_simplices
 from hdmesh.kernel.incremental2d import Unsupported
@@ -147,7 +149,8 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         ``"none"`` (or False): only the info keys the rebuild method reads (3D:
         ``alpha``), the smallest stream that still rebuilds every mesh exactly.
         ``"lean"`` (the command line's default): ``"none"`` plus a small
-        provenance record in ``meta`` (``{"encoder": "hdmesh X.Y.Z"}``).
+        provenance record, decoded as ``meta`` (``{"encoder": "hdmesh X.Y.Z"}``; a short
+        text field of the header, format 1.4).
     rebuild : str, optional
         Name of the mesh rebuild method (default ``"cdt2d"`` / ``"alpha3d"``,
         the builders' own ``level_simplices``); see :mod:`hdmesh.codec.registry`.
@@ -156,7 +159,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         simplices before writing (costs a full decode).
     modes : sequence of str, optional
         Restrict the per-layer coders to these (``"children"``, ``"triangles"``,
-        ``"morton"``, ``"kd"``; default: all, the smallest wins); for tests and
+        ``"holes"``, ``"morton"``, ``"kd"``, ``"faces"``; default: all, the smallest wins); for tests and
         analysis.  The base layer falls back to ``"morton"`` if none applies.
     progress : callable(phase, done, total), optional
         Called as the layers are coded (``phase = "layers"``, coarsest first); the command line draws
@@ -186,7 +189,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     allowed = None
     if modes is not None:
         names = {"children": MODE_CHILDREN, "triangles": MODE_TRIANGLES, "morton": MODE_MORTON, "kd": MODE_KD,
-                 "faces": MODE_FACES, "kdbox": MODE_KDBOX}
+                 "faces": MODE_FACES, "holes": MODE_HOLES, "kdbox": MODE_KDBOX}
         try:
             allowed = {names[m] for m in modes}
         except (KeyError, TypeError):
@@ -218,10 +221,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     if binary:
         _check_alpha(cf)  # each layer's block is packed in the loop, from the incremental full meshes
     meta = _metadata(c, cf, mode == "full", rebuild, binary)
-    if mode == "lean":
+    provenance = ""
+    if mode == "lean":  # format 1.4: a short text field of the header, not zlib'd JSON (13 bytes instead of 43)
         from hdmesh._version import __version__
 
-        meta["meta"] = {"encoder": f"hdmesh {__version__}"}
+        provenance = f"hdmesh {__version__}"
     try:
         pack_metadata(meta)  # what the header will hold: refused now, not after coding every layer
     except ValueError as exc:
@@ -256,8 +260,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
             candidates = [MODE_CHILDREN, MODE_MORTON, MODE_KD]
             if tri is not None and dim == 2 and triangle_mode_allowed(q[:cf[i - 1].n_nodes], tri):
                 ext = np.prod(boxes[i - 1][1] - boxes[i - 1][0] + 1)
-                if ext <= TRI_RASTER_MAX:
-                    candidates.insert(0, MODE_TRIANGLES)
+                if ext <= TRI_RASTER_MAX:  # holes after triangles: a stream is 1.4 only where mode 5 is smaller
+                    small = len(tri) <= HOLES_MAX_TRIANGLES and n_new <= HOLES_MAX_NODES
+                    candidates[:0] = [MODE_TRIANGLES, MODE_HOLES] if small else [MODE_TRIANGLES]
             if tri is not None and dim == 3 and faces_mode_allowed(q[:cf[i - 1].n_nodes], tri, bits):
                 candidates.append(MODE_FACES)  # last: on a tie the 1.0 modes win (the stream stays 1.0)
             if dim == 3 and kdbox_worth(q[cf[i - 1].n_nodes:lv.n_nodes], q[:cf[i - 1].n_nodes], span):
@@ -323,7 +328,7 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
         scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
         bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
-        meta=meta)
+        meta=meta, provenance=provenance)
     data = write_stream(header, layers, sections)
     if verify:
         _verify(canonical_hierarchy(h), rebuild)
@@ -548,8 +553,9 @@ def _encode_interior(enc, q, coarse: Level, interior, ctx_bits, mode: int, tri, 
     if mode == MODE_CHILDREN:
         order, parent = encode_children(enc, q[:nc], q[interior], inputs.spacing(), inputs.parent())
         ctx_bits[interior[order]] = CTX_CHILD + cflag[parent]
-    elif mode == MODE_TRIANGLES:
-        t_of = encode_in_triangles(enc, q[:nc], tri, q[interior], bits, inputs.r2min(), inputs.locate(tri))
+    elif mode in (MODE_TRIANGLES, MODE_HOLES):
+        coder = encode_in_holes if mode == MODE_HOLES else encode_in_triangles
+        t_of = coder(enc, q[:nc], tri, q[interior], bits, inputs.r2min(), inputs.locate(tri))
         ctx_bits[interior] = np.where(t_of >= 0, CTX_CHILD + cflag[tri[np.maximum(t_of, 0), 0]], CTX_NEW)
     elif mode == MODE_KD:
         kq, kn, _ = inputs.keys()

@@ -10,10 +10,10 @@ from __future__ import annotations
 from hdmesh.codec.rangecoder import UIntModel
 
 MAGIC = b"\x89HDM\r\n\x1a\n"
-VERSION = (1, 3)
-#: layer mode 4 (3D "faces") is format 1.1, mode 6 ("kdbox") 1.3; a stream without them is written as 1.0
-#: (readable by 1.0 decoders), or 1.2 with FLAG_LAYER_PARAMS
-MINOR_BY_MODE = {4: 1, 6: 3}
+VERSION = (1, 4)
+#: layer mode 4 (3D "faces") is format 1.1, mode 6 ("kdbox") 1.3, mode 5 (2D "holes") 1.4; a stream without
+#: them is written as 1.0 (readable by 1.0 decoders), or 1.2 with FLAG_LAYER_PARAMS, 1.4 with FLAG_PROVENANCE
+MINOR_BY_MODE = {4: 1, 5: 4, 6: 3}
 END_TAG = b"HEND"
 #: flag bit 0: each layer carries the level's is_boundary flags (else: derived from the loops)
 FLAG_BOUNDARY_STORED = 1
@@ -24,7 +24,12 @@ FLAG_FRAME_IDENTITY = 2
 FLAG_LAYER_PARAMS = 4
 #: the least minor version a stream with FLAG_LAYER_PARAMS is written as
 LAYER_PARAMS_MINOR = 2
-KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS
+#: flag bit 3 (format 1.4): the header ends with a provenance record, a short ASCII text (the lean stream's
+#: ``meta = {"encoder": "hdmesh X.Y.Z"}``: 13 bytes instead of 43 of zlib'd JSON)
+FLAG_PROVENANCE = 8
+PROVENANCE_MINOR = 4
+MAX_PROVENANCE = 255
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS | FLAG_PROVENANCE
 #: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
 NODES_PER_BYTE = 64
 MAX_NODES = 2**32 - 1
@@ -44,6 +49,12 @@ MODE_NAMES = {MODE_CHILDREN: "children", MODE_TRIANGLES: "triangles", MODE_MORTO
 MODE_KDBOX = 6
 MODE_NAMES[MODE_KDBOX] = "kdbox"
 KD_MODES = (MODE_KD, MODE_KDBOX)
+#: mode 5 (format 1.4, 2D enhancement layers): mode 1 with the coarse mesh's holes (docs/stream.md 6.13)
+MODE_HOLES = 5
+MODE_NAMES[MODE_HOLES] = "holes"
+#: the modes that code a layer's nodes inside the coarse level's triangles (2D): the decoder needs that
+#: level's triangles before the layer, and locates the nodes in them
+TRIANGLE_MODES = (MODE_TRIANGLES, MODE_HOLES)
 
 
 def misc_model() -> UIntModel:
