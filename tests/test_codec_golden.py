@@ -62,6 +62,8 @@ CASES = {
     "grid2d-holes-1.4": (lambda: synthetic_grid_2d(41), "test-cdt2d", {"modes": ["holes"]}),
     "hole2d-lean-1.4": (lambda: synthetic_2d(22, size=48, n_interior=60, n_levels=4, holes=True), "test-cdt2d",
                         {"metadata": "lean", "modes": MODES_1_0}),
+    # format 1.4: linked masks (FLAG_MASK_PARENT): each finer mask coded with the coarser one's flags
+    "ball3d-linked-masks-1.4": (lambda: ball_mask_hierarchy(51, n=160, size=24), "alpha3d", {"modes": OLD_3D}),
 }
 
 
@@ -87,6 +89,10 @@ def test_legacy_streams_still_decode(name):
 def test_golden_stream_bytes(name, monkeypatch):
     make, rebuild, opts = CASES[name]
     monkeypatch.setattr("hdmesh._version.__version__", "0.1.0")  # the provenance record's text
+    if name.endswith("-1.2"):  # masks as format 1.2 wrote them (linked masks are format 1.4)
+        monkeypatch.setattr("hdmesh.codec.encoder.LINK_MASKS", False)
+    if "linked" in name:  # linked even where that is not smaller (a small synthetic mask)
+        monkeypatch.setattr("hdmesh.codec.encoder.LINK_MASKS", "always")
     data = encode(make(), rebuild=rebuild, **opts)
     path = GOLDEN / f"{name}.hdm"
     if os.environ.get("HDMESH_REGEN_GOLDEN"):

@@ -184,3 +184,49 @@ def test_mask_flags_with_the_callers_neighbours_equal_the_matched_ones():
         a = coded.flags(pts, full)
         b = coded.flags(pts, full, neighbors=nb)
         assert np.array_equal(a, b) and a.any() and not a.all()
+
+
+def _with_minor(data, minor):
+    """``data`` with its minor version byte replaced, the header and trailer CRCs recomputed."""
+    old = bytearray(data)
+    old[9] = minor
+    hl = struct.unpack_from("<I", old, 10)[0]
+    struct.pack_into("<I", old, 14 + hl, zlib.crc32(bytes(old[8:14 + hl])) & 0xFFFFFFFF)
+    body = bytes(old[:-4])
+    return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
+
+
+def test_linked_masks_round_trip_on_every_level_path(monkeypatch):
+    """Format 1.4 (FLAG_MASK_PARENT): each finer mask is coded with the coarser mask's flags; the incremental
+    path, the from-scratch builds and the finest-first local derivation (which must decode the coarser masks
+    first) all give the encoder's meshes, and partial decodes too."""
+    from hdmesh.codec.levels import level_paths, rebuild_only
+    from hdmesh.codec.syntax import FLAG_MASK_PARENT
+
+    h = ball_mask_hierarchy(12, n=500, size=36)
+    chosen = encode(h, metadata="none")
+    monkeypatch.setattr("hdmesh.codec.encoder.LINK_MASKS", "always")
+    data = encode(h, metadata="none")
+    assert parse_stream(data).header.flags & FLAG_MASK_PARENT and read_info(data)["version"] == "1.4"
+    want = _meshes(decode(encode(h, metadata="full")))
+    assert _meshes(decode(data)) == want
+    with rebuild_only():
+        assert _meshes(decode(data)) == want
+    with level_paths(incremental3d=False):
+        assert _meshes(decode(data)) == want
+    for k in range(1, h.n_levels):
+        assert _meshes(decode_stream(data, levels=k).hierarchy) == want[h.n_levels - k:]
+    monkeypatch.setattr("hdmesh.codec.encoder.LINK_MASKS", False)
+    unlinked = encode(h, metadata="none")
+    assert not parse_stream(unlinked).header.flags & FLAG_MASK_PARENT and unlinked[9] < 4
+    assert _meshes(decode(unlinked)) == want
+    # the encoder's choice: the smaller (a small mask's 144 contexts can learn too slowly to pay)
+    assert chosen == (data if len(data) < len(unlinked) else unlinked)
+
+
+def test_linked_masks_below_1_4_are_damage(monkeypatch):
+    monkeypatch.setattr("hdmesh.codec.encoder.LINK_MASKS", "always")
+    data = encode(ball_mask_hierarchy(13, n=300, size=30), metadata="none")
+    assert data[9] == 4
+    with pytest.raises(StreamCorruptError, match="linked-masks flag needs format 1.4"):
+        decode_stream(_with_minor(data, 3))

@@ -457,8 +457,9 @@ def circumradius_within(P, t, a):
     return f.denominator ** 2 * dot(n, n) <= 4 * f.numerator ** 2 * D * D
 
 
-def mask_flags(block, P, full):
-    """6.11: the flags of a mask over the full tetrahedra ``full`` of points ``P`` (tuples)."""
+def mask_flags(block, P, full, parent=None):
+    """6.11: the flags of a mask over the full tetrahedra ``full`` of points ``P`` (tuples); ``parent``: a
+    linked mask's coarser level, its full tetrahedra (as sorted point tuples) -> flag (format 1.4)."""
     ref = struct.unpack("<d", block[:8])[0]
     rank = {p: r for r, p in enumerate(sorted(P))}
     tets = sorted(full, key=lambda t: sorted(rank[P[v]] for v in t))
@@ -466,19 +467,21 @@ def mask_flags(block, P, full):
     for j, t in enumerate(tets):
         for k in range(4):
             owner.setdefault(tuple(sorted(t[:k] + t[k + 1:])), []).append(j)
-    rc, probs, flags = RC(block[8:]), [1024] * 48, []
+    rc, probs, flags = RC(block[8:]), [1024] * (48 if parent is None else 144), []
     for j, t in enumerate(tets):
         near = [o for k in range(4) for o in owner[tuple(sorted(t[:k] + t[k + 1:]))] if o != j]
         hull = int(any(len(owner[tuple(sorted(t[:k] + t[k + 1:]))]) == 1 for k in range(4)))
         cls = next((c for c, r in ((0, ref / 2), (1, ref), (2, 2 * ref)) if circumradius_within(P, t, r)), 3)
         kept = sum(flags[o] for o in near if o < j)
         dropped = sum(1 - flags[o] for o in near if o < j)
-        flags.append(rc.bit(probs, ((cls * 2 + hull) * 3 + min(kept, 2)) * 2 + (dropped > 0)))
+        ctx = ((cls * 2 + hull) * 3 + min(kept, 2)) * 2 + (dropped > 0)
+        up = None if parent is None else parent.get(tuple(sorted(P[v] for v in t)))
+        flags.append(rc.bit(probs, ctx if up is None else 48 + 2 * ctx + up))
     assert rc.pos - len(block[8:]) <= 8  # 6.11: at most 8 zero bytes past the end
-    return {tuple(sorted(P[v] for v in t)) for t, f in zip(tets, flags) if f}
+    return {tuple(sorted(P[v] for v in t)): f for t, f in zip(tets, flags)}
 
 
-def alpha_block(block, P):
+def alpha_block(block, P, parent=None):
     """6.11: the alpha description of a layer's params block (a mask as its set of kept tetrahedra,
     each a sorted tuple of points; the full tetrahedra come from the kernel, like the meshes)."""
     kind = block[0]
@@ -503,7 +506,8 @@ def alpha_block(block, P):
     from hdmesh.kernel import delaunay3d
 
     full = [tuple(t) for t in delaunay3d(np.array(P)).tolist()]
-    return {"mode": "mask", "kept": mask_flags(block[1:], P, full)}
+    flags = mask_flags(block[1:], P, full, parent)
+    return {"mode": "mask", "kept": {t for t, f in flags.items() if f}, "flags": flags}
 
 
 def read_stream(data, meshes):
@@ -621,7 +625,10 @@ def read_stream(data, meshes):
             flags = tets_flags(meshes[i], len(q))
         alpha = None
         if block is not None:
-            alpha = alpha_block(block, [tuple(int(x) for x in np.add(p, c["bmin"])) for p in q])
+            # 6.11, format 1.4: a mask after a mask is linked to it (FLAG_MASK_PARENT)
+            prev = levels[-1][3] if levels else None
+            parent = prev["flags"] if c["flags"] & 16 and prev is not None and prev["mode"] == "mask" else None
+            alpha = alpha_block(block, [tuple(int(x) for x in np.add(p, c["bmin"])) for p in q], parent)
         levels.append((len(q), [list(lp) for lp in loops], list(flags), alpha))
     pts = np.array(q) + np.array(c["bmin"])
     return pts, levels, c

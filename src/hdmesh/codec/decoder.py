@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hdmesh.codec.coders.alpha_params import CodedMask, layer_alpha
+from hdmesh.codec.coders.alpha_params import CodedMask, layer_alpha, link_masks
 from hdmesh.codec.coders.chains import decode_chains, decode_loop_refinement, loop_segments_of
 from hdmesh.codec.coders.children import decode_children
 from hdmesh.codec.coders.faces import decode_on_faces
@@ -35,8 +35,8 @@ from hdmesh.codec.limits import DecodeLimits, check_stream, repeated_levels
 from hdmesh.codec.rangecoder import BitModel, RangeDecoder
 from hdmesh.codec.registry import get_rebuilder, info_problem, rebuild_info_keys
 from hdmesh.codec.syntax import (FLAG_LAYER_PARAMS, CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, DEFAULT_MAX_LOOPS,
-                                 FLAG_BOUNDARY_STORED, MAX_LEVELS, KD_MODES, MODE_CHILDREN, MODE_FACES, MODE_MORTON,
-                                 MODE_HOLES, MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, TRIANGLE_MODES, misc_model)
+                                 FLAG_BOUNDARY_STORED, FLAG_MASK_PARENT, MAX_LEVELS, KD_MODES, MODE_CHILDREN,
+                                 MODE_FACES, MODE_MORTON, MODE_HOLES, MODE_NAMES, MODE_TRIANGLES, N_BIT_CTX, TRIANGLE_MODES, misc_model)
 from hdmesh.errors import (HdmeshError, OptionError, StreamCorruptError, StreamError, StreamLimitError,
                            StreamTruncatedError)
 from hdmesh.kernel.canonical import as_canonical
@@ -342,6 +342,8 @@ def _layer_alpha(ps, infos, todo):
     for i in range(todo):
         extra = out[i].get("alpha")
         out[i]["alpha"] = {**(extra if isinstance(extra, dict) else {}), **layer_alpha(ps.layers[i], f"layer {i}")}
+    if ps.header.flags & FLAG_MASK_PARENT:  # 1.4: a mask after a mask takes its flags as contexts (6.11)
+        link_masks([x.get("alpha") for x in out[:todo]], ps.header.counts)
     return out
 
 

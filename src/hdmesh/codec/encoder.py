@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from hdmesh.codec.choice import LayerInputs, choose_payload
-from hdmesh.codec.coders.alpha_params import informative_part, pack_alpha
+from hdmesh.codec.coders.alpha_params import informative_part, mask_rows, pack_alpha
 from hdmesh.codec.coders.chains import encode_chain, encode_loop_refinement
 from hdmesh.codec.coders.children import encode_children
 from hdmesh.codec.coders.faces import NotApplicable, encode_on_faces, faces_mode_allowed
@@ -28,7 +28,8 @@ from hdmesh.codec.levels import get_incremental
 from hdmesh.codec.rangecoder import BitModel, RangeEncoder
 from hdmesh.codec.registry import default_rebuild_name, get_rebuilder, rebuild_info_keys
 from hdmesh.codec.syntax import (CTX_BASE, CTX_CHILD, CTX_LOOP, CTX_NEW, CTX_OLD, FLAG_BOUNDARY_STORED,
-                                 FLAG_LAYER_PARAMS, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES, MODE_CHILDREN, MODE_FACES, MODE_KD,
+                                 FLAG_LAYER_PARAMS, FLAG_MASK_PARENT, MAX_COORD_SPAN, MAX_KEY_BITS, MAX_NODES,
+                                 MODE_CHILDREN, MODE_FACES, MODE_KD,
                                  MODE_HOLES, MODE_KDBOX, MODE_MORTON, MODE_TRIANGLES, N_BIT_CTX, NODES_PER_BYTE,
                                  misc_model)
 from hdmesh.errors import HdmeshError, InputError
@@ -246,6 +247,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
     layers = []
     tri = coarse_full = None
     masks = binary and any(lv.info["alpha"]["mode"] == "mask" for lv in cf)
+    # format 1.4: a mask level after a mask level is coded with that level's flags as contexts (6.11)
+    linked = LINK_MASKS and binary and any(a.info["alpha"]["mode"] == b.info["alpha"]["mode"] == "mask"
+                                           for a, b in zip(cf, cf[1:]))
+    mask_parent = None
+    plain_layers = []  # with linked masks: the layers as format 1.2 codes them, kept where they are smaller
     incremental = get_incremental(rebuild) if (func is not None or func3 is not None or masks) else None
     tick = progress or (lambda *a: None)
     boxes = _prefix_boxes(q, [lv.n_nodes for lv in cf])
@@ -278,8 +284,14 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         else:
             ctx0, interior = _enhancement_prefix(pre, q, cf[i - 1], lv)
             inputs = LayerInputs(q[:cf[i - 1].n_nodes], q[interior], bits, coarse_full, boxes[i - 1], boxes[i])
+        alt_block = None  # a linked mask's block coded without its parent: the stream-wide choice below
         if binary:
-            packed, incremental = _layer_params(c, lv, q, incremental)
+            parent = mask_parent if linked else None
+            packed, incremental, rows = _layer_params(c, lv, q, incremental, parent)
+            if parent is not None and rows is not None:
+                alt = _layer_params(c, lv, q, incremental)[0]
+                alt_block = _varint(len(alt)) + alt
+            mask_parent = rows
             block = _varint(len(packed)) + packed
         else:
             block = b""
@@ -305,6 +317,11 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         best = choose_payload(candidates, code, inputs, dim)
         need = -(-n_new // NODES_PER_BYTE)
         layers.append(best + b"\x00" * max(0, need - len(best)))
+        if linked:  # the same layer with its mask unlinked (every mode codes the block first, as is)
+            if alt_block is not None:
+                head = 1 + len(_varint(n_new))
+                best = best[:head] + alt_block + best[head + len(block):]
+            plain_layers.append(best + b"\x00" * max(0, need - len(best)))
         rebuild_func = func if func is not None else func3
         if rebuild_func is not None and i < len(cf) - 1:
             # the decoder predicts from the REBUILT coarse mesh (2D triangles, mode 4's tetrahedra), so the
@@ -323,8 +340,12 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
                 tri = canonical_simplices(np.asarray(rebuild_func(c.points, lv.node_ids, lv.loops, lv.info),
                                                      dtype=np.int64))
     tick("layers", len(cf), len(cf))
+    if linked and LINK_MASKS != "always" and sum(map(len, plain_layers)) <= sum(map(len, layers)):
+        # linked contexts learn from fewer tetrahedra each: on small masks they can cost more than they save
+        layers, linked = plain_layers, False
     header = StreamHeader(
-        dim=dim, flags=(FLAG_BOUNDARY_STORED if stored else 0) | (FLAG_LAYER_PARAMS if binary else 0), level_offset=int(c.levels[0].level),
+        dim=dim, flags=(FLAG_BOUNDARY_STORED if stored else 0) | (FLAG_LAYER_PARAMS if binary else 0)
+        | (FLAG_MASK_PARENT if linked else 0), level_offset=int(c.levels[0].level),
         counts=tuple(lv.n_nodes for lv in cf), origin=tuple(float(v) for v in c.frame.origin),
         scale=float(c.frame.scale), bbox_min=tuple(int(v) for v in bmin),
         bbox_max=tuple(int(v) for v in bmin + span), rebuild=rebuild,
@@ -405,16 +426,22 @@ def _check_alpha(cf) -> None:
             raise InputError(f"hierarchy: level {lv.level}: {problem} (an 'alpha3d' stream rebuilds from it)")
 
 
-def _layer_params(c: Hierarchy, lv: Level, q, incremental):
-    """The level's alpha description as the binary block its layer carries, and the incremental
-    builder (None once it gave up).  A mask is packed against the level's full Delaunay tetrahedra:
-    the incremental builder's (the nodes grown coarse to fine, as the decoder does, instead of one
-    build per level), from scratch where there is none."""
+#: format 1.4's linked masks (FLAG_MASK_PARENT), where the layers come out smaller; False writes masks as
+#: format 1.2 did (the 1.2 golden files), "always" links them (tests)
+LINK_MASKS = True
+
+
+def _layer_params(c: Hierarchy, lv: Level, q, incremental, parent=None):
+    """The level's alpha description as the binary block its layer carries, the incremental builder
+    (None once it gave up) and, for a mask, its :func:`mask_rows` (what the next finer mask takes as
+    ``parent``; else None).  A mask is packed against the level's full Delaunay tetrahedra: the
+    incremental builder's (the nodes grown coarse to fine, as the decoder does, instead of one build per
+    level), from scratch where there is none."""
     from hdmesh.tetra3d.alpha import global_alpha
 
     desc = lv.info["alpha"]
     if desc["mode"] != "mask":
-        return pack_alpha(desc), incremental
+        return pack_alpha(desc), incremental, None
     pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
     full = None
     if incremental is not None:
@@ -429,7 +456,8 @@ def _layer_params(c: Hierarchy, lv: Level, q, incremental):
         full = np.asarray(delaunay3d(pts), dtype=np.int64)
     ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
     try:
-        return pack_alpha(desc, pts, full, ref if ref > 0 else 1.0), incremental
+        return (pack_alpha(desc, pts, full, ref if ref > 0 else 1.0, parent), incremental,
+                mask_rows(pts, full, desc["keep"]))
     except ValueError as exc:
         raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
 

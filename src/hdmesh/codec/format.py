@@ -26,9 +26,11 @@ from hdmesh.codec.syntax import (
     END_TAG,
     FLAG_FRAME_IDENTITY,
     FLAG_LAYER_PARAMS,
+    FLAG_MASK_PARENT,
     FLAG_PROVENANCE,
     KNOWN_FLAGS,
     LAYER_PARAMS_MINOR,
+    MASK_PARENT_MINOR,
     MAGIC,
     MAX_COORD_SPAN,
     MAX_KEY_BITS,
@@ -340,7 +342,8 @@ def write_stream(header: StreamHeader, layers, sections=()) -> bytes:
         total = new_total
     minor = max([0] + [MINOR_BY_MODE.get(p[0], 0) for p in layers if p]
                 + [LAYER_PARAMS_MINOR if header.flags & FLAG_LAYER_PARAMS else 0]
-                + [PROVENANCE_MINOR if header.provenance else 0])
+                + [PROVENANCE_MINOR if header.provenance else 0]
+                + [MASK_PARENT_MINOR if header.flags & FLAG_MASK_PARENT else 0])
     pre = _PRE.pack(VERSION[0], minor, len(hp))
     head = MAGIC + pre + hp + _U32.pack(_crc(pre, hp))
     out = head + body
@@ -434,6 +437,9 @@ def parse_stream(data, metadata: bool = True) -> ParsedStream:
                                  f"the stream says 1.{minor}")
     if header.provenance and minor < PROVENANCE_MINOR:
         raise StreamCorruptError(f"header: the provenance flag needs format 1.{PROVENANCE_MINOR}, the stream says 1.{minor}")
+    if header.flags & FLAG_MASK_PARENT and (minor < MASK_PARENT_MINOR or not header.flags & FLAG_LAYER_PARAMS):
+        raise StreamCorruptError(f"header: the linked-masks flag needs format 1.{MASK_PARENT_MINOR} and the "
+                                 f"layer-parameters flag")
     header_bytes = pos
     total = header.stream_length
     if total < pos + 5 * header.n_levels + 8:

@@ -29,7 +29,13 @@ LAYER_PARAMS_MINOR = 2
 FLAG_PROVENANCE = 8
 PROVENANCE_MINOR = 4
 MAX_PROVENANCE = 255
-KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS | FLAG_PROVENANCE
+#: flag bit 4 (format 1.4): a mask level whose next coarser level also carries a mask codes each flag with
+#: that level's flag of the same tetrahedron as a context (docs/stream.md 6.11): about half a finer level's
+#: full tetrahedra are the coarser level's, and their flags agree (measured: all but 4 of 526,135 on the
+#: Stanford bunny)
+FLAG_MASK_PARENT = 16
+MASK_PARENT_MINOR = 4
+KNOWN_FLAGS = FLAG_BOUNDARY_STORED | FLAG_FRAME_IDENTITY | FLAG_LAYER_PARAMS | FLAG_PROVENANCE | FLAG_MASK_PARENT
 #: a layer holds at most this many new nodes per byte of payload (encoders pad; see docs/stream.md)
 NODES_PER_BYTE = 64
 MAX_NODES = 2**32 - 1

@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from hdmesh.codec.rangecoder import RangeDecoder, RangeEncoder
 from hdmesh.errors import StreamCorruptError
 
-__all__ = ["CRITICAL_KEYS", "CodedMask", "pack_alpha", "unpack_alpha", "layer_alpha", "informative_part"]
+__all__ = ["CRITICAL_KEYS", "CodedMask", "pack_alpha", "unpack_alpha", "layer_alpha", "informative_part",
+           "link_masks", "mask_rows"]
 
 KIND_HULL, KIND_GLOBAL, KIND_FIXED, KIND_LOCAL, KIND_MASK, KIND_DENSITY = range(6)
 _KINDS = {"hull": KIND_HULL, "global": KIND_GLOBAL, "fixed": KIND_FIXED, "local": KIND_LOCAL, "mask": KIND_MASK,
@@ -61,16 +62,23 @@ def _zz(v: int) -> int:
 @dataclass(frozen=True)
 class CodedMask:
     """A level's keep flags as the stream holds them, decoded once the level's full Delaunay
-    tetrahedra are known (:meth:`flags`)."""
+    tetrahedra are known (:meth:`flags`).  In a format 1.4 stream with ``FLAG_MASK_PARENT`` a mask whose
+    next coarser level also carries one is linked to it (``parent``): its flags are coded with the coarser level's flag of each shared tetrahedron as a context
+    (docs/stream.md 6.11), so that level's flags are decoded first (:meth:`result`, kept in ``cache``;
+    ``n``: the mask's own level's node count, for that)."""
 
     coded: bytes
     ref: float
+    parent: "CodedMask | None" = field(default=None, compare=False, repr=False)
+    n: int = field(default=-1, compare=False)
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def flags(self, points, full_tets, order=None, neighbors=None) -> np.ndarray:
         """The flags in mask order; ``order`` = :func:`hdmesh.tetra3d.alpha.mask_order` of the
         tetrahedra where the caller has it already, ``neighbors`` their face neighbours (rows of
         ``full_tets``, -1 on the hull) likewise: then they are renumbered, not matched again."""
         from hdmesh.codec.coders.masks import decode_mask
+        from hdmesh.kernel.canonical import is_canonical_array
         from hdmesh.tetra3d.alpha import mask_order
 
         t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
@@ -82,7 +90,53 @@ class CodedMask:
             position[order] = np.arange(len(t))
             nb = np.asarray(neighbors, dtype=np.int64)[order]
             nb = np.where(nb >= 0, position[np.maximum(nb, 0)], -1)
-        return decode_mask(RangeDecoder(self.coded), points, t[order], self.ref, nb)
+        par = None
+        if self.parent is not None:
+            from hdmesh.codec.coders.masks import parent_flags
+
+            if not is_canonical_array(t):  # every caller's tetrahedra are canonical; a safe path otherwise
+                raise StreamCorruptError("a linked mask needs its level's tetrahedra in canonical form")
+            coarse, coarse_keep = self.parent.result(points)
+            par = parent_flags(t, coarse, coarse_keep)[order]
+        flags = decode_mask(RangeDecoder(self.coded), points, t[order], self.ref, nb, par)
+        keep = np.empty(len(t), dtype=bool)
+        keep[order] = flags
+        self.cache["result"] = (t, keep)  # for a finer level's mask (its parent context)
+        return flags
+
+    def result(self, points):
+        """``(tetrahedra, keep)``: this level's full canonical Delaunay tetrahedra and their flags (row by
+        row), decoded where no earlier call did (ids ``0 .. n - 1`` of ``points``, the levels nested)."""
+        if "result" not in self.cache:
+            from hdmesh.kernel.api import delaunay3d
+
+            pts = np.ascontiguousarray(np.asarray(points)[:self.n], dtype=np.int64)
+            self.flags(pts, np.asarray(delaunay3d(pts), dtype=np.int64))
+        return self.cache["result"]
+
+
+def link_masks(descs, counts) -> None:
+    """Format 1.4, ``FLAG_MASK_PARENT``: link each mask description of ``descs`` (the levels' alpha
+    descriptions, coarsest first; ``counts`` their node counts) to the next coarser level's mask, in place."""
+    from dataclasses import replace
+
+    prev = None
+    for i, d in enumerate(descs):
+        if isinstance(d, dict) and isinstance(d.get("keep"), CodedMask):
+            d["keep"] = prev = replace(d["keep"], parent=prev, n=int(counts[i]), cache={})
+        else:
+            prev = None
+
+
+def mask_rows(points, full_tets, keep_in_mask_order):
+    """``(tetrahedra, keep)``: a mask level's full canonical tetrahedra and their flags row by row (the
+    description holds them in mask order), what a finer level's :func:`pack_alpha` takes as ``parent``."""
+    from hdmesh.tetra3d.alpha import mask_order
+
+    t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
+    keep = np.empty(len(t), dtype=bool)
+    keep[mask_order(points, t)] = np.asarray(keep_in_mask_order, dtype=bool)
+    return t, keep
 
 
 def informative_part(desc: dict) -> dict:
@@ -90,9 +144,11 @@ def informative_part(desc: dict) -> dict:
     return {k: v for k, v in desc.items() if k not in CRITICAL_KEYS}
 
 
-def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None) -> bytes:
+def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None, parent=None) -> bytes:
     """The binary block of ``desc``; a mask needs the level's integer ``points``, its full Delaunay
-    tetrahedra (any order) and a reference radius ``ref`` > 0 (the encoder's choice)."""
+    tetrahedra (any order; canonical with ``parent``) and a reference radius ``ref`` > 0 (the encoder's
+    choice).  ``parent`` (format 1.4, ``FLAG_MASK_PARENT``): the next coarser level's ``(tetrahedra, keep)``,
+    its full canonical tetrahedra and their flags row by row, as :func:`mask_rows` gives them."""
     mode = desc["mode"]
     out = bytearray([_KINDS[mode]])
     if mode in ("global", "fixed"):
@@ -124,8 +180,13 @@ def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None
         keep = np.asarray(desc["keep"], dtype=bool)
         if len(keep) != len(t):
             raise ValueError(f"the level's mask has {len(keep)} flags for {len(t)} tetrahedra")
+        par = None
+        if parent is not None:
+            from hdmesh.codec.coders.masks import parent_flags
+
+            par = parent_flags(t, *parent)[order]
         enc = RangeEncoder()
-        encode_mask(enc, points, t[order], keep, ref)
+        encode_mask(enc, points, t[order], keep, ref, par)
         out += _F64.pack(float(ref)) + enc.finish()
     return bytes(out)
 

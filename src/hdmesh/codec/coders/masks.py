@@ -27,7 +27,7 @@ from hdmesh.codec.rangecoder import _DOVER, _POS, BitModel, _dec_bit, _enc_bit
 from hdmesh.errors import StreamCorruptError
 from hdmesh.geometry.topology3d import face_neighbors
 
-__all__ = ["N_MASK_CTX", "encode_mask", "decode_mask", "mask_static_classes"]
+__all__ = ["N_MASK_CTX", "encode_mask", "decode_mask", "mask_static_classes", "parent_flags"]
 
 N_MASK_CTX = 48
 
@@ -62,36 +62,88 @@ def _ctx(j, static, nb, flags):
     return ((static[j] * 3 + min(kept, 2)) * 2) + (1 if dropped > 0 else 0)
 
 
+@njit(cache=True, inline="always")
+def _ctx_parent(j, static, nb, flags, parent):
+    """:func:`_ctx`, or with the coarser level's flag of the same tetrahedron (``parent[j]`` 0 / 1; -1: it
+    has none) the context ``N_MASK_CTX + 2 * ctx + parent`` (format 1.3, ``FLAG_MASK_PARENT``)."""
+    c = _ctx(j, static, nb, flags)
+    if parent[j] >= 0:
+        return N_MASK_CTX + 2 * c + parent[j]
+    return c
+
+
 @njit(cache=True)
-def _encode(st, out, probs, static, nb, flags):
+def _encode(st, out, probs, static, nb, flags, parent):
     for j in range(flags.shape[0]):
-        _enc_bit(st, out, probs, _ctx(j, static, nb, flags), flags[j])
+        _enc_bit(st, out, probs, _ctx_parent(j, static, nb, flags, parent), flags[j])
 
 
 @njit(cache=True)
-def _decode(st, data, probs, static, nb, out, limit):
+def _decode(st, data, probs, static, nb, out, limit, parent):
     for j in range(out.shape[0]):
-        out[j] = _dec_bit(st, data, probs, _ctx(j, static, nb, out))
+        out[j] = _dec_bit(st, data, probs, _ctx_parent(j, static, nb, out, parent))
         if st[_DOVER] > limit:  # zeros read past the end: damaged data cannot spin on
             return False
     return True
 
 
-def encode_mask(enc, points, tets_in_order, flags, ref: float) -> None:
-    """Code ``flags`` (one per tetrahedron of ``tets_in_order``, mask order) into ``enc``."""
+def _parent_or_none(parent, m):
+    if parent is None:
+        return np.full(m, -1, np.int64), N_MASK_CTX
+    parent = np.ascontiguousarray(parent, dtype=np.int64)
+    if parent.shape != (m,):
+        raise ValueError(f"the coarser level's flags: {parent.shape} for {m} tetrahedra")
+    return parent, 3 * N_MASK_CTX
+
+
+def encode_mask(enc, points, tets_in_order, flags, ref: float, parent=None) -> None:
+    """Code ``flags`` (one per tetrahedron of ``tets_in_order``, mask order) into ``enc``; ``parent``
+    (format 1.3): per tetrahedron, in mask order, the coarser level's flag of it (-1: not a coarser
+    tetrahedron), from :func:`parent_flags`."""
     static, nb = mask_static_classes(points, tets_in_order, ref)
     f = np.ascontiguousarray(flags, dtype=np.int64)
+    par, nctx = _parent_or_none(parent, len(f))
     # a bit costs at most about 6 bits with 11-bit probabilities: one byte a flag is room enough
     while len(enc._out) < enc._st[_POS] + len(f) + 64:
         enc._grow()
-    _encode(enc._st, enc._out, BitModel(N_MASK_CTX).probs, static, nb, f)
+    _encode(enc._st, enc._out, BitModel(nctx).probs, static, nb, f, par)
 
 
-def decode_mask(dec, points, tets_in_order, ref: float, neighbors=None) -> np.ndarray:
+def decode_mask(dec, points, tets_in_order, ref: float, neighbors=None, parent=None) -> np.ndarray:
     """The flags :func:`encode_mask` coded, as a bool array in mask order (``neighbors``: as
-    :func:`mask_static_classes` takes them)."""
+    :func:`mask_static_classes` takes them; ``parent``: as :func:`encode_mask` was given)."""
     static, nb = mask_static_classes(points, tets_in_order, ref, neighbors)
     out = np.empty(len(static), np.int64)
-    if not _decode(dec._st, dec._data, BitModel(N_MASK_CTX).probs, static, nb, out, dec.OVERRUN_LIMIT):
+    par, nctx = _parent_or_none(parent, len(out))
+    if not _decode(dec._st, dec._data, BitModel(nctx).probs, static, nb, out, dec.OVERRUN_LIMIT, par):
         raise StreamCorruptError("the keep mask's coded data ended before every flag was decoded")
     return out.astype(bool)
+
+
+@njit(cache=True)
+def _row_cmp(a, i, b, j):
+    for k in range(4):
+        if a[i, k] != b[j, k]:
+            return -1 if a[i, k] < b[j, k] else 1
+    return 0
+
+
+@njit(cache=True)
+def _merge_parent(fine, coarse, keep):
+    out = np.full(fine.shape[0], -1, np.int64)
+    j = 0
+    for i in range(fine.shape[0]):
+        while j < coarse.shape[0] and _row_cmp(coarse, j, fine, i) < 0:
+            j += 1
+        if j < coarse.shape[0] and _row_cmp(coarse, j, fine, i) == 0:
+            out[i] = 1 if keep[j] else 0
+    return out
+
+
+def parent_flags(fine_canonical, coarse_canonical, coarse_keep) -> np.ndarray:
+    """Per row of ``fine_canonical`` (a level's full tetrahedra, canonical form and order), the coarser
+    level's flag of the same tetrahedron (rows of ``coarse_canonical``, canonical too, ids shared: the levels
+    are nested), -1 where the coarser level has no such tetrahedron: one merge of the two sorted arrays."""
+    return _merge_parent(np.ascontiguousarray(fine_canonical, dtype=np.int64),
+                         np.ascontiguousarray(coarse_canonical, dtype=np.int64),
+                         np.ascontiguousarray(coarse_keep, dtype=np.bool_))
