@@ -268,3 +268,15 @@ def test_large_mesh_path_equals_the_small_one():
             holes.PARALLEL_MIN_ITEMS = old
         got[name] = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
     assert np.array_equal(got["large"], new) and np.array_equal(got["small"], new)
+
+
+def test_a_parsed_header_with_provenance_packs_to_the_same_bytes():
+    """parse -> pack is the identity: the record that unpacking turns into ``meta`` is written back as the
+    record, not also as JSON (which a decoder refuses: both at once)."""
+    from hdmesh.codec.format import parse_stream
+
+    for h in (synthetic_2d(31, size=40, n_interior=50), synthetic_2d(32, size=40, n_interior=50, holes=True)):
+        data = encode(h, metadata="lean")
+        ps = parse_stream(data)
+        assert ps.header.provenance and ps.header.meta.get("meta", {}).get("encoder") == ps.header.provenance
+        assert ps.header.pack() in data

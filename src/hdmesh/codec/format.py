@@ -140,7 +140,11 @@ class StreamHeader:
 
     def pack(self) -> bytes:
         d = self.dim
-        meta = pack_metadata(self.meta)
+        doc = self.meta
+        if self.provenance and doc.get("meta") == {"encoder": self.provenance}:
+            # what unpack made of the provenance record: written as the record again, not as JSON too
+            doc = {k: v for k, v in doc.items() if k != "meta"}
+        meta = pack_metadata(doc)
         name = self.rebuild.encode("ascii")
         identity = all(v == 0.0 for v in self.origin) and self.scale == 1.0
         flags = self.flags | (FLAG_FRAME_IDENTITY if identity else 0) | (FLAG_PROVENANCE if self.provenance else 0)
