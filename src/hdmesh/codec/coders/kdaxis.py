@@ -28,7 +28,8 @@ import numpy as np
 from numba import njit
 
 from hdmesh.codec.coders.chains import _check_box
-from hdmesh.codec.rangecoder import BitModel, UIntModel, _dec_bit, _dec_uint, _enc_bit, _enc_uint
+from hdmesh.codec.coders.kdtrie import _ref_class
+from hdmesh.codec.rangecoder import BitModel, UIntModel, _bitlen, _dec_bit, _dec_uint, _enc_bit, _enc_uint
 from hdmesh.errors import StreamCorruptError
 
 __all__ = ["AXIS_MIN", "decode_kd_box", "encode_kd_box"]
@@ -47,30 +48,6 @@ N_BIT_CTX = CTX_EMPTY + CTX_SIDE + CTX_SINGLE + CTX_AXIS
 O_SIDE, O_SINGLE, O_AXIS = CTX_EMPTY, CTX_EMPTY + CTX_SIDE, CTX_EMPTY + CTX_SIDE + CTX_SINGLE
 N_SPLIT_CTX = 2 * 16  # the left count's residual: (any reference) x bit length of n
 _COLS = 10  # stack row: lo[3], len[3], a | n, b, ra, rb
-
-
-@njit(cache=True)
-def _bitlen(v):
-    n = 0
-    while v > 0:
-        v >>= 1
-        n += 1
-    return n
-
-
-@njit(cache=True)
-def _ref_class(cl, cr):
-    if cl == 0 and cr == 0:
-        return 0
-    if cr == 0:
-        return 1
-    if cl == 0:
-        return 2
-    if cl > cr:
-        return 3
-    if cl < cr:
-        return 4
-    return 5
 
 
 @njit(cache=True)
