@@ -280,3 +280,13 @@ def test_a_parsed_header_with_provenance_packs_to_the_same_bytes():
         ps = parse_stream(data)
         assert ps.header.provenance and ps.header.meta.get("meta", {}).get("encoder") == ps.header.provenance
         assert ps.header.pack() in data
+
+
+def test_info_counts_the_metadata_as_written():
+    """A lean stream holds no JSON metadata (its provenance is the short record); info says so."""
+    from hdmesh._version import __version__
+
+    h = synthetic_2d(33, size=40, n_interior=50)
+    lean, full = read_info(encode(h, metadata="lean")), read_info(encode(h, metadata="full"))
+    assert lean["metadata_bytes"] == 0 and lean["provenance"] == f"hdmesh {__version__}"
+    assert full["metadata_bytes"] > 0 and full["provenance"] == ""

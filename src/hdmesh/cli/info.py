@@ -45,7 +45,8 @@ def table(info) -> str:
              f"nodes={info['nodes']}  boundary flags: {info['boundary_flags']}",
              f"frame origin={info['frame']['origin']} scale={info['frame']['scale']}  "
              f"box {info['bbox']['min']}..{info['bbox']['max']}",
-             f"header: {info['header_bytes']} bytes (metadata {info['metadata_bytes']})",
+             f"header: {info['header_bytes']} bytes (metadata {info['metadata_bytes']}"
+             + (f", provenance {info['provenance']!r})" if info.get("provenance") else ")"),
              f"{'level':>5} {'nodes':>9} {'new':>9} {'bytes':>9} {'bits/new node':>14} {'cum. bits/node':>15} "
              f"{'coder':>10}"]
     for r in info["layers"]:

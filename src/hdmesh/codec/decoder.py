@@ -15,7 +15,6 @@ each level went.
 
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +26,7 @@ from hdmesh.codec.coders.faces import decode_on_faces
 from hdmesh.codec.coders.kdbox import decode_kd_mode
 from hdmesh.codec.coders.points import box_bits, decode_point_set
 from hdmesh.codec.coders.holes import decode_in_holes, decode_in_triangles
-from hdmesh.codec.format import StreamHeader, _Reader, dumps_json, parse_stream, stream_bytes
+from hdmesh.codec.format import StreamHeader, _Reader, parse_stream, stream_bytes
 from hdmesh.codec.layers import base_loop_mesh_input, loop_triangles, tets_boundary
 from hdmesh.codec.layer_nodes import frozen, lex_keys, merge_new_nodes, refine_loops
 from hdmesh.codec.levels import Alpha3DDeriver, NotDerivable, get_deriver, get_incremental
@@ -589,7 +588,7 @@ def read_info(data) -> dict:
         "frame": {"origin": list(h.origin), "scale": h.scale},
         "bbox": {"min": list(h.bbox_min), "max": list(h.bbox_max)},
         "header_bytes": ps.header_bytes,
-        "metadata_bytes": len(zlib.compress(dumps_json(h.meta), 9)) if h.meta else 0,
+        "metadata_bytes": h.metadata_size(), "provenance": h.provenance,
         "layers": rows[::-1],  # finest first, as hierarchies list levels
         "sections": {tag.decode("ascii"): n for tag, n in ps.section_bytes.items()},
         "total_bytes": len(data), "stated_bytes": h.stream_length,

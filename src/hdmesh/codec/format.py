@@ -138,13 +138,21 @@ class StreamHeader:
         """Nodes first appearing in each layer, coarsest (base) first."""
         return [self.counts[0]] + [self.counts[i] - self.counts[i - 1] for i in range(1, len(self.counts))]
 
-    def pack(self) -> bytes:
-        d = self.dim
+    def _written_meta(self) -> dict:
+        """The JSON metadata as written: without what unpacking made of a provenance record (that is written
+        as the record again, not as JSON too, which decoders refuse)."""
         doc = self.meta
         if self.provenance and doc.get("meta") == {"encoder": self.provenance}:
-            # what unpack made of the provenance record: written as the record again, not as JSON too
             doc = {k: v for k, v in doc.items() if k != "meta"}
-        meta = pack_metadata(doc)
+        return doc
+
+    def metadata_size(self) -> int:
+        """Bytes of the header's metadata field (zlib'd JSON) as written; a provenance record is apart."""
+        return len(pack_metadata(self._written_meta()))
+
+    def pack(self) -> bytes:
+        d = self.dim
+        meta = pack_metadata(self._written_meta())
         name = self.rebuild.encode("ascii")
         identity = all(v == 0.0 for v in self.origin) and self.scale == 1.0
         flags = self.flags | (FLAG_FRAME_IDENTITY if identity else 0) | (FLAG_PROVENANCE if self.provenance else 0)
