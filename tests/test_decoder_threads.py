@@ -186,3 +186,23 @@ def test_incremental_3d_levels_in_threads_equal_the_serial_ones(monkeypatch):
     c = canonical_hierarchy(h)
     for a, b in zip(g.levels, c.levels):
         assert np.array_equal(a.simplices, b.simplices)
+
+
+def test_face_layers_in_threads_decode_as_in_one_chunk(monkeypatch):
+    """Mode 4's rank and point searches in chunks of a few nodes (threads) give the one-chunk streams and levels."""
+    from hdmesh.codec.coders import faces as F
+
+    from ._codec_synth import sphere_shell
+    from hdmesh.tetra3d import mesh3d
+
+    h = mesh3d(sphere_shell(900, seed=2), levels=3, quality=False)
+    one = encode(h, metadata=False, modes=["kd", "faces"])
+    ref = decode(one)
+    monkeypatch.setattr(F, "FACE_CHUNK_MIN", 3)
+    assert encode(h, metadata=False, modes=["kd", "faces"]) == one
+    g = decode(one)
+    for a, b in zip(g.levels, ref.levels):
+        assert np.array_equal(a.simplices, b.simplices)
+    from hdmesh.codec.format import parse_stream
+
+    assert 4 in {p[0] for p in parse_stream(one).layers}  # the faces mode is in the stream

@@ -8,7 +8,7 @@ the nodes no face takes go by the kd or children coder.  docs/stream.md section 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hdmesh.codec.coders.chains import _check_box
 from hdmesh.codec.coders.children import decode_children, encode_children
@@ -27,7 +27,6 @@ from hdmesh.codec.coders.points import (
 )
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
 from hdmesh.codec.coders.slots import (
-    PARALLEL_MIN_ITEMS,
     _half_heights,
     _point_in_tri_tab,
     _tri_slots,
@@ -226,54 +225,46 @@ def _face_point(P, tri, r2min, t, rank, out, k, h, hh):
     return False
 
 
-@njit(cache=True, parallel=True)
-def _face_ranks_par(P, tri, r2min, seq_tri, seq_pt, out):
-    for k in prange(seq_tri.shape[0]):
+@njit(cache=True, nogil=True)
+def _face_ranks_range(P, tri, r2min, seq_tri, seq_pt, out, lo, hi):
+    for k in range(lo, hi):
         t = seq_tri[k]
         out[k] = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
 
 
-@njit(cache=True)
-def _face_ranks_seq(P, tri, r2min, seq_tri, seq_pt, out):
-    for k in range(seq_tri.shape[0]):
-        t = seq_tri[k]
-        out[k] = _rank_in_tri_fast(P, tri[t, 0], tri[t, 1], tri[t, 2], r2min, seq_pt[k, 0], seq_pt[k, 1])
-
-
-@njit(cache=True, parallel=True)
-def _face_points_par(P, tri, r2min, seq_tri, ranks, out):
+@njit(cache=True, nogil=True)
+def _face_points_range(P, tri, r2min, seq_tri, ranks, out, lo, hi):
     bad = 0
     h = _isqrt(r2min - 1) if r2min >= 1 else -1
     hh = _half_heights(r2min, h)
-    for k in prange(seq_tri.shape[0]):
+    for k in range(lo, hi):
         if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k, h, hh):
             bad += 1
     return bad
 
 
-@njit(cache=True)
-def _face_points_seq(P, tri, r2min, seq_tri, ranks, out):
-    bad = 0
-    h = _isqrt(r2min - 1) if r2min >= 1 else -1
-    hh = _half_heights(r2min, h)
-    for k in range(seq_tri.shape[0]):
-        if not _face_point(P, tri, r2min, seq_tri[k], ranks[k], out, k, h, hh):
-            bad += 1
-    return bad
+#: nodes a thread's chunk of the face coder's rank / point search holds (each a column search of its face,
+#: microseconds where the exclusion radius is large): chunks in Python threads (hdmesh.kernel.chunks), each
+#: writing its own rows, the same arrays for any thread count
+FACE_CHUNK_MIN = 1 << 11
 
 
 def _face_ranks(P, tri, r2min, seq_tri, seq_pt, out):
-    """Rank of each point among its face's allowed points (-1: not an allowed point); in parallel only for
-    many points (slots.PARALLEL_MIN_ITEMS: a small layer's thread start-up costs more than its work)."""
-    fn = _face_ranks_par if seq_tri.shape[0] >= PARALLEL_MIN_ITEMS else _face_ranks_seq
-    fn(P, tri, r2min, seq_tri, seq_pt, out)
+    """Rank of each point among its face's allowed points (-1: not an allowed point); in threads for many
+    points (:data:`FACE_CHUNK_MIN` a chunk)."""
+    from hdmesh.kernel.chunks import map_ranges
+
+    map_ranges(lambda lo, hi: _face_ranks_range(P, tri, r2min, seq_tri, seq_pt, out, lo, hi), seq_tri.shape[0],
+               FACE_CHUNK_MIN)
 
 
 def _face_points(P, tri, r2min, seq_tri, ranks, slots, out):
     """The allowed point of each rank (ranks already checked below the face's slots) (:func:`_point_in_tri_fast`),
-    in parallel only for many points; returns the number of failures (0 on consistent data)."""
-    fn = _face_points_par if seq_tri.shape[0] >= PARALLEL_MIN_ITEMS else _face_points_seq
-    return fn(P, tri, r2min, seq_tri, ranks, out)
+    in threads for many points; returns the number of failures (0 on consistent data)."""
+    from hdmesh.kernel.chunks import map_ranges
+
+    return sum(map_ranges(lambda lo, hi: _face_points_range(P, tri, r2min, seq_tri, ranks, out, lo, hi),
+                          seq_tri.shape[0], FACE_CHUNK_MIN))
 
 
 @njit(cache=True)
