@@ -287,11 +287,9 @@ def encode(h: Hierarchy, *, extra_sections=(), metadata: bool | str = True, rebu
         alt_block = None  # a linked mask's block coded without its parent: the stream-wide choice below
         if binary:
             parent = mask_parent if linked else None
-            packed, incremental, rows = _layer_params(c, lv, q, incremental, parent)
-            if parent is not None and rows is not None:
-                alt = _layer_params(c, lv, q, incremental)[0]
-                alt_block = _varint(len(alt)) + alt
-            mask_parent = rows
+            packed, incremental, mask_parent, plain = _layer_params(c, lv, q, incremental, parent)
+            if plain is not None:
+                alt_block = _varint(len(plain)) + plain
             block = _varint(len(packed)) + packed
         else:
             block = b""
@@ -432,16 +430,15 @@ LINK_MASKS = True
 
 
 def _layer_params(c: Hierarchy, lv: Level, q, incremental, parent=None):
-    """The level's alpha description as the binary block its layer carries, the incremental builder
-    (None once it gave up) and, for a mask, its :func:`mask_rows` (what the next finer mask takes as
-    ``parent``; else None).  A mask is packed against the level's full Delaunay tetrahedra: the
-    incremental builder's (the nodes grown coarse to fine, as the decoder does, instead of one build per
-    level), from scratch where there is none."""
-    from hdmesh.tetra3d.alpha import global_alpha
+    """The level's alpha description as the binary block its layer carries, the incremental builder (None
+    once it gave up), a mask's :func:`mask_rows` (the next finer mask's ``parent``) and, given ``parent``, the
+    block coded without it (one set of tetrahedra and mask order for both).  A mask is packed against the
+    level's full Delaunay tetrahedra: the incremental builder's (grown as the decoder does), else built anew."""
+    from hdmesh.tetra3d.alpha import global_alpha, mask_order
 
     desc = lv.info["alpha"]
     if desc["mode"] != "mask":
-        return pack_alpha(desc), incremental, None
+        return pack_alpha(desc), incremental, None, None
     pts = np.ascontiguousarray(c.points[lv.node_ids], dtype=np.int64)
     full = None
     if incremental is not None:
@@ -455,9 +452,12 @@ def _layer_params(c: Hierarchy, lv: Level, q, incremental, parent=None):
 
         full = np.asarray(delaunay3d(pts), dtype=np.int64)
     ref = global_alpha(pts, full)  # the flags' context scale: any positive number decodes
+    ref = ref if ref > 0 else 1.0
+    order = mask_order(pts, full)
     try:
-        return (pack_alpha(desc, pts, full, ref if ref > 0 else 1.0, parent), incremental,
-                mask_rows(pts, full, desc["keep"]))
+        plain = None if parent is None else pack_alpha(desc, pts, full, ref, None, order)
+        return (pack_alpha(desc, pts, full, ref, parent, order), incremental,
+                mask_rows(full, desc["keep"], order), plain)
     except ValueError as exc:
         raise InputError(f"hierarchy: level {lv.level}: {exc}") from None
 

@@ -128,14 +128,13 @@ def link_masks(descs, counts) -> None:
             prev = None
 
 
-def mask_rows(points, full_tets, keep_in_mask_order):
+def mask_rows(full_tets, keep_in_mask_order, order):
     """``(tetrahedra, keep)``: a mask level's full canonical tetrahedra and their flags row by row (the
-    description holds them in mask order), what a finer level's :func:`pack_alpha` takes as ``parent``."""
-    from hdmesh.tetra3d.alpha import mask_order
-
+    description holds them in mask order, ``order`` = :func:`hdmesh.tetra3d.alpha.mask_order` of the
+    tetrahedra), what a finer level's :func:`pack_alpha` takes as ``parent``."""
     t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
     keep = np.empty(len(t), dtype=bool)
-    keep[mask_order(points, t)] = np.asarray(keep_in_mask_order, dtype=bool)
+    keep[order] = np.asarray(keep_in_mask_order, dtype=bool)
     return t, keep
 
 
@@ -144,11 +143,12 @@ def informative_part(desc: dict) -> dict:
     return {k: v for k, v in desc.items() if k not in CRITICAL_KEYS}
 
 
-def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None, parent=None) -> bytes:
+def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None, parent=None, order=None) -> bytes:
     """The binary block of ``desc``; a mask needs the level's integer ``points``, its full Delaunay
     tetrahedra (any order; canonical with ``parent``) and a reference radius ``ref`` > 0 (the encoder's
     choice).  ``parent`` (format 1.4, ``FLAG_MASK_PARENT``): the next coarser level's ``(tetrahedra, keep)``,
-    its full canonical tetrahedra and their flags row by row, as :func:`mask_rows` gives them."""
+    its full canonical tetrahedra and their flags row by row, as :func:`mask_rows` gives them.  ``order``:
+    :func:`hdmesh.tetra3d.alpha.mask_order` of the tetrahedra where the caller has it."""
     mode = desc["mode"]
     out = bytearray([_KINDS[mode]])
     if mode in ("global", "fixed"):
@@ -176,7 +176,8 @@ def pack_alpha(desc: dict, points=None, full_tets=None, ref: float | None = None
         if not (ref is not None and math.isfinite(ref) and ref > 0):
             raise ValueError(f"a mask needs a finite reference radius > 0, got {ref!r}")
         t = np.asarray(full_tets, dtype=np.int64).reshape(-1, 4)
-        order = mask_order(points, t)
+        if order is None:
+            order = mask_order(points, t)
         keep = np.asarray(desc["keep"], dtype=bool)
         if len(keep) != len(t):
             raise ValueError(f"the level's mask has {len(keep)} flags for {len(t)} tetrahedra")
