@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from hdmesh.codec.coders.lattice import _isqrt
-from hdmesh.codec.coders.points import N_CLASSES, decode_point_set, encode_point_set
+from hdmesh.codec.coders.points import N_CLASSES, encode_point_set
 from hdmesh.codec.coders.ranks import _dec_rank, _enc_uniform, _gap_ctx
 from hdmesh.codec.coders.slots import (
     PARALLEL_MIN_ITEMS,
@@ -37,6 +37,7 @@ from hdmesh.codec.coders.triangles import (
     _nearest_d2,
     _slots_of,
     decode_in_triangles,
+    finish_triangle_layer,
     triangle_mode_allowed,
 )
 from hdmesh.codec.rangecoder import (
@@ -352,7 +353,7 @@ def encode_in_holes(enc, coarse_q, tri, new_q, bits, r2min=None, t_of=None) -> n
 
 
 def decode_in_holes(dec, coarse_q, tri, n_new, bits, span):
-    """Return ``(new_q, triangle)`` of a mode-6 layer's interior nodes (triangle -1: coded outside)."""
+    """Return ``(new_q, triangle)`` of a mode-5 layer's interior nodes (triangle -1: coded outside)."""
     coarse_q = np.ascontiguousarray(coarse_q, dtype=np.int64)
     tri = np.ascontiguousarray(tri, dtype=np.int64)
     if not triangle_mode_allowed(coarse_q, tri):
@@ -374,11 +375,4 @@ def decode_in_holes(dec, coarse_q, tri, n_new, bits, span):
         raise StreamCorruptError("exclusion radius out of range")
     if status == 5:
         raise StreamCorruptError("holes mode: layer flags out of range (above 3)")
-    if status == 1:
-        dec._exhausted()
-    if status == 2:
-        raise StreamCorruptError("triangle counts exceed the layer's new nodes")
-    if status == 3:
-        raise StreamCorruptError("node ranks inside triangles are inconsistent")
-    out = decode_point_set(dec, n_new - len(seq_tri), 2, bits, span)
-    return np.concatenate([pts, out]), np.concatenate([seq_tri, np.full(len(out), -1, dtype=np.int64)])
+    return finish_triangle_layer(dec, status, pts, seq_tri, n_new, bits, span)

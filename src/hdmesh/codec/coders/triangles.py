@@ -215,6 +215,13 @@ def decode_in_triangles(dec, coarse_q, tri, n_new, bits, span):
         if status == 0 and sum(map_ranges(lambda lo, hi: _points_of_ranks(coarse_q, tri, int(r2min), seq_tri, ranks,
                                                                             pts, lo, hi), len(seq_tri), POINT_CHUNK_MIN)):
             status = 3
+    return finish_triangle_layer(dec, status, pts, seq_tri, n_new, bits, span)
+
+
+def finish_triangle_layer(dec, status, pts, seq_tri, n_new, bits, span):
+    """The end of a layer coded in the coarse triangles (modes 1 and 5): the compiled decode's ``status`` as
+    one clear error (1 the data ended, 2 the counts exceed the layer, 3 inconsistent ranks), then the nodes
+    no triangle holds (a Morton set).  Returns ``(new_q, triangle)`` (triangle -1: coded outside)."""
     if status == 1:
         dec._exhausted()
     if status == 2:
