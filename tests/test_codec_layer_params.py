@@ -230,3 +230,16 @@ def test_linked_masks_below_1_4_are_damage(monkeypatch):
     assert data[9] == 4
     with pytest.raises(StreamCorruptError, match="linked-masks flag needs format 1.4"):
         decode_stream(_with_minor(data, 3))
+
+
+def test_linked_masks_without_layer_params_are_damage():
+    from hdmesh.codec.syntax import FLAG_MASK_PARENT
+
+    from ._codec_synth import synthetic_2d
+
+    ps = parse_stream(encode(synthetic_2d(14, size=32, n_interior=30, n_levels=2), metadata="none"))
+    forged = write_stream(StreamHeader(**{**ps.header.__dict__, "flags": ps.header.flags | FLAG_MASK_PARENT}),
+                          list(ps.layers), list(ps.sections.items()))
+    assert forged[9] == 4  # the writer gives the flag its minor: only the missing layer parameters are wrong
+    with pytest.raises(StreamCorruptError, match="layer-parameters flag"):
+        decode_stream(forged)
